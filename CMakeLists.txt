@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(agnav VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+# Warnings live in one INTERFACE target that every agnav target links.
+add_library(agnav_warnings INTERFACE)
+target_compile_options(agnav_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
+
+# Third-party packages: all from Debian 12 (see container/install-deps.sh).
+find_package(PkgConfig REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+
+include_directories(${CMAKE_SOURCE_DIR})
+
+add_subdirectory(base)
+add_subdirectory(store)
+add_subdirectory(ingest)
+add_subdirectory(cli)
+
+option(AGNAV_BUILD_TESTS "Build the GoogleTest suite" ON)
+if(AGNAV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,65 @@
+// Configuration files (YAML or JSON) where an unknown key is an error.
+//
+// A config is loaded into a JSON tree (YAML is converted), overridden with
+// `--set a.b=value` pairs, then read through ConfigReader, which remembers
+// which keys were consumed: Finish() reports the first key nobody asked for,
+// naming the key path and the file ("run.yaml: unknown key 'sim.widht'"), the
+// way pbrt reports unused scene parameters.
+//
+// Thread safety: values; a ConfigReader is used by one thread.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <set>
+#include <string>
+#include <vector>
+
+#include "base/status.h"
+
+namespace agnav {
+
+using Json = nlohmann::json;
+
+// Loads a .yaml/.yml/.json file into a JSON tree; parse errors name the file and line.
+Result<Json> LoadConfigFile(const std::string& path);
+// Parses YAML text (JSON is YAML) into a JSON tree; `origin` names it in errors.
+Result<Json> ParseYaml(const std::string& text, const std::string& origin);
+// Applies "a.b.c=value"; value is parsed as a YAML scalar/flow value.
+Status ApplyOverride(Json* root, const std::string& assignment);
+
+// Reads typed values out of one JSON object, tracking consumed keys.
+class ConfigReader {
+ public:
+  // `origin` is the file name; `path` the dotted key path of `object` ("" = root).
+  ConfigReader(const Json& object, std::string origin, std::string path = "");
+
+  // Each Get leaves *out untouched when the key is absent; a present key of
+  // the wrong type is an error naming the key.
+  Status Get(const std::string& key, double* out);
+  Status Get(const std::string& key, int* out);
+  Status Get(const std::string& key, int64_t* out);
+  Status Get(const std::string& key, bool* out);
+  Status Get(const std::string& key, std::string* out);
+  Status Get(const std::string& key, std::vector<std::string>* out);
+  // A nested object; absent -> reader over an empty object.
+  Result<ConfigReader> Child(const std::string& key);
+  bool Has(const std::string& key) const;
+
+  // Error for the first key present in the object but never read.
+  Status Finish() const;
+
+  const std::string& origin() const { return origin_; }
+  std::string KeyPath(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+ private:
+  const Json* Find(const std::string& key);
+  Status TypeError(const std::string& key, const char* expected) const;
+
+  Json object_;
+  std::string origin_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+}  // namespace agnav

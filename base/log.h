@@ -1,0 +1,42 @@
+// Logging: spdlog to stderr with levels. stdout is reserved for --json output.
+//
+// Usage: agnav::log::Info("ingested {} ({} triangles)", id, n);
+// Never log secrets (API keys): callers pass names of environment variables,
+// not their values.
+//
+// Thread safety: safe from any thread.
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <string>
+
+#include "base/status.h"
+
+namespace agnav::log {
+
+enum class Level { kTrace, kDebug, kInfo, kWarn, kError, kOff };
+
+// Installs the stderr logger. Call once from main; later calls change the level.
+void Init(Level level);
+// Parses "trace|debug|info|warn|error|off".
+Result<Level> ParseLevel(const std::string& name);
+
+template <typename... Args>
+void Debug(spdlog::format_string_t<Args...> fmt, Args&&... args) {
+  spdlog::debug(fmt, std::forward<Args>(args)...);
+}
+template <typename... Args>
+void Info(spdlog::format_string_t<Args...> fmt, Args&&... args) {
+  spdlog::info(fmt, std::forward<Args>(args)...);
+}
+template <typename... Args>
+void Warn(spdlog::format_string_t<Args...> fmt, Args&&... args) {
+  spdlog::warn(fmt, std::forward<Args>(args)...);
+}
+template <typename... Args>
+void Error(spdlog::format_string_t<Args...> fmt, Args&&... args) {
+  spdlog::error(fmt, std::forward<Args>(args)...);
+}
+
+}  // namespace agnav::log

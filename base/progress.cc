@@ -1,0 +1,81 @@
+#include "base/progress.h"
+
+#include <unistd.h>
+
+#include <cmath>
+
+namespace agnav {
+namespace {
+
+std::string FormatDuration(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  long total = static_cast<long>(s + 0.5);
+  char buf[32];
+  if (total >= 3600) {
+    std::snprintf(buf, sizeof(buf), "%ld:%02ld:%02ld", total / 3600, (total / 60) % 60, total % 60);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%ld:%02ld", total / 60, total % 60);
+  }
+  return buf;
+}
+
+}  // namespace
+
+Progress::Progress(std::string label, uint64_t total, Options options)
+    : label_(std::move(label)), total_(total), options_(options) {
+  tty_ = options_.force_tty >= 0 ? options_.force_tty == 1 : ::isatty(::fileno(options_.out)) == 1;
+  start_ = last_draw_ = std::chrono::steady_clock::now();
+}
+
+Progress::~Progress() { Finish(); }
+
+std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64_t total,
+                                 double elapsed_s, bool bar) {
+  double rate = elapsed_s > 0 ? done / elapsed_s : 0.0;
+  double eta = (rate > 0 && total >= done) ? (total - done) / rate : NAN;
+  char buf[256];
+  std::string out = label + " ";
+  if (bar && total > 0) {
+    const int kWidth = 24;
+    int filled = static_cast<int>(kWidth * std::min<double>(1.0, double(done) / total));
+    out += "[";
+    for (int i = 0; i < kWidth; ++i) out += i < filled ? '=' : (i == filled ? '>' : ' ');
+    out += "] ";
+  }
+  std::snprintf(buf, sizeof(buf), "%llu/%llu %.1f/s elapsed %s ETA %s",
+                static_cast<unsigned long long>(done), static_cast<unsigned long long>(total), rate,
+                FormatDuration(elapsed_s).c_str(), done >= total ? "0:00" : FormatDuration(eta).c_str());
+  return out + buf;
+}
+
+void Progress::Add(uint64_t n) {
+  done_ += n;
+  if (!options_.enabled) return;
+  auto now = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lock(mu_);
+  double since = std::chrono::duration<double>(now - last_draw_).count();
+  if ((tty_ && since >= 0.1) || (!tty_ && since >= options_.plain_interval_s)) {
+    last_draw_ = now;
+    Draw(false);
+  }
+}
+
+void Progress::Draw(bool final_line) {
+  double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  std::string line = FormatLine(label_, done_.load(), total_, elapsed, tty_);
+  if (tty_) {
+    std::fprintf(options_.out, "\r\033[K%s%s", line.c_str(), final_line ? "\n" : "");
+  } else {
+    std::fprintf(options_.out, "%s\n", line.c_str());
+  }
+  std::fflush(options_.out);
+}
+
+void Progress::Finish() {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (finished_) return;
+  finished_ = true;
+  if (options_.enabled && total_ > 0) Draw(true);
+}
+
+}  // namespace agnav

@@ -1,0 +1,117 @@
+// Status and Result<T>: how errors cross module boundaries in agnav.
+//
+// A Status is either OK or carries a code and a message. Messages name what
+// was wrong and where (file, scene id, episode id, JSON pointer), because they
+// end up in front of a user: "episodes.json.gz: episode 42: start_rotation is
+// not a unit quaternion (norm 1.3)". Library exceptions are caught where the
+// library is called and turned into a Status; bugs are CHECKs.
+//
+// Thread safety: values; copy freely.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
+#include <string>
+#include <utility>
+#include <variant>
+
+namespace agnav {
+
+class Status {
+ public:
+  enum class Code {
+    kOk = 0,
+    kInvalidArgument,  // bad input: a file, a flag, a config key
+    kNotFound,
+    kCorruption,       // a stored file fails its checks
+    kIoError,
+    kUnsupported,      // a version or feature we do not read
+    kAlreadyExists,
+    kInternal,
+  };
+
+  Status() = default;
+  static Status Ok() { return Status(); }
+  static Status InvalidArgument(std::string msg) { return Status(Code::kInvalidArgument, std::move(msg)); }
+  static Status NotFound(std::string msg) { return Status(Code::kNotFound, std::move(msg)); }
+  static Status Corruption(std::string msg) { return Status(Code::kCorruption, std::move(msg)); }
+  static Status IoError(std::string msg) { return Status(Code::kIoError, std::move(msg)); }
+  static Status Unsupported(std::string msg) { return Status(Code::kUnsupported, std::move(msg)); }
+  static Status AlreadyExists(std::string msg) { return Status(Code::kAlreadyExists, std::move(msg)); }
+  static Status Internal(std::string msg) { return Status(Code::kInternal, std::move(msg)); }
+
+  bool ok() const { return code_ == Code::kOk; }
+  Code code() const { return code_; }
+  const std::string& message() const { return message_; }
+
+  // "corruption: scene.agscene: section 'positions': checksum mismatch".
+  std::string ToString() const;
+  static const char* CodeName(Code code);
+
+  // Returns a copy whose message is "<context>: <message>" (no-op when OK).
+  Status WithContext(const std::string& context) const;
+
+ private:
+  Status(Code code, std::string msg) : code_(code), message_(std::move(msg)) {}
+  Code code_ = Code::kOk;
+  std::string message_;
+};
+
+// Either a value or a non-OK Status.
+template <typename T>
+class Result {
+ public:
+  Result(T value) : v_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(Status status) : v_(std::move(status)) {  // NOLINT
+    if (std::get<Status>(v_).ok()) {
+      std::fprintf(stderr, "Result constructed from an OK Status\n");
+      std::abort();
+    }
+  }
+
+  bool ok() const { return std::holds_alternative<T>(v_); }
+  const Status& status() const {
+    static const Status kOk;
+    return ok() ? kOk : std::get<Status>(v_);
+  }
+  T& value() & { return std::get<T>(v_); }
+  const T& value() const& { return std::get<T>(v_); }
+  T&& value() && { return std::get<T>(std::move(v_)); }
+  T* operator->() { return &value(); }
+  const T* operator->() const { return &value(); }
+  T& operator*() & { return value(); }
+  const T& operator*() const& { return value(); }
+
+ private:
+  std::variant<T, Status> v_;
+};
+
+}  // namespace agnav
+
+#define AGNAV_CONCAT_INNER(a, b) a##b
+#define AGNAV_CONCAT(a, b) AGNAV_CONCAT_INNER(a, b)
+
+// Returns from the enclosing function if `expr` (a Status) is not OK.
+#define RETURN_IF_ERROR(expr)                      \
+  do {                                             \
+    ::agnav::Status agnav_status_ = (expr);        \
+    if (!agnav_status_.ok()) return agnav_status_; \
+  } while (0)
+
+// `ASSIGN_OR_RETURN(auto x, MakeX());` declares x from a Result or returns its Status.
+#define ASSIGN_OR_RETURN(lhs, expr) \
+  ASSIGN_OR_RETURN_IMPL(AGNAV_CONCAT(agnav_result_, __LINE__), lhs, expr)
+#define ASSIGN_OR_RETURN_IMPL(tmp, lhs, expr) \
+  auto tmp = (expr);                          \
+  if (!tmp.ok()) return tmp.status();         \
+  lhs = std::move(tmp).value()
+
+// CHECK: for bugs, never for bad input.
+#define CHECK(cond)                                                                       \
+  do {                                                                                    \
+    if (!(cond)) {                                                                        \
+      std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);       \
+      std::abort();                                                                       \
+    }                                                                                     \
+  } while (0)

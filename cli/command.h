@@ -1,0 +1,44 @@
+// Shared plumbing of the agnav subcommands: global flags, and how a command's
+// outcome is reported (one JSON object on stdout with --json, human text on
+// stderr, an exit code).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+#include "base/config.h"
+#include "base/status.h"
+
+namespace agnav::cli {
+
+// Exit codes: documented in README.md.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitError = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitPartial = 3;  // some work done, some inputs missing/failed
+
+struct GlobalFlags {
+  bool json = false;
+  std::string log_level = "info";
+};
+
+// What a subcommand returns: JSON summary plus exit code.
+struct Outcome {
+  Json summary = Json::object();
+  int exit_code = kExitOk;
+};
+
+using CommandFn = std::function<Result<Outcome>()>;
+
+// Registers the callback of `cmd`: runs `fn`, prints its summary (with
+// --json) or its error, and stores the exit code in *exit_code.
+void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn);
+
+void AddSynthCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+
+}  // namespace agnav::cli

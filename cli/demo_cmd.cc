@@ -1,0 +1,46 @@
+// agnav demo: the built-in default job. At this stage: synthesize apartments,
+// ingest them, and print what the dataset holds.
+#include "cli/command.h"
+#include "ingest/synth_apartment.h"
+#include "store/dataset.h"
+
+namespace agnav::cli {
+
+Result<Json> RunSynth(const ingest::SynthOptions& options, const std::string& dataset_dir);
+
+void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  auto out = std::make_shared<std::string>("demo-data");
+  auto opt = std::make_shared<ingest::SynthOptions>();
+  opt->scenes = 2;
+  opt->seed = 1;
+  CLI::App* cmd = app->add_subcommand("demo", "synthesize a dataset, ingest it, print a report");
+  cmd->add_option("--out", *out, "working directory")->capture_default_str();
+  cmd->add_option("--scenes", opt->scenes, "apartments")->capture_default_str();
+  cmd->add_option("--seed", opt->seed, "random seed")->capture_default_str();
+  Bind(cmd, flags, exit_code, [out, opt]() -> Result<Outcome> {
+    opt->out_dir = *out + "/synth";
+    std::string dataset_dir = *out + "/dataset";
+    ASSIGN_OR_RETURN(Json synth, RunSynth(*opt, dataset_dir));
+    ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(dataset_dir, /*create=*/false));
+    ASSIGN_OR_RETURN(auto scenes, dataset->ListScenes());
+    ASSIGN_OR_RETURN(auto splits, dataset->CountEpisodes());
+    std::fprintf(stderr, "\nagnav demo: dataset %s\n", dataset_dir.c_str());
+    std::fprintf(stderr, "  %-12s %10s %8s %9s %12s %12s  %s\n", "scene", "triangles", "textures",
+                 "materials", "source B", "pack B", "bounds (m)");
+    Json scene_list = Json::array();
+    for (const auto& s : scenes) {
+      std::fprintf(stderr, "  %-12s %10llu %8llu %9llu %12llu %12llu  %.1f x %.1f x %.1f\n",
+                   s.scene_id.c_str(), (unsigned long long)s.triangles, (unsigned long long)s.textures,
+                   (unsigned long long)s.materials, (unsigned long long)s.source_bytes,
+                   (unsigned long long)s.pack_bytes, s.bounds_max[0] - s.bounds_min[0],
+                   s.bounds_max[1] - s.bounds_min[1], s.bounds_max[2] - s.bounds_min[2]);
+      scene_list.push_back({{"scene_id", s.scene_id}, {"triangles", s.triangles},
+                            {"textures", s.textures}, {"pack_bytes", s.pack_bytes}});
+    }
+    std::fprintf(stderr, "  episodes: %zu split(s)\n", splits.size());
+    return Outcome{Json{{"dataset", dataset_dir}, {"synth", synth}, {"scenes", scene_list},
+                        {"splits", splits}}};
+  });
+}
+
+}  // namespace agnav::cli

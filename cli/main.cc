@@ -1,0 +1,37 @@
+// agnav: zero-shot VLN-CE evaluator. Subcommands live in cli/*_cmd.cc and call
+// into the stage libraries; this file only wires them up.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+#include "base/log.h"
+#include "cli/command.h"
+
+int main(int argc, char** argv) {
+  using namespace agnav;
+  CLI::App app{"agnav: zero-shot vision-and-language navigation evaluator (VLN-CE)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "agnav 0.1.0");
+  cli::GlobalFlags flags;
+  app.add_flag("--json", flags.json, "print one machine-readable JSON object on stdout");
+  app.add_option("--log-level", flags.log_level, "trace|debug|info|warn|error|off")
+      ->capture_default_str();
+  app.fallthrough();
+  app.parse_complete_callback([&] {
+    auto level = log::ParseLevel(flags.log_level);
+    log::Init(level.ok() ? *level : log::Level::kInfo);
+    if (!level.ok()) log::Warn("{}", level.status().message());
+  });
+  int exit_code = cli::kExitOk;
+  cli::AddSynthCommand(&app, flags, &exit_code);
+  cli::AddIngestCommands(&app, flags, &exit_code);
+  cli::AddBenchCommands(&app, flags, &exit_code);
+  cli::AddDemoCommand(&app, flags, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? 0 : cli::kExitUsage;
+  }
+  return exit_code;
+}

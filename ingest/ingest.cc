@@ -1,0 +1,247 @@
+#include "ingest/ingest.h"
+
+#include <atomic>
+#include <filesystem>
+#include <set>
+#include <thread>
+
+#include "base/clock.h"
+#include "base/file.h"
+#include "base/log.h"
+#include "base/progress.h"
+#include "store/pack.h"
+
+namespace agnav::ingest {
+namespace {
+
+namespace fs = std::filesystem;
+
+// True when the stored pack came from the same sources with the same options.
+bool IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req, SceneIngestResult* out) {
+  auto rec = dataset->FindScene(req.scene_id);
+  if (!rec.ok() || !rec->has_value()) return false;
+  const store::SceneRecord& r = **rec;
+  if (r.options_key != OptionsKey(req.import) || r.source_paths != req.files) return false;
+  auto meta = store::ReadPackMeta(dataset->PackPath(req.scene_id));
+  if (!meta.ok()) return false;  // missing or corrupt pack: rebuild it
+  auto sha = SourceSha256(req.files, meta->dependency_paths);
+  if (!sha.ok() || *sha != r.source_sha256 || meta->source_sha256 != r.source_sha256) return false;
+  out->vertices = r.vertices;
+  out->triangles = r.triangles;
+  out->textures = r.textures;
+  out->materials = r.materials;
+  out->degenerate_dropped = r.degenerate_dropped;
+  out->bounds_min = r.bounds_min;
+  out->bounds_max = r.bounds_max;
+  out->source_bytes = r.source_bytes;
+  out->pack_bytes = r.pack_bytes;
+  return true;
+}
+
+}  // namespace
+
+Json SceneIngestResult::ToJson() const {
+  return Json{{"scene_id", scene_id},
+              {"skipped", skipped},
+              {"vertices", vertices},
+              {"triangles", triangles},
+              {"textures", textures},
+              {"materials", materials},
+              {"vertex_colors", vertex_colors},
+              {"uvs", uvs},
+              {"degenerate_dropped", degenerate_dropped},
+              {"bounds_min", bounds_min},
+              {"bounds_max", bounds_max},
+              {"source_bytes", source_bytes},
+              {"pack_bytes", pack_bytes},
+              {"pack_path", pack_path},
+              {"seconds", seconds},
+              {"warnings", warnings}};
+}
+
+Json EpisodeIngestResult::ToJson() const {
+  return Json{{"split", split},           {"episodes", episodes},
+              {"scenes", scenes},         {"gt_matched", gt_matched},
+              {"warnings", warnings},     {"scenes_not_ingested", scenes_not_ingested},
+              {"seconds", seconds}};
+}
+
+Json Mp3dIngestResult::ToJson() const {
+  Json scene_list = Json::array();
+  for (const auto& s : scenes) scene_list.push_back(s.ToJson());
+  return Json{{"episodes", episodes.ToJson()}, {"scenes", scene_list}, {"missing", missing},
+              {"failed", failed},              {"seconds", seconds}};
+}
+
+Status ValidateSceneId(const std::string& id) {
+  if (id.empty() || id.size() > 128) return Status::InvalidArgument("scene id must be 1-128 characters");
+  for (char c : id) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) {
+      return Status::InvalidArgument("scene id '" + id + "' may only hold letters, digits, '_' and '-'");
+    }
+  }
+  return Status::Ok();
+}
+
+Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngestRequest& req) {
+  Stopwatch timer;
+  RETURN_IF_ERROR(ValidateSceneId(req.scene_id));
+  RETURN_IF_ERROR(ValidateOptions(req.import));
+  SceneIngestResult out;
+  out.scene_id = req.scene_id;
+  out.pack_path = dataset->PackPath(req.scene_id);
+  if (!req.force && IsUnchanged(dataset, req, &out)) {
+    out.skipped = true;
+    out.seconds = timer.Seconds();
+    log::Info("scene {}: unchanged source, nothing to do", req.scene_id);
+    return out;
+  }
+  SceneImportReport report;
+  auto mesh = ImportScene(req.files, req.import, &report);
+  if (!mesh.ok()) return mesh.status().WithContext("scene " + req.scene_id);
+  store::ScenePack pack;
+  pack.mesh = std::move(mesh).value();
+  const SceneMesh& m = pack.mesh;
+  auto stats = store::WritePack(out.pack_path, pack);
+  if (!stats.ok()) return stats.status().WithContext("scene " + req.scene_id);
+
+  store::SceneRecord rec;
+  rec.scene_id = req.scene_id;
+  rec.pack_file = "scenes/" + req.scene_id + ".agscene";
+  rec.source_paths = req.files;
+  rec.source_sha256 = m.meta.source_sha256;
+  rec.options_key = m.meta.options_key;
+  rec.vertices = m.vertex_count();
+  rec.triangles = m.triangle_count();
+  rec.textures = m.textures.size();
+  rec.materials = m.materials.size();
+  rec.degenerate_dropped = m.meta.degenerate_dropped;
+  for (int k = 0; k < 3; ++k) {
+    rec.bounds_min[k] = m.meta.bounds_min[k];
+    rec.bounds_max[k] = m.meta.bounds_max[k];
+  }
+  rec.source_bytes = m.meta.source_bytes;
+  rec.pack_bytes = stats->file_bytes;
+  rec.ingested_at = UtcNowIso8601();
+  RETURN_IF_ERROR(dataset->UpsertScene(rec));
+
+  out.vertices = rec.vertices;
+  out.triangles = rec.triangles;
+  out.textures = rec.textures;
+  out.materials = rec.materials;
+  out.degenerate_dropped = rec.degenerate_dropped;
+  out.vertex_colors = !m.colors.empty();
+  out.uvs = !m.uvs.empty();
+  out.bounds_min = rec.bounds_min;
+  out.bounds_max = rec.bounds_max;
+  out.source_bytes = rec.source_bytes;
+  out.pack_bytes = rec.pack_bytes;
+  out.warnings = report.warnings;
+  if (report.non_triangle_primitives_dropped > 0) {
+    out.warnings.push_back(std::to_string(report.non_triangle_primitives_dropped) +
+                           " point/line primitives dropped");
+  }
+  out.seconds = timer.Seconds();
+  log::Info("scene {}: {} triangles, {} textures, {} degenerate dropped, pack {} bytes ({:.2f} s)",
+            out.scene_id, out.triangles, out.textures, out.degenerate_dropped, out.pack_bytes,
+            out.seconds);
+  return out;
+}
+
+namespace {
+
+// Stores validated episodes and summarises them.
+Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::string& split,
+                                          const std::vector<store::Episode>& episodes,
+                                          const EpisodeFileReport& report, const Stopwatch& timer) {
+  RETURN_IF_ERROR(dataset->ReplaceSplit(split, episodes));
+  EpisodeIngestResult out;
+  out.split = split;
+  out.episodes = static_cast<int64_t>(episodes.size());
+  out.scenes = report.episodes_per_scene;
+  out.gt_matched = report.gt_matched;
+  out.warnings = report.warnings;
+  for (const auto& [scene, n] : out.scenes) {
+    auto rec = dataset->FindScene(scene);
+    if (rec.ok() && !rec->has_value()) out.scenes_not_ingested.push_back(scene);
+  }
+  out.seconds = timer.Seconds();
+  log::Info("split {}: {} episodes over {} scenes, {} with ground truth", split, out.episodes,
+            out.scenes.size(), out.gt_matched);
+  return out;
+}
+
+}  // namespace
+
+Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset, const std::string& episodes_path,
+                                           const std::string& gt_path, const std::string& split) {
+  Stopwatch timer;
+  if (split.empty()) return Status::InvalidArgument("--split must not be empty");
+  EpisodeFileReport report;
+  ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
+                   ParseEpisodeFiles(episodes_path, gt_path, split, {}, &report));
+  return StoreEpisodes(dataset, split, episodes, report, timer);
+}
+
+Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestRequest& req) {
+  Stopwatch timer;
+  Mp3dIngestResult out;
+  if (req.jobs < 1) return Status::InvalidArgument("--jobs must be at least 1");
+  // Episodes first: they are validated completely and say which scenes we need.
+  EpisodeFileReport report;
+  ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
+                   ParseEpisodeFiles(req.episodes_path, req.gt_path, req.split, {}, &report));
+  std::map<std::string, std::string> scene_files;  // id -> path
+  for (const auto& e : episodes) {
+    if (scene_files.count(e.scene_id)) continue;
+    fs::path p = fs::path(req.scenes_root) / SceneRelativePath(e.scene_path);
+    if (!FileExists(p.string())) {
+      fs::path alt = fs::path(req.scenes_root) / "mp3d" / e.scene_id / (e.scene_id + ".glb");
+      if (FileExists(alt.string())) p = alt;
+    }
+    scene_files[e.scene_id] = p.string();
+  }
+  std::vector<std::pair<std::string, std::string>> todo;
+  for (const auto& [id, path] : scene_files) {
+    if (FileExists(path)) {
+      todo.emplace_back(id, path);
+    } else {
+      out.missing.push_back(id + " (" + path + ")");
+      log::Warn("scene {}: {} not found", id, path);
+    }
+  }
+  std::vector<Result<SceneIngestResult>> results(todo.size(), Status::Internal("not run"));
+  std::atomic<size_t> next{0};
+  Progress progress("scenes", todo.size());
+  auto worker = [&] {
+    for (size_t i = next++; i < todo.size(); i = next++) {
+      SceneIngestRequest sreq;
+      sreq.files = {todo[i].second};
+      sreq.scene_id = todo[i].first;
+      sreq.import.up = "z";
+      sreq.import.allow_missing_textures = req.allow_missing_textures;
+      sreq.force = req.force;
+      results[i] = IngestScene(dataset, sreq);
+      progress.Add();
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < std::min<int>(req.jobs, std::max<size_t>(1, todo.size())); ++t) {
+    threads.emplace_back(worker);
+  }
+  for (auto& t : threads) t.join();
+  progress.Finish();
+  for (auto& r : results) {
+    if (r.ok()) {
+      out.scenes.push_back(std::move(r).value());
+    } else {
+      out.failed.push_back(r.status().message());
+      log::Error("{}", r.status().message());
+    }
+  }
+  ASSIGN_OR_RETURN(out.episodes, StoreEpisodes(dataset, req.split, episodes, report, timer));
+  out.seconds = timer.Seconds();
+  return out;
+}
+
+}  // namespace agnav::ingest

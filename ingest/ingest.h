@@ -1,0 +1,78 @@
+// Ingest operations behind `agnav ingest scene|episodes|mp3d`: import, pack,
+// record in the dataset store. Results are plain structs the CLI prints.
+//
+// Thread safety: IngestScene may run concurrently for different scene ids on
+// one Dataset (the Dataset locks itself).
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "ingest/episodes.h"
+#include "ingest/scene_import.h"
+#include "store/dataset.h"
+
+namespace agnav::ingest {
+
+struct SceneIngestRequest {
+  std::vector<std::string> files;
+  std::string scene_id;        // letters, digits, '_' and '-'
+  SceneImportOptions import;
+  bool force = false;          // re-ingest even if the source is unchanged
+};
+
+struct SceneIngestResult {
+  std::string scene_id;
+  bool skipped = false;        // unchanged source: nothing was done
+  uint64_t vertices = 0, triangles = 0, textures = 0, materials = 0, degenerate_dropped = 0;
+  bool vertex_colors = false, uvs = false;
+  std::array<double, 3> bounds_min = {0, 0, 0}, bounds_max = {0, 0, 0};
+  uint64_t source_bytes = 0, pack_bytes = 0;
+  double seconds = 0;
+  std::string pack_path;
+  std::vector<std::string> warnings;
+  Json ToJson() const;
+};
+
+Status ValidateSceneId(const std::string& id);
+Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngestRequest& request);
+
+struct EpisodeIngestResult {
+  std::string split;
+  int64_t episodes = 0;
+  std::map<std::string, int64_t> scenes;  // scene id -> episode count
+  int64_t gt_matched = 0;
+  std::vector<std::string> warnings;
+  std::vector<std::string> scenes_not_ingested;  // referenced but not (yet) in the dataset
+  double seconds = 0;
+  Json ToJson() const;
+};
+
+// Validates everything, then replaces the split in one transaction.
+Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset, const std::string& episodes_path,
+                                           const std::string& gt_path, const std::string& split);
+
+struct Mp3dIngestRequest {
+  std::string scenes_root;     // holds mp3d/<id>/<id>.glb
+  std::string episodes_path, gt_path, split = "val_unseen";
+  int jobs = 1;                // scenes imported in parallel
+  bool force = false;
+  bool allow_missing_textures = false;
+};
+
+struct Mp3dIngestResult {
+  EpisodeIngestResult episodes;
+  std::vector<SceneIngestResult> scenes;   // ingested or skipped
+  std::vector<std::string> missing;        // scene files not found under the root
+  std::vector<std::string> failed;         // error messages of scenes that failed
+  double seconds = 0;
+  Json ToJson() const;
+};
+
+Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestRequest& request);
+
+}  // namespace agnav::ingest

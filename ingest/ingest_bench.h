@@ -1,0 +1,31 @@
+// `agnav bench ingest`: what ingest costs and what a pack saves.
+//
+// For each scene file: source bytes, pack bytes, ingest seconds, and the time
+// to load the scene from its pack vs the time Assimp needs to import the
+// source with the same post-processing, measured in the same run
+// (load_speedup = assimp_import_s / pack_load_s, medians of `repeats`).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+
+namespace agnav::ingest {
+
+struct BenchIngestInput {
+  std::string path;
+  std::string up = "y";
+  std::string label;  // e.g. "synth_1M"
+};
+
+struct BenchIngestOptions {
+  std::vector<BenchIngestInput> inputs;
+  std::string work_dir;  // scratch dataset; created, left for inspection
+  int repeats = 3;
+};
+
+Result<Json> BenchIngest(const BenchIngestOptions& options);
+
+}  // namespace agnav::ingest

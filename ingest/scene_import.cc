@@ -1,0 +1,357 @@
+#include "ingest/scene_import.h"
+
+#include <assimp/Importer.hpp>
+#include <assimp/material.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "base/file.h"
+#include "base/log.h"
+#include "base/png.h"
+#include "base/sha256.h"
+
+namespace agnav::ingest {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string MimeFromExtension(std::string ext) {
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (!ext.empty() && ext[0] == '.') ext = ext.substr(1);
+  if (ext == "png") return "image/png";
+  if (ext == "jpg" || ext == "jpeg") return "image/jpeg";
+  if (ext == "bmp") return "image/bmp";
+  if (ext == "tga") return "image/x-tga";
+  if (ext == "ktx2") return "image/ktx2";
+  if (ext == "webp") return "image/webp";
+  return "application/octet-stream";
+}
+
+// Detects glTF files that use KHR_texture_basisu (HM3D *.basis.glb), whose
+// textures Assimp 5.2.5 drops silently.
+bool UsesBasisTextures(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  if (ext != ".glb" && ext != ".gltf") return false;
+  auto bytes = ReadFile(path);
+  if (!bytes.ok()) return false;
+  // The JSON chunk comes first in a .glb; search its first megabyte.
+  size_t n = std::min<size_t>(bytes->size(), 1 << 20);
+  return std::string_view(bytes->data(), n).find("KHR_texture_basisu") != std::string_view::npos;
+}
+
+class Builder {
+ public:
+  Builder(const SceneImportOptions& options, SceneImportReport* report, SceneMesh* out)
+      : options_(options), report_(report), out_(out) {}
+
+  Status AddFile(const std::string& path) {
+    if (!FileExists(path)) return Status::NotFound(path + ": mesh file not found");
+    if (UsesBasisTextures(path)) {
+      std::string msg = path + ": uses KHR_texture_basisu (Basis Universal) textures, which Assimp "
+                        "5.2.5 cannot decode";
+      if (!options_.allow_missing_textures) {
+        return Status::Unsupported(msg + "; convert them (e.g. to PNG) or pass "
+                                   "--allow-missing-textures to ingest base colours only");
+      }
+      Warn(msg + "; falling back to base colours");
+    }
+    Assimp::Importer importer;
+    // Keep every primitive; we drop and count degenerate triangles ourselves.
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+    const aiScene* scene = importer.ReadFile(path, AssimpImportFlags());
+    if (scene == nullptr || scene->mRootNode == nullptr) {
+      return Status::InvalidArgument(path + ": cannot import mesh: " + importer.GetErrorString());
+    }
+    if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) {
+      return Status::InvalidArgument(path + ": Assimp reports an incomplete scene (corrupt file?)");
+    }
+    path_ = path;
+    scene_ = scene;
+    material_base_ = static_cast<uint32_t>(out_->materials.size());
+    RETURN_IF_ERROR(AddMaterials());
+    RETURN_IF_ERROR(AddNode(scene->mRootNode, aiMatrix4x4()));
+    scene_ = nullptr;
+    return Status::Ok();
+  }
+
+  // Fills the per-vertex arrays that only some files provided.
+  void Finish(uint64_t* degenerate) {
+    *degenerate = degenerate_;
+    if (!any_uvs_) out_->uvs.clear();
+    if (!any_colors_) out_->colors.clear();
+  }
+
+  std::vector<std::string> dependencies;
+
+ private:
+  void Warn(const std::string& msg) {
+    log::Warn("{}", msg);
+    if (report_) report_->warnings.push_back(msg);
+  }
+
+  Result<int32_t> AddTexture(const aiMaterial* mat, aiTextureType type) {
+    aiString tex_path;
+    if (mat->GetTexture(type, 0, &tex_path) != AI_SUCCESS) return -1;
+    std::string ref = tex_path.C_Str();
+    if (ref.empty()) return -1;
+    // Embedded: "*N" or a name the scene's texture list carries.
+    auto [embedded, embedded_index] = scene_->GetEmbeddedTextureAndIndex(ref.c_str());
+    std::string key;
+    Texture tex;
+    if (embedded != nullptr) {
+      key = path_ + "#embedded:" + std::to_string(embedded_index);
+      if (auto it = texture_index_.find(key); it != texture_index_.end()) return it->second;
+      tex.name = "embedded:" + std::to_string(embedded_index);
+      if (embedded->mHeight == 0) {
+        const uint8_t* p = reinterpret_cast<const uint8_t*>(embedded->pcData);
+        tex.bytes.assign(p, p + embedded->mWidth);
+        tex.mime = MimeFromExtension(embedded->achFormatHint);
+      } else {
+        // Uncompressed ARGB8888 texels: encode once as PNG so the pack holds a file format.
+        std::vector<uint8_t> rgba(size_t(embedded->mWidth) * embedded->mHeight * 4);
+        for (size_t i = 0; i < size_t(embedded->mWidth) * embedded->mHeight; ++i) {
+          const aiTexel& t = embedded->pcData[i];
+          rgba[4 * i] = t.r; rgba[4 * i + 1] = t.g; rgba[4 * i + 2] = t.b; rgba[4 * i + 3] = t.a;
+        }
+        ASSIGN_OR_RETURN(tex.bytes, EncodePng({int(embedded->mWidth), int(embedded->mHeight), 4, 8}, rgba));
+        tex.mime = "image/png";
+      }
+    } else {
+      std::string rel = ref;
+      for (char& c : rel) if (c == '\\') c = '/';
+      fs::path resolved = fs::path(rel).is_absolute() ? fs::path(rel)
+                                                      : fs::path(path_).parent_path() / rel;
+      key = resolved.lexically_normal().string();
+      if (auto it = texture_index_.find(key); it != texture_index_.end()) return it->second;
+      auto bytes = ReadFile(key);
+      if (!bytes.ok()) {
+        std::string msg = path_ + ": material '" + mat->GetName().C_Str() + "': texture file '" +
+                          ref + "' not found (looked for " + key + ")";
+        if (!options_.allow_missing_textures) {
+          return Status::NotFound(msg + "; pass --allow-missing-textures to use the base colour");
+        }
+        Warn(msg + "; using the base colour");
+        texture_index_[key] = -1;
+        return -1;
+      }
+      tex.name = fs::path(key).filename().string();
+      tex.bytes.assign(bytes->begin(), bytes->end());
+      tex.mime = MimeFromExtension(fs::path(key).extension().string());
+      dependencies.push_back(key);
+    }
+    int32_t index = static_cast<int32_t>(out_->textures.size());
+    out_->textures.push_back(std::move(tex));
+    texture_index_[key] = index;
+    return index;
+  }
+
+  Status AddMaterials() {
+    for (unsigned i = 0; i < scene_->mNumMaterials; ++i) {
+      const aiMaterial* mat = scene_->mMaterials[i];
+      Material m;
+      m.name = mat->GetName().C_Str();
+      aiColor4D c(1, 1, 1, 1);
+      if (mat->Get(AI_MATKEY_BASE_COLOR, c) != AI_SUCCESS) {
+        aiColor3D d(1, 1, 1);
+        if (mat->Get(AI_MATKEY_COLOR_DIFFUSE, d) == AI_SUCCESS) c = aiColor4D(d.r, d.g, d.b, 1);
+        float opacity = 1;
+        if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS) c.a = opacity;
+      }
+      m.base_color = {c.r, c.g, c.b, c.a};
+      ASSIGN_OR_RETURN(int32_t tex, AddTexture(mat, aiTextureType_BASE_COLOR));
+      if (tex < 0) {
+        ASSIGN_OR_RETURN(tex, AddTexture(mat, aiTextureType_DIFFUSE));
+      }
+      m.texture = tex;
+      out_->materials.push_back(std::move(m));
+    }
+    if (scene_->mNumMaterials == 0) out_->materials.push_back(Material{"default"});
+    return Status::Ok();
+  }
+
+  Status AddNode(const aiNode* node, const aiMatrix4x4& parent) {
+    aiMatrix4x4 world = parent * node->mTransformation;
+    for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+      RETURN_IF_ERROR(AddMesh(scene_->mMeshes[node->mMeshes[i]], world));
+    }
+    for (unsigned i = 0; i < node->mNumChildren; ++i) {
+      RETURN_IF_ERROR(AddNode(node->mChildren[i], world));
+    }
+    return Status::Ok();
+  }
+
+  Status AddMesh(const aiMesh* mesh, const aiMatrix4x4& world) {
+    if (!(mesh->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) {
+      if (report_) report_->non_triangle_primitives_dropped += mesh->mNumFaces;
+      return Status::Ok();
+    }
+    const uint32_t base = static_cast<uint32_t>(out_->vertex_count());
+    const bool z_up = options_.up == "z";
+    const float s = static_cast<float>(options_.scale);
+    for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+      aiVector3D p = world * mesh->mVertices[v];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        return Status::InvalidArgument(path_ + ": mesh '" + mesh->mName.C_Str() + "': vertex " +
+                                       std::to_string(v) + " is NaN or infinite");
+      }
+      p *= s;
+      if (z_up) {
+        out_->positions.insert(out_->positions.end(), {p.x, p.z, -p.y});
+      } else {
+        out_->positions.insert(out_->positions.end(), {p.x, p.y, p.z});
+      }
+    }
+    if (mesh->HasTextureCoords(0)) {
+      if (!any_uvs_) out_->uvs.assign(2 * base, 0.0f);
+      any_uvs_ = true;
+      for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+        out_->uvs.push_back(mesh->mTextureCoords[0][v].x);
+        out_->uvs.push_back(mesh->mTextureCoords[0][v].y);
+      }
+    } else if (any_uvs_) {
+      out_->uvs.resize(out_->uvs.size() + 2 * mesh->mNumVertices, 0.0f);
+    }
+    if (mesh->HasVertexColors(0)) {
+      if (!any_colors_) out_->colors.assign(4 * base, 255);
+      any_colors_ = true;
+      for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+        const aiColor4D& c = mesh->mColors[0][v];
+        for (float x : {c.r, c.g, c.b, c.a}) {
+          out_->colors.push_back(static_cast<uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255)));
+        }
+      }
+    } else if (any_colors_) {
+      out_->colors.resize(out_->colors.size() + 4 * mesh->mNumVertices, 255);
+    }
+    uint32_t material = material_base_ + std::min(mesh->mMaterialIndex,
+                                                  std::max(1u, scene_->mNumMaterials) - 1);
+    const float* pos = out_->positions.data();
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) {
+        if (report_) report_->non_triangle_primitives_dropped++;
+        continue;
+      }
+      uint32_t a = base + face.mIndices[0], b = base + face.mIndices[1], c = base + face.mIndices[2];
+      if (IsDegenerate(pos, a, b, c)) {
+        degenerate_++;
+        continue;
+      }
+      out_->indices.insert(out_->indices.end(), {a, b, c});
+      out_->material_ids.push_back(material);
+    }
+    return Status::Ok();
+  }
+
+  static bool IsDegenerate(const float* p, uint32_t a, uint32_t b, uint32_t c) {
+    if (a == b || b == c || a == c) return true;
+    double e1[3], e2[3];
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = double(p[3 * b + k]) - p[3 * a + k];
+      e2[k] = double(p[3 * c + k]) - p[3 * a + k];
+    }
+    double cx = e1[1] * e2[2] - e1[2] * e2[1];
+    double cy = e1[2] * e2[0] - e1[0] * e2[2];
+    double cz = e1[0] * e2[1] - e1[1] * e2[0];
+    return cx * cx + cy * cy + cz * cz == 0.0;  // exactly zero area
+  }
+
+  const SceneImportOptions& options_;
+  SceneImportReport* report_;
+  SceneMesh* out_;
+  const aiScene* scene_ = nullptr;
+  std::string path_;
+  uint32_t material_base_ = 0;
+  std::map<std::string, int32_t> texture_index_;
+  bool any_uvs_ = false, any_colors_ = false;
+  uint64_t degenerate_ = 0;
+};
+
+}  // namespace
+
+unsigned AssimpImportFlags() {
+  return aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType;
+}
+
+std::string OptionsKey(const SceneImportOptions& o) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "up=" << o.up << ";scale=" << o.scale
+    << ";allow_missing_textures=" << (o.allow_missing_textures ? 1 : 0) << ";importer=1";
+  return s.str();
+}
+
+Status ValidateOptions(const SceneImportOptions& o) {
+  if (o.up != "y" && o.up != "z") {
+    return Status::InvalidArgument("--up must be 'y' or 'z', not '" + o.up + "'");
+  }
+  if (!(o.scale > 0) || !std::isfinite(o.scale)) {
+    return Status::InvalidArgument("--scale must be a positive number");
+  }
+  return Status::Ok();
+}
+
+Result<std::string> SourceSha256(const std::vector<std::string>& files,
+                                 const std::vector<std::string>& dependencies) {
+  Sha256 h;
+  for (const auto* list : {&files, &dependencies}) {
+    for (const std::string& f : *list) {
+      ASSIGN_OR_RETURN(std::string one, Sha256File(f));
+      h.Update(one + "\n");
+    }
+    h.Update("--\n");
+  }
+  return h.FinishHex();
+}
+
+Result<SceneMesh> ImportScene(const std::vector<std::string>& files,
+                              const SceneImportOptions& options, SceneImportReport* report) {
+  RETURN_IF_ERROR(ValidateOptions(options));
+  if (files.empty()) return Status::InvalidArgument("no mesh files given");
+  SceneMesh mesh;
+  Builder builder(options, report, &mesh);
+  uint64_t source_bytes = 0;
+  for (const std::string& f : files) {
+    RETURN_IF_ERROR(builder.AddFile(f));
+    ASSIGN_OR_RETURN(uint64_t size, FileSize(f));
+    source_bytes += size;
+  }
+  builder.Finish(&mesh.meta.degenerate_dropped);
+  if (mesh.triangle_count() == 0) {
+    std::string names;
+    for (const auto& f : files) names += (names.empty() ? "" : ", ") + f;
+    return Status::InvalidArgument(names + ": no triangles to ingest");
+  }
+  for (const std::string& d : builder.dependencies) {
+    ASSIGN_OR_RETURN(uint64_t size, FileSize(d));
+    source_bytes += size;
+  }
+  SceneMeta& meta = mesh.meta;
+  meta.source_paths = files;
+  meta.dependency_paths = builder.dependencies;
+  ASSIGN_OR_RETURN(meta.source_sha256, SourceSha256(files, builder.dependencies));
+  meta.up_axis = options.up;
+  meta.unit_scale = options.scale;
+  meta.source_bytes = source_bytes;
+  meta.options_key = OptionsKey(options);
+  float inf = std::numeric_limits<float>::infinity();
+  meta.bounds_min = {inf, inf, inf};
+  meta.bounds_max = {-inf, -inf, -inf};
+  // Bounds over referenced vertices only (unreferenced ones do not render).
+  for (uint32_t i : mesh.indices) {
+    for (int k = 0; k < 3; ++k) {
+      meta.bounds_min[k] = std::min(meta.bounds_min[k], mesh.positions[3 * i + k]);
+      meta.bounds_max[k] = std::max(meta.bounds_max[k], mesh.positions[3 * i + k]);
+    }
+  }
+  return mesh;
+}
+
+}  // namespace agnav::ingest

@@ -1,0 +1,51 @@
+// Mesh import: Assimp reads glb/gltf, obj+mtl, ply, dae (and whatever else it
+// knows); the result is one SceneMesh in agnav's frame (metres, +Y up).
+//
+// Several files merge into one scene (robot worlds ship walls and floors
+// separately). Node transforms and `scale` are applied, polygons are
+// triangulated, zero-area triangles are dropped and counted, and textures
+// are kept as their original encoded bytes (embedded glb images, or external
+// files resolved against the mesh file's directory).
+//
+// Thread safety: ImportScene may run concurrently on different files.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/status.h"
+#include "store/scene_mesh.h"
+
+namespace agnav::ingest {
+
+struct SceneImportOptions {
+  // Up axis of the source as Assimp delivers it: "y" (glTF by spec, Collada
+  // after Assimp applies its up_axis) or "z" (MP3D .glb): z-up content is
+  // rotated with (x, y, z) -> (x, z, -y).
+  std::string up = "y";
+  double scale = 1.0;                   // source units -> metres, (0, inf)
+  bool allow_missing_textures = false;  // true: a missing texture falls back to the base colour
+};
+
+struct SceneImportReport {
+  std::vector<std::string> warnings;
+  uint64_t non_triangle_primitives_dropped = 0;  // points and lines
+};
+
+// Canonical text of the options: part of a scene's re-ingest identity.
+std::string OptionsKey(const SceneImportOptions& options);
+Status ValidateOptions(const SceneImportOptions& options);
+
+// Imports and merges `files`. Errors name the file (and mesh) at fault:
+// unreadable/corrupt files, NaN/Inf vertices, missing textures.
+Result<SceneMesh> ImportScene(const std::vector<std::string>& files,
+                              const SceneImportOptions& options, SceneImportReport* report);
+
+// SHA-256 identity of a scene's inputs: mesh files then dependency files, in order.
+Result<std::string> SourceSha256(const std::vector<std::string>& files,
+                                 const std::vector<std::string>& dependencies);
+
+// The Assimp post-processing flags ImportScene uses (benchmarks time the same import).
+unsigned AssimpImportFlags();
+
+}  // namespace agnav::ingest

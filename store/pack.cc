@@ -1,0 +1,387 @@
+#include "store/pack.h"
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "base/crc32.h"
+#include "base/file.h"
+#include "store/zstd_codec.h"
+
+namespace agnav::store {
+namespace {
+
+using Json = nlohmann::json;
+
+constexpr size_t kHeaderBytes = 32;
+constexpr size_t kEntryBytes = 40;
+constexpr uint32_t kCodecRaw = 0;
+constexpr uint32_t kCodecZstd = 1;
+
+struct Entry {
+  uint32_t type = 0;
+  uint32_t codec = kCodecZstd;
+  uint64_t offset = 0;
+  uint64_t stored_size = 0;
+  uint64_t raw_size = 0;
+  uint32_t crc = 0;
+};
+
+template <typename T>
+void Put(std::string* out, T v) {
+  out->append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <typename T>
+T Get(const char* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+
+template <typename T>
+std::string Bytes(const std::vector<T>& v) {
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+Json MetaToJson(const SceneMeta& m) {
+  return Json{{"source_paths", m.source_paths},   {"dependency_paths", m.dependency_paths},
+              {"source_sha256", m.source_sha256},
+              {"up_axis", m.up_axis},             {"unit_scale", m.unit_scale},
+              {"bounds_min", m.bounds_min},       {"bounds_max", m.bounds_max},
+              {"degenerate_dropped", m.degenerate_dropped},
+              {"source_bytes", m.source_bytes},   {"options_key", m.options_key}};
+}
+
+Result<SceneMeta> MetaFromJson(const std::string& text, const std::string& where) {
+  SceneMeta m;
+  try {
+    Json j = Json::parse(text);
+    m.source_paths = j.at("source_paths").get<std::vector<std::string>>();
+    m.dependency_paths = j.at("dependency_paths").get<std::vector<std::string>>();
+    m.source_sha256 = j.at("source_sha256").get<std::string>();
+    m.up_axis = j.at("up_axis").get<std::string>();
+    m.unit_scale = j.at("unit_scale").get<double>();
+    m.bounds_min = j.at("bounds_min").get<std::array<float, 3>>();
+    m.bounds_max = j.at("bounds_max").get<std::array<float, 3>>();
+    m.degenerate_dropped = j.at("degenerate_dropped").get<uint64_t>();
+    m.source_bytes = j.at("source_bytes").get<uint64_t>();
+    m.options_key = j.at("options_key").get<std::string>();
+  } catch (const Json::exception& e) {
+    return Status::Corruption(where + ": section 'meta': " + e.what());
+  }
+  return m;
+}
+
+std::string MaterialsToJson(const std::vector<Material>& mats) {
+  Json arr = Json::array();
+  for (const Material& m : mats) {
+    arr.push_back({{"name", m.name}, {"base_color", m.base_color}, {"texture", m.texture}});
+  }
+  return arr.dump();
+}
+
+std::string TexturesToBytes(const std::vector<Texture>& texs) {
+  std::string out;
+  Put<uint32_t>(&out, static_cast<uint32_t>(texs.size()));
+  for (const Texture& t : texs) {
+    Put<uint32_t>(&out, static_cast<uint32_t>(t.name.size()));
+    out += t.name;
+    Put<uint32_t>(&out, static_cast<uint32_t>(t.mime.size()));
+    out += t.mime;
+    Put<uint64_t>(&out, t.bytes.size());
+    out.append(reinterpret_cast<const char*>(t.bytes.data()), t.bytes.size());
+  }
+  return out;
+}
+
+Status ParseTextures(const std::string& raw, std::vector<Texture>* out) {
+  size_t pos = 0;
+  auto need = [&](size_t n) { return pos + n <= raw.size(); };
+  if (!need(4)) return Status::Corruption("record table truncated");
+  uint32_t count = Get<uint32_t>(raw.data());
+  pos = 4;
+  for (uint32_t i = 0; i < count; ++i) {
+    Texture t;
+    for (std::string* s : {&t.name, &t.mime}) {
+      if (!need(4)) return Status::Corruption("texture " + std::to_string(i) + " truncated");
+      uint32_t len = Get<uint32_t>(raw.data() + pos);
+      pos += 4;
+      if (!need(len)) return Status::Corruption("texture " + std::to_string(i) + " truncated");
+      s->assign(raw, pos, len);
+      pos += len;
+    }
+    if (!need(8)) return Status::Corruption("texture " + std::to_string(i) + " truncated");
+    uint64_t len = Get<uint64_t>(raw.data() + pos);
+    pos += 8;
+    if (!need(len)) return Status::Corruption("texture " + std::to_string(i) + " truncated");
+    t.bytes.assign(raw.begin() + pos, raw.begin() + pos + len);
+    pos += len;
+    out->push_back(std::move(t));
+  }
+  if (pos != raw.size()) return Status::Corruption("trailing bytes after the last texture");
+  return Status::Ok();
+}
+
+// Copies a section's raw bytes into a typed vector, checking the element size.
+template <typename T>
+Status ToVector(const std::string& raw, size_t group, std::vector<T>* out) {
+  if (raw.size() % (sizeof(T) * group) != 0) {
+    return Status::Corruption("size " + std::to_string(raw.size()) + " is not a multiple of " +
+                              std::to_string(sizeof(T) * group));
+  }
+  out->resize(raw.size() / sizeof(T));
+  std::memcpy(out->data(), raw.data(), raw.size());
+  return Status::Ok();
+}
+
+}  // namespace
+
+const char* SectionName(uint32_t type) {
+  switch (static_cast<SectionType>(type)) {
+    case SectionType::kMeta: return "meta";
+    case SectionType::kPositions: return "positions";
+    case SectionType::kIndices: return "indices";
+    case SectionType::kUvs: return "uvs";
+    case SectionType::kColors: return "colors";
+    case SectionType::kMaterialIds: return "material_ids";
+    case SectionType::kMaterials: return "materials";
+    case SectionType::kTextures: return "textures";
+    case SectionType::kNavmesh: return "navmesh";
+  }
+  return "unknown";
+}
+
+Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
+                            const PackWriteOptions& options) {
+  const SceneMesh& m = pack.mesh;
+  CHECK(m.positions.size() % 3 == 0 && m.indices.size() % 3 == 0);
+  CHECK(m.material_ids.size() == m.triangle_count());
+  std::vector<std::pair<uint32_t, std::string>> raw;
+  auto add = [&](SectionType t, std::string bytes) {
+    raw.emplace_back(static_cast<uint32_t>(t), std::move(bytes));
+  };
+  add(SectionType::kMeta, MetaToJson(m.meta).dump());
+  add(SectionType::kPositions, Bytes(m.positions));
+  add(SectionType::kIndices, Bytes(m.indices));
+  if (!m.uvs.empty()) add(SectionType::kUvs, Bytes(m.uvs));
+  if (!m.colors.empty()) add(SectionType::kColors, Bytes(m.colors));
+  add(SectionType::kMaterialIds, Bytes(m.material_ids));
+  add(SectionType::kMaterials, MaterialsToJson(m.materials));
+  add(SectionType::kTextures, TexturesToBytes(m.textures));
+  for (const auto& [type, bytes] : pack.extra_sections) raw.emplace_back(type, bytes);
+
+  std::vector<Entry> entries;
+  std::vector<std::string> stored;
+  PackStats stats;
+  uint64_t offset = kHeaderBytes + kEntryBytes * raw.size();
+  for (auto& [type, bytes] : raw) {
+    Entry e;
+    e.type = type;
+    e.raw_size = bytes.size();
+    // Already-compressed payloads (textures) gain nothing from zstd: store raw.
+    std::string z = ZstdCompress(
+        std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()),
+        options.zstd_level);
+    if (z.size() < bytes.size()) {
+      e.codec = kCodecZstd;
+      stored.push_back(std::move(z));
+    } else {
+      e.codec = kCodecRaw;
+      stored.push_back(std::move(bytes));
+    }
+    e.stored_size = stored.back().size();
+    e.offset = offset;
+    e.crc = Crc32(stored.back().data(), stored.back().size());
+    offset += e.stored_size;
+    stats.section_bytes[SectionName(type)] += e.stored_size;
+    entries.push_back(e);
+  }
+
+  std::string out;
+  out.reserve(offset);
+  out.append(kPackMagic, sizeof(kPackMagic));
+  Put<uint32_t>(&out, kPackVersion);
+  Put<uint32_t>(&out, static_cast<uint32_t>(entries.size()));
+  Put<uint64_t>(&out, offset);
+  size_t crc_pos = out.size();
+  Put<uint32_t>(&out, 0);
+  Put<uint32_t>(&out, 0);
+  for (const Entry& e : entries) {
+    Put(&out, e.type);
+    Put(&out, e.codec);
+    Put(&out, e.offset);
+    Put(&out, e.stored_size);
+    Put(&out, e.raw_size);
+    Put(&out, e.crc);
+    Put<uint32_t>(&out, 0);
+  }
+  uint32_t table_crc = Crc32(out.data(), crc_pos);
+  table_crc = Crc32(out.data() + kHeaderBytes, out.size() - kHeaderBytes, table_crc);
+  std::memcpy(out.data() + crc_pos, &table_crc, 4);
+  for (const std::string& s : stored) out += s;
+  CHECK(out.size() == offset);
+  RETURN_IF_ERROR(WriteFileAtomic(path, out));
+  stats.file_bytes = out.size();
+  return stats;
+}
+
+namespace {
+
+// Parses and verifies header and table; fills `entries`.
+Status ParseTable(const std::string& b, const std::string& origin, std::vector<Entry>* entries) {
+  if (b.size() < kHeaderBytes) {
+    return Status::Corruption(origin + ": header truncated (" + std::to_string(b.size()) +
+                              " bytes; not an .agscene pack?)");
+  }
+  if (std::memcmp(b.data(), kPackMagic, sizeof(kPackMagic)) != 0) {
+    return Status::Corruption(origin + ": bad magic: not an .agscene pack");
+  }
+  uint32_t version = Get<uint32_t>(b.data() + 8);
+  if (version != kPackVersion) {
+    return Status::Unsupported(origin + ": pack format version " + std::to_string(version) +
+                               " is not supported (this agnav reads version " +
+                               std::to_string(kPackVersion) + "); re-ingest the scene");
+  }
+  uint32_t count = Get<uint32_t>(b.data() + 12);
+  uint64_t file_size = Get<uint64_t>(b.data() + 16);
+  if (count > 4096 || b.size() < kHeaderBytes + size_t(count) * kEntryBytes) {
+    return Status::Corruption(origin + ": section table truncated or corrupt");
+  }
+  uint32_t crc = Crc32(b.data(), 24);
+  crc = Crc32(b.data() + kHeaderBytes, size_t(count) * kEntryBytes, crc);
+  if (crc != Get<uint32_t>(b.data() + 24)) {
+    return Status::Corruption(origin + ": section table checksum mismatch (header corrupt)");
+  }
+  for (uint32_t i = 0; i < count; ++i) {
+    const char* p = b.data() + kHeaderBytes + size_t(i) * kEntryBytes;
+    Entry e;
+    e.type = Get<uint32_t>(p);
+    e.codec = Get<uint32_t>(p + 4);
+    e.offset = Get<uint64_t>(p + 8);
+    e.stored_size = Get<uint64_t>(p + 16);
+    e.raw_size = Get<uint64_t>(p + 24);
+    e.crc = Get<uint32_t>(p + 32);
+    if (e.offset + e.stored_size > b.size()) {
+      return Status::Corruption(origin + ": section '" + SectionName(e.type) +
+                                "' extends past the end of the file (" + std::to_string(b.size()) +
+                                " of " + std::to_string(file_size) + " bytes): truncated pack");
+    }
+    entries->push_back(e);
+  }
+  if (b.size() != file_size) {
+    return Status::Corruption(origin + ": file is " + std::to_string(b.size()) +
+                              " bytes, header says " + std::to_string(file_size));
+  }
+  return Status::Ok();
+}
+
+Result<std::string> SectionBytes(const std::string& b, const Entry& e, const std::string& origin) {
+  std::string where = origin + ": section '" + SectionName(e.type) + "'";
+  const char* p = b.data() + e.offset;
+  if (Crc32(p, e.stored_size) != e.crc) return Status::Corruption(where + ": checksum mismatch");
+  if (e.codec == kCodecRaw) {
+    if (e.stored_size != e.raw_size) return Status::Corruption(where + ": size mismatch");
+    return std::string(p, e.stored_size);
+  }
+  if (e.codec != kCodecZstd) {
+    return Status::Unsupported(where + ": unknown codec " + std::to_string(e.codec));
+  }
+  if (e.raw_size > (uint64_t(1) << 36)) return Status::Corruption(where + ": implausible size");
+  std::string out(e.raw_size, '\0');
+  Status s = ZstdDecompress(
+      std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(p), e.stored_size),
+      std::span<uint8_t>(reinterpret_cast<uint8_t*>(out.data()), out.size()));
+  if (!s.ok()) return s.WithContext(where);
+  return out;
+}
+
+}  // namespace
+
+Result<ScenePack> ParsePack(const std::string& b, const std::string& origin) {
+  std::vector<Entry> entries;
+  RETURN_IF_ERROR(ParseTable(b, origin, &entries));
+  ScenePack pack;
+  SceneMesh& m = pack.mesh;
+  bool seen_meta = false, seen_pos = false, seen_idx = false, seen_mat = false, seen_mid = false;
+  for (const Entry& e : entries) {
+    std::string where = origin + ": section '" + SectionName(e.type) + "'";
+    ASSIGN_OR_RETURN(std::string raw, SectionBytes(b, e, origin));
+    Status s;
+    switch (static_cast<SectionType>(e.type)) {
+      case SectionType::kMeta: {
+        ASSIGN_OR_RETURN(m.meta, MetaFromJson(raw, origin));
+        seen_meta = true;
+        break;
+      }
+      case SectionType::kPositions: s = ToVector(raw, 3, &m.positions); seen_pos = true; break;
+      case SectionType::kIndices: s = ToVector(raw, 3, &m.indices); seen_idx = true; break;
+      case SectionType::kUvs: s = ToVector(raw, 2, &m.uvs); break;
+      case SectionType::kColors: s = ToVector(raw, 4, &m.colors); break;
+      case SectionType::kMaterialIds: s = ToVector(raw, 1, &m.material_ids); seen_mid = true; break;
+      case SectionType::kMaterials: {
+        try {
+          for (const auto& j : Json::parse(raw)) {
+            Material mat;
+            mat.name = j.at("name").get<std::string>();
+            mat.base_color = j.at("base_color").get<std::array<float, 4>>();
+            mat.texture = j.at("texture").get<int32_t>();
+            m.materials.push_back(std::move(mat));
+          }
+        } catch (const Json::exception& ex) {
+          s = Status::Corruption(ex.what());
+        }
+        seen_mat = true;
+        break;
+      }
+      case SectionType::kTextures: s = ParseTextures(raw, &m.textures); break;
+      default: pack.extra_sections[e.type] = std::move(raw); break;
+    }
+    if (!s.ok()) return s.WithContext(where);
+  }
+  if (!seen_meta || !seen_pos || !seen_idx || !seen_mat || !seen_mid) {
+    return Status::Corruption(origin + ": a required section is missing");
+  }
+  // Cross-section consistency, so later stages can index without checks.
+  size_t nv = m.vertex_count(), nt = m.triangle_count();
+  if (!m.uvs.empty() && m.uvs.size() != 2 * nv) {
+    return Status::Corruption(origin + ": section 'uvs': vertex count mismatch");
+  }
+  if (!m.colors.empty() && m.colors.size() != 4 * nv) {
+    return Status::Corruption(origin + ": section 'colors': vertex count mismatch");
+  }
+  if (m.material_ids.size() != nt) {
+    return Status::Corruption(origin + ": section 'material_ids': triangle count mismatch");
+  }
+  for (uint32_t i : m.indices) {
+    if (i >= nv) return Status::Corruption(origin + ": section 'indices': index out of range");
+  }
+  for (uint32_t id : m.material_ids) {
+    if (id >= m.materials.size()) {
+      return Status::Corruption(origin + ": section 'material_ids': material id out of range");
+    }
+  }
+  for (const Material& mat : m.materials) {
+    if (mat.texture >= static_cast<int32_t>(m.textures.size()) || mat.texture < -1) {
+      return Status::Corruption(origin + ": section 'materials': texture index out of range");
+    }
+  }
+  return pack;
+}
+
+Result<ScenePack> ReadPack(const std::string& path) {
+  ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  return ParsePack(bytes, path);
+}
+
+Result<SceneMeta> ReadPackMeta(const std::string& path) {
+  ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  std::vector<Entry> entries;
+  RETURN_IF_ERROR(ParseTable(bytes, path, &entries));
+  for (const Entry& e : entries) {
+    if (e.type != static_cast<uint32_t>(SectionType::kMeta)) continue;
+    ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
+    return MetaFromJson(raw, path);
+  }
+  return Status::Corruption(path + ": section 'meta' is missing");
+}
+
+}  // namespace agnav::store

@@ -1,0 +1,29 @@
+# One GoogleTest binary per module, mirroring the source tree.
+set(AGNAV_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "shared test data")
+
+function(agnav_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} agnav_test_util GTest::gtest_main agnav_warnings)
+  add_dependencies(${name} agnav)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+include(GoogleTest)
+add_library(agnav_test_util STATIC test_util.cc)
+target_link_libraries(agnav_test_util PUBLIC agnav::base GTest::gtest)
+target_compile_definitions(agnav_test_util PRIVATE
+  AGNAV_SHARED_DATA="${AGNAV_SHARED_DATA}"
+  AGNAV_BINARY="$<TARGET_FILE:agnav>")
+
+agnav_test(base_test SOURCES
+  base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
+  base/progress_test.cc base/png_test.cc
+  LIBS agnav::base)
+agnav_test(store_test SOURCES
+  store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc
+  LIBS agnav::store)
+agnav_test(ingest_test SOURCES
+  ingest/scene_import_test.cc ingest/episodes_test.cc ingest/synth_test.cc ingest/ingest_test.cc
+  LIBS agnav::ingest)
+agnav_test(cli_test SOURCES cli/cli_test.cc LIBS agnav::base)

@@ -1,0 +1,40 @@
+#include "base/progress.h"
+
+#include "base/file.h"
+#include "tests/test_util.h"
+
+namespace agnav {
+namespace {
+
+TEST(ProgressTest, LineShowsCountRateAndEta) {
+  std::string bar = Progress::FormatLine("episodes", 25, 100, 10.0, /*bar=*/true);
+  EXPECT_NE(bar.find("[======>"), std::string::npos) << bar;
+  EXPECT_NE(bar.find("25/100 2.5/s"), std::string::npos) << bar;
+  EXPECT_NE(bar.find("ETA 0:30"), std::string::npos) << bar;
+  std::string plain = Progress::FormatLine("episodes", 100, 100, 4000.0, /*bar=*/false);
+  EXPECT_EQ(plain.find('['), std::string::npos);
+  EXPECT_NE(plain.find("elapsed 1:06:40 ETA 0:00"), std::string::npos) << plain;
+}
+
+TEST(ProgressTest, PlainModeWritesWholeLines) {
+  testing::TempDir dir;
+  std::FILE* f = std::fopen((dir / "log").c_str(), "w");
+  {
+    Progress::Options o;
+    o.force_tty = 0;
+    o.plain_interval_s = 0;  // every Add prints
+    o.out = f;
+    Progress p("scenes", 3, o);
+    p.Add();
+    p.Add();
+    p.Add();
+  }
+  std::fclose(f);
+  std::string log = *ReadFile(dir / "log");
+  EXPECT_EQ(log.find('\r'), std::string::npos);
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 4);  // 3 updates + final
+  EXPECT_NE(log.find("scenes 3/3"), std::string::npos) << log;
+}
+
+}  // namespace
+}  // namespace agnav

@@ -1,0 +1,47 @@
+// Helpers shared by the tests: scratch directories, shared data paths, and
+// running the agnav binary as a user would.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "base/status.h"
+
+namespace agnav::testing {
+
+// A fresh directory under $TMPDIR, removed when the object dies.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+// Absolute path of a file under shared/data.
+std::string SharedData(const std::string& rel);
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+// Runs the agnav binary with `args` (a shell-quoted string).
+RunResult RunAgnav(const std::string& args);
+
+}  // namespace agnav::testing
+
+#define ASSERT_OK(expr)                                   \
+  do {                                                    \
+    const auto& agnav_s_ = (expr);                        \
+    ASSERT_TRUE(agnav_s_.ok()) << agnav_s_.ToString();    \
+  } while (0)
+#define ASSERT_OK_R(expr)                                           \
+  do {                                                              \
+    const auto& agnav_r_ = (expr);                                  \
+    ASSERT_TRUE(agnav_r_.ok()) << agnav_r_.status().ToString();     \
+  } while (0)
