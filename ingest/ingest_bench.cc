@@ -18,6 +18,20 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Runs `fn` at least `repeats` times and until `min_total_s` has passed, so
+// sub-millisecond loads are timed over many runs; returns the median.
+template <typename Fn>
+Result<double> TimeMedian(int repeats, double min_total_s, Fn fn) {
+  std::vector<double> times;
+  Stopwatch total;
+  while (static_cast<int>(times.size()) < repeats || (total.Seconds() < min_total_s && times.size() < 10000)) {
+    Stopwatch t;
+    RETURN_IF_ERROR(fn());
+    times.push_back(t.Seconds());
+  }
+  return Median(times);
+}
+
 }  // namespace
 
 Result<Json> BenchIngest(const BenchIngestOptions& options) {
@@ -31,29 +45,25 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
     req.scene_id = "bench_" + std::to_string(i);
     req.import.up = in.up;
     req.force = true;
-    std::vector<double> ingest_s, pack_s, assimp_s;
     SceneIngestResult last;
-    for (int r = 0; r < options.repeats; ++r) {
-      Stopwatch t;
+    ASSIGN_OR_RETURN(double ingest_s, TimeMedian(options.repeats, 0.0, [&]() -> Status {
       ASSIGN_OR_RETURN(last, IngestScene(dataset.get(), req));
-      ingest_s.push_back(t.Seconds());
-    }
+      return Status::Ok();
+    }));
     size_t triangles = 0;
-    for (int r = 0; r < options.repeats; ++r) {
-      Stopwatch t;
+    ASSIGN_OR_RETURN(double pack_load, TimeMedian(options.repeats, options.min_seconds, [&]() -> Status {
       ASSIGN_OR_RETURN(store::ScenePack pack, store::ReadPack(last.pack_path));
-      pack_s.push_back(t.Seconds());
       triangles = pack.mesh.triangle_count();
-    }
-    for (int r = 0; r < options.repeats; ++r) {
-      Stopwatch t;
+      return Status::Ok();
+    }));
+    ASSIGN_OR_RETURN(double assimp, TimeMedian(options.repeats, options.min_seconds, [&]() -> Status {
       Assimp::Importer importer;
       importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
-      const aiScene* scene = importer.ReadFile(in.path, AssimpImportFlags());
-      assimp_s.push_back(t.Seconds());
-      if (scene == nullptr) return Status::InvalidArgument(in.path + ": Assimp cannot import it");
-    }
-    double pack_load = Median(pack_s), assimp = Median(assimp_s);
+      if (importer.ReadFile(in.path, AssimpImportFlags()) == nullptr) {
+        return Status::InvalidArgument(in.path + ": Assimp cannot import it");
+      }
+      return Status::Ok();
+    }));
     Json j = {{"label", in.label.empty() ? in.path : in.label},
               {"path", in.path},
               {"triangles", triangles},
@@ -61,13 +71,13 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
               {"source_bytes", last.source_bytes},
               {"pack_bytes", last.pack_bytes},
               {"pack_to_source_size", double(last.pack_bytes) / std::max<uint64_t>(1, last.source_bytes)},
-              {"ingest_s", Median(ingest_s)},
+              {"ingest_s", ingest_s},
               {"pack_load_s", pack_load},
               {"assimp_import_s", assimp},
               {"load_speedup", assimp / std::max(pack_load, 1e-9)}};
     log::Info("{}: {} tris, source {} B, pack {} B, ingest {:.3f} s, load {:.4f} s vs assimp {:.4f} s "
               "({:.1f}x)", j["label"].get<std::string>(), triangles, last.source_bytes,
-              last.pack_bytes, Median(ingest_s), pack_load, assimp, assimp / std::max(pack_load, 1e-9));
+              last.pack_bytes, ingest_s, pack_load, assimp, assimp / std::max(pack_load, 1e-9));
     scenes.push_back(j);
   }
   return Json{{"benchmark", "ingest"}, {"repeats", options.repeats}, {"scenes", scenes}};

@@ -16,6 +16,7 @@
 #include "base/log.h"
 #include "base/png.h"
 #include "base/sha256.h"
+#include "ingest/mesh_precheck.h"
 
 namespace agnav::ingest {
 namespace {
@@ -53,6 +54,7 @@ class Builder {
 
   Status AddFile(const std::string& path) {
     if (!FileExists(path)) return Status::NotFound(path + ": mesh file not found");
+    RETURN_IF_ERROR(PrecheckMeshFile(path));
     if (UsesBasisTextures(path)) {
       std::string msg = path + ": uses KHR_texture_basisu (Basis Universal) textures, which Assimp "
                         "5.2.5 cannot decode";

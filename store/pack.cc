@@ -1,6 +1,7 @@
 #include "store/pack.h"
 
 #include <cstring>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "base/crc32.h"
@@ -24,7 +25,64 @@ struct Entry {
   uint64_t stored_size = 0;
   uint64_t raw_size = 0;
   uint32_t crc = 0;
+  uint32_t filter = 0;  // kFilter*: reversible transform applied before compression
 };
+
+// Filters make geometry compress better and decode faster. Frozen ids.
+constexpr uint32_t kFilterNone = 0;
+constexpr uint32_t kFilterDelta32 = 1;    // uint32 stream: zigzag(x[i] - x[i-1])
+constexpr uint32_t kFilterShuffle4 = 2;   // 4-byte words split into 4 byte planes
+
+void ApplyFilter(uint32_t filter, std::string* bytes) {
+  size_t n = bytes->size() / 4;
+  if (filter == kFilterDelta32) {
+    uint32_t prev = 0;
+    for (size_t i = 0; i < n; ++i) {
+      uint32_t v;
+      std::memcpy(&v, bytes->data() + 4 * i, 4);
+      int32_t d = static_cast<int32_t>(v - prev);
+      uint32_t z = (static_cast<uint32_t>(d) << 1) ^ static_cast<uint32_t>(d >> 31);
+      std::memcpy(bytes->data() + 4 * i, &z, 4);
+      prev = v;
+    }
+  } else if (filter == kFilterShuffle4) {
+    std::string out(bytes->size(), '\0');
+    for (size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 4; ++k) out[k * n + i] = (*bytes)[4 * i + k];
+    }
+    *bytes = std::move(out);
+  }
+}
+
+// Undoes ApplyFilter in place. REQUIRES: size a multiple of 4 for filters != none.
+void RemoveFilter(uint32_t filter, std::span<uint8_t> bytes, std::string* scratch) {
+  size_t n = bytes.size() / 4;
+  if (filter == kFilterDelta32) {
+    uint32_t prev = 0;
+    for (size_t i = 0; i < n; ++i) {
+      uint32_t z;
+      std::memcpy(&z, bytes.data() + 4 * i, 4);
+      uint32_t d = (z >> 1) ^ (0u - (z & 1));
+      prev += d;
+      std::memcpy(bytes.data() + 4 * i, &prev, 4);
+    }
+  } else if (filter == kFilterShuffle4) {
+    scratch->assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    for (size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 4; ++k) bytes[4 * i + k] = static_cast<uint8_t>((*scratch)[k * n + i]);
+    }
+  }
+}
+
+uint32_t FilterFor(uint32_t type) {
+  switch (static_cast<SectionType>(type)) {
+    case SectionType::kIndices:
+    case SectionType::kMaterialIds: return kFilterDelta32;
+    case SectionType::kPositions:
+    case SectionType::kUvs: return kFilterShuffle4;
+    default: return kFilterNone;
+  }
+}
 
 template <typename T>
 void Put(std::string* out, T v) {
@@ -121,18 +179,6 @@ Status ParseTextures(const std::string& raw, std::vector<Texture>* out) {
   return Status::Ok();
 }
 
-// Copies a section's raw bytes into a typed vector, checking the element size.
-template <typename T>
-Status ToVector(const std::string& raw, size_t group, std::vector<T>* out) {
-  if (raw.size() % (sizeof(T) * group) != 0) {
-    return Status::Corruption("size " + std::to_string(raw.size()) + " is not a multiple of " +
-                              std::to_string(sizeof(T) * group));
-  }
-  out->resize(raw.size() / sizeof(T));
-  std::memcpy(out->data(), raw.data(), raw.size());
-  return Status::Ok();
-}
-
 }  // namespace
 
 const char* SectionName(uint32_t type) {
@@ -177,11 +223,17 @@ Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
     Entry e;
     e.type = type;
     e.raw_size = bytes.size();
+    e.filter = bytes.size() % 4 == 0 ? FilterFor(type) : kFilterNone;
+    ApplyFilter(e.filter, &bytes);
     // Already-compressed payloads (textures) gain nothing from zstd: store raw.
     std::string z = ZstdCompress(
         std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()),
         options.zstd_level);
-    if (z.size() < bytes.size()) {
+    // Raw when zstd saves little: raw sections load faster, and small ones pay
+    // zstd's fixed per-frame cost (entropy tables) for almost no gain.
+    bool worth_it = z.size() < bytes.size() * 15 / 16 &&
+                    (bytes.size() >= (256u << 10) || z.size() < bytes.size() / 2);
+    if (worth_it) {
       e.codec = kCodecZstd;
       stored.push_back(std::move(z));
     } else {
@@ -212,7 +264,7 @@ Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
     Put(&out, e.stored_size);
     Put(&out, e.raw_size);
     Put(&out, e.crc);
-    Put<uint32_t>(&out, 0);
+    Put(&out, e.filter);
   }
   uint32_t table_crc = Crc32(out.data(), crc_pos);
   table_crc = Crc32(out.data() + kHeaderBytes, out.size() - kHeaderBytes, table_crc);
@@ -260,6 +312,11 @@ Status ParseTable(const std::string& b, const std::string& origin, std::vector<E
     e.stored_size = Get<uint64_t>(p + 16);
     e.raw_size = Get<uint64_t>(p + 24);
     e.crc = Get<uint32_t>(p + 32);
+    e.filter = Get<uint32_t>(p + 36);
+    if (e.filter > kFilterShuffle4 || (e.filter != kFilterNone && e.raw_size % 4 != 0)) {
+      return Status::Unsupported(origin + ": section '" + SectionName(e.type) + "': unknown filter " +
+                                 std::to_string(e.filter));
+    }
     if (e.offset + e.stored_size > b.size()) {
       return Status::Corruption(origin + ": section '" + SectionName(e.type) +
                                 "' extends past the end of the file (" + std::to_string(b.size()) +
@@ -274,24 +331,52 @@ Status ParseTable(const std::string& b, const std::string& origin, std::vector<E
   return Status::Ok();
 }
 
-Result<std::string> SectionBytes(const std::string& b, const Entry& e, const std::string& origin) {
+// Verifies a section's checksum and decompresses it into `out` (exactly its raw size).
+Status SectionInto(const std::string& b, const Entry& e, const std::string& origin,
+                   std::span<uint8_t> out) {
   std::string where = origin + ": section '" + SectionName(e.type) + "'";
   const char* p = b.data() + e.offset;
   if (Crc32(p, e.stored_size) != e.crc) return Status::Corruption(where + ": checksum mismatch");
+  if (out.size() != e.raw_size) return Status::Corruption(where + ": size mismatch");
   if (e.codec == kCodecRaw) {
     if (e.stored_size != e.raw_size) return Status::Corruption(where + ": size mismatch");
-    return std::string(p, e.stored_size);
-  }
-  if (e.codec != kCodecZstd) {
+    std::memcpy(out.data(), p, e.stored_size);
+  } else if (e.codec == kCodecZstd) {
+    Status s = ZstdDecompress(
+        std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(p), e.stored_size), out);
+    if (!s.ok()) return s.WithContext(where);
+  } else {
     return Status::Unsupported(where + ": unknown codec " + std::to_string(e.codec));
   }
-  if (e.raw_size > (uint64_t(1) << 36)) return Status::Corruption(where + ": implausible size");
+  thread_local std::string scratch;
+  RemoveFilter(e.filter, out, &scratch);
+  return Status::Ok();
+}
+
+constexpr uint64_t kMaxSectionBytes = uint64_t(1) << 36;
+
+Result<std::string> SectionBytes(const std::string& b, const Entry& e, const std::string& origin) {
+  if (e.raw_size > kMaxSectionBytes) {
+    return Status::Corruption(origin + ": section '" + SectionName(e.type) + "': implausible size");
+  }
   std::string out(e.raw_size, '\0');
-  Status s = ZstdDecompress(
-      std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(p), e.stored_size),
-      std::span<uint8_t>(reinterpret_cast<uint8_t*>(out.data()), out.size()));
-  if (!s.ok()) return s.WithContext(where);
+  RETURN_IF_ERROR(SectionInto(b, e, origin,
+                              std::span<uint8_t>(reinterpret_cast<uint8_t*>(out.data()), out.size())));
   return out;
+}
+
+// Decompresses an array section straight into a typed vector (no extra copy).
+template <typename T>
+Status SectionArray(const std::string& b, const Entry& e, const std::string& origin, size_t group,
+                    std::vector<T>* out) {
+  if (e.raw_size % (sizeof(T) * group) != 0 || e.raw_size > kMaxSectionBytes) {
+    return Status::Corruption(origin + ": section '" + SectionName(e.type) + "': size " +
+                              std::to_string(e.raw_size) + " is not a multiple of " +
+                              std::to_string(sizeof(T) * group));
+  }
+  out->resize(e.raw_size / sizeof(T));
+  return SectionInto(b, e, origin,
+                     std::span<uint8_t>(reinterpret_cast<uint8_t*>(out->data()), e.raw_size));
 }
 
 }  // namespace
@@ -304,38 +389,39 @@ Result<ScenePack> ParsePack(const std::string& b, const std::string& origin) {
   bool seen_meta = false, seen_pos = false, seen_idx = false, seen_mat = false, seen_mid = false;
   for (const Entry& e : entries) {
     std::string where = origin + ": section '" + SectionName(e.type) + "'";
-    ASSIGN_OR_RETURN(std::string raw, SectionBytes(b, e, origin));
     Status s;
     switch (static_cast<SectionType>(e.type)) {
-      case SectionType::kMeta: {
-        ASSIGN_OR_RETURN(m.meta, MetaFromJson(raw, origin));
-        seen_meta = true;
-        break;
-      }
-      case SectionType::kPositions: s = ToVector(raw, 3, &m.positions); seen_pos = true; break;
-      case SectionType::kIndices: s = ToVector(raw, 3, &m.indices); seen_idx = true; break;
-      case SectionType::kUvs: s = ToVector(raw, 2, &m.uvs); break;
-      case SectionType::kColors: s = ToVector(raw, 4, &m.colors); break;
-      case SectionType::kMaterialIds: s = ToVector(raw, 1, &m.material_ids); seen_mid = true; break;
-      case SectionType::kMaterials: {
-        try {
-          for (const auto& j : Json::parse(raw)) {
-            Material mat;
-            mat.name = j.at("name").get<std::string>();
-            mat.base_color = j.at("base_color").get<std::array<float, 4>>();
-            mat.texture = j.at("texture").get<int32_t>();
-            m.materials.push_back(std::move(mat));
+      case SectionType::kPositions: s = SectionArray(b, e, origin, 3, &m.positions); seen_pos = true; break;
+      case SectionType::kIndices: s = SectionArray(b, e, origin, 3, &m.indices); seen_idx = true; break;
+      case SectionType::kUvs: s = SectionArray(b, e, origin, 2, &m.uvs); break;
+      case SectionType::kColors: s = SectionArray(b, e, origin, 4, &m.colors); break;
+      case SectionType::kMaterialIds: s = SectionArray(b, e, origin, 1, &m.material_ids); seen_mid = true; break;
+      default: {
+        ASSIGN_OR_RETURN(std::string raw, SectionBytes(b, e, origin));
+        if (e.type == static_cast<uint32_t>(SectionType::kMeta)) {
+          ASSIGN_OR_RETURN(m.meta, MetaFromJson(raw, origin));
+          seen_meta = true;
+        } else if (e.type == static_cast<uint32_t>(SectionType::kMaterials)) {
+          try {
+            for (const auto& j : Json::parse(raw)) {
+              Material mat;
+              mat.name = j.at("name").get<std::string>();
+              mat.base_color = j.at("base_color").get<std::array<float, 4>>();
+              mat.texture = j.at("texture").get<int32_t>();
+              m.materials.push_back(std::move(mat));
+            }
+          } catch (const Json::exception& ex) {
+            s = Status::Corruption(where + ": " + ex.what());
           }
-        } catch (const Json::exception& ex) {
-          s = Status::Corruption(ex.what());
+          seen_mat = true;
+        } else if (e.type == static_cast<uint32_t>(SectionType::kTextures)) {
+          s = ParseTextures(raw, &m.textures).WithContext(where);
+        } else {
+          pack.extra_sections[e.type] = std::move(raw);
         }
-        seen_mat = true;
-        break;
       }
-      case SectionType::kTextures: s = ParseTextures(raw, &m.textures); break;
-      default: pack.extra_sections[e.type] = std::move(raw); break;
     }
-    if (!s.ok()) return s.WithContext(where);
+    if (!s.ok()) return s;
   }
   if (!seen_meta || !seen_pos || !seen_idx || !seen_mat || !seen_mid) {
     return Status::Corruption(origin + ": a required section is missing");
@@ -376,12 +462,17 @@ Result<SceneMeta> ReadPackMeta(const std::string& path) {
   ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
   std::vector<Entry> entries;
   RETURN_IF_ERROR(ParseTable(bytes, path, &entries));
+  std::optional<SceneMeta> meta;
   for (const Entry& e : entries) {
-    if (e.type != static_cast<uint32_t>(SectionType::kMeta)) continue;
-    ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
-    return MetaFromJson(raw, path);
+    if (e.type == static_cast<uint32_t>(SectionType::kMeta)) {
+      ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
+      ASSIGN_OR_RETURN(meta, MetaFromJson(raw, path));
+    } else if (Crc32(bytes.data() + e.offset, e.stored_size) != e.crc) {
+      return Status::Corruption(path + ": section '" + SectionName(e.type) + "': checksum mismatch");
+    }
   }
-  return Status::Corruption(path + ": section 'meta' is missing");
+  if (!meta) return Status::Corruption(path + ": section 'meta' is missing");
+  return *meta;
 }
 
 }  // namespace agnav::store

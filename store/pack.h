@@ -55,7 +55,8 @@ Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
 Result<ScenePack> ReadPack(const std::string& path);
 // Parses pack bytes already in memory; `origin` names them in errors.
 Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin);
-// Reads only the metadata section (cheap: no geometry is decompressed).
+// Reads the metadata section and verifies every section's checksum, without
+// decompressing geometry: cheap proof that a pack is intact.
 Result<SceneMeta> ReadPackMeta(const std::string& path);
 
 }  // namespace agnav::store

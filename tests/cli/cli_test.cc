@@ -1,1 +1,94 @@
+// End-to-end: the agnav binary as a user runs it.
+#include <nlohmann/json.hpp>
+
+#include "base/file.h"
 #include "tests/test_util.h"
+
+namespace agnav {
+namespace {
+
+using Json = nlohmann::json;
+using testing::RunAgnav;
+using testing::SharedData;
+
+TEST(CliTest, IngestSceneJsonHasTheDocumentedKeys) {
+  testing::TempDir dir;
+  auto r = RunAgnav("--json ingest scene '" + SharedData("scenes/habitat_simple_room/simple_room.glb") +
+                    "' --id simple_room --up z --dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);  // stdout is exactly one JSON object
+  for (const char* k : {"scene_id", "triangles", "textures", "degenerate_dropped", "bounds_min",
+                        "bounds_max", "source_bytes", "pack_bytes", "seconds"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_EQ(j["triangles"], 84);
+  EXPECT_NEAR(j["bounds_max"][1].get<double>(), 2.15, 0.01);
+  EXPECT_EQ(j["ok"], true);
+  EXPECT_NE(r.err.find("scene simple_room"), std::string::npos);  // human text on stderr
+}
+
+TEST(CliTest, IngestEpisodesJson) {
+  testing::TempDir dir;
+  auto r = RunAgnav("--json ingest episodes '" + SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz") +
+                    "' --gt '" + SharedData("r2r_ce/val_unseen_gt.json.gz") +
+                    "' --split val_unseen --dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["episodes"], 100);
+  EXPECT_EQ(j["gt_matched"], 100);
+  EXPECT_EQ(j["scenes"]["zsNo4HB9uLZ"], 20);
+  EXPECT_TRUE(j["warnings"].empty());
+}
+
+TEST(CliTest, BadInputExitsNonZeroNamingTheFile) {
+  testing::TempDir dir;
+  std::string bytes = *ReadFile(SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz"));
+  ASSERT_OK(WriteFileAtomic(dir / "cut.json.gz", bytes.substr(0, 1000)));
+  auto r = RunAgnav("--json ingest episodes '" + dir / "cut.json.gz" + "' --split s --dataset '" +
+                    dir / "ds" + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cut.json.gz: truncated gzip stream"), std::string::npos) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["ok"], false);
+  EXPECT_NE(j["error"].get<std::string>().find("cut.json.gz"), std::string::npos);
+  // Usage errors: exit 2.
+  EXPECT_EQ(RunAgnav("ingest scene --id x").exit_code, 2);
+  EXPECT_EQ(RunAgnav("no-such-command").exit_code, 2);
+}
+
+TEST(CliTest, SynthIsDeterministicAndIngests) {
+  testing::TempDir dir;
+  auto a = RunAgnav("--json synth --out '" + dir / "a" + "' --scenes 1 --seed 5 --dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  auto b = RunAgnav("synth --out '" + dir / "b" + "' --scenes 1 --seed 5");
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  EXPECT_EQ(*ReadFile(dir / "a/scenes/synth_000.glb"), *ReadFile(dir / "b/scenes/synth_000.glb"));
+  Json j = Json::parse(a.out);
+  EXPECT_GT(j["scenes"][0]["ingest"]["textures"].get<int>(), 10);
+  EXPECT_TRUE(FileExists(dir / "ds/scenes/synth_000.agscene"));
+}
+
+TEST(CliTest, DemoRunsFromNothing) {
+  testing::TempDir dir;
+  auto r = RunAgnav("--json demo --out '" + dir / "demo" + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["scenes"].size(), 2u);
+  EXPECT_NE(r.err.find("agnav demo: dataset"), std::string::npos);
+}
+
+TEST(CliTest, BenchIngestReportsSpeedupAgainstAssimp) {
+  testing::TempDir dir;
+  auto r = RunAgnav("--json bench ingest --repeats 1 --work '" + dir / "w" + "' '" +
+                    SharedData("scenes/habitat_stage_floor1/stage_floor1.glb") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  ASSERT_EQ(j["scenes"].size(), 1u);
+  const Json& s = j["scenes"][0];
+  EXPECT_EQ(s["triangles"], 2048);
+  EXPECT_GT(s["load_speedup"].get<double>(), 0.0);
+  EXPECT_GT(s["assimp_import_s"].get<double>(), 0.0);
+}
+
+}  // namespace
+}  // namespace agnav

@@ -1,1 +1,105 @@
+#include "ingest/ingest.h"
+
+#include <filesystem>
+
+#include "base/file.h"
+#include "store/pack.h"
 #include "tests/test_util.h"
+
+namespace agnav::ingest {
+namespace {
+
+namespace fs = std::filesystem;
+
+SceneIngestRequest SimpleRoom() {
+  SceneIngestRequest req;
+  req.files = {testing::SharedData("scenes/habitat_simple_room/simple_room.glb")};
+  req.scene_id = "simple_room";
+  req.import.up = "z";
+  return req;
+}
+
+TEST(IngestSceneTest, UnchangedSourceIsANoOp) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  auto first = IngestScene(ds->get(), SimpleRoom());
+  ASSERT_OK_R(first);
+  EXPECT_FALSE(first->skipped);
+  EXPECT_EQ(first->triangles, 84u);
+  EXPECT_LE(first->pack_bytes, first->source_bytes);
+  auto mtime = fs::last_write_time(first->pack_path);
+  auto second = IngestScene(ds->get(), SimpleRoom());
+  ASSERT_OK_R(second);
+  EXPECT_TRUE(second->skipped);
+  EXPECT_EQ(second->triangles, 84u);
+  EXPECT_EQ(fs::last_write_time(first->pack_path), mtime);
+  // Other options: a new ingest.
+  SceneIngestRequest yup = SimpleRoom();
+  yup.import.up = "y";
+  auto third = IngestScene(ds->get(), yup);
+  ASSERT_OK_R(third);
+  EXPECT_FALSE(third->skipped);
+  EXPECT_NEAR(third->bounds_max[2], 2.15, 0.01);  // not rotated: Z stays up
+  // A damaged pack is rebuilt rather than trusted.
+  std::string bytes = *ReadFile(first->pack_path);
+  bytes[bytes.size() - 3] ^= 0x40;
+  ASSERT_OK(WriteFileAtomic(first->pack_path, bytes));
+  auto fourth = IngestScene(ds->get(), yup);
+  ASSERT_OK_R(fourth);
+  EXPECT_FALSE(fourth->skipped);
+  ASSERT_OK_R(store::ReadPack(first->pack_path));
+}
+
+TEST(IngestSceneTest, FailedIngestLeavesNoPackAndNoRecord) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  std::string glb = *ReadFile(testing::SharedData("scenes/habitat_simple_room/simple_room.glb"));
+  ASSERT_OK(WriteFileAtomic(dir / "cut.glb", glb.substr(0, 5000)));
+  SceneIngestRequest req;
+  req.files = {dir / "cut.glb"};
+  req.scene_id = "cut";
+  auto r = IngestScene(ds->get(), req);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("scene cut: " + dir / "cut.glb"), std::string::npos)
+      << r.status().message();
+  EXPECT_FALSE(FileExists((*ds)->PackPath("cut")));
+  EXPECT_TRUE((*ds)->ListScenes()->empty());
+  EXPECT_EQ(std::distance(fs::directory_iterator((*ds)->ScenesDir()), {}), 0);
+  req.scene_id = "../evil";
+  EXPECT_FALSE(IngestScene(ds->get(), req).ok());
+}
+
+TEST(IngestMp3dTest, IngestsPresentScenesInParallelAndReportsMissingOnes) {
+  // A fake scenes root: three of the ten scans exist (as copies of a real glb).
+  testing::TempDir dir;
+  std::string glb = *ReadFile(testing::SharedData("scenes/habitat_simple_room/simple_room.glb"));
+  for (const char* id : {"zsNo4HB9uLZ", "QUCTc6BB5sX", "8194nk5LbLH"}) {
+    ASSERT_OK(MakeDirs(dir / "root/mp3d/" + id));
+    ASSERT_OK(WriteFileAtomic(dir / "root/mp3d/" + id + "/" + id + ".glb", glb));
+  }
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  Mp3dIngestRequest req;
+  req.scenes_root = dir / "root";
+  req.episodes_path = testing::SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz");
+  req.gt_path = testing::SharedData("r2r_ce/val_unseen_gt.json.gz");
+  req.jobs = 2;
+  auto r = IngestMp3d(ds->get(), req);
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->scenes.size(), 3u);
+  EXPECT_EQ(r->missing.size(), 7u);
+  EXPECT_TRUE(r->failed.empty());
+  EXPECT_EQ(r->episodes.episodes, 100);
+  EXPECT_EQ(r->episodes.gt_matched, 100);
+  EXPECT_EQ(r->episodes.scenes_not_ingested.size(), 7u);
+  for (const auto& s : r->scenes) {
+    EXPECT_EQ(s.triangles, 84u);
+    EXPECT_NEAR(s.bounds_max[1], 2.15, 0.01);  // MP3D path ingests Z-up
+  }
+  // Second run: the same sources are skipped.
+  auto again = IngestMp3d(ds->get(), req);
+  ASSERT_OK_R(again);
+  for (const auto& s : again->scenes) EXPECT_TRUE(s.skipped) << s.scene_id;
+}
+
+}  // namespace
+}  // namespace agnav::ingest
