@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package agnav's build, tests and CI need.
+# The one list of dependencies: the Dockerfile and Apptainer definition reuse it.
+# Idempotent and non-interactive; run as root (or with sudo available).
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  g++ cmake ninja-build pkg-config git
+  # base/: JSON, YAML, logging, SHA-256, gzip
+  nlohmann-json3-dev libyaml-cpp-dev libspdlog-dev libssl-dev zlib1g-dev
+  # store/: SQLite, zstd
+  libsqlite3-dev libzstd-dev
+  # ingest/: mesh import
+  libassimp-dev
+  # cli/
+  libcli11-dev
+  # tests/
+  libgtest-dev libgmock-dev
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else
+    echo "install-deps: missing packages (${missing[*]}) and not root; rerun as root" >&2
+    exit 1
+  fi
+fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
