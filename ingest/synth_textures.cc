@@ -65,6 +65,16 @@ const std::map<char, std::array<uint8_t, 7>>& Font() {
   return kFont;
 }
 
+// An image whose every pixel is shade(x, y).
+template <typename Shade>
+Image Fill(int size, Shade shade) {
+  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) img.Set(x, y, shade(x, y));
+  }
+  return img;
+}
+
 }  // namespace
 
 void Image::Set(int x, int y, Rgb c) {
@@ -99,69 +109,48 @@ double ValueNoise(uint64_t seed, double x, double y, int period) {
 }
 
 Image WoodTexture(uint64_t seed, Rgb base, int size) {
-  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
   const int planks = 4;
-  for (int y = 0; y < size; ++y) {
-    for (int x = 0; x < size; ++x) {
-      double u = double(x) / size, v = double(y) / size;
-      int plank = static_cast<int>(v * planks);
-      double grain = Fractal(seed + plank * 17, u * 4, v * 32, 4, 3);
-      double ring = 0.5 + 0.5 * std::sin((u * 12 + grain * 6 + plank * 1.7) * 3.14159);
-      double f = 0.78 + 0.22 * ring + 0.08 * (Hash01(seed, plank, 7) - 0.5);
-      bool seam = (y % (size / planks)) == 0;
-      img.Set(x, y, seam ? Scale(base, 0.45) : Scale(base, f));
-    }
-  }
-  return img;
+  return Fill(size, [&](int x, int y) {
+    double u = double(x) / size, v = double(y) / size;
+    int plank = static_cast<int>(v * planks);
+    double grain = Fractal(seed + plank * 17, u * 4, v * 32, 4, 3);
+    double ring = 0.5 + 0.5 * std::sin((u * 12 + grain * 6 + plank * 1.7) * 3.14159);
+    double f = 0.78 + 0.22 * ring + 0.08 * (Hash01(seed, plank, 7) - 0.5);
+    bool seam = (y % (size / planks)) == 0;
+    return seam ? Scale(base, 0.45) : Scale(base, f);
+  });
 }
 
 Image TileTexture(uint64_t seed, Rgb tile, Rgb grout, int tiles, int size) {
-  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
   int cell = size / tiles;
-  for (int y = 0; y < size; ++y) {
-    for (int x = 0; x < size; ++x) {
-      bool line = (x % cell) < 2 || (y % cell) < 2;
-      double n = Fractal(seed, double(x) / size * 8, double(y) / size * 8, 8, 2);
-      double shade = 0.92 + 0.1 * Hash01(seed, x / cell, y / cell) + 0.06 * (n - 0.5);
-      img.Set(x, y, line ? grout : Scale(tile, shade));
-    }
-  }
-  return img;
+  return Fill(size, [&](int x, int y) {
+    bool line = (x % cell) < 2 || (y % cell) < 2;
+    double n = Fractal(seed, double(x) / size * 8, double(y) / size * 8, 8, 2);
+    double shade = 0.92 + 0.1 * Hash01(seed, x / cell, y / cell) + 0.06 * (n - 0.5);
+    return line ? grout : Scale(tile, shade);
+  });
 }
 
 Image CarpetTexture(uint64_t seed, Rgb base, int size) {
-  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
-  for (int y = 0; y < size; ++y) {
-    for (int x = 0; x < size; ++x) {
-      double n = Fractal(seed, double(x) / size * 16, double(y) / size * 16, 16, 3);
-      double speck = Hash01(seed + 99, x, y);
-      img.Set(x, y, Scale(base, 0.8 + 0.3 * n + 0.12 * (speck - 0.5)));
-    }
-  }
-  return img;
+  return Fill(size, [&](int x, int y) {
+    double n = Fractal(seed, double(x) / size * 16, double(y) / size * 16, 16, 3);
+    double speck = Hash01(seed + 99, x, y);
+    return Scale(base, 0.8 + 0.3 * n + 0.12 * (speck - 0.5));
+  });
 }
 
 Image PaintTexture(uint64_t seed, Rgb base, int size) {
-  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
-  for (int y = 0; y < size; ++y) {
-    for (int x = 0; x < size; ++x) {
-      double n = Fractal(seed, double(x) / size * 4, double(y) / size * 4, 4, 3);
-      img.Set(x, y, Scale(base, 0.94 + 0.08 * n));
-    }
-  }
-  return img;
+  return Fill(size, [&](int x, int y) {
+    return Scale(base, 0.94 + 0.08 * Fractal(seed, double(x) / size * 4, double(y) / size * 4, 4, 3));
+  });
 }
 
 Image FabricTexture(uint64_t seed, Rgb base, int size) {
-  Image img{size, size, std::vector<uint8_t>(size_t(size) * size * 3)};
-  for (int y = 0; y < size; ++y) {
-    for (int x = 0; x < size; ++x) {
-      double weave = ((x / 2 + y / 2) % 2) ? 1.0 : 0.9;
-      double n = Fractal(seed, double(x) / size * 8, double(y) / size * 8, 8, 2);
-      img.Set(x, y, Scale(base, weave * (0.85 + 0.2 * n)));
-    }
-  }
-  return img;
+  return Fill(size, [&](int x, int y) {
+    double weave = ((x / 2 + y / 2) % 2) ? 1.0 : 0.9;
+    double n = Fractal(seed, double(x) / size * 8, double(y) / size * 8, 8, 2);
+    return Scale(base, weave * (0.85 + 0.2 * n));
+  });
 }
 
 Image SignTexture(const std::string& text, Rgb fg, Rgb bg, int width, int height) {
