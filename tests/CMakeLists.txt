@@ -10,8 +10,8 @@ function(agnav_test name)
 endfunction()
 
 include(GoogleTest)
-add_library(agnav_test_util STATIC test_util.cc)
-target_link_libraries(agnav_test_util PUBLIC agnav::base GTest::gtest)
+add_library(agnav_test_util STATIC test_util.cc scene_builder.cc)
+target_link_libraries(agnav_test_util PUBLIC agnav::base agnav::store GTest::gtest)
 target_compile_definitions(agnav_test_util PRIVATE
   AGNAV_SHARED_DATA="${AGNAV_SHARED_DATA}"
   AGNAV_BINARY="$<TARGET_FILE:agnav>")
@@ -27,3 +27,6 @@ agnav_test(ingest_test SOURCES
   ingest/scene_import_test.cc ingest/episodes_test.cc ingest/synth_test.cc ingest/ingest_test.cc
   LIBS agnav::ingest)
 agnav_test(cli_test SOURCES cli/cli_test.cc LIBS agnav::base)
+agnav_test(nav_test SOURCES
+  nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
+  LIBS agnav::nav agnav::store)

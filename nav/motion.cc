@@ -1,0 +1,42 @@
+#include "nav/motion.h"
+
+#include <cmath>
+
+namespace agnav::nav {
+
+double WrapAngle(double a) {
+  a = std::fmod(a, 2 * M_PI);
+  if (a <= -M_PI) a += 2 * M_PI;
+  if (a > M_PI) a -= 2 * M_PI;
+  return a;
+}
+
+double YawFromQuaternion(const std::array<double, 4>& q) { return WrapAngle(2 * std::atan2(q[1], q[3])); }
+
+Vec3 Forward(double yaw) { return {-std::sin(yaw), 0, -std::cos(yaw)}; }
+
+std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s) {
+  switch (a) {
+    case Action::kStop: return std::nullopt;
+    case Action::kLeft: s->yaw = WrapAngle(s->yaw + kTurnDeg * M_PI / 180); return std::nullopt;
+    case Action::kRight: s->yaw = WrapAngle(s->yaw - kTurnDeg * M_PI / 180); return std::nullopt;
+    case Action::kForward: {
+      Vec3 f = Forward(s->yaw), to;
+      for (int k = 0; k < 3; ++k) to[k] = s->position[k] + kForwardStepM * f[k];
+      StepResult r = q.TryStep(s->position, to);
+      s->position = r.position;
+      return SubStep{r.position, r.collided};
+    }
+  }
+  return std::nullopt;
+}
+
+std::vector<SubStep> ExecuteMove(const NavQuery& q, double theta, double rho, AgentState* s) {
+  s->yaw = WrapAngle(s->yaw + theta);
+  std::vector<SubStep> steps;
+  int n = rho > 0 ? static_cast<int>(std::floor(rho / kForwardStepM + 1e-9)) : 0;
+  for (int i = 0; i < n; ++i) steps.push_back(*Apply(q, Action::kForward, s));
+  return steps;
+}
+
+}  // namespace agnav::nav

@@ -1,0 +1,43 @@
+// The agent's motion model, as Habitat executes it (shared/reference/
+// opennav_harness.md sections 2-3): yaw about +Y, positive = left
+// (counter-clockwise seen from above), forward = (-sin yaw, 0, -cos yaw).
+//
+// Thread safety: free functions over a caller's NavQuery.
+#pragma once
+
+#include <vector>
+
+#include "nav/query.h"
+
+namespace agnav::nav {
+
+inline constexpr double kForwardStepM = 0.25;
+inline constexpr double kTurnDeg = 15.0;
+
+// Habitat v0 action ids, as in the gt files.
+enum class Action { kStop = 0, kForward = 1, kLeft = 2, kRight = 3 };
+
+struct AgentState {
+  Vec3 position{};   // agent base on the navmesh
+  double yaw = 0;    // radians, wrapped to (-pi, pi]
+};
+
+// yaw = 2 atan2(q_y, q_w) of a pure-yaw [x, y, z, w] quaternion, wrapped.
+double YawFromQuaternion(const std::array<double, 4>& xyzw);
+double WrapAngle(double a);
+Vec3 Forward(double yaw);
+
+struct SubStep {
+  Vec3 position{};
+  bool collided = false;
+};
+
+// One discrete action; returns the forward sub-step (or none for turns/stop).
+std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s);
+
+// `move_to` execution: turn in place by theta (radians, left positive), then
+// floor(rho / 0.25) forward steps through the step filter. Returns every
+// sub-step (the dense path).
+std::vector<SubStep> ExecuteMove(const NavQuery& q, double theta, double rho, AgentState* s);
+
+}  // namespace agnav::nav

@@ -1,0 +1,405 @@
+#include "nav/navmesh.h"
+
+#include <DetourNavMesh.h>
+#include <DetourNavMeshBuilder.h>
+#include <Recast.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "base/clock.h"
+
+namespace agnav::nav {
+namespace {
+
+constexpr int kNavMeshSetMagic = 'M' << 24 | 'S' << 16 | 'E' << 8 | 'T';
+constexpr int kNavMeshSetVersion = 1;
+constexpr unsigned short kPolyFlagWalk = 0x01;
+constexpr unsigned char kPolyAreaGround = 0;
+
+struct NavMeshSetHeader {
+  int magic;
+  int version;
+  int num_tiles;
+  dtNavMeshParams params;
+};
+struct NavMeshTileHeader {
+  dtTileRef tile_ref;
+  int data_size;
+};
+
+// RAII for Recast's create/free pairs.
+struct RecastArtifacts {
+  rcHeightfield* solid = nullptr;
+  rcCompactHeightfield* chf = nullptr;
+  rcContourSet* cset = nullptr;
+  rcPolyMesh* pmesh = nullptr;
+  rcPolyMeshDetail* dmesh = nullptr;
+  ~RecastArtifacts() {
+    rcFreeHeightField(solid);
+    rcFreeCompactHeightfield(chf);
+    rcFreeContourSet(cset);
+    rcFreePolyMesh(pmesh);
+    rcFreePolyMeshDetail(dmesh);
+  }
+};
+
+}  // namespace
+
+Status NavMeshSettings::Validate() const {
+  auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v > lo && v <= hi; };
+  if (!in(cell_size_m, 0, 1)) return Status::InvalidArgument("navmesh cell_size_m must be in (0, 1]");
+  if (!in(cell_height_m, 0, 1)) return Status::InvalidArgument("navmesh cell_height_m must be in (0, 1]");
+  if (!in(agent_height_m, 0, 10)) return Status::InvalidArgument("navmesh agent_height_m must be in (0, 10]");
+  if (!in(agent_radius_m, -1e-12, 5)) return Status::InvalidArgument("navmesh agent_radius_m must be in [0, 5]");
+  if (!(agent_max_climb_m >= 0 && agent_max_climb_m <= agent_height_m)) {
+    return Status::InvalidArgument("navmesh agent_max_climb_m must be in [0, agent_height_m]");
+  }
+  if (!(agent_max_slope_deg >= 0 && agent_max_slope_deg < 90)) {
+    return Status::InvalidArgument("navmesh agent_max_slope_deg must be in [0, 90)");
+  }
+  if (verts_per_poly < 3 || verts_per_poly > DT_VERTS_PER_POLYGON) {
+    return Status::InvalidArgument("navmesh verts_per_poly must be in [3, 6]");
+  }
+  if (region_min_size < 0 || region_merge_size < 0 || edge_max_len < 0 || edge_max_error < 0 ||
+      detail_sample_dist < 0 || detail_sample_max_error < 0) {
+    return Status::InvalidArgument("navmesh sizes and errors must be non-negative");
+  }
+  return Status::Ok();
+}
+
+Json NavMeshSettings::ToJson() const {
+  return Json{{"cell_size_m", cell_size_m},
+              {"cell_height_m", cell_height_m},
+              {"agent_height_m", agent_height_m},
+              {"agent_radius_m", agent_radius_m},
+              {"agent_max_climb_m", agent_max_climb_m},
+              {"agent_max_slope_deg", agent_max_slope_deg},
+              {"region_min_size", region_min_size},
+              {"region_merge_size", region_merge_size},
+              {"edge_max_len", edge_max_len},
+              {"edge_max_error", edge_max_error},
+              {"verts_per_poly", verts_per_poly},
+              {"detail_sample_dist", detail_sample_dist},
+              {"detail_sample_max_error", detail_sample_max_error},
+              {"filter_low_hanging_obstacles", filter_low_hanging_obstacles},
+              {"filter_ledge_spans", filter_ledge_spans},
+              {"filter_walkable_low_height_spans", filter_walkable_low_height_spans}};
+}
+
+Result<NavMeshSettings> NavMeshSettings::FromConfig(ConfigReader* r) {
+  NavMeshSettings s;
+  RETURN_IF_ERROR(r->Get("cell_size_m", &s.cell_size_m));
+  RETURN_IF_ERROR(r->Get("cell_height_m", &s.cell_height_m));
+  RETURN_IF_ERROR(r->Get("agent_height_m", &s.agent_height_m));
+  RETURN_IF_ERROR(r->Get("agent_radius_m", &s.agent_radius_m));
+  RETURN_IF_ERROR(r->Get("agent_max_climb_m", &s.agent_max_climb_m));
+  RETURN_IF_ERROR(r->Get("agent_max_slope_deg", &s.agent_max_slope_deg));
+  RETURN_IF_ERROR(r->Get("region_min_size", &s.region_min_size));
+  RETURN_IF_ERROR(r->Get("region_merge_size", &s.region_merge_size));
+  RETURN_IF_ERROR(r->Get("edge_max_len", &s.edge_max_len));
+  RETURN_IF_ERROR(r->Get("edge_max_error", &s.edge_max_error));
+  RETURN_IF_ERROR(r->Get("verts_per_poly", &s.verts_per_poly));
+  RETURN_IF_ERROR(r->Get("detail_sample_dist", &s.detail_sample_dist));
+  RETURN_IF_ERROR(r->Get("detail_sample_max_error", &s.detail_sample_max_error));
+  RETURN_IF_ERROR(r->Get("filter_low_hanging_obstacles", &s.filter_low_hanging_obstacles));
+  RETURN_IF_ERROR(r->Get("filter_ledge_spans", &s.filter_ledge_spans));
+  RETURN_IF_ERROR(r->Get("filter_walkable_low_height_spans", &s.filter_walkable_low_height_spans));
+  RETURN_IF_ERROR(r->Finish());
+  RETURN_IF_ERROR(s.Validate());
+  return s;
+}
+
+NavMesh::~NavMesh() { dtFreeNavMesh(mesh_); }
+
+int NavMesh::polygon_count() const {
+  int n = 0;
+  const dtNavMesh* m = mesh_;
+  for (int i = 0; i < m->getMaxTiles(); ++i) {
+    const dtMeshTile* t = m->getTile(i);
+    if (t && t->header) n += t->header->polyCount;
+  }
+  return n;
+}
+
+Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const NavMeshSettings& s,
+                                               BakeStats* stats) {
+  RETURN_IF_ERROR(s.Validate());
+  Stopwatch timer;
+  if (scene.triangle_count() == 0) return Status::InvalidArgument("navmesh: the scene has no triangles");
+  const float* verts = scene.positions.data();
+  const int nverts = static_cast<int>(scene.vertex_count());
+  const int ntris = static_cast<int>(scene.triangle_count());
+  const int* tris = reinterpret_cast<const int*>(scene.indices.data());
+
+  // Step 1: configuration, as habitat-sim derives it from NavMeshSettings.
+  rcConfig cfg{};
+  cfg.cs = static_cast<float>(s.cell_size_m);
+  cfg.ch = static_cast<float>(s.cell_height_m);
+  cfg.walkableSlopeAngle = static_cast<float>(s.agent_max_slope_deg);
+  cfg.walkableHeight = static_cast<int>(std::ceil(s.agent_height_m / cfg.ch));
+  cfg.walkableClimb = static_cast<int>(std::floor(s.agent_max_climb_m / cfg.ch));
+  cfg.walkableRadius = static_cast<int>(std::ceil(s.agent_radius_m / cfg.cs));
+  cfg.maxEdgeLen = static_cast<int>(s.edge_max_len / s.cell_size_m);
+  cfg.maxSimplificationError = static_cast<float>(s.edge_max_error);
+  cfg.minRegionArea = static_cast<int>(s.region_min_size * s.region_min_size);
+  cfg.mergeRegionArea = static_cast<int>(s.region_merge_size * s.region_merge_size);
+  cfg.maxVertsPerPoly = s.verts_per_poly;
+  cfg.detailSampleDist = s.detail_sample_dist < 0.9 ? 0 : static_cast<float>(s.cell_size_m * s.detail_sample_dist);
+  cfg.detailSampleMaxError = static_cast<float>(s.cell_height_m * s.detail_sample_max_error);
+  rcCalcBounds(verts, nverts, cfg.bmin, cfg.bmax);
+  rcCalcGridSize(cfg.bmin, cfg.bmax, cfg.cs, &cfg.width, &cfg.height);
+  if (static_cast<int64_t>(cfg.width) * cfg.height > 400'000'000) {
+    return Status::InvalidArgument("navmesh: grid of " + std::to_string(cfg.width) + " x " +
+                                   std::to_string(cfg.height) + " cells is too large; raise cell_size_m");
+  }
+
+  rcContext ctx(false);
+  RecastArtifacts a;
+  // Step 2: rasterise walkable triangles into a heightfield.
+  a.solid = rcAllocHeightfield();
+  if (!a.solid || !rcCreateHeightfield(&ctx, *a.solid, cfg.width, cfg.height, cfg.bmin, cfg.bmax, cfg.cs, cfg.ch)) {
+    return Status::Internal("navmesh: cannot allocate the heightfield");
+  }
+  std::vector<unsigned char> areas(ntris, 0);
+  rcMarkWalkableTriangles(&ctx, cfg.walkableSlopeAngle, verts, nverts, tris, ntris, areas.data());
+  if (!rcRasterizeTriangles(&ctx, verts, nverts, tris, areas.data(), ntris, *a.solid, cfg.walkableClimb)) {
+    return Status::Internal("navmesh: rasterisation failed");
+  }
+  // Step 3: filter spans the agent cannot stand on.
+  if (s.filter_low_hanging_obstacles) rcFilterLowHangingWalkableObstacles(&ctx, cfg.walkableClimb, *a.solid);
+  if (s.filter_ledge_spans) rcFilterLedgeSpans(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid);
+  if (s.filter_walkable_low_height_spans) rcFilterWalkableLowHeightSpans(&ctx, cfg.walkableHeight, *a.solid);
+  // Step 4: compact heightfield, erode by the agent radius, watershed regions.
+  a.chf = rcAllocCompactHeightfield();
+  if (!a.chf || !rcBuildCompactHeightfield(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid, *a.chf)) {
+    return Status::Internal("navmesh: compact heightfield failed");
+  }
+  if (!rcErodeWalkableArea(&ctx, cfg.walkableRadius, *a.chf) || !rcBuildDistanceField(&ctx, *a.chf) ||
+      !rcBuildRegions(&ctx, *a.chf, 0, cfg.minRegionArea, cfg.mergeRegionArea)) {
+    return Status::Internal("navmesh: region building failed");
+  }
+  // Step 5: contours, polygons, detail mesh.
+  a.cset = rcAllocContourSet();
+  if (!a.cset || !rcBuildContours(&ctx, *a.chf, cfg.maxSimplificationError, cfg.maxEdgeLen, *a.cset)) {
+    return Status::Internal("navmesh: contour building failed");
+  }
+  a.pmesh = rcAllocPolyMesh();
+  if (!a.pmesh || !rcBuildPolyMesh(&ctx, *a.cset, cfg.maxVertsPerPoly, *a.pmesh)) {
+    return Status::Internal("navmesh: polygon mesh building failed");
+  }
+  a.dmesh = rcAllocPolyMeshDetail();
+  if (!a.dmesh || !rcBuildPolyMeshDetail(&ctx, *a.pmesh, *a.chf, cfg.detailSampleDist,
+                                         cfg.detailSampleMaxError, *a.dmesh)) {
+    return Status::Internal("navmesh: detail mesh building failed");
+  }
+  if (a.pmesh->npolys == 0) {
+    return Status::InvalidArgument("navmesh: no walkable surface (is the up axis right?)");
+  }
+  if (a.pmesh->nverts >= 0xffff) {
+    return Status::InvalidArgument("navmesh: too many vertices for one Detour tile; raise cell_size_m");
+  }
+  for (int i = 0; i < a.pmesh->npolys; ++i) {
+    if (a.pmesh->areas[i] == RC_WALKABLE_AREA) a.pmesh->areas[i] = kPolyAreaGround;
+    a.pmesh->flags[i] = kPolyFlagWalk;
+  }
+  // Step 6: Detour tile data.
+  dtNavMeshCreateParams p{};
+  p.verts = a.pmesh->verts;
+  p.vertCount = a.pmesh->nverts;
+  p.polys = a.pmesh->polys;
+  p.polyAreas = a.pmesh->areas;
+  p.polyFlags = a.pmesh->flags;
+  p.polyCount = a.pmesh->npolys;
+  p.nvp = a.pmesh->nvp;
+  p.detailMeshes = a.dmesh->meshes;
+  p.detailVerts = a.dmesh->verts;
+  p.detailVertsCount = a.dmesh->nverts;
+  p.detailTris = a.dmesh->tris;
+  p.detailTriCount = a.dmesh->ntris;
+  p.walkableHeight = static_cast<float>(s.agent_height_m);
+  p.walkableRadius = static_cast<float>(s.agent_radius_m);
+  p.walkableClimb = static_cast<float>(s.agent_max_climb_m);
+  rcVcopy(p.bmin, a.pmesh->bmin);
+  rcVcopy(p.bmax, a.pmesh->bmax);
+  p.cs = cfg.cs;
+  p.ch = cfg.ch;
+  p.buildBvTree = true;
+  unsigned char* data = nullptr;
+  int data_size = 0;
+  if (!dtCreateNavMeshData(&p, &data, &data_size)) return Status::Internal("navmesh: dtCreateNavMeshData failed");
+  std::unique_ptr<NavMesh> nm(new NavMesh());
+  nm->mesh_ = dtAllocNavMesh();
+  dtNavMeshParams params{};
+  rcVcopy(params.orig, a.pmesh->bmin);
+  params.tileWidth = a.pmesh->bmax[0] - a.pmesh->bmin[0];
+  params.tileHeight = a.pmesh->bmax[2] - a.pmesh->bmin[2];
+  params.maxTiles = 1;
+  params.maxPolys = a.pmesh->npolys;
+  if (dtStatusFailed(nm->mesh_->init(&params)) ||
+      dtStatusFailed(nm->mesh_->addTile(data, data_size, DT_TILE_FREE_DATA, 0, nullptr))) {
+    dtFree(data);
+    return Status::Internal("navmesh: Detour rejected the tile");
+  }
+  RETURN_IF_ERROR(nm->Index());
+  if (stats) {
+    stats->seconds = timer.Seconds();
+    stats->polygons = a.pmesh->npolys;
+    stats->vertices = a.pmesh->nverts;
+    stats->grid_width = cfg.width;
+    stats->grid_height = cfg.height;
+  }
+  return nm;
+}
+
+Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b, const std::string& origin) {
+  if (b.size() < sizeof(NavMeshSetHeader)) return Status::Corruption(origin + ": navmesh: header truncated");
+  NavMeshSetHeader h;
+  std::memcpy(&h, b.data(), sizeof(h));
+  if (h.magic != kNavMeshSetMagic) return Status::Corruption(origin + ": navmesh: bad magic (not a NavMeshSet)");
+  if (h.version != kNavMeshSetVersion) {
+    return Status::Unsupported(origin + ": navmesh: NavMeshSet version " + std::to_string(h.version));
+  }
+  if (h.num_tiles < 0 || h.num_tiles > (1 << 16) || h.params.maxTiles < h.num_tiles ||
+      h.params.maxTiles <= 0 || h.params.maxPolys <= 0) {
+    return Status::Corruption(origin + ": navmesh: implausible header");
+  }
+  std::unique_ptr<NavMesh> nm(new NavMesh());
+  nm->mesh_ = dtAllocNavMesh();
+  if (dtStatusFailed(nm->mesh_->init(&h.params))) return Status::Corruption(origin + ": navmesh: bad params");
+  size_t pos = sizeof(h);
+  for (int i = 0; i < h.num_tiles; ++i) {
+    NavMeshTileHeader th;
+    if (pos + sizeof(th) > b.size()) return Status::Corruption(origin + ": navmesh: tile table truncated");
+    std::memcpy(&th, b.data() + pos, sizeof(th));
+    pos += sizeof(th);
+    if (!th.tile_ref || th.data_size <= 0) break;
+    if (pos + static_cast<size_t>(th.data_size) > b.size()) {
+      return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + " truncated");
+    }
+    unsigned char* data = static_cast<unsigned char*>(dtAlloc(th.data_size, DT_ALLOC_PERM));
+    std::memcpy(data, b.data() + pos, th.data_size);
+    pos += th.data_size;
+    if (dtStatusFailed(nm->mesh_->addTile(data, th.data_size, DT_TILE_FREE_DATA, th.tile_ref, nullptr))) {
+      dtFree(data);
+      return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + " rejected by Detour");
+    }
+  }
+  RETURN_IF_ERROR(nm->Index().WithContext(origin));
+  return nm;
+}
+
+std::string NavMesh::ToNavMeshSet() const {
+  NavMeshSetHeader h{};
+  h.magic = kNavMeshSetMagic;
+  h.version = kNavMeshSetVersion;
+  std::memcpy(&h.params, mesh_->getParams(), sizeof(dtNavMeshParams));
+  const dtNavMesh* m = mesh_;
+  for (int i = 0; i < m->getMaxTiles(); ++i) {
+    const dtMeshTile* t = m->getTile(i);
+    if (t && t->header && t->dataSize) h.num_tiles++;
+  }
+  std::string out(reinterpret_cast<const char*>(&h), sizeof(h));
+  for (int i = 0; i < m->getMaxTiles(); ++i) {
+    const dtMeshTile* t = m->getTile(i);
+    if (!t || !t->header || !t->dataSize) continue;
+    NavMeshTileHeader th{m->getTileRef(t), t->dataSize};
+    out.append(reinterpret_cast<const char*>(&th), sizeof(th));
+    out.append(reinterpret_cast<const char*>(t->data), t->dataSize);
+  }
+  return out;
+}
+
+int NavMesh::IslandOfPoly(unsigned int ref) const {
+  unsigned int salt, it, ip;
+  mesh_->decodePolyId(ref, salt, it, ip);
+  size_t k = size_t(it) * max_polys_per_tile_ + ip;
+  return k < poly_island_.size() ? poly_island_[k] : -1;
+}
+
+Status NavMesh::Index() {
+  const dtNavMesh* m = mesh_;
+  max_polys_per_tile_ = 0;
+  for (int i = 0; i < m->getMaxTiles(); ++i) {
+    const dtMeshTile* t = m->getTile(i);
+    if (t && t->header) max_polys_per_tile_ = std::max(max_polys_per_tile_, t->header->polyCount);
+  }
+  if (max_polys_per_tile_ == 0) return Status::Corruption("navmesh has no polygons");
+  poly_island_.assign(size_t(m->getMaxTiles()) * max_polys_per_tile_, -1);
+  bmin_ = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  bmax_ = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest()};
+  struct PolyInfo { double area; float cx, cz; };
+  std::vector<std::vector<PolyInfo>> members;
+  std::vector<unsigned int> stack;
+  for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
+    const dtMeshTile* tile = m->getTile(ti);
+    if (!tile || !tile->header) continue;
+    for (int pi = 0; pi < tile->header->polyCount; ++pi) {
+      const dtPoly& poly = tile->polys[pi];
+      if (poly.getType() != DT_POLYTYPE_GROUND) continue;
+      for (int v = 0; v < poly.vertCount; ++v) {
+        const float* p = &tile->verts[poly.verts[v] * 3];
+        for (int k = 0; k < 3; ++k) {
+          bmin_[k] = std::min(bmin_[k], p[k]);
+          bmax_[k] = std::max(bmax_[k], p[k]);
+        }
+      }
+      size_t key = size_t(ti) * max_polys_per_tile_ + pi;
+      if (poly_island_[key] >= 0) continue;
+      int island = static_cast<int>(members.size());
+      members.emplace_back();
+      poly_island_[key] = island;
+      stack.assign(1, m->getPolyRefBase(tile) | static_cast<unsigned int>(pi));
+      while (!stack.empty()) {
+        unsigned int ref = stack.back();
+        stack.pop_back();
+        const dtMeshTile* t = nullptr;
+        const dtPoly* pl = nullptr;
+        m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
+        double area = 0, cx = 0, cz = 0;
+        const float* v0 = &t->verts[pl->verts[0] * 3];
+        for (int v = 0; v < pl->vertCount; ++v) {
+          const float* p = &t->verts[pl->verts[v] * 3];
+          cx += p[0] / pl->vertCount;
+          cz += p[2] / pl->vertCount;
+          if (v >= 2) {
+            const float* p1 = &t->verts[pl->verts[v - 1] * 3];
+            area += 0.5 * std::abs((p1[0] - v0[0]) * (p[2] - v0[2]) - (p[0] - v0[0]) * (p1[2] - v0[2]));
+          }
+        }
+        members[island].push_back({area, float(cx), float(cz)});
+        for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
+          unsigned int nref = t->links[l].ref;
+          if (!nref) continue;
+          unsigned int salt, it, ip;
+          m->decodePolyId(nref, salt, it, ip);
+          size_t nk = size_t(it) * max_polys_per_tile_ + ip;
+          if (nk < poly_island_.size() && poly_island_[nk] < 0) {
+            poly_island_[nk] = island;
+            stack.push_back(nref);
+          }
+        }
+      }
+    }
+  }
+  for (const auto& polys : members) {
+    double area = 0, cx = 0, cz = 0;
+    for (const auto& p : polys) {
+      area += p.area;
+      cx += p.cx * p.area;
+      cz += p.cz * p.area;
+    }
+    if (area > 0) {
+      cx /= area;
+      cz /= area;
+    }
+    double radius = 0;
+    for (const auto& p : polys) radius = std::max(radius, std::hypot(p.cx - cx, p.cz - cz));
+    island_area_.push_back(area);
+    island_radius_.push_back(radius);
+  }
+  return Status::Ok();
+}
+
+}  // namespace agnav::nav

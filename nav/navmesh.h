@@ -1,0 +1,90 @@
+// The navigation mesh: baked with Recast from a scene using Habitat's
+// NavMeshSettings, or imported from a Habitat `.navmesh` file. Its on-disk
+// form is Recast's NavMeshSet tile format ("MSET", version 1), the format
+// habitat-sim reads and writes, so agnav and Habitat can share navmeshes.
+//
+// Thread safety: a NavMesh is immutable after construction; share it by
+// const reference and give each thread its own NavQuery (nav/query.h).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "store/scene_mesh.h"
+
+class dtNavMesh;
+
+namespace agnav::nav {
+
+// habitat-sim's NavMeshSettings defaults (identical in 0.1.7 and master).
+struct NavMeshSettings {
+  double cell_size_m = 0.05;               // xz voxel size, (0, 1]
+  double cell_height_m = 0.2;              // y voxel size, (0, 1]
+  double agent_height_m = 1.5;             // clearance needed above the floor
+  double agent_radius_m = 0.1;             // walls are eroded by this much
+  double agent_max_climb_m = 0.2;          // highest ledge/step walked up, [0, agent_height_m]
+  double agent_max_slope_deg = 45.0;       // [0, 90)
+  double region_min_size = 20.0;           // cells (side of a square); smaller islands dropped
+  double region_merge_size = 20.0;         // cells; smaller regions merged into neighbours
+  double edge_max_len = 12.0;              // world units / cell size (as Habitat)
+  double edge_max_error = 1.3;             // cells
+  int verts_per_poly = 6;                  // [3, 6]
+  double detail_sample_dist = 6.0;         // cells; < 0.9 disables detail sampling
+  double detail_sample_max_error = 1.0;    // cell heights
+  bool filter_low_hanging_obstacles = true;
+  bool filter_ledge_spans = true;
+  bool filter_walkable_low_height_spans = true;
+
+  Status Validate() const;
+  Json ToJson() const;
+  // Reads keys of the same names from `reader`; unknown keys are errors (via Finish()).
+  static Result<NavMeshSettings> FromConfig(ConfigReader* reader);
+};
+
+struct BakeStats {
+  double seconds = 0;
+  int polygons = 0;
+  int vertices = 0;
+  int grid_width = 0, grid_height = 0;
+};
+
+class NavMesh {
+ public:
+  ~NavMesh();
+
+  // Bakes a navmesh for `mesh` (one tile covering the scene, as Habitat does).
+  static Result<std::unique_ptr<NavMesh>> Bake(const SceneMesh& mesh, const NavMeshSettings& settings,
+                                               BakeStats* stats = nullptr);
+  // Parses NavMeshSet bytes (Habitat .navmesh / our pack section); `origin` names them in errors.
+  static Result<std::unique_ptr<NavMesh>> FromNavMeshSet(const std::string& bytes,
+                                                         const std::string& origin);
+  // Serialises as a NavMeshSet (what habitat-sim's PathFinder::loadNavMesh reads).
+  std::string ToNavMeshSet() const;
+
+  const dtNavMesh* detour() const { return mesh_; }
+  int polygon_count() const;
+  // Connected components of the polygon graph: island id per polygon index
+  // (tile-major), and each island's walkable area (m^2) and radius (m:
+  // the largest distance of a polygon centre from the island's centroid).
+  int island_count() const { return static_cast<int>(island_area_.size()); }
+  int IslandOfPoly(unsigned int poly_ref) const;
+  double IslandArea(int island) const { return island_area_[island]; }
+  double IslandRadius(int island) const { return island_radius_[island]; }
+  // Bounds of all polygons (metres).
+  std::array<float, 3> bounds_min() const { return bmin_; }
+  std::array<float, 3> bounds_max() const { return bmax_; }
+
+ private:
+  NavMesh() = default;
+  Status Index();  // islands, bounds
+  dtNavMesh* mesh_ = nullptr;
+  std::vector<int> poly_island_;       // by tile index * max polys + poly index
+  int max_polys_per_tile_ = 0;
+  std::vector<double> island_area_, island_radius_;
+  std::array<float, 3> bmin_{}, bmax_{};
+};
+
+}  // namespace agnav::nav

@@ -1,0 +1,76 @@
+// Navmesh queries: snapping, navigability, geodesic distance and paths,
+// islands, floor height, and Habitat's sliding step filter.
+//
+// Thread safety: one NavQuery per thread over a shared, immutable NavMesh.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "base/status.h"
+#include "nav/navmesh.h"
+
+class dtNavMeshQuery;
+class dtQueryFilter;
+
+namespace agnav::nav {
+
+using Vec3 = std::array<double, 3>;  // metres, agnav/Habitat frame (+Y up)
+
+struct Snap {
+  bool found = false;
+  Vec3 point{};          // nearest point on the navmesh
+  unsigned int poly = 0;
+  double distance_m = 0; // from the query point
+  bool over_poly = false;// the query point's (x, z) lies inside the polygon
+};
+
+struct GeodesicPath {
+  bool reachable = false;
+  double distance_m = 0;      // +inf when unreachable
+  std::vector<Vec3> points;   // straight path, start .. end (snapped)
+  int goal_index = -1;        // which goal was nearest
+};
+
+struct StepResult {
+  Vec3 position{};       // where the agent ends up (on the navmesh)
+  bool collided = false; // the filtered move is shorter than the requested one
+};
+
+class NavQuery {
+ public:
+  // REQUIRES: `mesh` outlives the query.
+  static Result<std::unique_ptr<NavQuery>> Create(const NavMesh& mesh);
+  ~NavQuery();
+
+  // Nearest navmesh point within a box of half extents (2, 4, 2) m (Habitat's).
+  Snap SnapPoint(const Vec3& p) const;
+  // (x, z) over the navmesh and the floor within `max_y_delta_m` below/above.
+  bool IsNavigable(const Vec3& p, double max_y_delta_m = 0.5) const;
+  // Geodesic distance from `from` to the nearest of `goals`: Detour path +
+  // straight path, segment lengths summed. Unreachable (another island) is
+  // reported, not an error.
+  GeodesicPath Geodesic(const Vec3& from, const std::vector<Vec3>& goals) const;
+  // Island id of the polygon under p (-1 when off the navmesh).
+  int IslandAt(const Vec3& p) const;
+  // Height of the navmesh under (x, z) nearest to y; nullopt when off the mesh.
+  std::optional<double> FloorHeight(const Vec3& p) const;
+  // Habitat's step filter: move from `from` towards `to` along the navmesh
+  // surface with sliding (Detour moveAlongSurface), then put the result on
+  // the floor. Collided when |filtered - from|^2 + 1e-5 < |to - from|^2.
+  StepResult TryStep(const Vec3& from, const Vec3& to) const;
+  // A random navigable point (uniform over polygon area) of `island` (-1: any); for episode generation.
+  Vec3 RandomPoint(uint64_t* rng_state, int island = -1) const;
+
+  const NavMesh& mesh() const { return mesh_; }
+
+ private:
+  explicit NavQuery(const NavMesh& mesh);
+  const NavMesh& mesh_;
+  dtNavMeshQuery* query_ = nullptr;
+  std::unique_ptr<dtQueryFilter> filter_;
+};
+
+}  // namespace agnav::nav

@@ -1,0 +1,94 @@
+#include "nav/query.h"
+
+#include <cmath>
+
+#include "tests/scene_builder.h"
+#include "tests/test_util.h"
+
+namespace agnav::nav {
+namespace {
+
+struct World {
+  std::unique_ptr<NavMesh> mesh;
+  std::unique_ptr<NavQuery> query;
+};
+
+World Make(const SceneMesh& scene) {
+  World w;
+  w.mesh = std::move(NavMesh::Bake(scene, NavMeshSettings{})).value();
+  w.query = std::move(NavQuery::Create(*w.mesh)).value();
+  return w;
+}
+
+TEST(QueryTest, GeodesicAroundOneWallMatchesTheAnalyticValue) {
+  // A wall of half thickness 0.05 from x = -5 (the boundary) to x = 2 along z = 0.
+  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f}).Build());
+  Vec3 a{0, 0, -2}, b{0, 0, 2};
+  GeodesicPath p = w.query->Geodesic(a, {b});
+  ASSERT_TRUE(p.reachable);
+  // Around the eroded wall end: corners at (2 + r, +-(0.05 + r)), r = 0.1.
+  const double cx = 2.1, cz = 0.15;
+  double analytic = 2 * std::hypot(cx, 2 - cz) + 2 * cz;
+  EXPECT_NEAR(p.distance_m, analytic, 0.02 * analytic + 0.05) << p.distance_m << " vs " << analytic;
+  EXPECT_GE(p.points.size(), 3u);
+  // Straight line when nothing is in the way; several goals -> the nearest.
+  GeodesicPath q = w.query->Geodesic({-3, 0, -3}, {{3, 0, -3}, {-3, 0, -1}});
+  ASSERT_TRUE(q.reachable);
+  EXPECT_NEAR(q.distance_m, 2.0, 1e-3);
+  EXPECT_EQ(q.goal_index, 1);
+}
+
+TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
+  // Two platforms 1 m apart: two islands.
+  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Floor(0, -3, 4, 3).Build());
+  EXPECT_EQ(w.mesh->island_count(), 2);
+  EXPECT_NE(w.query->IslandAt({-3, 0, 0}), w.query->IslandAt({2, 0, 0}));
+  GeodesicPath p = w.query->Geodesic({-3, 0, 0}, {{2, 0, 0}});
+  EXPECT_FALSE(p.reachable);
+  EXPECT_TRUE(std::isinf(p.distance_m));
+  // Far off every island: snapping finds nothing, still no crash.
+  EXPECT_FALSE(w.query->Geodesic({100, 0, 100}, {{2, 0, 0}}).reachable);
+  EXPECT_NEAR(w.mesh->IslandRadius(w.query->IslandAt({-3, 0, 0})), 0, 3.0);
+}
+
+TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
+  // Wall along x at z = -1 (its face at z = -0.95, navmesh edge at z = -0.85).
+  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5, 0, -1.05f}, {5, 2.5f, -0.95f}).Build());
+  Vec3 from = w.query->SnapPoint({0, 0, -0.7}).point;  // the agent stands on the navmesh
+  // Diagonal step into the wall: slides along +x.
+  double s = 0.25 / std::sqrt(2.0);
+  StepResult r = w.query->TryStep(from, {from[0] + s, from[1], from[2] - s});
+  EXPECT_TRUE(r.collided);
+  // Stopped at the eroded edge: wall face -0.95 + radius 0.1, plus up to one
+  // cell of conservative voxelisation.
+  EXPECT_LE(r.position[2], -0.8 + 1e-4);
+  EXPECT_GE(r.position[2], -0.85 - 1e-4);
+  EXPECT_EQ(r.position[1], from[1]);
+  EXPECT_GT(r.position[0], from[0] + 0.1);     // but slid along the wall
+  // An open step is not a collision and lands exactly.
+  Vec3 o = w.query->SnapPoint({0, 0, 0}).point;
+  StepResult open = w.query->TryStep(o, {0.25, o[1], 0});
+  EXPECT_FALSE(open.collided);
+  EXPECT_NEAR(open.position[0], 0.25, 1e-6);
+  EXPECT_NEAR(open.position[2], 0.0, 1e-6);
+}
+
+TEST(QueryTest, SnapNavigableAndFloorHeight) {
+  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5, 0.3f).Build());
+  EXPECT_TRUE(w.query->IsNavigable({0, 0.3, 0}));
+  EXPECT_TRUE(w.query->IsNavigable({0, 0.7, 0}));    // within 0.5 m of the surface
+  EXPECT_FALSE(w.query->IsNavigable({0, 2.0, 0}));   // 1.7 m above the floor
+  EXPECT_FALSE(w.query->IsNavigable({6, 0.3, 0}));   // beside the floor
+  Snap s = w.query->SnapPoint({6, 0.3, 0});
+  ASSERT_TRUE(s.found);
+  EXPECT_NEAR(s.point[0], 4.875, 0.03);  // edge eroded by 0.1 m (+ one cell)
+  // Recast's surface lies at most one cell height (0.2 m) above the floor.
+  double h = *w.query->FloorHeight({1, 0, 1});
+  EXPECT_GE(h, 0.3 - 1e-6);
+  EXPECT_LE(h, 0.5 + 1e-6);
+  EXPECT_NEAR(s.point[1], h, 1e-6);
+  EXPECT_FALSE(w.query->FloorHeight({7, 0, 7}).has_value());
+}
+
+}  // namespace
+}  // namespace agnav::nav
