@@ -31,6 +31,7 @@ include_directories(${CMAKE_SOURCE_DIR})
 add_subdirectory(base)
 add_subdirectory(store)
 add_subdirectory(nav)
+add_subdirectory(render)
 add_subdirectory(ingest)
 add_subdirectory(cli)
 

@@ -3,5 +3,5 @@ add_library(agnav_ingest
   ingest_bench.cc)
 add_library(agnav::ingest ALIAS agnav_ingest)
 target_link_libraries(agnav_ingest
-  PUBLIC agnav::base agnav::store
+  PUBLIC agnav::base agnav::store agnav::nav
   PRIVATE assimp::assimp Threads::Threads)

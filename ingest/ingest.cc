@@ -1,5 +1,6 @@
 #include "ingest/ingest.h"
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <set>
@@ -16,15 +17,26 @@ namespace {
 
 namespace fs = std::filesystem;
 
+std::string FullOptionsKey(const SceneIngestRequest& req) {
+  return OptionsKey(req.import) + ";" + (req.bake_navmesh ? nav::NavOptionsKey(req.navmesh) : "navmesh=none");
+}
+
+// Texture files plus an imported .navmesh: inputs whose change means re-ingest.
+std::vector<std::string> Dependencies(const SceneIngestRequest& req, std::vector<std::string> textures) {
+  if (req.bake_navmesh && !req.navmesh.import_file.empty()) textures.push_back(req.navmesh.import_file);
+  return textures;
+}
+
 // True when the stored pack came from the same sources with the same options.
 bool IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req, SceneIngestResult* out) {
   auto rec = dataset->FindScene(req.scene_id);
   if (!rec.ok() || !rec->has_value()) return false;
   const store::SceneRecord& r = **rec;
-  if (r.options_key != OptionsKey(req.import) || r.source_paths != req.files) return false;
-  auto meta = store::ReadPackMeta(dataset->PackPath(req.scene_id));
+  if (r.options_key != FullOptionsKey(req) || r.source_paths != req.files) return false;
+  std::vector<uint32_t> sections;
+  auto meta = store::ReadPackMeta(dataset->PackPath(req.scene_id), &sections);
   if (!meta.ok()) return false;  // missing or corrupt pack: rebuild it
-  auto sha = SourceSha256(req.files, meta->dependency_paths);
+  auto sha = SourceSha256(req.files, Dependencies(req, meta->dependency_paths));
   if (!sha.ok() || *sha != r.source_sha256 || meta->source_sha256 != r.source_sha256) return false;
   out->vertices = r.vertices;
   out->triangles = r.triangles;
@@ -56,7 +68,13 @@ Json SceneIngestResult::ToJson() const {
               {"pack_bytes", pack_bytes},
               {"pack_path", pack_path},
               {"seconds", seconds},
-              {"warnings", warnings}};
+              {"warnings", warnings},
+              {"navmesh", has_navmesh ? Json{{"source", navmesh.source},
+                                             {"polygons", navmesh.polygons},
+                                             {"islands", navmesh.islands},
+                                             {"largest_island_area_m2", navmesh.largest_island_area_m2},
+                                             {"seconds", navmesh.seconds}}
+                                      : Json(nullptr)}};
 }
 
 Json EpisodeIngestResult::ToJson() const {
@@ -101,6 +119,19 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   if (!mesh.ok()) return mesh.status().WithContext("scene " + req.scene_id);
   store::ScenePack pack;
   pack.mesh = std::move(mesh).value();
+  if (req.bake_navmesh) {
+    Status s = nav::AddNavMesh(req.navmesh, &pack, &out.navmesh);
+    if (!s.ok() && !req.navmesh.import_file.empty()) return s.WithContext("scene " + req.scene_id);
+    if (!s.ok()) {
+      out.warnings.push_back("scene " + req.scene_id + ": no navmesh: " + s.message());
+      log::Warn("{}", out.warnings.back());
+    } else {
+      out.has_navmesh = true;
+    }
+  }
+  pack.mesh.meta.options_key = FullOptionsKey(req);
+  std::vector<std::string> deps = Dependencies(req, pack.mesh.meta.dependency_paths);
+  ASSIGN_OR_RETURN(pack.mesh.meta.source_sha256, SourceSha256(req.files, deps));
   const SceneMesh& m = pack.mesh;
   auto stats = store::WritePack(out.pack_path, pack);
   if (!stats.ok()) return stats.status().WithContext("scene " + req.scene_id);
@@ -136,7 +167,7 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   out.bounds_max = rec.bounds_max;
   out.source_bytes = rec.source_bytes;
   out.pack_bytes = rec.pack_bytes;
-  out.warnings = report.warnings;
+  out.warnings.insert(out.warnings.begin(), report.warnings.begin(), report.warnings.end());
   if (report.non_triangle_primitives_dropped > 0) {
     out.warnings.push_back(std::to_string(report.non_triangle_primitives_dropped) +
                            " point/line primitives dropped");

@@ -14,6 +14,7 @@
 #include "base/status.h"
 #include "ingest/episodes.h"
 #include "ingest/scene_import.h"
+#include "nav/scene_nav.h"
 #include "store/dataset.h"
 
 namespace agnav::ingest {
@@ -22,7 +23,9 @@ struct SceneIngestRequest {
   std::vector<std::string> files;
   std::string scene_id;        // letters, digits, '_' and '-'
   SceneImportOptions import;
-  bool force = false;          // re-ingest even if the source is unchanged
+  nav::SceneNavOptions navmesh;  // bake with these settings, or import a .navmesh
+  bool bake_navmesh = true;      // false: no navmesh (rendering only)
+  bool force = false;            // re-ingest even if the source is unchanged
 };
 
 struct SceneIngestResult {
@@ -35,6 +38,8 @@ struct SceneIngestResult {
   double seconds = 0;
   std::string pack_path;
   std::vector<std::string> warnings;
+  bool has_navmesh = false;
+  nav::SceneNavReport navmesh;
   Json ToJson() const;
 };
 

@@ -192,6 +192,7 @@ const char* SectionName(uint32_t type) {
     case SectionType::kMaterials: return "materials";
     case SectionType::kTextures: return "textures";
     case SectionType::kNavmesh: return "navmesh";
+    case SectionType::kNavmeshInfo: return "navmesh_info";
   }
   return "unknown";
 }
@@ -458,12 +459,13 @@ Result<ScenePack> ReadPack(const std::string& path) {
   return ParsePack(bytes, path);
 }
 
-Result<SceneMeta> ReadPackMeta(const std::string& path) {
+Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* section_types) {
   ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
   std::vector<Entry> entries;
   RETURN_IF_ERROR(ParseTable(bytes, path, &entries));
   std::optional<SceneMeta> meta;
   for (const Entry& e : entries) {
+    if (section_types) section_types->push_back(e.type);
     if (e.type == static_cast<uint32_t>(SectionType::kMeta)) {
       ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
       ASSIGN_OR_RETURN(meta, MetaFromJson(raw, path));

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "base/status.h"
 #include "store/scene_mesh.h"
@@ -27,7 +28,8 @@ enum class SectionType : uint32_t {
   kMaterialIds = 6,  // uint32[triangles]
   kMaterials = 7,    // JSON array
   kTextures = 8,     // binary records, see docs/formats.md
-  kNavmesh = 16,     // Detour NavMeshSet (nav/), optional
+  kNavmesh = 16,     // Recast NavMeshSet, Habitat's .navmesh format (nav/), optional
+  kNavmeshInfo = 17, // JSON: how the navmesh was made (settings or imported file), optional
 };
 
 const char* SectionName(uint32_t type);
@@ -57,6 +59,7 @@ Result<ScenePack> ReadPack(const std::string& path);
 Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin);
 // Reads the metadata section and verifies every section's checksum, without
 // decompressing geometry: cheap proof that a pack is intact.
-Result<SceneMeta> ReadPackMeta(const std::string& path);
+// `section_types` (optional) receives the type ids of all sections present.
+Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* section_types = nullptr);
 
 }  // namespace agnav::store

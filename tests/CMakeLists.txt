@@ -30,3 +30,4 @@ agnav_test(cli_test SOURCES cli/cli_test.cc LIBS agnav::base)
 agnav_test(nav_test SOURCES
   nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
   LIBS agnav::nav agnav::store)
+agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)

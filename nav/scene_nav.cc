@@ -1,0 +1,51 @@
+#include "nav/scene_nav.h"
+
+#include "base/clock.h"
+#include "base/file.h"
+#include "base/sha256.h"
+
+namespace agnav::nav {
+
+std::string NavOptionsKey(const SceneNavOptions& o) {
+  if (!o.import_file.empty()) return "navmesh=import";
+  return "navmesh=bake:" + o.settings.ToJson().dump();
+}
+
+Status AddNavMesh(const SceneNavOptions& o, store::ScenePack* pack, SceneNavReport* report) {
+  Stopwatch timer;
+  std::unique_ptr<NavMesh> mesh;
+  Json info;
+  if (!o.import_file.empty()) {
+    ASSIGN_OR_RETURN(std::string bytes, ReadFile(o.import_file));
+    ASSIGN_OR_RETURN(mesh, NavMesh::FromNavMeshSet(bytes, o.import_file));
+    info = {{"source", "imported"}, {"file", o.import_file}, {"sha256", Sha256Hex(std::string_view(bytes))}};
+    report->source = "imported";
+  } else {
+    BakeStats stats;
+    ASSIGN_OR_RETURN(mesh, NavMesh::Bake(pack->mesh, o.settings, &stats));
+    info = {{"source", "baked"}, {"settings", o.settings.ToJson()},
+            {"grid", {stats.grid_width, stats.grid_height}}};
+    report->source = "baked";
+  }
+  report->polygons = mesh->polygon_count();
+  report->islands = mesh->island_count();
+  for (int i = 0; i < mesh->island_count(); ++i) {
+    report->largest_island_area_m2 = std::max(report->largest_island_area_m2, mesh->IslandArea(i));
+  }
+  info["polygons"] = report->polygons;
+  info["islands"] = report->islands;
+  pack->extra_sections[static_cast<uint32_t>(store::SectionType::kNavmesh)] = mesh->ToNavMeshSet();
+  pack->extra_sections[static_cast<uint32_t>(store::SectionType::kNavmeshInfo)] = info.dump();
+  report->seconds = timer.Seconds();
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack, const std::string& origin) {
+  auto it = pack.extra_sections.find(static_cast<uint32_t>(store::SectionType::kNavmesh));
+  if (it == pack.extra_sections.end()) {
+    return Status::NotFound(origin + ": the scene has no navmesh (re-ingest it, or give --navmesh FILE)");
+  }
+  return NavMesh::FromNavMeshSet(it->second, origin + ": section 'navmesh'");
+}
+
+}  // namespace agnav::nav

@@ -1,0 +1,32 @@
+// A scene's navmesh as stored in its .agscene pack (sections 'navmesh' and
+// 'navmesh_info'), and how ingest makes it.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "nav/navmesh.h"
+#include "store/pack.h"
+
+namespace agnav::nav {
+
+struct SceneNavOptions {
+  NavMeshSettings settings;
+  std::string import_file;  // a Habitat .navmesh to use instead of baking
+};
+
+struct SceneNavReport {
+  std::string source;       // "baked" or "imported"
+  int polygons = 0, islands = 0;
+  double largest_island_area_m2 = 0;
+  double seconds = 0;
+};
+
+// Bakes (or imports) and stores the navmesh in `pack`.
+Status AddNavMesh(const SceneNavOptions& options, store::ScenePack* pack, SceneNavReport* report);
+// Loads the stored navmesh; `origin` (the pack path) names it in errors.
+Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack, const std::string& origin);
+// The canonical text of the options, part of a scene's re-ingest identity.
+std::string NavOptionsKey(const SceneNavOptions& options);
+
+}  // namespace agnav::nav

@@ -1,0 +1,80 @@
+// Pinhole cameras and the multi-view rig, shared by the renderer and the
+// harness (depth queries, move_to back-projection).
+//
+// Frames (Habitat's): camera and agent frames have x right, y up and look
+// along -z. View k of an N-view rig is the agent frame turned by 2*pi*k/N
+// about +y (k increasing to the left) and raised by the camera height.
+// Pixel coordinates (u, v) are in [0, 1]: u to the right, v down; pixel
+// (i, j) has its centre at ((i + 0.5) / W, (j + 0.5) / H).
+//
+// Thread safety: values.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <optional>
+
+namespace agnav::render {
+
+using Vec3 = std::array<double, 3>;
+
+struct PinholeCamera {
+  int width = 512;       // pixels, [1, 8192]
+  int height = 512;
+  double hfov_deg = 90;  // horizontal field of view, (0, 180); pixels are square
+
+  double TanHalfH() const { return std::tan(hfov_deg * M_PI / 360.0); }
+  double TanHalfV() const { return TanHalfH() * height / width; }
+  // Camera-frame ray direction through (u, v), scaled so that its z is -1:
+  // t along it equals z-depth.
+  Vec3 Ray(double u, double v) const { return {(2 * u - 1) * TanHalfH(), (1 - 2 * v) * TanHalfV(), -1.0}; }
+  // The camera-frame point seen at (u, v) with z-depth `depth_m`.
+  Vec3 BackProject(double u, double v, double depth_m) const {
+    Vec3 r = Ray(u, v);
+    return {r[0] * depth_m, r[1] * depth_m, -depth_m};
+  }
+  // (u, v) of a camera-frame point in front of the camera; nullopt behind it.
+  std::optional<std::array<double, 2>> Project(const Vec3& p) const {
+    if (p[2] >= 0) return std::nullopt;
+    double x = p[0] / -p[2], y = p[1] / -p[2];
+    return std::array<double, 2>{(x / TanHalfH() + 1) / 2, (1 - y / TanHalfV()) / 2};
+  }
+};
+
+// Rotation about +y by `a` radians (positive = to the left).
+inline Vec3 RotateY(const Vec3& p, double a) {
+  double c = std::cos(a), s = std::sin(a);
+  return {c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]};
+}
+
+struct Pose {
+  Vec3 position{};  // agent base (on the navmesh), world frame
+  double yaw = 0;   // radians, positive = left
+};
+
+struct Rig {
+  int views = 4;                 // [1, 36]
+  double camera_height_m = 1.25; // above the agent base
+  PinholeCamera camera;
+
+  double ViewYaw(int k) const { return 2 * M_PI * k / views; }
+  // Camera-frame point of view k -> agent frame (origin at the agent base).
+  Vec3 ToAgent(int k, const Vec3& cam) const {
+    Vec3 p = RotateY(cam, ViewYaw(k));
+    p[1] += camera_height_m;
+    return p;
+  }
+  Vec3 ToWorld(const Pose& pose, int k, const Vec3& cam) const {
+    Vec3 a = RotateY(ToAgent(k, cam), pose.yaw);
+    return {a[0] + pose.position[0], a[1] + pose.position[1], a[2] + pose.position[2]};
+  }
+  Vec3 CameraWorld(const Pose& pose) const {
+    return {pose.position[0], pose.position[1] + camera_height_m, pose.position[2]};
+  }
+  // World direction of the ray through (u, v) of view k (z-depth scaled).
+  Vec3 WorldRay(const Pose& pose, int k, double u, double v) const {
+    return RotateY(camera.Ray(u, v), pose.yaw + ViewYaw(k));
+  }
+};
+
+}  // namespace agnav::render

@@ -1,0 +1,77 @@
+// RGB-D rendering with Embree: a scene built once from a pack and shared
+// read-only, and a renderer that traces coherent ray packets in tiles over
+// a thread pool.
+//
+// RGB is base colour x texture (bilinear, repeat wrapping) x vertex colour,
+// unlit by default (scans carry baked light); `headlight` adds simple
+// cosine shading for synthetic scenes. Depth is z-depth in metres; 0 means no
+// hit or beyond max_depth_m. Output is deterministic for a binary and CPU.
+//
+// Thread safety: RenderScene is immutable and shared; a Renderer owns a
+// thread pool and renders one observation at a time (calls are serialised).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "base/status.h"
+#include "base/thread_pool.h"
+#include "render/camera.h"
+#include "store/scene_mesh.h"
+
+namespace agnav::render {
+
+class RenderScene {
+ public:
+  // `origin` (scene id or pack path) names the scene in errors (e.g. a
+  // texture that does not decode).
+  static Result<std::unique_ptr<RenderScene>> Build(const SceneMesh& mesh, const std::string& origin);
+  ~RenderScene();
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+  size_t triangle_count() const;
+
+ private:
+  RenderScene() = default;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct RenderOptions {
+  int threads = 0;            // 0 = all cores
+  double max_depth_m = 10.0;  // (0, inf)
+  bool headlight = false;
+};
+
+struct View {
+  int width = 0, height = 0;
+  double yaw_offset = 0;         // radians, relative to the agent
+  std::vector<uint8_t> rgb;      // 3 bytes a pixel, rows top to bottom
+  std::vector<float> depth;      // metres, z-depth; 0 = invalid
+  float DepthAt(int x, int y) const { return depth[size_t(y) * width + x]; }
+};
+
+struct Observation {
+  std::vector<View> views;
+};
+
+class Renderer {
+ public:
+  Renderer(const RenderScene& scene, const RenderOptions& options);
+  ~Renderer();
+
+  Observation Render(const Rig& rig, const Pose& pose);
+  // Benchmark baseline: traces exactly the rays Render() would, with nothing
+  // else (no shading, no output). Returns the number of hits.
+  int64_t TraceOnly(const Rig& rig, const Pose& pose);
+  int threads() const { return pool_.threads(); }
+
+ private:
+  const RenderScene& scene_;
+  RenderOptions options_;
+  ThreadPool pool_;
+};
+
+}  // namespace agnav::render

@@ -1,0 +1,183 @@
+#include "render/renderer.h"
+
+#include <cmath>
+
+#include "base/png.h"
+#include "tests/scene_builder.h"
+#include "tests/test_util.h"
+
+namespace agnav::render {
+namespace {
+
+std::unique_ptr<RenderScene> Build(const SceneMesh& m) {
+  auto s = RenderScene::Build(m, "test");
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return std::move(s).value();
+}
+
+Rig OneView(int w, int h) {
+  Rig rig;
+  rig.views = 1;
+  rig.camera.width = w;
+  rig.camera.height = h;
+  return rig;
+}
+
+// A cube room of half size a around the camera at (c, 1.25, c') .
+SceneMesh CubeRoom(float a, float cx = 0, float cz = 0) {
+  float cy = 1.25f;
+  return testing::SceneBuilder().Box({cx - a, cy - a, cz - a}, {cx + a, cy + a, cz + a}).Build();
+}
+
+TEST(RendererTest, PlaneAtKnownDistanceHasThatDepthEverywhere) {
+  const float d = 3.7f;
+  auto scene = Build(testing::SceneBuilder().Quad({-50, -50, -d}, {100, 0, 0}, {0, 100, 0}).Build());
+  Renderer r(*scene, RenderOptions{});
+  Rig rig = OneView(64, 48);
+  rig.camera.hfov_deg = 100;
+  Observation obs = r.Render(rig, Pose{{0, 0, 0}, 0});
+  for (float z : obs.views[0].depth) ASSERT_NEAR(z, d, 1e-4);
+  // Beyond max depth: no hit, depth 0.
+  RenderOptions near;
+  near.max_depth_m = 3.0;
+  Renderer r2(*scene, near);
+  Observation far = r2.Render(rig, Pose{{0, 0, 0}, 0});
+  for (float z : far.views[0].depth) ASSERT_EQ(z, 0.0f);
+}
+
+TEST(RendererTest, BoxRoomSeenFromItsCentre) {
+  // With a 90 degree square view, the wall straight ahead is nearest for
+  // every pixel, so all four views see z-depth = a everywhere.
+  auto scene = Build(CubeRoom(2.0f));
+  Renderer r(*scene, RenderOptions{});
+  Rig rig;
+  rig.camera.width = rig.camera.height = 32;
+  Observation obs = r.Render(rig, Pose{{0, 0, 0}, M_PI / 2});  // axis-aligned views
+  ASSERT_EQ(obs.views.size(), 4u);
+  for (const View& v : obs.views) {
+    for (float z : v.depth) ASSERT_NEAR(z, 2.0f, 1e-4);
+  }
+}
+
+TEST(RendererTest, CheckerTextureAtKnownPixels) {
+  // 2x2 texture, rows top to bottom: red green / blue white. A wall at
+  // z = -1 spanning exactly the 90 degree view; rendered at 2x2, each pixel
+  // centre falls on one texel centre.
+  std::vector<uint8_t> px = {255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255};
+  auto png = EncodePng({2, 2, 3, 8}, px);
+  testing::SceneBuilder b;
+  b.AddTexture({"checker", "image/png", *png}).AddMaterial({"checker", {1, 1, 1, 1}, 0});
+  b.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, /*material=*/1);
+  auto scene = Build(b.Build());
+  Renderer r(*scene, RenderOptions{});
+  Observation obs = r.Render(OneView(2, 2), Pose{{0, 0, 0}, 0});
+  const auto& rgb = obs.views[0].rgb;
+  const int expect[4][3] = {{255, 0, 0}, {0, 255, 0}, {0, 0, 255}, {255, 255, 255}};
+  for (int p = 0; p < 4; ++p) {
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(rgb[3 * p + c], expect[p][c], 1) << "pixel " << p;
+  }
+  // Base colour multiplies the texture; repeat wrapping tiles it.
+  testing::SceneBuilder b2;
+  b2.AddTexture({"checker", "image/png", *png}).AddMaterial({"tint", {0.5f, 1, 1, 1}, 0});
+  b2.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
+  SceneMesh m2 = b2.Build();
+  for (float& uv : m2.uvs) uv *= 2;  // two repeats: pixel (0,0) now samples texel (0,0) of the tile again
+  auto scene2 = Build(m2);
+  Renderer r2(*scene2, RenderOptions{});
+  Observation o2 = r2.Render(OneView(4, 4), Pose{{0, 0, 0}, 0});
+  EXPECT_NEAR(o2.views[0].rgb[0], 128, 1);
+  EXPECT_NEAR(o2.views[0].rgb[1], 0, 1);
+}
+
+TEST(RendererTest, ViewKLooksTwoPiKOverNToTheLeft) {
+  // A box 3 m to the agent's left (-x at yaw 0), at camera height.
+  auto scene = Build(testing::SceneBuilder().Box({-3.2f, 1.0f, -0.2f}, {-2.8f, 1.5f, 0.2f}).Build());
+  Renderer r(*scene, RenderOptions{});
+  Rig rig;
+  rig.camera.width = rig.camera.height = 33;  // odd: a centre pixel
+  Observation obs = r.Render(rig, Pose{{0, 0, 0}, 0});
+  EXPECT_NEAR(obs.views[1].DepthAt(16, 16), 2.8, 1e-4);  // view 1: +90 deg, left
+  EXPECT_EQ(obs.views[0].DepthAt(16, 16), 0.0f);
+  EXPECT_EQ(obs.views[2].DepthAt(16, 16), 0.0f);
+  EXPECT_EQ(obs.views[3].DepthAt(16, 16), 0.0f);
+  // Turning the agent left by 90 degrees brings it into view 0.
+  Observation turned = r.Render(rig, Pose{{0, 0, 0}, M_PI / 2});
+  EXPECT_NEAR(turned.views[0].DepthAt(16, 16), 2.8, 1e-4);
+}
+
+TEST(RendererTest, BackProjectingDepthReproducesTheGeometry) {
+  // Off-centre, turned agent in a cube room: every back-projected pixel
+  // must lie on the cube's surface.
+  const float a = 2.5f, cx = 0.4f, cz = -0.3f;
+  auto scene = Build(CubeRoom(a, cx, cz));
+  Renderer r(*scene, RenderOptions{});
+  Rig rig;
+  rig.camera.width = 40;
+  rig.camera.height = 30;
+  Pose pose{{-0.5, 0.1, 0.6}, 0.7};
+  Observation obs = r.Render(rig, pose);
+  int checked = 0;
+  for (int k = 0; k < rig.views; ++k) {
+    for (int y = 0; y < 30; ++y) {
+      for (int x = 0; x < 40; ++x) {
+        float d = obs.views[k].DepthAt(x, y);
+        ASSERT_GT(d, 0);
+        Vec3 p = rig.ToWorld(pose, k, rig.camera.BackProject((x + 0.5) / 40, (y + 0.5) / 30, d));
+        double linf = std::max({std::abs(p[0] - cx), std::abs(p[1] - 1.25), std::abs(p[2] - cz)});
+        ASSERT_NEAR(linf, a, 2e-4) << k << " " << x << " " << y;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_EQ(checked, 4 * 40 * 30);
+}
+
+TEST(RendererTest, CameraProjectInvertsBackProject) {
+  PinholeCamera cam{640, 480, 79};
+  for (double u : {0.01, 0.3, 0.5, 0.97}) {
+    for (double v : {0.02, 0.5, 0.8}) {
+      auto uv = cam.Project(cam.BackProject(u, v, 2.3));
+      ASSERT_TRUE(uv.has_value());
+      EXPECT_NEAR((*uv)[0], u, 1e-12);
+      EXPECT_NEAR((*uv)[1], v, 1e-12);
+    }
+  }
+  EXPECT_FALSE(cam.Project({0, 0, 1}).has_value());
+}
+
+TEST(RendererTest, OutputIsDeterministicAndVertexColoursCount) {
+  SceneMesh m = CubeRoom(2.0f);
+  m.colors.assign(4 * m.vertex_count(), 0);
+  for (size_t v = 0; v < m.vertex_count(); ++v) {
+    m.colors[4 * v] = 200;
+    m.colors[4 * v + 3] = 255;
+  }
+  auto scene = Build(m);
+  RenderOptions o;
+  o.headlight = true;
+  o.threads = 2;
+  Renderer r(*scene, o);
+  Rig rig;
+  rig.camera.width = rig.camera.height = 24;
+  Observation a = r.Render(rig, Pose{{0.1, 0, 0.2}, 0.3});
+  Observation b = r.Render(rig, Pose{{0.1, 0, 0.2}, 0.3});
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(a.views[k].rgb, b.views[k].rgb);
+    EXPECT_EQ(a.views[k].depth, b.views[k].depth);
+  }
+  EXPECT_GT(a.views[0].rgb[0], 60);   // red channel from the vertex colour
+  EXPECT_EQ(a.views[0].rgb[1], 0);    // green multiplied away
+  EXPECT_EQ(r.TraceOnly(rig, Pose{{0.1, 0, 0.2}, 0.3}), 4 * 24 * 24);
+}
+
+TEST(RendererTest, UndecodableTextureIsAnErrorNamingTheScene) {
+  testing::SceneBuilder b;
+  b.AddTexture({"wall.png", "image/png", std::vector<uint8_t>(100, 7)}).AddMaterial({"m", {1, 1, 1, 1}, 0});
+  b.Floor(-1, -1, 1, 1, 0, 1);
+  auto s = RenderScene::Build(b.Build(), "scene_x");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("scene_x: texture 0 ('wall.png'"), std::string::npos) << s.status().message();
+}
+
+}  // namespace
+}  // namespace agnav::render
