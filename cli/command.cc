@@ -32,4 +32,30 @@ void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn)
   });
 }
 
+void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
+  cmd->add_option("--nav-config", config_file, "YAML/JSON file of navmesh settings (Habitat's names)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--nav", overrides, "navmesh setting override key=value, e.g. agent_radius_m=0.18");
+  if (allow_import) {
+    cmd->add_option("--navmesh", import_file, "use this Habitat .navmesh instead of baking one")
+        ->check(CLI::ExistingFile);
+  }
+  cmd->add_flag("--no-navmesh", none, "do not bake a navmesh (rendering only)");
+}
+
+Status NavMeshFlags::Fill(nav::SceneNavOptions* options, bool* bake) const {
+  *bake = !none;
+  Json root = Json::object();
+  std::string origin = "--nav";
+  if (!config_file.empty()) {
+    ASSIGN_OR_RETURN(root, LoadConfigFile(config_file));
+    origin = config_file;
+  }
+  for (const std::string& o : overrides) RETURN_IF_ERROR(ApplyOverride(&root, o));
+  ConfigReader reader(root, origin);
+  ASSIGN_OR_RETURN(options->settings, nav::NavMeshSettings::FromConfig(&reader));
+  options->import_file = import_file;
+  return Status::Ok();
+}
+
 }  // namespace agnav::cli

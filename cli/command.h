@@ -10,6 +10,7 @@
 
 #include "base/config.h"
 #include "base/status.h"
+#include "nav/scene_nav.h"
 
 namespace agnav::cli {
 
@@ -40,5 +41,19 @@ void AddSynthCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+
+// Navmesh flags of the ingest commands: --nav-config FILE.yaml, --nav
+// key=value overrides (keys of nav::NavMeshSettings), --navmesh FILE (import
+// a Habitat .navmesh), --no-navmesh.
+struct NavMeshFlags {
+  std::string config_file;
+  std::vector<std::string> overrides;
+  std::string import_file;
+  bool none = false;
+  void Add(CLI::App* cmd, bool allow_import);
+  Status Fill(nav::SceneNavOptions* options, bool* bake) const;
+};
 
 }  // namespace agnav::cli

@@ -10,6 +10,7 @@ struct SceneFlags {
   std::string id, dataset, up = "y";
   double scale = 1.0;
   bool allow_missing_textures = false, force = false;
+  NavMeshFlags nav;
 };
 
 struct EpisodeFlags {
@@ -54,6 +55,7 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   scene->add_flag("--allow-missing-textures", sf->allow_missing_textures,
                   "use the base colour when a texture file is missing");
   scene->add_flag("--force", sf->force, "re-ingest even if the source is unchanged");
+  sf->nav.Add(scene, /*allow_import=*/true);
   Bind(scene, flags, exit_code, [sf]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(sf->dataset, /*create=*/true));
     ingest::SceneIngestRequest req;
@@ -63,8 +65,13 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
     req.import.scale = sf->scale;
     req.import.allow_missing_textures = sf->allow_missing_textures;
     req.force = sf->force;
+    RETURN_IF_ERROR(sf->nav.Fill(&req.navmesh, &req.bake_navmesh));
     ASSIGN_OR_RETURN(auto r, ingest::IngestScene(dataset.get(), req));
     PrintScene(r);
+    if (r.has_navmesh) {
+      std::fprintf(stderr, "  navmesh (%s): %d polygons, %d islands, largest %.1f m^2\n", r.navmesh.source.c_str(),
+                   r.navmesh.polygons, r.navmesh.islands, r.navmesh.largest_island_area_m2);
+    }
     return Outcome{r.ToJson()};
   });
 
@@ -83,6 +90,7 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
 
   auto mf = std::make_shared<ingest::Mp3dIngestRequest>();
   auto mdataset = std::make_shared<std::string>();
+  auto mnav = std::make_shared<NavMeshFlags>();
   CLI::App* mp3d = ingest->add_subcommand("mp3d", "ingest episodes and every MP3D scene they use");
   mp3d->add_option("--scenes-root", mf->scenes_root, "directory holding mp3d/<id>/<id>.glb")
       ->required()->check(CLI::ExistingDirectory);
@@ -95,7 +103,9 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   mp3d->add_flag("--force", mf->force, "re-ingest unchanged scenes too");
   mp3d->add_flag("--allow-missing-textures", mf->allow_missing_textures,
                  "use base colours where textures are missing");
-  Bind(mp3d, flags, exit_code, [mf, mdataset]() -> Result<Outcome> {
+  mnav->Add(mp3d, /*allow_import=*/false);
+  Bind(mp3d, flags, exit_code, [mf, mdataset, mnav]() -> Result<Outcome> {
+    RETURN_IF_ERROR(mnav->Fill(&mf->navmesh, &mf->bake_navmesh));
     ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(*mdataset, /*create=*/true));
     ASSIGN_OR_RETURN(auto r, ingest::IngestMp3d(dataset.get(), *mf));
     for (const auto& s : r.scenes) PrintScene(s);

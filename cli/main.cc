@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   cli::AddIngestCommands(&app, flags, &exit_code);
   cli::AddBenchCommands(&app, flags, &exit_code);
   cli::AddDemoCommand(&app, flags, &exit_code);
+  cli::AddNavCommands(&app, flags, &exit_code);
+  cli::AddRenderCommand(&app, flags, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -11,6 +11,10 @@ PACKAGES=(
   nlohmann-json3-dev libyaml-cpp-dev libspdlog-dev libssl-dev zlib1g-dev
   # store/: SQLite, zstd
   libsqlite3-dev libzstd-dev
+  # nav/: navmesh bake and queries
+  librecast-dev
+  # render/: ray tracing; stb_image decodes PNG/JPEG textures
+  libembree-dev libstb-dev
   # ingest/: mesh import
   libassimp-dev
   # cli/

@@ -252,6 +252,8 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
       sreq.import.up = "z";
       sreq.import.allow_missing_textures = req.allow_missing_textures;
       sreq.force = req.force;
+      sreq.navmesh.settings = req.navmesh.settings;
+      sreq.bake_navmesh = req.bake_navmesh;
       results[i] = IngestScene(dataset, sreq);
       progress.Add();
     }

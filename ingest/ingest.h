@@ -67,6 +67,8 @@ struct Mp3dIngestRequest {
   int jobs = 1;                // scenes imported in parallel
   bool force = false;
   bool allow_missing_textures = false;
+  nav::SceneNavOptions navmesh;  // settings for every scene (import_file is not used here)
+  bool bake_navmesh = true;
 };
 
 struct Mp3dIngestResult {

@@ -153,6 +153,16 @@ Result<std::vector<SceneRecord>> Dataset::ListScenes() {
   return out;
 }
 
+Result<ScenePack> Dataset::LoadScene(const std::string& scene_id) {
+  ASSIGN_OR_RETURN(std::optional<SceneRecord> rec, FindScene(scene_id));
+  if (!rec) {
+    return Status::NotFound(dir_ + ": no scene '" + scene_id + "' (ingest it with 'agnav ingest scene')");
+  }
+  auto pack = ReadPack(dir_ + "/" + rec->pack_file);
+  if (!pack.ok()) return pack.status().WithContext("scene " + scene_id);
+  return pack;
+}
+
 Status Dataset::ReplaceSplit(const std::string& split, const std::vector<Episode>& episodes) {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));

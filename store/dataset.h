@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "base/status.h"
+#include "store/pack.h"
 
 namespace agnav::store {
 
@@ -68,6 +69,8 @@ class Dataset {
   Status UpsertScene(const SceneRecord& scene);
   Result<std::optional<SceneRecord>> FindScene(const std::string& scene_id);
   Result<std::vector<SceneRecord>> ListScenes();
+  // Reads the pack of an ingested scene; errors name the scene and the pack.
+  Result<ScenePack> LoadScene(const std::string& scene_id);
 
   // Replaces every episode of `split` with `episodes` in one transaction:
   // on any error the split is left exactly as it was.
