@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 #include <pmmintrin.h>
 #include <stb/stb_image.h>
+#include <emmintrin.h>
 #include <xmmintrin.h>
 
 #include <algorithm>
@@ -15,10 +16,16 @@ namespace agnav::render {
 struct RenderScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  std::vector<uint32_t> indices;
-  std::vector<float> uvs;          // 2 per vertex or empty
-  std::vector<uint8_t> colors;     // 4 per vertex or empty
-  std::vector<uint32_t> material_ids;
+  // Shading data laid out per triangle, so a hit touches one cache line:
+  // the three corners' UVs (6 floats) and, for coloured meshes, RGB colours.
+  struct alignas(32) Tri {
+    float uv[6];        // corners' UVs (0 when the mesh has none)
+    uint32_t material;
+    uint32_t pad;
+  };
+  std::vector<Tri> tris;
+  std::vector<uint8_t> tri_colors; // 9 per triangle or empty
+  size_t triangles = 0;
   struct Mat {
     float base[3];
     int texture;
@@ -26,6 +33,7 @@ struct RenderScene::Impl {
   std::vector<Mat> materials;
   struct Tex {
     int w = 0, h = 0;
+    int wmask = -1, hmask = -1;  // w - 1 and h - 1 for power-of-two sizes, else -1
     std::vector<uint8_t> rgba;
   };
   std::vector<Tex> textures;
@@ -46,49 +54,103 @@ void SetFloatModes() {
   _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
 }
 
-inline void Sample(const RenderScene::Impl::Tex& t, float u, float v, float out[3]) {
+// floor() without a libm call (the x86-64 baseline has no roundss);
+// REQUIRES: |x| < 2^31.
+inline int FastFloor(float x) {
+  int i = static_cast<int>(x);
+  return i - (x < static_cast<float>(i));
+}
+
+inline int Wrap(int i, int n, int mask) {
+  if (mask >= 0) return i & mask;
+  i %= n;
+  return i < 0 ? i + n : i;
+}
+
+struct Rgbf {
+  float r, g, b;
+};
+
+// Bilinear, repeat-wrapped texture lookup. Returned by value: writing into a
+// caller's array and reading it back as a pair made the compiler emit a
+// load spanning two stores (a store-forwarding stall costing ~25% of render time).
+inline Rgbf Sample(const RenderScene::Impl::Tex& t, float u, float v) {
   // Pack UVs follow OpenGL: v = 0 is the bottom row. Texel centres at +0.5.
   float x = u * t.w - 0.5f, y = (1.0f - v) * t.h - 0.5f;
-  float fx = std::floor(x), fy = std::floor(y);
-  float ax = x - fx, ay = y - fy;
-  auto wrap = [](int i, int n) { i %= n; return i < 0 ? i + n : i; };
-  int x0 = wrap(static_cast<int>(fx), t.w), x1 = wrap(x0 + 1, t.w);
-  int y0 = wrap(static_cast<int>(fy), t.h), y1 = wrap(y0 + 1, t.h);
-  const uint8_t* p00 = &t.rgba[4 * (size_t(y0) * t.w + x0)];
-  const uint8_t* p10 = &t.rgba[4 * (size_t(y0) * t.w + x1)];
-  const uint8_t* p01 = &t.rgba[4 * (size_t(y1) * t.w + x0)];
-  const uint8_t* p11 = &t.rgba[4 * (size_t(y1) * t.w + x1)];
-  for (int c = 0; c < 3; ++c) {
-    float top = p00[c] + (p10[c] - p00[c]) * ax;
-    float bot = p01[c] + (p11[c] - p01[c]) * ax;
-    out[c] = (top + (bot - top) * ay) * (1.0f / 255.0f);
-  }
+  // Texture coordinates of real scenes stay far inside int range; clamp
+  // pathological ones so FastFloor's contract holds.
+  x = std::min(std::max(x, -1e9f), 1e9f);
+  y = std::min(std::max(y, -1e9f), 1e9f);
+  int ix = FastFloor(x), iy = FastFloor(y);
+  float ax = x - static_cast<float>(ix), ay = y - static_cast<float>(iy);
+  int x0 = Wrap(ix, t.w, t.wmask), y0 = Wrap(iy, t.h, t.hmask);
+  int x1 = x0 + 1 == t.w ? 0 : x0 + 1, y1 = y0 + 1 == t.h ? 0 : y0 + 1;
+  const uint8_t* row0 = &t.rgba[4 * size_t(y0) * t.w];
+  const uint8_t* row1 = &t.rgba[4 * size_t(y1) * t.w];
+  // Each RGBA texel is widened to 4 floats in one SSE2 register: four
+  // texels, four multiply-adds (scalar code spent most of its time converting bytes).
+  auto texel = [](const uint8_t* p) {
+    int32_t bits;
+    std::memcpy(&bits, p, 4);
+    __m128i zero = _mm_setzero_si128();
+    __m128i b = _mm_unpacklo_epi8(_mm_cvtsi32_si128(bits), zero);
+    return _mm_cvtepi32_ps(_mm_unpacklo_epi16(b, zero));
+  };
+  constexpr float k = 1.0f / 255.0f;
+  __m128 acc = _mm_mul_ps(texel(row0 + 4 * x0), _mm_set1_ps((1 - ax) * (1 - ay) * k));
+  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row0 + 4 * x1), _mm_set1_ps(ax * (1 - ay) * k)));
+  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row1 + 4 * x0), _mm_set1_ps((1 - ax) * ay * k)));
+  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row1 + 4 * x1), _mm_set1_ps(ax * ay * k)));
+  alignas(16) float rgba[4];
+  _mm_store_ps(rgba, acc);
+  return {rgba[0], rgba[1], rgba[2]};
 }
 
 struct TileJob {
   int view, tx, ty;
 };
 
-// Fills a packet with the rays of pixels (x0 .. x0+7, y) of view k.
-void MakePacket(const Rig& rig, const Pose& pose, int k, int x0, int y, float max_depth, RTCRayHit8* rh,
-                int valid[8]) {
+constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pixels
+
+// The rays of one view: direction of pixel (x, y) = forward + x * dx + y * dy.
+struct ViewRays {
+  float org[3];
+  float base[3];  // direction through the centre of pixel (0, 0)
+  float dx[3];    // change per pixel to the right
+  float dy[3];    // change per pixel down
+};
+
+ViewRays MakeViewRays(const Rig& rig, const Pose& pose, int k) {
   const PinholeCamera& cam = rig.camera;
-  Vec3 origin = rig.CameraWorld(pose);
+  Vec3 o = rig.CameraWorld(pose);
   double yaw = pose.yaw + rig.ViewYaw(k);
-  double c = std::cos(yaw), s = std::sin(yaw);
-  double th = cam.TanHalfH(), tv = cam.TanHalfV();
-  double cy = (1 - 2 * (y + 0.5) / cam.height) * tv;
-  for (int i = 0; i < 8; ++i) {
-    int x = x0 + i;
-    valid[i] = (x < cam.width && y < cam.height) ? -1 : 0;
-    double cx = (2 * (x + 0.5) / cam.width - 1) * th;
-    // RotateY of (cx, cy, -1).
-    rh->ray.org_x[i] = static_cast<float>(origin[0]);
-    rh->ray.org_y[i] = static_cast<float>(origin[1]);
-    rh->ray.org_z[i] = static_cast<float>(origin[2]);
-    rh->ray.dir_x[i] = static_cast<float>(c * cx - s);
-    rh->ray.dir_y[i] = static_cast<float>(cy);
-    rh->ray.dir_z[i] = static_cast<float>(-s * cx - c);
+  // Camera frame: right (1,0,0), up (0,1,0), forward (0,0,-1), rotated about +y.
+  Vec3 right = RotateY({1, 0, 0}, yaw), fwd = RotateY({0, 0, -1}, yaw);
+  double sx = 2 * cam.TanHalfH() / cam.width, sy = 2 * cam.TanHalfV() / cam.height;
+  ViewRays v;
+  for (int i = 0; i < 3; ++i) {
+    double up = i == 1 ? 1.0 : 0.0;
+    v.org[i] = static_cast<float>(o[i]);
+    v.dx[i] = static_cast<float>(right[i] * sx);
+    v.dy[i] = static_cast<float>(-up * sy);
+    v.base[i] = static_cast<float>(fwd[i] + right[i] * (0.5 * sx - cam.TanHalfH()) + up * (cam.TanHalfV() - 0.5 * sy));
+  }
+  return v;
+}
+
+// Fills a 16-ray packet with the rays of pixels (x0 .. x0+3, y0 .. y0+3).
+inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0, float max_depth,
+                       RTCRayHit16* rh, int valid[16]) {
+  for (int i = 0; i < 16; ++i) {
+    int x = x0 + i % kPacketW, y = y0 + i / kPacketW;
+    valid[i] = (x < width && y < height) ? -1 : 0;
+    float fx = static_cast<float>(x), fy = static_cast<float>(y);
+    rh->ray.org_x[i] = v.org[0];
+    rh->ray.org_y[i] = v.org[1];
+    rh->ray.org_z[i] = v.org[2];
+    rh->ray.dir_x[i] = v.base[0] + fx * v.dx[0] + fy * v.dy[0];
+    rh->ray.dir_y[i] = v.base[1] + fx * v.dx[1] + fy * v.dy[1];
+    rh->ray.dir_z[i] = v.base[2] + fx * v.dx[2] + fy * v.dy[2];
     rh->ray.tnear[i] = 0.0f;
     rh->ray.tfar[i] = max_depth;
     rh->ray.time[i] = 0.0f;
@@ -100,22 +162,119 @@ void MakePacket(const Rig& rig, const Pose& pose, int k, int x0, int y, float ma
   }
 }
 
-std::vector<TileJob> Tiles(const Rig& rig) {
-  std::vector<TileJob> jobs;
-  int tw = (rig.camera.width + kTile - 1) / kTile, th = (rig.camera.height + kTile - 1) / kTile;
-  for (int k = 0; k < rig.views; ++k) {
-    for (int ty = 0; ty < th; ++ty) {
-      for (int tx = 0; tx < tw; ++tx) jobs.push_back({k, tx, ty});
+// Traces one tile of a view and calls hit(x, y, rayhit, lane) for every hit.
+// Traces one tile, calling on_packet(x0, y0, rayhit, valid) after each
+// 4 x 4 packet (lanes in row-major order; a lane hit when valid and
+// geomID != RTC_INVALID_GEOMETRY_ID).
+template <typename OnPacket>
+void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
+               float max_depth, OnPacket on_packet) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (int py = 0; py < kTile; py += kPacketH) {
+    for (int px = 0; px < kTile; px += kPacketW) {
+      int x0 = job.tx * kTile + px, y0 = job.ty * kTile + py;
+      if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
+      MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, max_depth, &rh, valid);
+      rtcIntersect16(valid, s.scene, &ctx, &rh);
+      on_packet(x0, y0, rh, valid);
     }
   }
-  return jobs;
+}
+
+// Tiles are numbered view-major; computed, not stored (a per-call job
+// vector is large enough to be mmap'ed, and its page faults showed up).
+struct TileGrid {
+  int tiles_x, tiles_per_view, count;
+  explicit TileGrid(const Rig& rig)
+      : tiles_x((rig.camera.width + kTile - 1) / kTile),
+        tiles_per_view(tiles_x * ((rig.camera.height + kTile - 1) / kTile)),
+        count(tiles_per_view * rig.views) {}
+  TileJob operator[](int j) const {
+    int v = j / tiles_per_view, r = j % tiles_per_view;
+    return {v, r % tiles_x, r / tiles_x};
+  }
+};
+
+// Shades one packet in three passes so the memory loads of all 16 lanes are
+// in flight together (triangle records, then texels): shading is bound by
+// their latency, not by arithmetic.
+void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int width, const RTCRayHit16& rh,
+                 const int* valid, View* view) {
+  bool hit[16];
+  for (int i = 0; i < 16; ++i) {
+    hit[i] = valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+    if (hit[i]) __builtin_prefetch(&s.tris[rh.hit.primID[i]]);
+  }
+  // Pass 2: texture coordinates and texel addresses; prefetch both texel rows.
+  struct Lane {
+    const RenderScene::Impl::Mat* mat;
+    const RenderScene::Impl::Tex* tex;
+    float u, v;
+  } lane[16];
+  for (int i = 0; i < 16; ++i) {
+    if (!hit[i]) continue;
+    const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
+    float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
+    lane[i].mat = &s.materials[tri.material];
+    lane[i].tex = nullptr;
+    if (lane[i].mat->texture >= 0) {
+      const RenderScene::Impl::Tex& t = s.textures[lane[i].mat->texture];
+      lane[i].tex = &t;
+      lane[i].u = b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4];
+      lane[i].v = b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5];
+      float fu = std::min(std::max(lane[i].u * t.w, -1e9f), 1e9f);
+      float fv = std::min(std::max((1.0f - lane[i].v) * t.h, -1e9f), 1e9f);
+      int tx = Wrap(FastFloor(fu), t.w, t.wmask), ty = Wrap(FastFloor(fv), t.h, t.hmask);
+      __builtin_prefetch(&t.rgba[4 * (size_t(ty) * t.w + tx)]);
+    }
+  }
+  // Pass 3: colours.
+  for (int i = 0; i < 16; ++i) {
+    size_t px = size_t(y0 + i / kPacketW) * width + x0 + i % kPacketW;
+    if (!valid[i]) continue;
+    uint8_t* out = &view->rgb[3 * px];
+    if (!hit[i]) {
+      view->depth[px] = 0.0f;
+      out[0] = out[1] = out[2] = 0;
+      continue;
+    }
+    view->depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
+    const RenderScene::Impl::Mat& mat = *lane[i].mat;
+    float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
+    if (lane[i].tex) {
+      Rgbf t = Sample(*lane[i].tex, lane[i].u, lane[i].v);
+      c[0] *= t.r;
+      c[1] *= t.g;
+      c[2] *= t.b;
+    }
+    if (!s.tri_colors.empty()) {
+      float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
+      const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
+      for (int k = 0; k < 3; ++k) c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
+    }
+    if (headlight) {
+      float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
+      float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
+      float cosine = std::abs(nx * dx + ny * dy + nz * dz) /
+                     std::sqrt((nx * nx + ny * ny + nz * nz) * (dx * dx + dy * dy + dz * dz));
+      float shade = 0.35f + 0.65f * cosine;
+      c[0] *= shade;
+      c[1] *= shade;
+      c[2] *= shade;
+    }
+    for (int k = 0; k < 3; ++k) out[k] = static_cast<uint8_t>(std::min(std::max(c[k], 0.0f), 1.0f) * 255.0f + 0.5f);
+  }
 }
 
 }  // namespace
 
 RenderScene::~RenderScene() = default;
 
-size_t RenderScene::triangle_count() const { return impl_->indices.size() / 3; }
+size_t RenderScene::triangle_count() const { return impl_->triangles; }
 
 Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, const std::string& origin) {
   std::unique_ptr<RenderScene> rs(new RenderScene());
@@ -133,6 +292,8 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
     Impl::Tex tex;
     tex.w = w;
     tex.h = h;
+    tex.wmask = (w & (w - 1)) == 0 ? w - 1 : -1;
+    tex.hmask = (h & (h - 1)) == 0 ? h - 1 : -1;
     tex.rgba.assign(px, px + size_t(w) * h * 4);
     stbi_image_free(px);
     s.textures.push_back(std::move(tex));
@@ -140,10 +301,27 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
   for (const Material& mat : m.materials) {
     s.materials.push_back({{mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture});
   }
-  s.indices = m.indices;
-  s.uvs = m.uvs;
-  s.colors = m.colors;
-  s.material_ids = m.material_ids;
+  s.triangles = m.triangle_count();
+  s.tris.resize(s.triangles);
+  for (size_t t = 0; t < s.triangles; ++t) {
+    Impl::Tri& tri = s.tris[t];
+    tri.material = m.material_ids[t];
+    tri.pad = 0;
+    for (int c = 0; c < 3; ++c) {
+      tri.uv[2 * c] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c]];
+      tri.uv[2 * c + 1] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c] + 1];
+    }
+    // A material without UVs to sample cannot use its texture.
+    if (m.uvs.empty() && s.materials[tri.material].texture >= 0) s.materials[tri.material].texture = -1;
+  }
+  if (!m.colors.empty()) {
+    s.tri_colors.resize(9 * s.triangles);
+    for (size_t t = 0; t < s.triangles; ++t) {
+      for (int c = 0; c < 3; ++c) {
+        for (int k = 0; k < 3; ++k) s.tri_colors[9 * t + 3 * c + k] = m.colors[4 * m.indices[3 * t + c] + k];
+      }
+    }
+  }
 
   s.device = rtcNewDevice(nullptr);
   if (!s.device) return Status::Internal("cannot create an Embree device");
@@ -176,92 +354,52 @@ Renderer::Renderer(const RenderScene& scene, const RenderOptions& options)
 Renderer::~Renderer() = default;
 
 Observation Renderer::Render(const Rig& rig, const Pose& pose) {
+  Observation obs;
+  RenderInto(rig, pose, &obs);
+  return obs;
+}
+
+void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   const RenderScene::Impl& s = scene_.impl();
   const int W = rig.camera.width, H = rig.camera.height;
-  Observation obs;
+  Observation& obs = *out;
   obs.views.resize(rig.views);
+  std::vector<ViewRays> rays;
   for (int k = 0; k < rig.views; ++k) {
     View& v = obs.views[k];
     v.width = W;
     v.height = H;
     v.yaw_offset = rig.ViewYaw(k);
-    v.rgb.assign(size_t(W) * H * 3, 0);
-    v.depth.assign(size_t(W) * H, 0.0f);
+    v.rgb.resize(size_t(W) * H * 3);  // every pixel is written below: no clearing
+    v.depth.resize(size_t(W) * H);
+    rays.push_back(MakeViewRays(rig, pose, k));
   }
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const bool headlight = options_.headlight;
-  std::vector<TileJob> jobs = Tiles(rig);
-  pool_.ParallelFor(static_cast<int>(jobs.size()), [&](int j, int) {
-    const TileJob& job = jobs[j];
+  const TileGrid tiles(rig);
+  pool_.ParallelFor(tiles.count, [&](int j, int) {
+    const TileJob job = tiles[j];
     View& view = obs.views[job.view];
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(32) RTCRayHit8 rh;
-    alignas(32) int valid[8];
-    for (int row = 0; row < kTile; ++row) {
-      int y = job.ty * kTile + row;
-      if (y >= H) break;
-      int x0 = job.tx * kTile;
-      MakePacket(rig, pose, job.view, x0, y, max_depth, &rh, valid);
-      rtcIntersect8(valid, s.scene, &ctx, &rh);
-      for (int i = 0; i < 8; ++i) {
-        if (!valid[i] || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) continue;
-        size_t px = size_t(y) * W + x0 + i;
-        view.depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
-        uint32_t prim = rh.hit.primID[i];
-        float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
-        const uint32_t* tri = &s.indices[3 * size_t(prim)];
-        const RenderScene::Impl::Mat& mat = s.materials[s.material_ids[prim]];
-        float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
-        if (mat.texture >= 0 && !s.uvs.empty()) {
-          float tu = b0 * s.uvs[2 * tri[0]] + b1 * s.uvs[2 * tri[1]] + b2 * s.uvs[2 * tri[2]];
-          float tv = b0 * s.uvs[2 * tri[0] + 1] + b1 * s.uvs[2 * tri[1] + 1] + b2 * s.uvs[2 * tri[2] + 1];
-          float t[3];
-          Sample(s.textures[mat.texture], tu, tv, t);
-          for (int k = 0; k < 3; ++k) c[k] *= t[k];
-        }
-        if (!s.colors.empty()) {
-          for (int k = 0; k < 3; ++k) {
-            c[k] *= (b0 * s.colors[4 * tri[0] + k] + b1 * s.colors[4 * tri[1] + k] + b2 * s.colors[4 * tri[2] + k]) *
-                    (1.0f / 255.0f);
-          }
-        }
-        if (headlight) {
-          float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
-          float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
-          float cosine = std::abs(nx * dx + ny * dy + nz * dz) /
-                         std::sqrt((nx * nx + ny * ny + nz * nz) * (dx * dx + dy * dy + dz * dz));
-          float shade = 0.35f + 0.65f * cosine;
-          for (float& ch : c) ch *= shade;
-        }
-        uint8_t* out = &view.rgb[3 * px];
-        for (int k = 0; k < 3; ++k) out[k] = static_cast<uint8_t>(std::clamp(c[k], 0.0f, 1.0f) * 255.0f + 0.5f);
-      }
-    }
+    TraceTile(s, rig, rays[job.view], job, max_depth,
+              [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
+                ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
+              });
   });
-  return obs;
 }
 
 int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   const RenderScene::Impl& s = scene_.impl();
   const float max_depth = static_cast<float>(options_.max_depth_m);
-  std::vector<TileJob> jobs = Tiles(rig);
+  const TileGrid tiles(rig);
+  std::vector<ViewRays> rays;
+  for (int k = 0; k < rig.views; ++k) rays.push_back(MakeViewRays(rig, pose, k));
   std::vector<int64_t> hits(pool_.threads(), 0);
-  pool_.ParallelFor(static_cast<int>(jobs.size()), [&](int j, int worker) {
-    const TileJob& job = jobs[j];
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    alignas(32) RTCRayHit8 rh;
-    alignas(32) int valid[8];
-    for (int row = 0; row < kTile; ++row) {
-      int y = job.ty * kTile + row;
-      if (y >= rig.camera.height) break;
-      MakePacket(rig, pose, job.view, job.tx * kTile, y, max_depth, &rh, valid);
-      rtcIntersect8(valid, s.scene, &ctx, &rh);
-      for (int i = 0; i < 8; ++i) hits[worker] += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    }
+  pool_.ParallelFor(tiles.count, [&](int j, int worker) {
+    const TileJob job = tiles[j];
+    TraceTile(s, rig, rays[job.view], job, max_depth,
+              [&](int, int, const RTCRayHit16& rh, const int* valid) {
+                for (int i = 0; i < 16; ++i) hits[worker] += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+              });
   });
   int64_t total = 0;
   for (int64_t h : hits) total += h;

@@ -63,6 +63,8 @@ class Renderer {
   ~Renderer();
 
   Observation Render(const Rig& rig, const Pose& pose);
+  // Same, reusing `out`'s buffers (no allocation when the rig is unchanged).
+  void RenderInto(const Rig& rig, const Pose& pose, Observation* out);
   // Benchmark baseline: traces exactly the rays Render() would, with nothing
   // else (no shading, no output). Returns the number of hits.
   int64_t TraceOnly(const Rig& rig, const Pose& pose);

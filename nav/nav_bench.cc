@@ -1,0 +1,45 @@
+#include "nav/nav_bench.h"
+
+#include "base/clock.h"
+
+namespace agnav::nav {
+namespace {
+
+int LargestIsland(const NavMesh& mesh) {
+  int best = 0;
+  for (int i = 1; i < mesh.island_count(); ++i) {
+    if (mesh.IslandArea(i) > mesh.IslandArea(best)) best = i;
+  }
+  return best;
+}
+
+}  // namespace
+
+std::vector<Vec3> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed) {
+  auto q = NavQuery::Create(mesh);
+  std::vector<Vec3> out;
+  if (!q.ok()) return out;
+  int island = LargestIsland(mesh);
+  for (int i = 0; i < n; ++i) out.push_back((*q)->RandomPoint(&seed, island));
+  return out;
+}
+
+Result<Json> BenchGeodesic(const NavMesh& mesh, int pairs, uint64_t seed) {
+  ASSIGN_OR_RETURN(auto q, NavQuery::Create(mesh));
+  std::vector<Vec3> pts = RandomNavigablePoints(mesh, 2 * pairs, seed);
+  Stopwatch t;
+  int reachable = 0;
+  double total = 0;
+  for (int i = 0; i < pairs; ++i) {
+    GeodesicPath p = q->Geodesic(pts[2 * i], {pts[2 * i + 1]});
+    reachable += p.reachable;
+    if (p.reachable) total += p.distance_m;
+  }
+  double s = t.Seconds();
+  return Json{{"geodesic_queries_per_s", pairs / std::max(s, 1e-9)},
+              {"pairs", pairs},
+              {"reachable_fraction", double(reachable) / pairs},
+              {"mean_distance_m", reachable ? total / reachable : 0.0}};
+}
+
+}  // namespace agnav::nav

@@ -1,0 +1,16 @@
+// Navmesh figures for `agnav bench render`: bake time and geodesic queries/s.
+#pragma once
+
+#include "base/config.h"
+#include "base/status.h"
+#include "nav/navmesh.h"
+#include "nav/query.h"
+
+namespace agnav::nav {
+
+// Times `pairs` geodesic queries between random points of the largest island.
+Result<Json> BenchGeodesic(const NavMesh& mesh, int pairs, uint64_t seed);
+// Poses for rendering: random points of the largest island (fixed seed).
+std::vector<Vec3> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed);
+
+}  // namespace agnav::nav

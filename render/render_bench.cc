@@ -1,0 +1,68 @@
+#include "render/render_bench.h"
+
+#include <algorithm>
+
+#include "base/clock.h"
+
+namespace agnav::render {
+namespace {
+
+struct Timing {
+  double rays_per_s = 0;
+  double median_ms = 0;
+};
+
+template <typename Fn>
+Timing Measure(double min_seconds, int64_t rays_per_call, Fn fn) {
+  fn();  // warm-up: page in the BVH and textures
+  std::vector<double> times;
+  Stopwatch total;
+  while (times.size() < 3 || total.Seconds() < min_seconds) {
+    Stopwatch t;
+    fn();
+    times.push_back(t.Seconds());
+  }
+  double sum = 0;
+  for (double t : times) sum += t;
+  std::sort(times.begin(), times.end());
+  return {rays_per_call * times.size() / sum, times[times.size() / 2] * 1e3};
+}
+
+}  // namespace
+
+Result<Json> BenchRender(const RenderScene& scene, const RenderBenchOptions& o) {
+  if (o.poses.empty()) return Status::InvalidArgument("bench render: no poses");
+  const int64_t rays = int64_t(o.rig.views) * o.rig.camera.width * o.rig.camera.height;
+  Json rps = Json::object(), out = Json::object();
+  int64_t hits = 0, traced = 0;
+  for (int t : o.threads) {
+    RenderOptions ro;
+    ro.threads = t;
+    ro.headlight = o.headlight;
+    Renderer r(scene, ro);
+    size_t i = 0, j = 0;
+    Observation obs;  // reused, as an episode loop would
+    Timing full = Measure(o.min_seconds, rays, [&] { r.RenderInto(o.rig, o.poses[i++ % o.poses.size()], &obs); });
+    Timing raw = Measure(o.min_seconds, rays, [&] {
+      hits += r.TraceOnly(o.rig, o.poses[j++ % o.poses.size()]);
+      traced += rays;
+    });
+    std::string k = std::to_string(t) + "t";
+    rps["rgbd_" + k] = full.rays_per_s;
+    rps["raw_" + k] = raw.rays_per_s;
+    out["rgbd_over_raw_" + k] = full.rays_per_s / raw.rays_per_s;
+    out["observation_ms_" + k] = full.median_ms;
+    out["raw_observation_ms_" + k] = raw.median_ms;
+  }
+  out["rays_per_s"] = rps;
+  out["rays_per_observation"] = rays;
+  out["views"] = o.rig.views;
+  out["width"] = o.rig.camera.width;
+  out["height"] = o.rig.camera.height;
+  out["poses"] = o.poses.size();
+  out["hit_fraction"] = traced ? double(hits) / traced : 0.0;
+  out["triangles"] = scene.triangle_count();
+  return out;
+}
+
+}  // namespace agnav::render
