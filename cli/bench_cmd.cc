@@ -101,8 +101,8 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         s.scenes = 1;
         s.seed = 7;
         s.apartment.target_tris = f->synth_tris;
-        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthScenes(s));
-        opt.inputs.push_back({written[0].glb_path, "y", "synth_" + std::to_string(f->synth_tris) + "_tris"});
+        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
+        opt.inputs.push_back({written.scenes[0].glb_path, "y", "synth_" + std::to_string(f->synth_tris) + "_tris"});
       }
       const std::pair<const char*, const char*> kShared[] = {
           {"scenes/habitat_simple_room/simple_room.glb", "z"},
@@ -160,9 +160,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         s.scenes = 1;
         s.seed = 7;
         s.apartment.target_tris = rf->synth_tris;
-        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthScenes(s));
+        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
         ingest::SceneIngestRequest req;
-        req.files = {written[0].glb_path};
+        req.files = {written.scenes[0].glb_path};
         req.scene_id = "synth_" + std::to_string(rf->synth_tris) + "_tris";
         todo.emplace_back(req.scene_id, req);
       }

@@ -13,10 +13,12 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   auto opt = std::make_shared<ingest::SynthOptions>();
   opt->scenes = 2;
   opt->seed = 1;
+  opt->episodes = 10;
   CLI::App* cmd = app->add_subcommand("demo", "synthesize a dataset, ingest it, print a report");
   cmd->add_option("--out", *out, "working directory")->capture_default_str();
   cmd->add_option("--scenes", opt->scenes, "apartments")->capture_default_str();
   cmd->add_option("--seed", opt->seed, "random seed")->capture_default_str();
+  cmd->add_option("--episodes", opt->episodes, "synthetic episodes")->capture_default_str();
   Bind(cmd, flags, exit_code, [out, opt]() -> Result<Outcome> {
     opt->out_dir = *out + "/synth";
     std::string dataset_dir = *out + "/dataset";
@@ -37,7 +39,14 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       scene_list.push_back({{"scene_id", s.scene_id}, {"triangles", s.triangles},
                             {"textures", s.textures}, {"pack_bytes", s.pack_bytes}});
     }
-    std::fprintf(stderr, "  episodes: %zu split(s)\n", splits.size());
+    for (const auto& [split, n] : splits) std::fprintf(stderr, "  split %s: %lld episodes\n", split.c_str(), (long long)n);
+    if (!splits.empty()) {
+      ASSIGN_OR_RETURN(auto eps, dataset->LoadEpisodes(splits.begin()->first));
+      for (size_t i = 0; i < eps.size() && i < 3; ++i) {
+        std::fprintf(stderr, "  episode %lld (%s, %.1f m): %s\n", (long long)eps[i].episode_id,
+                     eps[i].scene_id.c_str(), eps[i].geodesic_distance.value_or(0), eps[i].instruction_text.c_str());
+      }
+    }
     return Outcome{Json{{"dataset", dataset_dir}, {"synth", synth}, {"scenes", scene_list},
                         {"splits", splits}}};
   });

@@ -6,7 +6,11 @@
 #include <map>
 
 #include "base/file.h"
+#include "ingest/scene_import.h"
+#include "ingest/synth_episodes.h"
 #include "ingest/synth_textures.h"
+#include "nav/navmesh.h"
+#include "nav/query.h"
 
 namespace agnav::ingest {
 namespace {
@@ -798,13 +802,17 @@ Result<Apartment> GenerateApartment(uint64_t seed, const ApartmentOptions& optio
   return builder.Build();
 }
 
-Result<std::vector<SynthSceneFile>> WriteSynthScenes(const SynthOptions& options) {
+Result<SynthOutput> WriteSynthDataset(const SynthOptions& options) {
   if (options.scenes < 1 || options.scenes > 1000) {
     return Status::InvalidArgument("--scenes must be in [1, 1000]");
   }
+  if (options.episodes < 0 || options.episodes > 100000) {
+    return Status::InvalidArgument("--episodes must be in [0, 100000]");
+  }
   std::string dir = options.out_dir + "/scenes";
   RETURN_IF_ERROR(MakeDirs(dir));
-  std::vector<SynthSceneFile> out;
+  SynthOutput out;
+  Json episodes = Json::array(), gt = Json::object();
   for (int i = 0; i < options.scenes; ++i) {
     uint64_t scene_seed = Rng(options.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(i)).Next();
     ASSIGN_OR_RETURN(Apartment apt, GenerateApartment(scene_seed, options.apartment));
@@ -826,7 +834,29 @@ Result<std::vector<SynthSceneFile>> WriteSynthScenes(const SynthOptions& options
     f.doors = static_cast<int>(apt.doors.size());
     f.signs = static_cast<int>(apt.signs.size());
     f.objects = static_cast<int>(apt.objects.size());
-    out.push_back(f);
+    // Episodes i, i + scenes, ... belong to scene i.
+    f.episodes = options.episodes / options.scenes + (i < options.episodes % options.scenes ? 1 : 0);
+    if (f.episodes > 0) {
+      ASSIGN_OR_RETURN(SceneMesh mesh, ImportScene({f.glb_path}, SceneImportOptions{}, nullptr));
+      ASSIGN_OR_RETURN(auto navmesh, nav::NavMesh::Bake(mesh, nav::NavMeshSettings{}));
+      ASSIGN_OR_RETURN(auto query, nav::NavQuery::Create(*navmesh));
+      int64_t first_id = 1 + static_cast<int64_t>(episodes.size());
+      ASSIGN_OR_RETURN(auto eps, GenerateEpisodes(apt, *query, "scenes/" + f.scene_id + ".glb", f.episodes,
+                                                  first_id, scene_seed ^ 0xE915, EpisodeGenOptions{}));
+      for (auto& e : eps) {
+        gt[std::to_string(e.episode["episode_id"].get<int64_t>())] = std::move(e.gt);
+        episodes.push_back(std::move(e.episode));
+      }
+    }
+    out.scenes.push_back(f);
+  }
+  if (!episodes.empty()) {
+    RETURN_IF_ERROR(MakeDirs(options.out_dir + "/episodes"));
+    out.episodes = static_cast<int>(episodes.size());
+    out.episodes_path = options.out_dir + "/episodes/" + options.split + ".json.gz";
+    out.gt_path = options.out_dir + "/episodes/" + options.split + "_gt.json.gz";
+    RETURN_IF_ERROR(WriteGzipFileAtomic(out.episodes_path, Json{{"episodes", episodes}}.dump()));
+    RETURN_IF_ERROR(WriteGzipFileAtomic(out.gt_path, gt.dump()));
   }
   return out;
 }

@@ -72,6 +72,8 @@ struct SynthOptions {
   int scenes = 2;
   uint64_t seed = 1;
   ApartmentOptions apartment;
+  int episodes = 0;            // in total, spread over the scenes; 0 = scenes only
+  std::string split = "val";   // episodes/<split>.json.gz and <split>_gt.json.gz
 };
 
 struct SynthSceneFile {
@@ -80,10 +82,20 @@ struct SynthSceneFile {
   int64_t triangles = 0;
   uint64_t bytes = 0;
   int rooms = 0, doors = 0, signs = 0, objects = 0;
+  int episodes = 0;
+};
+
+struct SynthOutput {
+  std::vector<SynthSceneFile> scenes;
+  std::string episodes_path, gt_path;  // empty without episodes
+  int episodes = 0;
 };
 
 // Writes <out>/scenes/<scene_id>.glb and <scene_id>.layout.json for each scene
-// (ids synth_000, synth_001, ...; scene i uses seed + i).
-Result<std::vector<SynthSceneFile>> WriteSynthScenes(const SynthOptions& options);
+// (ids synth_000, synth_001, ...; each scene's seed derives from `seed` and
+// its index) and, with episodes, <out>/episodes/<split>.json.gz and
+// <split>_gt.json.gz (R2R-CE format; the navmesh is baked from the written
+// glb with Habitat's settings, exactly as ingest will bake it).
+Result<SynthOutput> WriteSynthDataset(const SynthOptions& options);
 
 }  // namespace agnav::ingest

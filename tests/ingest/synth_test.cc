@@ -17,12 +17,12 @@ TEST(SynthTest, SameSeedSameBytesOtherSeedOtherBytes) {
   o.scenes = 2;
   o.seed = 42;
   o.out_dir = a.path();
-  ASSERT_OK_R(WriteSynthScenes(o));
+  ASSERT_OK_R(WriteSynthDataset(o));
   o.out_dir = b.path();
-  ASSERT_OK_R(WriteSynthScenes(o));
+  ASSERT_OK_R(WriteSynthDataset(o));
   o.out_dir = c.path();
   o.seed = 43;
-  ASSERT_OK_R(WriteSynthScenes(o));
+  ASSERT_OK_R(WriteSynthDataset(o));
   for (const char* f : {"scenes/synth_000.glb", "scenes/synth_001.glb", "scenes/synth_000.layout.json"}) {
     EXPECT_EQ(*ReadFile(a / f), *ReadFile(b / f)) << f;
     EXPECT_NE(*ReadFile(a / f), *ReadFile(c / f)) << f;
@@ -80,9 +80,9 @@ TEST(SynthTest, TargetTrianglesAndIngestThroughAssimp) {
   o.out_dir = dir.path();
   o.scenes = 1;
   o.apartment.target_tris = 200000;
-  auto files = WriteSynthScenes(o);
+  auto files = WriteSynthDataset(o);
   ASSERT_OK_R(files);
-  const SynthSceneFile& f = (*files)[0];
+  const SynthSceneFile& f = files->scenes[0];
   EXPECT_GE(f.triangles, 200000);
   EXPECT_LT(f.triangles, 230000);
   auto mesh = ImportScene({f.glb_path}, SceneImportOptions{}, nullptr);
