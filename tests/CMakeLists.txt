@@ -27,7 +27,7 @@ agnav_test(ingest_test SOURCES
   ingest/scene_import_test.cc ingest/episodes_test.cc ingest/synth_test.cc ingest/ingest_test.cc
   ingest/synth_episodes_test.cc
   LIBS agnav::ingest)
-agnav_test(cli_test SOURCES cli/cli_test.cc LIBS agnav::base)
+agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc LIBS agnav::base agnav::store)
 agnav_test(nav_test SOURCES
   nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
   LIBS agnav::nav agnav::store)
