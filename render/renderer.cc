@@ -107,7 +107,7 @@ inline Rgbf Sample(const RenderScene::Impl::Tex& t, float u, float v) {
 }
 
 struct TileJob {
-  int view, tx, ty;
+  int view, ty;  // view index, strip of 8 pixel rows
 };
 
 constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pixels
@@ -162,10 +162,9 @@ inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0,
   }
 }
 
-// Traces one tile of a view and calls hit(x, y, rayhit, lane) for every hit.
-// Traces one tile, calling on_packet(x0, y0, rayhit, valid) after each
-// 4 x 4 packet (lanes in row-major order; a lane hit when valid and
-// geomID != RTC_INVALID_GEOMETRY_ID).
+// Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
+// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
+// row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
 template <typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
                float max_depth, OnPacket on_packet) {
@@ -174,29 +173,27 @@ void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays,
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
-  for (int py = 0; py < kTile; py += kPacketH) {
-    for (int px = 0; px < kTile; px += kPacketW) {
-      int x0 = job.tx * kTile + px, y0 = job.ty * kTile + py;
-      if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
-      MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, max_depth, &rh, valid);
-      rtcIntersect16(valid, s.scene, &ctx, &rh);
-      on_packet(x0, y0, rh, valid);
+  for (int tx = 0; tx * kTile < rig.camera.width; ++tx) {
+    for (int py = 0; py < kTile; py += kPacketH) {
+      for (int px = 0; px < kTile; px += kPacketW) {
+        int x0 = tx * kTile + px, y0 = job.ty * kTile + py;
+        if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
+        MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, max_depth, &rh, valid);
+        rtcIntersect16(valid, s.scene, &ctx, &rh);
+        on_packet(x0, y0, rh, valid);
+      }
     }
   }
 }
 
-// Tiles are numbered view-major; computed, not stored (a per-call job
-// vector is large enough to be mmap'ed, and its page faults showed up).
+// A task is one strip of tiles (8 rows of one view): strips own whole image
+// rows, so threads never write the same cache line (per-tile tasks did, and
+// two threads ran no faster than one on small scenes).
 struct TileGrid {
-  int tiles_x, tiles_per_view, count;
+  int strips_per_view, count;
   explicit TileGrid(const Rig& rig)
-      : tiles_x((rig.camera.width + kTile - 1) / kTile),
-        tiles_per_view(tiles_x * ((rig.camera.height + kTile - 1) / kTile)),
-        count(tiles_per_view * rig.views) {}
-  TileJob operator[](int j) const {
-    int v = j / tiles_per_view, r = j % tiles_per_view;
-    return {v, r % tiles_x, r / tiles_x};
-  }
+      : strips_per_view((rig.camera.height + kTile - 1) / kTile), count(strips_per_view * rig.views) {}
+  TileJob operator[](int j) const { return {j / strips_per_view, j % strips_per_view}; }
 };
 
 // Shades one packet in three passes so the memory loads of all 16 lanes are
