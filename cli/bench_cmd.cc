@@ -13,6 +13,17 @@
 namespace agnav::cli {
 namespace {
 
+// The default benchmark scene: one synthetic apartment of about `tris` triangles.
+Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris) {
+  ingest::SynthOptions s;
+  s.out_dir = work + "/synth";
+  s.scenes = 1;
+  s.seed = 7;
+  s.apartment.target_tris = tris;
+  ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
+  return written.scenes[0].glb_path;
+}
+
 struct BenchIngestFlags {
   std::vector<std::string> files;
   std::string up = "y", shared = "../shared/data", work = "bench-work";
@@ -96,13 +107,8 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     for (const auto& file : f->files) opt.inputs.push_back({file, f->up, ""});
     if (f->files.empty()) {
       if (f->synth_tris > 0) {
-        ingest::SynthOptions s;
-        s.out_dir = f->work + "/synth";
-        s.scenes = 1;
-        s.seed = 7;
-        s.apartment.target_tris = f->synth_tris;
-        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
-        opt.inputs.push_back({written.scenes[0].glb_path, "y", "synth_" + std::to_string(f->synth_tris) + "_tris"});
+        ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(f->work, f->synth_tris));
+        opt.inputs.push_back({glb, "y", "synth_" + std::to_string(f->synth_tris) + "_tris"});
       }
       const std::pair<const char*, const char*> kShared[] = {
           {"scenes/habitat_simple_room/simple_room.glb", "z"},
@@ -155,14 +161,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(rf->work + "/dataset", /*create=*/true));
       std::vector<std::pair<std::string, ingest::SceneIngestRequest>> todo;
       if (rf->synth_tris > 0) {
-        ingest::SynthOptions s;
-        s.out_dir = rf->work + "/synth";
-        s.scenes = 1;
-        s.seed = 7;
-        s.apartment.target_tris = rf->synth_tris;
-        ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
         ingest::SceneIngestRequest req;
-        req.files = {written.scenes[0].glb_path};
+        ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(rf->work, rf->synth_tris));
+        req.files = {glb};
         req.scene_id = "synth_" + std::to_string(rf->synth_tris) + "_tris";
         todo.emplace_back(req.scene_id, req);
       }

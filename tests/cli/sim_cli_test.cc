@@ -30,12 +30,16 @@ class SimCliTest : public ::testing::Test {
 };
 testing::TempDir* SimCliTest::dir_ = nullptr;
 
+// A JSON 3-vector as the "x,y,z" flag value, with `dy` added to y.
+std::string Csv(const Json& v, double dy = 0) {
+  return std::to_string(v[0].get<double>()) + "," + std::to_string(v[1].get<double>() + dy) + "," +
+         std::to_string(v[2].get<double>());
+}
+
 // The first synthetic episode's start, "x,y,z".
 std::string EpisodeStart(const std::string& synth_dir) {
   Json eps = Json::parse(*ReadGzipFile(synth_dir + "/episodes/val.json.gz"));
-  auto p = eps["episodes"][0]["start_position"];
-  return std::to_string(p[0].get<double>()) + "," + std::to_string(p[1].get<double>()) + "," +
-         std::to_string(p[2].get<double>());
+  return Csv(eps["episodes"][0]["start_position"]);
 }
 
 TEST_F(SimCliTest, RenderWritesRgbAnd16BitDepthPerView) {
@@ -65,17 +69,15 @@ TEST_F(SimCliTest, RenderWritesRgbAnd16BitDepthPerView) {
 TEST_F(SimCliTest, PosesOffTheNavmeshAreSnappedOrRefused) {
   // 0.3 m above the floor: snapped, and said so.
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
-  auto p = eps["episodes"][0]["start_position"];
-  std::string lifted = std::to_string(p[0].get<double>()) + "," + std::to_string(p[1].get<double>() + 0.3) + "," +
-                       std::to_string(p[2].get<double>()) + ",0";
+  const Json& p = eps["episodes"][0]["start_position"];
+  std::string lifted = Csv(p, 0.3) + ",0";
   auto r = RunAgnav("--json render --dataset '" + Ds() + "' --scene synth_000 --width 8 --height 8 --pose " +
                     lifted + " --out '" + *dir_ / "snap" + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("pose snapped 0.300 m"), std::string::npos) << r.err;
   EXPECT_NEAR(Json::parse(r.out)["snap"]["snapped_m"].get<double>(), 0.3, 1e-3);
   // 3 m up: refused with the distance.
-  std::string high = std::to_string(p[0].get<double>()) + "," + std::to_string(p[1].get<double>() + 3.0) + "," +
-                     std::to_string(p[2].get<double>()) + ",0";
+  std::string high = Csv(p, 3.0) + ",0";
   auto bad = RunAgnav("render --dataset '" + Ds() + "' --scene synth_000 --pose " + high + " --out '" +
                       *dir_ / "bad" + "'");
   EXPECT_EQ(bad.exit_code, 1);
@@ -89,12 +91,8 @@ TEST_F(SimCliTest, PosesOffTheNavmeshAreSnappedOrRefused) {
 TEST_F(SimCliTest, GeodesicAndPathJson) {
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
   const Json& e = eps["episodes"][0];
-  auto fmt = [](const Json& v) {
-    return std::to_string(v[0].get<double>()) + "," + std::to_string(v[1].get<double>()) + "," +
-           std::to_string(v[2].get<double>());
-  };
-  auto r = RunAgnav("--json nav path --dataset '" + Ds() + "' --scene synth_000 --from " + fmt(e["start_position"]) +
-                    " --to " + fmt(e["goals"][0]["position"]));
+  auto r = RunAgnav("--json nav path --dataset '" + Ds() + "' --scene synth_000 --from " + Csv(e["start_position"]) +
+                    " --to " + Csv(e["goals"][0]["position"]));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);
   EXPECT_TRUE(j["reachable"].get<bool>());
@@ -118,11 +116,7 @@ TEST_F(SimCliTest, HabitatNavmeshExportImportRoundTrip) {
   EXPECT_EQ(Json::parse(in.out)["navmesh"]["source"], "imported");
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
   for (const Json& e : eps["episodes"]) {
-    auto fmt = [](const Json& v) {
-      return std::to_string(v[0].get<double>()) + "," + std::to_string(v[1].get<double>()) + "," +
-             std::to_string(v[2].get<double>());
-    };
-    std::string args = " --scene synth_000 --from " + fmt(e["start_position"]) + " --to " + fmt(e["goals"][0]["position"]);
+    std::string args = " --scene synth_000 --from " + Csv(e["start_position"]) + " --to " + Csv(e["goals"][0]["position"]);
     Json a = Json::parse(RunAgnav("--json nav geodesic --dataset '" + Ds() + "'" + args).out);
     Json b = Json::parse(RunAgnav("--json nav geodesic --dataset '" + *dir_ / "ds2" + "'" + args).out);
     EXPECT_EQ(a["distance_m"], b["distance_m"]);  // identical, not just close
