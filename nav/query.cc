@@ -3,6 +3,7 @@
 #include <DetourNavMesh.h>
 #include <DetourNavMeshQuery.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -146,46 +147,43 @@ StepResult NavQuery::TryStep(const Vec3& from, const Vec3& to) const {
 }
 
 Vec3 NavQuery::RandomPoint(uint64_t* rng, int island) const {
-  // Area-weighted polygon choice, then a uniform point in a random fan triangle.
+  // Area-weighted choice of a polygon fan triangle, then a uniform point in it.
   const dtNavMesh* m = mesh_.detour();
-  struct Tri { const float* a; const float* b; const float* c; double area; unsigned int ref; };
-  std::vector<Tri> tris;
-  double total = 0;
-  for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
-    const dtMeshTile* t = m->getTile(ti);
-    if (!t || !t->header) continue;
-    for (int pi = 0; pi < t->header->polyCount; ++pi) {
-      const dtPoly& p = t->polys[pi];
-      if (p.getType() != DT_POLYTYPE_GROUND) continue;
-      unsigned int ref = m->getPolyRefBase(t) | static_cast<unsigned int>(pi);
-      if (island >= 0 && mesh_.IslandOfPoly(ref) != island) continue;
-      const float* v0 = &t->verts[p.verts[0] * 3];
-      for (int v = 2; v < p.vertCount; ++v) {
-        const float* v1 = &t->verts[p.verts[v - 1] * 3];
-        const float* v2 = &t->verts[p.verts[v] * 3];
-        double area = 0.5 * std::abs((v1[0] - v0[0]) * (v2[2] - v0[2]) - (v2[0] - v0[0]) * (v1[2] - v0[2]));
-        tris.push_back({v0, v1, v2, area, ref});
-        total += area;
+  if (sample_island_ != island) {
+    sample_tris_.clear();
+    double total = 0;
+    for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
+      const dtMeshTile* t = m->getTile(ti);
+      if (!t || !t->header) continue;
+      for (int pi = 0; pi < t->header->polyCount; ++pi) {
+        const dtPoly& p = t->polys[pi];
+        if (p.getType() != DT_POLYTYPE_GROUND) continue;
+        unsigned int ref = m->getPolyRefBase(t) | static_cast<unsigned int>(pi);
+        if (island >= 0 && mesh_.IslandOfPoly(ref) != island) continue;
+        const float* v0 = &t->verts[p.verts[0] * 3];
+        for (int v = 2; v < p.vertCount; ++v) {
+          const float* v1 = &t->verts[p.verts[v - 1] * 3];
+          const float* v2 = &t->verts[p.verts[v] * 3];
+          total += 0.5 * std::abs((v1[0] - v0[0]) * (v2[2] - v0[2]) - (v2[0] - v0[0]) * (v1[2] - v0[2]));
+          sample_tris_.push_back({v0, v1, v2, total, ref});
+        }
       }
     }
+    sample_island_ = island;
   }
-  if (tris.empty()) return {0, 0, 0};
-  double pick = Uniform(rng) * total;
-  const Tri* chosen = &tris.back();
-  for (const Tri& t : tris) {
-    if ((pick -= t.area) <= 0) {
-      chosen = &t;
-      break;
-    }
-  }
+  if (sample_tris_.empty()) return {0, 0, 0};
+  double pick = Uniform(rng) * sample_tris_.back().cumulative_area;
+  auto it = std::lower_bound(sample_tris_.begin(), sample_tris_.end(), pick,
+                             [](const AreaTri& t, double x) { return t.cumulative_area < x; });
+  const AreaTri& chosen = it == sample_tris_.end() ? sample_tris_.back() : *it;
   double r1 = std::sqrt(Uniform(rng)), r2 = Uniform(rng);
   Vec3 p;
   for (int k = 0; k < 3; ++k) {
-    p[k] = (1 - r1) * chosen->a[k] + r1 * (1 - r2) * chosen->b[k] + r1 * r2 * chosen->c[k];
+    p[k] = (1 - r1) * chosen.a[k] + r1 * (1 - r2) * chosen.b[k] + r1 * r2 * chosen.c[k];
   }
   float pf[3], h = 0;
   ToF(p, pf);
-  if (dtStatusSucceed(query_->getPolyHeight(chosen->ref, pf, &h))) p[1] = h;
+  if (dtStatusSucceed(query_->getPolyHeight(chosen.ref, pf, &h))) p[1] = h;
   return p;
 }
 

@@ -71,6 +71,16 @@ class NavQuery {
   const NavMesh& mesh_;
   dtNavMeshQuery* query_ = nullptr;
   std::unique_ptr<dtQueryFilter> filter_;
+  // RandomPoint's area table of the last island asked for (the query is per thread).
+  struct AreaTri {
+    const float* a;
+    const float* b;
+    const float* c;
+    double cumulative_area;
+    unsigned int ref;
+  };
+  mutable int sample_island_ = -2;
+  mutable std::vector<AreaTri> sample_tris_;
 };
 
 }  // namespace agnav::nav
