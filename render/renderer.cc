@@ -1,5 +1,7 @@
 #include "render/renderer.h"
 
+#include "render/scene_impl.h"
+
 #include <embree3/rtcore.h>
 #include <pmmintrin.h>
 #include <stb/stb_image.h>
@@ -11,38 +13,6 @@
 #include <cstring>
 
 namespace agnav::render {
-
-// Decoded textures and a copy of the per-vertex shading data.
-struct RenderScene::Impl {
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
-  // Shading data laid out per triangle, so a hit touches one cache line:
-  // the three corners' UVs (6 floats) and, for coloured meshes, RGB colours.
-  struct alignas(32) Tri {
-    float uv[6];        // corners' UVs (0 when the mesh has none)
-    uint32_t material;
-    uint32_t pad;
-  };
-  std::vector<Tri> tris;
-  std::vector<uint8_t> tri_colors; // 9 per triangle or empty
-  size_t triangles = 0;
-  struct Mat {
-    float base[3];
-    int texture;
-  };
-  std::vector<Mat> materials;
-  struct Tex {
-    int w = 0, h = 0;
-    int wmask = -1, hmask = -1;  // w - 1 and h - 1 for power-of-two sizes, else -1
-    std::vector<uint8_t> rgba;
-  };
-  std::vector<Tex> textures;
-
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
-};
 
 namespace {
 
@@ -74,7 +44,7 @@ struct Rgbf {
 // Bilinear, repeat-wrapped texture lookup. Returned by value: writing into a
 // caller's array and reading it back as a pair made the compiler emit a
 // load spanning two stores (a store-forwarding stall costing ~25% of render time).
-inline Rgbf Sample(const RenderScene::Impl::Tex& t, float u, float v) {
+inline Rgbf Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, float u, float v) {
   // Pack UVs follow OpenGL: v = 0 is the bottom row. Texel centres at +0.5.
   float x = u * t.w - 0.5f, y = (1.0f - v) * t.h - 0.5f;
   // Texture coordinates of real scenes stay far inside int range; clamp
@@ -85,8 +55,8 @@ inline Rgbf Sample(const RenderScene::Impl::Tex& t, float u, float v) {
   float ax = x - static_cast<float>(ix), ay = y - static_cast<float>(iy);
   int x0 = Wrap(ix, t.w, t.wmask), y0 = Wrap(iy, t.h, t.hmask);
   int x1 = x0 + 1 == t.w ? 0 : x0 + 1, y1 = y0 + 1 == t.h ? 0 : y0 + 1;
-  const uint8_t* row0 = &t.rgba[4 * size_t(y0) * t.w];
-  const uint8_t* row1 = &t.rgba[4 * size_t(y1) * t.w];
+  const uint8_t* row0 = texels + 4 * (t.offset + size_t(y0) * t.w);
+  const uint8_t* row1 = texels + 4 * (t.offset + size_t(y1) * t.w);
   // Each RGBA texel is widened to 4 floats in one SSE2 register: four
   // texels, four multiply-adds (scalar code spent most of its time converting bytes).
   auto texel = [](const uint8_t* p) {
@@ -110,7 +80,6 @@ struct TileJob {
   int view, ty;  // view index, strip of 8 pixel rows
 };
 
-constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pixels
 
 // The rays of one view: direction of pixel (x, y) = forward + x * dx + y * dy.
 struct ViewRays {
@@ -226,7 +195,7 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int
       float fu = std::min(std::max(lane[i].u * t.w, -1e9f), 1e9f);
       float fv = std::min(std::max((1.0f - lane[i].v) * t.h, -1e9f), 1e9f);
       int tx = Wrap(FastFloor(fu), t.w, t.wmask), ty = Wrap(FastFloor(fv), t.h, t.hmask);
-      __builtin_prefetch(&t.rgba[4 * (size_t(ty) * t.w + tx)]);
+      __builtin_prefetch(&s.texels[4 * (t.offset + size_t(ty) * t.w + tx)]);
     }
   }
   // Pass 3: colours.
@@ -243,7 +212,7 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int
     const RenderScene::Impl::Mat& mat = *lane[i].mat;
     float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
     if (lane[i].tex) {
-      Rgbf t = Sample(*lane[i].tex, lane[i].u, lane[i].v);
+      Rgbf t = Sample(s.texels.data(), *lane[i].tex, lane[i].u, lane[i].v);
       c[0] *= t.r;
       c[1] *= t.g;
       c[2] *= t.b;
@@ -291,12 +260,20 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
     tex.h = h;
     tex.wmask = (w & (w - 1)) == 0 ? w - 1 : -1;
     tex.hmask = (h & (h - 1)) == 0 ? h - 1 : -1;
-    tex.rgba.assign(px, px + size_t(w) * h * 4);
+    tex.offset = s.texels.size() / 4;
+    s.texels.insert(s.texels.end(), px, px + size_t(w) * h * 4);
     stbi_image_free(px);
-    s.textures.push_back(std::move(tex));
+    s.textures.push_back(tex);
   }
   for (const Material& mat : m.materials) {
-    s.materials.push_back({{mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture});
+    Impl::Mat rm{{mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 0};
+    if (mat.texture >= 0) {
+      const Impl::Tex& t = s.textures[mat.texture];
+      rm.tex_w = t.w;
+      rm.tex_h = t.h;
+      rm.tex_offset = static_cast<int>(t.offset);  // < 2^31 whenever the vector path runs
+    }
+    s.materials.push_back(rm);
   }
   s.triangles = m.triangle_count();
   s.tris.resize(s.triangles);
@@ -350,6 +327,13 @@ Renderer::Renderer(const RenderScene& scene, const RenderOptions& options)
 
 Renderer::~Renderer() = default;
 
+bool Renderer::UsesVectorShading() const {
+  static const bool kCpuHasAvx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  const RenderScene::Impl& s = scene_.impl();
+  // The vector path gathers texels by 32-bit index and has no vertex colours.
+  return kCpuHasAvx2 && !options_.scalar_shading && s.tri_colors.empty() && s.texels.size() / 4 < (1ull << 31);
+}
+
 Observation Renderer::Render(const Rig& rig, const Pose& pose) {
   Observation obs;
   RenderInto(rig, pose, &obs);
@@ -373,13 +357,18 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   }
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const bool headlight = options_.headlight;
+  const bool vector_shading = UsesVectorShading();
   const TileGrid tiles(rig);
   pool_.ParallelFor(tiles.count, [&](int j, int) {
     const TileJob job = tiles[j];
     View& view = obs.views[job.view];
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
-                ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
+                if (vector_shading) {
+                  ShadePacketAvx2(s, headlight, x0, y0, W, rh, valid, &view);
+                } else {
+                  ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
+                }
               });
   });
 }

@@ -43,6 +43,7 @@ struct RenderOptions {
   int threads = 0;            // 0 = all cores
   double max_depth_m = 10.0;  // (0, inf)
   bool headlight = false;
+  bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
 };
 
 struct View {
@@ -69,6 +70,8 @@ class Renderer {
   // else (no shading, no output). Returns the number of hits.
   int64_t TraceOnly(const Rig& rig, const Pose& pose);
   int threads() const { return pool_.threads(); }
+  // True when shading runs on the AVX2 path (CPU support, no vertex colours).
+  bool UsesVectorShading() const;
 
  private:
   const RenderScene& scene_;

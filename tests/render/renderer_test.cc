@@ -181,3 +181,48 @@ TEST(RendererTest, UndecodableTextureIsAnErrorNamingTheScene) {
 
 }  // namespace
 }  // namespace agnav::render
+
+namespace agnav::render {
+namespace {
+
+TEST(RendererTest, VectorAndScalarShadersAgree) {
+  // A textured, tiled wall and floor seen at an angle: both shading paths
+  // must give the same image (to rounding) and identical depth.
+  std::vector<uint8_t> px(16 * 8 * 3);
+  for (size_t i = 0; i < px.size(); ++i) px[i] = static_cast<uint8_t>((i * 37) % 251);
+  auto png = EncodePng({16, 8, 3, 8}, px);  // power-of-two sizes
+  std::vector<uint8_t> px2(12 * 8 * 3);
+  for (size_t i = 0; i < px2.size(); ++i) px2[i] = static_cast<uint8_t>((i * 53) % 241);
+  auto png2 = EncodePng({12, 8, 3, 8}, px2);
+  testing::SceneBuilder b;
+  b.AddTexture({"a", "image/png", *png}).AddTexture({"b", "image/png", *png2});
+  b.AddMaterial({"a", {1, 0.8f, 0.6f, 1}, 0}).AddMaterial({"b", {1, 1, 1, 1}, 1}).AddMaterial({"plain", {0.2f, 0.4f, 0.6f, 1}, -1});
+  b.Quad({-4, 0, -3}, {8, 0, 0}, {0, 3, 0}, 1).Floor(-4, -3, 4, 3, 0, 2).Box({1, 0, -2}, {2, 1, -1}, 3);
+  SceneMesh m = b.Build();
+  for (float& uv : m.uvs) uv = uv * 3.3f - 1.1f;  // repeats and negative coordinates
+  auto scene = RenderScene::Build(m, "t");
+  ASSERT_OK_R(scene);
+  RenderOptions vec_opts, scalar_opts;
+  vec_opts.headlight = scalar_opts.headlight = true;
+  scalar_opts.scalar_shading = true;
+  Renderer vec(**scene, vec_opts), scalar(**scene, scalar_opts);
+  EXPECT_FALSE(scalar.UsesVectorShading());
+  if (!vec.UsesVectorShading()) GTEST_SKIP() << "no AVX2 on this CPU";
+  Rig rig;
+  rig.camera.width = 61;  // not a multiple of the packet size
+  rig.camera.height = 45;
+  Pose pose{{0.3, 0, 0.5}, 0.4};
+  Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
+  int differing = 0;
+  for (int k = 0; k < rig.views; ++k) {
+    EXPECT_EQ(a.views[k].depth, c.views[k].depth);
+    for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
+      ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1) << "view " << k << " byte " << i;
+      differing += a.views[k].rgb[i] != c.views[k].rgb[i];
+    }
+  }
+  EXPECT_LT(differing, 200);  // rounding differences only
+}
+
+}  // namespace
+}  // namespace agnav::render
