@@ -52,7 +52,8 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
     }));
     size_t triangles = 0;
     ASSIGN_OR_RETURN(double pack_load, TimeMedian(options.repeats, options.min_seconds, [&]() -> Status {
-      ASSIGN_OR_RETURN(store::ScenePack pack, store::ReadPack(last.pack_path));
+      // The mesh and its appearance: what Assimp delivers (the navmesh is extra).
+      ASSIGN_OR_RETURN(store::ScenePack pack, store::ReadPack(last.pack_path, {.extra_sections = false}));
       triangles = pack.mesh.triangle_count();
       return Status::Ok();
     }));

@@ -382,7 +382,7 @@ Status SectionArray(const std::string& b, const Entry& e, const std::string& ori
 
 }  // namespace
 
-Result<ScenePack> ParsePack(const std::string& b, const std::string& origin) {
+Result<ScenePack> ParsePack(const std::string& b, const std::string& origin, const PackReadOptions& options) {
   std::vector<Entry> entries;
   RETURN_IF_ERROR(ParseTable(b, origin, &entries));
   ScenePack pack;
@@ -398,6 +398,10 @@ Result<ScenePack> ParsePack(const std::string& b, const std::string& origin) {
       case SectionType::kColors: s = SectionArray(b, e, origin, 4, &m.colors); break;
       case SectionType::kMaterialIds: s = SectionArray(b, e, origin, 1, &m.material_ids); seen_mid = true; break;
       default: {
+        bool known = e.type == static_cast<uint32_t>(SectionType::kMeta) ||
+                     e.type == static_cast<uint32_t>(SectionType::kMaterials) ||
+                     e.type == static_cast<uint32_t>(SectionType::kTextures);
+        if (!known && !options.extra_sections) break;
         ASSIGN_OR_RETURN(std::string raw, SectionBytes(b, e, origin));
         if (e.type == static_cast<uint32_t>(SectionType::kMeta)) {
           ASSIGN_OR_RETURN(m.meta, MetaFromJson(raw, origin));
@@ -454,9 +458,9 @@ Result<ScenePack> ParsePack(const std::string& b, const std::string& origin) {
   return pack;
 }
 
-Result<ScenePack> ReadPack(const std::string& path) {
+Result<ScenePack> ReadPack(const std::string& path, const PackReadOptions& options) {
   ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
-  return ParsePack(bytes, path);
+  return ParsePack(bytes, path, options);
 }
 
 Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* section_types) {

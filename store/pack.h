@@ -54,9 +54,13 @@ struct PackStats {
 
 Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
                             const PackWriteOptions& options = {});
-Result<ScenePack> ReadPack(const std::string& path);
+struct PackReadOptions {
+  bool extra_sections = true;  // false: only the SceneMesh (no navmesh etc.; they are not even read)
+};
+Result<ScenePack> ReadPack(const std::string& path, const PackReadOptions& options = {});
 // Parses pack bytes already in memory; `origin` names them in errors.
-Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin);
+Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin,
+                            const PackReadOptions& options = {});
 // Reads the metadata section and verifies every section's checksum, without
 // decompressing geometry: cheap proof that a pack is intact.
 // `section_types` (optional) receives the type ids of all sections present.

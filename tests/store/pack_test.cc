@@ -74,6 +74,10 @@ TEST(PackTest, RoundTripIsBitExact) {
   ASSERT_OK_R(WritePack(dir / "t.agscene", *out));
   EXPECT_EQ(*ReadFile(dir / "s.agscene"), *ReadFile(dir / "t.agscene"));
   EXPECT_EQ(ReadPackMeta(dir / "s.agscene")->up_axis, "z");
+  auto mesh_only = ReadPack(dir / "s.agscene", {.extra_sections = false});
+  ASSERT_OK_R(mesh_only);
+  EXPECT_TRUE(mesh_only->mesh == in.mesh);
+  EXPECT_TRUE(mesh_only->extra_sections.empty());
   // Only the two packs: no temp files are left behind.
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 2);
 }
