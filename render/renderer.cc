@@ -382,10 +382,12 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   std::vector<int64_t> hits(pool_.threads(), 0);
   pool_.ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];
+    int64_t local = 0;  // per task: workers' counters share a cache line
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int, int, const RTCRayHit16& rh, const int* valid) {
-                for (int i = 0; i < 16; ++i) hits[worker] += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+                for (int i = 0; i < 16; ++i) local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
               });
+    hits[worker] += local;
   });
   int64_t total = 0;
   for (int64_t h : hits) total += h;
