@@ -430,10 +430,11 @@ std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
                       {{-0.2, 0, 0.0}, {0.2, 0.03, 0.4}, "metal"},
                       {{-0.2, 1.65, 0.17}, {0.2, 1.7, 0.23}, "metal"}}});
   } else if (type == "office") {
-    items.push_back(Table("desk", 1.4, 0.7, 0.75, "wood_light", true));
-    items.push_back({"monitor", 0.6, 0.25, true,
-                     {{{-0.3, 0.78, 0.05}, {0.3, 1.15, 0.08}, "black"},
-                      {{-0.05, 0.75, 0.04}, {0.05, 0.78, 0.2}, "black"}}});
+    // The monitor stands on the desk (one item, so it cannot be placed elsewhere).
+    Item desk = Table("desk", 1.4, 0.7, 0.75, "wood_light", true);
+    desk.parts.push_back({{-0.3, 0.8, 0.08}, {0.3, 1.15, 0.11}, "black"});
+    desk.parts.push_back({{-0.05, 0.75, 0.07}, {0.05, 0.8, 0.22}, "black"});
+    items.push_back(desk);
     items.push_back(Chair());
     Item shelf = Box("bookshelf", 0.9, 0.3, 1.9, "wood_furniture");
     static const char* kBooks[] = {"book_red", "book_blue", "book_green"};
