@@ -12,20 +12,30 @@ struct Timing {
   double median_ms = 0;
 };
 
-template <typename Fn>
-Timing Measure(double min_seconds, int64_t rays_per_call, Fn fn) {
-  fn();  // warm-up: page in the BVH and textures
-  std::vector<double> times;
-  Stopwatch total;
-  while (times.size() < 3 || total.Seconds() < min_seconds) {
-    Stopwatch t;
-    fn();
-    times.push_back(t.Seconds());
+// Times `a` and `b` in alternation (a, b, a, b, ...) until each has run for
+// `min_seconds`: on a shared, noisy machine both see the same load, so their
+// ratio is fair even when absolute rates drift.
+template <typename A, typename B>
+std::pair<Timing, Timing> MeasureInterleaved(double min_seconds, int64_t rays_per_call, A a, B b) {
+  a();  // warm-up: page in the BVH and textures
+  b();
+  std::vector<double> ta, tb;
+  double sa = 0, sb = 0;
+  while (ta.size() < 3 || sa < min_seconds || sb < min_seconds) {
+    Stopwatch t1;
+    a();
+    ta.push_back(t1.Seconds());
+    sa += ta.back();
+    Stopwatch t2;
+    b();
+    tb.push_back(t2.Seconds());
+    sb += tb.back();
   }
-  double sum = 0;
-  for (double t : times) sum += t;
-  std::sort(times.begin(), times.end());
-  return {rays_per_call * times.size() / sum, times[times.size() / 2] * 1e3};
+  auto finish = [&](std::vector<double>& t, double sum) {
+    std::sort(t.begin(), t.end());
+    return Timing{rays_per_call * t.size() / sum, t[t.size() / 2] * 1e3};
+  };
+  return {finish(ta, sa), finish(tb, sb)};
 }
 
 }  // namespace
@@ -42,11 +52,12 @@ Result<Json> BenchRender(const RenderScene& scene, const RenderBenchOptions& o) 
     Renderer r(scene, ro);
     size_t i = 0, j = 0;
     Observation obs;  // reused, as an episode loop would
-    Timing full = Measure(o.min_seconds, rays, [&] { r.RenderInto(o.rig, o.poses[i++ % o.poses.size()], &obs); });
-    Timing raw = Measure(o.min_seconds, rays, [&] {
-      hits += r.TraceOnly(o.rig, o.poses[j++ % o.poses.size()]);
-      traced += rays;
-    });
+    auto [full, raw] = MeasureInterleaved(
+        o.min_seconds, rays, [&] { r.RenderInto(o.rig, o.poses[i++ % o.poses.size()], &obs); },
+        [&] {
+          hits += r.TraceOnly(o.rig, o.poses[j++ % o.poses.size()]);
+          traced += rays;
+        });
     std::string k = std::to_string(t) + "t";
     rps["rgbd_" + k] = full.rays_per_s;
     rps["raw_" + k] = raw.rays_per_s;
