@@ -370,6 +370,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
                   ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
                 }
               });
+    _mm_sfence();  // order the shader's non-temporal stores before the task ends
   });
 }
 

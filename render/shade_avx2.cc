@@ -148,8 +148,19 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     if (!valid[lane]) continue;  // the row is below the image
     size_t px = size_t(y) * width + x0;
     int n = std::min(kPacketW, width - x0);
-    std::memcpy(&view->depth[px], &depth[4 * row], sizeof(float) * n);
+    float* dst = &view->depth[px];
     uint8_t* out = &view->rgb[3 * px];
+    if (n == kPacketW && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
+      // Full row: non-temporal stores keep the output from evicting the BVH.
+      _mm_stream_ps(dst, _mm_load_ps(&depth[4 * row]));
+      const uint32_t* p = &packed[4 * row];
+      uint32_t w0 = p[0] | (p[1] << 24), w1 = (p[1] >> 8) | (p[2] << 16), w2 = (p[2] >> 16) | (p[3] << 8);
+      _mm_stream_si32(reinterpret_cast<int*>(out), static_cast<int>(w0));
+      _mm_stream_si32(reinterpret_cast<int*>(out + 4), static_cast<int>(w1));
+      _mm_stream_si32(reinterpret_cast<int*>(out + 8), static_cast<int>(w2));
+      continue;
+    }
+    std::memcpy(dst, &depth[4 * row], sizeof(float) * n);
     for (int i = 0; i < n; ++i) std::memcpy(out + 3 * i, &packed[4 * row + i], 3);
   }
 }
