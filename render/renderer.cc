@@ -358,6 +358,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const bool headlight = options_.headlight;
   const bool vector_shading = UsesVectorShading();
+  // Non-temporal output stores pay when the BVH and shading data do not fit
+  // in cache (large scenes) and cost on small ones.
+  const bool stream = options_.stream_output < 0 ? s.triangles > 250'000 : options_.stream_output > 0;
   const TileGrid tiles(rig);
   pool_.ParallelFor(tiles.count, [&](int j, int) {
     const TileJob job = tiles[j];
@@ -365,7 +368,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, headlight, x0, y0, W, rh, valid, &view);
+                  ShadePacketAvx2(s, headlight, stream, x0, y0, W, rh, valid, &view);
                 } else {
                   ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
                 }

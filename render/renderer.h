@@ -44,6 +44,7 @@ struct RenderOptions {
   double max_depth_m = 10.0;  // (0, inf)
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
+  int stream_output = -1;       // non-temporal output stores: -1 auto (large scenes), 0 off, 1 on
 };
 
 struct View {

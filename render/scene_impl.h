@@ -54,7 +54,8 @@ inline constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pix
 
 // Shades one 16-ray packet into `view` with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int y0, int width,
+// `stream` writes full output rows with non-temporal stores.
+void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, bool stream, int x0, int y0, int width,
                      const RTCRayHit16& rh, const int* valid, View* view);
 
 }  // namespace agnav::render

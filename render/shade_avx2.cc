@@ -33,7 +33,7 @@ AVX2 inline __m256i To8(__m256 c) {
   return _mm256_cvttps_epi32(_mm256_fmadd_ps(c, _mm256_set1_ps(255.0f), _mm256_set1_ps(0.5f)));
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, int y0, int width,
+AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, bool stream, int lane0, int x0, int y0, int width,
                  const RTCRayHit16& rh, const int* valid, View* view) {
   const __m256i invalid_geom = _mm256_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
   __m256i geom = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.geomID[lane0]));
@@ -150,7 +150,7 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     int n = std::min(kPacketW, width - x0);
     float* dst = &view->depth[px];
     uint8_t* out = &view->rgb[3 * px];
-    if (n == kPacketW && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
+    if (stream && n == kPacketW && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
       // Full row: non-temporal stores keep the output from evicting the BVH.
       _mm_stream_ps(dst, _mm_load_ps(&depth[4 * row]));
       const uint32_t* p = &packed[4 * row];
@@ -167,10 +167,10 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int y0, int width,
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, bool stream, int x0, int y0, int width,
                           const RTCRayHit16& rh, const int* valid, View* view) {
-  Shade8(s, headlight, 0, x0, y0, width, rh, valid, view);
-  Shade8(s, headlight, 8, x0, y0, width, rh, valid, view);
+  Shade8(s, headlight, stream, 0, x0, y0, width, rh, valid, view);
+  Shade8(s, headlight, stream, 8, x0, y0, width, rh, valid, view);
 }
 
 }  // namespace agnav::render

@@ -213,8 +213,13 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
   rig.camera.height = 45;
   Pose pose{{0.3, 0, 0.5}, 0.4};
   Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
+  RenderOptions streamed = vec_opts;
+  streamed.stream_output = 1;  // the non-temporal store path large scenes take
+  Observation st = Renderer(**scene, streamed).Render(rig, pose);
   int differing = 0;
   for (int k = 0; k < rig.views; ++k) {
+    EXPECT_EQ(st.views[k].rgb, a.views[k].rgb);
+    EXPECT_EQ(st.views[k].depth, a.views[k].depth);
     EXPECT_EQ(a.views[k].depth, c.views[k].depth);
     for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
       ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1) << "view " << k << " byte " << i;
