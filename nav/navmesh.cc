@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "base/clock.h"
+#include "nav/detour_util.h"
 
 namespace agnav::nav {
 namespace {
@@ -332,57 +333,51 @@ Status NavMesh::Index() {
   struct PolyInfo { double area; float cx, cz; };
   std::vector<std::vector<PolyInfo>> members;
   std::vector<unsigned int> stack;
-  for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
-    const dtMeshTile* tile = m->getTile(ti);
-    if (!tile || !tile->header) continue;
-    for (int pi = 0; pi < tile->header->polyCount; ++pi) {
-      const dtPoly& poly = tile->polys[pi];
-      if (poly.getType() != DT_POLYTYPE_GROUND) continue;
-      for (int v = 0; v < poly.vertCount; ++v) {
-        const float* p = &tile->verts[poly.verts[v] * 3];
-        for (int k = 0; k < 3; ++k) {
-          bmin_[k] = std::min(bmin_[k], p[k]);
-          bmax_[k] = std::max(bmax_[k], p[k]);
-        }
+  ForEachGroundPoly(m, [&](const dtMeshTile* tile, int pi, const dtPoly& poly, unsigned int first) {
+    for (int v = 0; v < poly.vertCount; ++v) {
+      const float* p = &tile->verts[poly.verts[v] * 3];
+      for (int k = 0; k < 3; ++k) {
+        bmin_[k] = std::min(bmin_[k], p[k]);
+        bmax_[k] = std::max(bmax_[k], p[k]);
       }
-      size_t key = size_t(ti) * max_polys_per_tile_ + pi;
-      if (poly_island_[key] >= 0) continue;
-      int island = static_cast<int>(members.size());
-      members.emplace_back();
-      poly_island_[key] = island;
-      stack.assign(1, m->getPolyRefBase(tile) | static_cast<unsigned int>(pi));
-      while (!stack.empty()) {
-        unsigned int ref = stack.back();
-        stack.pop_back();
-        const dtMeshTile* t = nullptr;
-        const dtPoly* pl = nullptr;
-        m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
-        double area = 0, cx = 0, cz = 0;
-        const float* v0 = &t->verts[pl->verts[0] * 3];
-        for (int v = 0; v < pl->vertCount; ++v) {
-          const float* p = &t->verts[pl->verts[v] * 3];
-          cx += p[0] / pl->vertCount;
-          cz += p[2] / pl->vertCount;
-          if (v >= 2) {
-            const float* p1 = &t->verts[pl->verts[v - 1] * 3];
-            area += 0.5 * std::abs((p1[0] - v0[0]) * (p[2] - v0[2]) - (p[0] - v0[0]) * (p1[2] - v0[2]));
-          }
-        }
-        members[island].push_back({area, float(cx), float(cz)});
-        for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
-          unsigned int nref = t->links[l].ref;
-          if (!nref) continue;
-          unsigned int salt, it, ip;
-          m->decodePolyId(nref, salt, it, ip);
-          size_t nk = size_t(it) * max_polys_per_tile_ + ip;
-          if (nk < poly_island_.size() && poly_island_[nk] < 0) {
-            poly_island_[nk] = island;
-            stack.push_back(nref);
-          }
+    }
+    unsigned int salt, ti, ip;
+    m->decodePolyId(first, salt, ti, ip);
+    size_t key = size_t(ti) * max_polys_per_tile_ + pi;
+    if (poly_island_[key] >= 0) return;
+    // Flood fill the polygon graph from here: one island.
+    int island = static_cast<int>(members.size());
+    members.emplace_back();
+    poly_island_[key] = island;
+    stack.assign(1, first);
+    while (!stack.empty()) {
+      unsigned int ref = stack.back();
+      stack.pop_back();
+      const dtMeshTile* t = nullptr;
+      const dtPoly* pl = nullptr;
+      m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
+      double area = 0, cx = 0, cz = 0;
+      const float* v0 = &t->verts[pl->verts[0] * 3];
+      for (int v = 0; v < pl->vertCount; ++v) {
+        const float* p = &t->verts[pl->verts[v] * 3];
+        cx += p[0] / pl->vertCount;
+        cz += p[2] / pl->vertCount;
+        if (v >= 2) area += GroundArea(v0, &t->verts[pl->verts[v - 1] * 3], p);
+      }
+      members[island].push_back({area, float(cx), float(cz)});
+      for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
+        unsigned int nref = t->links[l].ref;
+        if (!nref) continue;
+        unsigned int nsalt, it, nip;
+        m->decodePolyId(nref, nsalt, it, nip);
+        size_t nk = size_t(it) * max_polys_per_tile_ + nip;
+        if (nk < poly_island_.size() && poly_island_[nk] < 0) {
+          poly_island_[nk] = island;
+          stack.push_back(nref);
         }
       }
     }
-  }
+  });
   for (const auto& polys : members) {
     double area = 0, cx = 0, cz = 0;
     for (const auto& p : polys) {

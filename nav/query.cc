@@ -1,5 +1,7 @@
 #include "nav/query.h"
 
+#include "nav/detour_util.h"
+
 #include <DetourNavMesh.h>
 #include <DetourNavMeshQuery.h>
 
@@ -152,23 +154,16 @@ Vec3 NavQuery::RandomPoint(uint64_t* rng, int island) const {
   if (sample_island_ != island) {
     sample_tris_.clear();
     double total = 0;
-    for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
-      const dtMeshTile* t = m->getTile(ti);
-      if (!t || !t->header) continue;
-      for (int pi = 0; pi < t->header->polyCount; ++pi) {
-        const dtPoly& p = t->polys[pi];
-        if (p.getType() != DT_POLYTYPE_GROUND) continue;
-        unsigned int ref = m->getPolyRefBase(t) | static_cast<unsigned int>(pi);
-        if (island >= 0 && mesh_.IslandOfPoly(ref) != island) continue;
-        const float* v0 = &t->verts[p.verts[0] * 3];
-        for (int v = 2; v < p.vertCount; ++v) {
-          const float* v1 = &t->verts[p.verts[v - 1] * 3];
-          const float* v2 = &t->verts[p.verts[v] * 3];
-          total += 0.5 * std::abs((v1[0] - v0[0]) * (v2[2] - v0[2]) - (v2[0] - v0[0]) * (v1[2] - v0[2]));
-          sample_tris_.push_back({v0, v1, v2, total, ref});
-        }
+    ForEachGroundPoly(m, [&](const dtMeshTile* t, int, const dtPoly& p, unsigned int ref) {
+      if (island >= 0 && mesh_.IslandOfPoly(ref) != island) return;
+      const float* v0 = &t->verts[p.verts[0] * 3];
+      for (int v = 2; v < p.vertCount; ++v) {
+        const float* v1 = &t->verts[p.verts[v - 1] * 3];
+        const float* v2 = &t->verts[p.verts[v] * 3];
+        total += GroundArea(v0, v1, v2);
+        sample_tris_.push_back({v0, v1, v2, total, ref});
       }
-    }
+    });
     sample_island_ = island;
   }
   if (sample_tris_.empty()) return {0, 0, 0};
