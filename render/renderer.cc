@@ -165,60 +165,32 @@ struct TileGrid {
   TileJob operator[](int j) const { return {j / strips_per_view, j % strips_per_view}; }
 };
 
-// Shades one packet in three passes so the memory loads of all 16 lanes are
-// in flight together (triangle records, then texels): shading is bound by
-// their latency, not by arithmetic.
+// The portable shader: one 16-ray packet into `view` (scene_impl.h has the
+// AVX2 one, used where the CPU has it and the mesh has no vertex colours).
 void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int width, const RTCRayHit16& rh,
                  const int* valid, View* view) {
-  bool hit[16];
   for (int i = 0; i < 16; ++i) {
-    hit[i] = valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-    if (hit[i]) __builtin_prefetch(&s.tris[rh.hit.primID[i]]);
-  }
-  // Pass 2: texture coordinates and texel addresses; prefetch both texel rows.
-  struct Lane {
-    const RenderScene::Impl::Mat* mat;
-    const RenderScene::Impl::Tex* tex;
-    float u, v;
-  } lane[16];
-  for (int i = 0; i < 16; ++i) {
-    if (!hit[i]) continue;
-    const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
-    float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
-    lane[i].mat = &s.materials[tri.material];
-    lane[i].tex = nullptr;
-    if (lane[i].mat->texture >= 0) {
-      const RenderScene::Impl::Tex& t = s.textures[lane[i].mat->texture];
-      lane[i].tex = &t;
-      lane[i].u = b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4];
-      lane[i].v = b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5];
-      float fu = std::min(std::max(lane[i].u * t.w, -1e9f), 1e9f);
-      float fv = std::min(std::max((1.0f - lane[i].v) * t.h, -1e9f), 1e9f);
-      int tx = Wrap(FastFloor(fu), t.w, t.wmask), ty = Wrap(FastFloor(fv), t.h, t.hmask);
-      __builtin_prefetch(&s.texels[4 * (t.offset + size_t(ty) * t.w + tx)]);
-    }
-  }
-  // Pass 3: colours.
-  for (int i = 0; i < 16; ++i) {
-    size_t px = size_t(y0 + i / kPacketW) * width + x0 + i % kPacketW;
     if (!valid[i]) continue;
+    size_t px = size_t(y0 + i / kPacketW) * width + x0 + i % kPacketW;
     uint8_t* out = &view->rgb[3 * px];
-    if (!hit[i]) {
+    if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
       view->depth[px] = 0.0f;
       out[0] = out[1] = out[2] = 0;
       continue;
     }
     view->depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
-    const RenderScene::Impl::Mat& mat = *lane[i].mat;
+    const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
+    const RenderScene::Impl::Mat& mat = s.materials[tri.material];
+    float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
-    if (lane[i].tex) {
-      Rgbf t = Sample(s.texels.data(), *lane[i].tex, lane[i].u, lane[i].v);
+    if (mat.texture >= 0) {
+      Rgbf t = Sample(s.texels.data(), s.textures[mat.texture], b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
+                      b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
       c[0] *= t.r;
       c[1] *= t.g;
       c[2] *= t.b;
     }
     if (!s.tri_colors.empty()) {
-      float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
       const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
       for (int k = 0; k < 3; ++k) c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
     }
