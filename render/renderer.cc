@@ -5,7 +5,6 @@
 #include <embree3/rtcore.h>
 #include <pmmintrin.h>
 #include <stb/stb_image.h>
-#include <emmintrin.h>
 #include <xmmintrin.h>
 
 #include <algorithm>
@@ -16,7 +15,7 @@ namespace agnav::render {
 
 namespace {
 
-constexpr int kTile = 8;  // tiles of 8 x 8 pixels; one 8-wide packet a row
+constexpr int kTile = kStripRows;  // tiles of 8 x 8 pixels, traced as four 4 x 4 packets
 
 void SetFloatModes() {
   // Denormals slow traversal down; Embree asks for FTZ/DAZ in every thread.
@@ -37,14 +36,9 @@ inline int Wrap(int i, int n, int mask) {
   return i < 0 ? i + n : i;
 }
 
-struct Rgbf {
-  float r, g, b;
-};
-
-// Bilinear, repeat-wrapped texture lookup. Returned by value: writing into a
-// caller's array and reading it back as a pair made the compiler emit a
-// load spanning two stores (a store-forwarding stall costing ~25% of render time).
-inline Rgbf Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, float u, float v) {
+// Bilinear, repeat-wrapped texture lookup; returns RGBA8 packed as
+// r | g << 8 | b << 16 | a << 24 (weights as in scene_impl.h Lerp8).
+inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, float u, float v) {
   // Pack UVs follow OpenGL: v = 0 is the bottom row. Texel centres at +0.5.
   float x = u * t.w - 0.5f, y = (1.0f - v) * t.h - 0.5f;
   // Texture coordinates of real scenes stay far inside int range; clamp
@@ -52,28 +46,19 @@ inline Rgbf Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, float
   x = std::min(std::max(x, -1e9f), 1e9f);
   y = std::min(std::max(y, -1e9f), 1e9f);
   int ix = FastFloor(x), iy = FastFloor(y);
-  float ax = x - static_cast<float>(ix), ay = y - static_cast<float>(iy);
+  int fx = static_cast<int>((x - static_cast<float>(ix)) * 256.0f);
+  int fy = static_cast<int>((y - static_cast<float>(iy)) * 256.0f);
   int x0 = Wrap(ix, t.w, t.wmask), y0 = Wrap(iy, t.h, t.hmask);
   int x1 = x0 + 1 == t.w ? 0 : x0 + 1, y1 = y0 + 1 == t.h ? 0 : y0 + 1;
   const uint8_t* row0 = texels + 4 * (t.offset + size_t(y0) * t.w);
   const uint8_t* row1 = texels + 4 * (t.offset + size_t(y1) * t.w);
-  // Each RGBA texel is widened to 4 floats in one SSE2 register: four
-  // texels, four multiply-adds (scalar code spent most of its time converting bytes).
-  auto texel = [](const uint8_t* p) {
-    int32_t bits;
-    std::memcpy(&bits, p, 4);
-    __m128i zero = _mm_setzero_si128();
-    __m128i b = _mm_unpacklo_epi8(_mm_cvtsi32_si128(bits), zero);
-    return _mm_cvtepi32_ps(_mm_unpacklo_epi16(b, zero));
-  };
-  constexpr float k = 1.0f / 255.0f;
-  __m128 acc = _mm_mul_ps(texel(row0 + 4 * x0), _mm_set1_ps((1 - ax) * (1 - ay) * k));
-  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row0 + 4 * x1), _mm_set1_ps(ax * (1 - ay) * k)));
-  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row1 + 4 * x0), _mm_set1_ps((1 - ax) * ay * k)));
-  acc = _mm_add_ps(acc, _mm_mul_ps(texel(row1 + 4 * x1), _mm_set1_ps(ax * ay * k)));
-  alignas(16) float rgba[4];
-  _mm_store_ps(rgba, acc);
-  return {rgba[0], rgba[1], rgba[2]};
+  uint32_t out = 0;
+  for (int c = 0; c < 4; ++c) {
+    int top = Lerp8(row0[4 * x0 + c], row0[4 * x1 + c], fx);
+    int bottom = Lerp8(row1[4 * x0 + c], row1[4 * x1 + c], fx);
+    out |= static_cast<uint32_t>(Lerp8(top, bottom, fy)) << (8 * c);
+  }
+  return out;
 }
 
 struct TileJob {
@@ -165,30 +150,27 @@ struct TileGrid {
   TileJob operator[](int j) const { return {j / strips_per_view, j % strips_per_view}; }
 };
 
-// The portable shader: one 16-ray packet into `view` (scene_impl.h has the
-// AVX2 one, used where the CPU has it and the mesh has no vertex colours).
-void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int width, const RTCRayHit16& rh,
-                 const int* valid, View* view) {
+// The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
+// of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
+// the mesh has no vertex colours).
+void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
+                 const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
-    if (!valid[i]) continue;
-    size_t px = size_t(y0 + i / kPacketW) * width + x0 + i % kPacketW;
-    uint8_t* out = &view->rgb[3 * px];
-    if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
-      view->depth[px] = 0.0f;
-      out[0] = out[1] = out[2] = 0;
+    size_t px = size_t(row0 + i / kPacketW) * strip->stride + x0 + i % kPacketW;
+    if (!valid[i] || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+      strip->depth[px] = 0.0f;
+      strip->rgbx[px] = 0;
       continue;
     }
-    view->depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
+    strip->depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
     const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
     const RenderScene::Impl::Mat& mat = s.materials[tri.material];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
     if (mat.texture >= 0) {
-      Rgbf t = Sample(s.texels.data(), s.textures[mat.texture], b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
-                      b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
-      c[0] *= t.r;
-      c[1] *= t.g;
-      c[2] *= t.b;
+      uint32_t t = Sample(s.texels.data(), s.textures[mat.texture], b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
+                          b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
+      for (int k = 0; k < 3; ++k) c[k] *= static_cast<float>((t >> (8 * k)) & 0xff) * (1.0f / 255.0f);
     }
     if (!s.tri_colors.empty()) {
       const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
@@ -204,8 +186,37 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int y0, int
       c[1] *= shade;
       c[2] *= shade;
     }
-    for (int k = 0; k < 3; ++k) out[k] = static_cast<uint8_t>(std::min(std::max(c[k], 0.0f), 1.0f) * 255.0f + 0.5f);
+    uint32_t rgbx = 0;
+    for (int k = 0; k < 3; ++k) {
+      rgbx |= static_cast<uint32_t>(std::min(std::max(c[k], 0.0f), 1.0f) * 255.0f + 0.5f) << (8 * k);
+    }
+    strip->rgbx[px] = rgbx;
   }
+}
+
+// Copies the shaded strip of rows y0 .. y0 + 7 into the view, whole rows at a time.
+void CopyStrip(const StripBuffer& strip, int y0, bool avx2, View* view) {
+  const int W = view->width;
+  for (int r = 0; r < kStripRows && y0 + r < view->height; ++r) {
+    size_t row = size_t(y0 + r) * W;
+    std::memcpy(&view->depth[row], &strip.depth[size_t(r) * strip.stride], sizeof(float) * W);
+    const uint32_t* src = &strip.rgbx[size_t(r) * strip.stride];
+    uint8_t* dst = &view->rgb[3 * row];
+    if (avx2) {
+      PackRgbAvx2(src, W, dst);
+      continue;
+    }
+    for (int x = 0; x < W; ++x) {
+      dst[3 * x] = static_cast<uint8_t>(src[x]);
+      dst[3 * x + 1] = static_cast<uint8_t>(src[x] >> 8);
+      dst[3 * x + 2] = static_cast<uint8_t>(src[x] >> 16);
+    }
+  }
+}
+
+bool CpuHasAvx2() {
+  static const bool kHas = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return kHas;
 }
 
 }  // namespace
@@ -232,6 +243,7 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
     tex.h = h;
     tex.wmask = (w & (w - 1)) == 0 ? w - 1 : -1;
     tex.hmask = (h & (h - 1)) == 0 ? h - 1 : -1;
+    tex.wshift = tex.wmask >= 0 ? __builtin_ctz(static_cast<unsigned>(w)) : -1;
     tex.offset = s.texels.size() / 4;
     s.texels.insert(s.texels.end(), px, px + size_t(w) * h * 4);
     stbi_image_free(px);
@@ -300,10 +312,9 @@ Renderer::Renderer(const RenderScene& scene, const RenderOptions& options)
 Renderer::~Renderer() = default;
 
 bool Renderer::UsesVectorShading() const {
-  static const bool kCpuHasAvx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   const RenderScene::Impl& s = scene_.impl();
   // The vector path gathers texels by 32-bit index and has no vertex colours.
-  return kCpuHasAvx2 && !options_.scalar_shading && s.tri_colors.empty() && s.texels.size() / 4 < (1ull << 31);
+  return CpuHasAvx2() && !options_.scalar_shading && s.tri_colors.empty() && s.texels.size() / 4 < (1ull << 31);
 }
 
 Observation Renderer::Render(const Rig& rig, const Pose& pose) {
@@ -330,22 +341,22 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const bool headlight = options_.headlight;
   const bool vector_shading = UsesVectorShading();
-  // Non-temporal output stores pay when the BVH and shading data do not fit
-  // in cache (large scenes) and cost on small ones.
-  const bool stream = options_.stream_output < 0 ? s.triangles > 250'000 : options_.stream_output > 0;
+  const bool avx2_copy = CpuHasAvx2() && !options_.scalar_shading;
   const TileGrid tiles(rig);
   pool_.ParallelFor(tiles.count, [&](int j, int) {
+    thread_local StripBuffer strip;  // pool threads live as long as the renderer
+    strip.Reset(W);
     const TileJob job = tiles[j];
-    View& view = obs.views[job.view];
+    const int strip_y0 = job.ty * kStripRows;
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, headlight, stream, x0, y0, W, rh, valid, &view);
+                  ShadePacketAvx2(s, headlight, x0, y0 - strip_y0, rh, valid, &strip);
                 } else {
-                  ShadePacket(s, headlight, x0, y0, W, rh, valid, &view);
+                  ShadePacket(s, headlight, x0, y0 - strip_y0, rh, valid, &strip);
                 }
               });
-    _mm_sfence();  // order the shader's non-temporal stores before the task ends
+    CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
   });
 }
 

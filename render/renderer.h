@@ -2,9 +2,10 @@
 // read-only, and a renderer that traces coherent ray packets in tiles over
 // a thread pool.
 //
-// RGB is base colour x texture (bilinear, repeat wrapping) x vertex colour,
-// unlit by default (scans carry baked light); `headlight` adds simple
-// cosine shading for synthetic scenes. Depth is z-depth in metres; 0 means no
+// RGB is base colour x texture (bilinear with weights in 1/256 steps, as GPU
+// texture units filter; repeat wrapping) x vertex colour, unlit by default
+// (scans carry baked light); `headlight` adds simple cosine shading for
+// synthetic scenes. Depth is z-depth in metres; 0 means no
 // hit or beyond max_depth_m. Output is deterministic for a binary and CPU.
 //
 // Thread safety: RenderScene is immutable and shared; a Renderer owns a
@@ -44,7 +45,6 @@ struct RenderOptions {
   double max_depth_m = 10.0;  // (0, inf)
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
-  int stream_output = -1;       // non-temporal output stores: -1 auto (large scenes), 0 off, 1 on
 };
 
 struct View {

@@ -38,6 +38,7 @@ struct RenderScene::Impl {
   struct Tex {
     int w = 0, h = 0;
     int wmask = -1, hmask = -1;  // w - 1 and h - 1 for power-of-two sizes, else -1
+    int wshift = -1;             // log2(w) for power-of-two sizes, else -1
     size_t offset = 0;           // first texel in `texels`
   };
   std::vector<Tex> textures;
@@ -51,11 +52,36 @@ struct RenderScene::Impl {
 
 
 inline constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pixels
+inline constexpr int kStripRows = 8;               // a task shades 8 image rows
 
-// Shades one 16-ray packet into `view` with AVX2 gathers (8 lanes at a time).
+// One task's 8 image rows, shaded in cache and then copied into the view in
+// whole rows (packets write 4-pixel pieces of four rows each; written
+// straight into a large view, those pieces cost more than the shading).
+// Rows hold whole packets: the last packet of a row may pass the image edge.
+struct StripBuffer {
+  int stride = 0;               // pixels a row: the image width rounded up to whole packets
+  std::vector<uint32_t> rgbx;   // r | g << 8 | b << 16 a pixel
+  std::vector<float> depth;
+  void Reset(int width) {
+    stride = (width + kPacketW - 1) / kPacketW * kPacketW;
+    rgbx.resize(size_t(stride) * kStripRows);
+    depth.resize(size_t(stride) * kStripRows);
+  }
+};
+
+// Bilinear filtering weighs texels in 1/256 steps, as GPU texture units do,
+// so the portable and the vector shader compute the same integers:
+// per channel, lerp(a, b, f) = (a * (256 - f) + b * f) >> 8 with f in [0, 256],
+// first along x in both rows, then along y.
+inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f) >> 8; }
+
+// Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
+// with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-// `stream` writes full output rows with non-temporal stores.
-void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, bool stream, int x0, int y0, int width,
-                     const RTCRayHit16& rh, const int* valid, View* view);
+void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
+                     const int* valid, StripBuffer* strip);
+
+// rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n). REQUIRES: AVX2.
+void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb);
 
 }  // namespace agnav::render

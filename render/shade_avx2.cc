@@ -1,10 +1,7 @@
-// The AVX2 shader: the scalar shader's arithmetic (renderer.cc ShadePacket)
+// The AVX2 shader: the portable shader's arithmetic (renderer.cc ShadePacket)
 // eight lanes at a time, with gathers for triangle records, materials and
 // texels. Compiled for AVX2+FMA via target attributes and chosen at run time.
 #include <immintrin.h>
-
-#include <algorithm>
-#include <cstring>
 
 #include "render/scene_impl.h"
 
@@ -23,8 +20,35 @@ AVX2 inline __m256i WrapFloor(__m256 x, __m256 n, __m256i n_i) {
   return _mm256_min_epi32(i, _mm256_sub_epi32(n_i, _mm256_set1_epi32(1)));
 }
 
-AVX2 inline __m256 Channel(__m256i texel, int shift) {
-  return _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(texel, shift), _mm256_set1_epi32(0xff)));
+// Lerp8 on both 16-bit halves of every lane; f and g = 256 - f in both halves.
+AVX2 inline __m256i Lerp16(__m256i a, __m256i b, __m256i f, __m256i g) {
+  return _mm256_srli_epi16(_mm256_add_epi16(_mm256_mullo_epi16(a, g), _mm256_mullo_epi16(b, f)), 8);
+}
+
+// RGBA8 texels split into (R, B) and (G, A) pairs of 16-bit halves.
+AVX2 inline __m256i RedBlue(__m256i t) { return _mm256_and_si256(t, _mm256_set1_epi32(0x00FF00FF)); }
+AVX2 inline __m256i GreenAlpha(__m256i t) {
+  return _mm256_and_si256(_mm256_srli_epi32(t, 8), _mm256_set1_epi32(0x00FF00FF));
+}
+
+// Bilinear blend of four RGBA8 texels a lane with weights fx, fy in [0, 256]
+// (scene_impl.h Lerp8: along x in both rows, then along y).
+AVX2 inline __m256i Bilerp(__m256i t00, __m256i t10, __m256i t01, __m256i t11, __m256i fx, __m256i fy) {
+  const __m256i k256 = _mm256_set1_epi32(0x01000100);
+  __m256i fx2 = _mm256_or_si256(fx, _mm256_slli_epi32(fx, 16)), gx2 = _mm256_sub_epi16(k256, fx2);
+  __m256i fy2 = _mm256_or_si256(fy, _mm256_slli_epi32(fy, 16)), gy2 = _mm256_sub_epi16(k256, fy2);
+  __m256i top_rb = Lerp16(RedBlue(t00), RedBlue(t10), fx2, gx2);
+  __m256i top_ga = Lerp16(GreenAlpha(t00), GreenAlpha(t10), fx2, gx2);
+  __m256i bottom_rb = Lerp16(RedBlue(t01), RedBlue(t11), fx2, gx2);
+  __m256i bottom_ga = Lerp16(GreenAlpha(t01), GreenAlpha(t11), fx2, gx2);
+  __m256i rb = Lerp16(top_rb, bottom_rb, fy2, gy2), ga = Lerp16(top_ga, bottom_ga, fy2, gy2);
+  return _mm256_or_si256(rb, _mm256_slli_epi32(ga, 8));
+}
+
+// Channel `shift / 8` of RGBA8 lanes as floats in [0, 1].
+AVX2 inline __m256 Unit(__m256i texel, int shift) {
+  __m256 c = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(texel, shift), _mm256_set1_epi32(0xff)));
+  return _mm256_mul_ps(c, _mm256_set1_ps(1.0f / 255.0f));
 }
 
 // [0, 1] -> rounded 0..255.
@@ -33,27 +57,32 @@ AVX2 inline __m256i To8(__m256 c) {
   return _mm256_cvttps_epi32(_mm256_fmadd_ps(c, _mm256_set1_ps(255.0f), _mm256_set1_ps(0.5f)));
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, bool stream, int lane0, int x0, int y0, int width,
-                 const RTCRayHit16& rh, const int* valid, View* view) {
+// Lanes 0-3 and 4-7 are two rows of four pixels, `stride` apart.
+AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgbx_out, float* depth_out) {
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(rgbx_out), _mm256_castsi256_si128(rgbx));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(rgbx_out + stride), _mm256_extracti128_si256(rgbx, 1));
+  _mm_storeu_ps(depth_out, _mm256_castps256_ps128(depth));
+  _mm_storeu_ps(depth_out + stride, _mm256_extractf128_ps(depth, 1));
+}
+
+AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, int row0, const RTCRayHit16& rh,
+                 const int* valid, StripBuffer* strip) {
+  const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
+  uint32_t* rgbx_out = &strip->rgbx[px];
+  float* depth_out = &strip->depth[px];
   const __m256i invalid_geom = _mm256_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
   __m256i geom = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.geomID[lane0]));
   __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&valid[lane0]));
   __m256i hit = _mm256_andnot_si256(_mm256_cmpeq_epi32(geom, invalid_geom), v);
   __m256 hitf = _mm256_castsi256_ps(hit);
-  if (_mm256_testz_si256(hit, hit)) {  // all eight missed: zeros, nothing to gather
-    for (int row = 0; row < 2; ++row) {
-      int lane = lane0 + 4 * row;
-      if (!valid[lane]) continue;
-      size_t px = size_t(y0 + lane / kPacketW) * width + x0;
-      int n = std::min(kPacketW, width - x0);
-      std::memset(&view->depth[px], 0, sizeof(float) * n);
-      std::memset(&view->rgb[3 * px], 0, 3 * n);
-    }
+  const int hit_bits = _mm256_movemask_ps(hitf);
+  if (hit_bits == 0) {  // all eight missed: zeros, nothing to gather
+    Store8(_mm256_setzero_si256(), _mm256_setzero_ps(), stride, rgbx_out, depth_out);
     return;
   }
   __m256i prim = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
 
-  // Triangle records: 8 floats each (uv[6], material, pad).
+  // Triangle records: 8 words each (uv[6], material, pad).
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
   __m256i rec = _mm256_slli_epi32(prim, 3);
   __m256 uv[6];
@@ -62,115 +91,145 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, bool stream, int la
   }
   __m256i mat = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), reinterpret_cast<const int*>(tris),
                                             _mm256_add_epi32(rec, _mm256_set1_epi32(6)), hit, 4);
-  // Materials: 8 words each (base r, g, b, texture, width, height, first texel, pad).
-  const float* mats = reinterpret_cast<const float*>(s.materials.data());
-  __m256i mrec = _mm256_slli_epi32(mat, 3);
-  __m256 cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, mrec, hitf, 4);
-  __m256 cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
-  __m256 cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
-  __m256i tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), reinterpret_cast<const int*>(mats),
-                                            _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
-  __m256i textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
+
+  // Materials: 8 words each (base r, g, b, texture, width, height, first
+  // texel, pad). Neighbouring pixels mostly share one: then its record is
+  // read once and broadcast instead of gathered field by field.
+  alignas(32) int mat_lanes[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(mat_lanes), mat);
+  const int first_mat = mat_lanes[__builtin_ctz(static_cast<unsigned>(hit_bits))];
+  const __m256i same = _mm256_cmpeq_epi32(mat, _mm256_set1_epi32(first_mat));
+  const bool uniform = (_mm256_movemask_ps(_mm256_castsi256_ps(same)) | ~hit_bits | ~0xff) == -1;
+  const RenderScene::Impl::Mat& m = s.materials[first_mat];
+  __m256 cr, cg, cb;
+  __m256i textured, w_i, h_i, off;
+  if (uniform) {
+    cr = _mm256_set1_ps(m.base[0]);
+    cg = _mm256_set1_ps(m.base[1]);
+    cb = _mm256_set1_ps(m.base[2]);
+    textured = m.texture >= 0 ? hit : _mm256_setzero_si256();
+    w_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_w : 1);
+    h_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_h : 1);
+    off = _mm256_set1_epi32(m.tex_offset);
+  } else {
+    const float* mats = reinterpret_cast<const float*>(s.materials.data());
+    const int* mat_words = reinterpret_cast<const int*>(mats);
+    __m256i mrec = _mm256_slli_epi32(mat, 3);
+    cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, mrec, hitf, 4);
+    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
+    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
+    __m256i tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words,
+                                              _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
+    textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
+    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is discarded).
+    w_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
+    h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
+    off = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(6)), textured, 4);
+  }
+
+  __m256i texel = _mm256_setzero_si256();  // RGBA8 of the textured lanes
   if (!_mm256_testz_si256(textured, textured)) {
     __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
     __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
     __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
     __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
-    const int* mat_words = reinterpret_cast<const int*>(mats);
-    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is discarded).
-    __m256i w_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
-    __m256i h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
-    __m256i off = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(6)), textured, 4);
     __m256 wf = _mm256_cvtepi32_ps(w_i), hf = _mm256_cvtepi32_ps(h_i);
     // OpenGL UVs: v = 0 is the bottom row; texel centres at +0.5.
     __m256 x = _mm256_fmsub_ps(u, wf, _mm256_set1_ps(0.5f));
     __m256 y = _mm256_fmsub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), vv), hf, _mm256_set1_ps(0.5f));
-    __m256 ax = _mm256_sub_ps(x, _mm256_floor_ps(x)), ay = _mm256_sub_ps(y, _mm256_floor_ps(y));
-    __m256i x0i = WrapFloor(x, wf, w_i), y0i = WrapFloor(y, hf, h_i);
-    __m256i one = _mm256_set1_epi32(1);
-    __m256i x1i = _mm256_add_epi32(x0i, one), y1i = _mm256_add_epi32(y0i, one);
-    x1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, w_i), x1i);  // wrap w -> 0
-    y1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1i, h_i), y1i);
-    __m256i r0 = _mm256_add_epi32(off, _mm256_mullo_epi32(y0i, w_i));
-    __m256i r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
+    __m256 floor_x = _mm256_floor_ps(x), floor_y = _mm256_floor_ps(y);
+    const __m256 k256 = _mm256_set1_ps(256.0f);
+    __m256i fx = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256));
+    __m256i fy = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256));
+    const __m256i one = _mm256_set1_epi32(1);
+    __m256i x0i, x1i, r0, r1;
+    const RenderScene::Impl::Tex* t = uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
+    if (t != nullptr && t->wshift >= 0 && t->hmask >= 0) {
+      // One power-of-two texture: wrapping is a mask. (Out-of-range floors
+      // convert to INT_MIN, which masks into the texture too.)
+      const __m256i wmask = _mm256_set1_epi32(t->wmask), hmask = _mm256_set1_epi32(t->hmask);
+      __m256i ix = _mm256_cvttps_epi32(floor_x), iy = _mm256_cvttps_epi32(floor_y);
+      x0i = _mm256_and_si256(ix, wmask);
+      x1i = _mm256_and_si256(_mm256_add_epi32(ix, one), wmask);
+      const __m128i shift = _mm_cvtsi32_si128(t->wshift);
+      r0 = _mm256_add_epi32(off, _mm256_sll_epi32(_mm256_and_si256(iy, hmask), shift));
+      r1 = _mm256_add_epi32(off, _mm256_sll_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), hmask), shift));
+    } else {
+      x0i = WrapFloor(x, wf, w_i);
+      __m256i y0i = WrapFloor(y, hf, h_i);
+      x1i = _mm256_add_epi32(x0i, one);
+      __m256i y1i = _mm256_add_epi32(y0i, one);
+      x1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, w_i), x1i);  // wrap w -> 0
+      y1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1i, h_i), y1i);
+      r0 = _mm256_add_epi32(off, _mm256_mullo_epi32(y0i, w_i));
+      r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
+    }
     const int* texels = reinterpret_cast<const int*>(s.texels.data());
-    __m256i t00 = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), texels, _mm256_add_epi32(r0, x0i), textured, 4);
-    __m256i t10 = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), texels, _mm256_add_epi32(r0, x1i), textured, 4);
-    __m256i t01 = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), texels, _mm256_add_epi32(r1, x0i), textured, 4);
-    __m256i t11 = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), texels, _mm256_add_epi32(r1, x1i), textured, 4);
-    const __m256 k = _mm256_set1_ps(1.0f / 255.0f), onef = _mm256_set1_ps(1.0f);
-    __m256 w00 = _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(onef, ax), _mm256_sub_ps(onef, ay)), k);
-    __m256 w10 = _mm256_mul_ps(_mm256_mul_ps(ax, _mm256_sub_ps(onef, ay)), k);
-    __m256 w01 = _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(onef, ax), ay), k);
-    __m256 w11 = _mm256_mul_ps(_mm256_mul_ps(ax, ay), k);
+    const __m256i zero = _mm256_setzero_si256();
+    __m256i t00 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x0i), textured, 4);
+    __m256i t10 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x1i), textured, 4);
+    __m256i t01 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x0i), textured, 4);
+    __m256i t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), textured, 4);
+    texel = Bilerp(t00, t10, t01, t11, fx, fy);
+  }
+
+  __m256i rgbx;
+  if (uniform && m.texture >= 0 && !headlight && m.base[0] == 1.0f && m.base[1] == 1.0f && m.base[2] == 1.0f) {
+    // White base, no light: the colour is the texel (the general formula
+    // below gives the same bytes).
+    rgbx = _mm256_and_si256(texel, _mm256_and_si256(hit, _mm256_set1_epi32(0x00FFFFFF)));
+  } else {
     __m256 texturedf = _mm256_castsi256_ps(textured);
-    __m256 c[3] = {cr, cg, cb};
-    for (int ch = 0; ch < 3; ++ch) {
-      int shift = 8 * ch;
-      __m256 t = _mm256_fmadd_ps(w00, Channel(t00, shift),
-                                 _mm256_fmadd_ps(w10, Channel(t10, shift),
-                                                 _mm256_fmadd_ps(w01, Channel(t01, shift),
-                                                                 _mm256_mul_ps(w11, Channel(t11, shift)))));
-      c[ch] = _mm256_blendv_ps(c[ch], _mm256_mul_ps(c[ch], t), texturedf);
+    cr = _mm256_blendv_ps(cr, _mm256_mul_ps(cr, Unit(texel, 0)), texturedf);
+    cg = _mm256_blendv_ps(cg, _mm256_mul_ps(cg, Unit(texel, 8)), texturedf);
+    cb = _mm256_blendv_ps(cb, _mm256_mul_ps(cb, Unit(texel, 16)), texturedf);
+    if (headlight) {
+      __m256 nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]), ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
+      __m256 nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
+      __m256 dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]), dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
+      __m256 dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
+      __m256 dot = _mm256_fmadd_ps(nx, dx, _mm256_fmadd_ps(ny, dy, _mm256_mul_ps(nz, dz)));
+      __m256 nn = _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz)));
+      __m256 dd = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+      __m256 absdot = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dot);
+      __m256 cosine = _mm256_div_ps(absdot, _mm256_sqrt_ps(_mm256_mul_ps(nn, dd)));
+      __m256 shade = _mm256_fmadd_ps(_mm256_set1_ps(0.65f), cosine, _mm256_set1_ps(0.35f));
+      cr = _mm256_mul_ps(cr, shade);
+      cg = _mm256_mul_ps(cg, shade);
+      cb = _mm256_mul_ps(cb, shade);
     }
-    cr = c[0];
-    cg = c[1];
-    cb = c[2];
+    rgbx = _mm256_and_si256(
+        _mm256_or_si256(To8(cr), _mm256_or_si256(_mm256_slli_epi32(To8(cg), 8), _mm256_slli_epi32(To8(cb), 16))), hit);
   }
-  if (headlight) {
-    __m256 nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]), ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
-    __m256 nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
-    __m256 dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]), dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
-    __m256 dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
-    __m256 dot = _mm256_fmadd_ps(nx, dx, _mm256_fmadd_ps(ny, dy, _mm256_mul_ps(nz, dz)));
-    __m256 nn = _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz)));
-    __m256 dd = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
-    __m256 absdot = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dot);
-    __m256 cosine = _mm256_div_ps(absdot, _mm256_sqrt_ps(_mm256_mul_ps(nn, dd)));
-    __m256 shade = _mm256_fmadd_ps(_mm256_set1_ps(0.65f), cosine, _mm256_set1_ps(0.35f));
-    cr = _mm256_mul_ps(cr, shade);
-    cg = _mm256_mul_ps(cg, shade);
-    cb = _mm256_mul_ps(cb, shade);
-  }
-  // Interleave to RGB bytes: pack r | g << 8 | b << 16 per lane.
-  __m256i rgb = _mm256_or_si256(_mm256_and_si256(To8(cr), hit),
-                                _mm256_or_si256(_mm256_slli_epi32(_mm256_and_si256(To8(cg), hit), 8),
-                                                _mm256_slli_epi32(_mm256_and_si256(To8(cb), hit), 16)));
-  alignas(32) uint32_t packed[8];
-  alignas(32) float depth[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(packed), rgb);
   // dir has z = -1 in the camera frame: t is z-depth; 0 on a miss.
-  _mm256_store_ps(depth, _mm256_and_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), hitf));
-  // Lanes 0-3 and 4-7 are two rows of four pixels.
-  for (int row = 0; row < 2; ++row) {
-    int lane = lane0 + 4 * row;
-    int y = y0 + lane / kPacketW;
-    if (!valid[lane]) continue;  // the row is below the image
-    size_t px = size_t(y) * width + x0;
-    int n = std::min(kPacketW, width - x0);
-    float* dst = &view->depth[px];
-    uint8_t* out = &view->rgb[3 * px];
-    if (stream && n == kPacketW && (reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
-      // Full row: non-temporal stores keep the output from evicting the BVH.
-      _mm_stream_ps(dst, _mm_load_ps(&depth[4 * row]));
-      const uint32_t* p = &packed[4 * row];
-      uint32_t w0 = p[0] | (p[1] << 24), w1 = (p[1] >> 8) | (p[2] << 16), w2 = (p[2] >> 16) | (p[3] << 8);
-      _mm_stream_si32(reinterpret_cast<int*>(out), static_cast<int>(w0));
-      _mm_stream_si32(reinterpret_cast<int*>(out + 4), static_cast<int>(w1));
-      _mm_stream_si32(reinterpret_cast<int*>(out + 8), static_cast<int>(w2));
-      continue;
-    }
-    std::memcpy(dst, &depth[4 * row], sizeof(float) * n);
-    for (int i = 0; i < n; ++i) std::memcpy(out + 3 * i, &packed[4 * row + i], 3);
-  }
+  __m256 depth = _mm256_and_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), hitf);
+  Store8(rgbx, depth, stride, rgbx_out, depth_out);
 }
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, bool stream, int x0, int y0, int width,
-                          const RTCRayHit16& rh, const int* valid, View* view) {
-  Shade8(s, headlight, stream, 0, x0, y0, width, rh, valid, view);
-  Shade8(s, headlight, stream, 8, x0, y0, width, rh, valid, view);
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
+                          const int* valid, StripBuffer* strip) {
+  Shade8(s, headlight, 0, x0, row0, rh, valid, strip);
+  Shade8(s, headlight, 8, x0, row0, rh, valid, strip);
+}
+
+AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {
+  // Per 128-bit half: four RGBX pixels -> twelve RGB bytes (then four spare).
+  const __m256i pick = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
+                                        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  int i = 0;
+  // Each step writes 28 bytes for 24: stop while the spare 4 still land inside rgb.
+  for (; i + 10 <= n; i += 8) {
+    __m256i p = _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(rgbx + i)), pick);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i), _mm256_castsi256_si128(p));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i + 12), _mm256_extracti128_si256(p, 1));
+  }
+  for (; i < n; ++i) {
+    rgb[3 * i] = static_cast<uint8_t>(rgbx[i]);
+    rgb[3 * i + 1] = static_cast<uint8_t>(rgbx[i] >> 8);
+    rgb[3 * i + 2] = static_cast<uint8_t>(rgbx[i] >> 16);
+  }
 }
 
 }  // namespace agnav::render

@@ -89,6 +89,38 @@ TEST(RendererTest, CheckerTextureAtKnownPixels) {
   EXPECT_NEAR(o2.views[0].rgb[1], 0, 1);
 }
 
+TEST(RendererTest, BilinearWeightsComeIn256thsInBothShaders) {
+  // A black and a white texel, one row; the wall spans the view, so pixel
+  // centres sit at u = 1/8, 3/8, 5/8, 7/8, shifted here by 0.0375: texel
+  // coordinates -0.175, 0.325, 0.825, 1.325 (wrapping at both ends).
+  // Weights 1/256 apart, truncated: 255 * 45 >> 8 = 44, 255 * 83 >> 8 = 82,
+  // 255 * 211 >> 8 = 210, 255 * 173 >> 8 = 172 (exact bilinear would round
+  // the first two to 45 and 83).
+  std::vector<uint8_t> px = {0, 0, 0, 255, 255, 255};
+  auto png = EncodePng({2, 1, 3, 8}, px);
+  testing::SceneBuilder b;
+  b.AddTexture({"bw", "image/png", *png}).AddMaterial({"bw", {1, 1, 1, 1}, 0});
+  b.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
+  SceneMesh m = b.Build();
+  for (size_t i = 0; i < m.uvs.size(); i += 2) m.uvs[i] += 0.0375f;
+  auto scene = Build(m);
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(*scene, o);
+    Observation obs = r.Render(OneView(4, 4), Pose{{0, 0, 0}, 0});
+    const int expect[4] = {44, 82, 210, 172};
+    for (int y = 0; y < 4; ++y) {
+      for (int x = 0; x < 4; ++x) {
+        for (int c = 0; c < 3; ++c) {
+          EXPECT_EQ(obs.views[0].rgb[3 * (4 * y + x) + c], expect[x])
+              << "pixel (" << x << ", " << y << ") scalar " << scalar;
+        }
+      }
+    }
+  }
+}
+
 TEST(RendererTest, ViewKLooksTwoPiKOverNToTheLeft) {
   // A box 3 m to the agent's left (-x at yaw 0), at camera height.
   auto scene = Build(testing::SceneBuilder().Box({-3.2f, 1.0f, -0.2f}, {-2.8f, 1.5f, 0.2f}).Build());
@@ -197,33 +229,32 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
   testing::SceneBuilder b;
   b.AddTexture({"a", "image/png", *png}).AddTexture({"b", "image/png", *png2});
   b.AddMaterial({"a", {1, 0.8f, 0.6f, 1}, 0}).AddMaterial({"b", {1, 1, 1, 1}, 1}).AddMaterial({"plain", {0.2f, 0.4f, 0.6f, 1}, -1});
+  b.AddMaterial({"white", {1, 1, 1, 1}, 0});  // white base, power-of-two texture: the shortest vector path
   b.Quad({-4, 0, -3}, {8, 0, 0}, {0, 3, 0}, 1).Floor(-4, -3, 4, 3, 0, 2).Box({1, 0, -2}, {2, 1, -1}, 3);
+  b.Box({-2, 0, 1}, {-1, 2, 2}, 4);
   SceneMesh m = b.Build();
   for (float& uv : m.uvs) uv = uv * 3.3f - 1.1f;  // repeats and negative coordinates
   auto scene = RenderScene::Build(m, "t");
   ASSERT_OK_R(scene);
-  RenderOptions vec_opts, scalar_opts;
-  vec_opts.headlight = scalar_opts.headlight = true;
-  scalar_opts.scalar_shading = true;
-  Renderer vec(**scene, vec_opts), scalar(**scene, scalar_opts);
-  EXPECT_FALSE(scalar.UsesVectorShading());
-  if (!vec.UsesVectorShading()) GTEST_SKIP() << "no AVX2 on this CPU";
   Rig rig;
   rig.camera.width = 61;  // not a multiple of the packet size
   rig.camera.height = 45;
   Pose pose{{0.3, 0, 0.5}, 0.4};
-  Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
-  RenderOptions streamed = vec_opts;
-  streamed.stream_output = 1;  // the non-temporal store path large scenes take
-  Observation st = Renderer(**scene, streamed).Render(rig, pose);
   int differing = 0;
-  for (int k = 0; k < rig.views; ++k) {
-    EXPECT_EQ(st.views[k].rgb, a.views[k].rgb);
-    EXPECT_EQ(st.views[k].depth, a.views[k].depth);
-    EXPECT_EQ(a.views[k].depth, c.views[k].depth);
-    for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
-      ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1) << "view " << k << " byte " << i;
-      differing += a.views[k].rgb[i] != c.views[k].rgb[i];
+  for (bool headlight : {false, true}) {
+    RenderOptions vec_opts, scalar_opts;
+    vec_opts.headlight = scalar_opts.headlight = headlight;
+    scalar_opts.scalar_shading = true;
+    Renderer vec(**scene, vec_opts), scalar(**scene, scalar_opts);
+    EXPECT_FALSE(scalar.UsesVectorShading());
+    if (!vec.UsesVectorShading()) GTEST_SKIP() << "no AVX2 on this CPU";
+    Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
+    for (int k = 0; k < rig.views; ++k) {
+      EXPECT_EQ(a.views[k].depth, c.views[k].depth);
+      for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
+        ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1) << "view " << k << " byte " << i << " headlight " << headlight;
+        differing += a.views[k].rgb[i] != c.views[k].rgb[i];
+      }
     }
   }
   EXPECT_LT(differing, 200);  // rounding differences only
