@@ -147,9 +147,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ren->add_option("--work", rf->work, "scratch directory")->capture_default_str();
   ren->add_option("--min-seconds", rf->min_seconds, "time spent per measurement")->capture_default_str();
   ren->add_option("--poses", rf->poses, "random navigable poses cycled through")->capture_default_str();
-  ren->add_option("--views", rf->rig.views, "views per observation")->capture_default_str();
-  ren->add_option("--width", rf->rig.camera.width, "pixels")->capture_default_str();
-  ren->add_option("--height", rf->rig.camera.height, "pixels")->capture_default_str();
+  AddRigSizeFlags(ren, &rf->rig);
   Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
     Json scenes = Json::array();
     if (!rf->dataset.empty()) {

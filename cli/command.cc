@@ -43,6 +43,12 @@ void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
   cmd->add_flag("--no-navmesh", none, "do not bake a navmesh (rendering only)");
 }
 
+void AddRigSizeFlags(CLI::App* cmd, render::Rig* rig) {
+  cmd->add_option("--views", rig->views, "views at yaw offsets 360k/N degrees")->capture_default_str();
+  cmd->add_option("--width", rig->camera.width, "pixels")->capture_default_str();
+  cmd->add_option("--height", rig->camera.height, "pixels")->capture_default_str();
+}
+
 Status NavMeshFlags::Fill(nav::SceneNavOptions* options, bool* bake) const {
   *bake = !none;
   Json root = Json::object();

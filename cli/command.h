@@ -11,6 +11,7 @@
 #include "base/config.h"
 #include "base/status.h"
 #include "nav/scene_nav.h"
+#include "render/camera.h"
 
 namespace agnav::cli {
 
@@ -55,5 +56,8 @@ struct NavMeshFlags {
   void Add(CLI::App* cmd, bool allow_import);
   Status Fill(nav::SceneNavOptions* options, bool* bake) const;
 };
+
+// The rig size flags of the commands that render: --views, --width, --height.
+void AddRigSizeFlags(CLI::App* cmd, render::Rig* rig);
 
 }  // namespace agnav::cli

@@ -89,9 +89,7 @@ void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   c->add_option("--scene", f->scene, "scene id")->required();
   c->add_option("--pose", f->pose, "agent base x,y,z (metres) and yaw (degrees, left positive)")->required();
   c->add_option("--out", f->out, "output directory")->required();
-  c->add_option("--views", f->rig.views, "views at yaw offsets 360k/N degrees")->capture_default_str();
-  c->add_option("--width", f->rig.camera.width, "pixels")->capture_default_str();
-  c->add_option("--height", f->rig.camera.height, "pixels")->capture_default_str();
+  AddRigSizeFlags(c, &f->rig);
   c->add_option("--hfov", f->rig.camera.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
   c->add_option("--camera-height", f->rig.camera_height_m, "metres above the agent base")->capture_default_str();
   c->add_option("--max-depth", f->options.max_depth_m, "metres; farther is 0")->capture_default_str();
