@@ -204,12 +204,8 @@ void CopyStrip(const StripBuffer& strip, int y0, bool avx2, View* view) {
     uint8_t* dst = &view->rgb[3 * row];
     if (avx2) {
       PackRgbAvx2(src, W, dst);
-      continue;
-    }
-    for (int x = 0; x < W; ++x) {
-      dst[3 * x] = static_cast<uint8_t>(src[x]);
-      dst[3 * x + 1] = static_cast<uint8_t>(src[x] >> 8);
-      dst[3 * x + 2] = static_cast<uint8_t>(src[x] >> 16);
+    } else {
+      PackRgb(src, W, dst);
     }
   }
 }

@@ -81,7 +81,15 @@ inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f) >> 8; }
 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
                      const int* valid, StripBuffer* strip);
 
-// rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n). REQUIRES: AVX2.
+// rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).
+inline void PackRgb(const uint32_t* rgbx, int n, uint8_t* rgb) {
+  for (int i = 0; i < n; ++i) {
+    rgb[3 * i] = static_cast<uint8_t>(rgbx[i]);
+    rgb[3 * i + 1] = static_cast<uint8_t>(rgbx[i] >> 8);
+    rgb[3 * i + 2] = static_cast<uint8_t>(rgbx[i] >> 16);
+  }
+}
+// The same with byte shuffles. REQUIRES: AVX2.
 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb);
 
 }  // namespace agnav::render

@@ -225,11 +225,7 @@ AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {
     _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i), _mm256_castsi256_si128(p));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i + 12), _mm256_extracti128_si256(p, 1));
   }
-  for (; i < n; ++i) {
-    rgb[3 * i] = static_cast<uint8_t>(rgbx[i]);
-    rgb[3 * i + 1] = static_cast<uint8_t>(rgbx[i] >> 8);
-    rgb[3 * i + 2] = static_cast<uint8_t>(rgbx[i] >> 16);
-  }
+  PackRgb(rgbx + i, n - i, rgb + 3 * i);
 }
 
 }  // namespace agnav::render
