@@ -43,7 +43,8 @@ Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
       for (const auto& kv : node) {
         std::string key = kv.first.as<std::string>();
         if (obj.contains(key)) {
-          return Status::InvalidArgument(origin + ": line " + std::to_string(kv.first.Mark().line + 1) +
+          return Status::InvalidArgument(origin + ": line " +
+                                         std::to_string(kv.first.Mark().line + 1) +
                                          ": duplicate key '" + key + "'");
         }
         ASSIGN_OR_RETURN(Json j, YamlToJson(kv.second, origin));
@@ -83,11 +84,13 @@ Status ApplyOverride(Json* root, const std::string& assignment) {
   size_t start = 0;
   while (true) {
     size_t dot = path.find('.', start);
-    std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    std::string key =
+        path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     if (key.empty()) return Status::InvalidArgument("--set '" + assignment + "': empty key");
     if (!node->is_object()) {
       if (!node->is_null()) {
-        return Status::InvalidArgument("--set " + path + ": '" + key + "' is inside a non-object value");
+        return Status::InvalidArgument("--set " + path + ": '" + key +
+                                       "' is inside a non-object value");
       }
       *node = Json::object();
     }

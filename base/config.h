@@ -50,7 +50,9 @@ class ConfigReader {
   Status Finish() const;
 
   const std::string& origin() const { return origin_; }
-  std::string KeyPath(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  std::string KeyPath(const std::string& key) const {
+    return path_.empty() ? key : path_ + "." + key;
+  }
 
  private:
   const Json* Find(const std::string& key);

@@ -13,9 +13,9 @@ void Init(Level level) {
     logger->set_pattern("%^[%H:%M:%S %l]%$ %v");
     spdlog::set_default_logger(logger);
   });
-  static const spdlog::level::level_enum kMap[] = {
-      spdlog::level::trace, spdlog::level::debug, spdlog::level::info,
-      spdlog::level::warn,  spdlog::level::err,   spdlog::level::off};
+  static const spdlog::level::level_enum kMap[] = {spdlog::level::trace, spdlog::level::debug,
+                                                   spdlog::level::info,  spdlog::level::warn,
+                                                   spdlog::level::err,   spdlog::level::off};
   spdlog::set_level(kMap[static_cast<int>(level)]);
 }
 

@@ -84,7 +84,8 @@ Result<PngImage> PeekPng(std::span<const uint8_t> b) {
     return Status::InvalidArgument("not a PNG image");
   }
   auto u32 = [&](size_t o) {
-    return (uint32_t(b[o]) << 24) | (uint32_t(b[o + 1]) << 16) | (uint32_t(b[o + 2]) << 8) | b[o + 3];
+    return (uint32_t(b[o]) << 24) | (uint32_t(b[o + 1]) << 16) | (uint32_t(b[o + 2]) << 8) |
+           b[o + 3];
   };
   PngImage h;
   h.width = static_cast<int>(u32(16));

@@ -44,7 +44,8 @@ std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64
   }
   std::snprintf(buf, sizeof(buf), "%llu/%llu %.1f/s elapsed %s ETA %s",
                 static_cast<unsigned long long>(done), static_cast<unsigned long long>(total), rate,
-                FormatDuration(elapsed_s).c_str(), done >= total ? "0:00" : FormatDuration(eta).c_str());
+                FormatDuration(elapsed_s).c_str(),
+                done >= total ? "0:00" : FormatDuration(eta).c_str());
   return out + buf;
 }
 

@@ -4,14 +4,22 @@ namespace agnav {
 
 const char* Status::CodeName(Code code) {
   switch (code) {
-    case Code::kOk: return "ok";
-    case Code::kInvalidArgument: return "invalid argument";
-    case Code::kNotFound: return "not found";
-    case Code::kCorruption: return "corruption";
-    case Code::kIoError: return "I/O error";
-    case Code::kUnsupported: return "unsupported";
-    case Code::kAlreadyExists: return "already exists";
-    case Code::kInternal: return "internal error";
+    case Code::kOk:
+      return "ok";
+    case Code::kInvalidArgument:
+      return "invalid argument";
+    case Code::kNotFound:
+      return "not found";
+    case Code::kCorruption:
+      return "corruption";
+    case Code::kIoError:
+      return "I/O error";
+    case Code::kUnsupported:
+      return "unsupported";
+    case Code::kAlreadyExists:
+      return "already exists";
+    case Code::kInternal:
+      return "internal error";
   }
   return "unknown";
 }

@@ -39,7 +39,8 @@ struct BenchRenderFlags {
   render::Rig rig;
 };
 
-Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id, const BenchRenderFlags& f) {
+Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
+                           const BenchRenderFlags& f) {
   ASSIGN_OR_RETURN(store::ScenePack pack, dataset->LoadScene(scene_id));
   Json j = {{"scene", scene_id}};
   // Navmesh: bake time with Habitat's settings, and geodesic queries/s.
@@ -58,7 +59,9 @@ Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
   } else {
     j["navmesh_error"] = mesh.status().message();
     const auto& b = pack.mesh.meta;
-    poses.push_back({{(b.bounds_min[0] + b.bounds_max[0]) / 2, b.bounds_min[1], (b.bounds_min[2] + b.bounds_max[2]) / 2}, 0});
+    poses.push_back({{(b.bounds_min[0] + b.bounds_max[0]) / 2, b.bounds_min[1],
+                      (b.bounds_min[2] + b.bounds_max[2]) / 2},
+                     0});
   }
   Stopwatch build;
   ASSIGN_OR_RETURN(auto scene, render::RenderScene::Build(pack.mesh, "scene " + scene_id));
@@ -69,17 +72,18 @@ Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
   ro.min_seconds = f.min_seconds;
   ASSIGN_OR_RETURN(Json r, render::BenchRender(*scene, ro));
   j.update(r);
-  std::fprintf(stderr,
-               "%s: %llu tris; rgbd %.2f / raw %.2f Mrays/s at 1 thread (%.2fx), %.2f / %.2f at 2 (%.2fx); "
-               "observation %.1f ms (2 threads)\n",
-               scene_id.c_str(), (unsigned long long)scene->triangle_count(),
-               r["rays_per_s"]["rgbd_1t"].get<double>() / 1e6, r["rays_per_s"]["raw_1t"].get<double>() / 1e6,
-               r["rgbd_over_raw_1t"].get<double>(), r["rays_per_s"]["rgbd_2t"].get<double>() / 1e6,
-               r["rays_per_s"]["raw_2t"].get<double>() / 1e6, r["rgbd_over_raw_2t"].get<double>(),
-               r["observation_ms_2t"].get<double>());
+  std::fprintf(
+      stderr,
+      "%s: %llu tris; rgbd %.2f / raw %.2f Mrays/s at 1 thread (%.2fx), %.2f / %.2f at 2 (%.2fx); "
+      "observation %.1f ms (2 threads)\n",
+      scene_id.c_str(), (unsigned long long)scene->triangle_count(),
+      r["rays_per_s"]["rgbd_1t"].get<double>() / 1e6, r["rays_per_s"]["raw_1t"].get<double>() / 1e6,
+      r["rgbd_over_raw_1t"].get<double>(), r["rays_per_s"]["rgbd_2t"].get<double>() / 1e6,
+      r["rays_per_s"]["raw_2t"].get<double>() / 1e6, r["rgbd_over_raw_2t"].get<double>(),
+      r["observation_ms_2t"].get<double>());
   if (mesh.ok()) {
-    std::fprintf(stderr, "  navmesh bake %.3f s (%d polygons); %.0f geodesic queries/s\n", bake.seconds,
-                 bake.polygons, j["geodesic_queries_per_s"].get<double>());
+    std::fprintf(stderr, "  navmesh bake %.3f s (%d polygons); %.0f geodesic queries/s\n",
+                 bake.seconds, bake.polygons, j["geodesic_queries_per_s"].get<double>());
   }
   return j;
 }
@@ -87,7 +91,8 @@ Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
 }  // namespace
 
 void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
-  CLI::App* bench = app->add_subcommand("bench", "benchmarks (figures as ratios against a baseline)");
+  CLI::App* bench =
+      app->add_subcommand("bench", "benchmarks (figures as ratios against a baseline)");
   bench->require_subcommand(1);
   auto f = std::make_shared<BenchIngestFlags>();
   CLI::App* ing = bench->add_subcommand("ingest", "pack size and load time vs Assimp import");
@@ -126,10 +131,12 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     if (opt.inputs.empty()) return Status::InvalidArgument("nothing to benchmark");
     ASSIGN_OR_RETURN(Json j, ingest::BenchIngest(opt));
     for (const auto& s : j["scenes"]) {
-      std::fprintf(stderr, "%-28s %9lld tris  src %10lld B  pack %10lld B (%.2fx)  ingest %.3f s  "
+      std::fprintf(stderr,
+                   "%-28s %9lld tris  src %10lld B  pack %10lld B (%.2fx)  ingest %.3f s  "
                    "load %.4f s vs assimp %.4f s  speedup %.1fx\n",
                    s["label"].get<std::string>().c_str(), (long long)s["triangles"].get<int64_t>(),
-                   (long long)s["source_bytes"].get<int64_t>(), (long long)s["pack_bytes"].get<int64_t>(),
+                   (long long)s["source_bytes"].get<int64_t>(),
+                   (long long)s["pack_bytes"].get<int64_t>(),
                    s["pack_to_source_size"].get<double>(), s["ingest_s"].get<double>(),
                    s["pack_load_s"].get<double>(), s["assimp_import_s"].get<double>(),
                    s["load_speedup"].get<double>());
@@ -138,15 +145,19 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   });
 
   auto rf = std::make_shared<BenchRenderFlags>();
-  CLI::App* ren = bench->add_subcommand("render", "RGB-D rig vs raw Embree packets; navmesh bake and queries");
+  CLI::App* ren =
+      bench->add_subcommand("render", "RGB-D rig vs raw Embree packets; navmesh bake and queries");
   ren->add_option("--dataset", rf->dataset, "dataset of the scene to measure");
   ren->add_option("--scene", rf->scene, "scene id (with --dataset)");
-  ren->add_option("--shared", rf->shared, "shared data directory for the default scenes")->capture_default_str();
+  ren->add_option("--shared", rf->shared, "shared data directory for the default scenes")
+      ->capture_default_str();
   ren->add_option("--synth-tris", rf->synth_tris, "triangles of the default synth scene (0 = none)")
       ->capture_default_str();
   ren->add_option("--work", rf->work, "scratch directory")->capture_default_str();
-  ren->add_option("--min-seconds", rf->min_seconds, "time spent per measurement")->capture_default_str();
-  ren->add_option("--poses", rf->poses, "random navigable poses cycled through")->capture_default_str();
+  ren->add_option("--min-seconds", rf->min_seconds, "time spent per measurement")
+      ->capture_default_str();
+  ren->add_option("--poses", rf->poses, "random navigable poses cycled through")
+      ->capture_default_str();
   AddRigSizeFlags(ren, &rf->rig);
   Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
     Json scenes = Json::array();

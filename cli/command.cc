@@ -33,9 +33,11 @@ void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn)
 }
 
 void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
-  cmd->add_option("--nav-config", config_file, "YAML/JSON file of navmesh settings (Habitat's names)")
+  cmd->add_option("--nav-config", config_file,
+                  "YAML/JSON file of navmesh settings (Habitat's names)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--nav", overrides, "navmesh setting override key=value, e.g. agent_radius_m=0.18");
+  cmd->add_option("--nav", overrides,
+                  "navmesh setting override key=value, e.g. agent_radius_m=0.18");
   if (allow_import) {
     cmd->add_option("--navmesh", import_file, "use this Habitat .navmesh instead of baking one")
         ->check(CLI::ExistingFile);
@@ -44,7 +46,8 @@ void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
 }
 
 void AddRigSizeFlags(CLI::App* cmd, render::Rig* rig) {
-  cmd->add_option("--views", rig->views, "views at yaw offsets 360k/N degrees")->capture_default_str();
+  cmd->add_option("--views", rig->views, "views at yaw offsets 360k/N degrees")
+      ->capture_default_str();
   cmd->add_option("--width", rig->camera.width, "pixels")->capture_default_str();
   cmd->add_option("--height", rig->camera.height, "pixels")->capture_default_str();
 }

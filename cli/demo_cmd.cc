@@ -32,23 +32,28 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     Json scene_list = Json::array();
     for (const auto& s : scenes) {
       std::fprintf(stderr, "  %-12s %10llu %8llu %9llu %12llu %12llu  %.1f x %.1f x %.1f\n",
-                   s.scene_id.c_str(), (unsigned long long)s.triangles, (unsigned long long)s.textures,
-                   (unsigned long long)s.materials, (unsigned long long)s.source_bytes,
-                   (unsigned long long)s.pack_bytes, s.bounds_max[0] - s.bounds_min[0],
-                   s.bounds_max[1] - s.bounds_min[1], s.bounds_max[2] - s.bounds_min[2]);
-      scene_list.push_back({{"scene_id", s.scene_id}, {"triangles", s.triangles},
-                            {"textures", s.textures}, {"pack_bytes", s.pack_bytes}});
+                   s.scene_id.c_str(), (unsigned long long)s.triangles,
+                   (unsigned long long)s.textures, (unsigned long long)s.materials,
+                   (unsigned long long)s.source_bytes, (unsigned long long)s.pack_bytes,
+                   s.bounds_max[0] - s.bounds_min[0], s.bounds_max[1] - s.bounds_min[1],
+                   s.bounds_max[2] - s.bounds_min[2]);
+      scene_list.push_back({{"scene_id", s.scene_id},
+                            {"triangles", s.triangles},
+                            {"textures", s.textures},
+                            {"pack_bytes", s.pack_bytes}});
     }
-    for (const auto& [split, n] : splits) std::fprintf(stderr, "  split %s: %lld episodes\n", split.c_str(), (long long)n);
+    for (const auto& [split, n] : splits)
+      std::fprintf(stderr, "  split %s: %lld episodes\n", split.c_str(), (long long)n);
     if (!splits.empty()) {
       ASSIGN_OR_RETURN(auto eps, dataset->LoadEpisodes(splits.begin()->first));
       for (size_t i = 0; i < eps.size() && i < 3; ++i) {
         std::fprintf(stderr, "  episode %lld (%s, %.1f m): %s\n", (long long)eps[i].episode_id,
-                     eps[i].scene_id.c_str(), eps[i].geodesic_distance.value_or(0), eps[i].instruction_text.c_str());
+                     eps[i].scene_id.c_str(), eps[i].geodesic_distance.value_or(0),
+                     eps[i].instruction_text.c_str());
       }
     }
-    return Outcome{Json{{"dataset", dataset_dir}, {"synth", synth}, {"scenes", scene_list},
-                        {"splits", splits}}};
+    return Outcome{Json{
+        {"dataset", dataset_dir}, {"synth", synth}, {"scenes", scene_list}, {"splits", splits}}};
   });
 }
 

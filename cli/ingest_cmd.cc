@@ -25,13 +25,15 @@ void PrintScene(const ingest::SceneIngestResult& r) {
                (unsigned long long)r.triangles, (unsigned long long)r.vertices,
                (unsigned long long)r.textures, (unsigned long long)r.degenerate_dropped,
                r.bounds_min[0], r.bounds_min[1], r.bounds_min[2], r.bounds_max[0], r.bounds_max[1],
-               r.bounds_max[2], (unsigned long long)r.source_bytes, (unsigned long long)r.pack_bytes);
+               r.bounds_max[2], (unsigned long long)r.source_bytes,
+               (unsigned long long)r.pack_bytes);
 }
 
 void PrintEpisodes(const ingest::EpisodeIngestResult& r) {
   std::fprintf(stderr, "split %s: %lld episodes, %lld with ground truth, %zu scenes\n",
                r.split.c_str(), (long long)r.episodes, (long long)r.gt_matched, r.scenes.size());
-  for (const auto& [scene, n] : r.scenes) std::fprintf(stderr, "  %-16s %lld\n", scene.c_str(), (long long)n);
+  for (const auto& [scene, n] : r.scenes)
+    std::fprintf(stderr, "  %-16s %lld\n", scene.c_str(), (long long)n);
   if (!r.scenes_not_ingested.empty()) {
     std::fprintf(stderr, "  %zu scene(s) not ingested yet\n", r.scenes_not_ingested.size());
   }
@@ -45,12 +47,14 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
 
   auto sf = std::make_shared<SceneFlags>();
   CLI::App* scene = ingest->add_subcommand("scene", "import mesh file(s) as one scene");
-  scene->add_option("files", sf->files, "mesh files (glb, gltf, obj, ply, dae, ...)")->required()
+  scene->add_option("files", sf->files, "mesh files (glb, gltf, obj, ply, dae, ...)")
+      ->required()
       ->check(CLI::ExistingFile);
   scene->add_option("--id", sf->id, "scene id (letters, digits, _ and -)")->required();
   scene->add_option("--dataset", sf->dataset, "dataset directory")->required();
   scene->add_option("--up", sf->up, "up axis of the file as Assimp reads it: y (glTF) or z (MP3D)")
-      ->check(CLI::IsMember({"y", "z"}))->capture_default_str();
+      ->check(CLI::IsMember({"y", "z"}))
+      ->capture_default_str();
   scene->add_option("--scale", sf->scale, "source units to metres")->capture_default_str();
   scene->add_flag("--allow-missing-textures", sf->allow_missing_textures,
                   "use the base colour when a texture file is missing");
@@ -69,8 +73,9 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
     ASSIGN_OR_RETURN(auto r, ingest::IngestScene(dataset.get(), req));
     PrintScene(r);
     if (r.has_navmesh) {
-      std::fprintf(stderr, "  navmesh (%s): %d polygons, %d islands, largest %.1f m^2\n", r.navmesh.source.c_str(),
-                   r.navmesh.polygons, r.navmesh.islands, r.navmesh.largest_island_area_m2);
+      std::fprintf(stderr, "  navmesh (%s): %d polygons, %d islands, largest %.1f m^2\n",
+                   r.navmesh.source.c_str(), r.navmesh.polygons, r.navmesh.islands,
+                   r.navmesh.largest_island_area_m2);
     }
     return Outcome{r.ToJson()};
   });
@@ -93,8 +98,10 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   auto mnav = std::make_shared<NavMeshFlags>();
   CLI::App* mp3d = ingest->add_subcommand("mp3d", "ingest episodes and every MP3D scene they use");
   mp3d->add_option("--scenes-root", mf->scenes_root, "directory holding mp3d/<id>/<id>.glb")
-      ->required()->check(CLI::ExistingDirectory);
-  mp3d->add_option("--episodes", mf->episodes_path, "episodes .json.gz")->required()
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  mp3d->add_option("--episodes", mf->episodes_path, "episodes .json.gz")
+      ->required()
       ->check(CLI::ExistingFile);
   mp3d->add_option("--gt", mf->gt_path, "ground-truth *_gt.json.gz")->check(CLI::ExistingFile);
   mp3d->add_option("--split", mf->split, "split name")->capture_default_str();

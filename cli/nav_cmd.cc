@@ -48,13 +48,16 @@ Result<Outcome> Geodesic(const NavFlags& f, bool with_path) {
             {"from_island", n.query->IslandAt(from)},
             {"to_island", n.query->IslandAt(to)}};
   if (p.reachable) {
-    std::fprintf(stderr, "geodesic distance %.4f m over %zu path points\n", p.distance_m, p.points.size());
+    std::fprintf(stderr, "geodesic distance %.4f m over %zu path points\n", p.distance_m,
+                 p.points.size());
     if (with_path) {
-      for (const auto& pt : p.points) std::fprintf(stderr, "  %.4f %.4f %.4f\n", pt[0], pt[1], pt[2]);
+      for (const auto& pt : p.points)
+        std::fprintf(stderr, "  %.4f %.4f %.4f\n", pt[0], pt[1], pt[2]);
     }
   } else {
-    std::fprintf(stderr, "unreachable: %s\n", !a.found || !b.found ? "a point is off the navmesh"
-                                                                   : "the points are on different islands");
+    std::fprintf(stderr, "unreachable: %s\n",
+                 !a.found || !b.found ? "a point is off the navmesh"
+                                      : "the points are on different islands");
   }
   return Outcome{j};
 }
@@ -67,8 +70,8 @@ void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   for (const char* name : {"geodesic", "path"}) {
     auto f = std::make_shared<NavFlags>();
     bool with_path = std::string(name) == "path";
-    CLI::App* c = navc->add_subcommand(name, with_path ? "shortest path on the navmesh"
-                                                       : "geodesic distance on the navmesh");
+    CLI::App* c = navc->add_subcommand(
+        name, with_path ? "shortest path on the navmesh" : "geodesic distance on the navmesh");
     c->add_option("--dataset", f->dataset, "dataset directory")->required();
     c->add_option("--scene", f->scene, "scene id")->required();
     c->add_option("--from", f->from, "start x,y,z (metres)")->required();
@@ -84,10 +87,13 @@ void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     ASSIGN_OR_RETURN(LoadedNav n, Load(*e));
     std::string bytes = n.mesh->ToNavMeshSet();
     RETURN_IF_ERROR(WriteFileAtomic(e->out, bytes));
-    std::fprintf(stderr, "wrote %s (%zu bytes, %d polygons, %d islands)\n", e->out.c_str(), bytes.size(),
-                 n.mesh->polygon_count(), n.mesh->island_count());
-    return Outcome{Json{{"scene", e->scene}, {"out", e->out}, {"bytes", bytes.size()},
-                        {"polygons", n.mesh->polygon_count()}, {"islands", n.mesh->island_count()}}};
+    std::fprintf(stderr, "wrote %s (%zu bytes, %d polygons, %d islands)\n", e->out.c_str(),
+                 bytes.size(), n.mesh->polygon_count(), n.mesh->island_count());
+    return Outcome{Json{{"scene", e->scene},
+                        {"out", e->out},
+                        {"bytes", bytes.size()},
+                        {"polygons", n.mesh->polygon_count()},
+                        {"islands", n.mesh->island_count()}}};
   });
 }
 

@@ -6,7 +6,8 @@
 
 namespace agnav::cli {
 
-Result<std::vector<double>> ParseNumbers(const std::string& text, size_t n, const std::string& flag) {
+Result<std::vector<double>> ParseNumbers(const std::string& text, size_t n,
+                                         const std::string& flag) {
   std::vector<double> out;
   std::stringstream ss(text);
   std::string item;
@@ -20,7 +21,8 @@ Result<std::vector<double>> ParseNumbers(const std::string& text, size_t n, cons
     out.push_back(v);
   }
   if (out.size() != n) {
-    return Status::InvalidArgument(flag + " '" + text + "': expected " + std::to_string(n) + " comma-separated numbers");
+    return Status::InvalidArgument(flag + " '" + text + "': expected " + std::to_string(n) +
+                                   " comma-separated numbers");
   }
   return out;
 }

@@ -23,8 +23,10 @@ struct RenderFlags {
 
 Result<Outcome> RunRender(const RenderFlags& f) {
   ASSIGN_OR_RETURN(std::vector<double> p, ParseNumbers(f.pose, 4, "--pose"));
-  if (f.rig.views < 1 || f.rig.views > 36) return Status::InvalidArgument("--views must be in [1, 36]");
-  if (f.rig.camera.width < 1 || f.rig.camera.height < 1 || f.rig.camera.width > 8192 || f.rig.camera.height > 8192) {
+  if (f.rig.views < 1 || f.rig.views > 36)
+    return Status::InvalidArgument("--views must be in [1, 36]");
+  if (f.rig.camera.width < 1 || f.rig.camera.height < 1 || f.rig.camera.width > 8192 ||
+      f.rig.camera.height > 8192) {
     return Status::InvalidArgument("--width and --height must be in [1, 8192]");
   }
   if (!(f.rig.camera.hfov_deg > 0 && f.rig.camera.hfov_deg < 180)) {
@@ -40,8 +42,9 @@ Result<Outcome> RunRender(const RenderFlags& f) {
       ASSIGN_OR_RETURN(auto query, nav::NavQuery::Create(**mesh));
       nav::Snap s = query->SnapPoint(pose.position);
       if (!s.found) {
-        return Status::InvalidArgument("scene " + f.scene + ": pose " + f.pose +
-                                       " is off the navmesh (none within 2 m horizontally, 4 m vertically)");
+        return Status::InvalidArgument(
+            "scene " + f.scene + ": pose " + f.pose +
+            " is off the navmesh (none within 2 m horizontally, 4 m vertically)");
       }
       if (s.distance_m > f.max_snap_m) {
         char buf[160];
@@ -50,13 +53,14 @@ Result<Outcome> RunRender(const RenderFlags& f) {
         return Status::InvalidArgument("scene " + f.scene + ": pose " + f.pose + " " + buf);
       }
       if (s.distance_m > 1e-3) {
-        std::fprintf(stderr, "pose snapped %.3f m onto the navmesh: (%.4f, %.4f, %.4f)\n", s.distance_m,
-                     s.point[0], s.point[1], s.point[2]);
+        std::fprintf(stderr, "pose snapped %.3f m onto the navmesh: (%.4f, %.4f, %.4f)\n",
+                     s.distance_m, s.point[0], s.point[1], s.point[2]);
       }
       snap_info = {{"snapped_m", s.distance_m}};
       pose.position = s.point;
     } else if (mesh.status().code() == Status::Code::kNotFound) {
-      std::fprintf(stderr, "scene %s has no navmesh: rendering the pose as given\n", f.scene.c_str());
+      std::fprintf(stderr, "scene %s has no navmesh: rendering the pose as given\n",
+                   f.scene.c_str());
     } else {
       return mesh.status();
     }
@@ -69,15 +73,21 @@ Result<Outcome> RunRender(const RenderFlags& f) {
   for (size_t k = 0; k < files.size(); ++k) {
     int valid = 0;
     for (float d : obs.views[k].depth) valid += d > 0;
-    views.push_back({{"view", k}, {"yaw_offset_deg", obs.views[k].yaw_offset * 180 / M_PI},
-                     {"rgb", files[k].rgb}, {"depth", files[k].depth}, {"depth_preview", files[k].preview},
+    views.push_back({{"view", k},
+                     {"yaw_offset_deg", obs.views[k].yaw_offset * 180 / M_PI},
+                     {"rgb", files[k].rgb},
+                     {"depth", files[k].depth},
+                     {"depth_preview", files[k].preview},
                      {"valid_depth_fraction", double(valid) / obs.views[k].depth.size()}});
     std::fprintf(stderr, "view %zu (%+.0f deg): %s, %s\n", k, obs.views[k].yaw_offset * 180 / M_PI,
                  files[k].rgb.c_str(), files[k].depth.c_str());
   }
-  return Outcome{Json{{"scene", f.scene}, {"pose_used", {pose.position[0], pose.position[1], pose.position[2],
-                                                         pose.yaw * 180 / M_PI}},
-                      {"snap", snap_info}, {"views", views}, {"out", f.out}}};
+  return Outcome{Json{
+      {"scene", f.scene},
+      {"pose_used", {pose.position[0], pose.position[1], pose.position[2], pose.yaw * 180 / M_PI}},
+      {"snap", snap_info},
+      {"views", views},
+      {"out", f.out}}};
 }
 
 }  // namespace
@@ -87,13 +97,18 @@ void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   CLI::App* c = app->add_subcommand("render", "render the RGB-D views of a pose");
   c->add_option("--dataset", f->dataset, "dataset directory")->required();
   c->add_option("--scene", f->scene, "scene id")->required();
-  c->add_option("--pose", f->pose, "agent base x,y,z (metres) and yaw (degrees, left positive)")->required();
+  c->add_option("--pose", f->pose, "agent base x,y,z (metres) and yaw (degrees, left positive)")
+      ->required();
   c->add_option("--out", f->out, "output directory")->required();
   AddRigSizeFlags(c, &f->rig);
-  c->add_option("--hfov", f->rig.camera.hfov_deg, "horizontal field of view, degrees")->capture_default_str();
-  c->add_option("--camera-height", f->rig.camera_height_m, "metres above the agent base")->capture_default_str();
-  c->add_option("--max-depth", f->options.max_depth_m, "metres; farther is 0")->capture_default_str();
-  c->add_option("--threads", f->options.threads, "render threads (0 = all cores)")->capture_default_str();
+  c->add_option("--hfov", f->rig.camera.hfov_deg, "horizontal field of view, degrees")
+      ->capture_default_str();
+  c->add_option("--camera-height", f->rig.camera_height_m, "metres above the agent base")
+      ->capture_default_str();
+  c->add_option("--max-depth", f->options.max_depth_m, "metres; farther is 0")
+      ->capture_default_str();
+  c->add_option("--threads", f->options.threads, "render threads (0 = all cores)")
+      ->capture_default_str();
   c->add_flag("--headlight", f->options.headlight, "simple headlight shading (synthetic scenes)");
   c->add_option("--max-snap", f->max_snap_m, "refuse poses farther than this from the navmesh (m)")
       ->capture_default_str();

@@ -13,9 +13,9 @@ namespace {
 
 using Json = nlohmann::json;
 
-const std::set<std::string> kEpisodeKeys = {
-    "episode_id", "trajectory_id", "scene_id", "start_position", "start_rotation", "info",
-    "goals", "instruction", "reference_path"};
+const std::set<std::string> kEpisodeKeys = {"episode_id",     "trajectory_id",  "scene_id",
+                                            "start_position", "start_rotation", "info",
+                                            "goals",          "instruction",    "reference_path"};
 const std::set<std::string> kTopKeys = {"episodes", "instruction_vocab"};
 
 // Collects errors up to a limit, each prefixed with where it happened.
@@ -79,8 +79,8 @@ Result<Json> LoadJson(const std::string& path) {
   try {
     return Json::parse(text);
   } catch (const Json::parse_error& e) {
-    return Status::InvalidArgument(path + ": invalid JSON at byte " + std::to_string(e.byte) + ": " +
-                                   e.what());
+    return Status::InvalidArgument(path + ": invalid JSON at byte " + std::to_string(e.byte) +
+                                   ": " + e.what());
   }
 }
 
@@ -99,7 +99,10 @@ void ParseEpisode(const Json& j, const std::string& where, const EpisodeParseOpt
   } else {
     e->scene_path = j["scene_id"].get<std::string>();
     auto id = SceneIdFromPath(e->scene_path);
-    if (!id.ok()) errors->Add(at, id.status().message()); else e->scene_id = *id;
+    if (!id.ok())
+      errors->Add(at, id.status().message());
+    else
+      e->scene_id = *id;
   }
   if (!j.contains("start_position") || !ReadVec(j["start_position"], &e->start_position)) {
     errors->Add(at, "'start_position' must be 3 finite numbers");
@@ -181,7 +184,8 @@ void ParseEpisode(const Json& j, const std::string& where, const EpisodeParseOpt
         errors->Add(at, "reference_path[0] is " + std::to_string(d0) + " m from start_position");
       }
       if (d1 > opt.endpoint_tolerance_m) {
-        errors->Add(at, "reference_path[-1] is " + std::to_string(d1) + " m from goals[0].position");
+        errors->Add(at,
+                    "reference_path[-1] is " + std::to_string(d1) + " m from goals[0].position");
       }
     }
   }
@@ -246,8 +250,9 @@ void ApplyGt(const Json& g, const std::string& at, Errors* errors, store::Episod
     return errors->Add(at, "gt actions must end with exactly one STOP (0)");
   }
   if (Dist(locs.front(), e->start_position) > 1e-3) {
-    return errors->Add(at, "gt locations[0] is not the episode's start_position "
-                           "(gt file of another split?)");
+    return errors->Add(at,
+                       "gt locations[0] is not the episode's start_position "
+                       "(gt file of another split?)");
   }
   e->has_gt = true;
   e->gt_locations = std::move(locs);
@@ -277,7 +282,8 @@ Result<std::string> SceneIdFromPath(const std::string& scene_path) {
   }
   std::string name = p.filename().string();
   std::string stem = name.substr(0, name.find('.'));
-  if (stem.empty()) return Status::InvalidArgument("scene_id '" + scene_path + "' has no file name");
+  if (stem.empty())
+    return Status::InvalidArgument("scene_id '" + scene_path + "' has no file name");
   for (char c : stem) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) {
       return Status::InvalidArgument("scene_id '" + scene_path + "': scene name '" + stem +
@@ -298,7 +304,8 @@ Result<std::vector<store::Episode>> ParseEpisodeFiles(const std::string& episode
   }
   for (auto it = root.begin(); it != root.end(); ++it) {
     if (!kTopKeys.count(it.key())) {
-      report->warnings.push_back(episodes_path + ": unknown top-level key '" + it.key() + "' ignored");
+      report->warnings.push_back(episodes_path + ": unknown top-level key '" + it.key() +
+                                 "' ignored");
     }
   }
   Errors errors(episodes_path, options.max_errors);
@@ -326,7 +333,8 @@ Result<std::vector<store::Episode>> ParseEpisodeFiles(const std::string& episode
 
   if (!gt_path.empty()) {
     ASSIGN_OR_RETURN(Json gt, LoadJson(gt_path));
-    if (!gt.is_object()) return Status::InvalidArgument(gt_path + ": expected an object keyed by episode id");
+    if (!gt.is_object())
+      return Status::InvalidArgument(gt_path + ": expected an object keyed by episode id");
     Errors gt_errors(gt_path, options.max_errors);
     for (store::Episode& e : episodes) {
       std::string key = std::to_string(e.episode_id);

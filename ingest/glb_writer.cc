@@ -55,27 +55,30 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
       }
     }
     auto accessor = [&](int view, int type, size_t count, const char* kind) {
-      accessors.push_back({{"bufferView", view}, {"componentType", type}, {"count", count},
-                           {"type", kind}});
+      accessors.push_back(
+          {{"bufferView", view}, {"componentType", type}, {"count", count}, {"type", kind}});
       return static_cast<int>(accessors.size() - 1);
     };
-    int pos = accessor(bin.AddView(p.positions.data(), p.positions.size() * 4, kArrayBuffer, &views),
-                       kFloat, nv, "VEC3");
+    int pos =
+        accessor(bin.AddView(p.positions.data(), p.positions.size() * 4, kArrayBuffer, &views),
+                 kFloat, nv, "VEC3");
     accessors[pos]["min"] = lo;
     accessors[pos]["max"] = hi;
     Json attributes = {{"POSITION", pos}};
     if (!p.normals.empty()) {
-      attributes["NORMAL"] = accessor(
-          bin.AddView(p.normals.data(), p.normals.size() * 4, kArrayBuffer, &views), kFloat, nv, "VEC3");
+      attributes["NORMAL"] =
+          accessor(bin.AddView(p.normals.data(), p.normals.size() * 4, kArrayBuffer, &views),
+                   kFloat, nv, "VEC3");
     }
     if (!p.uvs.empty()) {
       attributes["TEXCOORD_0"] = accessor(
           bin.AddView(p.uvs.data(), p.uvs.size() * 4, kArrayBuffer, &views), kFloat, nv, "VEC2");
     }
-    int idx = accessor(bin.AddView(p.indices.data(), p.indices.size() * 4, kElementArrayBuffer, &views),
-                       kUnsignedInt, p.indices.size(), "SCALAR");
-    primitives.push_back({{"attributes", attributes}, {"indices", idx}, {"material", p.material},
-                          {"mode", 4}});
+    int idx =
+        accessor(bin.AddView(p.indices.data(), p.indices.size() * 4, kElementArrayBuffer, &views),
+                 kUnsignedInt, p.indices.size(), "SCALAR");
+    primitives.push_back(
+        {{"attributes", attributes}, {"indices", idx}, {"material", p.material}, {"mode", 4}});
   }
   Json images = Json::array(), textures = Json::array();
   for (size_t i = 0; i < scene.png_images.size(); ++i) {
@@ -85,7 +88,8 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
   }
   Json materials = Json::array();
   for (const GlbMaterial& m : scene.materials) {
-    Json pbr = {{"baseColorFactor", m.base_color}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
+    Json pbr = {
+        {"baseColorFactor", m.base_color}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
     if (m.texture >= 0) pbr["baseColorTexture"] = {{"index", m.texture}};
     materials.push_back({{"name", m.name}, {"pbrMetallicRoughness", pbr}});
   }
@@ -101,8 +105,8 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
     doc["textures"] = textures;
     doc["images"] = images;
     // 10497 = REPEAT, 9729 = LINEAR, 9987 = LINEAR_MIPMAP_LINEAR
-    doc["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9987},
-                                    {"wrapS", 10497}, {"wrapT", 10497}}});
+    doc["samplers"] = Json::array(
+        {{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 10497}, {"wrapT", 10497}}});
   }
   doc["accessors"] = accessors;
   doc["bufferViews"] = views;

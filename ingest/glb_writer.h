@@ -17,10 +17,10 @@
 namespace agnav::ingest {
 
 struct GlbPrimitive {
-  std::vector<float> positions;  // 3 per vertex
-  std::vector<float> normals;    // 3 per vertex
-  std::vector<float> uvs;        // 2 per vertex, glTF convention (v = 0 at the top image row)
-  std::vector<uint32_t> indices; // 3 per triangle, counter-clockwise
+  std::vector<float> positions;   // 3 per vertex
+  std::vector<float> normals;     // 3 per vertex
+  std::vector<float> uvs;         // 2 per vertex, glTF convention (v = 0 at the top image row)
+  std::vector<uint32_t> indices;  // 3 per triangle, counter-clockwise
   int material = 0;
 };
 

@@ -18,12 +18,15 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string FullOptionsKey(const SceneIngestRequest& req) {
-  return OptionsKey(req.import) + ";" + (req.bake_navmesh ? nav::NavOptionsKey(req.navmesh) : "navmesh=none");
+  return OptionsKey(req.import) + ";" +
+         (req.bake_navmesh ? nav::NavOptionsKey(req.navmesh) : "navmesh=none");
 }
 
 // Texture files plus an imported .navmesh: inputs whose change means re-ingest.
-std::vector<std::string> Dependencies(const SceneIngestRequest& req, std::vector<std::string> textures) {
-  if (req.bake_navmesh && !req.navmesh.import_file.empty()) textures.push_back(req.navmesh.import_file);
+std::vector<std::string> Dependencies(const SceneIngestRequest& req,
+                                      std::vector<std::string> textures) {
+  if (req.bake_navmesh && !req.navmesh.import_file.empty())
+    textures.push_back(req.navmesh.import_file);
   return textures;
 }
 
@@ -53,49 +56,55 @@ bool IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req, SceneIn
 }  // namespace
 
 Json SceneIngestResult::ToJson() const {
-  return Json{{"scene_id", scene_id},
-              {"skipped", skipped},
-              {"vertices", vertices},
-              {"triangles", triangles},
-              {"textures", textures},
-              {"materials", materials},
-              {"vertex_colors", vertex_colors},
-              {"uvs", uvs},
-              {"degenerate_dropped", degenerate_dropped},
-              {"bounds_min", bounds_min},
-              {"bounds_max", bounds_max},
-              {"source_bytes", source_bytes},
-              {"pack_bytes", pack_bytes},
-              {"pack_path", pack_path},
-              {"seconds", seconds},
-              {"warnings", warnings},
-              {"navmesh", has_navmesh ? Json{{"source", navmesh.source},
-                                             {"polygons", navmesh.polygons},
-                                             {"islands", navmesh.islands},
-                                             {"largest_island_area_m2", navmesh.largest_island_area_m2},
-                                             {"seconds", navmesh.seconds}}
-                                      : Json(nullptr)}};
+  return Json{
+      {"scene_id", scene_id},
+      {"skipped", skipped},
+      {"vertices", vertices},
+      {"triangles", triangles},
+      {"textures", textures},
+      {"materials", materials},
+      {"vertex_colors", vertex_colors},
+      {"uvs", uvs},
+      {"degenerate_dropped", degenerate_dropped},
+      {"bounds_min", bounds_min},
+      {"bounds_max", bounds_max},
+      {"source_bytes", source_bytes},
+      {"pack_bytes", pack_bytes},
+      {"pack_path", pack_path},
+      {"seconds", seconds},
+      {"warnings", warnings},
+      {"navmesh", has_navmesh ? Json{{"source", navmesh.source},
+                                     {"polygons", navmesh.polygons},
+                                     {"islands", navmesh.islands},
+                                     {"largest_island_area_m2", navmesh.largest_island_area_m2},
+                                     {"seconds", navmesh.seconds}}
+                              : Json(nullptr)}};
 }
 
 Json EpisodeIngestResult::ToJson() const {
-  return Json{{"split", split},           {"episodes", episodes},
-              {"scenes", scenes},         {"gt_matched", gt_matched},
-              {"warnings", warnings},     {"scenes_not_ingested", scenes_not_ingested},
+  return Json{{"split", split},       {"episodes", episodes},
+              {"scenes", scenes},     {"gt_matched", gt_matched},
+              {"warnings", warnings}, {"scenes_not_ingested", scenes_not_ingested},
               {"seconds", seconds}};
 }
 
 Json Mp3dIngestResult::ToJson() const {
   Json scene_list = Json::array();
   for (const auto& s : scenes) scene_list.push_back(s.ToJson());
-  return Json{{"episodes", episodes.ToJson()}, {"scenes", scene_list}, {"missing", missing},
-              {"failed", failed},              {"seconds", seconds}};
+  return Json{{"episodes", episodes.ToJson()},
+              {"scenes", scene_list},
+              {"missing", missing},
+              {"failed", failed},
+              {"seconds", seconds}};
 }
 
 Status ValidateSceneId(const std::string& id) {
-  if (id.empty() || id.size() > 128) return Status::InvalidArgument("scene id must be 1-128 characters");
+  if (id.empty() || id.size() > 128)
+    return Status::InvalidArgument("scene id must be 1-128 characters");
   for (char c : id) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) {
-      return Status::InvalidArgument("scene id '" + id + "' may only hold letters, digits, '_' and '-'");
+      return Status::InvalidArgument("scene id '" + id +
+                                     "' may only hold letters, digits, '_' and '-'");
     }
   }
   return Status::Ok();
@@ -204,7 +213,8 @@ Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::st
 
 }  // namespace
 
-Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset, const std::string& episodes_path,
+Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
+                                           const std::string& episodes_path,
                                            const std::string& gt_path, const std::string& split) {
   Stopwatch timer;
   if (split.empty()) return Status::InvalidArgument("--split must not be empty");

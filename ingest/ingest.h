@@ -21,7 +21,7 @@ namespace agnav::ingest {
 
 struct SceneIngestRequest {
   std::vector<std::string> files;
-  std::string scene_id;        // letters, digits, '_' and '-'
+  std::string scene_id;  // letters, digits, '_' and '-'
   SceneImportOptions import;
   nav::SceneNavOptions navmesh;  // bake with these settings, or import a .navmesh
   bool bake_navmesh = true;      // false: no navmesh (rendering only)
@@ -30,7 +30,7 @@ struct SceneIngestRequest {
 
 struct SceneIngestResult {
   std::string scene_id;
-  bool skipped = false;        // unchanged source: nothing was done
+  bool skipped = false;  // unchanged source: nothing was done
   uint64_t vertices = 0, triangles = 0, textures = 0, materials = 0, degenerate_dropped = 0;
   bool vertex_colors = false, uvs = false;
   std::array<double, 3> bounds_min = {0, 0, 0}, bounds_max = {0, 0, 0};
@@ -58,13 +58,14 @@ struct EpisodeIngestResult {
 };
 
 // Validates everything, then replaces the split in one transaction.
-Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset, const std::string& episodes_path,
+Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
+                                           const std::string& episodes_path,
                                            const std::string& gt_path, const std::string& split);
 
 struct Mp3dIngestRequest {
-  std::string scenes_root;     // holds mp3d/<id>/<id>.glb
+  std::string scenes_root;  // holds mp3d/<id>/<id>.glb
   std::string episodes_path, gt_path, split = "val_unseen";
-  int jobs = 1;                // scenes imported in parallel
+  int jobs = 1;  // scenes imported in parallel
   bool force = false;
   bool allow_missing_textures = false;
   nav::SceneNavOptions navmesh;  // settings for every scene (import_file is not used here)
@@ -73,9 +74,9 @@ struct Mp3dIngestRequest {
 
 struct Mp3dIngestResult {
   EpisodeIngestResult episodes;
-  std::vector<SceneIngestResult> scenes;   // ingested or skipped
-  std::vector<std::string> missing;        // scene files not found under the root
-  std::vector<std::string> failed;         // error messages of scenes that failed
+  std::vector<SceneIngestResult> scenes;  // ingested or skipped
+  std::vector<std::string> missing;       // scene files not found under the root
+  std::vector<std::string> failed;        // error messages of scenes that failed
   double seconds = 0;
   Json ToJson() const;
 };

@@ -22,7 +22,7 @@ struct BenchIngestInput {
 
 struct BenchIngestOptions {
   std::vector<BenchIngestInput> inputs;
-  std::string work_dir;  // scratch dataset; created, left for inspection
+  std::string work_dir;       // scratch dataset; created, left for inspection
   int repeats = 3;            // at least this many timed runs of each step
   double min_seconds = 0.25;  // and keep timing loads until this much time has passed
 };

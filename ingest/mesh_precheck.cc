@@ -49,8 +49,8 @@ Status CheckGlb(const std::string& path, const std::string& b) {
 
 int PlyTypeSize(const std::string& t) {
   static const std::map<std::string, int> kSizes = {
-      {"char", 1},  {"uchar", 1},  {"int8", 1},    {"uint8", 1},  {"short", 2},  {"ushort", 2},
-      {"int16", 2}, {"uint16", 2}, {"int", 4},     {"uint", 4},   {"int32", 4},  {"uint32", 4},
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
       {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
   auto it = kSizes.find(t);
   return it == kSizes.end() ? -1 : it->second;
@@ -99,7 +99,8 @@ Status CheckPly(const std::string& path, const std::string& b) {
       if (!ls) return Status::InvalidArgument(path + ": bad PLY element line '" + line + "'");
       elements.push_back(e);
     } else if (word == "property") {
-      if (elements.empty()) return Status::InvalidArgument(path + ": PLY property before any element");
+      if (elements.empty())
+        return Status::InvalidArgument(path + ": PLY property before any element");
       std::string type;
       ls >> type;
       PlyProperty prop;
@@ -112,7 +113,8 @@ Status CheckPly(const std::string& path, const std::string& b) {
       } else {
         prop.size = PlyTypeSize(type);
       }
-      if (prop.size < 0) return Status::InvalidArgument(path + ": unknown PLY type in '" + line + "'");
+      if (prop.size < 0)
+        return Status::InvalidArgument(path + ": unknown PLY type in '" + line + "'");
       elements.back().props.push_back(prop);
     }
   }
@@ -121,8 +123,10 @@ Status CheckPly(const std::string& path, const std::string& b) {
     for (const PlyElement& e : elements) declared += e.count;
     uint64_t lines = std::count(b.begin() + payload, b.end(), '\n') + (b.back() != '\n' ? 1 : 0);
     if (lines < declared) {
-      return Status::InvalidArgument(path + ": PLY has " + std::to_string(lines) + " data lines, its "
-                                     "header declares " + std::to_string(declared) + " (truncated file)");
+      return Status::InvalidArgument(path + ": PLY has " + std::to_string(lines) +
+                                     " data lines, its "
+                                     "header declares " +
+                                     std::to_string(declared) + " (truncated file)");
     }
     return Status::Ok();
   }
@@ -137,7 +141,10 @@ Status CheckPly(const std::string& path, const std::string& b) {
     uint64_t fixed = 0;
     bool has_list = false;
     for (const PlyProperty& p : e.props) {
-      if (p.count_size > 0) has_list = true; else fixed += p.size;
+      if (p.count_size > 0)
+        has_list = true;
+      else
+        fixed += p.size;
     }
     if (!has_list) {
       pos += e.count * fixed;

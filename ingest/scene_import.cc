@@ -56,10 +56,12 @@ class Builder {
     if (!FileExists(path)) return Status::NotFound(path + ": mesh file not found");
     RETURN_IF_ERROR(PrecheckMeshFile(path));
     if (UsesBasisTextures(path)) {
-      std::string msg = path + ": uses KHR_texture_basisu (Basis Universal) textures, which Assimp "
+      std::string msg = path +
+                        ": uses KHR_texture_basisu (Basis Universal) textures, which Assimp "
                         "5.2.5 cannot decode";
       if (!options_.allow_missing_textures) {
-        return Status::Unsupported(msg + "; convert them (e.g. to PNG) or pass "
+        return Status::Unsupported(msg +
+                                   "; convert them (e.g. to PNG) or pass "
                                    "--allow-missing-textures to ingest base colours only");
       }
       Warn(msg + "; falling back to base colours");
@@ -120,16 +122,21 @@ class Builder {
         std::vector<uint8_t> rgba(size_t(embedded->mWidth) * embedded->mHeight * 4);
         for (size_t i = 0; i < size_t(embedded->mWidth) * embedded->mHeight; ++i) {
           const aiTexel& t = embedded->pcData[i];
-          rgba[4 * i] = t.r; rgba[4 * i + 1] = t.g; rgba[4 * i + 2] = t.b; rgba[4 * i + 3] = t.a;
+          rgba[4 * i] = t.r;
+          rgba[4 * i + 1] = t.g;
+          rgba[4 * i + 2] = t.b;
+          rgba[4 * i + 3] = t.a;
         }
-        ASSIGN_OR_RETURN(tex.bytes, EncodePng({int(embedded->mWidth), int(embedded->mHeight), 4, 8}, rgba));
+        ASSIGN_OR_RETURN(tex.bytes,
+                         EncodePng({int(embedded->mWidth), int(embedded->mHeight), 4, 8}, rgba));
         tex.mime = "image/png";
       }
     } else {
       std::string rel = ref;
-      for (char& c : rel) if (c == '\\') c = '/';
-      fs::path resolved = fs::path(rel).is_absolute() ? fs::path(rel)
-                                                      : fs::path(path_).parent_path() / rel;
+      for (char& c : rel)
+        if (c == '\\') c = '/';
+      fs::path resolved =
+          fs::path(rel).is_absolute() ? fs::path(rel) : fs::path(path_).parent_path() / rel;
       key = resolved.lexically_normal().string();
       if (auto it = texture_index_.find(key); it != texture_index_.end()) return it->second;
       auto bytes = ReadFile(key);
@@ -226,14 +233,15 @@ class Builder {
       for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
         const aiColor4D& c = mesh->mColors[0][v];
         for (float x : {c.r, c.g, c.b, c.a}) {
-          out_->colors.push_back(static_cast<uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255)));
+          out_->colors.push_back(
+              static_cast<uint8_t>(std::lround(std::clamp(x, 0.0f, 1.0f) * 255)));
         }
       }
     } else if (any_colors_) {
       out_->colors.resize(out_->colors.size() + 4 * mesh->mNumVertices, 255);
     }
-    uint32_t material = material_base_ + std::min(mesh->mMaterialIndex,
-                                                  std::max(1u, scene_->mNumMaterials) - 1);
+    uint32_t material =
+        material_base_ + std::min(mesh->mMaterialIndex, std::max(1u, scene_->mNumMaterials) - 1);
     const float* pos = out_->positions.data();
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
@@ -241,7 +249,8 @@ class Builder {
         if (report_) report_->non_triangle_primitives_dropped++;
         continue;
       }
-      uint32_t a = base + face.mIndices[0], b = base + face.mIndices[1], c = base + face.mIndices[2];
+      uint32_t a = base + face.mIndices[0], b = base + face.mIndices[1],
+               c = base + face.mIndices[2];
       if (IsDegenerate(pos, a, b, c)) {
         degenerate_++;
         continue;

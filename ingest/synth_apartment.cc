@@ -40,8 +40,8 @@ struct MaterialSpec {
   Rgb color = {200, 200, 200};
   Rgb color2 = {90, 90, 90};  // tile grout / sign text
   int tiles = 4;
-  double uv_scale = 1.0;      // metres per texture repeat
-  std::string text;           // sign text
+  double uv_scale = 1.0;  // metres per texture repeat
+  std::string text;       // sign text
 };
 
 class MaterialTable {
@@ -58,12 +58,24 @@ class MaterialTable {
       case TexKind::kNone:
         m.base_color = {spec.color[0] / 255.f, spec.color[1] / 255.f, spec.color[2] / 255.f, 1.f};
         break;
-      case TexKind::kWood: img = synth::WoodTexture(tex_seed, spec.color); break;
-      case TexKind::kTile: img = synth::TileTexture(tex_seed, spec.color, spec.color2, spec.tiles); break;
-      case TexKind::kCarpet: img = synth::CarpetTexture(tex_seed, spec.color); break;
-      case TexKind::kPaint: img = synth::PaintTexture(tex_seed, spec.color); break;
-      case TexKind::kFabric: img = synth::FabricTexture(tex_seed, spec.color); break;
-      case TexKind::kSign: img = synth::SignTexture(spec.text, spec.color2, spec.color); break;
+      case TexKind::kWood:
+        img = synth::WoodTexture(tex_seed, spec.color);
+        break;
+      case TexKind::kTile:
+        img = synth::TileTexture(tex_seed, spec.color, spec.color2, spec.tiles);
+        break;
+      case TexKind::kCarpet:
+        img = synth::CarpetTexture(tex_seed, spec.color);
+        break;
+      case TexKind::kPaint:
+        img = synth::PaintTexture(tex_seed, spec.color);
+        break;
+      case TexKind::kFabric:
+        img = synth::FabricTexture(tex_seed, spec.color);
+        break;
+      case TexKind::kSign:
+        img = synth::SignTexture(spec.text, spec.color2, spec.color);
+        break;
     }
     if (spec.kind != TexKind::kNone) {
       m.texture = static_cast<int>(images_.size());
@@ -91,9 +103,9 @@ class MaterialTable {
 // Geometry: everything is built from quads, tessellated at emission time.
 
 struct Quad {
-  V3 p0, u, v;   // corner, right edge, up edge; front face = u x v
+  V3 p0, u, v;  // corner, right edge, up edge; front face = u x v
   int material;
-  bool fit_uv;   // true: the texture fills the quad once (signs); false: world-tiled
+  bool fit_uv;  // true: the texture fills the quad once (signs); false: world-tiled
 };
 
 class GeometryBuilder {
@@ -194,7 +206,9 @@ struct Rect {
   bool Overlaps(const Rect& o, double margin = 0) const {
     return x0 < o.x1 + margin && o.x0 < x1 + margin && z0 < o.z1 + margin && o.z0 < z1 + margin;
   }
-  bool Contains(const Rect& o) const { return o.x0 >= x0 && o.x1 <= x1 && o.z0 >= z0 && o.z1 <= z1; }
+  bool Contains(const Rect& o) const {
+    return o.x0 >= x0 && o.x1 <= x1 && o.z0 >= z0 && o.z1 <= z1;
+  }
 };
 
 // A wall line: runs along x (axis 0, at z = c) or along z (axis 1, at x = c).
@@ -239,7 +253,8 @@ bool MakeDoor(const Rect& a, const Rect& b, int ia, int ib, const WallLine& wall
   door->room_b = ib;
   door->axis = wall.axis;
   door->width = width;
-  door->center = wall.axis == 0 ? std::array<double, 2>{t, wall.c} : std::array<double, 2>{wall.c, t};
+  door->center =
+      wall.axis == 0 ? std::array<double, 2>{t, wall.c} : std::array<double, 2>{wall.c, t};
   return true;
 }
 
@@ -251,8 +266,10 @@ Plan MakePlan(Rng* rng, int rooms, double door_width) {
     auto cuts = SplitLength(rng, 0, rooms * rng->Uniform(3.4, 4.4), rooms, 3.0);
     for (int i = 0; i < rooms; ++i) plan.rects.push_back({cuts[i], 0, cuts[i + 1], depth});
     double len = cuts.back();
-    plan.walls = {{0, 0, 0, len, true}, {0, depth, 0, len, true},
-                  {1, 0, 0, depth, true}, {1, len, 0, depth, true}};
+    plan.walls = {{0, 0, 0, len, true},
+                  {0, depth, 0, len, true},
+                  {1, 0, 0, depth, true},
+                  {1, len, 0, depth, true}};
     for (int i = 0; i + 1 < rooms; ++i) {
       WallLine w{1, cuts[i + 1], 0, depth, false};
       plan.walls.push_back(w);
@@ -270,8 +287,8 @@ Plan MakePlan(Rng* rng, int rooms, double door_width) {
     double z_hall0 = da, z_hall1 = da + hw, z_total = da + hw + db;
     plan.rects.push_back({0, z_hall0, len, z_hall1});
     plan.hallway = 0;
-    plan.walls = {{0, 0, 0, len, true}, {0, z_total, 0, len, true},
-                  {1, 0, 0, z_total, true}, {1, len, 0, z_total, true},
+    plan.walls = {{0, 0, 0, len, true},        {0, z_total, 0, len, true},
+                  {1, 0, 0, z_total, true},    {1, len, 0, z_total, true},
                   {0, z_hall0, 0, len, false}, {0, z_hall1, 0, len, false}};
     for (int side = 0; side < 2; ++side) {
       int k = side == 0 ? ka : kb;
@@ -290,8 +307,8 @@ Plan MakePlan(Rng* rng, int rooms, double door_width) {
           WallLine w{1, cuts[i], z0, z1, false};
           plan.walls.push_back(w);
           // Some neighbours connect directly too (kitchen to living room, en-suite).
-          if (rng->Chance(0.3) && MakeDoor(plan.rects[id - 1], plan.rects[id], id - 1, id, w,
-                                           door_width, rng, &d)) {
+          if (rng->Chance(0.3) &&
+              MakeDoor(plan.rects[id - 1], plan.rects[id], id - 1, id, w, door_width, rng, &d)) {
             plan.doors.push_back(d);
           }
         }
@@ -310,7 +327,7 @@ Plan MakePlan(Rng* rng, int rooms, double door_width) {
   }
   std::stable_sort(order.begin(), order.end(),
                    [&](int a, int b) { return plan.rects[a].Area() > plan.rects[b].Area(); });
-  static const char* kRest[] = {"kitchen", "bedroom", "office", "bedroom", "bathroom",
+  static const char* kRest[] = {"kitchen", "bedroom", "office",  "bedroom", "bathroom",
                                 "bedroom", "office",  "kitchen", "bedroom"};
   if (!order.empty()) plan.types[order.front()] = "living_room";
   if (order.size() >= 2) plan.types[order.back()] = "bathroom";
@@ -341,11 +358,13 @@ struct Item {
   std::vector<Part> parts;
 };
 
-Item Box(const std::string& type, double w, double d, double h, const std::string& mat, bool wall = true) {
+Item Box(const std::string& type, double w, double d, double h, const std::string& mat,
+         bool wall = true) {
   return {type, w, d, wall, {{{-w / 2, 0, 0}, {w / 2, h, d}, mat}}};
 }
 
-Item Table(const std::string& type, double w, double d, double h, const std::string& mat, bool wall) {
+Item Table(const std::string& type, double w, double d, double h, const std::string& mat,
+           bool wall) {
   Item t{type, w, d, wall, {{{-w / 2, h - 0.04, 0}, {w / 2, h, d}, mat}}};
   const double l = 0.05;
   for (double sx : {-1.0, 1.0}) {
@@ -367,7 +386,10 @@ Item Chair() {
 std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
   std::vector<Item> items;
   if (type == "bedroom") {
-    Item bed{"bed", 1.6, 2.0, true,
+    Item bed{"bed",
+             1.6,
+             2.0,
+             true,
              {{{-0.8, 0, 0}, {0.8, 0.3, 2.0}, "wood_furniture"},
               {{-0.78, 0.3, 0.05}, {0.78, 0.52, 1.98}, "fabric_bed"},
               {{-0.8, 0, 0}, {0.8, 1.05, 0.08}, "wood_furniture"},
@@ -379,7 +401,10 @@ std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
     wardrobe.parts.push_back({{-0.01, 0.1, 0.6}, {0.01, 1.9, 0.61}, "black"});
     items.push_back(wardrobe);
   } else if (type == "kitchen") {
-    Item counter{"counter", 2.2, 0.6, true,
+    Item counter{"counter",
+                 2.2,
+                 0.6,
+                 true,
                  {{{-1.1, 0, 0}, {1.1, 0.88, 0.6}, "cabinet_white"},
                   {{-1.1, 0.88, 0}, {1.1, 0.92, 0.62}, "stone"},
                   {{-0.3, 0.92, 0.15}, {0.3, 0.95, 0.5}, "metal"}}};
@@ -387,34 +412,53 @@ std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
     items.push_back(Box("fridge", 0.7, 0.7, 1.85, "metal"));
     Item stove = Box("stove", 0.6, 0.6, 0.9, "black");
     for (double x : {-0.15, 0.15}) {
-      for (double z : {0.15, 0.42}) stove.parts.push_back({{x - 0.08, 0.9, z - 0.08}, {x + 0.08, 0.92, z + 0.08}, "metal"});
+      for (double z : {0.15, 0.42})
+        stove.parts.push_back({{x - 0.08, 0.9, z - 0.08}, {x + 0.08, 0.92, z + 0.08}, "metal"});
     }
     items.push_back(stove);
     items.push_back(Table("dining_table", 1.2, 0.8, 0.76, "wood_furniture", false));
     items.push_back(Chair());
     items.push_back(Chair());
   } else if (type == "bathroom") {
-    items.push_back({"bathtub", 0.75, 1.6, true,
+    items.push_back({"bathtub",
+                     0.75,
+                     1.6,
+                     true,
                      {{{-0.375, 0, 0}, {0.375, 0.55, 1.6}, "porcelain"},
                       {{-0.3, 0.55, 0.08}, {0.3, 0.56, 1.52}, "water"}}});
-    items.push_back({"toilet", 0.4, 0.7, true,
+    items.push_back({"toilet",
+                     0.4,
+                     0.7,
+                     true,
                      {{{-0.2, 0, 0.2}, {0.2, 0.42, 0.7}, "porcelain"},
                       {{-0.2, 0, 0}, {0.2, 0.8, 0.2}, "porcelain"}}});
-    items.push_back({"sink", 0.55, 0.45, true,
+    items.push_back({"sink",
+                     0.55,
+                     0.45,
+                     true,
                      {{{-0.1, 0, 0}, {0.1, 0.8, 0.2}, "porcelain"},
                       {{-0.275, 0.8, 0}, {0.275, 0.9, 0.45}, "porcelain"},
                       {{-0.25, 1.0, 0}, {0.25, 1.6, 0.02}, "mirror"}}});
   } else if (type == "living_room") {
-    items.push_back({"sofa", 2.0, 0.9, true,
+    items.push_back({"sofa",
+                     2.0,
+                     0.9,
+                     true,
                      {{{-1.0, 0, 0}, {1.0, 0.45, 0.9}, "fabric_sofa"},
                       {{-1.0, 0.45, 0}, {1.0, 0.85, 0.22}, "fabric_sofa"},
                       {{-1.0, 0.45, 0}, {-0.8, 0.62, 0.9}, "fabric_sofa"},
                       {{0.8, 0.45, 0}, {1.0, 0.62, 0.9}, "fabric_sofa"}}});
-    items.push_back({"tv", 1.6, 0.45, true,
+    items.push_back({"tv",
+                     1.6,
+                     0.45,
+                     true,
                      {{{-0.8, 0, 0}, {0.8, 0.5, 0.45}, "wood_furniture"},
                       {{-0.6, 0.55, 0.1}, {0.6, 1.25, 0.15}, "black"}}});
     items.push_back(Table("coffee_table", 1.0, 0.5, 0.4, "wood_light", false));
-    items.push_back({"armchair", 0.9, 0.85, true,
+    items.push_back({"armchair",
+                     0.9,
+                     0.85,
+                     true,
                      {{{-0.45, 0, 0}, {0.45, 0.45, 0.85}, "fabric_sofa"},
                       {{-0.45, 0.45, 0}, {0.45, 0.85, 0.2}, "fabric_sofa"}}});
     items.push_back(Box("rug", 2.0, 1.4, 0.01, "fabric_rug", false));
@@ -422,10 +466,16 @@ std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
     items.push_back(shelf);
   } else if (type == "hallway") {
     items.push_back(Box("shoe_cabinet", 1.0, 0.35, 0.9, "cabinet_white"));
-    items.push_back({"plant", 0.45, 0.45, true,
+    items.push_back({"plant",
+                     0.45,
+                     0.45,
+                     true,
                      {{{-0.18, 0, 0.05}, {0.18, 0.4, 0.41}, "pot"},
                       {{-0.22, 0.4, 0.01}, {0.22, 1.2, 0.45}, "plant"}}});
-    items.push_back({"coat_rack", 0.4, 0.4, true,
+    items.push_back({"coat_rack",
+                     0.4,
+                     0.4,
+                     true,
                      {{{-0.03, 0, 0.17}, {0.03, 1.8, 0.23}, "metal"},
                       {{-0.2, 0, 0.0}, {0.2, 0.03, 0.4}, "metal"},
                       {{-0.2, 1.65, 0.17}, {0.2, 1.7, 0.23}, "metal"}}});
@@ -443,7 +493,8 @@ std::vector<Item> ItemsFor(const std::string& type, Rng* rng) {
       double x = -0.42;
       while (x < 0.38) {
         double bw = rng->Uniform(0.03, 0.07);
-        shelf.parts.push_back({{x, y, 0.3}, {x + bw, y + rng->Uniform(0.22, 0.32), 0.31},
+        shelf.parts.push_back({{x, y, 0.3},
+                               {x + bw, y + rng->Uniform(0.22, 0.32), 0.31},
                                kBooks[rng->UniformInt(0, 2)]});
         x += bw + 0.005;
       }
@@ -612,12 +663,14 @@ class ApartmentBuilder {
         cuts.push_back(b);
       }
       for (const Rect& r : plan_.rects) {
-        for (double e : w.axis == 0 ? std::array<double, 2>{r.x0, r.x1} : std::array<double, 2>{r.z0, r.z1}) {
+        for (double e :
+             w.axis == 0 ? std::array<double, 2>{r.x0, r.x1} : std::array<double, 2>{r.z0, r.z1}) {
           if (e > w.from + 1e-6 && e < w.to - 1e-6) cuts.push_back(e);
         }
       }
       std::sort(cuts.begin(), cuts.end());
-      cuts.erase(std::unique(cuts.begin(), cuts.end(), [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+      cuts.erase(std::unique(cuts.begin(), cuts.end(),
+                             [](double a, double b) { return std::abs(a - b) < 1e-9; }),
                  cuts.end());
       for (size_t i = 0; i + 1 < cuts.size(); ++i) {
         double a = cuts[i], b = cuts[i + 1], mid = (a + b) / 2;
@@ -658,7 +711,8 @@ class ApartmentBuilder {
       double face = w.c + side * kInteriorWall / 2;
       V3 center = d.axis == 0 ? V3{s, kSignCenterY, face} : V3{face, kSignCenterY, s};
       V3 door_center = d.axis == 0 ? V3{along, kSignCenterY, face} : V3{face, kSignCenterY, along};
-      double door_right = (door_center[0] - center[0]) * right[0] + (door_center[2] - center[2]) * right[2];
+      double door_right =
+          (door_center[0] - center[0]) * right[0] + (door_center[2] - center[2]) * right[2];
       const std::string& name = (*rooms_)[other].name;
       std::string text = door_right > 0 ? name + " >" : "< " + name;
       // Plate: a thin box standing 2 cm off the wall, with the text on its front.
@@ -667,8 +721,10 @@ class ApartmentBuilder {
       V3 c1 = Add(center, Mul(normal, 0.02));
       V3 lo, hi;
       for (int k = 0; k < 3; ++k) {
-        double a = std::min({c0[k] - std::abs(half_u[k]) - half_v[k], c1[k] - std::abs(half_u[k]) - half_v[k]});
-        double b = std::max({c0[k] + std::abs(half_u[k]) + half_v[k], c1[k] + std::abs(half_u[k]) + half_v[k]});
+        double a = std::min(
+            {c0[k] - std::abs(half_u[k]) - half_v[k], c1[k] - std::abs(half_u[k]) - half_v[k]});
+        double b = std::max(
+            {c0[k] + std::abs(half_u[k]) + half_v[k], c1[k] + std::abs(half_u[k]) + half_v[k]});
         lo[k] = a;
         hi[k] = b;
       }
@@ -680,8 +736,10 @@ class ApartmentBuilder {
       SynthSign sign{text, room, door_index, center, normal};
       apt->signs.push_back(sign);
       // Keep furniture from covering the sign.
-      keep_clear_.push_back(Rect{std::min(lo[0], hi[0]) - (d.axis == 1 ? 0.6 : 0), std::min(lo[2], hi[2]) - (d.axis == 0 ? 0.6 : 0),
-                                 std::max(lo[0], hi[0]) + (d.axis == 1 ? 0.6 : 0), std::max(lo[2], hi[2]) + (d.axis == 0 ? 0.6 : 0)});
+      keep_clear_.push_back(Rect{std::min(lo[0], hi[0]) - (d.axis == 1 ? 0.6 : 0),
+                                 std::min(lo[2], hi[2]) - (d.axis == 0 ? 0.6 : 0),
+                                 std::max(lo[0], hi[0]) + (d.axis == 1 ? 0.6 : 0),
+                                 std::max(lo[2], hi[2]) + (d.axis == 0 ? 0.6 : 0)});
       return;
     }
   }
@@ -696,9 +754,11 @@ class ApartmentBuilder {
     for (const SynthDoor& d : plan_.doors) {
       double hw = d.width / 2 + 0.35, depth = 1.1;
       if (d.axis == 0) {
-        keep_clear_.push_back({d.center[0] - hw, d.center[1] - depth, d.center[0] + hw, d.center[1] + depth});
+        keep_clear_.push_back(
+            {d.center[0] - hw, d.center[1] - depth, d.center[0] + hw, d.center[1] + depth});
       } else {
-        keep_clear_.push_back({d.center[0] - depth, d.center[1] - hw, d.center[0] + depth, d.center[1] + hw});
+        keep_clear_.push_back(
+            {d.center[0] - depth, d.center[1] - hw, d.center[0] + depth, d.center[1] + hw});
       }
     }
   }
@@ -720,17 +780,22 @@ class ApartmentBuilder {
           double depth_from_wall = 0;
           if (!item.against_wall) {
             double room_depth = along_x ? inner.z1 - inner.z0 : inner.x1 - inner.x0;
-            depth_from_wall = rng_.Uniform(room_depth * 0.3, std::max(room_depth * 0.3, room_depth * 0.7 - item.d));
+            depth_from_wall = rng_.Uniform(room_depth * 0.3,
+                                           std::max(room_depth * 0.3, room_depth * 0.7 - item.d));
           }
           // World transform of a local point (x along wall, z into room).
           auto to_world = [&](double lx, double lz) -> std::array<double, 2> {
             double a = (along_x ? inner.x0 : inner.z0) + t;
             lz += depth_from_wall;
             switch (side) {
-              case 0: return {a + lx, inner.z0 + lz};
-              case 1: return {a - lx, inner.z1 - lz};
-              case 2: return {inner.x0 + lz, a - lx};
-              default: return {inner.x1 - lz, a + lx};
+              case 0:
+                return {a + lx, inner.z0 + lz};
+              case 1:
+                return {a - lx, inner.z1 - lz};
+              case 2:
+                return {inner.x0 + lz, a - lx};
+              default:
+                return {inner.x1 - lz, a + lx};
             }
           };
           auto fp0 = to_world(-item.w / 2, 0), fp1 = to_world(item.w / 2, item.d);
@@ -772,17 +837,23 @@ Json Apartment::LayoutJson() const {
   Json j = {{"format", "agnav-synth-layout"}, {"version", 1}, {"frame", "y-up metres (glTF)"}};
   j["rooms"] = Json::array();
   for (const SynthRoom& r : rooms) {
-    j["rooms"].push_back({{"type", r.type}, {"name", r.name}, {"min_xz", r.min}, {"max_xz", r.max}});
+    j["rooms"].push_back(
+        {{"type", r.type}, {"name", r.name}, {"min_xz", r.min}, {"max_xz", r.max}});
   }
   j["doors"] = Json::array();
   for (const SynthDoor& d : doors) {
-    j["doors"].push_back({{"rooms", {d.room_a, d.room_b}}, {"center_xz", d.center},
-                          {"wall_axis", d.axis == 0 ? "x" : "z"}, {"width", d.width}});
+    j["doors"].push_back({{"rooms", {d.room_a, d.room_b}},
+                          {"center_xz", d.center},
+                          {"wall_axis", d.axis == 0 ? "x" : "z"},
+                          {"width", d.width}});
   }
   j["signs"] = Json::array();
   for (const SynthSign& s : signs) {
-    j["signs"].push_back({{"text", s.text}, {"room", s.room}, {"door", s.door},
-                          {"center", s.center}, {"normal", s.normal}});
+    j["signs"].push_back({{"text", s.text},
+                          {"room", s.room},
+                          {"door", s.door},
+                          {"center", s.center},
+                          {"normal", s.normal}});
   }
   j["objects"] = Json::array();
   for (const SynthObject& o : objects) {
@@ -794,7 +865,8 @@ Json Apartment::LayoutJson() const {
 
 Result<Apartment> GenerateApartment(uint64_t seed, const ApartmentOptions& options) {
   if (options.rooms < 2 || options.rooms > 16) {
-    return Status::InvalidArgument("--rooms must be in [2, 16], not " + std::to_string(options.rooms));
+    return Status::InvalidArgument("--rooms must be in [2, 16], not " +
+                                   std::to_string(options.rooms));
   }
   if (options.target_tris < 0 || options.target_tris > 50'000'000) {
     return Status::InvalidArgument("--target-tris must be in [0, 50000000]");
@@ -815,7 +887,8 @@ Result<SynthOutput> WriteSynthDataset(const SynthOptions& options) {
   SynthOutput out;
   Json episodes = Json::array(), gt = Json::object();
   for (int i = 0; i < options.scenes; ++i) {
-    uint64_t scene_seed = Rng(options.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(i)).Next();
+    uint64_t scene_seed =
+        Rng(options.seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(i)).Next();
     ASSIGN_OR_RETURN(Apartment apt, GenerateApartment(scene_seed, options.apartment));
     char id[32];
     std::snprintf(id, sizeof(id), "synth_%03d", i);
@@ -836,14 +909,16 @@ Result<SynthOutput> WriteSynthDataset(const SynthOptions& options) {
     f.signs = static_cast<int>(apt.signs.size());
     f.objects = static_cast<int>(apt.objects.size());
     // Episodes i, i + scenes, ... belong to scene i.
-    f.episodes = options.episodes / options.scenes + (i < options.episodes % options.scenes ? 1 : 0);
+    f.episodes =
+        options.episodes / options.scenes + (i < options.episodes % options.scenes ? 1 : 0);
     if (f.episodes > 0) {
       ASSIGN_OR_RETURN(SceneMesh mesh, ImportScene({f.glb_path}, SceneImportOptions{}, nullptr));
       ASSIGN_OR_RETURN(auto navmesh, nav::NavMesh::Bake(mesh, nav::NavMeshSettings{}));
       ASSIGN_OR_RETURN(auto query, nav::NavQuery::Create(*navmesh));
       int64_t first_id = 1 + static_cast<int64_t>(episodes.size());
-      ASSIGN_OR_RETURN(auto eps, GenerateEpisodes(apt, *query, "scenes/" + f.scene_id + ".glb", f.episodes,
-                                                  first_id, scene_seed ^ 0xE915, EpisodeGenOptions{}));
+      ASSIGN_OR_RETURN(auto eps,
+                       GenerateEpisodes(apt, *query, "scenes/" + f.scene_id + ".glb", f.episodes,
+                                        first_id, scene_seed ^ 0xE915, EpisodeGenOptions{}));
       for (auto& e : eps) {
         gt[std::to_string(e.episode["episode_id"].get<int64_t>())] = std::move(e.gt);
         episodes.push_back(std::move(e.episode));

@@ -21,8 +21,8 @@
 namespace agnav::ingest {
 
 struct ApartmentOptions {
-  int rooms = 6;               // [2, 16]
-  int64_t target_tris = 0;     // 0 = natural tessellation; else subdivide faces to about this many
+  int rooms = 6;            // [2, 16]
+  int64_t target_tris = 0;  // 0 = natural tessellation; else subdivide faces to about this many
   double wall_height_m = 2.7;
   double door_width_m = 0.9;
   double door_height_m = 2.1;
@@ -37,14 +37,14 @@ struct SynthRoom {
 struct SynthDoor {
   int room_a = 0, room_b = 0;
   std::array<double, 2> center = {0, 0};  // (x, z)
-  int axis = 0;                            // wall runs along x (0) or z (1)
+  int axis = 0;                           // wall runs along x (0) or z (1)
   double width = 0.9;
 };
 
 struct SynthSign {
   std::string text;
-  int room = 0;                           // room it is seen from
-  int door = 0;                           // door it stands beside
+  int room = 0;  // room it is seen from
+  int door = 0;  // door it stands beside
   std::array<double, 3> center = {0, 0, 0};
   std::array<double, 3> normal = {0, 0, 0};  // facing into `room`
 };
@@ -72,8 +72,8 @@ struct SynthOptions {
   int scenes = 2;
   uint64_t seed = 1;
   ApartmentOptions apartment;
-  int episodes = 0;            // in total, spread over the scenes; 0 = scenes only
-  std::string split = "val";   // episodes/<split>.json.gz and <split>_gt.json.gz
+  int episodes = 0;           // in total, spread over the scenes; 0 = scenes only
+  std::string split = "val";  // episodes/<split>.json.gz and <split>_gt.json.gz
 };
 
 struct SynthSceneFile {

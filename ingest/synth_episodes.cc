@@ -13,7 +13,8 @@ using nav::Vec3;
 int RoomAt(const Apartment& apt, double x, double z, double margin = 0) {
   for (size_t i = 0; i < apt.rooms.size(); ++i) {
     const SynthRoom& r = apt.rooms[i];
-    if (x > r.min[0] + margin && x < r.max[0] - margin && z > r.min[1] + margin && z < r.max[1] - margin) {
+    if (x > r.min[0] + margin && x < r.max[0] - margin && z > r.min[1] + margin &&
+        z < r.max[1] - margin) {
       return static_cast<int>(i);
     }
   }
@@ -29,17 +30,21 @@ std::string RoomName(const Apartment& apt, int r) { return "the " + Lower(apt.ro
 
 std::string ObjectName(const std::string& type) {
   std::string s = type;
-  for (char& c : s) if (c == '_') c = ' ';
+  for (char& c : s)
+    if (c == '_') c = ' ';
   return s;
 }
 
-double Heading(const Vec3& from, const Vec3& to) { return std::atan2(-(to[0] - from[0]), -(to[2] - from[2])); }
+double Heading(const Vec3& from, const Vec3& to) {
+  return std::atan2(-(to[0] - from[0]), -(to[2] - from[2]));
+}
 
 // Door between rooms a and b, -1 if none.
 int DoorBetween(const Apartment& apt, int a, int b) {
   for (size_t i = 0; i < apt.doors.size(); ++i) {
     const SynthDoor& d = apt.doors[i];
-    if ((d.room_a == a && d.room_b == b) || (d.room_a == b && d.room_b == a)) return static_cast<int>(i);
+    if ((d.room_a == a && d.room_b == b) || (d.room_a == b && d.room_b == a))
+      return static_cast<int>(i);
   }
   return -1;
 }
@@ -60,7 +65,8 @@ std::vector<Vec3> Densify(const std::vector<Vec3>& pts, double step) {
     int n = std::max(1, static_cast<int>(len / step));
     for (int k = 0; k < n; ++k) {
       double t = double(k) / n;
-      out.push_back({pts[i][0] + t * (pts[i + 1][0] - pts[i][0]), pts[i][1] + t * (pts[i + 1][1] - pts[i][1]),
+      out.push_back({pts[i][0] + t * (pts[i + 1][0] - pts[i][0]),
+                     pts[i][1] + t * (pts[i + 1][1] - pts[i][1]),
                      pts[i][2] + t * (pts[i + 1][2] - pts[i][2])});
     }
   }
@@ -70,7 +76,8 @@ std::vector<Vec3> Densify(const std::vector<Vec3>& pts, double step) {
 
 // Follows the shortest path with discrete actions; false if it gets stuck.
 bool FollowShortestPath(const nav::NavQuery& q, const Vec3& start, double yaw, const Vec3& goal,
-                        const EpisodeGenOptions& o, std::vector<Vec3>* locations, std::vector<int>* actions) {
+                        const EpisodeGenOptions& o, std::vector<Vec3>* locations,
+                        std::vector<int>* actions) {
   nav::AgentState s{start, yaw};
   locations->assign(1, start);
   actions->clear();
@@ -92,8 +99,9 @@ bool FollowShortestPath(const nav::NavQuery& q, const Vec3& start, double yaw, c
       }
     }
     double diff = nav::WrapAngle(Heading(s.position, target) - s.yaw);
-    nav::Action a = diff > half_turn ? nav::Action::kLeft
-                                     : (diff < -half_turn ? nav::Action::kRight : nav::Action::kForward);
+    nav::Action a = diff > half_turn
+                        ? nav::Action::kLeft
+                        : (diff < -half_turn ? nav::Action::kRight : nav::Action::kForward);
     actions->push_back(static_cast<int>(a));
     auto step = nav::Apply(q, a, &s);
     if (step) {
@@ -124,7 +132,8 @@ std::string DescribePath(const Apartment& apt, const PathDescription& d, uint64_
     static const char* kExit[] = {"walk out of ", "leave ", "exit "};
     first += kExit[rng.UniformInt(0, 2)] + RoomName(apt, p0.from_room);
     // The sign beside a door names the room behind it.
-    if (!p0.sign.empty()) first += " through the door with the sign that says " + apt.rooms[p0.to_room].name;
+    if (!p0.sign.empty())
+      first += " through the door with the sign that says " + apt.rooms[p0.to_room].name;
     first += " into " + RoomName(apt, p0.to_room);
     sentences.push_back(cap(first) + ".");
     for (size_t i = 1; i < d.passages.size(); ++i) {
@@ -134,9 +143,10 @@ std::string DescribePath(const Apartment& apt, const PathDescription& d, uint64_
       std::string name = Lower(apt.rooms[p.to_room].name);
       if (!p.sign.empty()) {
         const std::string& text = apt.rooms[p.to_room].name;
-        s = turn == "go straight"
-                ? "go through the door with the sign that says " + text + " into " + RoomName(apt, p.to_room)
-                : turn + " at the sign that says " + text + " and enter " + RoomName(apt, p.to_room);
+        s = turn == "go straight" ? "go through the door with the sign that says " + text +
+                                        " into " + RoomName(apt, p.to_room)
+                                  : turn + " at the sign that says " + text + " and enter " +
+                                        RoomName(apt, p.to_room);
       } else {
         static const char* kEnter[] = {"enter ", "go into ", "walk into "};
         s = (turn == "go straight" ? std::string("continue straight and ") : turn + " and ") +
@@ -157,8 +167,9 @@ std::string DescribePath(const Apartment& apt, const PathDescription& d, uint64_
 }
 
 Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const nav::NavQuery& q,
-                                                   const std::string& scene_path, int count, int64_t first_id,
-                                                   uint64_t seed, const EpisodeGenOptions& o) {
+                                                   const std::string& scene_path, int count,
+                                                   int64_t first_id, uint64_t seed,
+                                                   const EpisodeGenOptions& o) {
   synth::Rng rng(seed);
   uint64_t nav_rng = seed ^ 0x5DEECE66DULL;
   const nav::NavMesh& mesh = q.mesh();
@@ -175,7 +186,9 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
       if (rs < 0 || rg < 0 || rs == rg) continue;
       if (apt.rooms[rg].type == "hallway") continue;  // goals are rooms one can name a landmark in
       nav::GeodesicPath path = q.Geodesic(start, {goal});
-      if (!path.reachable || path.distance_m < o.min_geodesic_m || path.distance_m > o.max_geodesic_m) continue;
+      if (!path.reachable || path.distance_m < o.min_geodesic_m ||
+          path.distance_m > o.max_geodesic_m)
+        continue;
       double yaw = rng.Uniform(-M_PI, M_PI);
       std::vector<Vec3> locations;
       std::vector<int> actions;
@@ -213,9 +226,12 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
         reference.push_back(snap.point);
         size_t k = entry_index[i];
         size_t before = k >= 8 ? k - 8 : 0, after = std::min(dense.size() - 1, k + 8);
-        size_t before2 = before >= 5 ? before - 5 : 0, after2 = std::min(dense.size() - 1, after + 5);
-        double h_in = Heading(dense[before2], dense[before]), h_out = Heading(dense[after], dense[after2]);
-        PathDescription::Passage passage{rooms[i - 1], rooms[i], door, nav::WrapAngle(h_out - h_in), ""};
+        size_t before2 = before >= 5 ? before - 5 : 0,
+               after2 = std::min(dense.size() - 1, after + 5);
+        double h_in = Heading(dense[before2], dense[before]),
+               h_out = Heading(dense[after], dense[after2]);
+        PathDescription::Passage passage{rooms[i - 1], rooms[i], door, nav::WrapAngle(h_out - h_in),
+                                         ""};
         for (const SynthSign& s : apt.signs) {
           if (s.door == door && s.room == rooms[i - 1]) passage.sign = s.text;
         }
@@ -223,7 +239,8 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
       }
       if (!ok) continue;
       reference.push_back(goal);
-      d.start_turn_rad = nav::WrapAngle(Heading(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
+      d.start_turn_rad =
+          nav::WrapAngle(Heading(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
       double best = 2.5;
       for (const SynthObject& obj : apt.objects) {
         if (obj.room != rg || obj.type == "rug") continue;
@@ -256,9 +273,10 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
       made = true;
     }
     if (!made) {
-      return Status::Internal("could not place episode " + std::to_string(first_id + e) + " in " + scene_path +
-                              " (no start/goal pair in different rooms " + std::to_string(o.min_geodesic_m) +
-                              "-" + std::to_string(o.max_geodesic_m) + " m apart)");
+      return Status::Internal("could not place episode " + std::to_string(first_id + e) + " in " +
+                              scene_path + " (no start/goal pair in different rooms " +
+                              std::to_string(o.min_geodesic_m) + "-" +
+                              std::to_string(o.max_geodesic_m) + " m apart)");
     }
   }
   return out;

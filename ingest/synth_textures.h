@@ -23,9 +23,9 @@ class Rng {
  public:
   explicit Rng(uint64_t seed) : state_(seed) {}
   uint64_t Next();
-  double Uniform();                       // [0, 1)
-  double Uniform(double lo, double hi);   // [lo, hi)
-  int UniformInt(int lo, int hi);         // [lo, hi] inclusive
+  double Uniform();                      // [0, 1)
+  double Uniform(double lo, double hi);  // [lo, hi)
+  int UniformInt(int lo, int hi);        // [lo, hi] inclusive
   bool Chance(double p) { return Uniform() < p; }
 
  private:

@@ -11,15 +11,22 @@ double WrapAngle(double a) {
   return a;
 }
 
-double YawFromQuaternion(const std::array<double, 4>& q) { return WrapAngle(2 * std::atan2(q[1], q[3])); }
+double YawFromQuaternion(const std::array<double, 4>& q) {
+  return WrapAngle(2 * std::atan2(q[1], q[3]));
+}
 
 Vec3 Forward(double yaw) { return {-std::sin(yaw), 0, -std::cos(yaw)}; }
 
 std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s) {
   switch (a) {
-    case Action::kStop: return std::nullopt;
-    case Action::kLeft: s->yaw = WrapAngle(s->yaw + kTurnDeg * M_PI / 180); return std::nullopt;
-    case Action::kRight: s->yaw = WrapAngle(s->yaw - kTurnDeg * M_PI / 180); return std::nullopt;
+    case Action::kStop:
+      return std::nullopt;
+    case Action::kLeft:
+      s->yaw = WrapAngle(s->yaw + kTurnDeg * M_PI / 180);
+      return std::nullopt;
+    case Action::kRight:
+      s->yaw = WrapAngle(s->yaw - kTurnDeg * M_PI / 180);
+      return std::nullopt;
     case Action::kForward: {
       Vec3 f = Forward(s->yaw), to;
       for (int k = 0; k < 3; ++k) to[k] = s->position[k] + kForwardStepM * f[k];

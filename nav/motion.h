@@ -18,8 +18,8 @@ inline constexpr double kTurnDeg = 15.0;
 enum class Action { kStop = 0, kForward = 1, kLeft = 2, kRight = 3 };
 
 struct AgentState {
-  Vec3 position{};   // agent base on the navmesh
-  double yaw = 0;    // radians, wrapped to (-pi, pi]
+  Vec3 position{};  // agent base on the navmesh
+  double yaw = 0;   // radians, wrapped to (-pi, pi]
 };
 
 // yaw = 2 atan2(q_y, q_w) of a pure-yaw [x, y, z, w] quaternion, wrapped.

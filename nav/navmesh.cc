@@ -50,10 +50,14 @@ struct RecastArtifacts {
 
 Status NavMeshSettings::Validate() const {
   auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v > lo && v <= hi; };
-  if (!in(cell_size_m, 0, 1)) return Status::InvalidArgument("navmesh cell_size_m must be in (0, 1]");
-  if (!in(cell_height_m, 0, 1)) return Status::InvalidArgument("navmesh cell_height_m must be in (0, 1]");
-  if (!in(agent_height_m, 0, 10)) return Status::InvalidArgument("navmesh agent_height_m must be in (0, 10]");
-  if (!in(agent_radius_m, -1e-12, 5)) return Status::InvalidArgument("navmesh agent_radius_m must be in [0, 5]");
+  if (!in(cell_size_m, 0, 1))
+    return Status::InvalidArgument("navmesh cell_size_m must be in (0, 1]");
+  if (!in(cell_height_m, 0, 1))
+    return Status::InvalidArgument("navmesh cell_height_m must be in (0, 1]");
+  if (!in(agent_height_m, 0, 10))
+    return Status::InvalidArgument("navmesh agent_height_m must be in (0, 10]");
+  if (!in(agent_radius_m, -1e-12, 5))
+    return Status::InvalidArgument("navmesh agent_radius_m must be in [0, 5]");
   if (!(agent_max_climb_m >= 0 && agent_max_climb_m <= agent_height_m)) {
     return Status::InvalidArgument("navmesh agent_max_climb_m must be in [0, agent_height_m]");
   }
@@ -128,7 +132,8 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
                                                BakeStats* stats) {
   RETURN_IF_ERROR(s.Validate());
   Stopwatch timer;
-  if (scene.triangle_count() == 0) return Status::InvalidArgument("navmesh: the scene has no triangles");
+  if (scene.triangle_count() == 0)
+    return Status::InvalidArgument("navmesh: the scene has no triangles");
   const float* verts = scene.positions.data();
   const int nverts = static_cast<int>(scene.vertex_count());
   const int ntris = static_cast<int>(scene.triangle_count());
@@ -147,43 +152,53 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   cfg.minRegionArea = static_cast<int>(s.region_min_size * s.region_min_size);
   cfg.mergeRegionArea = static_cast<int>(s.region_merge_size * s.region_merge_size);
   cfg.maxVertsPerPoly = s.verts_per_poly;
-  cfg.detailSampleDist = s.detail_sample_dist < 0.9 ? 0 : static_cast<float>(s.cell_size_m * s.detail_sample_dist);
+  cfg.detailSampleDist =
+      s.detail_sample_dist < 0.9 ? 0 : static_cast<float>(s.cell_size_m * s.detail_sample_dist);
   cfg.detailSampleMaxError = static_cast<float>(s.cell_height_m * s.detail_sample_max_error);
   rcCalcBounds(verts, nverts, cfg.bmin, cfg.bmax);
   rcCalcGridSize(cfg.bmin, cfg.bmax, cfg.cs, &cfg.width, &cfg.height);
   if (static_cast<int64_t>(cfg.width) * cfg.height > 400'000'000) {
     return Status::InvalidArgument("navmesh: grid of " + std::to_string(cfg.width) + " x " +
-                                   std::to_string(cfg.height) + " cells is too large; raise cell_size_m");
+                                   std::to_string(cfg.height) +
+                                   " cells is too large; raise cell_size_m");
   }
 
   rcContext ctx(false);
   RecastArtifacts a;
   // Step 2: rasterise walkable triangles into a heightfield.
   a.solid = rcAllocHeightfield();
-  if (!a.solid || !rcCreateHeightfield(&ctx, *a.solid, cfg.width, cfg.height, cfg.bmin, cfg.bmax, cfg.cs, cfg.ch)) {
+  if (!a.solid || !rcCreateHeightfield(&ctx, *a.solid, cfg.width, cfg.height, cfg.bmin, cfg.bmax,
+                                       cfg.cs, cfg.ch)) {
     return Status::Internal("navmesh: cannot allocate the heightfield");
   }
   std::vector<unsigned char> areas(ntris, 0);
   rcMarkWalkableTriangles(&ctx, cfg.walkableSlopeAngle, verts, nverts, tris, ntris, areas.data());
-  if (!rcRasterizeTriangles(&ctx, verts, nverts, tris, areas.data(), ntris, *a.solid, cfg.walkableClimb)) {
+  if (!rcRasterizeTriangles(&ctx, verts, nverts, tris, areas.data(), ntris, *a.solid,
+                            cfg.walkableClimb)) {
     return Status::Internal("navmesh: rasterisation failed");
   }
   // Step 3: filter spans the agent cannot stand on.
-  if (s.filter_low_hanging_obstacles) rcFilterLowHangingWalkableObstacles(&ctx, cfg.walkableClimb, *a.solid);
-  if (s.filter_ledge_spans) rcFilterLedgeSpans(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid);
-  if (s.filter_walkable_low_height_spans) rcFilterWalkableLowHeightSpans(&ctx, cfg.walkableHeight, *a.solid);
+  if (s.filter_low_hanging_obstacles)
+    rcFilterLowHangingWalkableObstacles(&ctx, cfg.walkableClimb, *a.solid);
+  if (s.filter_ledge_spans)
+    rcFilterLedgeSpans(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid);
+  if (s.filter_walkable_low_height_spans)
+    rcFilterWalkableLowHeightSpans(&ctx, cfg.walkableHeight, *a.solid);
   // Step 4: compact heightfield, erode by the agent radius, watershed regions.
   a.chf = rcAllocCompactHeightfield();
-  if (!a.chf || !rcBuildCompactHeightfield(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid, *a.chf)) {
+  if (!a.chf ||
+      !rcBuildCompactHeightfield(&ctx, cfg.walkableHeight, cfg.walkableClimb, *a.solid, *a.chf)) {
     return Status::Internal("navmesh: compact heightfield failed");
   }
-  if (!rcErodeWalkableArea(&ctx, cfg.walkableRadius, *a.chf) || !rcBuildDistanceField(&ctx, *a.chf) ||
+  if (!rcErodeWalkableArea(&ctx, cfg.walkableRadius, *a.chf) ||
+      !rcBuildDistanceField(&ctx, *a.chf) ||
       !rcBuildRegions(&ctx, *a.chf, 0, cfg.minRegionArea, cfg.mergeRegionArea)) {
     return Status::Internal("navmesh: region building failed");
   }
   // Step 5: contours, polygons, detail mesh.
   a.cset = rcAllocContourSet();
-  if (!a.cset || !rcBuildContours(&ctx, *a.chf, cfg.maxSimplificationError, cfg.maxEdgeLen, *a.cset)) {
+  if (!a.cset ||
+      !rcBuildContours(&ctx, *a.chf, cfg.maxSimplificationError, cfg.maxEdgeLen, *a.cset)) {
     return Status::Internal("navmesh: contour building failed");
   }
   a.pmesh = rcAllocPolyMesh();
@@ -199,7 +214,8 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
     return Status::InvalidArgument("navmesh: no walkable surface (is the up axis right?)");
   }
   if (a.pmesh->nverts >= 0xffff) {
-    return Status::InvalidArgument("navmesh: too many vertices for one Detour tile; raise cell_size_m");
+    return Status::InvalidArgument(
+        "navmesh: too many vertices for one Detour tile; raise cell_size_m");
   }
   for (int i = 0; i < a.pmesh->npolys; ++i) {
     if (a.pmesh->areas[i] == RC_WALKABLE_AREA) a.pmesh->areas[i] = kPolyAreaGround;
@@ -229,7 +245,8 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   p.buildBvTree = true;
   unsigned char* data = nullptr;
   int data_size = 0;
-  if (!dtCreateNavMeshData(&p, &data, &data_size)) return Status::Internal("navmesh: dtCreateNavMeshData failed");
+  if (!dtCreateNavMeshData(&p, &data, &data_size))
+    return Status::Internal("navmesh: dtCreateNavMeshData failed");
   std::unique_ptr<NavMesh> nm(new NavMesh());
   nm->mesh_ = dtAllocNavMesh();
   dtNavMeshParams params{};
@@ -254,13 +271,17 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   return nm;
 }
 
-Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b, const std::string& origin) {
-  if (b.size() < sizeof(NavMeshSetHeader)) return Status::Corruption(origin + ": navmesh: header truncated");
+Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
+                                                         const std::string& origin) {
+  if (b.size() < sizeof(NavMeshSetHeader))
+    return Status::Corruption(origin + ": navmesh: header truncated");
   NavMeshSetHeader h;
   std::memcpy(&h, b.data(), sizeof(h));
-  if (h.magic != kNavMeshSetMagic) return Status::Corruption(origin + ": navmesh: bad magic (not a NavMeshSet)");
+  if (h.magic != kNavMeshSetMagic)
+    return Status::Corruption(origin + ": navmesh: bad magic (not a NavMeshSet)");
   if (h.version != kNavMeshSetVersion) {
-    return Status::Unsupported(origin + ": navmesh: NavMeshSet version " + std::to_string(h.version));
+    return Status::Unsupported(origin + ": navmesh: NavMeshSet version " +
+                               std::to_string(h.version));
   }
   if (h.num_tiles < 0 || h.num_tiles > (1 << 16) || h.params.maxTiles < h.num_tiles ||
       h.params.maxTiles <= 0 || h.params.maxPolys <= 0) {
@@ -268,11 +289,13 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b, c
   }
   std::unique_ptr<NavMesh> nm(new NavMesh());
   nm->mesh_ = dtAllocNavMesh();
-  if (dtStatusFailed(nm->mesh_->init(&h.params))) return Status::Corruption(origin + ": navmesh: bad params");
+  if (dtStatusFailed(nm->mesh_->init(&h.params)))
+    return Status::Corruption(origin + ": navmesh: bad params");
   size_t pos = sizeof(h);
   for (int i = 0; i < h.num_tiles; ++i) {
     NavMeshTileHeader th;
-    if (pos + sizeof(th) > b.size()) return Status::Corruption(origin + ": navmesh: tile table truncated");
+    if (pos + sizeof(th) > b.size())
+      return Status::Corruption(origin + ": navmesh: tile table truncated");
     std::memcpy(&th, b.data() + pos, sizeof(th));
     pos += sizeof(th);
     if (!th.tile_ref || th.data_size <= 0) break;
@@ -282,9 +305,11 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b, c
     unsigned char* data = static_cast<unsigned char*>(dtAlloc(th.data_size, DT_ALLOC_PERM));
     std::memcpy(data, b.data() + pos, th.data_size);
     pos += th.data_size;
-    if (dtStatusFailed(nm->mesh_->addTile(data, th.data_size, DT_TILE_FREE_DATA, th.tile_ref, nullptr))) {
+    if (dtStatusFailed(
+            nm->mesh_->addTile(data, th.data_size, DT_TILE_FREE_DATA, th.tile_ref, nullptr))) {
       dtFree(data);
-      return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + " rejected by Detour");
+      return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) +
+                                " rejected by Detour");
     }
   }
   RETURN_IF_ERROR(nm->Index().WithContext(origin));
@@ -328,9 +353,14 @@ Status NavMesh::Index() {
   }
   if (max_polys_per_tile_ == 0) return Status::Corruption("navmesh has no polygons");
   poly_island_.assign(size_t(m->getMaxTiles()) * max_polys_per_tile_, -1);
-  bmin_ = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
-  bmax_ = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest()};
-  struct PolyInfo { double area; float cx, cz; };
+  bmin_ = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+           std::numeric_limits<float>::max()};
+  bmax_ = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(),
+           std::numeric_limits<float>::lowest()};
+  struct PolyInfo {
+    double area;
+    float cx, cz;
+  };
   std::vector<std::vector<PolyInfo>> members;
   std::vector<unsigned int> stack;
   ForEachGroundPoly(m, [&](const dtMeshTile* tile, int pi, const dtPoly& poly, unsigned int first) {

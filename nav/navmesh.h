@@ -21,19 +21,19 @@ namespace agnav::nav {
 
 // habitat-sim's NavMeshSettings defaults (identical in 0.1.7 and master).
 struct NavMeshSettings {
-  double cell_size_m = 0.05;               // xz voxel size, (0, 1]
-  double cell_height_m = 0.2;              // y voxel size, (0, 1]
-  double agent_height_m = 1.5;             // clearance needed above the floor
-  double agent_radius_m = 0.1;             // walls are eroded by this much
-  double agent_max_climb_m = 0.2;          // highest ledge/step walked up, [0, agent_height_m]
-  double agent_max_slope_deg = 45.0;       // [0, 90)
-  double region_min_size = 20.0;           // cells (side of a square); smaller islands dropped
-  double region_merge_size = 20.0;         // cells; smaller regions merged into neighbours
-  double edge_max_len = 12.0;              // world units / cell size (as Habitat)
-  double edge_max_error = 1.3;             // cells
-  int verts_per_poly = 6;                  // [3, 6]
-  double detail_sample_dist = 6.0;         // cells; < 0.9 disables detail sampling
-  double detail_sample_max_error = 1.0;    // cell heights
+  double cell_size_m = 0.05;             // xz voxel size, (0, 1]
+  double cell_height_m = 0.2;            // y voxel size, (0, 1]
+  double agent_height_m = 1.5;           // clearance needed above the floor
+  double agent_radius_m = 0.1;           // walls are eroded by this much
+  double agent_max_climb_m = 0.2;        // highest ledge/step walked up, [0, agent_height_m]
+  double agent_max_slope_deg = 45.0;     // [0, 90)
+  double region_min_size = 20.0;         // cells (side of a square); smaller islands dropped
+  double region_merge_size = 20.0;       // cells; smaller regions merged into neighbours
+  double edge_max_len = 12.0;            // world units / cell size (as Habitat)
+  double edge_max_error = 1.3;           // cells
+  int verts_per_poly = 6;                // [3, 6]
+  double detail_sample_dist = 6.0;       // cells; < 0.9 disables detail sampling
+  double detail_sample_max_error = 1.0;  // cell heights
   bool filter_low_hanging_obstacles = true;
   bool filter_ledge_spans = true;
   bool filter_walkable_low_height_spans = true;
@@ -56,7 +56,8 @@ class NavMesh {
   ~NavMesh();
 
   // Bakes a navmesh for `mesh` (one tile covering the scene, as Habitat does).
-  static Result<std::unique_ptr<NavMesh>> Bake(const SceneMesh& mesh, const NavMeshSettings& settings,
+  static Result<std::unique_ptr<NavMesh>> Bake(const SceneMesh& mesh,
+                                               const NavMeshSettings& settings,
                                                BakeStats* stats = nullptr);
   // Parses NavMeshSet bytes (Habitat .navmesh / our pack section); `origin` names them in errors.
   static Result<std::unique_ptr<NavMesh>> FromNavMeshSet(const std::string& bytes,
@@ -81,7 +82,7 @@ class NavMesh {
   NavMesh() = default;
   Status Index();  // islands, bounds
   dtNavMesh* mesh_ = nullptr;
-  std::vector<int> poly_island_;       // by tile index * max polys + poly index
+  std::vector<int> poly_island_;  // by tile index * max polys + poly index
   int max_polys_per_tile_ = 0;
   std::vector<double> island_area_, island_radius_;
   std::array<float, 3> bmin_{}, bmax_{};

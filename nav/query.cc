@@ -20,7 +20,8 @@ void ToF(const Vec3& v, float out[3]) {
 }
 Vec3 ToD(const float v[3]) { return {v[0], v[1], v[2]}; }
 double Dist(const Vec3& a, const Vec3& b) {
-  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                   (a[2] - b[2]) * (a[2] - b[2]));
 }
 
 // splitmix64 in [0, 1).
@@ -56,7 +57,9 @@ Snap NavQuery::SnapPoint(const Vec3& p) const {
   Snap s;
   dtPolyRef ref = 0;
   bool over = false;
-  if (dtStatusFailed(query_->findNearestPoly(c, kPickExtents, filter_.get(), &ref, nearest, &over)) || !ref) {
+  if (dtStatusFailed(
+          query_->findNearestPoly(c, kPickExtents, filter_.get(), &ref, nearest, &over)) ||
+      !ref) {
     return s;
   }
   s.found = true;
@@ -101,11 +104,12 @@ GeodesicPath NavQuery::Geodesic(const Vec3& from, const std::vector<Vec3>& goals
     ToF(start.point, s);
     ToF(end.point, e);
     int npolys = 0;
-    dtStatus st = query_->findPath(start.poly, end.poly, s, e, filter_.get(), polys.data(), &npolys, kMaxPathPolys);
+    dtStatus st = query_->findPath(start.poly, end.poly, s, e, filter_.get(), polys.data(), &npolys,
+                                   kMaxPathPolys);
     if (dtStatusFailed(st) || npolys == 0 || polys[npolys - 1] != end.poly) continue;
     int nstraight = 0;
-    st = query_->findStraightPath(s, e, polys.data(), npolys, straight.data(), nullptr, nullptr, &nstraight,
-                                  kMaxPathPolys);
+    st = query_->findStraightPath(s, e, polys.data(), npolys, straight.data(), nullptr, nullptr,
+                                  &nstraight, kMaxPathPolys);
     if (dtStatusFailed(st) || nstraight == 0) continue;
     GeodesicPath path;
     path.reachable = true;
@@ -132,7 +136,8 @@ StepResult NavQuery::TryStep(const Vec3& from, const Vec3& to) const {
   ToF(to, e);
   dtPolyRef visited[16];
   int nvisited = 0;
-  if (dtStatusFailed(query_->moveAlongSurface(start.poly, s, e, filter_.get(), result, visited, &nvisited, 16)) ||
+  if (dtStatusFailed(query_->moveAlongSurface(start.poly, s, e, filter_.get(), result, visited,
+                                              &nvisited, 16)) ||
       nvisited == 0) {
     r.collided = true;
     return r;
@@ -142,7 +147,8 @@ StepResult NavQuery::TryStep(const Vec3& from, const Vec3& to) const {
   if (dtStatusSucceed(query_->getPolyHeight(visited[nvisited - 1], result, &h))) result[1] = h;
   r.position = ToD(result);
   auto sq = [](const Vec3& a, const Vec3& b) {
-    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
+    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+           (a[2] - b[2]) * (a[2] - b[2]);
   };
   r.collided = sq(r.position, from) + 1e-5 < sq(to, from);
   return r;

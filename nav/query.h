@@ -21,22 +21,22 @@ using Vec3 = std::array<double, 3>;  // metres, agnav/Habitat frame (+Y up)
 
 struct Snap {
   bool found = false;
-  Vec3 point{};          // nearest point on the navmesh
+  Vec3 point{};  // nearest point on the navmesh
   unsigned int poly = 0;
-  double distance_m = 0; // from the query point
-  bool over_poly = false;// the query point's (x, z) lies inside the polygon
+  double distance_m = 0;   // from the query point
+  bool over_poly = false;  // the query point's (x, z) lies inside the polygon
 };
 
 struct GeodesicPath {
   bool reachable = false;
-  double distance_m = 0;      // +inf when unreachable
-  std::vector<Vec3> points;   // straight path, start .. end (snapped)
-  int goal_index = -1;        // which goal was nearest
+  double distance_m = 0;     // +inf when unreachable
+  std::vector<Vec3> points;  // straight path, start .. end (snapped)
+  int goal_index = -1;       // which goal was nearest
 };
 
 struct StepResult {
-  Vec3 position{};       // where the agent ends up (on the navmesh)
-  bool collided = false; // the filtered move is shorter than the requested one
+  Vec3 position{};        // where the agent ends up (on the navmesh)
+  bool collided = false;  // the filtered move is shorter than the requested one
 };
 
 class NavQuery {
@@ -61,7 +61,8 @@ class NavQuery {
   // surface with sliding (Detour moveAlongSurface), then put the result on
   // the floor. Collided when |filtered - from|^2 + 1e-5 < |to - from|^2.
   StepResult TryStep(const Vec3& from, const Vec3& to) const;
-  // A random navigable point (uniform over polygon area) of `island` (-1: any); for episode generation.
+  // A random navigable point (uniform over polygon area) of `island` (-1: any); for episode
+  // generation.
   Vec3 RandomPoint(uint64_t* rng_state, int island = -1) const;
 
   const NavMesh& mesh() const { return mesh_; }

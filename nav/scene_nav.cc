@@ -18,12 +18,15 @@ Status AddNavMesh(const SceneNavOptions& o, store::ScenePack* pack, SceneNavRepo
   if (!o.import_file.empty()) {
     ASSIGN_OR_RETURN(std::string bytes, ReadFile(o.import_file));
     ASSIGN_OR_RETURN(mesh, NavMesh::FromNavMeshSet(bytes, o.import_file));
-    info = {{"source", "imported"}, {"file", o.import_file}, {"sha256", Sha256Hex(std::string_view(bytes))}};
+    info = {{"source", "imported"},
+            {"file", o.import_file},
+            {"sha256", Sha256Hex(std::string_view(bytes))}};
     report->source = "imported";
   } else {
     BakeStats stats;
     ASSIGN_OR_RETURN(mesh, NavMesh::Bake(pack->mesh, o.settings, &stats));
-    info = {{"source", "baked"}, {"settings", o.settings.ToJson()},
+    info = {{"source", "baked"},
+            {"settings", o.settings.ToJson()},
             {"grid", {stats.grid_width, stats.grid_height}}};
     report->source = "baked";
   }
@@ -40,10 +43,12 @@ Status AddNavMesh(const SceneNavOptions& o, store::ScenePack* pack, SceneNavRepo
   return Status::Ok();
 }
 
-Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack, const std::string& origin) {
+Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
+                                             const std::string& origin) {
   auto it = pack.extra_sections.find(static_cast<uint32_t>(store::SectionType::kNavmesh));
   if (it == pack.extra_sections.end()) {
-    return Status::NotFound(origin + ": the scene has no navmesh (re-ingest it, or give --navmesh FILE)");
+    return Status::NotFound(origin +
+                            ": the scene has no navmesh (re-ingest it, or give --navmesh FILE)");
   }
   return NavMesh::FromNavMeshSet(it->second, origin + ": section 'navmesh'");
 }

@@ -16,7 +16,7 @@ struct SceneNavOptions {
 };
 
 struct SceneNavReport {
-  std::string source;       // "baked" or "imported"
+  std::string source;  // "baked" or "imported"
   int polygons = 0, islands = 0;
   double largest_island_area_m2 = 0;
   double seconds = 0;
@@ -25,7 +25,8 @@ struct SceneNavReport {
 // Bakes (or imports) and stores the navmesh in `pack`.
 Status AddNavMesh(const SceneNavOptions& options, store::ScenePack* pack, SceneNavReport* report);
 // Loads the stored navmesh; `origin` (the pack path) names it in errors.
-Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack, const std::string& origin);
+Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
+                                             const std::string& origin);
 // The canonical text of the options, part of a scene's re-ingest identity.
 std::string NavOptionsKey(const SceneNavOptions& options);
 

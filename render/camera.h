@@ -19,7 +19,7 @@ namespace agnav::render {
 using Vec3 = std::array<double, 3>;
 
 struct PinholeCamera {
-  int width = 512;       // pixels, [1, 8192]
+  int width = 512;  // pixels, [1, 8192]
   int height = 512;
   double hfov_deg = 90;  // horizontal field of view, (0, 180); pixels are square
 
@@ -27,7 +27,9 @@ struct PinholeCamera {
   double TanHalfV() const { return TanHalfH() * height / width; }
   // Camera-frame ray direction through (u, v), scaled so that its z is -1:
   // t along it equals z-depth.
-  Vec3 Ray(double u, double v) const { return {(2 * u - 1) * TanHalfH(), (1 - 2 * v) * TanHalfV(), -1.0}; }
+  Vec3 Ray(double u, double v) const {
+    return {(2 * u - 1) * TanHalfH(), (1 - 2 * v) * TanHalfV(), -1.0};
+  }
   // The camera-frame point seen at (u, v) with z-depth `depth_m`.
   Vec3 BackProject(double u, double v, double depth_m) const {
     Vec3 r = Ray(u, v);
@@ -53,8 +55,8 @@ struct Pose {
 };
 
 struct Rig {
-  int views = 4;                 // [1, 36]
-  double camera_height_m = 1.25; // above the agent base
+  int views = 4;                  // [1, 36]
+  double camera_height_m = 1.25;  // above the agent base
   PinholeCamera camera;
 
   double ViewYaw(int k) const { return 2 * M_PI * k / views; }

@@ -20,9 +20,11 @@ std::vector<uint8_t> DepthPreview(const View& v, double max_depth_m) {
   // A compact polynomial fit of Google's Turbo map.
   auto turbo = [](double t, uint8_t out[3]) {
     t = std::clamp(t, 0.0, 1.0);
-    double r = 0.1357 + t * (4.5974 - t * (42.3277 - t * (130.5887 - t * (150.5666 - t * 58.1375))));
+    double r =
+        0.1357 + t * (4.5974 - t * (42.3277 - t * (130.5887 - t * (150.5666 - t * 58.1375))));
     double g = 0.0914 + t * (2.1856 + t * (4.8052 - t * (14.0195 - t * (4.2109 + t * 2.7747))));
-    double b = 0.1067 + t * (12.5925 - t * (60.1097 - t * (109.0745 - t * (88.5066 - t * 26.8183))));
+    double b =
+        0.1067 + t * (12.5925 - t * (60.1097 - t * (109.0745 - t * (88.5066 - t * 26.8183))));
     out[0] = static_cast<uint8_t>(std::clamp(r, 0.0, 1.0) * 255);
     out[1] = static_cast<uint8_t>(std::clamp(g, 0.0, 1.0) * 255);
     out[2] = static_cast<uint8_t>(std::clamp(b, 0.0, 1.0) * 255);
@@ -48,9 +50,10 @@ Result<std::vector<WrittenView>> WriteObservation(const Observation& obs, const 
     ASSIGN_OR_RETURN(auto rgb, EncodePng({v.width, v.height, 3, 8}, v.rgb));
     RETURN_IF_ERROR(WriteFileAtomic(w.rgb, rgb));
     std::vector<uint16_t> mm = DepthToMillimetres(v);
-    ASSIGN_OR_RETURN(auto depth, EncodePng({v.width, v.height, 1, 16},
-                                           std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(mm.data()),
-                                                                    mm.size() * 2)));
+    ASSIGN_OR_RETURN(auto depth,
+                     EncodePng({v.width, v.height, 1, 16},
+                               std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(mm.data()),
+                                                        mm.size() * 2)));
     RETURN_IF_ERROR(WriteFileAtomic(w.depth, depth));
     ASSIGN_OR_RETURN(auto prev, EncodePng({v.width, v.height, 3, 8}, DepthPreview(v, max_depth_m)));
     RETURN_IF_ERROR(WriteFileAtomic(w.preview, prev));

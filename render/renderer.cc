@@ -65,7 +65,6 @@ struct TileJob {
   int view, ty;  // view index, strip of 8 pixel rows
 };
 
-
 // The rays of one view: direction of pixel (x, y) = forward + x * dx + y * dy.
 struct ViewRays {
   float org[3];
@@ -87,7 +86,8 @@ ViewRays MakeViewRays(const Rig& rig, const Pose& pose, int k) {
     v.org[i] = static_cast<float>(o[i]);
     v.dx[i] = static_cast<float>(right[i] * sx);
     v.dy[i] = static_cast<float>(-up * sy);
-    v.base[i] = static_cast<float>(fwd[i] + right[i] * (0.5 * sx - cam.TanHalfH()) + up * (cam.TanHalfV() - 0.5 * sy));
+    v.base[i] = static_cast<float>(fwd[i] + right[i] * (0.5 * sx - cam.TanHalfH()) +
+                                   up * (cam.TanHalfV() - 0.5 * sy));
   }
   return v;
 }
@@ -146,15 +146,16 @@ void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays,
 struct TileGrid {
   int strips_per_view, count;
   explicit TileGrid(const Rig& rig)
-      : strips_per_view((rig.camera.height + kTile - 1) / kTile), count(strips_per_view * rig.views) {}
+      : strips_per_view((rig.camera.height + kTile - 1) / kTile),
+        count(strips_per_view * rig.views) {}
   TileJob operator[](int j) const { return {j / strips_per_view, j % strips_per_view}; }
 };
 
 // The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
 // of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
 // the mesh has no vertex colours).
-void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
-                 const int* valid, StripBuffer* strip) {
+void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+                 const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
     size_t px = size_t(row0 + i / kPacketW) * strip->stride + x0 + i % kPacketW;
     if (!valid[i] || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
@@ -168,13 +169,16 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0, c
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
     if (mat.texture >= 0) {
-      uint32_t t = Sample(s.texels.data(), s.textures[mat.texture], b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
+      uint32_t t = Sample(s.texels.data(), s.textures[mat.texture],
+                          b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
                           b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
-      for (int k = 0; k < 3; ++k) c[k] *= static_cast<float>((t >> (8 * k)) & 0xff) * (1.0f / 255.0f);
+      for (int k = 0; k < 3; ++k)
+        c[k] *= static_cast<float>((t >> (8 * k)) & 0xff) * (1.0f / 255.0f);
     }
     if (!s.tri_colors.empty()) {
       const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
-      for (int k = 0; k < 3; ++k) c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
+      for (int k = 0; k < 3; ++k)
+        c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
     }
     if (headlight) {
       float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
@@ -188,7 +192,8 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0, c
     }
     uint32_t rgbx = 0;
     for (int k = 0; k < 3; ++k) {
-      rgbx |= static_cast<uint32_t>(std::min(std::max(c[k], 0.0f), 1.0f) * 255.0f + 0.5f) << (8 * k);
+      rgbx |= static_cast<uint32_t>(std::min(std::max(c[k], 0.0f), 1.0f) * 255.0f + 0.5f)
+              << (8 * k);
     }
     strip->rgbx[px] = rgbx;
   }
@@ -221,7 +226,8 @@ RenderScene::~RenderScene() = default;
 
 size_t RenderScene::triangle_count() const { return impl_->triangles; }
 
-Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, const std::string& origin) {
+Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
+                                                        const std::string& origin) {
   std::unique_ptr<RenderScene> rs(new RenderScene());
   rs->impl_ = std::make_unique<Impl>();
   Impl& s = *rs->impl_;
@@ -229,10 +235,12 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
   for (size_t i = 0; i < m.textures.size(); ++i) {
     const Texture& t = m.textures[i];
     int w = 0, h = 0, n = 0;
-    stbi_uc* px = stbi_load_from_memory(t.bytes.data(), static_cast<int>(t.bytes.size()), &w, &h, &n, 4);
+    stbi_uc* px =
+        stbi_load_from_memory(t.bytes.data(), static_cast<int>(t.bytes.size()), &w, &h, &n, 4);
     if (px == nullptr) {
-      return Status::InvalidArgument(origin + ": texture " + std::to_string(i) + " ('" + t.name + "', " +
-                                     t.mime + ") cannot be decoded: " + stbi_failure_reason());
+      return Status::InvalidArgument(origin + ": texture " + std::to_string(i) + " ('" + t.name +
+                                     "', " + t.mime +
+                                     ") cannot be decoded: " + stbi_failure_reason());
     }
     Impl::Tex tex;
     tex.w = w;
@@ -246,7 +254,8 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
     s.textures.push_back(tex);
   }
   for (const Material& mat : m.materials) {
-    Impl::Mat rm{{mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 0};
+    Impl::Mat rm{
+        {mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 0};
     if (mat.texture >= 0) {
       const Impl::Tex& t = s.textures[mat.texture];
       rm.tex_w = t.w;
@@ -266,13 +275,15 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
       tri.uv[2 * c + 1] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c] + 1];
     }
     // A material without UVs to sample cannot use its texture.
-    if (m.uvs.empty() && s.materials[tri.material].texture >= 0) s.materials[tri.material].texture = -1;
+    if (m.uvs.empty() && s.materials[tri.material].texture >= 0)
+      s.materials[tri.material].texture = -1;
   }
   if (!m.colors.empty()) {
     s.tri_colors.resize(9 * s.triangles);
     for (size_t t = 0; t < s.triangles; ++t) {
       for (int c = 0; c < 3; ++c) {
-        for (int k = 0; k < 3; ++k) s.tri_colors[9 * t + 3 * c + k] = m.colors[4 * m.indices[3 * t + c] + k];
+        for (int k = 0; k < 3; ++k)
+          s.tri_colors[9 * t + 3 * c + k] = m.colors[4 * m.indices[3 * t + c] + k];
       }
     }
   }
@@ -282,10 +293,10 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
   s.scene = rtcNewScene(s.device);
   rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_HIGH);
   RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  float* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                         3 * sizeof(float), m.vertex_count()));
-  uint32_t* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                 3 * sizeof(uint32_t), m.triangle_count()));
+  float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertex_count()));
+  uint32_t* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), m.triangle_count()));
   if (!v || !idx) {
     rtcReleaseGeometry(geom);
     return Status::Internal(origin + ": Embree buffer allocation failed");
@@ -296,7 +307,8 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m, cons
   rtcAttachGeometry(s.scene, geom);
   rtcReleaseGeometry(geom);
   rtcCommitScene(s.scene);
-  if (rtcGetDeviceError(s.device) != RTC_ERROR_NONE) return Status::Internal(origin + ": Embree scene build failed");
+  if (rtcGetDeviceError(s.device) != RTC_ERROR_NONE)
+    return Status::Internal(origin + ": Embree scene build failed");
   return rs;
 }
 
@@ -310,7 +322,8 @@ Renderer::~Renderer() = default;
 bool Renderer::UsesVectorShading() const {
   const RenderScene::Impl& s = scene_.impl();
   // The vector path gathers texels by 32-bit index and has no vertex colours.
-  return CpuHasAvx2() && !options_.scalar_shading && s.tri_colors.empty() && s.texels.size() / 4 < (1ull << 31);
+  return CpuHasAvx2() && !options_.scalar_shading && s.tri_colors.empty() &&
+         s.texels.size() / 4 < (1ull << 31);
 }
 
 Observation Renderer::Render(const Rig& rig, const Pose& pose) {
@@ -368,7 +381,8 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
     int64_t local = 0;  // per task: workers' counters share a cache line
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int, int, const RTCRayHit16& rh, const int* valid) {
-                for (int i = 0; i < 16; ++i) local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+                for (int i = 0; i < 16; ++i)
+                  local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
               });
     hits[worker] += local;
   });

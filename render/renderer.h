@@ -28,7 +28,8 @@ class RenderScene {
  public:
   // `origin` (scene id or pack path) names the scene in errors (e.g. a
   // texture that does not decode).
-  static Result<std::unique_ptr<RenderScene>> Build(const SceneMesh& mesh, const std::string& origin);
+  static Result<std::unique_ptr<RenderScene>> Build(const SceneMesh& mesh,
+                                                    const std::string& origin);
   ~RenderScene();
 
   struct Impl;
@@ -49,9 +50,9 @@ struct RenderOptions {
 
 struct View {
   int width = 0, height = 0;
-  double yaw_offset = 0;         // radians, relative to the agent
-  std::vector<uint8_t> rgb;      // 3 bytes a pixel, rows top to bottom
-  std::vector<float> depth;      // metres, z-depth; 0 = invalid
+  double yaw_offset = 0;     // radians, relative to the agent
+  std::vector<uint8_t> rgb;  // 3 bytes a pixel, rows top to bottom
+  std::vector<float> depth;  // metres, z-depth; 0 = invalid
   float DepthAt(int x, int y) const { return depth[size_t(y) * width + x]; }
 };
 

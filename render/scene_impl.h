@@ -18,20 +18,20 @@ struct RenderScene::Impl {
   // Shading data laid out per triangle, so a hit touches one cache line:
   // the three corners' UVs (6 floats) and, for coloured meshes, RGB colours.
   struct alignas(32) Tri {
-    float uv[6];        // corners' UVs (0 when the mesh has none)
+    float uv[6];  // corners' UVs (0 when the mesh has none)
     uint32_t material;
     uint32_t pad;
   };
   std::vector<Tri> tris;
-  std::vector<uint8_t> tri_colors; // 9 per triangle or empty
+  std::vector<uint8_t> tri_colors;  // 9 per triangle or empty
   size_t triangles = 0;
   // 8 words, so the vector shader gathers everything about a material by
   // index: base colour, texture, and that texture's size and first texel.
   struct Mat {
     float base[3];
-    int texture;      // -1 = none
-    int tex_w, tex_h; // 0 without a texture
-    int tex_offset;   // first texel of the texture in `texels`
+    int texture;       // -1 = none
+    int tex_w, tex_h;  // 0 without a texture
+    int tex_offset;    // first texel of the texture in `texels`
     int pad;
   };
   std::vector<Mat> materials;
@@ -42,7 +42,7 @@ struct RenderScene::Impl {
     size_t offset = 0;           // first texel in `texels`
   };
   std::vector<Tex> textures;
-  std::vector<uint8_t> texels;   // every texture's RGBA texels, one after another
+  std::vector<uint8_t> texels;  // every texture's RGBA texels, one after another
 
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -50,17 +50,16 @@ struct RenderScene::Impl {
   }
 };
 
-
 inline constexpr int kPacketW = 4, kPacketH = 4;  // 16-ray packets of 4 x 4 pixels
-inline constexpr int kStripRows = 8;               // a task shades 8 image rows
+inline constexpr int kStripRows = 8;              // a task shades 8 image rows
 
 // One task's 8 image rows, shaded in cache and then copied into the view in
 // whole rows (packets write 4-pixel pieces of four rows each; written
 // straight into a large view, those pieces cost more than the shading).
 // Rows hold whole packets: the last packet of a row may pass the image edge.
 struct StripBuffer {
-  int stride = 0;               // pixels a row: the image width rounded up to whole packets
-  std::vector<uint32_t> rgbx;   // r | g << 8 | b << 16 a pixel
+  int stride = 0;              // pixels a row: the image width rounded up to whole packets
+  std::vector<uint32_t> rgbx;  // r | g << 8 | b << 16 a pixel
   std::vector<float> depth;
   void Reset(int width) {
     stride = (width + kPacketW - 1) / kPacketW * kPacketW;
@@ -78,8 +77,8 @@ inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f) >> 8; }
 // Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
 // with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
-                     const int* valid, StripBuffer* strip);
+void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+                     const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).
 inline void PackRgb(const uint32_t* rgbx, int n, uint8_t* rgb) {

@@ -26,14 +26,17 @@ AVX2 inline __m256i Lerp16(__m256i a, __m256i b, __m256i f, __m256i g) {
 }
 
 // RGBA8 texels split into (R, B) and (G, A) pairs of 16-bit halves.
-AVX2 inline __m256i RedBlue(__m256i t) { return _mm256_and_si256(t, _mm256_set1_epi32(0x00FF00FF)); }
+AVX2 inline __m256i RedBlue(__m256i t) {
+  return _mm256_and_si256(t, _mm256_set1_epi32(0x00FF00FF));
+}
 AVX2 inline __m256i GreenAlpha(__m256i t) {
   return _mm256_and_si256(_mm256_srli_epi32(t, 8), _mm256_set1_epi32(0x00FF00FF));
 }
 
 // Bilinear blend of four RGBA8 texels a lane with weights fx, fy in [0, 256]
 // (scene_impl.h Lerp8: along x in both rows, then along y).
-AVX2 inline __m256i Bilerp(__m256i t00, __m256i t10, __m256i t01, __m256i t11, __m256i fx, __m256i fy) {
+AVX2 inline __m256i Bilerp(__m256i t00, __m256i t10, __m256i t01, __m256i t11, __m256i fx,
+                           __m256i fy) {
   const __m256i k256 = _mm256_set1_epi32(0x01000100);
   __m256i fx2 = _mm256_or_si256(fx, _mm256_slli_epi32(fx, 16)), gx2 = _mm256_sub_epi16(k256, fx2);
   __m256i fy2 = _mm256_or_si256(fy, _mm256_slli_epi32(fy, 16)), gy2 = _mm256_sub_epi16(k256, fy2);
@@ -47,7 +50,8 @@ AVX2 inline __m256i Bilerp(__m256i t00, __m256i t10, __m256i t01, __m256i t11, _
 
 // Channel `shift / 8` of RGBA8 lanes as floats in [0, 1].
 AVX2 inline __m256 Unit(__m256i texel, int shift) {
-  __m256 c = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(texel, shift), _mm256_set1_epi32(0xff)));
+  __m256 c = _mm256_cvtepi32_ps(
+      _mm256_and_si256(_mm256_srli_epi32(texel, shift), _mm256_set1_epi32(0xff)));
   return _mm256_mul_ps(c, _mm256_set1_ps(1.0f / 255.0f));
 }
 
@@ -58,15 +62,17 @@ AVX2 inline __m256i To8(__m256 c) {
 }
 
 // Lanes 0-3 and 4-7 are two rows of four pixels, `stride` apart.
-AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgbx_out, float* depth_out) {
+AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgbx_out,
+                        float* depth_out) {
   _mm_storeu_si128(reinterpret_cast<__m128i*>(rgbx_out), _mm256_castsi256_si128(rgbx));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(rgbx_out + stride), _mm256_extracti128_si256(rgbx, 1));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(rgbx_out + stride),
+                   _mm256_extracti128_si256(rgbx, 1));
   _mm_storeu_ps(depth_out, _mm256_castps256_ps128(depth));
   _mm_storeu_ps(depth_out + stride, _mm256_extractf128_ps(depth, 1));
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, int row0, const RTCRayHit16& rh,
-                 const int* valid, StripBuffer* strip) {
+AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, int row0,
+                 const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
   float* depth_out = &strip->depth[px];
@@ -80,17 +86,20 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     Store8(_mm256_setzero_si256(), _mm256_setzero_ps(), stride, rgbx_out, depth_out);
     return;
   }
-  __m256i prim = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
+  __m256i prim = _mm256_and_si256(
+      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
 
   // Triangle records: 8 words each (uv[6], material, pad).
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
   __m256i rec = _mm256_slli_epi32(prim, 3);
   __m256 uv[6];
   for (int k = 0; k < 6; ++k) {
-    uv[k] = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), tris, _mm256_add_epi32(rec, _mm256_set1_epi32(k)), hitf, 4);
+    uv[k] = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), tris,
+                                     _mm256_add_epi32(rec, _mm256_set1_epi32(k)), hitf, 4);
   }
-  __m256i mat = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), reinterpret_cast<const int*>(tris),
-                                            _mm256_add_epi32(rec, _mm256_set1_epi32(6)), hit, 4);
+  __m256i mat =
+      _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), reinterpret_cast<const int*>(tris),
+                                  _mm256_add_epi32(rec, _mm256_set1_epi32(6)), hit, 4);
 
   // Materials: 8 words each (base r, g, b, texture, width, height, first
   // texel, pad). Neighbouring pixels mostly share one: then its record is
@@ -116,15 +125,21 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     const int* mat_words = reinterpret_cast<const int*>(mats);
     __m256i mrec = _mm256_slli_epi32(mat, 3);
     cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, mrec, hitf, 4);
-    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
-    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
+    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats,
+                                  _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
+    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats,
+                                  _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
     __m256i tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words,
                                               _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
     textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
-    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is discarded).
-    w_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
-    h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
-    off = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), mat_words, _mm256_add_epi32(mrec, _mm256_set1_epi32(6)), textured, 4);
+    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is
+    // discarded).
+    w_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
+                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
+    h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
+                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
+    off = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), mat_words,
+                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(6)), textured, 4);
   }
 
   __m256i texel = _mm256_setzero_si256();  // RGBA8 of the textured lanes
@@ -153,7 +168,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
       x1i = _mm256_and_si256(_mm256_add_epi32(ix, one), wmask);
       const __m128i shift = _mm_cvtsi32_si128(t->wshift);
       r0 = _mm256_add_epi32(off, _mm256_sll_epi32(_mm256_and_si256(iy, hmask), shift));
-      r1 = _mm256_add_epi32(off, _mm256_sll_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), hmask), shift));
+      r1 = _mm256_add_epi32(
+          off, _mm256_sll_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), hmask), shift));
     } else {
       x0i = WrapFloor(x, wf, w_i);
       __m256i y0i = WrapFloor(y, hf, h_i);
@@ -174,7 +190,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
   }
 
   __m256i rgbx;
-  if (uniform && m.texture >= 0 && !headlight && m.base[0] == 1.0f && m.base[1] == 1.0f && m.base[2] == 1.0f) {
+  if (uniform && m.texture >= 0 && !headlight && m.base[0] == 1.0f && m.base[1] == 1.0f &&
+      m.base[2] == 1.0f) {
     // White base, no light: the colour is the texel (the general formula
     // below gives the same bytes).
     rgbx = _mm256_and_si256(texel, _mm256_and_si256(hit, _mm256_set1_epi32(0x00FFFFFF)));
@@ -198,8 +215,10 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
       cg = _mm256_mul_ps(cg, shade);
       cb = _mm256_mul_ps(cb, shade);
     }
-    rgbx = _mm256_and_si256(
-        _mm256_or_si256(To8(cr), _mm256_or_si256(_mm256_slli_epi32(To8(cg), 8), _mm256_slli_epi32(To8(cb), 16))), hit);
+    rgbx =
+        _mm256_and_si256(_mm256_or_si256(To8(cr), _mm256_or_si256(_mm256_slli_epi32(To8(cg), 8),
+                                                                  _mm256_slli_epi32(To8(cb), 16))),
+                         hit);
   }
   // dir has z = -1 in the camera frame: t is z-depth; 0 on a miss.
   __m256 depth = _mm256_and_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), hitf);
@@ -208,20 +227,21 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0, const RTCRayHit16& rh,
-                          const int* valid, StripBuffer* strip) {
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+                          const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   Shade8(s, headlight, 0, x0, row0, rh, valid, strip);
   Shade8(s, headlight, 8, x0, row0, rh, valid, strip);
 }
 
 AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {
   // Per 128-bit half: four RGBX pixels -> twelve RGB bytes (then four spare).
-  const __m256i pick = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
-                                        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  const __m256i pick = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0,
+                                        1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
   int i = 0;
   // Each step writes 28 bytes for 24: stop while the spare 4 still land inside rgb.
   for (; i + 10 <= n; i += 8) {
-    __m256i p = _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(rgbx + i)), pick);
+    __m256i p =
+        _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(rgbx + i)), pick);
     _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i), _mm256_castsi256_si128(p));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(rgb + 3 * i + 12), _mm256_extracti128_si256(p, 1));
   }

@@ -85,13 +85,15 @@ constexpr const char* kSceneColumns =
 
 }  // namespace
 
-Dataset::Dataset(std::string dir, std::unique_ptr<Db> db) : dir_(std::move(dir)), db_(std::move(db)) {}
+Dataset::Dataset(std::string dir, std::unique_ptr<Db> db)
+    : dir_(std::move(dir)), db_(std::move(db)) {}
 Dataset::~Dataset() = default;
 
 Result<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir, bool create) {
   std::string path = dir + "/dataset.sqlite";
   if (!create && !FileExists(path)) {
-    return Status::NotFound(dir + ": not an agnav dataset (no dataset.sqlite); run 'agnav ingest' first");
+    return Status::NotFound(dir +
+                            ": not an agnav dataset (no dataset.sqlite); run 'agnav ingest' first");
   }
   if (create) {
     RETURN_IF_ERROR(MakeDirs(dir + "/scenes"));
@@ -156,7 +158,8 @@ Result<std::vector<SceneRecord>> Dataset::ListScenes() {
 Result<ScenePack> Dataset::LoadScene(const std::string& scene_id) {
   ASSIGN_OR_RETURN(std::optional<SceneRecord> rec, FindScene(scene_id));
   if (!rec) {
-    return Status::NotFound(dir_ + ": no scene '" + scene_id + "' (ingest it with 'agnav ingest scene')");
+    return Status::NotFound(dir_ + ": no scene '" + scene_id +
+                            "' (ingest it with 'agnav ingest scene')");
   }
   auto pack = ReadPack(dir_ + "/" + rec->pack_file);
   if (!pack.ok()) return pack.status().WithContext("scene " + scene_id);
@@ -169,20 +172,26 @@ Status Dataset::ReplaceSplit(const std::string& split, const std::vector<Episode
   ASSIGN_OR_RETURN(Statement del, db_->Prepare("DELETE FROM episodes WHERE split = ?"));
   del.Bind(1, split);
   RETURN_IF_ERROR(del.Run());
-  ASSIGN_OR_RETURN(Statement ins, db_->Prepare(
-      "INSERT INTO episodes(split, episode_id, trajectory_id, scene_id, scene_path, "
-      "instruction_text, instruction_tokens, start_position, start_rotation, goals, "
-      "geodesic_distance, reference_path, has_gt, gt_locations, gt_actions, extra) "
-      "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)"));
+  ASSIGN_OR_RETURN(
+      Statement ins,
+      db_->Prepare("INSERT INTO episodes(split, episode_id, trajectory_id, scene_id, scene_path, "
+                   "instruction_text, instruction_tokens, start_position, start_rotation, goals, "
+                   "geodesic_distance, reference_path, has_gt, gt_locations, gt_actions, extra) "
+                   "VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)"));
   for (const Episode& e : episodes) {
     Json goals = Json::array();
     for (const Goal& g : e.goals) goals.push_back({{"position", g.position}, {"radius", g.radius}});
     ins.Reset();
     ins.Bind(1, split).Bind(2, e.episode_id).Bind(3, e.trajectory_id).Bind(4, e.scene_id);
-    ins.Bind(5, e.scene_path).Bind(6, e.instruction_text).Bind(7, Json(e.instruction_tokens).dump());
+    ins.Bind(5, e.scene_path)
+        .Bind(6, e.instruction_text)
+        .Bind(7, Json(e.instruction_tokens).dump());
     ins.Bind(8, Json(e.start_position).dump()).Bind(9, Json(e.start_rotation).dump());
     ins.Bind(10, goals.dump());
-    if (e.geodesic_distance) ins.Bind(11, *e.geodesic_distance); else ins.BindNull(11);
+    if (e.geodesic_distance)
+      ins.Bind(11, *e.geodesic_distance);
+    else
+      ins.BindNull(11);
     ins.Bind(12, Json(e.reference_path).dump()).Bind(13, e.has_gt ? 1 : 0);
     ins.Bind(14, Json(e.gt_locations).dump()).Bind(15, Json(e.gt_actions).dump());
     ins.Bind(16, e.extra_json);
@@ -194,11 +203,13 @@ Status Dataset::ReplaceSplit(const std::string& split, const std::vector<Episode
 
 Result<std::vector<Episode>> Dataset::LoadEpisodes(const std::string& split) {
   std::lock_guard<std::mutex> lock(mu_);
-  ASSIGN_OR_RETURN(Statement q, db_->Prepare(
-      "SELECT episode_id, trajectory_id, scene_id, scene_path, instruction_text, "
-      "instruction_tokens, start_position, start_rotation, goals, geodesic_distance, "
-      "reference_path, has_gt, gt_locations, gt_actions, extra FROM episodes WHERE split = ? "
-      "ORDER BY episode_id"));
+  ASSIGN_OR_RETURN(
+      Statement q,
+      db_->Prepare(
+          "SELECT episode_id, trajectory_id, scene_id, scene_path, instruction_text, "
+          "instruction_tokens, start_position, start_rotation, goals, geodesic_distance, "
+          "reference_path, has_gt, gt_locations, gt_actions, extra FROM episodes WHERE split = ? "
+          "ORDER BY episode_id"));
   q.Bind(1, split);
   std::vector<Episode> out;
   while (true) {
@@ -216,7 +227,8 @@ Result<std::vector<Episode>> Dataset::LoadEpisodes(const std::string& split) {
       e.start_position = Json::parse(q.ColumnText(6)).get<std::array<double, 3>>();
       e.start_rotation = Json::parse(q.ColumnText(7)).get<std::array<double, 4>>();
       for (const auto& g : Json::parse(q.ColumnText(8))) {
-        e.goals.push_back({g.at("position").get<std::array<double, 3>>(), g.at("radius").get<double>()});
+        e.goals.push_back(
+            {g.at("position").get<std::array<double, 3>>(), g.at("radius").get<double>()});
       }
       if (!q.IsNull(9)) e.geodesic_distance = q.ColumnDouble(9);
       e.reference_path = Json::parse(q.ColumnText(10)).get<std::vector<std::array<double, 3>>>();
@@ -242,8 +254,9 @@ Result<std::vector<std::string>> Dataset::ListSplits() {
 
 Result<std::map<std::string, int64_t>> Dataset::CountEpisodes() {
   std::lock_guard<std::mutex> lock(mu_);
-  ASSIGN_OR_RETURN(Statement q,
-                   db_->Prepare("SELECT split, COUNT(*) FROM episodes GROUP BY split ORDER BY split"));
+  ASSIGN_OR_RETURN(
+      Statement q,
+      db_->Prepare("SELECT split, COUNT(*) FROM episodes GROUP BY split ORDER BY split"));
   std::map<std::string, int64_t> out;
   while (true) {
     ASSIGN_OR_RETURN(bool row, q.Step());

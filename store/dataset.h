@@ -21,14 +21,14 @@ class Db;
 
 struct SceneRecord {
   std::string scene_id;
-  std::string pack_file;                  // relative to the dataset dir: scenes/<id>.agscene
+  std::string pack_file;  // relative to the dataset dir: scenes/<id>.agscene
   std::vector<std::string> source_paths;
   std::string source_sha256;
-  std::string options_key;                // canonical ingest options
+  std::string options_key;  // canonical ingest options
   uint64_t vertices = 0, triangles = 0, textures = 0, materials = 0, degenerate_dropped = 0;
   std::array<double, 3> bounds_min = {0, 0, 0}, bounds_max = {0, 0, 0};
   uint64_t source_bytes = 0, pack_bytes = 0;
-  std::string ingested_at;                // ISO-8601 UTC
+  std::string ingested_at;  // ISO-8601 UTC
 };
 
 struct Goal {
@@ -40,20 +40,20 @@ struct Goal {
 struct Episode {
   std::string split;
   int64_t episode_id = 0;
-  int64_t trajectory_id = -1;              // -1 when the source has none
-  std::string scene_id;                    // id of an ingested scene (file stem of scene_path)
-  std::string scene_path;                  // as in the source file, e.g. mp3d/X/X.glb
+  int64_t trajectory_id = -1;  // -1 when the source has none
+  std::string scene_id;        // id of an ingested scene (file stem of scene_path)
+  std::string scene_path;      // as in the source file, e.g. mp3d/X/X.glb
   std::string instruction_text;
-  std::vector<int64_t> instruction_tokens; // may be empty
+  std::vector<int64_t> instruction_tokens;  // may be empty
   std::array<double, 3> start_position = {0, 0, 0};
   std::array<double, 4> start_rotation = {0, 0, 0, 1};  // [x, y, z, w]
   std::vector<Goal> goals;
-  std::optional<double> geodesic_distance; // info.geodesic_distance, metres
+  std::optional<double> geodesic_distance;  // info.geodesic_distance, metres
   std::vector<std::array<double, 3>> reference_path;
   bool has_gt = false;
   std::vector<std::array<double, 3>> gt_locations;
-  std::vector<int> gt_actions;             // 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT
-  std::string extra_json = "{}";           // source keys agnav does not interpret, kept verbatim
+  std::vector<int> gt_actions;    // 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT
+  std::string extra_json = "{}";  // source keys agnav does not interpret, kept verbatim
 };
 
 class Dataset {

@@ -30,8 +30,8 @@ struct Entry {
 
 // Filters make geometry compress better and decode faster. Frozen ids.
 constexpr uint32_t kFilterNone = 0;
-constexpr uint32_t kFilterDelta32 = 1;    // uint32 stream: zigzag(x[i] - x[i-1])
-constexpr uint32_t kFilterShuffle4 = 2;   // 4-byte words split into 4 byte planes
+constexpr uint32_t kFilterDelta32 = 1;   // uint32 stream: zigzag(x[i] - x[i-1])
+constexpr uint32_t kFilterShuffle4 = 2;  // 4-byte words split into 4 byte planes
 
 void ApplyFilter(uint32_t filter, std::string* bytes) {
   size_t n = bytes->size() / 4;
@@ -77,10 +77,13 @@ void RemoveFilter(uint32_t filter, std::span<uint8_t> bytes, std::string* scratc
 uint32_t FilterFor(uint32_t type) {
   switch (static_cast<SectionType>(type)) {
     case SectionType::kIndices:
-    case SectionType::kMaterialIds: return kFilterDelta32;
+    case SectionType::kMaterialIds:
+      return kFilterDelta32;
     case SectionType::kPositions:
-    case SectionType::kUvs: return kFilterShuffle4;
-    default: return kFilterNone;
+    case SectionType::kUvs:
+      return kFilterShuffle4;
+    default:
+      return kFilterNone;
   }
 }
 
@@ -102,10 +105,9 @@ std::string Bytes(const std::vector<T>& v) {
 
 Json MetaToJson(const SceneMeta& m) {
   return Json{{"source_paths", m.source_paths},   {"dependency_paths", m.dependency_paths},
-              {"source_sha256", m.source_sha256},
-              {"up_axis", m.up_axis},             {"unit_scale", m.unit_scale},
-              {"bounds_min", m.bounds_min},       {"bounds_max", m.bounds_max},
-              {"degenerate_dropped", m.degenerate_dropped},
+              {"source_sha256", m.source_sha256}, {"up_axis", m.up_axis},
+              {"unit_scale", m.unit_scale},       {"bounds_min", m.bounds_min},
+              {"bounds_max", m.bounds_max},       {"degenerate_dropped", m.degenerate_dropped},
               {"source_bytes", m.source_bytes},   {"options_key", m.options_key}};
 }
 
@@ -183,16 +185,26 @@ Status ParseTextures(const std::string& raw, std::vector<Texture>* out) {
 
 const char* SectionName(uint32_t type) {
   switch (static_cast<SectionType>(type)) {
-    case SectionType::kMeta: return "meta";
-    case SectionType::kPositions: return "positions";
-    case SectionType::kIndices: return "indices";
-    case SectionType::kUvs: return "uvs";
-    case SectionType::kColors: return "colors";
-    case SectionType::kMaterialIds: return "material_ids";
-    case SectionType::kMaterials: return "materials";
-    case SectionType::kTextures: return "textures";
-    case SectionType::kNavmesh: return "navmesh";
-    case SectionType::kNavmeshInfo: return "navmesh_info";
+    case SectionType::kMeta:
+      return "meta";
+    case SectionType::kPositions:
+      return "positions";
+    case SectionType::kIndices:
+      return "indices";
+    case SectionType::kUvs:
+      return "uvs";
+    case SectionType::kColors:
+      return "colors";
+    case SectionType::kMaterialIds:
+      return "material_ids";
+    case SectionType::kMaterials:
+      return "materials";
+    case SectionType::kTextures:
+      return "textures";
+    case SectionType::kNavmesh:
+      return "navmesh";
+    case SectionType::kNavmeshInfo:
+      return "navmesh_info";
   }
   return "unknown";
 }
@@ -315,8 +327,8 @@ Status ParseTable(const std::string& b, const std::string& origin, std::vector<E
     e.crc = Get<uint32_t>(p + 32);
     e.filter = Get<uint32_t>(p + 36);
     if (e.filter > kFilterShuffle4 || (e.filter != kFilterNone && e.raw_size % 4 != 0)) {
-      return Status::Unsupported(origin + ": section '" + SectionName(e.type) + "': unknown filter " +
-                                 std::to_string(e.filter));
+      return Status::Unsupported(origin + ": section '" + SectionName(e.type) +
+                                 "': unknown filter " + std::to_string(e.filter));
     }
     if (e.offset + e.stored_size > b.size()) {
       return Status::Corruption(origin + ": section '" + SectionName(e.type) +
@@ -361,8 +373,8 @@ Result<std::string> SectionBytes(const std::string& b, const Entry& e, const std
     return Status::Corruption(origin + ": section '" + SectionName(e.type) + "': implausible size");
   }
   std::string out(e.raw_size, '\0');
-  RETURN_IF_ERROR(SectionInto(b, e, origin,
-                              std::span<uint8_t>(reinterpret_cast<uint8_t*>(out.data()), out.size())));
+  RETURN_IF_ERROR(SectionInto(
+      b, e, origin, std::span<uint8_t>(reinterpret_cast<uint8_t*>(out.data()), out.size())));
   return out;
 }
 
@@ -382,7 +394,8 @@ Status SectionArray(const std::string& b, const Entry& e, const std::string& ori
 
 }  // namespace
 
-Result<ScenePack> ParsePack(const std::string& b, const std::string& origin, const PackReadOptions& options) {
+Result<ScenePack> ParsePack(const std::string& b, const std::string& origin,
+                            const PackReadOptions& options) {
   std::vector<Entry> entries;
   RETURN_IF_ERROR(ParseTable(b, origin, &entries));
   ScenePack pack;
@@ -392,11 +405,24 @@ Result<ScenePack> ParsePack(const std::string& b, const std::string& origin, con
     std::string where = origin + ": section '" + SectionName(e.type) + "'";
     Status s;
     switch (static_cast<SectionType>(e.type)) {
-      case SectionType::kPositions: s = SectionArray(b, e, origin, 3, &m.positions); seen_pos = true; break;
-      case SectionType::kIndices: s = SectionArray(b, e, origin, 3, &m.indices); seen_idx = true; break;
-      case SectionType::kUvs: s = SectionArray(b, e, origin, 2, &m.uvs); break;
-      case SectionType::kColors: s = SectionArray(b, e, origin, 4, &m.colors); break;
-      case SectionType::kMaterialIds: s = SectionArray(b, e, origin, 1, &m.material_ids); seen_mid = true; break;
+      case SectionType::kPositions:
+        s = SectionArray(b, e, origin, 3, &m.positions);
+        seen_pos = true;
+        break;
+      case SectionType::kIndices:
+        s = SectionArray(b, e, origin, 3, &m.indices);
+        seen_idx = true;
+        break;
+      case SectionType::kUvs:
+        s = SectionArray(b, e, origin, 2, &m.uvs);
+        break;
+      case SectionType::kColors:
+        s = SectionArray(b, e, origin, 4, &m.colors);
+        break;
+      case SectionType::kMaterialIds:
+        s = SectionArray(b, e, origin, 1, &m.material_ids);
+        seen_mid = true;
+        break;
       default: {
         bool known = e.type == static_cast<uint32_t>(SectionType::kMeta) ||
                      e.type == static_cast<uint32_t>(SectionType::kMaterials) ||
@@ -474,7 +500,8 @@ Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* s
       ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
       ASSIGN_OR_RETURN(meta, MetaFromJson(raw, path));
     } else if (Crc32(bytes.data() + e.offset, e.stored_size) != e.crc) {
-      return Status::Corruption(path + ": section '" + SectionName(e.type) + "': checksum mismatch");
+      return Status::Corruption(path + ": section '" + SectionName(e.type) +
+                                "': checksum mismatch");
     }
   }
   if (!meta) return Status::Corruption(path + ": section 'meta' is missing");

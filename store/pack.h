@@ -20,16 +20,16 @@ namespace agnav::store {
 
 // Frozen section type ids (never renumber; add new ones at the end).
 enum class SectionType : uint32_t {
-  kMeta = 1,         // JSON object (SceneMeta)
-  kPositions = 2,    // float32[3 * vertices]
-  kIndices = 3,      // uint32[3 * triangles]
-  kUvs = 4,          // float32[2 * vertices], optional
-  kColors = 5,       // uint8[4 * vertices], optional
-  kMaterialIds = 6,  // uint32[triangles]
-  kMaterials = 7,    // JSON array
-  kTextures = 8,     // binary records, see docs/formats.md
-  kNavmesh = 16,     // Recast NavMeshSet, Habitat's .navmesh format (nav/), optional
-  kNavmeshInfo = 17, // JSON: how the navmesh was made (settings or imported file), optional
+  kMeta = 1,          // JSON object (SceneMeta)
+  kPositions = 2,     // float32[3 * vertices]
+  kIndices = 3,       // uint32[3 * triangles]
+  kUvs = 4,           // float32[2 * vertices], optional
+  kColors = 5,        // uint8[4 * vertices], optional
+  kMaterialIds = 6,   // uint32[triangles]
+  kMaterials = 7,     // JSON array
+  kTextures = 8,      // binary records, see docs/formats.md
+  kNavmesh = 16,      // Recast NavMeshSet, Habitat's .navmesh format (nav/), optional
+  kNavmeshInfo = 17,  // JSON: how the navmesh was made (settings or imported file), optional
 };
 
 const char* SectionName(uint32_t type);
@@ -55,7 +55,8 @@ struct PackStats {
 Result<PackStats> WritePack(const std::string& path, const ScenePack& pack,
                             const PackWriteOptions& options = {});
 struct PackReadOptions {
-  bool extra_sections = true;  // false: only the SceneMesh (no navmesh etc.; they are not even read)
+  bool extra_sections =
+      true;  // false: only the SceneMesh (no navmesh etc.; they are not even read)
 };
 Result<ScenePack> ReadPack(const std::string& path, const PackReadOptions& options = {});
 // Parses pack bytes already in memory; `origin` names them in errors.
@@ -64,6 +65,7 @@ Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin,
 // Reads the metadata section and verifies every section's checksum, without
 // decompressing geometry: cheap proof that a pack is intact.
 // `section_types` (optional) receives the type ids of all sections present.
-Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* section_types = nullptr);
+Result<SceneMeta> ReadPackMeta(const std::string& path,
+                               std::vector<uint32_t>* section_types = nullptr);
 
 }  // namespace agnav::store

@@ -20,33 +20,33 @@ struct Material {
 };
 
 struct Texture {
-  std::string name;        // source file name or "embedded:<i>"
-  std::string mime;        // "image/png", "image/jpeg", ... (as the source had it)
+  std::string name;            // source file name or "embedded:<i>"
+  std::string mime;            // "image/png", "image/jpeg", ... (as the source had it)
   std::vector<uint8_t> bytes;  // the original encoded file, never re-encoded
   bool operator==(const Texture&) const = default;
 };
 
 struct SceneMeta {
-  std::vector<std::string> source_paths;  // mesh files, as given on the command line
+  std::vector<std::string> source_paths;      // mesh files, as given on the command line
   std::vector<std::string> dependency_paths;  // external texture files the meshes referenced
-  std::string source_sha256;              // SHA-256 over sources + dependencies (docs/formats.md)
-  std::string up_axis = "y";              // up axis of the source: "y" or "z"
-  double unit_scale = 1.0;                // source units -> metres
+  std::string source_sha256;  // SHA-256 over sources + dependencies (docs/formats.md)
+  std::string up_axis = "y";  // up axis of the source: "y" or "z"
+  double unit_scale = 1.0;    // source units -> metres
   std::array<float, 3> bounds_min = {0, 0, 0};  // metres, agnav frame
   std::array<float, 3> bounds_max = {0, 0, 0};
-  uint64_t degenerate_dropped = 0;        // zero-area triangles removed at ingest
+  uint64_t degenerate_dropped = 0;  // zero-area triangles removed at ingest
   uint64_t source_bytes = 0;
-  std::string options_key;                // canonical ingest options; part of re-ingest identity
+  std::string options_key;  // canonical ingest options; part of re-ingest identity
   bool operator==(const SceneMeta&) const = default;
 };
 
 struct SceneMesh {
-  std::vector<float> positions;       // 3 per vertex, metres
-  std::vector<uint32_t> indices;      // 3 per triangle, counter-clockwise front faces
-  std::vector<float> uvs;             // 2 per vertex or empty; OpenGL convention (v = 0 at the
-                                      // bottom image row), repeat wrapping
-  std::vector<uint8_t> colors;        // 4 (RGBA) per vertex or empty
-  std::vector<uint32_t> material_ids; // 1 per triangle, index into materials
+  std::vector<float> positions;        // 3 per vertex, metres
+  std::vector<uint32_t> indices;       // 3 per triangle, counter-clockwise front faces
+  std::vector<float> uvs;              // 2 per vertex or empty; OpenGL convention (v = 0 at the
+                                       // bottom image row), repeat wrapping
+  std::vector<uint8_t> colors;         // 4 (RGBA) per vertex or empty
+  std::vector<uint32_t> material_ids;  // 1 per triangle, index into materials
   std::vector<Material> materials;
   std::vector<Texture> textures;
   SceneMeta meta;

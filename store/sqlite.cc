@@ -5,8 +5,9 @@
 namespace agnav::store {
 
 Result<std::unique_ptr<Db>> Db::Open(const std::string& path, const Options& options) {
-  int flags = options.read_only ? SQLITE_OPEN_READONLY
-                                : (SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0));
+  int flags = options.read_only
+                  ? SQLITE_OPEN_READONLY
+                  : (SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0));
   flags |= SQLITE_OPEN_NOMUTEX;
   sqlite3* raw = nullptr;
   int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
@@ -58,8 +59,9 @@ Status Db::ExecScript(std::string_view sql) {
 }
 
 Result<int> Db::SchemaVersion(const std::string& schema_name) {
-  RETURN_IF_ERROR(ExecScript(
-      "CREATE TABLE IF NOT EXISTS schema_version (name TEXT PRIMARY KEY, version INTEGER NOT NULL);"));
+  RETURN_IF_ERROR(
+      ExecScript("CREATE TABLE IF NOT EXISTS schema_version (name TEXT PRIMARY KEY, version "
+                 "INTEGER NOT NULL);"));
   ASSIGN_OR_RETURN(Statement q, Prepare("SELECT version FROM schema_version WHERE name = ?"));
   q.Bind(1, schema_name);
   ASSIGN_OR_RETURN(bool row, q.Step());
@@ -78,8 +80,9 @@ Status Db::Migrate(const std::vector<Migration>& migrations, const std::string& 
     if (m.version <= current) continue;
     ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(this));
     RETURN_IF_ERROR(ExecScript(m.sql));
-    ASSIGN_OR_RETURN(Statement up, Prepare("INSERT INTO schema_version(name, version) VALUES(?, ?) "
-                                           "ON CONFLICT(name) DO UPDATE SET version = excluded.version"));
+    ASSIGN_OR_RETURN(Statement up,
+                     Prepare("INSERT INTO schema_version(name, version) VALUES(?, ?) "
+                             "ON CONFLICT(name) DO UPDATE SET version = excluded.version"));
     up.Bind(1, schema_name).Bind(2, m.version);
     RETURN_IF_ERROR(up.Run());
     RETURN_IF_ERROR(txn.Commit());

@@ -24,10 +24,10 @@ class Statement;
 class Db {
  public:
   struct Options {
-    bool create = true;          // create the file if missing
+    bool create = true;  // create the file if missing
     bool read_only = false;
-    int busy_timeout_ms = 30000; // wait this long for another writer
-    bool wal = true;             // journal_mode=WAL (not on NFS: one file per shard instead)
+    int busy_timeout_ms = 30000;  // wait this long for another writer
+    bool wal = true;              // journal_mode=WAL (not on NFS: one file per shard instead)
   };
 
   static Result<std::unique_ptr<Db>> Open(const std::string& path, const Options& options);

@@ -6,8 +6,8 @@ namespace agnav::testing {
 
 SceneBuilder::SceneBuilder() { mesh_.materials.push_back(Material{"default"}); }
 
-SceneBuilder& SceneBuilder::Quad(std::array<float, 3> p0, std::array<float, 3> u, std::array<float, 3> v,
-                                 uint32_t material) {
+SceneBuilder& SceneBuilder::Quad(std::array<float, 3> p0, std::array<float, 3> u,
+                                 std::array<float, 3> v, uint32_t material) {
   uint32_t base = static_cast<uint32_t>(mesh_.vertex_count());
   const float corners[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
   for (const auto& c : corners) {

@@ -24,7 +24,9 @@ TempDir::~TempDir() {
 }
 
 std::string SharedData(const std::string& rel) {
-  return std::filesystem::absolute(std::string(AGNAV_SHARED_DATA) + "/" + rel).lexically_normal().string();
+  return std::filesystem::absolute(std::string(AGNAV_SHARED_DATA) + "/" + rel)
+      .lexically_normal()
+      .string();
 }
 
 RunResult RunAgnav(const std::string& args) {

@@ -35,13 +35,13 @@ RunResult RunAgnav(const std::string& args);
 
 }  // namespace agnav::testing
 
-#define ASSERT_OK(expr)                                   \
-  do {                                                    \
-    const auto& agnav_s_ = (expr);                        \
-    ASSERT_TRUE(agnav_s_.ok()) << agnav_s_.ToString();    \
+#define ASSERT_OK(expr)                                \
+  do {                                                 \
+    const auto& agnav_s_ = (expr);                     \
+    ASSERT_TRUE(agnav_s_.ok()) << agnav_s_.ToString(); \
   } while (0)
-#define ASSERT_OK_R(expr)                                           \
-  do {                                                              \
-    const auto& agnav_r_ = (expr);                                  \
-    ASSERT_TRUE(agnav_r_.ok()) << agnav_r_.status().ToString();     \
+#define ASSERT_OK_R(expr)                                       \
+  do {                                                          \
+    const auto& agnav_r_ = (expr);                              \
+    ASSERT_TRUE(agnav_r_.ok()) << agnav_r_.status().ToString(); \
   } while (0)

@@ -13,8 +13,9 @@ using testing::SharedData;
 
 TEST(CliTest, IngestSceneJsonHasTheDocumentedKeys) {
   testing::TempDir dir;
-  auto r = RunAgnav("--json ingest scene '" + SharedData("scenes/habitat_simple_room/simple_room.glb") +
-                    "' --id simple_room --up z --dataset '" + dir / "ds" + "'");
+  auto r =
+      RunAgnav("--json ingest scene '" + SharedData("scenes/habitat_simple_room/simple_room.glb") +
+               "' --id simple_room --up z --dataset '" + dir / "ds" + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);  // stdout is exactly one JSON object
   for (const char* k : {"scene_id", "triangles", "textures", "degenerate_dropped", "bounds_min",
@@ -29,8 +30,9 @@ TEST(CliTest, IngestSceneJsonHasTheDocumentedKeys) {
 
 TEST(CliTest, IngestEpisodesJson) {
   testing::TempDir dir;
-  auto r = RunAgnav("--json ingest episodes '" + SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz") +
-                    "' --gt '" + SharedData("r2r_ce/val_unseen_gt.json.gz") +
+  auto r = RunAgnav("--json ingest episodes '" +
+                    SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz") + "' --gt '" +
+                    SharedData("r2r_ce/val_unseen_gt.json.gz") +
                     "' --split val_unseen --dataset '" + dir / "ds" + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);
@@ -58,7 +60,8 @@ TEST(CliTest, BadInputExitsNonZeroNamingTheFile) {
 
 TEST(CliTest, SynthIsDeterministicAndIngests) {
   testing::TempDir dir;
-  auto a = RunAgnav("--json synth --out '" + dir / "a" + "' --scenes 1 --seed 5 --dataset '" + dir / "ds" + "'");
+  auto a = RunAgnav("--json synth --out '" + dir / "a" + "' --scenes 1 --seed 5 --dataset '" +
+                    dir / "ds" + "'");
   ASSERT_EQ(a.exit_code, 0) << a.err;
   auto b = RunAgnav("synth --out '" + dir / "b" + "' --scenes 1 --seed 5");
   ASSERT_EQ(b.exit_code, 0) << b.err;

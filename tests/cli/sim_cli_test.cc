@@ -20,8 +20,8 @@ class SimCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    auto r = RunAgnav("synth --out '" + *dir_ / "synth" + "' --scenes 1 --episodes 3 --seed 9 --dataset '" +
-                      *dir_ / "ds" + "'");
+    auto r = RunAgnav("synth --out '" + *dir_ / "synth" +
+                      "' --scenes 1 --episodes 3 --seed 9 --dataset '" + *dir_ / "ds" + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   static void TearDownTestSuite() { delete dir_; }
@@ -45,8 +45,8 @@ std::string EpisodeStart(const std::string& synth_dir) {
 TEST_F(SimCliTest, RenderWritesRgbAnd16BitDepthPerView) {
   std::string out = *dir_ / "render";
   auto r = RunAgnav("--json render --dataset '" + Ds() + "' --scene synth_000 --pose " +
-                    EpisodeStart(*dir_ / "synth") + ",30 --views 4 --width 64 --height 48 --headlight --out '" +
-                    out + "'");
+                    EpisodeStart(*dir_ / "synth") +
+                    ",30 --views 4 --width 64 --height 48 --headlight --out '" + out + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);
   ASSERT_EQ(j["views"].size(), 4u);
@@ -61,7 +61,8 @@ TEST_F(SimCliTest, RenderWritesRgbAnd16BitDepthPerView) {
     EXPECT_EQ(depth->bit_depth, 16);
     EXPECT_EQ(depth->channels, 1);
     EXPECT_TRUE(FileExists(out + "/view_" + std::to_string(k) + "_depth_preview.png"));
-    EXPECT_GT(j["views"][k]["valid_depth_fraction"].get<double>(), 0.9);  // indoors: walls within 10 m
+    EXPECT_GT(j["views"][k]["valid_depth_fraction"].get<double>(),
+              0.9);  // indoors: walls within 10 m
   }
   EXPECT_EQ(j["views"][1]["yaw_offset_deg"], 90.0);
 }
@@ -71,19 +72,21 @@ TEST_F(SimCliTest, PosesOffTheNavmeshAreSnappedOrRefused) {
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
   const Json& p = eps["episodes"][0]["start_position"];
   std::string lifted = Csv(p, 0.3) + ",0";
-  auto r = RunAgnav("--json render --dataset '" + Ds() + "' --scene synth_000 --width 8 --height 8 --pose " +
-                    lifted + " --out '" + *dir_ / "snap" + "'");
+  auto r = RunAgnav("--json render --dataset '" + Ds() +
+                    "' --scene synth_000 --width 8 --height 8 --pose " + lifted + " --out '" +
+                    *dir_ / "snap" + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("pose snapped 0.300 m"), std::string::npos) << r.err;
   EXPECT_NEAR(Json::parse(r.out)["snap"]["snapped_m"].get<double>(), 0.3, 1e-3);
   // 3 m up: refused with the distance.
   std::string high = Csv(p, 3.0) + ",0";
-  auto bad = RunAgnav("render --dataset '" + Ds() + "' --scene synth_000 --pose " + high + " --out '" +
-                      *dir_ / "bad" + "'");
+  auto bad = RunAgnav("render --dataset '" + Ds() + "' --scene synth_000 --pose " + high +
+                      " --out '" + *dir_ / "bad" + "'");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("is 3.000 m from the navmesh"), std::string::npos) << bad.err;
   EXPECT_FALSE(FileExists(*dir_ / "bad/view_0_rgb.png"));
-  auto unknown = RunAgnav("render --dataset '" + Ds() + "' --scene nope --pose 0,0,0,0 --out '" + *dir_ / "x" + "'");
+  auto unknown = RunAgnav("render --dataset '" + Ds() + "' --scene nope --pose 0,0,0,0 --out '" +
+                          *dir_ / "x" + "'");
   EXPECT_EQ(unknown.exit_code, 1);
   EXPECT_NE(unknown.err.find("no scene 'nope'"), std::string::npos) << unknown.err;
 }
@@ -91,40 +94,45 @@ TEST_F(SimCliTest, PosesOffTheNavmeshAreSnappedOrRefused) {
 TEST_F(SimCliTest, GeodesicAndPathJson) {
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
   const Json& e = eps["episodes"][0];
-  auto r = RunAgnav("--json nav path --dataset '" + Ds() + "' --scene synth_000 --from " + Csv(e["start_position"]) +
-                    " --to " + Csv(e["goals"][0]["position"]));
+  auto r = RunAgnav("--json nav path --dataset '" + Ds() + "' --scene synth_000 --from " +
+                    Csv(e["start_position"]) + " --to " + Csv(e["goals"][0]["position"]));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);
   EXPECT_TRUE(j["reachable"].get<bool>());
   // The episode's info.geodesic_distance was computed on the same navmesh.
   EXPECT_NEAR(j["distance_m"].get<double>(), e["info"]["geodesic_distance"].get<double>(), 1e-3);
   EXPECT_GE(j["path"].size(), 2u);
-  auto bad = RunAgnav("nav geodesic --dataset '" + Ds() + "' --scene synth_000 --from 1,2 --to 0,0,0");
+  auto bad =
+      RunAgnav("nav geodesic --dataset '" + Ds() + "' --scene synth_000 --from 1,2 --to 0,0,0");
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.err.find("--from '1,2': expected 3"), std::string::npos) << bad.err;
 }
 
 TEST_F(SimCliTest, HabitatNavmeshExportImportRoundTrip) {
   std::string nm = *dir_ / "synth_000.navmesh";
-  auto ex = RunAgnav("--json nav export --dataset '" + Ds() + "' --scene synth_000 --out '" + nm + "'");
+  auto ex =
+      RunAgnav("--json nav export --dataset '" + Ds() + "' --scene synth_000 --out '" + nm + "'");
   ASSERT_EQ(ex.exit_code, 0) << ex.err;
   EXPECT_EQ(ReadFile(nm)->substr(0, 4), "TESM");
   // Re-ingest the same mesh with the exported navmesh, into another dataset.
-  auto in = RunAgnav("--json ingest scene '" + *dir_ / "synth/scenes/synth_000.glb" + "' --id synth_000 --navmesh '" +
-                     nm + "' --dataset '" + *dir_ / "ds2" + "'");
+  auto in = RunAgnav("--json ingest scene '" + *dir_ / "synth/scenes/synth_000.glb" +
+                     "' --id synth_000 --navmesh '" + nm + "' --dataset '" + *dir_ / "ds2" + "'");
   ASSERT_EQ(in.exit_code, 0) << in.err;
   EXPECT_EQ(Json::parse(in.out)["navmesh"]["source"], "imported");
   Json eps = Json::parse(*ReadGzipFile(*dir_ / "synth/episodes/val.json.gz"));
   for (const Json& e : eps["episodes"]) {
-    std::string args = " --scene synth_000 --from " + Csv(e["start_position"]) + " --to " + Csv(e["goals"][0]["position"]);
+    std::string args = " --scene synth_000 --from " + Csv(e["start_position"]) + " --to " +
+                       Csv(e["goals"][0]["position"]);
     Json a = Json::parse(RunAgnav("--json nav geodesic --dataset '" + Ds() + "'" + args).out);
-    Json b = Json::parse(RunAgnav("--json nav geodesic --dataset '" + *dir_ / "ds2" + "'" + args).out);
+    Json b =
+        Json::parse(RunAgnav("--json nav geodesic --dataset '" + *dir_ / "ds2" + "'" + args).out);
     EXPECT_EQ(a["distance_m"], b["distance_m"]);  // identical, not just close
   }
   // A garbage .navmesh is refused naming the file, and nothing is ingested.
   ASSERT_OK(WriteFileAtomic(*dir_ / "junk.navmesh", std::string(100, 'x')));
-  auto junk = RunAgnav("ingest scene '" + *dir_ / "synth/scenes/synth_000.glb" + "' --id j --navmesh '" +
-                       *dir_ / "junk.navmesh" + "' --dataset '" + *dir_ / "ds3" + "'");
+  auto junk =
+      RunAgnav("ingest scene '" + *dir_ / "synth/scenes/synth_000.glb" + "' --id j --navmesh '" +
+               *dir_ / "junk.navmesh" + "' --dataset '" + *dir_ / "ds3" + "'");
   EXPECT_EQ(junk.exit_code, 1);
   EXPECT_NE(junk.err.find("junk.navmesh: navmesh: bad magic"), std::string::npos) << junk.err;
   EXPECT_FALSE(FileExists(*dir_ / "ds3/scenes/j.agscene"));
@@ -151,7 +159,8 @@ TEST_F(SimCliTest, CorruptNavmeshSectionIsRefusedAtLoad) {
   ASSERT_OK(WriteFileAtomic(copy_ds + "/dataset.sqlite", *ReadFile(*dir_ / "ds/dataset.sqlite")));
   bytes[nav_offset + nav_size / 2] ^= 0x10;
   ASSERT_OK(WriteFileAtomic(copy_ds + "/scenes/synth_000.agscene", bytes));
-  auto r = RunAgnav("nav geodesic --dataset '" + copy_ds + "' --scene synth_000 --from 1,0,1 --to 2,0,2");
+  auto r = RunAgnav("nav geodesic --dataset '" + copy_ds +
+                    "' --scene synth_000 --from 1,0,1 --to 2,0,2");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("section 'navmesh': checksum mismatch"), std::string::npos) << r.err;
 }

@@ -109,19 +109,22 @@ TEST_F(BadEpisodeFileTest, TruncatedJsonGz) {
   ExpectRefused(dir_ / "cut.json.gz", "", "cut.json.gz: truncated gzip stream");
   std::string gt = *ReadFile(testing::SharedData(kGt));
   ASSERT_OK(WriteFileAtomic(dir_ / "cut_gt.json.gz", gt.substr(0, gt.size() / 2)));
-  ExpectRefused(testing::SharedData(kEpisodes), dir_ / "cut_gt.json.gz", "cut_gt.json.gz: truncated");
+  ExpectRefused(testing::SharedData(kEpisodes), dir_ / "cut_gt.json.gz",
+                "cut_gt.json.gz: truncated");
 }
 
 TEST_F(BadEpisodeFileTest, InvalidJson) {
-  ASSERT_OK(WriteGzipFileAtomic(dir_ / "bad.json.gz", std::string("{\"episodes\": [ {\"episode_id\": 1,")));
+  ASSERT_OK(WriteGzipFileAtomic(dir_ / "bad.json.gz",
+                                std::string("{\"episodes\": [ {\"episode_id\": 1,")));
   ExpectRefused(dir_ / "bad.json.gz", "", "bad.json.gz: invalid JSON at byte");
 }
 
 TEST_F(BadEpisodeFileTest, BadQuaternion) {
   Json j = RealEpisodes();
   j["episodes"][3]["start_rotation"] = {0, 0.9, 0, 0.9};
-  ExpectRefused(WriteGz(dir_, "q.json.gz", j), "",
-                "/episodes/3 (episode 40): 'start_rotation' is not a unit quaternion (norm 1.27279)");
+  ExpectRefused(
+      WriteGz(dir_, "q.json.gz", j), "",
+      "/episodes/3 (episode 40): 'start_rotation' is not a unit quaternion (norm 1.27279)");
 }
 
 TEST_F(BadEpisodeFileTest, DuplicateEpisodeId) {
@@ -134,7 +137,8 @@ TEST_F(BadEpisodeFileTest, DuplicateEpisodeId) {
 TEST_F(BadEpisodeFileTest, SceneIdThatEscapesTheRoot) {
   Json j = RealEpisodes();
   j["episodes"][2]["scene_id"] = "mp3d/../../etc/passwd.glb";
-  ExpectRefused(WriteGz(dir_, "esc.json.gz", j), "", "contains '..' and could escape the scenes root");
+  ExpectRefused(WriteGz(dir_, "esc.json.gz", j), "",
+                "contains '..' and could escape the scenes root");
   j = RealEpisodes();
   j["episodes"][2]["scene_id"] = "/abs/X.glb";
   ExpectRefused(WriteGz(dir_, "abs.json.gz", j), "", "is an absolute path");

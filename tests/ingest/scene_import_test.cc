@@ -95,10 +95,11 @@ void WriteObj(const std::string& dir, const std::string& extra_face = "", bool n
       std::string(nan ? "v nan 0 0\n" : "v 5 0 0\n") +
       "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
       "usemtl floor\n"
-      "f 1/1 2/2 3/3 4/4\n" + extra_face;
+      "f 1/1 2/2 3/3 4/4\n" +
+      extra_face;
   ASSERT_OK(WriteFileAtomic(dir + "/room.obj", obj));
-  ASSERT_OK(WriteFileAtomic(dir + "/room.mtl",
-                            std::string("newmtl floor\nKd 0.8 0.6 0.4\nmap_Kd textures/floor.png\n")));
+  ASSERT_OK(WriteFileAtomic(
+      dir + "/room.mtl", std::string("newmtl floor\nKd 0.8 0.6 0.4\nmap_Kd textures/floor.png\n")));
 }
 
 TEST(SceneImportTest, ObjWithExternalTextureAndQuadTriangulated) {
@@ -155,7 +156,8 @@ TEST(SceneImportTest, DegenerateTrianglesAreDroppedAndCounted) {
   testing::TempDir dir;
   WriteObj(dir.path(), "f 1/1 2/2 5/1\nf 1/1 1/1 2/2\n");  // collinear, repeated index
   ASSERT_OK(MakeDirs(dir / "textures"));
-  ASSERT_OK(WriteFileAtomic(dir / "textures/floor.png", *EncodePng({1, 1, 3, 8}, std::vector<uint8_t>(3))));
+  ASSERT_OK(WriteFileAtomic(dir / "textures/floor.png",
+                            *EncodePng({1, 1, 3, 8}, std::vector<uint8_t>(3))));
   auto m = Import(dir / "room.obj");
   ASSERT_OK_R(m);
   EXPECT_EQ(m->triangle_count(), 2u);
@@ -180,7 +182,8 @@ TEST(SceneImportTest, CorruptAndMissingFilesAreRejectedNamingTheFile) {
   auto m = Import(dir / "cut.glb");
   ASSERT_FALSE(m.ok());
   EXPECT_NE(m.status().message().find("cut.glb"), std::string::npos) << m.status().message();
-  ASSERT_OK(WriteFileAtomic(dir / "junk.ply", std::string("ply\nformat binary_little_endian 1.0\nelement vertex 99\n")));
+  ASSERT_OK(WriteFileAtomic(
+      dir / "junk.ply", std::string("ply\nformat binary_little_endian 1.0\nelement vertex 99\n")));
   auto j = Import(dir / "junk.ply");
   ASSERT_FALSE(j.ok());
   EXPECT_NE(j.status().message().find("junk.ply"), std::string::npos);
@@ -193,7 +196,8 @@ TEST(SceneImportTest, CorruptAndMissingFilesAreRejectedNamingTheFile) {
 // payload; the precheck must refuse it first.
 TEST(SceneImportTest, TruncatedPlyIsRefusedInsteadOfHangingAssimp) {
   testing::TempDir dir;
-  std::string ply = *ReadFile(testing::SharedData("scenes/redwood_apartment_frag_115/frag_115.ply"));
+  std::string ply =
+      *ReadFile(testing::SharedData("scenes/redwood_apartment_frag_115/frag_115.ply"));
   ASSERT_OK(WriteFileAtomic(dir / "payload_cut.ply", ply.substr(0, ply.size() * 6 / 10)));
   auto a = Import(dir / "payload_cut.ply");
   ASSERT_FALSE(a.ok());
@@ -207,7 +211,8 @@ TEST(SceneImportTest, TruncatedPlyIsRefusedInsteadOfHangingAssimp) {
 
 TEST(SceneImportTest, SeveralFilesMergeAndScaleApplies) {
   std::string a = testing::SharedData("scenes/habitat_stage_floor1/stage_floor1.glb");
-  std::string b = testing::SharedData("scenes/habitat_simple_room/receptacle_mesh_simple_room_table.ply");
+  std::string b =
+      testing::SharedData("scenes/habitat_simple_room/receptacle_mesh_simple_room_table.ply");
   SceneImportOptions o;
   o.scale = 2.0;  // the stage config of stage_floor1 says scale [2, 2, 2]
   auto m = ImportScene({a, b}, o, nullptr);

@@ -115,7 +115,8 @@ TEST(SynthEpisodesTest, InstructionsNameRoomsTurnsSignsAndLandmarks) {
   for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   EXPECT_EQ(text.rfind("Turn around and ", 0), 0u) << text;
   EXPECT_NE(text.find("into the hallway"), std::string::npos) << text;
-  EXPECT_NE(text.find("Turn left at the sign that says " + room + " and enter the " + lower), std::string::npos)
+  EXPECT_NE(text.find("Turn left at the sign that says " + room + " and enter the " + lower),
+            std::string::npos)
       << text;
   EXPECT_NE(text.find("coffee table."), std::string::npos) << text;
 }

@@ -23,7 +23,8 @@ TEST(SynthTest, SameSeedSameBytesOtherSeedOtherBytes) {
   o.out_dir = c.path();
   o.seed = 43;
   ASSERT_OK_R(WriteSynthDataset(o));
-  for (const char* f : {"scenes/synth_000.glb", "scenes/synth_001.glb", "scenes/synth_000.layout.json"}) {
+  for (const char* f :
+       {"scenes/synth_000.glb", "scenes/synth_001.glb", "scenes/synth_000.layout.json"}) {
     EXPECT_EQ(*ReadFile(a / f), *ReadFile(b / f)) << f;
     EXPECT_NE(*ReadFile(a / f), *ReadFile(c / f)) << f;
   }
@@ -96,7 +97,8 @@ TEST(SynthTest, TargetTrianglesAndIngestThroughAssimp) {
     ASSERT_OK_R(PeekPng(t.bytes));
   }
   int sign_materials = 0;
-  for (const Material& m : mesh->materials) sign_materials += m.name.rfind("sign_", 0) == 0 && m.texture >= 0;
+  for (const Material& m : mesh->materials)
+    sign_materials += m.name.rfind("sign_", 0) == 0 && m.texture >= 0;
   EXPECT_GT(sign_materials, 0);
   // Floor at y = 0, ceiling at the wall height.
   EXPECT_NEAR(mesh->meta.bounds_min[1], 0.0, 1e-6);

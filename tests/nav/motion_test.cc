@@ -53,12 +53,14 @@ TEST(MotionTest, MoveToTurnsThenTakesWholeSteps) {
 // locations up to each episode's first sliding step. This pins the yaw
 // sign, the quaternion order and the -Z forward axis.
 TEST(MotionTest, GtActionReplayReproducesR2rCeLocations) {
-  Json eps = Json::parse(*ReadGzipFile(testing::SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz")));
+  Json eps =
+      Json::parse(*ReadGzipFile(testing::SharedData("r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz")));
   Json gt = Json::parse(*ReadGzipFile(testing::SharedData("r2r_ce/val_unseen_gt.json.gz")));
   int compared = 0, episodes = 0;
   for (const Json& e : eps["episodes"]) {
     const Json& g = gt[std::to_string(e["episode_id"].get<int>())];
-    std::vector<std::array<double, 3>> locs = g["locations"].get<std::vector<std::array<double, 3>>>();
+    std::vector<std::array<double, 3>> locs =
+        g["locations"].get<std::vector<std::array<double, 3>>>();
     float x0 = 1e9, x1 = -1e9, z0 = 1e9, z1 = -1e9;
     for (const auto& p : locs) {
       x0 = std::min<float>(x0, p[0]);
@@ -67,7 +69,8 @@ TEST(MotionTest, GtActionReplayReproducesR2rCeLocations) {
       z1 = std::max<float>(z1, p[2]);
     }
     Vec3 start = e["start_position"].get<std::array<double, 3>>();
-    auto scene = testing::SceneBuilder().Floor(x0 - 3, z0 - 3, x1 + 3, z1 + 3, float(start[1])).Build();
+    auto scene =
+        testing::SceneBuilder().Floor(x0 - 3, z0 - 3, x1 + 3, z1 + 3, float(start[1])).Build();
     auto nm = NavMesh::Bake(scene, NavMeshSettings{});
     ASSERT_OK_R(nm);
     auto q = NavQuery::Create(**nm);
@@ -87,8 +90,10 @@ TEST(MotionTest, GtActionReplayReproducesR2rCeLocations) {
         continue;
       }
       ASSERT_FALSE(step->collided) << "episode " << e["episode_id"] << " step " << k;
-      ASSERT_NEAR(step->position[0], locs[k][0], 1e-4) << "episode " << e["episode_id"] << " step " << k;
-      ASSERT_NEAR(step->position[2], locs[k][2], 1e-4) << "episode " << e["episode_id"] << " step " << k;
+      ASSERT_NEAR(step->position[0], locs[k][0], 1e-4)
+          << "episode " << e["episode_id"] << " step " << k;
+      ASSERT_NEAR(step->position[2], locs[k][2], 1e-4)
+          << "episode " << e["episode_id"] << " step " << k;
       ++compared;
     }
     ++episodes;

@@ -9,7 +9,10 @@ namespace {
 
 SceneMesh TwoRooms() {
   // 10 x 10 m floor with a wall across z = 0 from x = -5 to x = 2 (a gap on the right).
-  return testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f}).Build();
+  return testing::SceneBuilder()
+      .Floor(-5, -5, 5, 5)
+      .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
+      .Build();
 }
 
 TEST(NavMeshTest, BakesWithHabitatDefaults) {
@@ -51,12 +54,16 @@ TEST(NavMeshTest, NavMeshSetRoundTripGivesIdenticalGeodesics) {
 TEST(NavMeshTest, CorruptNavMeshSetIsRefused) {
   auto nm = NavMesh::Bake(TwoRooms(), NavMeshSettings{});
   std::string bytes = (*nm)->ToNavMeshSet();
-  EXPECT_NE(NavMesh::FromNavMeshSet(bytes.substr(0, 30), "a.navmesh").status().message().find("a.navmesh"),
+  EXPECT_NE(NavMesh::FromNavMeshSet(bytes.substr(0, 30), "a.navmesh")
+                .status()
+                .message()
+                .find("a.navmesh"),
             std::string::npos);
   EXPECT_FALSE(NavMesh::FromNavMeshSet(bytes.substr(0, bytes.size() - 100), "b").ok());
   std::string bad_magic = bytes;
   bad_magic[0] = 'X';
-  EXPECT_NE(NavMesh::FromNavMeshSet(bad_magic, "c").status().message().find("bad magic"), std::string::npos);
+  EXPECT_NE(NavMesh::FromNavMeshSet(bad_magic, "c").status().message().find("bad magic"),
+            std::string::npos);
   std::string bad_tile = bytes;
   bad_tile[40 + 8] ^= 0x7f;  // the tile data's own magic
   EXPECT_FALSE(NavMesh::FromNavMeshSet(bad_tile, "d").ok());

@@ -22,7 +22,10 @@ World Make(const SceneMesh& scene) {
 
 TEST(QueryTest, GeodesicAroundOneWallMatchesTheAnalyticValue) {
   // A wall of half thickness 0.05 from x = -5 (the boundary) to x = 2 along z = 0.
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f}).Build());
+  World w = Make(testing::SceneBuilder()
+                     .Floor(-5, -5, 5, 5)
+                     .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
+                     .Build());
   Vec3 a{0, 0, -2}, b{0, 0, 2};
   GeodesicPath p = w.query->Geodesic(a, {b});
   ASSERT_TRUE(p.reachable);
@@ -53,7 +56,8 @@ TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
 
 TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
   // Wall along x at z = -1 (its face at z = -0.95, navmesh edge at z = -0.85).
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5, 0, -1.05f}, {5, 2.5f, -0.95f}).Build());
+  World w = Make(
+      testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5, 0, -1.05f}, {5, 2.5f, -0.95f}).Build());
   Vec3 from = w.query->SnapPoint({0, 0, -0.7}).point;  // the agent stands on the navmesh
   // Diagonal step into the wall: slides along +x.
   double s = 0.25 / std::sqrt(2.0);
@@ -64,7 +68,7 @@ TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
   EXPECT_LE(r.position[2], -0.8 + 1e-4);
   EXPECT_GE(r.position[2], -0.85 - 1e-4);
   EXPECT_EQ(r.position[1], from[1]);
-  EXPECT_GT(r.position[0], from[0] + 0.1);     // but slid along the wall
+  EXPECT_GT(r.position[0], from[0] + 0.1);  // but slid along the wall
   // An open step is not a collision and lands exactly.
   Vec3 o = w.query->SnapPoint({0, 0, 0}).point;
   StepResult open = w.query->TryStep(o, {0.25, o[1], 0});
@@ -76,9 +80,9 @@ TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
 TEST(QueryTest, SnapNavigableAndFloorHeight) {
   World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5, 0.3f).Build());
   EXPECT_TRUE(w.query->IsNavigable({0, 0.3, 0}));
-  EXPECT_TRUE(w.query->IsNavigable({0, 0.7, 0}));    // within 0.5 m of the surface
-  EXPECT_FALSE(w.query->IsNavigable({0, 2.0, 0}));   // 1.7 m above the floor
-  EXPECT_FALSE(w.query->IsNavigable({6, 0.3, 0}));   // beside the floor
+  EXPECT_TRUE(w.query->IsNavigable({0, 0.7, 0}));   // within 0.5 m of the surface
+  EXPECT_FALSE(w.query->IsNavigable({0, 2.0, 0}));  // 1.7 m above the floor
+  EXPECT_FALSE(w.query->IsNavigable({6, 0.3, 0}));  // beside the floor
   Snap s = w.query->SnapPoint({6, 0.3, 0});
   ASSERT_TRUE(s.found);
   EXPECT_NEAR(s.point[0], 4.875, 0.03);  // edge eroded by 0.1 m (+ one cell)

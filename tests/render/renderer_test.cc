@@ -31,7 +31,8 @@ SceneMesh CubeRoom(float a, float cx = 0, float cz = 0) {
 
 TEST(RendererTest, PlaneAtKnownDistanceHasThatDepthEverywhere) {
   const float d = 3.7f;
-  auto scene = Build(testing::SceneBuilder().Quad({-50, -50, -d}, {100, 0, 0}, {0, 100, 0}).Build());
+  auto scene =
+      Build(testing::SceneBuilder().Quad({-50, -50, -d}, {100, 0, 0}, {0, 100, 0}).Build());
   Renderer r(*scene, RenderOptions{});
   Rig rig = OneView(64, 48);
   rig.camera.hfov_deg = 100;
@@ -81,7 +82,8 @@ TEST(RendererTest, CheckerTextureAtKnownPixels) {
   b2.AddTexture({"checker", "image/png", *png}).AddMaterial({"tint", {0.5f, 1, 1, 1}, 0});
   b2.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
   SceneMesh m2 = b2.Build();
-  for (float& uv : m2.uvs) uv *= 2;  // two repeats: pixel (0,0) now samples texel (0,0) of the tile again
+  for (float& uv : m2.uvs)
+    uv *= 2;  // two repeats: pixel (0,0) now samples texel (0,0) of the tile again
   auto scene2 = Build(m2);
   Renderer r2(*scene2, RenderOptions{});
   Observation o2 = r2.Render(OneView(4, 4), Pose{{0, 0, 0}, 0});
@@ -123,7 +125,8 @@ TEST(RendererTest, BilinearWeightsComeIn256thsInBothShaders) {
 
 TEST(RendererTest, ViewKLooksTwoPiKOverNToTheLeft) {
   // A box 3 m to the agent's left (-x at yaw 0), at camera height.
-  auto scene = Build(testing::SceneBuilder().Box({-3.2f, 1.0f, -0.2f}, {-2.8f, 1.5f, 0.2f}).Build());
+  auto scene =
+      Build(testing::SceneBuilder().Box({-3.2f, 1.0f, -0.2f}, {-2.8f, 1.5f, 0.2f}).Build());
   Renderer r(*scene, RenderOptions{});
   Rig rig;
   rig.camera.width = rig.camera.height = 33;  // odd: a centre pixel
@@ -197,18 +200,20 @@ TEST(RendererTest, OutputIsDeterministicAndVertexColoursCount) {
     EXPECT_EQ(a.views[k].rgb, b.views[k].rgb);
     EXPECT_EQ(a.views[k].depth, b.views[k].depth);
   }
-  EXPECT_GT(a.views[0].rgb[0], 60);   // red channel from the vertex colour
-  EXPECT_EQ(a.views[0].rgb[1], 0);    // green multiplied away
+  EXPECT_GT(a.views[0].rgb[0], 60);  // red channel from the vertex colour
+  EXPECT_EQ(a.views[0].rgb[1], 0);   // green multiplied away
   EXPECT_EQ(r.TraceOnly(rig, Pose{{0.1, 0, 0.2}, 0.3}), 4 * 24 * 24);
 }
 
 TEST(RendererTest, UndecodableTextureIsAnErrorNamingTheScene) {
   testing::SceneBuilder b;
-  b.AddTexture({"wall.png", "image/png", std::vector<uint8_t>(100, 7)}).AddMaterial({"m", {1, 1, 1, 1}, 0});
+  b.AddTexture({"wall.png", "image/png", std::vector<uint8_t>(100, 7)})
+      .AddMaterial({"m", {1, 1, 1, 1}, 0});
   b.Floor(-1, -1, 1, 1, 0, 1);
   auto s = RenderScene::Build(b.Build(), "scene_x");
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.status().message().find("scene_x: texture 0 ('wall.png'"), std::string::npos) << s.status().message();
+  EXPECT_NE(s.status().message().find("scene_x: texture 0 ('wall.png'"), std::string::npos)
+      << s.status().message();
 }
 
 }  // namespace
@@ -228,9 +233,14 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
   auto png2 = EncodePng({12, 8, 3, 8}, px2);
   testing::SceneBuilder b;
   b.AddTexture({"a", "image/png", *png}).AddTexture({"b", "image/png", *png2});
-  b.AddMaterial({"a", {1, 0.8f, 0.6f, 1}, 0}).AddMaterial({"b", {1, 1, 1, 1}, 1}).AddMaterial({"plain", {0.2f, 0.4f, 0.6f, 1}, -1});
-  b.AddMaterial({"white", {1, 1, 1, 1}, 0});  // white base, power-of-two texture: the shortest vector path
-  b.Quad({-4, 0, -3}, {8, 0, 0}, {0, 3, 0}, 1).Floor(-4, -3, 4, 3, 0, 2).Box({1, 0, -2}, {2, 1, -1}, 3);
+  b.AddMaterial({"a", {1, 0.8f, 0.6f, 1}, 0})
+      .AddMaterial({"b", {1, 1, 1, 1}, 1})
+      .AddMaterial({"plain", {0.2f, 0.4f, 0.6f, 1}, -1});
+  b.AddMaterial(
+      {"white", {1, 1, 1, 1}, 0});  // white base, power-of-two texture: the shortest vector path
+  b.Quad({-4, 0, -3}, {8, 0, 0}, {0, 3, 0}, 1)
+      .Floor(-4, -3, 4, 3, 0, 2)
+      .Box({1, 0, -2}, {2, 1, -1}, 3);
   b.Box({-2, 0, 1}, {-1, 2, 2}, 4);
   SceneMesh m = b.Build();
   for (float& uv : m.uvs) uv = uv * 3.3f - 1.1f;  // repeats and negative coordinates
@@ -252,7 +262,8 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
     for (int k = 0; k < rig.views; ++k) {
       EXPECT_EQ(a.views[k].depth, c.views[k].depth);
       for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
-        ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1) << "view " << k << " byte " << i << " headlight " << headlight;
+        ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1)
+            << "view " << k << " byte " << i << " headlight " << headlight;
         differing += a.views[k].rgb[i] != c.views[k].rgb[i];
       }
     }

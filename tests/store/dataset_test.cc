@@ -49,7 +49,8 @@ TEST(DatasetTest, FailedReplaceLeavesTheSplitAsItWas) {
   auto ds = Dataset::Open(dir.path(), true);
   ASSERT_OK((*ds)->ReplaceSplit("val", {MakeEpisode(1, "A")}));
   // Duplicate primary key half way through: the whole replacement rolls back.
-  Status s = (*ds)->ReplaceSplit("val", {MakeEpisode(2, "A"), MakeEpisode(3, "A"), MakeEpisode(2, "A")});
+  Status s =
+      (*ds)->ReplaceSplit("val", {MakeEpisode(2, "A"), MakeEpisode(3, "A"), MakeEpisode(2, "A")});
   ASSERT_FALSE(s.ok());
   auto back = (*ds)->LoadEpisodes("val");
   ASSERT_EQ(back->size(), 1u);

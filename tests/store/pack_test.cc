@@ -113,7 +113,8 @@ TEST(PackTest, TruncatedPackNamesTheCutSection) {
   auto res = ReadPack(dir / "cut.agscene");
   ASSERT_FALSE(res.ok());
   EXPECT_NE(res.status().message().find("section 'textures' extends past the end of the file"),
-            std::string::npos) << res.status().message();
+            std::string::npos)
+      << res.status().message();
   EXPECT_NE(res.status().message().find("cut.agscene"), std::string::npos);
   EXPECT_NE(ParsePack(good.substr(0, 20), "x").status().message().find("header truncated"),
             std::string::npos);
@@ -129,7 +130,8 @@ TEST(PackTest, UnknownVersionAndMagicAreRefused) {
   auto res = ParsePack(v2, "s.agscene");
   ASSERT_FALSE(res.ok());
   EXPECT_EQ(res.status().code(), Status::Code::kUnsupported);
-  EXPECT_NE(res.status().message().find("pack format version 2 is not supported"), std::string::npos);
+  EXPECT_NE(res.status().message().find("pack format version 2 is not supported"),
+            std::string::npos);
   std::string glb = b;
   std::memcpy(glb.data(), "glTF", 4);
   EXPECT_NE(ParsePack(glb, "x").status().message().find("not an .agscene pack"), std::string::npos);
@@ -144,7 +146,8 @@ TEST(PackTest, ChecksummedButInconsistentContentIsRefused) {
   ASSERT_OK_R(WritePack(dir / "s.agscene", p));
   auto res = ReadPack(dir / "s.agscene");
   ASSERT_FALSE(res.ok());
-  EXPECT_NE(res.status().message().find("section 'indices': index out of range"), std::string::npos);
+  EXPECT_NE(res.status().message().find("section 'indices': index out of range"),
+            std::string::npos);
 }
 
 }  // namespace
