@@ -33,6 +33,7 @@ add_subdirectory(store)
 add_subdirectory(nav)
 add_subdirectory(render)
 add_subdirectory(ingest)
+add_subdirectory(sim)
 add_subdirectory(cli)
 
 option(AGNAV_BUILD_TESTS "Build the GoogleTest suite" ON)

@@ -25,8 +25,8 @@ Status WriteFileAtomic(const std::string& path, const std::string& data);
 // naming the file ("unexpected end of file" for a truncated one). A file that
 // is not gzip at all is read as plain bytes only if `allow_plain` is set.
 Result<std::string> ReadGzipFile(const std::string& path, bool allow_plain = false);
-// Gzip-compresses `data` into `path` atomically. `mtime` goes into the
-// header (0 = none), so output is byte-identical for identical input.
+// Gzip-compresses `data` into `path` atomically. The header's mtime is 0 (none),
+// so output is byte-identical for identical input.
 Status WriteGzipFileAtomic(const std::string& path, const std::string& data, int level = 6);
 
 // Creates the directory and its parents; OK if it exists.

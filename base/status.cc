@@ -1,5 +1,8 @@
 #include "base/status.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace agnav {
 
 const char* Status::CodeName(Code code) {
@@ -20,6 +23,16 @@ const char* Status::CodeName(Code code) {
       return "already exists";
     case Code::kInternal:
       return "internal error";
+    case Code::kUnavailable:
+      return "unavailable";
+    case Code::kRateLimited:
+      return "rate limited";
+    case Code::kDeadlineExceeded:
+      return "deadline exceeded";
+    case Code::kCancelled:
+      return "cancelled";
+    case Code::kResourceExhausted:
+      return "resource exhausted";
   }
   return "unknown";
 }
@@ -33,5 +46,19 @@ Status Status::WithContext(const std::string& context) const {
   if (ok()) return *this;
   return Status(code_, context + ": " + message_);
 }
+
+namespace internal {
+
+void DieOnBadResult(const Status& status) {
+  if (status.ok()) {
+    std::fprintf(stderr, "CHECK failed: Result constructed from an OK Status\n");
+  } else {
+    std::fprintf(stderr, "CHECK failed: Result::value() on an error: %s\n",
+                 status.ToString().c_str());
+  }
+  std::abort();
+}
+
+}  // namespace internal
 
 }  // namespace agnav

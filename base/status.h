@@ -18,7 +18,7 @@
 
 namespace agnav {
 
-class Status {
+class [[nodiscard]] Status {
  public:
   enum class Code {
     kOk = 0,
@@ -29,6 +29,12 @@ class Status {
     kUnsupported,  // a version or feature we do not read
     kAlreadyExists,
     kInternal,
+    // Networks and jobs (values appended; never renumber).
+    kUnavailable,        // a server or file is temporarily unusable (5xx, SQLITE_BUSY): retry later
+    kRateLimited,        // the server said "slow down" (HTTP 429 without a quota error): retry later
+    kDeadlineExceeded,   // a timeout expired before the operation finished
+    kCancelled,          // stopped on request (SIGTERM, SIGUSR1, an interrupt)
+    kResourceExhausted,  // a quota or a disk is used up (429 insufficient_quota, SQLITE_FULL): do not retry
   };
 
   Status() = default;
@@ -44,8 +50,25 @@ class Status {
     return Status(Code::kAlreadyExists, std::move(msg));
   }
   static Status Internal(std::string msg) { return Status(Code::kInternal, std::move(msg)); }
+  static Status Unavailable(std::string msg) { return Status(Code::kUnavailable, std::move(msg)); }
+  static Status RateLimited(std::string msg) { return Status(Code::kRateLimited, std::move(msg)); }
+  static Status DeadlineExceeded(std::string msg) {
+    return Status(Code::kDeadlineExceeded, std::move(msg));
+  }
+  static Status Cancelled(std::string msg) { return Status(Code::kCancelled, std::move(msg)); }
+  static Status ResourceExhausted(std::string msg) {
+    return Status(Code::kResourceExhausted, std::move(msg));
+  }
+  static Status FromCode(Code code, std::string msg) {
+    return code == Code::kOk ? Status() : Status(code, std::move(msg));
+  }
 
   bool ok() const { return code_ == Code::kOk; }
+  // Worth retrying the same operation later (unavailable, rate limited, deadline exceeded).
+  bool IsTransient() const {
+    return code_ == Code::kUnavailable || code_ == Code::kRateLimited ||
+           code_ == Code::kDeadlineExceeded;
+  }
   Code code() const { return code_; }
   const std::string& message() const { return message_; }
 
@@ -63,15 +86,17 @@ class Status {
 };
 
 // Either a value or a non-OK Status.
+namespace internal {
+// Prints "<what>: <status>" and aborts: Result::value() on an error is a bug.
+[[noreturn]] void DieOnBadResult(const Status& status);
+}  // namespace internal
+
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : v_(std::move(value)) {}        // NOLINT: implicit by design
   Result(Status status) : v_(std::move(status)) {  // NOLINT
-    if (std::get<Status>(v_).ok()) {
-      std::fprintf(stderr, "Result constructed from an OK Status\n");
-      std::abort();
-    }
+    if (std::get<Status>(v_).ok()) internal::DieOnBadResult(std::get<Status>(v_));
   }
 
   bool ok() const { return std::holds_alternative<T>(v_); }
@@ -79,9 +104,19 @@ class Result {
     static const Status kOk;
     return ok() ? kOk : std::get<Status>(v_);
   }
-  T& value() & { return std::get<T>(v_); }
-  const T& value() const& { return std::get<T>(v_); }
-  T&& value() && { return std::get<T>(std::move(v_)); }
+  // REQUIRES: ok(). On an error this is a CHECK failure that prints the status.
+  T& value() & {
+    Check();
+    return std::get<T>(v_);
+  }
+  const T& value() const& {
+    Check();
+    return std::get<T>(v_);
+  }
+  T&& value() && {
+    Check();
+    return std::get<T>(std::move(v_));
+  }
   T* operator->() { return &value(); }
   const T* operator->() const { return &value(); }
   T& operator*() & { return value(); }
@@ -89,6 +124,9 @@ class Result {
   T&& operator*() && { return std::move(*this).value(); }
 
  private:
+  void Check() const {
+    if (!ok()) internal::DieOnBadResult(std::get<Status>(v_));
+  }
   std::variant<T, Status> v_;
 };
 

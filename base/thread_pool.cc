@@ -1,5 +1,7 @@
 #include "base/thread_pool.h"
 
+#include <algorithm>
+
 namespace agnav {
 
 ThreadPool::ThreadPool(int threads) {
@@ -42,9 +44,14 @@ void ThreadPool::WorkerLoop(int worker) {
 
 void ThreadPool::ParallelFor(int n, const std::function<void(int, int)>& fn) {
   std::lock_guard<std::mutex> call(call_mu_);
-  thread_local bool caller_initialised = false;
-  if (!caller_initialised && init_) init_();
-  caller_initialised = true;
+  if (init_) {
+    const std::thread::id me = std::this_thread::get_id();
+    if (std::find(initialised_callers_.begin(), initialised_callers_.end(), me) ==
+        initialised_callers_.end()) {
+      init_();
+      initialised_callers_.push_back(me);
+    }
+  }
   {
     std::lock_guard<std::mutex> lock(mu_);
     fn_ = &fn;

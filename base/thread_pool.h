@@ -47,6 +47,8 @@ class ThreadPool {
   int busy_ = 0;
   bool stop_ = false;
   std::function<void()> init_;
+  // Threads that called ParallelFor and ran init_ (per pool: a thread may use several pools).
+  std::vector<std::thread::id> initialised_callers_;
 };
 
 }  // namespace agnav

@@ -1,28 +1,14 @@
-// agnav bench ingest
+// agnav bench ingest | render
 #include <cmath>
 #include <filesystem>
 
 #include "base/clock.h"
 #include "cli/command.h"
-#include "ingest/ingest.h"
 #include "ingest/ingest_bench.h"
-#include "ingest/synth_apartment.h"
-#include "nav/nav_bench.h"
-#include "render/render_bench.h"
+#include "sim/sim_bench.h"
 
 namespace agnav::cli {
 namespace {
-
-// The default benchmark scene: one synthetic apartment of about `tris` triangles.
-Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris) {
-  ingest::SynthOptions s;
-  s.out_dir = work + "/synth";
-  s.scenes = 1;
-  s.seed = 7;
-  s.apartment.target_tris = tris;
-  ASSIGN_OR_RETURN(auto written, ingest::WriteSynthDataset(s));
-  return written.scenes[0].glb_path;
-}
 
 struct BenchIngestFlags {
   std::vector<std::string> files;
@@ -31,61 +17,21 @@ struct BenchIngestFlags {
   int repeats = 3;
 };
 
-struct BenchRenderFlags {
-  std::string dataset, scene, shared = "../shared/data", work = "bench-work";
-  int64_t synth_tris = 1'000'000;
-  double min_seconds = 1.0;
-  int poses = 8;
-  render::Rig rig;
-};
-
-Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
-                           const BenchRenderFlags& f) {
-  ASSIGN_OR_RETURN(store::ScenePack pack, dataset->LoadScene(scene_id));
-  Json j = {{"scene", scene_id}};
-  // Navmesh: bake time with Habitat's settings, and geodesic queries/s.
-  nav::BakeStats bake;
-  auto mesh = nav::NavMesh::Bake(pack.mesh, nav::NavMeshSettings{}, &bake);
-  std::vector<render::Pose> poses;
-  if (mesh.ok()) {
-    j["navmesh_bake_s"] = bake.seconds;
-    j["navmesh_polygons"] = bake.polygons;
-    ASSIGN_OR_RETURN(Json geo, nav::BenchGeodesic(**mesh, 1000, 11));
-    j.update(geo);
-    uint64_t k = 0;
-    for (const nav::Vec3& p : nav::RandomNavigablePoints(**mesh, f.poses, 5)) {
-      poses.push_back({p, 2 * M_PI * double(k++) / f.poses});
-    }
-  } else {
-    j["navmesh_error"] = mesh.status().message();
-    const auto& b = pack.mesh.meta;
-    poses.push_back({{(b.bounds_min[0] + b.bounds_max[0]) / 2, b.bounds_min[1],
-                      (b.bounds_min[2] + b.bounds_max[2]) / 2},
-                     0});
-  }
-  Stopwatch build;
-  ASSIGN_OR_RETURN(auto scene, render::RenderScene::Build(pack.mesh, "scene " + scene_id));
-  j["embree_build_s"] = build.Seconds();
-  render::RenderBenchOptions ro;
-  ro.rig = f.rig;
-  ro.poses = poses;
-  ro.min_seconds = f.min_seconds;
-  ASSIGN_OR_RETURN(Json r, render::BenchRender(*scene, ro));
-  j.update(r);
-  std::fprintf(
-      stderr,
-      "%s: %llu tris; rgbd %.2f / raw %.2f Mrays/s at 1 thread (%.2fx), %.2f / %.2f at 2 (%.2fx); "
-      "observation %.1f ms (2 threads)\n",
-      scene_id.c_str(), (unsigned long long)scene->triangle_count(),
-      r["rays_per_s"]["rgbd_1t"].get<double>() / 1e6, r["rays_per_s"]["raw_1t"].get<double>() / 1e6,
-      r["rgbd_over_raw_1t"].get<double>(), r["rays_per_s"]["rgbd_2t"].get<double>() / 1e6,
-      r["rays_per_s"]["raw_2t"].get<double>() / 1e6, r["rgbd_over_raw_2t"].get<double>(),
-      r["observation_ms_2t"].get<double>());
-  if (mesh.ok()) {
+void PrintRenderScene(const Json& j) {
+  const Json& r = j["rays_per_s"];
+  std::fprintf(stderr,
+               "%s: %lld tris; rgbd %.2f / raw %.2f Mrays/s at 1 thread (%.2fx), %.2f / %.2f at 2 "
+               "(%.2fx); observation %.1f ms (2 threads)\n",
+               j["scene"].get<std::string>().c_str(), (long long)j["triangles"].get<int64_t>(),
+               r["rgbd_1t"].get<double>() / 1e6, r["raw_1t"].get<double>() / 1e6,
+               j["rgbd_over_raw_1t"].get<double>(), r["rgbd_2t"].get<double>() / 1e6,
+               r["raw_2t"].get<double>() / 1e6, j["rgbd_over_raw_2t"].get<double>(),
+               j["observation_ms_2t"].get<double>());
+  if (j.contains("navmesh_bake_s")) {
     std::fprintf(stderr, "  navmesh bake %.3f s (%d polygons); %.0f geodesic queries/s\n",
-                 bake.seconds, bake.polygons, j["geodesic_queries_per_s"].get<double>());
+                 j["navmesh_bake_s"].get<double>(), j["navmesh_polygons"].get<int>(),
+                 j["geodesic_queries_per_s"].get<double>());
   }
-  return j;
 }
 
 }  // namespace
@@ -111,21 +57,11 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     opt.repeats = f->repeats;
     for (const auto& file : f->files) opt.inputs.push_back({file, f->up, ""});
     if (f->files.empty()) {
-      if (f->synth_tris > 0) {
-        ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(f->work, f->synth_tris));
-        opt.inputs.push_back({glb, "y", "synth_" + std::to_string(f->synth_tris) + "_tris"});
-      }
-      const std::pair<const char*, const char*> kShared[] = {
-          {"scenes/habitat_simple_room/simple_room.glb", "z"},
-          {"scenes/habitat_stage_floor1/stage_floor1.glb", "y"},
-          {"scenes/redwood_apartment_frag_115/frag_115.ply", "y"}};
-      for (const auto& [rel, up] : kShared) {
-        std::string p = f->shared + "/" + rel;
-        if (std::filesystem::exists(p)) {
-          opt.inputs.push_back({p, up, std::filesystem::path(p).filename().string()});
-        } else {
-          std::fprintf(stderr, "bench ingest: %s not found, skipped (see --shared)\n", p.c_str());
-        }
+      std::vector<std::string> skipped;
+      ASSIGN_OR_RETURN(opt.inputs,
+                       sim::DefaultBenchIngestInputs(f->shared, f->work, f->synth_tris, &skipped));
+      for (const auto& p : skipped) {
+        std::fprintf(stderr, "bench ingest: %s not found, skipped (see --shared)\n", p.c_str());
       }
     }
     if (opt.inputs.empty()) return Status::InvalidArgument("nothing to benchmark");
@@ -144,7 +80,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     return Outcome{j};
   });
 
-  auto rf = std::make_shared<BenchRenderFlags>();
+  auto rf = std::make_shared<sim::BenchRenderOptions>();
   CLI::App* ren =
       bench->add_subcommand("render", "RGB-D rig vs raw Embree packets; navmesh bake and queries");
   ren->add_option("--dataset", rf->dataset, "dataset of the scene to measure");
@@ -160,44 +96,8 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       ->capture_default_str();
   AddRigSizeFlags(ren, &rf->rig);
   Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
-    Json scenes = Json::array();
-    if (!rf->dataset.empty()) {
-      if (rf->scene.empty()) return Status::InvalidArgument("--dataset needs --scene");
-      ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(rf->dataset, /*create=*/false));
-      ASSIGN_OR_RETURN(Json j, BenchOneScene(dataset.get(), rf->scene, *rf));
-      scenes.push_back(j);
-    } else {
-      ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(rf->work + "/dataset", /*create=*/true));
-      std::vector<std::pair<std::string, ingest::SceneIngestRequest>> todo;
-      if (rf->synth_tris > 0) {
-        ingest::SceneIngestRequest req;
-        ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(rf->work, rf->synth_tris));
-        req.files = {glb};
-        req.scene_id = "synth_" + std::to_string(rf->synth_tris) + "_tris";
-        todo.emplace_back(req.scene_id, req);
-      }
-      std::string room = rf->shared + "/scenes/habitat_simple_room/simple_room.glb";
-      if (std::filesystem::exists(room)) {
-        ingest::SceneIngestRequest req;
-        req.files = {room};
-        req.scene_id = "simple_room";
-        req.import.up = "z";
-        todo.emplace_back(req.scene_id, req);
-      } else {
-        std::fprintf(stderr, "bench render: %s not found, skipped (see --shared)\n", room.c_str());
-      }
-      for (const auto& [id, req] : todo) {
-        ASSIGN_OR_RETURN(auto ingested, ingest::IngestScene(dataset.get(), req));
-        ASSIGN_OR_RETURN(Json j, BenchOneScene(dataset.get(), id, *rf));
-        scenes.push_back(j);
-      }
-    }
-    if (scenes.empty()) return Status::InvalidArgument("nothing to benchmark");
-    Json out = {{"benchmark", "render"}, {"scenes", scenes}};
-    // The first scene's figures at the top level, under the documented keys.
-    out["rays_per_s"] = scenes[0]["rays_per_s"];
-    out["observation_ms_2t"] = scenes[0]["observation_ms_2t"];
-    out["rgbd_over_raw_2t"] = scenes[0]["rgbd_over_raw_2t"];
+    ASSIGN_OR_RETURN(Json out, sim::BenchRender(*rf));
+    for (const Json& j : out["scenes"]) PrintRenderScene(j);
     return Outcome{out};
   });
 }

@@ -10,6 +10,7 @@
 
 #include "base/config.h"
 #include "base/status.h"
+#include "ingest/synth_apartment.h"
 #include "nav/scene_nav.h"
 #include "render/camera.h"
 
@@ -39,6 +40,8 @@ using CommandFn = std::function<Result<Outcome>()>;
 void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn);
 
 void AddSynthCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+// `agnav synth`'s work and printing, also the demo's first stage.
+Result<Json> RunSynth(const ingest::SynthOptions& options, const std::string& dataset_dir);
 void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);

@@ -6,8 +6,6 @@
 
 namespace agnav::cli {
 
-Result<Json> RunSynth(const ingest::SynthOptions& options, const std::string& dataset_dir);
-
 void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   auto out = std::make_shared<std::string>("demo-data");
   auto opt = std::make_shared<ingest::SynthOptions>();

@@ -19,8 +19,9 @@ int main(int argc, char** argv) {
   app.fallthrough();
   app.parse_complete_callback([&] {
     auto level = log::ParseLevel(flags.log_level);
-    log::Init(level.ok() ? *level : log::Level::kInfo);
-    if (!level.ok()) log::Warn("{}", level.status().message());
+    // A bad level is a usage error (exit 2), like any other bad flag.
+    if (!level.ok()) throw CLI::ValidationError("--log-level", level.status().message());
+    log::Init(*level);
   });
   int exit_code = cli::kExitOk;
   cli::AddSynthCommand(&app, flags, &exit_code);

@@ -4,9 +4,7 @@
 #include "base/file.h"
 #include "cli/command.h"
 #include "cli/parse.h"
-#include "nav/query.h"
-#include "nav/scene_nav.h"
-#include "store/dataset.h"
+#include "sim/scene_session.h"
 
 namespace agnav::cli {
 namespace {
@@ -16,16 +14,19 @@ struct NavFlags {
 };
 
 struct LoadedNav {
-  std::unique_ptr<nav::NavMesh> mesh;
+  std::unique_ptr<sim::SceneSession> session;
   std::unique_ptr<nav::NavQuery> query;
+  const nav::NavMesh* mesh = nullptr;
 };
 
 Result<LoadedNav> Load(const NavFlags& f) {
   ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(f.dataset, /*create=*/false));
-  ASSIGN_OR_RETURN(store::ScenePack pack, dataset->LoadScene(f.scene));
+  sim::SceneSessionOptions so;
+  so.render = false;
   LoadedNav n;
-  ASSIGN_OR_RETURN(n.mesh, nav::LoadNavMesh(pack, dataset->PackPath(f.scene)));
-  ASSIGN_OR_RETURN(n.query, nav::NavQuery::Create(*n.mesh));
+  ASSIGN_OR_RETURN(n.session, sim::SceneSession::Open(dataset.get(), f.scene, so));
+  ASSIGN_OR_RETURN(n.query, n.session->NewQuery());
+  n.mesh = &n.session->navmesh();
   return n;
 }
 
@@ -39,7 +40,8 @@ Result<Outcome> Geodesic(const NavFlags& f, bool with_path) {
   for (const auto& pt : p.points) path.push_back(pt);
   Json j = {{"scene", f.scene},
             {"reachable", p.reachable},
-            {"distance_m", p.reachable ? Json(p.distance_m) : Json(nullptr)},
+            {"partial", p.partial},
+            {"distance_m", p.reachable || p.partial ? Json(p.distance_m) : Json(nullptr)},
             {"path", path},
             {"from_snapped", a.found ? Json(a.point) : Json(nullptr)},
             {"to_snapped", b.found ? Json(b.point) : Json(nullptr)},
@@ -54,6 +56,9 @@ Result<Outcome> Geodesic(const NavFlags& f, bool with_path) {
       for (const auto& pt : p.points)
         std::fprintf(stderr, "  %.4f %.4f %.4f\n", pt[0], pt[1], pt[2]);
     }
+  } else if (p.partial) {
+    std::fprintf(stderr, "partial: the path search ran out of budget %.4f m along the way\n",
+                 p.distance_m);
   } else {
     std::fprintf(stderr, "unreachable: %s\n",
                  !a.found || !b.found ? "a point is off the navmesh"

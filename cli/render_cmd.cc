@@ -4,11 +4,9 @@
 
 #include "cli/command.h"
 #include "cli/parse.h"
-#include "nav/query.h"
-#include "nav/scene_nav.h"
 #include "render/image_io.h"
 #include "render/renderer.h"
-#include "store/dataset.h"
+#include "sim/scene_session.h"
 
 namespace agnav::cli {
 namespace {
@@ -23,50 +21,29 @@ struct RenderFlags {
 
 Result<Outcome> RunRender(const RenderFlags& f) {
   ASSIGN_OR_RETURN(std::vector<double> p, ParseNumbers(f.pose, 4, "--pose"));
-  if (f.rig.views < 1 || f.rig.views > 36)
-    return Status::InvalidArgument("--views must be in [1, 36]");
-  if (f.rig.camera.width < 1 || f.rig.camera.height < 1 || f.rig.camera.width > 8192 ||
-      f.rig.camera.height > 8192) {
-    return Status::InvalidArgument("--width and --height must be in [1, 8192]");
-  }
-  if (!(f.rig.camera.hfov_deg > 0 && f.rig.camera.hfov_deg < 180)) {
-    return Status::InvalidArgument("--hfov must be in (0, 180) degrees");
-  }
+  RETURN_IF_ERROR(f.rig.Validate());
+  RETURN_IF_ERROR(f.options.Validate());
   ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(f.dataset, /*create=*/false));
-  ASSIGN_OR_RETURN(store::ScenePack pack, dataset->LoadScene(f.scene));
-  render::Pose pose{{p[0], p[1], p[2]}, p[3] * M_PI / 180};
+  sim::SceneSessionOptions so;
+  so.navmesh = !f.no_snap;
+  so.navmesh_required = false;
+  ASSIGN_OR_RETURN(auto session, sim::SceneSession::Open(dataset.get(), f.scene, so));
+  Pose pose{{p[0], p[1], p[2]}, p[3] * M_PI / 180};
   Json snap_info = nullptr;
-  if (!f.no_snap) {
-    auto mesh = nav::LoadNavMesh(pack, dataset->PackPath(f.scene));
-    if (mesh.ok()) {
-      ASSIGN_OR_RETURN(auto query, nav::NavQuery::Create(**mesh));
-      nav::Snap s = query->SnapPoint(pose.position);
-      if (!s.found) {
-        return Status::InvalidArgument(
-            "scene " + f.scene + ": pose " + f.pose +
-            " is off the navmesh (none within 2 m horizontally, 4 m vertically)");
-      }
-      if (s.distance_m > f.max_snap_m) {
-        char buf[160];
-        std::snprintf(buf, sizeof(buf), "is %.3f m from the navmesh (more than --max-snap %.3f m)",
-                      s.distance_m, f.max_snap_m);
-        return Status::InvalidArgument("scene " + f.scene + ": pose " + f.pose + " " + buf);
-      }
-      if (s.distance_m > 1e-3) {
-        std::fprintf(stderr, "pose snapped %.3f m onto the navmesh: (%.4f, %.4f, %.4f)\n",
-                     s.distance_m, s.point[0], s.point[1], s.point[2]);
-      }
-      snap_info = {{"snapped_m", s.distance_m}};
-      pose.position = s.point;
-    } else if (mesh.status().code() == Status::Code::kNotFound) {
-      std::fprintf(stderr, "scene %s has no navmesh: rendering the pose as given\n",
-                   f.scene.c_str());
-    } else {
-      return mesh.status();
+  if (!f.no_snap && session->has_navmesh()) {
+    ASSIGN_OR_RETURN(auto query, session->NewQuery());
+    ASSIGN_OR_RETURN(sim::SnappedPose snapped, session->Snap(*query, pose, f.max_snap_m));
+    if (snapped.snapped_m > 1e-3) {
+      std::fprintf(stderr, "pose snapped %.3f m onto the navmesh: (%.4f, %.4f, %.4f)\n",
+                   snapped.snapped_m, snapped.pose.position[0], snapped.pose.position[1],
+                   snapped.pose.position[2]);
     }
+    snap_info = {{"snapped_m", snapped.snapped_m}};
+    pose = snapped.pose;
+  } else if (!f.no_snap) {
+    std::fprintf(stderr, "scene %s has no navmesh: rendering the pose as given\n", f.scene.c_str());
   }
-  ASSIGN_OR_RETURN(auto scene, render::RenderScene::Build(pack.mesh, "scene " + f.scene));
-  render::Renderer renderer(*scene, f.options);
+  render::Renderer renderer(session->render_scene(), f.options);
   render::Observation obs = renderer.Render(f.rig, pose);
   ASSIGN_OR_RETURN(auto files, render::WriteObservation(obs, f.out, f.options.max_depth_m));
   Json views = Json::array();

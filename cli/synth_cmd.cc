@@ -5,50 +5,22 @@
 
 namespace agnav::cli {
 
-// Writes the synthetic scenes and, with a dataset, ingests them. Shared with `demo`.
 Result<Json> RunSynth(const ingest::SynthOptions& options, const std::string& dataset_dir) {
-  ASSIGN_OR_RETURN(ingest::SynthOutput written, ingest::WriteSynthDataset(options));
-  const auto& files = written.scenes;
-  Json scenes = Json::array();
-  std::unique_ptr<store::Dataset> dataset;
-  if (!dataset_dir.empty()) {
-    ASSIGN_OR_RETURN(dataset, store::Dataset::Open(dataset_dir, /*create=*/true));
+  ASSIGN_OR_RETURN(ingest::SynthIngestResult r, ingest::SynthAndIngest(options, dataset_dir));
+  for (const auto& f : r.written.scenes) {
+    std::fprintf(stderr,
+                 "wrote %s: %d rooms, %d doors, %d signs, %d objects, %lld triangles, %d "
+                 "episodes\n",
+                 f.glb_path.c_str(), f.rooms, f.doors, f.signs, f.objects, (long long)f.triangles,
+                 f.episodes);
   }
-  for (const auto& f : files) {
-    Json j = {{"scene_id", f.scene_id},   {"glb", f.glb_path}, {"layout", f.layout_path},
-              {"triangles", f.triangles}, {"bytes", f.bytes},  {"rooms", f.rooms},
-              {"doors", f.doors},         {"signs", f.signs},  {"objects", f.objects}};
-    j["episodes"] = f.episodes;
-    std::fprintf(
-        stderr, "wrote %s: %d rooms, %d doors, %d signs, %d objects, %lld triangles, %d episodes\n",
-        f.glb_path.c_str(), f.rooms, f.doors, f.signs, f.objects, (long long)f.triangles,
-        f.episodes);
-    if (dataset) {
-      ingest::SceneIngestRequest req;
-      req.files = {f.glb_path};
-      req.scene_id = f.scene_id;
-      req.import.up = "y";
-      ASSIGN_OR_RETURN(auto r, ingest::IngestScene(dataset.get(), req));
-      j["ingest"] = r.ToJson();
-    }
-    scenes.push_back(j);
+  if (r.written.episodes > 0) {
+    std::fprintf(stderr, "wrote %s and %s (%d episodes)\n", r.written.episodes_path.c_str(),
+                 r.written.gt_path.c_str(), r.written.episodes);
   }
-  Json out = {{"out", options.out_dir},
-              {"seed", options.seed},
-              {"scenes", scenes},
-              {"dataset", dataset_dir.empty() ? Json(nullptr) : Json(dataset_dir)},
-              {"episodes", written.episodes}};
-  if (written.episodes > 0) {
-    out["episodes_file"] = written.episodes_path;
-    out["gt_file"] = written.gt_path;
-    std::fprintf(stderr, "wrote %s and %s (%d episodes)\n", written.episodes_path.c_str(),
-                 written.gt_path.c_str(), written.episodes);
-    if (dataset) {
-      ASSIGN_OR_RETURN(auto r, ingest::IngestEpisodes(dataset.get(), written.episodes_path,
-                                                      written.gt_path, options.split));
-      out["ingest_episodes"] = r.ToJson();
-    }
-  }
+  Json out = r.ToJson();
+  out["out"] = options.out_dir;
+  out["seed"] = options.seed;
   return out;
 }
 

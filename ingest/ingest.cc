@@ -31,10 +31,13 @@ std::vector<std::string> Dependencies(const SceneIngestRequest& req,
 }
 
 // True when the stored pack came from the same sources with the same options.
-bool IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req, SceneIngestResult* out) {
-  auto rec = dataset->FindScene(req.scene_id);
-  if (!rec.ok() || !rec->has_value()) return false;
-  const store::SceneRecord& r = **rec;
+// A database error is an error, not "changed": re-ingesting over a dataset we
+// cannot read would hide the problem.
+Result<bool> IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req,
+                         SceneIngestResult* out) {
+  ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(req.scene_id));
+  if (!rec.has_value()) return false;
+  const store::SceneRecord& r = *rec;
   if (r.options_key != FullOptionsKey(req) || r.source_paths != req.files) return false;
   std::vector<uint32_t> sections;
   auto meta = store::ReadPackMeta(dataset->PackPath(req.scene_id), &sections);
@@ -113,11 +116,15 @@ Status ValidateSceneId(const std::string& id) {
 Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngestRequest& req) {
   Stopwatch timer;
   RETURN_IF_ERROR(ValidateSceneId(req.scene_id));
-  RETURN_IF_ERROR(ValidateOptions(req.import));
+  RETURN_IF_ERROR(req.import.Validate());
   SceneIngestResult out;
   out.scene_id = req.scene_id;
   out.pack_path = dataset->PackPath(req.scene_id);
-  if (!req.force && IsUnchanged(dataset, req, &out)) {
+  bool unchanged = false;
+  if (!req.force) {
+    ASSIGN_OR_RETURN(unchanged, IsUnchanged(dataset, req, &out));
+  }
+  if (unchanged) {
     out.skipped = true;
     out.seconds = timer.Seconds();
     log::Info("scene {}: unchanged source, nothing to do", req.scene_id);
@@ -142,8 +149,18 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   std::vector<std::string> deps = Dependencies(req, pack.mesh.meta.dependency_paths);
   ASSIGN_OR_RETURN(pack.mesh.meta.source_sha256, SourceSha256(req.files, deps));
   const SceneMesh& m = pack.mesh;
-  auto stats = store::WritePack(out.pack_path, pack);
+  // The pack goes to a temporary name and is published (renamed over the old
+  // one) only after its record commits: a failed upsert leaves the dataset as
+  // it was, with no orphan pack. A crash between commit and rename leaves the
+  // old pack, whose checksum no longer matches the record: the next ingest redoes it.
+  const std::string staged = out.pack_path + ".staged";
+  auto stats = store::WritePack(staged, pack);
   if (!stats.ok()) return stats.status().WithContext("scene " + req.scene_id);
+  auto discard = [&](const Status& why) {
+    std::error_code ignored;
+    fs::remove(staged, ignored);
+    return why.WithContext("scene " + req.scene_id);
+  };
 
   store::SceneRecord rec;
   rec.scene_id = req.scene_id;
@@ -163,7 +180,12 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   rec.source_bytes = m.meta.source_bytes;
   rec.pack_bytes = stats->file_bytes;
   rec.ingested_at = UtcNowIso8601();
-  RETURN_IF_ERROR(dataset->UpsertScene(rec));
+  if (Status s = dataset->UpsertScene(rec); !s.ok()) return discard(s);
+  std::error_code ec;
+  fs::rename(staged, out.pack_path, ec);
+  if (ec) {
+    return discard(Status::IoError(out.pack_path + ": cannot publish the pack: " + ec.message()));
+  }
 
   out.vertices = rec.vertices;
   out.triangles = rec.triangles;
@@ -202,8 +224,8 @@ Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::st
   out.gt_matched = report.gt_matched;
   out.warnings = report.warnings;
   for (const auto& [scene, n] : out.scenes) {
-    auto rec = dataset->FindScene(scene);
-    if (rec.ok() && !rec->has_value()) out.scenes_not_ingested.push_back(scene);
+    ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(scene));
+    if (!rec.has_value()) out.scenes_not_ingested.push_back(scene);
   }
   out.seconds = timer.Seconds();
   log::Info("split {}: {} episodes over {} scenes, {} with ground truth", split, out.episodes,
@@ -284,6 +306,50 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
   }
   ASSIGN_OR_RETURN(out.episodes, StoreEpisodes(dataset, req.split, episodes, report, timer));
   out.seconds = timer.Seconds();
+  return out;
+}
+
+Json SynthIngestResult::ToJson() const {
+  Json scene_list = Json::array();
+  for (size_t i = 0; i < written.scenes.size(); ++i) {
+    const SynthSceneFile& f = written.scenes[i];
+    Json j = {{"scene_id", f.scene_id}, {"glb", f.glb_path},   {"layout", f.layout_path},
+              {"triangles", f.triangles}, {"bytes", f.bytes}, {"rooms", f.rooms},
+              {"doors", f.doors},         {"signs", f.signs}, {"objects", f.objects},
+              {"episodes", f.episodes}};
+    if (i < scenes.size()) j["ingest"] = scenes[i].ToJson();
+    scene_list.push_back(j);
+  }
+  Json out = {{"scenes", scene_list},
+              {"dataset", dataset_dir.empty() ? Json(nullptr) : Json(dataset_dir)},
+              {"episodes", written.episodes}};
+  if (written.episodes > 0) {
+    out["episodes_file"] = written.episodes_path;
+    out["gt_file"] = written.gt_path;
+  }
+  if (episodes) out["ingest_episodes"] = episodes->ToJson();
+  return out;
+}
+
+Result<SynthIngestResult> SynthAndIngest(const SynthOptions& options,
+                                         const std::string& dataset_dir) {
+  SynthIngestResult out;
+  ASSIGN_OR_RETURN(out.written, WriteSynthDataset(options));
+  if (dataset_dir.empty()) return out;
+  out.dataset_dir = dataset_dir;
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(dataset_dir, /*create=*/true));
+  for (const SynthSceneFile& f : out.written.scenes) {
+    SceneIngestRequest req;
+    req.files = {f.glb_path};
+    req.scene_id = f.scene_id;
+    req.import.up = "y";
+    ASSIGN_OR_RETURN(SceneIngestResult r, IngestScene(dataset.get(), req));
+    out.scenes.push_back(std::move(r));
+  }
+  if (out.written.episodes > 0) {
+    ASSIGN_OR_RETURN(out.episodes, IngestEpisodes(dataset.get(), out.written.episodes_path,
+                                                  out.written.gt_path, options.split));
+  }
   return out;
 }
 

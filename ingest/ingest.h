@@ -7,6 +7,7 @@
 
 #include <array>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "base/status.h"
 #include "ingest/episodes.h"
 #include "ingest/scene_import.h"
+#include "ingest/synth_apartment.h"
 #include "nav/scene_nav.h"
 #include "store/dataset.h"
 
@@ -82,5 +84,18 @@ struct Mp3dIngestResult {
 };
 
 Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestRequest& request);
+
+// `agnav synth` and the demo: writes the synthetic apartments and episodes of
+// `options` and, when `dataset_dir` is not empty, ingests every scene (Y-up,
+// navmesh baked) and the episode split into it.
+struct SynthIngestResult {
+  SynthOutput written;
+  std::string dataset_dir;                   // empty: nothing ingested
+  std::vector<SceneIngestResult> scenes;     // one per written scene when ingested
+  std::optional<EpisodeIngestResult> episodes;
+  Json ToJson() const;
+};
+Result<SynthIngestResult> SynthAndIngest(const SynthOptions& options,
+                                         const std::string& dataset_dir);
 
 }  // namespace agnav::ingest

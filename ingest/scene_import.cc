@@ -299,14 +299,29 @@ std::string OptionsKey(const SceneImportOptions& o) {
   return s.str();
 }
 
-Status ValidateOptions(const SceneImportOptions& o) {
-  if (o.up != "y" && o.up != "z") {
-    return Status::InvalidArgument("--up must be 'y' or 'z', not '" + o.up + "'");
+Status SceneImportOptions::Validate() const {
+  if (up != "y" && up != "z") {
+    return Status::InvalidArgument("up must be 'y' or 'z', not '" + up + "'");
   }
-  if (!(o.scale > 0) || !std::isfinite(o.scale)) {
-    return Status::InvalidArgument("--scale must be a positive number");
+  if (!(scale > 0) || !std::isfinite(scale)) {
+    return Status::InvalidArgument("scale must be a positive number");
   }
   return Status::Ok();
+}
+
+Json SceneImportOptions::ToJson() const {
+  return Json{{"up", up}, {"scale", scale}, {"allow_missing_textures", allow_missing_textures}};
+}
+
+Result<SceneImportOptions> SceneImportOptions::FromConfig(ConfigReader* r) {
+  SceneImportOptions o;
+  RETURN_IF_ERROR(r->Get("up", &o.up));
+  RETURN_IF_ERROR(r->Get("scale", &o.scale));
+  RETURN_IF_ERROR(r->Get("allow_missing_textures", &o.allow_missing_textures));
+  if (Status s = o.Validate(); !s.ok()) {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
+  }
+  return o;
 }
 
 Result<std::string> SourceSha256(const std::vector<std::string>& files,
@@ -324,7 +339,7 @@ Result<std::string> SourceSha256(const std::vector<std::string>& files,
 
 Result<SceneMesh> ImportScene(const std::vector<std::string>& files,
                               const SceneImportOptions& options, SceneImportReport* report) {
-  RETURN_IF_ERROR(ValidateOptions(options));
+  RETURN_IF_ERROR(options.Validate());
   if (files.empty()) return Status::InvalidArgument("no mesh files given");
   SceneMesh mesh;
   Builder builder(options, report, &mesh);

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "base/config.h"
 #include "base/status.h"
 #include "store/scene_mesh.h"
 
@@ -25,6 +26,11 @@ struct SceneImportOptions {
   std::string up = "y";
   double scale = 1.0;                   // source units -> metres, (0, inf)
   bool allow_missing_textures = false;  // true: a missing texture falls back to the base colour
+
+  Status Validate() const;  // messages name the keys (up, scale, allow_missing_textures)
+  Json ToJson() const;
+  // Reads those keys from `reader`; the caller finishes it.
+  static Result<SceneImportOptions> FromConfig(ConfigReader* reader);
 };
 
 struct SceneImportReport {
@@ -33,8 +39,8 @@ struct SceneImportReport {
 };
 
 // Canonical text of the options: part of a scene's re-ingest identity.
+// (Frozen: stored in dataset.sqlite, so changing it re-ingests every scene.)
 std::string OptionsKey(const SceneImportOptions& options);
-Status ValidateOptions(const SceneImportOptions& options);
 
 // Imports and merges `files`. Errors name the file (and mesh) at fault:
 // unreadable/corrupt files, NaN/Inf vertices, missing textures.

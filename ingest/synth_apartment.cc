@@ -863,25 +863,89 @@ Json Apartment::LayoutJson() const {
   return j;
 }
 
+Status ApartmentOptions::Validate() const {
+  if (rooms < 2 || rooms > 16) {
+    return Status::InvalidArgument("rooms must be in [2, 16], not " + std::to_string(rooms));
+  }
+  if (target_tris < 0 || target_tris > 50'000'000) {
+    return Status::InvalidArgument("target_tris must be in [0, 50000000]");
+  }
+  if (!(wall_height_m >= 2.2 && wall_height_m <= 10)) {
+    return Status::InvalidArgument("wall_height_m must be in [2.2, 10] metres");
+  }
+  if (!(door_height_m >= 1.6 && door_height_m < wall_height_m)) {
+    return Status::InvalidArgument("door_height_m must be in [1.6, wall_height_m) metres");
+  }
+  if (!(door_width_m >= 0.5 && door_width_m <= 2.0)) {
+    return Status::InvalidArgument("door_width_m must be in [0.5, 2] metres");
+  }
+  return Status::Ok();
+}
+
+Json ApartmentOptions::ToJson() const {
+  return Json{{"rooms", rooms},
+              {"target_tris", target_tris},
+              {"wall_height_m", wall_height_m},
+              {"door_width_m", door_width_m},
+              {"door_height_m", door_height_m}};
+}
+
+Result<ApartmentOptions> ApartmentOptions::FromConfig(ConfigReader* r) {
+  ApartmentOptions o;
+  RETURN_IF_ERROR(r->Get("rooms", &o.rooms));
+  RETURN_IF_ERROR(r->Get("target_tris", &o.target_tris));
+  RETURN_IF_ERROR(r->Get("wall_height_m", &o.wall_height_m));
+  RETURN_IF_ERROR(r->Get("door_width_m", &o.door_width_m));
+  RETURN_IF_ERROR(r->Get("door_height_m", &o.door_height_m));
+  if (Status s = o.Validate(); !s.ok()) {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
+  }
+  return o;
+}
+
+Status SynthOptions::Validate() const {
+  if (scenes < 1 || scenes > 1000) return Status::InvalidArgument("scenes must be in [1, 1000]");
+  if (episodes < 0 || episodes > 100000) {
+    return Status::InvalidArgument("episodes must be in [0, 100000]");
+  }
+  if (split.empty()) return Status::InvalidArgument("split must not be empty");
+  return apartment.Validate().WithContext("apartment");
+}
+
+Json SynthOptions::ToJson() const {
+  return Json{{"scenes", scenes},
+              {"seed", seed},
+              {"episodes", episodes},
+              {"split", split},
+              {"apartment", apartment.ToJson()}};
+}
+
+Result<SynthOptions> SynthOptions::FromConfig(ConfigReader* r) {
+  SynthOptions o;
+  int64_t seed = static_cast<int64_t>(o.seed);
+  RETURN_IF_ERROR(r->Get("out_dir", &o.out_dir));
+  RETURN_IF_ERROR(r->Get("scenes", &o.scenes));
+  RETURN_IF_ERROR(r->Get("seed", &seed));
+  RETURN_IF_ERROR(r->Get("episodes", &o.episodes));
+  RETURN_IF_ERROR(r->Get("split", &o.split));
+  o.seed = static_cast<uint64_t>(seed);
+  ASSIGN_OR_RETURN(ConfigReader apt, r->Child("apartment"));
+  ASSIGN_OR_RETURN(o.apartment, ApartmentOptions::FromConfig(&apt));
+  RETURN_IF_ERROR(apt.Finish());
+  if (Status s = o.Validate(); !s.ok()) {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
+  }
+  return o;
+}
+
 Result<Apartment> GenerateApartment(uint64_t seed, const ApartmentOptions& options) {
-  if (options.rooms < 2 || options.rooms > 16) {
-    return Status::InvalidArgument("--rooms must be in [2, 16], not " +
-                                   std::to_string(options.rooms));
-  }
-  if (options.target_tris < 0 || options.target_tris > 50'000'000) {
-    return Status::InvalidArgument("--target-tris must be in [0, 50000000]");
-  }
+  RETURN_IF_ERROR(options.Validate());
   ApartmentBuilder builder(seed, options);
   return builder.Build();
 }
 
 Result<SynthOutput> WriteSynthDataset(const SynthOptions& options) {
-  if (options.scenes < 1 || options.scenes > 1000) {
-    return Status::InvalidArgument("--scenes must be in [1, 1000]");
-  }
-  if (options.episodes < 0 || options.episodes > 100000) {
-    return Status::InvalidArgument("--episodes must be in [0, 100000]");
-  }
+  RETURN_IF_ERROR(options.Validate());
   std::string dir = options.out_dir + "/scenes";
   RETURN_IF_ERROR(MakeDirs(dir));
   SynthOutput out;
@@ -908,7 +972,8 @@ Result<SynthOutput> WriteSynthDataset(const SynthOptions& options) {
     f.doors = static_cast<int>(apt.doors.size());
     f.signs = static_cast<int>(apt.signs.size());
     f.objects = static_cast<int>(apt.objects.size());
-    // Episodes i, i + scenes, ... belong to scene i.
+    // Scene i gets ceil or floor of episodes / scenes (the first ones the
+    // extra); its ids are contiguous, following the previous scene's.
     f.episodes =
         options.episodes / options.scenes + (i < options.episodes % options.scenes ? 1 : 0);
     if (f.episodes > 0) {

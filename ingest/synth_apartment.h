@@ -26,6 +26,10 @@ struct ApartmentOptions {
   double wall_height_m = 2.7;
   double door_width_m = 0.9;
   double door_height_m = 2.1;
+
+  Status Validate() const;  // messages name the keys (rooms, target_tris, ...)
+  Json ToJson() const;
+  static Result<ApartmentOptions> FromConfig(ConfigReader* reader);  // the caller finishes it
 };
 
 struct SynthRoom {
@@ -74,6 +78,12 @@ struct SynthOptions {
   ApartmentOptions apartment;
   int episodes = 0;           // in total, spread over the scenes; 0 = scenes only
   std::string split = "val";  // episodes/<split>.json.gz and <split>_gt.json.gz
+
+  Status Validate() const;
+  Json ToJson() const;  // out_dir is left out: it does not change what is written
+  // Keys out_dir, scenes, seed, episodes, split and `apartment` (a mapping);
+  // the caller finishes `reader`.
+  static Result<SynthOptions> FromConfig(ConfigReader* reader);
 };
 
 struct SynthSceneFile {

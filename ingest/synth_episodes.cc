@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "ingest/synth_textures.h"
-#include "nav/motion.h"
+#include "nav/follower.h"
 
 namespace agnav::ingest {
 namespace {
@@ -33,10 +33,6 @@ std::string ObjectName(const std::string& type) {
   for (char& c : s)
     if (c == '_') c = ' ';
   return s;
-}
-
-double Heading(const Vec3& from, const Vec3& to) {
-  return std::atan2(-(to[0] - from[0]), -(to[2] - from[2]));
 }
 
 // Door between rooms a and b, -1 if none.
@@ -72,45 +68,6 @@ std::vector<Vec3> Densify(const std::vector<Vec3>& pts, double step) {
   }
   if (!pts.empty()) out.push_back(pts.back());
   return out;
-}
-
-// Follows the shortest path with discrete actions; false if it gets stuck.
-bool FollowShortestPath(const nav::NavQuery& q, const Vec3& start, double yaw, const Vec3& goal,
-                        const EpisodeGenOptions& o, std::vector<Vec3>* locations,
-                        std::vector<int>* actions) {
-  nav::AgentState s{start, yaw};
-  locations->assign(1, start);
-  actions->clear();
-  const double half_turn = nav::kTurnDeg * M_PI / 180 / 2;
-  int stuck = 0;
-  while (static_cast<int>(actions->size()) < o.max_actions - 1) {
-    nav::GeodesicPath p = q.Geodesic(s.position, {goal});
-    if (!p.reachable) return false;
-    if (p.distance_m < o.follower_stop_m) {
-      actions->push_back(static_cast<int>(nav::Action::kStop));
-      return true;
-    }
-    // Aim at the first path corner at least 0.1 m away.
-    Vec3 target = p.points.back();
-    for (size_t i = 1; i < p.points.size(); ++i) {
-      if (std::hypot(p.points[i][0] - s.position[0], p.points[i][2] - s.position[2]) > 0.1) {
-        target = p.points[i];
-        break;
-      }
-    }
-    double diff = nav::WrapAngle(Heading(s.position, target) - s.yaw);
-    nav::Action a = diff > half_turn
-                        ? nav::Action::kLeft
-                        : (diff < -half_turn ? nav::Action::kRight : nav::Action::kForward);
-    actions->push_back(static_cast<int>(a));
-    auto step = nav::Apply(q, a, &s);
-    if (step) {
-      locations->push_back(step->position);
-      stuck = step->collided ? stuck + 1 : 0;
-      if (stuck > 8) return false;
-    }
-  }
-  return false;
 }
 
 }  // namespace
@@ -173,15 +130,16 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
   synth::Rng rng(seed);
   uint64_t nav_rng = seed ^ 0x5DEECE66DULL;
   const nav::NavMesh& mesh = q.mesh();
-  int island = 0;
-  for (int i = 1; i < mesh.island_count(); ++i) {
-    if (mesh.IslandArea(i) > mesh.IslandArea(island)) island = i;
-  }
+  const int island = mesh.LargestIsland();
+  nav::FollowerOptions follower;
+  follower.stop_m = o.follower_stop_m;
+  follower.max_actions = o.max_actions;
   std::vector<SynthEpisode> out;
   for (int e = 0; e < count; ++e) {
     bool made = false;
     for (int attempt = 0; attempt < o.max_tries && !made; ++attempt) {
-      Vec3 start = q.RandomPoint(&nav_rng, island), goal = q.RandomPoint(&nav_rng, island);
+      ASSIGN_OR_RETURN(Vec3 start, q.RandomPoint(&nav_rng, island));
+      ASSIGN_OR_RETURN(Vec3 goal, q.RandomPoint(&nav_rng, island));
       int rs = RoomAt(apt, start[0], start[2], 0.3), rg = RoomAt(apt, goal[0], goal[2], 0.3);
       if (rs < 0 || rg < 0 || rs == rg) continue;
       if (apt.rooms[rg].type == "hallway") continue;  // goals are rooms one can name a landmark in
@@ -190,9 +148,10 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
           path.distance_m > o.max_geodesic_m)
         continue;
       double yaw = rng.Uniform(-M_PI, M_PI);
-      std::vector<Vec3> locations;
-      std::vector<int> actions;
-      if (!FollowShortestPath(q, start, yaw, goal, o, &locations, &actions)) continue;
+      auto followed = nav::FollowShortestPath(q, start, yaw, goal, follower);
+      if (!followed.ok()) continue;  // stuck or too long: draw another pair
+      const std::vector<Vec3>& locations = followed->locations;
+      const std::vector<int>& actions = followed->actions;
 
       // Rooms along the path, and the doors between them.
       PathDescription d;
@@ -228,8 +187,8 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
         size_t before = k >= 8 ? k - 8 : 0, after = std::min(dense.size() - 1, k + 8);
         size_t before2 = before >= 5 ? before - 5 : 0,
                after2 = std::min(dense.size() - 1, after + 5);
-        double h_in = Heading(dense[before2], dense[before]),
-               h_out = Heading(dense[after], dense[after2]);
+        double h_in = nav::HeadingTowards(dense[before2], dense[before]),
+               h_out = nav::HeadingTowards(dense[after], dense[after2]);
         PathDescription::Passage passage{rooms[i - 1], rooms[i], door, nav::WrapAngle(h_out - h_in),
                                          ""};
         for (const SynthSign& s : apt.signs) {
@@ -240,7 +199,7 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
       if (!ok) continue;
       reference.push_back(goal);
       d.start_turn_rad =
-          nav::WrapAngle(Heading(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
+          nav::WrapAngle(nav::HeadingTowards(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
       double best = 2.5;
       for (const SynthObject& obj : apt.objects) {
         if (obj.room != rg || obj.type == "rug") continue;

@@ -17,10 +17,8 @@ inline constexpr double kTurnDeg = 15.0;
 // Habitat v0 action ids, as in the gt files.
 enum class Action { kStop = 0, kForward = 1, kLeft = 2, kRight = 3 };
 
-struct AgentState {
-  Vec3 position{};  // agent base on the navmesh
-  double yaw = 0;   // radians, wrapped to (-pi, pi]
-};
+// The agent's state is its pose: base position on the navmesh and yaw.
+using AgentState = Pose;
 
 // yaw = 2 atan2(q_y, q_w) of a pure-yaw [x, y, z, w] quaternion, wrapped.
 double YawFromQuaternion(const std::array<double, 4>& xyzw);

@@ -3,30 +3,19 @@
 #include "base/clock.h"
 
 namespace agnav::nav {
-namespace {
-
-int LargestIsland(const NavMesh& mesh) {
-  int best = 0;
-  for (int i = 1; i < mesh.island_count(); ++i) {
-    if (mesh.IslandArea(i) > mesh.IslandArea(best)) best = i;
-  }
-  return best;
-}
-
-}  // namespace
-
-std::vector<Vec3> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed) {
-  auto q = NavQuery::Create(mesh);
+Result<std::vector<Vec3>> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed) {
+  ASSIGN_OR_RETURN(auto q, NavQuery::Create(mesh));
   std::vector<Vec3> out;
-  if (!q.ok()) return out;
-  int island = LargestIsland(mesh);
-  for (int i = 0; i < n; ++i) out.push_back((*q)->RandomPoint(&seed, island));
+  for (int i = 0; i < n; ++i) {
+    ASSIGN_OR_RETURN(Vec3 p, q->RandomPoint(&seed, mesh.LargestIsland()));
+    out.push_back(p);
+  }
   return out;
 }
 
 Result<Json> BenchGeodesic(const NavMesh& mesh, int pairs, uint64_t seed) {
   ASSIGN_OR_RETURN(auto q, NavQuery::Create(mesh));
-  std::vector<Vec3> pts = RandomNavigablePoints(mesh, 2 * pairs, seed);
+  ASSIGN_OR_RETURN(std::vector<Vec3> pts, RandomNavigablePoints(mesh, 2 * pairs, seed));
   Stopwatch t;
   int reachable = 0;
   double total = 0;

@@ -11,6 +11,7 @@ namespace agnav::nav {
 // Times `pairs` geodesic queries between random points of the largest island.
 Result<Json> BenchGeodesic(const NavMesh& mesh, int pairs, uint64_t seed);
 // Poses for rendering: random points of the largest island (fixed seed).
-std::vector<Vec3> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed);
+// NotFound when the navmesh has no walkable area.
+Result<std::vector<Vec3>> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed);
 
 }  // namespace agnav::nav

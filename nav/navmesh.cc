@@ -37,6 +37,9 @@ struct RecastArtifacts {
   rcContourSet* cset = nullptr;
   rcPolyMesh* pmesh = nullptr;
   rcPolyMeshDetail* dmesh = nullptr;
+  RecastArtifacts() = default;
+  RecastArtifacts(const RecastArtifacts&) = delete;
+  RecastArtifacts& operator=(const RecastArtifacts&) = delete;
   ~RecastArtifacts() {
     rcFreeHeightField(solid);
     rcFreeCompactHeightfield(chf);
@@ -116,11 +119,21 @@ Result<NavMeshSettings> NavMeshSettings::FromConfig(ConfigReader* r) {
   return s;
 }
 
-NavMesh::~NavMesh() { dtFreeNavMesh(mesh_); }
+void NavMesh::DetourFree::operator()(dtNavMesh* m) const { dtFreeNavMesh(m); }
+
+NavMesh::~NavMesh() = default;
+
+int NavMesh::LargestIsland() const {
+  int best = island_count() > 0 ? 0 : -1;
+  for (int i = 1; i < island_count(); ++i) {
+    if (island_area_[i] > island_area_[best]) best = i;
+  }
+  return best;
+}
 
 int NavMesh::polygon_count() const {
   int n = 0;
-  const dtNavMesh* m = mesh_;
+  const dtNavMesh* m = mesh_.get();
   for (int i = 0; i < m->getMaxTiles(); ++i) {
     const dtMeshTile* t = m->getTile(i);
     if (t && t->header) n += t->header->polyCount;
@@ -248,7 +261,7 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   if (!dtCreateNavMeshData(&p, &data, &data_size))
     return Status::Internal("navmesh: dtCreateNavMeshData failed");
   std::unique_ptr<NavMesh> nm(new NavMesh());
-  nm->mesh_ = dtAllocNavMesh();
+  nm->mesh_.reset(dtAllocNavMesh());
   dtNavMeshParams params{};
   rcVcopy(params.orig, a.pmesh->bmin);
   params.tileWidth = a.pmesh->bmax[0] - a.pmesh->bmin[0];
@@ -288,7 +301,7 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
     return Status::Corruption(origin + ": navmesh: implausible header");
   }
   std::unique_ptr<NavMesh> nm(new NavMesh());
-  nm->mesh_ = dtAllocNavMesh();
+  nm->mesh_.reset(dtAllocNavMesh());
   if (dtStatusFailed(nm->mesh_->init(&h.params)))
     return Status::Corruption(origin + ": navmesh: bad params");
   size_t pos = sizeof(h);
@@ -321,7 +334,7 @@ std::string NavMesh::ToNavMeshSet() const {
   h.magic = kNavMeshSetMagic;
   h.version = kNavMeshSetVersion;
   std::memcpy(&h.params, mesh_->getParams(), sizeof(dtNavMeshParams));
-  const dtNavMesh* m = mesh_;
+  const dtNavMesh* m = mesh_.get();
   for (int i = 0; i < m->getMaxTiles(); ++i) {
     const dtMeshTile* t = m->getTile(i);
     if (t && t->header && t->dataSize) h.num_tiles++;
@@ -345,7 +358,7 @@ int NavMesh::IslandOfPoly(unsigned int ref) const {
 }
 
 Status NavMesh::Index() {
-  const dtNavMesh* m = mesh_;
+  const dtNavMesh* m = mesh_.get();
   max_polys_per_tile_ = 0;
   for (int i = 0; i < m->getMaxTiles(); ++i) {
     const dtMeshTile* t = m->getTile(i);

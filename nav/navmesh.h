@@ -7,6 +7,7 @@
 // const reference and give each thread its own NavQuery (nav/query.h).
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -51,9 +52,12 @@ struct BakeStats {
   int grid_width = 0, grid_height = 0;
 };
 
+// Owns its dtNavMesh (freed with dtFreeNavMesh): move-only, never copied.
 class NavMesh {
  public:
   ~NavMesh();
+  NavMesh(const NavMesh&) = delete;
+  NavMesh& operator=(const NavMesh&) = delete;
 
   // Bakes a navmesh for `mesh` (one tile covering the scene, as Habitat does).
   static Result<std::unique_ptr<NavMesh>> Bake(const SceneMesh& mesh,
@@ -65,7 +69,7 @@ class NavMesh {
   // Serialises as a NavMeshSet (what habitat-sim's PathFinder::loadNavMesh reads).
   std::string ToNavMeshSet() const;
 
-  const dtNavMesh* detour() const { return mesh_; }
+  const dtNavMesh* detour() const { return mesh_.get(); }
   int polygon_count() const;
   // Connected components of the polygon graph: island id per polygon index
   // (tile-major), and each island's walkable area (m^2) and radius (m:
@@ -74,6 +78,8 @@ class NavMesh {
   int IslandOfPoly(unsigned int poly_ref) const;
   double IslandArea(int island) const { return island_area_[island]; }
   double IslandRadius(int island) const { return island_radius_[island]; }
+  // The island of largest walkable area (where episodes and bench poses are drawn); -1 if none.
+  int LargestIsland() const;
   // Bounds of all polygons (metres).
   std::array<float, 3> bounds_min() const { return bmin_; }
   std::array<float, 3> bounds_max() const { return bmax_; }
@@ -81,7 +87,10 @@ class NavMesh {
  private:
   NavMesh() = default;
   Status Index();  // islands, bounds
-  dtNavMesh* mesh_ = nullptr;
+  struct DetourFree {
+    void operator()(dtNavMesh* m) const;
+  };
+  std::unique_ptr<dtNavMesh, DetourFree> mesh_;
   std::vector<int> poly_island_;  // by tile index * max polys + poly index
   int max_polys_per_tile_ = 0;
   std::vector<double> island_area_, island_radius_;

@@ -12,7 +12,6 @@
 namespace agnav::nav {
 namespace {
 
-constexpr int kMaxPathPolys = 4096;
 const float kPickExtents[3] = {2.0f, 4.0f, 2.0f};
 
 void ToF(const Vec3& v, float out[3]) {
@@ -35,19 +34,29 @@ double Uniform(uint64_t* s) {
 
 }  // namespace
 
-NavQuery::NavQuery(const NavMesh& mesh) : mesh_(mesh), filter_(std::make_unique<dtQueryFilter>()) {
+NavQuery::NavQuery(const NavMesh& mesh, const NavQueryOptions& options)
+    : mesh_(mesh), options_(options), filter_(std::make_unique<dtQueryFilter>()) {
   filter_->setIncludeFlags(0xffff);
   filter_->setExcludeFlags(0);
 }
 
-NavQuery::~NavQuery() { dtFreeNavMeshQuery(query_); }
+void NavQuery::DetourFree::operator()(dtNavMeshQuery* q) const { dtFreeNavMeshQuery(q); }
 
-Result<std::unique_ptr<NavQuery>> NavQuery::Create(const NavMesh& mesh) {
-  std::unique_ptr<NavQuery> q(new NavQuery(mesh));
-  q->query_ = dtAllocNavMeshQuery();
-  if (!q->query_ || dtStatusFailed(q->query_->init(mesh.detour(), 4096))) {
+NavQuery::~NavQuery() = default;
+
+Result<std::unique_ptr<NavQuery>> NavQuery::Create(const NavMesh& mesh,
+                                                   const NavQueryOptions& options) {
+  if (options.max_nodes < 1 || options.max_nodes > 65535 || options.max_path_polys < 1 ||
+      options.max_path_polys > 65535) {
+    return Status::InvalidArgument("max_nodes and max_path_polys must be in [1, 65535]");
+  }
+  std::unique_ptr<NavQuery> q(new NavQuery(mesh, options));
+  q->query_.reset(dtAllocNavMeshQuery());
+  if (!q->query_ || dtStatusFailed(q->query_->init(mesh.detour(), options.max_nodes))) {
     return Status::Internal("cannot create a Detour query");
   }
+  q->path_polys_.resize(options.max_path_polys);
+  q->straight_.resize(3 * size_t(options.max_path_polys));
   return q;
 }
 
@@ -94,8 +103,8 @@ GeodesicPath NavQuery::Geodesic(const Vec3& from, const std::vector<Vec3>& goals
   Snap start = SnapPoint(from);
   if (!start.found) return best;
   int start_island = mesh_.IslandOfPoly(start.poly);
-  std::vector<dtPolyRef> polys(kMaxPathPolys);
-  std::vector<float> straight(3 * kMaxPathPolys);
+  dtPolyRef* polys = path_polys_.data();
+  const int max_polys = options_.max_path_polys;
   for (size_t g = 0; g < goals.size(); ++g) {
     Snap end = SnapPoint(goals[g]);
     // Islands first: a cross-island findPath falls into Detour's slow partial search.
@@ -104,21 +113,37 @@ GeodesicPath NavQuery::Geodesic(const Vec3& from, const std::vector<Vec3>& goals
     ToF(start.point, s);
     ToF(end.point, e);
     int npolys = 0;
-    dtStatus st = query_->findPath(start.poly, end.poly, s, e, filter_.get(), polys.data(), &npolys,
-                                   kMaxPathPolys);
-    if (dtStatusFailed(st) || npolys == 0 || polys[npolys - 1] != end.poly) continue;
-    int nstraight = 0;
-    st = query_->findStraightPath(s, e, polys.data(), npolys, straight.data(), nullptr, nullptr,
-                                  &nstraight, kMaxPathPolys);
-    if (dtStatusFailed(st) || nstraight == 0) continue;
-    GeodesicPath path;
-    path.reachable = true;
-    path.goal_index = static_cast<int>(g);
-    for (int i = 0; i < nstraight; ++i) {
-      path.points.push_back(ToD(&straight[3 * i]));
-      if (i > 0) path.distance_m += Dist(path.points[i - 1], path.points[i]);
+    dtStatus st =
+        query_->findPath(start.poly, end.poly, s, e, filter_.get(), polys, &npolys, max_polys);
+    if (dtStatusFailed(st) || npolys == 0) continue;
+    // Detour says DT_PARTIAL_RESULT when it ran out of nodes; a corridor cut
+    // at max_polys ends elsewhere without saying so.
+    const bool partial = dtStatusDetail(st, DT_PARTIAL_RESULT) || polys[npolys - 1] != end.poly;
+    if (partial) {
+      // Straight path to the closest point of the last polygon reached.
+      float closest[3];
+      if (dtStatusFailed(query_->closestPointOnPoly(polys[npolys - 1], e, closest, nullptr))) {
+        continue;
+      }
+      std::copy(closest, closest + 3, e);
     }
-    if (path.distance_m < best.distance_m) best = std::move(path);
+    int nstraight = 0;
+    st = query_->findStraightPath(s, e, polys, npolys, straight_.data(), nullptr, nullptr,
+                                  &nstraight, max_polys);
+    if (dtStatusFailed(st) || nstraight == 0) continue;
+    double distance = 0;
+    for (int i = 1; i < nstraight; ++i) {
+      distance += Dist(ToD(&straight_[3 * (i - 1)]), ToD(&straight_[3 * i]));
+    }
+    // A full path beats any partial one; then the shorter wins.
+    const int rank = partial ? 1 : 2, best_rank = best.reachable ? 2 : (best.partial ? 1 : 0);
+    if (rank < best_rank || (rank == best_rank && distance >= best.distance_m)) continue;
+    best.reachable = !partial;
+    best.partial = partial;
+    best.goal_index = static_cast<int>(g);
+    best.distance_m = distance;
+    best.points.clear();
+    for (int i = 0; i < nstraight; ++i) best.points.push_back(ToD(&straight_[3 * i]));
   }
   return best;
 }
@@ -154,7 +179,7 @@ StepResult NavQuery::TryStep(const Vec3& from, const Vec3& to) const {
   return r;
 }
 
-Vec3 NavQuery::RandomPoint(uint64_t* rng, int island) const {
+Result<Vec3> NavQuery::RandomPoint(uint64_t* rng, int island) const {
   // Area-weighted choice of a polygon fan triangle, then a uniform point in it.
   const dtNavMesh* m = mesh_.detour();
   if (sample_island_ != island) {
@@ -172,7 +197,12 @@ Vec3 NavQuery::RandomPoint(uint64_t* rng, int island) const {
     });
     sample_island_ = island;
   }
-  if (sample_tris_.empty()) return {0, 0, 0};
+  if (sample_tris_.empty() || !(sample_tris_.back().cumulative_area > 0)) {
+    return Status::NotFound(island < 0 ? std::string("the navmesh has no walkable area")
+                                       : "navmesh island " + std::to_string(island) +
+                                             " has no walkable area (the mesh has " +
+                                             std::to_string(mesh_.island_count()) + " islands)");
+  }
   double pick = Uniform(rng) * sample_tris_.back().cumulative_area;
   auto it = std::lower_bound(sample_tris_.begin(), sample_tris_.end(), pick,
                              [](const AreaTri& t, double x) { return t.cumulative_area < x; });

@@ -14,9 +14,14 @@
 #include <cmath>
 #include <optional>
 
+#include "base/config.h"
+#include "base/geometry.h"
+#include "base/status.h"
+
 namespace agnav::render {
 
-using Vec3 = std::array<double, 3>;
+using agnav::Pose;
+using agnav::Vec3;
 
 struct PinholeCamera {
   int width = 512;  // pixels, [1, 8192]
@@ -49,15 +54,21 @@ inline Vec3 RotateY(const Vec3& p, double a) {
   return {c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]};
 }
 
-struct Pose {
-  Vec3 position{};  // agent base (on the navmesh), world frame
-  double yaw = 0;   // radians, positive = left
-};
+inline constexpr int kMaxViews = 36;
 
 struct Rig {
-  int views = 4;                  // [1, 36]
+  int views = 4;                  // [1, kMaxViews]
   double camera_height_m = 1.25;  // above the agent base
   PinholeCamera camera;
+
+  // Ranges as commented above; messages name the config keys (views, width,
+  // height, hfov_deg, camera_height_m).
+  Status Validate() const;
+  Json ToJson() const;
+  // Reads those keys from `reader` (absent keys keep their defaults) and
+  // validates. Leaves Finish() to the caller: the keys share a section (`sim`)
+  // with others.
+  static Result<Rig> FromConfig(ConfigReader* reader);
 
   double ViewYaw(int k) const { return 2 * M_PI * k / views; }
   // Camera-frame point of view k -> agent frame (origin at the agent base).

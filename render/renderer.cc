@@ -8,6 +8,8 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <array>
+#include <functional>
 #include <cmath>
 #include <cstring>
 
@@ -226,6 +228,13 @@ RenderScene::~RenderScene() = default;
 
 size_t RenderScene::triangle_count() const { return impl_->triangles; }
 
+size_t RenderScene::memory_bytes() const {
+  const Impl& s = *impl_;
+  constexpr size_t kBvhBytesPerTriangle = 64;  // Embree's high-quality BVH4, measured order
+  return s.tris.size() * sizeof(Impl::Tri) + s.tri_colors.size() + s.texels.size() +
+         s.materials.size() * sizeof(Impl::Mat) + s.triangles * (kBvhBytesPerTriangle + 12);
+}
+
 Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
                                                         const std::string& origin) {
   std::unique_ptr<RenderScene> rs(new RenderScene());
@@ -336,8 +345,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   const RenderScene::Impl& s = scene_.impl();
   const int W = rig.camera.width, H = rig.camera.height;
   Observation& obs = *out;
+  CHECK(rig.views >= 1 && rig.views <= kMaxViews);
   obs.views.resize(rig.views);
-  std::vector<ViewRays> rays;
+  std::array<ViewRays, kMaxViews> rays;  // on the stack: RenderInto allocates nothing
   for (int k = 0; k < rig.views; ++k) {
     View& v = obs.views[k];
     v.width = W;
@@ -345,14 +355,14 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     v.yaw_offset = rig.ViewYaw(k);
     v.rgb.resize(size_t(W) * H * 3);  // every pixel is written below: no clearing
     v.depth.resize(size_t(W) * H);
-    rays.push_back(MakeViewRays(rig, pose, k));
+    rays[k] = MakeViewRays(rig, pose, k);
   }
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const bool headlight = options_.headlight;
   const bool vector_shading = UsesVectorShading();
   const bool avx2_copy = CpuHasAvx2() && !options_.scalar_shading;
   const TileGrid tiles(rig);
-  pool_.ParallelFor(tiles.count, [&](int j, int) {
+  auto shade_strip = [&](int j, int) {
     thread_local StripBuffer strip;  // pool threads live as long as the renderer
     strip.Reset(W);
     const TileJob job = tiles[j];
@@ -366,15 +376,18 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
                 }
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
-  });
+  };
+  // By reference: a std::function holding the lambda itself would allocate.
+  pool_.ParallelFor(tiles.count, std::ref(shade_strip));
 }
 
 int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   const RenderScene::Impl& s = scene_.impl();
   const float max_depth = static_cast<float>(options_.max_depth_m);
   const TileGrid tiles(rig);
-  std::vector<ViewRays> rays;
-  for (int k = 0; k < rig.views; ++k) rays.push_back(MakeViewRays(rig, pose, k));
+  CHECK(rig.views >= 1 && rig.views <= kMaxViews);
+  std::array<ViewRays, kMaxViews> rays;
+  for (int k = 0; k < rig.views; ++k) rays[k] = MakeViewRays(rig, pose, k);
   std::vector<int64_t> hits(pool_.threads(), 0);
   pool_.ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];

@@ -35,6 +35,8 @@ class RenderScene {
   struct Impl;
   const Impl& impl() const { return *impl_; }
   size_t triangle_count() const;
+  // Approximate resident bytes: shading records, texels and Embree's BVH (estimated).
+  size_t memory_bytes() const;
 
  private:
   RenderScene() = default;
@@ -42,10 +44,15 @@ class RenderScene {
 };
 
 struct RenderOptions {
-  int threads = 0;            // 0 = all cores
-  double max_depth_m = 10.0;  // (0, inf)
+  int threads = 0;            // [0, 1024]; 0 = all cores
+  double max_depth_m = 10.0;  // (0, 1000]
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
+
+  Status Validate() const;  // messages name the keys below
+  Json ToJson() const;      // threads is left out: it does not change the image
+  // Keys threads, max_depth_m, headlight, scalar_shading; the caller finishes `reader`.
+  static Result<RenderOptions> FromConfig(ConfigReader* reader);
 };
 
 struct View {
@@ -65,8 +72,10 @@ class Renderer {
   Renderer(const RenderScene& scene, const RenderOptions& options);
   ~Renderer();
 
+  // REQUIRES: rig.Validate() is OK.
   Observation Render(const Rig& rig, const Pose& pose);
-  // Same, reusing `out`'s buffers (no allocation when the rig is unchanged).
+  // Same, reusing `out`'s buffers: no heap allocation at all when `out` last
+  // held an observation of the same rig size (the harness renders every step).
   void RenderInto(const Rig& rig, const Pose& pose, Observation* out);
   // Benchmark baseline: traces exactly the rays Render() would, with nothing
   // else (no shading, no output). Returns the number of hits.

@@ -1,5 +1,6 @@
 add_library(agnav_store dataset.cc pack.cc sqlite.cc zstd_codec.cc)
 add_library(agnav::store ALIAS agnav_store)
+# SQLite and zstd stay private: no store/ header includes theirs.
 target_link_libraries(agnav_store
-  PUBLIC agnav::base SQLite::SQLite3
-  PRIVATE PkgConfig::ZSTD)
+  PUBLIC agnav::base
+  PRIVATE SQLite::SQLite3 PkgConfig::ZSTD)

@@ -49,15 +49,6 @@ const std::vector<Db::Migration>& Migrations() {
   return kMigrations;
 }
 
-template <typename T>
-Result<T> ParseJsonColumn(const std::string& text, const char* column) {
-  try {
-    return Json::parse(text).get<T>();
-  } catch (const Json::exception& e) {
-    return Status::Corruption(std::string("dataset.sqlite: column '") + column + "': " + e.what());
-  }
-}
-
 SceneRecord SceneFromRow(const Statement& q) {
   SceneRecord r;
   r.scene_id = q.ColumnText(0);

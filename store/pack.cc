@@ -326,9 +326,14 @@ Status ParseTable(const std::string& b, const std::string& origin, std::vector<E
     e.raw_size = Get<uint64_t>(p + 24);
     e.crc = Get<uint32_t>(p + 32);
     e.filter = Get<uint32_t>(p + 36);
-    if (e.filter > kFilterShuffle4 || (e.filter != kFilterNone && e.raw_size % 4 != 0)) {
+    if (e.filter > kFilterShuffle4) {
       return Status::Unsupported(origin + ": section '" + SectionName(e.type) +
                                  "': unknown filter " + std::to_string(e.filter));
+    }
+    if (e.filter != kFilterNone && e.raw_size % 4 != 0) {
+      return Status::Corruption(origin + ": section '" + SectionName(e.type) + "': filter " +
+                                std::to_string(e.filter) + " needs a multiple of 4 bytes, not " +
+                                std::to_string(e.raw_size));
     }
     if (e.offset + e.stored_size > b.size()) {
       return Status::Corruption(origin + ": section '" + SectionName(e.type) +

@@ -1,5 +1,7 @@
 #include "store/sqlite.h"
 
+#include <sqlite3.h>
+
 #include <utility>
 
 namespace agnav::store {
@@ -14,7 +16,7 @@ Result<std::unique_ptr<Db>> Db::Open(const std::string& path, const Options& opt
   if (rc != SQLITE_OK) {
     std::string msg = raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
     sqlite3_close(raw);
-    return Status::IoError(path + ": cannot open database: " + msg);
+    return Status::FromCode(CodeFor(rc), path + ": cannot open database: " + msg);
   }
   std::unique_ptr<Db> db(new Db(raw, path));
   sqlite3_busy_timeout(raw, options.busy_timeout_ms);
@@ -28,8 +30,38 @@ Result<std::unique_ptr<Db>> Db::Open(const std::string& path, const Options& opt
 
 Db::~Db() { sqlite3_close_v2(db_); }
 
+Status::Code Db::CodeFor(int rc) {
+  switch (rc & 0xff) {  // the primary code of an extended one
+    case SQLITE_OK:
+    case SQLITE_ROW:
+    case SQLITE_DONE:
+      return Status::Code::kInternal;  // not an error: asking is a bug
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return Status::Code::kUnavailable;
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return Status::Code::kCorruption;
+    case SQLITE_FULL:
+    case SQLITE_NOMEM:
+      return Status::Code::kResourceExhausted;
+    case SQLITE_CONSTRAINT:
+      return Status::Code::kAlreadyExists;
+    case SQLITE_INTERRUPT:
+      return Status::Code::kCancelled;
+    case SQLITE_CANTOPEN:
+      return Status::Code::kNotFound;
+    case SQLITE_MISUSE:
+    case SQLITE_RANGE:
+      return Status::Code::kInternal;
+    default:
+      return Status::Code::kIoError;
+  }
+}
+
 Status Db::Error(const std::string& what) const {
-  return Status::IoError(path_ + ": " + what + ": " + sqlite3_errmsg(db_));
+  return Status::FromCode(CodeFor(sqlite3_extended_errcode(db_)),
+                          path_ + ": " + what + ": " + sqlite3_errmsg(db_));
 }
 
 Result<Statement> Db::Prepare(std::string_view sql) {

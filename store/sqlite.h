@@ -6,8 +6,6 @@
 // the same file: WAL plus the busy timeout serialise writers.
 #pragma once
 
-#include <sqlite3.h>
-
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -16,6 +14,9 @@
 #include <vector>
 
 #include "base/status.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
 
 namespace agnav::store {
 
@@ -53,9 +54,13 @@ class Db {
   int64_t LastInsertRowId() const;
   int Changes() const;
   const std::string& path() const { return path_; }
-  sqlite3* raw() { return db_; }
 
+  // A Status for the connection's last error, "<file>: <what>: <sqlite message>",
+  // with SQLite's result code mapped: BUSY/LOCKED -> unavailable, CORRUPT/NOTADB ->
+  // corruption, FULL -> resource exhausted, CONSTRAINT -> already exists,
+  // INTERRUPT -> cancelled, CANTOPEN -> not found, anything else -> I/O error.
   Status Error(const std::string& what) const;
+  static Status::Code CodeFor(int sqlite_result_code);
 
  private:
   Db(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
@@ -96,7 +101,7 @@ class Statement {
   Status BindStatus() const;
   Db* db_;
   sqlite3_stmt* stmt_;
-  int bind_error_ = SQLITE_OK;
+  int bind_error_ = 0;  // SQLITE_OK
 };
 
 // BEGIN IMMEDIATE on construction; rolls back unless Commit() succeeded.

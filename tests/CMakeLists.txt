@@ -5,7 +5,6 @@ function(agnav_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} agnav_test_util GTest::gtest_main agnav_warnings)
-  add_dependencies(${name} agnav)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -18,7 +17,7 @@ target_compile_definitions(agnav_test_util PRIVATE
 
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
-  base/progress_test.cc base/png_test.cc
+  base/progress_test.cc base/png_test.cc base/thread_pool_test.cc
   LIBS agnav::base)
 agnav_test(store_test SOURCES
   store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc
@@ -28,6 +27,8 @@ agnav_test(ingest_test SOURCES
   ingest/synth_episodes_test.cc
   LIBS agnav::ingest)
 agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc LIBS agnav::base agnav::store)
+add_dependencies(cli_test agnav)  # the only tests that run the binary
+agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES
   nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
   LIBS agnav::nav agnav::store)

@@ -33,5 +33,24 @@ TEST(StatusTest, ResultPropagates) {
   EXPECT_EQ(bad.status().message(), "3 is odd");
 }
 
+TEST(StatusTest, NetworkAndJobCodes) {
+  EXPECT_EQ(Status::Unavailable("x").ToString(), "unavailable: x");
+  EXPECT_EQ(Status::RateLimited("x").ToString(), "rate limited: x");
+  EXPECT_EQ(Status::DeadlineExceeded("x").ToString(), "deadline exceeded: x");
+  EXPECT_EQ(Status::Cancelled("x").ToString(), "cancelled: x");
+  EXPECT_EQ(Status::ResourceExhausted("x").ToString(), "resource exhausted: x");
+  EXPECT_TRUE(Status::Unavailable("").IsTransient());
+  EXPECT_TRUE(Status::RateLimited("").IsTransient());
+  EXPECT_TRUE(Status::DeadlineExceeded("").IsTransient());
+  EXPECT_FALSE(Status::ResourceExhausted("").IsTransient());
+  EXPECT_FALSE(Status::Cancelled("").IsTransient());
+}
+
+// Regression: value() on an error threw std::bad_variant_access, which said
+// nothing about the error.
+TEST(StatusDeathTest, ValueOnErrorIsACheckFailureWithTheMessage) {
+  EXPECT_DEATH((void)Half(3).value(), "Result::value\\(\\) on an error: invalid argument: 3 is odd");
+}
+
 }  // namespace
 }  // namespace agnav

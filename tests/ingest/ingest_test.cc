@@ -4,6 +4,7 @@
 
 #include "base/file.h"
 #include "store/pack.h"
+#include "store/sqlite.h"
 #include "tests/test_util.h"
 
 namespace agnav::ingest {
@@ -48,6 +49,48 @@ TEST(IngestSceneTest, UnchangedSourceIsANoOp) {
   ASSERT_OK_R(fourth);
   EXPECT_FALSE(fourth->skipped);
   ASSERT_OK_R(store::ReadPack(first->pack_path));
+}
+
+// Makes every write of a scene record fail, from a second connection: the
+// failure comes after the pack is written (the old test only failed before).
+void InjectSceneRecordFailure(const std::string& dataset_dir) {
+  auto db = store::Db::Open(dataset_dir + "/dataset.sqlite", {});
+  ASSERT_OK_R(db);
+  ASSERT_OK((*db)->ExecScript(
+      "CREATE TRIGGER inject BEFORE INSERT ON scenes BEGIN SELECT RAISE(ABORT, 'injected'); END;"));
+}
+
+// Regression: the pack was written before its record, so a failed upsert left
+// an orphan pack (and over an existing scene, a pack its record did not describe).
+TEST(IngestSceneTest, FailedRecordWriteLeavesNoOrphanPack) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  ASSERT_OK_R(ds);
+  InjectSceneRecordFailure(dir / "ds");
+  auto r = IngestScene(ds->get(), SimpleRoom());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("scene simple_room"), std::string::npos);
+  EXPECT_NE(r.status().message().find("injected"), std::string::npos);
+  EXPECT_FALSE(fs::exists((*ds)->PackPath("simple_room")));
+  EXPECT_TRUE(fs::is_empty((*ds)->ScenesDir())) << "staged pack left behind";
+}
+
+TEST(IngestSceneTest, FailedReingestKeepsTheOldPackAndRecord) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  ASSERT_OK_R(ds);
+  ASSERT_OK_R(IngestScene(ds->get(), SimpleRoom()));
+  std::string before = *ReadFile((*ds)->PackPath("simple_room"));
+  InjectSceneRecordFailure(dir / "ds");
+  SceneIngestRequest yup = SimpleRoom();
+  yup.import.up = "y";
+  ASSERT_FALSE(IngestScene(ds->get(), yup).ok());
+  EXPECT_EQ(*ReadFile((*ds)->PackPath("simple_room")), before);
+  EXPECT_EQ(std::distance(fs::directory_iterator((*ds)->ScenesDir()), fs::directory_iterator()), 1);
+  // The old record still describes the old pack: an unchanged request is a no-op.
+  auto again = IngestScene(ds->get(), SimpleRoom());
+  ASSERT_OK_R(again);
+  EXPECT_TRUE(again->skipped);
 }
 
 TEST(IngestSceneTest, FailedIngestLeavesNoPackAndNoRecord) {

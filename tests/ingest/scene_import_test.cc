@@ -254,12 +254,12 @@ TEST(SceneImportTest, ColladaUpAxisIsAppliedByAssimp) {
 TEST(SceneImportTest, OptionsAreValidated) {
   SceneImportOptions o;
   o.up = "x";
-  EXPECT_FALSE(ValidateOptions(o).ok());
+  EXPECT_FALSE(o.Validate().ok());
   o.up = "y";
   o.scale = 0;
-  EXPECT_FALSE(ValidateOptions(o).ok());
+  EXPECT_FALSE(o.Validate().ok());
   o.scale = 1;
-  EXPECT_TRUE(ValidateOptions(o).ok());
+  EXPECT_TRUE(o.Validate().ok());
   EXPECT_NE(OptionsKey(o), OptionsKey(SceneImportOptions{"z"}));
 }
 

@@ -13,13 +13,18 @@ namespace {
 using Json = nlohmann::json;
 
 TEST(MotionTest, YawConventions) {
-  // Pure yaw psi about +Y is [0, sin(psi/2), 0, cos(psi/2)]; forward = (-sin, 0, -cos).
-  double psi = 0.7;
-  EXPECT_NEAR(YawFromQuaternion({0, std::sin(psi / 2), 0, std::cos(psi / 2)}), psi, 1e-12);
-  // w < 0 (raw 2 atan2 beyond pi) wraps into (-pi, pi].
+  // Hand-computed pure-yaw quaternions [x, y, z, w] (regression: this test
+  // used to compare YawFromQuaternion with its own formula).
+  const double h = std::sqrt(0.5);
+  EXPECT_NEAR(YawFromQuaternion({0, 0, 0, 1}), 0.0, 1e-12);
+  EXPECT_NEAR(YawFromQuaternion({0, h, 0, h}), M_PI / 2, 1e-12);    // 90 degrees left
+  EXPECT_NEAR(YawFromQuaternion({0, -h, 0, h}), -M_PI / 2, 1e-12);  // 90 degrees right
+  EXPECT_NEAR(YawFromQuaternion({0, 1, 0, 0}), M_PI, 1e-12);        // turned around: +pi, not -pi
+  // -q is the same rotation as q: 2 atan2(-h, -h) = -270 degrees wraps to +90.
+  EXPECT_NEAR(YawFromQuaternion({0, -h, 0, -h}), M_PI / 2, 1e-12);
+  // w < 0: 2 atan2(y, w) = 199.387 degrees, wrapped to -160.613 degrees.
   EXPECT_NEAR(YawFromQuaternion({0, 0.9857222714611324, 0, -0.168379344177086}),
-              WrapAngle(2 * std::atan2(0.9857222714611324, -0.168379344177086)), 1e-12);
-  EXPECT_LE(YawFromQuaternion({0, 0.9857222714611324, 0, -0.168379344177086}), M_PI);
+              -160.6127918859706 * M_PI / 180, 1e-9);
   Vec3 f = Forward(0);
   EXPECT_EQ(f[2], -1);
   Vec3 left = Forward(M_PI / 2);  // turned left (counter-clockwise from above): facing -X

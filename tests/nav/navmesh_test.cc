@@ -15,6 +15,11 @@ SceneMesh TwoRooms() {
       .Build();
 }
 
+// Regression: NavMesh and NavQuery own Detour handles and were implicitly
+// copyable, so a copy freed the handle twice.
+static_assert(!std::is_copy_constructible_v<NavMesh> && !std::is_copy_assignable_v<NavMesh>);
+static_assert(!std::is_copy_constructible_v<NavQuery> && !std::is_copy_assignable_v<NavQuery>);
+
 TEST(NavMeshTest, BakesWithHabitatDefaults) {
   BakeStats stats;
   auto nm = NavMesh::Bake(TwoRooms(), NavMeshSettings{}, &stats);
@@ -44,7 +49,7 @@ TEST(NavMeshTest, NavMeshSetRoundTripGivesIdenticalGeodesics) {
   auto q1 = NavQuery::Create(**nm), q2 = NavQuery::Create(**back);
   uint64_t rng = 7;
   for (int i = 0; i < 50; ++i) {
-    Vec3 a = (*q1)->RandomPoint(&rng), b = (*q1)->RandomPoint(&rng);
+    Vec3 a = *(*q1)->RandomPoint(&rng), b = *(*q1)->RandomPoint(&rng);
     GeodesicPath p1 = (*q1)->Geodesic(a, {b}), p2 = (*q2)->Geodesic(a, {b});
     ASSERT_EQ(p1.reachable, p2.reachable);
     EXPECT_EQ(p1.distance_m, p2.distance_m);  // bit-identical

@@ -51,7 +51,62 @@ TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
   EXPECT_TRUE(std::isinf(p.distance_m));
   // Far off every island: snapping finds nothing, still no crash.
   EXPECT_FALSE(w.query->Geodesic({100, 0, 100}, {{2, 0, 0}}).reachable);
-  EXPECT_NEAR(w.mesh->IslandRadius(w.query->IslandAt({-3, 0, 0})), 0, 3.0);
+}
+
+// Regression: IslandRadius was tested with EXPECT_NEAR(r, 0, 3.0), which
+// accepts almost anything. A rectangular platform is one convex polygon whose
+// centre is the island's centroid: radius 0. An L-shaped floor is several
+// polygons; its radius is bounded by the farthest eroded corner.
+TEST(QueryTest, IslandRadiusOfKnownShapes) {
+  World rect = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
+  ASSERT_EQ(rect.mesh->island_count(), 1);
+  ASSERT_EQ(rect.mesh->polygon_count(), 1);
+  EXPECT_NEAR(rect.mesh->IslandRadius(0), 0.0, 1e-3);
+  EXPECT_NEAR(rect.mesh->IslandArea(0), 3.8 * 5.8, 0.05 * (3.8 + 5.8) * 2);
+  World ell = Make(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
+  ASSERT_EQ(ell.mesh->island_count(), 1);
+  ASSERT_GT(ell.mesh->polygon_count(), 1);
+  double r = ell.mesh->IslandRadius(0);
+  // The centroid of the L (area 12 + 8) is at (2.2, 2.2); polygon centres lie
+  // inside the L, so no farther than its farthest corner (6, 0): 4.33 m.
+  EXPECT_GT(r, 1.0);
+  EXPECT_LT(r, std::hypot(6 - 2.2, 0 - 2.2));
+}
+
+// Regression: a path that ran out of Detour's corridor budget was reported
+// as unreachable, like a goal on another island.
+TEST(QueryTest, PartialPathIsReportedAsPartial) {
+  auto mesh = NavMesh::Bake(testing::SceneBuilder()
+                                .Floor(-5, -5, 5, 5)
+                                .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
+                                .Build(),
+                            NavMeshSettings{});
+  ASSERT_OK_R(mesh);
+  NavQueryOptions tight;
+  tight.max_path_polys = 1;
+  auto q = NavQuery::Create(**mesh, tight);
+  ASSERT_OK_R(q);
+  GeodesicPath p = (*q)->Geodesic({0, 0, -2}, {{0, 0, 2}});
+  EXPECT_FALSE(p.reachable);
+  EXPECT_TRUE(p.partial);
+  EXPECT_TRUE(std::isfinite(p.distance_m));
+  EXPECT_FALSE(p.points.empty());
+  // With the default budget the same query is a full path.
+  auto full = NavQuery::Create(**mesh);
+  EXPECT_TRUE((*full)->Geodesic({0, 0, -2}, {{0, 0, 2}}).reachable);
+}
+
+// Regression: RandomPoint returned (0, 0, 0) for an island with no area.
+TEST(QueryTest, RandomPointOfAMissingIslandIsAnError) {
+  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
+  uint64_t rng = 1;
+  auto ok = w.query->RandomPoint(&rng, 0);
+  ASSERT_OK_R(ok);
+  EXPECT_TRUE(w.query->IsNavigable(*ok));
+  auto bad = w.query->RandomPoint(&rng, 5);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), Status::Code::kNotFound);
+  EXPECT_NE(bad.status().message().find("island 5"), std::string::npos);
 }
 
 TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {

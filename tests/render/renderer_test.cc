@@ -1,10 +1,27 @@
 #include "render/renderer.h"
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 
 #include "base/png.h"
 #include "tests/scene_builder.h"
 #include "tests/test_util.h"
+
+// Counts heap allocations while armed (every thread), for the no-allocation contract.
+namespace {
+std::atomic<bool> g_count_allocations{false};
+std::atomic<int64_t> g_allocations{0};
+}  // namespace
+
+void* operator new(size_t size) {
+  if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations++;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
 
 namespace agnav::render {
 namespace {
@@ -269,6 +286,52 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
     }
   }
   EXPECT_LT(differing, 200);  // rounding differences only
+}
+
+// Regression: RenderInto promised no allocation but built its rays in a
+// vector (and its tile loop in a std::function) on every call.
+TEST(RendererTest, RenderIntoAllocatesNothingWhenTheRigIsUnchanged) {
+  auto scene = Build(CubeRoom(3.0f));
+  RenderOptions options;
+  options.threads = 2;
+  Renderer r(*scene, options);
+  Rig rig;  // 4 views
+  rig.camera.width = 64;
+  rig.camera.height = 48;
+  Observation obs;
+  r.RenderInto(rig, Pose{{0, 0, 0}, 0}, &obs);  // sizes the buffers, starts the pool threads
+  r.RenderInto(rig, Pose{{0.5, 0, 0}, 0.3}, &obs);
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (int i = 0; i < 5; ++i) r.RenderInto(rig, Pose{{0.1 * i, 0, 0}, 0.2 * i}, &obs);
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_GT(obs.views[3].DepthAt(32, 24), 0.0f);
+}
+
+TEST(RigTest, OptionsRoundTripAndNameConfigKeys) {
+  auto root = ParseYaml("sim: {views: 12, width: 320, height: 240, hfov_deg: 79}\n", "run.yaml");
+  ASSERT_OK_R(root);
+  ConfigReader top(*root, "run.yaml");
+  auto sim = top.Child("sim");
+  ASSERT_OK_R(sim);
+  auto rig = Rig::FromConfig(&*sim);
+  ASSERT_OK_R(rig);
+  EXPECT_EQ(rig->views, 12);
+  EXPECT_EQ(rig->camera.height, 240);
+  EXPECT_EQ(rig->ToJson(), Json::parse(R"({"views": 12, "width": 320, "height": 240,
+                                           "hfov_deg": 79.0, "camera_height_m": 1.25})"));
+  auto bad_root = ParseYaml("sim: {views: 40}\n", "run.yaml");
+  ConfigReader bad_top(*bad_root, "run.yaml");
+  auto bad_sim = bad_top.Child("sim");
+  auto bad = Rig::FromConfig(&*bad_sim);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("run.yaml: sim.views must be in [1, 36]"),
+            std::string::npos)
+      << bad.status().message();
+  RenderOptions o;
+  o.max_depth_m = -1;
+  EXPECT_NE(o.Validate().message().find("max_depth_m"), std::string::npos);
 }
 
 }  // namespace

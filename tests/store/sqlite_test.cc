@@ -1,5 +1,7 @@
 #include "store/sqlite.h"
 
+#include "base/file.h"
+
 #include "tests/test_util.h"
 
 namespace agnav::store {
@@ -70,6 +72,41 @@ TEST(SqliteTest, ErrorsNameTheDatabaseFile) {
   Db::Options ro;
   ro.create = false;
   EXPECT_FALSE(Db::Open(dir / "absent.sqlite", ro).ok());
+}
+
+// Regression: every SQLite error used to read as an I/O error, so a busy
+// database (retry) could not be told from a corrupt one (stop).
+TEST(SqliteTest, ResultCodesMapToStatusCodes) {
+  testing::TempDir dir;
+  std::string path = dir / "db.sqlite";
+  auto a = Db::Open(path, {});
+  ASSERT_OK_R(a);
+  ASSERT_OK((*a)->Migrate(kV2, "test"));
+  Db::Options quick;
+  quick.busy_timeout_ms = 10;
+  auto b = Db::Open(path, quick);
+  ASSERT_OK_R(b);
+  auto txn = Transaction::Begin(a->get());
+  ASSERT_OK_R(txn);
+  auto busy = Transaction::Begin(b->get());  // a holds the write lock
+  ASSERT_FALSE(busy.ok());
+  EXPECT_EQ(busy.status().code(), Status::Code::kUnavailable) << busy.status().ToString();
+  ASSERT_OK(txn->Commit());
+
+  auto ins = (*a)->Prepare("INSERT INTO t(k, v) VALUES ('x', 1)");
+  ASSERT_OK((*ins).Run());
+  ins->Reset();
+  Status dup = ins->Run();
+  EXPECT_EQ(dup.code(), Status::Code::kAlreadyExists) << dup.ToString();
+
+  // Not a database at all.
+  std::string junk = dir / "junk.sqlite";
+  ASSERT_OK(WriteFileAtomic(junk, std::string(4096, 'x')));
+  auto j = Db::Open(junk, {});
+  Status s = j.ok() ? (*j)->ExecScript("SELECT * FROM sqlite_master;") : j.status();
+  EXPECT_EQ(s.code(), Status::Code::kCorruption) << s.ToString();
+  EXPECT_EQ(Db::CodeFor(13 /* SQLITE_FULL */), Status::Code::kResourceExhausted);
+  EXPECT_EQ(Db::CodeFor(9 /* SQLITE_INTERRUPT */), Status::Code::kCancelled);
 }
 
 }  // namespace
