@@ -184,6 +184,12 @@ Result<ConfigReader> ConfigReader::Child(const std::string& key) {
   return ConfigReader(*j, origin_, KeyPath(key));
 }
 
+Status ConfigReader::InContext(const Status& v) const {
+  if (v.ok()) return v;
+  return Status::FromCode(v.code(),
+                          origin_ + ": " + (path_.empty() ? "" : path_ + ".") + v.message());
+}
+
 Status ConfigReader::Finish() const {
   if (!object_.is_object()) return Status::Ok();
   for (auto it = object_.begin(); it != object_.end(); ++it) {

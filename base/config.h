@@ -48,6 +48,9 @@ class ConfigReader {
 
   // Error for the first key present in the object but never read.
   Status Finish() const;
+  // An options struct's Validate() result, told in this reader's terms: "run.yaml:
+  // sim.views must be ..." for a message "views must be ..." (OK stays OK).
+  Status InContext(const Status& validation) const;
 
   const std::string& origin() const { return origin_; }
   std::string KeyPath(const std::string& key) const {

@@ -318,9 +318,7 @@ Result<SceneImportOptions> SceneImportOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("up", &o.up));
   RETURN_IF_ERROR(r->Get("scale", &o.scale));
   RETURN_IF_ERROR(r->Get("allow_missing_textures", &o.allow_missing_textures));
-  if (Status s = o.Validate(); !s.ok()) {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
-  }
+  RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
 }
 

@@ -897,9 +897,7 @@ Result<ApartmentOptions> ApartmentOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("wall_height_m", &o.wall_height_m));
   RETURN_IF_ERROR(r->Get("door_width_m", &o.door_width_m));
   RETURN_IF_ERROR(r->Get("door_height_m", &o.door_height_m));
-  if (Status s = o.Validate(); !s.ok()) {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
-  }
+  RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
 }
 
@@ -932,9 +930,7 @@ Result<SynthOptions> SynthOptions::FromConfig(ConfigReader* r) {
   ASSIGN_OR_RETURN(ConfigReader apt, r->Child("apartment"));
   ASSIGN_OR_RETURN(o.apartment, ApartmentOptions::FromConfig(&apt));
   RETURN_IF_ERROR(apt.Finish());
-  if (Status s = o.Validate(); !s.ok()) {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
-  }
+  RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
 }
 

@@ -115,7 +115,7 @@ Result<NavMeshSettings> NavMeshSettings::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("filter_ledge_spans", &s.filter_ledge_spans));
   RETURN_IF_ERROR(r->Get("filter_walkable_low_height_spans", &s.filter_walkable_low_height_spans));
   RETURN_IF_ERROR(r->Finish());
-  RETURN_IF_ERROR(s.Validate());
+  RETURN_IF_ERROR(r->InContext(s.Validate()));
   return s;
 }
 

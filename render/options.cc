@@ -8,8 +8,8 @@ namespace agnav::render {
 
 Status Rig::Validate() const {
   if (views < 1 || views > kMaxViews) {
-    return Status::InvalidArgument("views must be in [1, " + std::to_string(kMaxViews) +
-                                   "], not " + std::to_string(views));
+    return Status::InvalidArgument("views must be in [1, " + std::to_string(kMaxViews) + "], not " +
+                                   std::to_string(views));
   }
   if (camera.width < 1 || camera.width > 8192 || camera.height < 1 || camera.height > 8192) {
     return Status::InvalidArgument("width and height must be in [1, 8192], not " +
@@ -40,9 +40,7 @@ Result<Rig> Rig::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("height", &rig.camera.height));
   RETURN_IF_ERROR(r->Get("hfov_deg", &rig.camera.hfov_deg));
   RETURN_IF_ERROR(r->Get("camera_height_m", &rig.camera_height_m));
-  if (Status s = rig.Validate(); !s.ok()) {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
-  }
+  RETURN_IF_ERROR(r->InContext(rig.Validate()));
   return rig;
 }
 
@@ -65,9 +63,7 @@ Result<RenderOptions> RenderOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("max_depth_m", &o.max_depth_m));
   RETURN_IF_ERROR(r->Get("headlight", &o.headlight));
   RETURN_IF_ERROR(r->Get("scalar_shading", &o.scalar_shading));
-  if (Status s = o.Validate(); !s.ok()) {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("") + s.message());
-  }
+  RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
 }
 
