@@ -47,6 +47,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+// Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate (stderr).
+void PrintAggregate(const Json& aggregate);
 
 // Navmesh flags of the ingest commands: --nav-config FILE.yaml, --nav
 // key=value overrides (keys of nav::NavMeshSettings), --navmesh FILE (import

@@ -1,0 +1,60 @@
+// The AgenticNav episode loop (paper section 3, DESIGN.md section 4): per
+// decision step render the views, prompt the policy, execute its tool calls
+// (query_depth, recall, move_to, stop) over as many turns as it needs, move
+// the agent on the navmesh and hand the step to a sink that commits it.
+//
+// Thread safety: one Harness per episode in flight; it borrows a shared
+// SceneSession and owns its query and renderer.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "agent/policy.h"
+#include "agent/tools.h"
+#include "base/config.h"
+#include "base/status.h"
+#include "render/renderer.h"
+#include "sim/scene_session.h"
+#include "store/dataset.h"
+#include "store/run_store.h"
+
+namespace agnav::agent {
+
+struct HarnessConfig {
+  render::Rig rig;
+  ToolConfig tools;
+  int max_decisions = 25;      // decision steps per episode, [1, 500]
+  int max_actions = 500;       // low-level actions per episode (VLN-CE), [1, 5000]
+  int max_turns_per_step = 8;  // policy turns per decision step, [1, 64]
+  int recall_cache = 64;       // images kept for recall, [0, 4096]
+  double max_snap_m = 0.5;     // start poses farther from the navmesh are refused
+
+  Status Validate() const;
+  Json ToJson() const;
+  // `sim` holds the rig and episode limits, `harness` the tool constants and turn limit.
+  static Result<HarnessConfig> FromConfig(ConfigReader* sim, ConfigReader* harness);
+};
+
+struct EpisodeResult {
+  std::string end_reason;  // stop | max_decisions | max_actions
+  int decision_steps = 0;
+  int actions = 0;  // low-level actions, STOP included
+  bool called_stop = false;
+  Json counters = Json::object();  // tool calls by name, invalid calls, reminders, reselects...
+};
+
+using StepSink = std::function<Status(const store::StepRecord&)>;
+
+// Runs `episode` in `session` with `policy`; every finished decision step
+// goes to `sink` (a commit) before the next starts. An error from the
+// policy or the sink ends the episode with that error.
+Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::Episode& episode,
+                                 const HarnessConfig& config, Policy* policy,
+                                 render::Renderer* renderer, const StepSink& sink);
+
+// The tool schemas sent to the model (OpenAI "tools" array).
+Json ToolSchemas(const HarnessConfig& config);
+
+}  // namespace agnav::agent

@@ -1,0 +1,66 @@
+// Who answers the harness (DESIGN.md section 5). Every policy speaks the
+// same OpenAI Chat Completions messages: it receives the conversation and
+// the tool schemas and returns one assistant message, with `tool_calls`
+// ({id, type: "function", function: {name, arguments: JSON text}}) and/or
+// `content`. So tool statistics, caching and replay are the same for all.
+//
+// Thread safety: one Policy per episode in flight.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "base/config.h"
+#include "base/geometry.h"
+#include "base/status.h"
+#include "nav/query.h"
+#include "render/renderer.h"
+#include "store/dataset.h"
+
+namespace agnav::agent {
+
+struct ChatRequest {
+  Json messages = Json::array();
+  Json tools = Json::array();
+};
+
+struct PolicyReply {
+  Json message;                 // {"role": "assistant", "content": ..., "tool_calls": [...]}
+  Json usage = Json::object();  // prompt_tokens, completion_tokens (HTTP policies)
+  double latency_s = 0;
+  int attempts = 1;
+  bool cached = false;
+  std::string cache_key;
+};
+
+// What the harness exposes to privileged policies (the oracle) and to
+// policies that need the episode's identity (random's seed).
+struct EpisodeView {
+  const store::Episode* episode = nullptr;
+  const nav::NavQuery* query = nullptr;              // privileged: the navmesh
+  const Pose* pose = nullptr;                        // privileged: the agent's pose now
+  const render::Observation* observation = nullptr;  // what the views show now
+  const render::Rig* rig = nullptr;
+  int step = 0, turn = 0;
+};
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual std::string name() const = 0;
+  virtual Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) = 0;
+};
+
+// The paper's Random row: a random view and pixel in the lower half, stop with
+// probability `stop_probability` per step. Seeded by (seed, episode id).
+std::unique_ptr<Policy> NewRandomPolicy(uint64_t seed, double stop_probability);
+
+// Privileged navmesh-path follower that still acts only through
+// query_depth / move_to / stop on pixels (the simulator's end-to-end check).
+struct OracleOptions {
+  double stop_m = 1.5;        // call stop once the geodesic distance is below this
+  double lookahead_m = 3.25;  // aim this far along the path (shorter when occluded)
+};
+std::unique_ptr<Policy> NewOraclePolicy(const OracleOptions& options);
+
+}  // namespace agnav::agent

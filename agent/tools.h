@@ -1,0 +1,79 @@
+// The geometric half of the AgenticNav tools (paper section 3, DESIGN.md
+// section 4): depth queries with their action preview, and the move_to
+// planner with its safety check. Pure functions of one observation.
+//
+// Frames: the agent frame is the world frame translated to the agent base and
+// turned by -yaw: x right, y up (height above the base), the agent looks
+// along -z. theta is a yaw change, positive = left; rho is metres forward.
+//
+// Thread safety: free functions over values.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "render/camera.h"
+#include "render/renderer.h"
+
+namespace agnav::agent {
+
+struct ToolConfig {
+  double step_m = 0.25;         // Delta: rho is a multiple of it, (0, 5]
+  double rho_max_m = 3.0;       // rho clipping, [step_m, 50]
+  double margin_m = 0.5;        // stop this short of the target, [0, 10]
+  double body_min_m = 0.1;      // obstacle band above the floor, [0, body_max_m)
+  double body_max_m = 1.5;      //   (the agent's height)
+  double agent_radius_m = 0.1;  // corridor half width, [0, 2]
+  int window = 5;               // depth statistics over window x window pixels, odd, [1, 31]
+
+  Status Validate() const;
+  Json ToJson() const;
+  static Result<ToolConfig> FromConfig(ConfigReader* reader);  // the caller finishes it
+};
+
+// Pixel (i, j) under (u, v) in [0, 1]^2 of a width x height image.
+struct Pixel {
+  int x = 0, y = 0;
+};
+Pixel PixelAt(const render::PinholeCamera& camera, double u, double v);
+
+// Why move_to (or its preview) refused a pixel. Values are stored: never renumber.
+enum class Reselect {
+  kNone = 0,
+  kOutOfRange = 1,    // view or (u, v) outside its range
+  kInvalidDepth = 2,  // no surface there (depth 0: sky, a hole, beyond max depth)
+  kTooShort = 3,      // rho < step_m after the margin
+  kBlocked = 4,       // a body-height point in the swept corridor
+};
+const char* ReselectName(Reselect r);
+
+struct MovePlan {
+  Reselect reselect = Reselect::kNone;  // kNone: Execute(theta, rho)
+  double theta = 0;                     // radians, left positive, (-pi, pi]
+  double rho = 0;                       // metres, a multiple of step_m in [0, rho_max_m]
+  double target_distance_m = 0;         // ground-plane distance of the back-projected target
+  double blocked_at_m = 0;              // kBlocked: distance of the nearest blocking point along b
+  Vec3 target_agent{};                  // back-projected target, agent frame
+  bool execute() const { return reselect == Reselect::kNone; }
+  std::string Describe() const;  // "Execute(theta=12.3 deg, rho=1.75 m)" or the Reselect reason
+};
+
+// The action move_to(view, u, v) would take: back-projection, theta, rho,
+// and the safety check over every valid depth pixel of every view.
+MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
+                  double v, const ToolConfig& config);
+
+struct DepthSample {
+  bool in_range = false;                       // view and (u, v) valid
+  double depth_m = 0;                          // at the pixel; 0 = invalid
+  int valid = 0;                               // valid depths in the window
+  double min_m = 0, mean_m = 0, median_m = 0;  // over the valid ones (0 when none)
+  MovePlan preview;                            // what move_to would do with this pixel
+};
+
+DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig, int view, double u,
+                       double v, const ToolConfig& config);
+
+}  // namespace agnav::agent

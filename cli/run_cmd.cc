@@ -1,0 +1,46 @@
+// agnav run CONFIG.yaml [--set key=value ...]
+#include <cstdio>
+
+#include "cli/command.h"
+#include "jobs/run.h"
+
+namespace agnav::cli {
+
+void PrintAggregate(const Json& aggregate) {
+  std::fprintf(stderr, "  %-10s", "episodes");
+  std::fprintf(stderr, " %lld\n", (long long)aggregate.value("episodes", 0));
+  const std::pair<const char*, const char*> kRows[] = {
+      {"NE", "distance_to_goal"}, {"SR", "success"},
+      {"OSR", "oracle_success"},  {"SPL", "spl"},
+      {"nDTW", "ndtw"},           {"SDTW", "sdtw"},
+      {"TL", "path_length"},      {"steps", "steps_taken"}};
+  for (const auto& [label, key] : kRows) {
+    const Json& v = aggregate.value(key, Json(nullptr));
+    if (v.is_number()) {
+      std::fprintf(stderr, "  %-10s %.3f\n", label, v.get<double>());
+    } else {
+      std::fprintf(stderr, "  %-10s n/a\n", label);
+    }
+  }
+}
+
+void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  auto config = std::make_shared<std::string>();
+  auto sets = std::make_shared<std::vector<std::string>>();
+  CLI::App* cmd = app->add_subcommand("run", "run a config's episodes into its run directory");
+  cmd->add_option("config", *config, "run config (YAML)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--set", *sets, "override a config key: a.b=value (repeatable)");
+  Bind(cmd, flags, exit_code, [config, sets, &flags]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
+    ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
+    std::fprintf(stderr,
+                 "run %s: %d episodes, %d done (%d from before), %d failed; protocol vlnce\n",
+                 s.run_dir.c_str(), s.episodes, s.done, s.skipped, s.failed);
+    PrintAggregate(s.aggregate);
+    Outcome o{s.ToJson()};
+    if (s.failed > 0) o.exit_code = kExitPartial;
+    return o;
+  });
+}
+
+}  // namespace agnav::cli

@@ -1,0 +1,257 @@
+#include "jobs/run.h"
+
+#include <cstdio>
+#include <map>
+
+#include "base/file.h"
+#include "base/log.h"
+#include "base/progress.h"
+#include "base/sha256.h"
+#include "report/metrics.h"
+#include "store/run_store.h"
+
+namespace agnav::jobs {
+
+Json RunConfig::ToJson() const {
+  Json h = harness.ToJson();
+  return Json{{"dataset", dataset},
+              {"split", split},
+              {"episodes", episodes.empty() ? Json("all") : Json(episodes)},
+              {"run_dir", run_dir},
+              {"sim", h["sim"]},
+              {"harness", h["harness"]},
+              {"render", render.ToJson()},
+              {"policy",
+               {{"type", policy.type},
+                {"seed", policy.seed},
+                {"stop_probability", policy.stop_probability},
+                {"oracle_stop_m", policy.oracle_stop_m}}},
+              {"metrics", {{"protocol", "vlnce"}, {"success_distance_m", success_distance_m}}}};
+}
+
+Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin) {
+  RunConfig c;
+  c.origin = origin;
+  ConfigReader r(root, origin);
+  RETURN_IF_ERROR(r.Get("dataset", &c.dataset));
+  RETURN_IF_ERROR(r.Get("split", &c.split));
+  RETURN_IF_ERROR(r.Get("run_dir", &c.run_dir));
+  if (r.Has("episodes")) {
+    const Json& e = root["episodes"];
+    if (e.is_string() && e.get<std::string>() == "all") {
+      std::string all;
+      RETURN_IF_ERROR(r.Get("episodes", &all));
+    } else if (e.is_array()) {
+      for (const Json& id : e) {
+        if (!id.is_number_integer()) {
+          return Status::InvalidArgument(origin +
+                                         ": key 'episodes' must be 'all' or a list of ids");
+        }
+        c.episodes.push_back(id.get<int64_t>());
+      }
+      std::vector<std::string> ignored;
+      (void)r.Get("episodes", &ignored);  // marks the key used
+    } else {
+      return Status::InvalidArgument(origin + ": key 'episodes' must be 'all' or a list of ids");
+    }
+  }
+  if (c.dataset.empty()) return Status::InvalidArgument(origin + ": key 'dataset' is required");
+  if (c.run_dir.empty()) return Status::InvalidArgument(origin + ": key 'run_dir' is required");
+  ASSIGN_OR_RETURN(ConfigReader sim, r.Child("sim"));
+  ASSIGN_OR_RETURN(ConfigReader harness, r.Child("harness"));
+  ASSIGN_OR_RETURN(c.harness, agent::HarnessConfig::FromConfig(&sim, &harness));
+  RETURN_IF_ERROR(sim.Finish());
+  RETURN_IF_ERROR(harness.Finish());
+  ASSIGN_OR_RETURN(ConfigReader render, r.Child("render"));
+  ASSIGN_OR_RETURN(c.render, render::RenderOptions::FromConfig(&render));
+  RETURN_IF_ERROR(render.Finish());
+  ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
+  RETURN_IF_ERROR(policy.Get("type", &c.policy.type));
+  int64_t seed = 0;
+  RETURN_IF_ERROR(policy.Get("seed", &seed));
+  c.policy.seed = static_cast<uint64_t>(seed);
+  RETURN_IF_ERROR(policy.Get("stop_probability", &c.policy.stop_probability));
+  RETURN_IF_ERROR(policy.Get("oracle_stop_m", &c.policy.oracle_stop_m));
+  RETURN_IF_ERROR(policy.Finish());
+  if (c.policy.type != "oracle" && c.policy.type != "random") {
+    return Status::InvalidArgument(origin +
+                                   ": policy.type must be oracle or random in this build, not '" +
+                                   c.policy.type + "'");
+  }
+  ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
+  std::string protocol = "vlnce";
+  RETURN_IF_ERROR(metrics.Get("protocol", &protocol));
+  RETURN_IF_ERROR(metrics.Get("success_distance_m", &c.success_distance_m));
+  RETURN_IF_ERROR(metrics.Finish());
+  if (protocol != "vlnce") {
+    return Status::InvalidArgument(origin + ": metrics.protocol must be vlnce in this build");
+  }
+  RETURN_IF_ERROR(r.Finish());
+  return c;
+}
+
+Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets) {
+  ASSIGN_OR_RETURN(Json root, LoadConfigFile(path));
+  for (const auto& s : sets) RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));
+  return RunConfig::FromJson(root, path);
+}
+
+Json RunSummary::ToJson() const {
+  return Json{{"run_dir", run_dir},    {"episodes", episodes}, {"done", done},
+              {"failed", failed},      {"skipped", skipped},   {"decision_steps", decision_steps},
+              {"aggregate", aggregate}};
+}
+
+namespace {
+
+report::Trajectory TrajectoryOf(const store::RunEpisode& e,
+                                const std::vector<store::StepRecord>& steps, bool called_stop,
+                                int actions) {
+  report::Trajectory t;
+  const Json& info = e.info;
+  Json start = info["start"];
+  t.path.push_back({start.get<Vec3>(), info.value("start_distance_m", 0.0), false});
+  for (const auto& s : steps) {
+    for (const Json& p : s.path) {
+      t.path.push_back({{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()},
+                        p[3].is_number() ? p[3].get<double>() : INFINITY,
+                        p[4].get<bool>()});
+    }
+  }
+  t.called_stop = called_stop;
+  t.steps_taken = actions;
+  t.start_distance_m = info.value("start_distance_m", 0.0);
+  for (const Json& p : info["reference"]) t.reference.push_back(p.get<Vec3>());
+  return t;
+}
+
+}  // namespace
+
+Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
+  RunSummary summary;
+  summary.run_dir = c.run_dir;
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
+  ASSIGN_OR_RETURN(std::vector<store::Episode> all, dataset->LoadEpisodes(c.split));
+  std::vector<store::Episode> episodes;
+  if (c.episodes.empty()) {
+    episodes = all;
+  } else {
+    std::map<int64_t, const store::Episode*> by_id;
+    for (const auto& e : all) by_id[e.episode_id] = &e;
+    for (int64_t id : c.episodes) {
+      auto it = by_id.find(id);
+      if (it == by_id.end()) {
+        return Status::InvalidArgument(c.origin + ": episode " + std::to_string(id) +
+                                       " is not in split " + c.split);
+      }
+      episodes.push_back(*it->second);
+    }
+  }
+  if (episodes.empty())
+    return Status::InvalidArgument(c.origin + ": no episodes in split " + c.split);
+  RETURN_IF_ERROR(MakeDirs(c.run_dir));
+  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(c.run_dir + "/run.sqlite", true));
+  const Json config = c.ToJson();
+  std::vector<store::RunEpisode> manifest;
+  for (const auto& e : episodes) {
+    store::RunEpisode r;
+    r.episode_id = e.episode_id;
+    r.scene_id = e.scene_id;
+    r.info = {{"instruction", e.instruction_text}};
+    manifest.push_back(r);
+  }
+  RETURN_IF_ERROR(store->Initialise(config, Sha256Hex(std::string_view(config.dump())), manifest));
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store->Episodes());
+  std::map<int64_t, store::RunEpisode> status;
+  for (auto& s : state) status[s.episode_id] = s;
+
+  summary.episodes = static_cast<int>(episodes.size());
+  Progress::Options po;
+  po.enabled = show_progress;
+  Progress progress("episodes", episodes.size(), po);
+  std::unique_ptr<sim::SceneSession> session;
+  std::unique_ptr<render::Renderer> renderer;
+  std::vector<report::EpisodeMetrics> metrics;
+  for (const store::Episode& ep : episodes) {
+    store::RunEpisode& rec = status[ep.episode_id];
+    if (rec.status == store::kEpisodeDone) {
+      ++summary.skipped;
+      ++summary.done;
+      progress.Add();
+      continue;
+    }
+    if (!session || session->scene_id() != ep.scene_id) {
+      renderer.reset();
+      session.reset();
+      ASSIGN_OR_RETURN(session, sim::SceneSession::Open(dataset.get(), ep.scene_id));
+      renderer = std::make_unique<render::Renderer>(session->render_scene(), c.render);
+    }
+    // What re-scoring needs: the snapped start, d0 and the reference path.
+    ASSIGN_OR_RETURN(auto query, session->NewQuery());
+    nav::Snap start = query->SnapPoint(ep.start_position);
+    std::vector<Vec3> goals;
+    for (const auto& g : ep.goals) goals.push_back(g.position);
+    nav::GeodesicPath d0 = query->Geodesic(ep.start_position, goals);
+    rec.info["start"] = start.found ? start.point : ep.start_position;
+    rec.info["start_distance_m"] = d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
+    rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
+    RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
+    std::unique_ptr<agent::Policy> policy;
+    if (c.policy.type == "random") {
+      policy = agent::NewRandomPolicy(c.policy.seed, c.policy.stop_probability);
+    } else {
+      agent::OracleOptions o;
+      o.stop_m = c.policy.oracle_stop_m;
+      policy = agent::NewOraclePolicy(o);
+    }
+    std::vector<store::StepRecord> steps;
+    auto result = agent::RunEpisode(*session, ep, c.harness, policy.get(), renderer.get(),
+                                    [&](const store::StepRecord& s) {
+                                      steps.push_back(s);
+                                      return store->CommitStep(s);
+                                    });
+    if (!result.ok()) {
+      rec.status = store::kEpisodeFailed;
+      rec.end_reason = "error";
+      rec.error = result.status().message();
+      rec.metrics = nullptr;
+      log::Error("{}", rec.error);
+      ++summary.failed;
+    } else {
+      report::Trajectory t = TrajectoryOf(rec, steps, result->called_stop, result->actions);
+      report::EpisodeMetrics m = report::ComputeVlnce(t, c.success_distance_m);
+      metrics.push_back(m);
+      rec.status = store::kEpisodeDone;
+      rec.end_reason = result->end_reason;
+      rec.metrics = m.ToJson();
+      rec.metrics["decision_steps"] = result->decision_steps;
+      rec.metrics["counters"] = result->counters;
+      summary.decision_steps += result->decision_steps;
+      ++summary.done;
+    }
+    RETURN_IF_ERROR(store->FinishEpisode(rec));
+    progress.Add();
+  }
+  progress.Finish();
+  // The aggregate covers every done episode, including those of earlier runs.
+  ASSIGN_OR_RETURN(state, store->Episodes());
+  std::vector<report::EpisodeMetrics> done;
+  for (const auto& e : state) {
+    if (e.status != store::kEpisodeDone || e.metrics.is_null()) continue;
+    report::EpisodeMetrics m;
+    m.distance_to_goal = e.metrics.value("distance_to_goal", NAN);
+    m.success = e.metrics.value("success", NAN);
+    m.oracle_success = e.metrics.value("oracle_success", NAN);
+    m.spl = e.metrics.value("spl", NAN);
+    m.ndtw = e.metrics.value("ndtw", NAN);
+    m.sdtw = e.metrics.value("sdtw", NAN);
+    m.path_length = e.metrics.value("path_length", NAN);
+    m.steps_taken = e.metrics.value("steps_taken", NAN);
+    m.collisions = e.metrics.value("collisions", NAN);
+    done.push_back(m);
+  }
+  summary.aggregate = report::Aggregate(done);
+  return summary;
+}
+
+}  // namespace agnav::jobs

@@ -1,0 +1,202 @@
+#include "store/run_store.h"
+
+#include "base/clock.h"
+#include "store/sqlite.h"
+
+namespace agnav::store {
+namespace {
+
+const std::vector<Db::Migration>& Migrations() {
+  static const std::vector<Db::Migration> kMigrations = {
+      {1, R"sql(
+        CREATE TABLE run (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+        CREATE TABLE episodes (
+          episode_id INTEGER PRIMARY KEY,
+          scene_id TEXT NOT NULL,
+          status TEXT NOT NULL,
+          end_reason TEXT NOT NULL DEFAULT '',
+          error TEXT NOT NULL DEFAULT '',
+          attempts INTEGER NOT NULL DEFAULT 0,
+          metrics TEXT,                 -- JSON object, habitat-lab names
+          info TEXT NOT NULL);          -- JSON: start_distance_m, reference, instruction
+        CREATE TABLE steps (
+          episode_id INTEGER NOT NULL REFERENCES episodes(episode_id),
+          step INTEGER NOT NULL,
+          pose_before TEXT NOT NULL,
+          pose_after TEXT NOT NULL,
+          vlm_calls TEXT NOT NULL,
+          tool_calls TEXT NOT NULL,
+          path TEXT NOT NULL,
+          actions INTEGER NOT NULL,
+          PRIMARY KEY (episode_id, step));
+      )sql"},
+  };
+  return kMigrations;
+}
+
+Result<Json> ParseColumn(const std::string& text, const std::string& where) {
+  try {
+    return Json::parse(text);
+  } catch (const Json::exception& e) {
+    return Status::Corruption(where + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+RunStore::RunStore(std::string path, std::unique_ptr<Db> db)
+    : path_(std::move(path)), db_(std::move(db)) {}
+RunStore::~RunStore() = default;
+
+Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool create) {
+  Db::Options o;
+  o.create = create;
+  ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
+  RETURN_IF_ERROR(db->Migrate(Migrations(), "run_store"));
+  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
+}
+
+Status RunStore::Initialise(const Json& config, const std::string& sha,
+                            const std::vector<RunEpisode>& episodes) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT value FROM run WHERE key = 'config_sha256'"));
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  if (row) {
+    if (q.ColumnText(0) != sha) {
+      return Status::InvalidArgument(path_ + ": holds a run of another config (sha256 " +
+                                     q.ColumnText(0).substr(0, 12) + ", this one " +
+                                     sha.substr(0, 12) + "); use another run_dir");
+    }
+    ASSIGN_OR_RETURN(Statement c, db_->Prepare("SELECT COUNT(*) FROM episodes"));
+    ASSIGN_OR_RETURN(bool has, c.Step());
+    if (!has || c.ColumnInt(0) != static_cast<int64_t>(episodes.size())) {
+      return Status::InvalidArgument(path_ + ": holds another episode set");
+    }
+    return Status::Ok();
+  }
+  ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+  ASSIGN_OR_RETURN(Statement put, db_->Prepare("INSERT INTO run(key, value) VALUES (?, ?)"));
+  const std::pair<std::string, std::string> kv[] = {{"config", config.dump()},
+                                                    {"config_sha256", sha},
+                                                    {"version", std::to_string(kRunStoreVersion)},
+                                                    {"created_at", UtcNowIso8601()}};
+  for (const auto& [k, v] : kv) {
+    put.Reset();
+    put.Bind(1, k).Bind(2, v);
+    RETURN_IF_ERROR(put.Run());
+  }
+  ASSIGN_OR_RETURN(Statement ins, db_->Prepare("INSERT INTO episodes(episode_id, scene_id, status, "
+                                               "info) VALUES (?, ?, ?, ?)"));
+  for (const RunEpisode& e : episodes) {
+    ins.Reset();
+    ins.Bind(1, e.episode_id).Bind(2, e.scene_id).Bind(3, kEpisodePending).Bind(4, e.info.dump());
+    RETURN_IF_ERROR(ins.Run());
+  }
+  return txn.Commit();
+}
+
+Result<Json> RunStore::Config() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT value FROM run WHERE key = 'config'"));
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  if (!row) return Status::NotFound(path_ + ": no run config stored");
+  return ParseColumn(q.ColumnText(0), path_ + ": run config");
+}
+
+Result<std::vector<RunEpisode>> RunStore::Episodes() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q,
+                   db_->Prepare("SELECT episode_id, scene_id, status, end_reason, error, attempts, "
+                                "metrics, info FROM episodes ORDER BY episode_id"));
+  std::vector<RunEpisode> out;
+  while (true) {
+    ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    RunEpisode e;
+    e.episode_id = q.ColumnInt(0);
+    e.scene_id = q.ColumnText(1);
+    e.status = q.ColumnText(2);
+    e.end_reason = q.ColumnText(3);
+    e.error = q.ColumnText(4);
+    e.attempts = static_cast<int>(q.ColumnInt(5));
+    std::string where = path_ + ": episode " + std::to_string(e.episode_id);
+    if (!q.IsNull(6)) {
+      ASSIGN_OR_RETURN(e.metrics, ParseColumn(q.ColumnText(6), where + ": metrics"));
+    }
+    ASSIGN_OR_RETURN(e.info, ParseColumn(q.ColumnText(7), where + ": info"));
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+Status RunStore::BeginEpisode(int64_t id, const Json& info) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+  ASSIGN_OR_RETURN(Statement del, db_->Prepare("DELETE FROM steps WHERE episode_id = ?"));
+  del.Bind(1, id);
+  RETURN_IF_ERROR(del.Run());
+  ASSIGN_OR_RETURN(Statement up, db_->Prepare("UPDATE episodes SET status = ?, attempts = "
+                                              "attempts + 1, metrics = NULL, end_reason = '', "
+                                              "error = '', info = ? WHERE episode_id = ?"));
+  up.Bind(1, kEpisodeRunning).Bind(2, info.dump()).Bind(3, id);
+  RETURN_IF_ERROR(up.Run());
+  if (db_->Changes() != 1) {
+    return Status::NotFound(path_ + ": episode " + std::to_string(id) + " is not in this run");
+  }
+  return txn.Commit();
+}
+
+Status RunStore::CommitStep(const StepRecord& s) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+  ASSIGN_OR_RETURN(Statement ins, db_->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
+                                               "pose_after, vlm_calls, tool_calls, path, actions) "
+                                               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
+  ins.Bind(1, s.episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
+  ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
+  ins.Bind(7, s.path.dump()).Bind(8, s.actions);
+  RETURN_IF_ERROR(ins.Run());
+  return txn.Commit();
+}
+
+Status RunStore::FinishEpisode(const RunEpisode& e) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement up, db_->Prepare("UPDATE episodes SET status = ?, end_reason = ?, "
+                                              "error = ?, metrics = ? WHERE episode_id = ?"));
+  up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, e.error);
+  if (e.metrics.is_null()) {
+    up.BindNull(4);
+  } else {
+    up.Bind(4, e.metrics.dump());
+  }
+  up.Bind(5, e.episode_id);
+  return up.Run();
+}
+
+Result<std::vector<StepRecord>> RunStore::LoadSteps(int64_t id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT step, pose_before, pose_after, vlm_calls, "
+                                             "tool_calls, path, actions FROM steps WHERE "
+                                             "episode_id = ? ORDER BY step"));
+  q.Bind(1, id);
+  std::vector<StepRecord> out;
+  while (true) {
+    ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    StepRecord s;
+    s.episode_id = id;
+    s.step = static_cast<int>(q.ColumnInt(0));
+    std::string where =
+        path_ + ": episode " + std::to_string(id) + " step " + std::to_string(s.step);
+    ASSIGN_OR_RETURN(s.pose_before, ParseColumn(q.ColumnText(1), where));
+    ASSIGN_OR_RETURN(s.pose_after, ParseColumn(q.ColumnText(2), where));
+    ASSIGN_OR_RETURN(s.vlm_calls, ParseColumn(q.ColumnText(3), where));
+    ASSIGN_OR_RETURN(s.tool_calls, ParseColumn(q.ColumnText(4), where));
+    ASSIGN_OR_RETURN(s.path, ParseColumn(q.ColumnText(5), where));
+    s.actions = static_cast<int>(q.ColumnInt(6));
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+}  // namespace agnav::store

@@ -1,0 +1,83 @@
+// The run store: <run_dir>/run.sqlite (schema in docs/formats.md, "run
+// store"). It holds everything a run produced, so that resuming, merging,
+// re-scoring and reporting need nothing else: the resolved config and its
+// SHA-256, the episode list, per episode its status, end reason and metrics,
+// and per decision step (committed in one transaction) the poses, every VLM
+// call, every tool call and the dense path with the geodesic distance to the
+// goal at every point.
+//
+// Thread safety: internally locked; one RunStore may be shared by threads.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+
+namespace agnav::store {
+
+class Db;
+
+inline constexpr int kRunStoreVersion = 1;
+
+// Episode status values, stored as text.
+inline constexpr const char* kEpisodePending = "pending";
+inline constexpr const char* kEpisodeRunning = "running";  // started, not finished (a crash)
+inline constexpr const char* kEpisodeDone = "done";
+inline constexpr const char* kEpisodeFailed = "failed";  // an error ended it (see `error`)
+
+struct RunEpisode {
+  int64_t episode_id = 0;
+  std::string scene_id;
+  std::string status = kEpisodePending;
+  std::string end_reason;      // stop | max_decisions | max_actions | error
+  std::string error;           // failed: the message
+  int attempts = 0;            // times it was started
+  Json metrics = nullptr;      // habitat-lab names (report/metrics.h)
+  Json info = Json::object();  // start distance, reference path: what re-scoring needs
+};
+
+struct StepRecord {
+  int64_t episode_id = 0;
+  int step = 0;                     // decision step, from 0
+  Json pose_before, pose_after;     // {"position": [x, y, z], "yaw": rad}
+  Json vlm_calls = Json::array();   // per turn: cache key, tokens, latency, cost, cached...
+  Json tool_calls = Json::array();  // per call: name, arguments, result, status
+  Json path = Json::array();        // [[x, y, z, distance_to_goal, collided], ...] after the move
+  int actions = 0;                  // low-level actions this step (turns + forwards + stop)
+};
+
+class RunStore {
+ public:
+  static Result<std::unique_ptr<RunStore>> Open(const std::string& path, bool create);
+  ~RunStore();
+
+  // First open: stores the config and episodes. Later opens: OK when the
+  // stored config hash equals `config_sha256` and the episode ids are the
+  // same; otherwise InvalidArgument naming what differs.
+  Status Initialise(const Json& config, const std::string& config_sha256,
+                    const std::vector<RunEpisode>& episodes);
+  Result<Json> Config();
+  Result<std::vector<RunEpisode>> Episodes();
+
+  // Marks the episode running, counts the attempt, stores `info` (start pose,
+  // start distance, reference path) and drops steps of an earlier, unfinished
+  // attempt (it restarts from step 0).
+  Status BeginEpisode(int64_t episode_id, const Json& info);
+  Status CommitStep(const StepRecord& step);
+  Status FinishEpisode(const RunEpisode& episode);
+  Result<std::vector<StepRecord>> LoadSteps(int64_t episode_id);
+
+  const std::string& path() const { return path_; }
+
+ private:
+  RunStore(std::string path, std::unique_ptr<Db> db);
+  std::string path_;
+  std::mutex mu_;
+  std::unique_ptr<Db> db_;
+};
+
+}  // namespace agnav::store
