@@ -107,14 +107,22 @@ class OraclePolicy : public Policy {
     }
     // Points along the path, far to near; the nearest visible floor wins last.
     Json points = Json::array();
-    // Paths hug corners at the agent radius, where the safety corridor
-    // touches the wall: also try points shifted sideways.
+    // Floor is in view from 1.25 m out (HFOV 90 at 1.25 m camera height):
+    // walk along the path and keep points 1.4 to lookahead_m away in a
+    // straight line, far first. Paths hug corners at the agent radius, where
+    // the safety corridor touches the wall: also try points shifted sideways.
     const Vec3& at = v.pose->position;
-    for (double s = std::min(o_.lookahead_m, path.distance_m); s >= 1.25 && points.size() < 16;
-         s -= 0.5) {
+    std::vector<Vec3> along;
+    for (double s = path.distance_m; s > 0; s -= 0.25) {
       Vec3 p = PointAlong(path.points, s);
+      double d = std::hypot(p[0] - at[0], p[2] - at[2]);
+      if (d >= 1.4 && d <= o_.lookahead_m) along.push_back(p);
+    }
+    // At most five spread-out distances, three points each.
+    const size_t picks = std::min<size_t>(5, along.size());
+    for (size_t i = 0; i < picks && points.size() < 16; ++i) {
+      const Vec3& p = along[picks == 1 ? 0 : i * (along.size() - 1) / (picks - 1)];
       double dx = p[0] - at[0], dz = p[2] - at[2], len = std::hypot(dx, dz);
-      if (len < 1e-6) continue;
       for (double shift : {0.0, 0.2, -0.2}) {
         Vec3 q = {p[0] - dz / len * shift, p[1], p[2] + dx / len * shift};
         if (shift != 0 && !v.query->IsNavigable(q)) continue;
@@ -122,7 +130,6 @@ class OraclePolicy : public Policy {
         if (!c) continue;
         candidates_.push_back(*c);
         points.push_back({{"view", c->view}, {"u", c->u}, {"v", c->v}});
-        if (points.size() == 16) break;
       }
     }
     if (points.empty()) {
