@@ -33,3 +33,4 @@ agnav_test(nav_test SOURCES
   nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
   LIBS agnav::nav agnav::store)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
+agnav_test(agent_test SOURCES agent/tools_test.cc LIBS agnav::agent)
