@@ -321,9 +321,17 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
   return rs;
 }
 
+struct Renderer::Strips {
+  std::vector<StripBuffer> buffers;  // by worker index
+};
+
 Renderer::Renderer(const RenderScene& scene, const RenderOptions& options)
-    : scene_(scene), options_(options), pool_(options.threads) {
+    : scene_(scene),
+      options_(options),
+      pool_(options.threads),
+      strips_(std::make_unique<Strips>()) {
   pool_.SetThreadInit(SetFloatModes);
+  strips_->buffers.resize(pool_.threads());
 }
 
 Renderer::~Renderer() = default;
@@ -362,9 +370,13 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   const bool vector_shading = UsesVectorShading();
   const bool avx2_copy = CpuHasAvx2() && !options_.scalar_shading;
   const TileGrid tiles(rig);
-  auto shade_strip = [&](int j, int) {
-    thread_local StripBuffer strip;  // pool threads live as long as the renderer
-    strip.Reset(W);
+  // One strip buffer per worker, sized here: a worker that gets its first
+  // task in a later call (a busy machine) allocates nothing then.
+  for (StripBuffer& b : strips_->buffers) {
+    if (b.stride != (W + kPacketW - 1) / kPacketW * kPacketW) b.Reset(W);
+  }
+  auto shade_strip = [&](int j, int worker) {
+    StripBuffer& strip = strips_->buffers[worker];
     const TileJob job = tiles[j];
     const int strip_y0 = job.ty * kStripRows;
     TraceTile(s, rig, rays[job.view], job, max_depth,

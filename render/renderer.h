@@ -88,6 +88,8 @@ class Renderer {
   const RenderScene& scene_;
   RenderOptions options_;
   ThreadPool pool_;
+  struct Strips;  // per-worker shading buffers (renderer.cc)
+  std::unique_ptr<Strips> strips_;
 };
 
 }  // namespace agnav::render
