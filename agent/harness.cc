@@ -123,28 +123,29 @@ void Count(Json* counters, const std::string& key, int n = 1) {
 
 }  // namespace
 
-Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::Episode& ep,
-                                 const HarnessConfig& c, Policy* policy, render::Renderer* renderer,
-                                 const StepSink& sink) {
+Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::NavQuery& query,
+                                 const store::Episode& ep, const HarnessConfig& c, Policy* policy,
+                                 render::Renderer* renderer, const StepSink& sink) {
   const std::string where = "episode " + std::to_string(ep.episode_id);
-  ASSIGN_OR_RETURN(auto query, session.NewQuery());
   Pose start{ep.start_position, nav::YawFromQuaternion(ep.start_rotation)};
-  auto snapped = session.Snap(*query, start, c.max_snap_m);
+  auto snapped = session.Snap(query, start, c.max_snap_m);
   if (!snapped.ok()) return snapped.status().WithContext(where);
   Pose pose = snapped->pose;
   std::vector<Vec3> goals;
   for (const auto& g : ep.goals) goals.push_back(g.position);
   auto distance = [&](const Vec3& p) {
-    nav::GeodesicPath g = query->Geodesic(p, goals);
+    nav::GeodesicPath g = query.Geodesic(p, goals);
     return g.reachable ? g.distance_m : INFINITY;
   };
 
   EpisodeResult out;
   render::Observation obs;
+  std::vector<double> body;  // the step's body-height points, shared by all its plans
   const Json tools = ToolSchemas(c);
   Json history = Json::array();  // compact history H_t: one line per past step
   for (int step = 0; step < c.max_decisions; ++step) {
     renderer->RenderInto(c.rig, pose, &obs);
+    BodyHeightPoints(obs, c.rig, c.tools, &body);
     store::StepRecord rec;
     rec.episode_id = ep.episode_id;
     rec.step = step;
@@ -169,7 +170,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::
                          ". Views: " + views + ".\nHistory: " + history.dump()}});
     bool moved = false, stopped = false;
     std::vector<nav::SubStep> substeps;
-    EpisodeView view{&ep, query.get(), &pose, &obs, &c.rig, step, 0};
+    EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0};
     for (int turn = 0; turn < c.max_turns_per_step && !moved && !stopped; ++turn) {
       view.turn = turn;
       ASSIGN_OR_RETURN(PolicyReply reply, policy->Respond(req, view));
@@ -220,7 +221,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::
                 status = "invalid";
                 continue;
               }
-              DepthSample s = QueryDepth(obs, c.rig, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
+              DepthSample s = QueryDepth(obs, c.rig, body, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
               if (!s.in_range) status = "invalid";
               result["points"].push_back({{"view", (*a)[0]},
                                           {"u", (*a)[1]},
@@ -239,11 +240,11 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::
             result = {{"error", a.status().message()}};
             status = "invalid";
           } else {
-            MovePlan plan = PlanMove(obs, c.rig, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
+            MovePlan plan = PlanMove(obs, c.rig, body, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
             result = PlanJson(plan);
             if (plan.reselect == Reselect::kOutOfRange) status = "invalid";
             if (plan.execute()) {
-              substeps = nav::ExecuteMove(*query, plan.theta, plan.rho, &pose);
+              substeps = nav::ExecuteMove(query, plan.theta, plan.rho, &pose);
               moved = true;
               out.actions +=
                   static_cast<int>(std::lround(std::abs(plan.theta) * 180 / M_PI / nav::kTurnDeg)) +

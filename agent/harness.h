@@ -47,12 +47,13 @@ struct EpisodeResult {
 
 using StepSink = std::function<Status(const store::StepRecord&)>;
 
-// Runs `episode` in `session` with `policy`; every finished decision step
-// goes to `sink` (a commit) before the next starts. An error from the
-// policy or the sink ends the episode with that error.
-Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const store::Episode& episode,
-                                 const HarnessConfig& config, Policy* policy,
-                                 render::Renderer* renderer, const StepSink& sink);
+// Runs `episode` in `session` with `policy`, moving the agent through
+// `query` (the calling thread's, over session.navmesh()); every finished
+// decision step goes to `sink` (a commit) before the next starts. An error
+// from the policy or the sink ends the episode with that error.
+Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::NavQuery& query,
+                                 const store::Episode& episode, const HarnessConfig& config,
+                                 Policy* policy, render::Renderer* renderer, const StepSink& sink);
 
 // The tool schemas sent to the model (OpenAI "tools" array).
 Json ToolSchemas(const HarnessConfig& config);

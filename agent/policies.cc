@@ -7,9 +7,9 @@
 namespace agnav::agent {
 namespace {
 
-Json ToolCall(const std::string& id, const std::string& name, const Json& arguments) {
-  return Json{{"id", id},
-              {"type", "function"},
+// A tool call without its id (Reply numbers the calls).
+Json ToolCall(const std::string& name, const Json& arguments) {
+  return Json{{"type", "function"},
               {"function", {{"name", name}, {"arguments", arguments.dump()}}}};
 }
 
@@ -43,14 +43,14 @@ class RandomPolicy : public Policy {
   Result<PolicyReply> Respond(const ChatRequest&, const EpisodeView& v) override {
     const int64_t id = v.episode->episode_id;
     if (v.turn == 0 && Uniform01(seed_, id, v.step, 0, 0) < p_stop_) {
-      return Reply({ToolCall("", "stop", Json::object())}, v);
+      return Reply({ToolCall("stop", Json::object())}, v);
     }
     int views = v.rig->views;
     int view =
         std::min(views - 1, static_cast<int>(Uniform01(seed_, id, v.step, v.turn, 1) * views));
     double u = Uniform01(seed_, id, v.step, v.turn, 2);
     double vv = 0.55 + 0.4 * Uniform01(seed_, id, v.step, v.turn, 3);
-    return Reply({ToolCall("", "move_to", {{"view", view}, {"u", u}, {"v", vv}})}, v);
+    return Reply({ToolCall("move_to", {{"view", view}, {"u", u}, {"v", vv}})}, v);
   }
 
  private:
@@ -87,7 +87,7 @@ class OraclePolicy : public Policy {
       return r;
     }
     const Candidate& c = candidates_[next_++];
-    return Reply({ToolCall("", "move_to", {{"view", c.view}, {"u", c.u}, {"v", c.v}})}, v);
+    return Reply({ToolCall("move_to", {{"view", c.view}, {"u", c.u}, {"v", c.v}})}, v);
   }
 
  private:
@@ -103,7 +103,7 @@ class OraclePolicy : public Policy {
     for (const auto& g : v.episode->goals) goals.push_back(g.position);
     nav::GeodesicPath path = v.query->Geodesic(v.pose->position, goals);
     if (!path.reachable || path.distance_m < o_.stop_m) {
-      return Reply({ToolCall("", "stop", Json::object())}, v);
+      return Reply({ToolCall("stop", Json::object())}, v);
     }
     // Points along the path, far to near; the nearest visible floor wins last.
     Json points = Json::array();
@@ -138,7 +138,7 @@ class OraclePolicy : public Policy {
       r.message = {{"role", "assistant"}, {"content", "The path is out of view."}};
       return r;
     }
-    return Reply({ToolCall("", "query_depth", {{"points", points}})}, v);
+    return Reply({ToolCall("query_depth", {{"points", points}})}, v);
   }
 
   static Vec3 PointAlong(const std::vector<Vec3>& pts, double s) {

@@ -106,15 +106,30 @@ bool InRange(const render::Observation& obs, int view, double u, double v) {
 
 // Nearest distance along b of a body-height point inside the corridor
 // 0 < q.b < length, |q.l| < radius; +inf when there is none.
-double FirstBlocker(const render::Observation& obs, const render::Rig& rig, double theta,
-                    double length, const ToolConfig& c) {
+double FirstBlocker(std::span<const double> body_xz, double theta, double length,
+                    const ToolConfig& c) {
   const double bx = -std::sin(theta), bz = -std::cos(theta);  // forward on the ground plane
   const double lx = std::cos(theta), lz = -std::sin(theta);   // to the right
   double nearest = INFINITY;
+  for (size_t i = 0; i + 1 < body_xz.size(); i += 2) {
+    const double ax = body_xz[i], az = body_xz[i + 1];
+    const double along = ax * bx + az * bz;
+    if (along <= 0 || along >= length) continue;
+    if (std::abs(ax * lx + az * lz) >= c.agent_radius_m) continue;
+    nearest = std::min(nearest, along);
+  }
+  return nearest;
+}
+
+}  // namespace
+
+void BodyHeightPoints(const render::Observation& obs, const render::Rig& rig, const ToolConfig& c,
+                      std::vector<double>* xz) {
+  xz->clear();
+  const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
   for (int k = 0; k < static_cast<int>(obs.views.size()); ++k) {
     const render::View& view = obs.views[k];
     const double yaw = rig.ViewYaw(k), cs = std::cos(yaw), sn = std::sin(yaw);
-    const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
     for (int y = 0; y < view.height; ++y) {
       const double ry = (1 - 2 * (y + 0.5) / view.height) * ty;  // camera-frame y per unit depth
       const float* row = &view.depth[size_t(y) * view.width];
@@ -125,21 +140,23 @@ double FirstBlocker(const render::Observation& obs, const render::Rig& rig, doub
         if (h < c.body_min_m || h > c.body_max_m) continue;
         // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
         const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
-        const double ax = cs * cx + sn * cz, az = -sn * cx + cs * cz;
-        const double along = ax * bx + az * bz;
-        if (along <= 0 || along >= length) continue;
-        if (std::abs(ax * lx + az * lz) >= c.agent_radius_m) continue;
-        nearest = std::min(nearest, along);
+        xz->push_back(cs * cx + sn * cz);
+        xz->push_back(-sn * cx + cs * cz);
       }
     }
   }
-  return nearest;
 }
-
-}  // namespace
 
 MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
                   double v, const ToolConfig& c) {
+  std::vector<double> body;
+  BodyHeightPoints(obs, rig, c, &body);
+  return PlanMove(obs, rig, body, view, u, v, c);
+}
+
+MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
+                  std::span<const double> body_xz, int view, double u, double v,
+                  const ToolConfig& c) {
   MovePlan plan;
   if (!InRange(obs, view, u, v)) {
     plan.reselect = Reselect::kOutOfRange;
@@ -164,7 +181,7 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int vi
     plan.reselect = Reselect::kTooShort;
     return plan;
   }
-  const double blocked = FirstBlocker(obs, rig, plan.theta, plan.rho + c.agent_radius_m, c);
+  const double blocked = FirstBlocker(body_xz, plan.theta, plan.rho + c.agent_radius_m, c);
   if (std::isfinite(blocked)) {
     plan.reselect = Reselect::kBlocked;
     plan.blocked_at_m = blocked;
@@ -174,8 +191,16 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int vi
 
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig, int view, double u,
                        double v, const ToolConfig& c) {
+  std::vector<double> body;
+  BodyHeightPoints(obs, rig, c, &body);
+  return QueryDepth(obs, rig, body, view, u, v, c);
+}
+
+DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig,
+                       std::span<const double> body_xz, int view, double u, double v,
+                       const ToolConfig& c) {
   DepthSample s;
-  s.preview = PlanMove(obs, rig, view, u, v, c);
+  s.preview = PlanMove(obs, rig, body_xz, view, u, v, c);
   if (!InRange(obs, view, u, v)) return s;
   s.in_range = true;
   const render::View& img = obs.views[view];

@@ -9,6 +9,7 @@
 // Thread safety: free functions over values.
 #pragma once
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -60,8 +61,20 @@ struct MovePlan {
   std::string Describe() const;  // "Execute(theta=12.3 deg, rho=1.75 m)" or the Reselect reason
 };
 
+// The obstacles of the safety check: every valid depth pixel of every view
+// back-projected, those with a height above the agent base in [body_min_m,
+// body_max_m], as agent-frame ground-plane pairs (x0, z0, x1, z1, ...).
+// Built once per observation and shared by all of its plans; `xz` keeps its
+// capacity, so a harness that reuses it allocates nothing per step.
+void BodyHeightPoints(const render::Observation& obs, const render::Rig& rig,
+                      const ToolConfig& config, std::vector<double>* xz);
+
 // The action move_to(view, u, v) would take: back-projection, theta, rho,
-// and the safety check over every valid depth pixel of every view.
+// and the safety check against `body_xz` (BodyHeightPoints of `obs`).
+MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
+                  std::span<const double> body_xz, int view, double u, double v,
+                  const ToolConfig& config);
+// The same, collecting the body-height points itself (one-off calls, tests).
 MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
                   double v, const ToolConfig& config);
 
@@ -73,6 +86,9 @@ struct DepthSample {
   MovePlan preview;                            // what move_to would do with this pixel
 };
 
+DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig,
+                       std::span<const double> body_xz, int view, double u, double v,
+                       const ToolConfig& config);
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig, int view, double u,
                        double v, const ToolConfig& config);
 

@@ -177,6 +177,19 @@ Status ConfigReader::Get(const std::string& key, std::vector<std::string>* out) 
   return Status::Ok();
 }
 
+Status ConfigReader::Get(const std::string& key, std::vector<int64_t>* out) {
+  const Json* j = Find(key);
+  if (j == nullptr) return Status::Ok();
+  if (!j->is_array()) return TypeError(key, "a list of integers");
+  std::vector<int64_t> v;
+  for (const auto& e : *j) {
+    if (!e.is_number_integer()) return TypeError(key, "a list of integers");
+    v.push_back(e.get<int64_t>());
+  }
+  *out = std::move(v);
+  return Status::Ok();
+}
+
 Result<ConfigReader> ConfigReader::Child(const std::string& key) {
   const Json* j = Find(key);
   if (j == nullptr) return ConfigReader(Json::object(), origin_, KeyPath(key));

@@ -42,6 +42,7 @@ class ConfigReader {
   Status Get(const std::string& key, bool* out);
   Status Get(const std::string& key, std::string* out);
   Status Get(const std::string& key, std::vector<std::string>* out);
+  Status Get(const std::string& key, std::vector<int64_t>* out);
   // A nested object; absent -> reader over an empty object.
   Result<ConfigReader> Child(const std::string& key);
   bool Has(const std::string& key) const;

@@ -30,11 +30,12 @@ class [[nodiscard]] Status {
     kAlreadyExists,
     kInternal,
     // Networks and jobs (values appended; never renumber).
-    kUnavailable,        // a server or file is temporarily unusable (5xx, SQLITE_BUSY): retry later
-    kRateLimited,        // the server said "slow down" (HTTP 429 without a quota error): retry later
-    kDeadlineExceeded,   // a timeout expired before the operation finished
-    kCancelled,          // stopped on request (SIGTERM, SIGUSR1, an interrupt)
-    kResourceExhausted,  // a quota or a disk is used up (429 insufficient_quota, SQLITE_FULL): do not retry
+    kUnavailable,       // a server or file is temporarily unusable (5xx, SQLITE_BUSY): retry later
+    kRateLimited,       // the server said "slow down" (HTTP 429 without a quota error): retry later
+    kDeadlineExceeded,  // a timeout expired before the operation finished
+    kCancelled,         // stopped on request (SIGTERM, SIGUSR1, an interrupt)
+    kResourceExhausted,  // a quota or a disk is used up (429 insufficient_quota, SQLITE_FULL): do
+                         // not retry
   };
 
   Status() = default;

@@ -313,9 +313,9 @@ Json SynthIngestResult::ToJson() const {
   Json scene_list = Json::array();
   for (size_t i = 0; i < written.scenes.size(); ++i) {
     const SynthSceneFile& f = written.scenes[i];
-    Json j = {{"scene_id", f.scene_id}, {"glb", f.glb_path},   {"layout", f.layout_path},
-              {"triangles", f.triangles}, {"bytes", f.bytes}, {"rooms", f.rooms},
-              {"doors", f.doors},         {"signs", f.signs}, {"objects", f.objects},
+    Json j = {{"scene_id", f.scene_id},   {"glb", f.glb_path}, {"layout", f.layout_path},
+              {"triangles", f.triangles}, {"bytes", f.bytes},  {"rooms", f.rooms},
+              {"doors", f.doors},         {"signs", f.signs},  {"objects", f.objects},
               {"episodes", f.episodes}};
     if (i < scenes.size()) j["ingest"] = scenes[i].ToJson();
     scene_list.push_back(j);

@@ -90,8 +90,8 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
 // navmesh baked) and the episode split into it.
 struct SynthIngestResult {
   SynthOutput written;
-  std::string dataset_dir;                   // empty: nothing ingested
-  std::vector<SceneIngestResult> scenes;     // one per written scene when ingested
+  std::string dataset_dir;                // empty: nothing ingested
+  std::vector<SceneIngestResult> scenes;  // one per written scene when ingested
   std::optional<EpisodeIngestResult> episodes;
   Json ToJson() const;
 };

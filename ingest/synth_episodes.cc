@@ -198,8 +198,8 @@ Result<std::vector<SynthEpisode>> GenerateEpisodes(const Apartment& apt, const n
       }
       if (!ok) continue;
       reference.push_back(goal);
-      d.start_turn_rad =
-          nav::WrapAngle(nav::HeadingTowards(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
+      d.start_turn_rad = nav::WrapAngle(
+          nav::HeadingTowards(dense[0], dense[std::min<size_t>(dense.size() - 1, 10)]) - yaw);
       double best = 2.5;
       for (const SynthObject& obj : apt.objects) {
         if (obj.room != rg || obj.type == "rug") continue;

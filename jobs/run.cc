@@ -36,24 +36,15 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(r.Get("dataset", &c.dataset));
   RETURN_IF_ERROR(r.Get("split", &c.split));
   RETURN_IF_ERROR(r.Get("run_dir", &c.run_dir));
-  if (r.Has("episodes")) {
-    const Json& e = root["episodes"];
-    if (e.is_string() && e.get<std::string>() == "all") {
-      std::string all;
-      RETURN_IF_ERROR(r.Get("episodes", &all));
-    } else if (e.is_array()) {
-      for (const Json& id : e) {
-        if (!id.is_number_integer()) {
-          return Status::InvalidArgument(origin +
-                                         ": key 'episodes' must be 'all' or a list of ids");
-        }
-        c.episodes.push_back(id.get<int64_t>());
-      }
-      std::vector<std::string> ignored;
-      (void)r.Get("episodes", &ignored);  // marks the key used
-    } else {
+  // 'all' or a list of episode ids.
+  if (r.Has("episodes") && root["episodes"].is_string()) {
+    std::string all;
+    RETURN_IF_ERROR(r.Get("episodes", &all));
+    if (all != "all") {
       return Status::InvalidArgument(origin + ": key 'episodes' must be 'all' or a list of ids");
     }
+  } else {
+    RETURN_IF_ERROR(r.Get("episodes", &c.episodes));
   }
   if (c.dataset.empty()) return Status::InvalidArgument(origin + ": key 'dataset' is required");
   if (c.run_dir.empty()) return Status::InvalidArgument(origin + ": key 'run_dir' is required");
@@ -171,7 +162,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
   Progress progress("episodes", episodes.size(), po);
   std::unique_ptr<sim::SceneSession> session;
   std::unique_ptr<render::Renderer> renderer;
-  std::vector<report::EpisodeMetrics> metrics;
+  std::unique_ptr<nav::NavQuery> query;
   for (const store::Episode& ep : episodes) {
     store::RunEpisode& rec = status[ep.episode_id];
     if (rec.status == store::kEpisodeDone) {
@@ -181,13 +172,14 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
       continue;
     }
     if (!session || session->scene_id() != ep.scene_id) {
+      query.reset();
       renderer.reset();
       session.reset();
       ASSIGN_OR_RETURN(session, sim::SceneSession::Open(dataset.get(), ep.scene_id));
       renderer = std::make_unique<render::Renderer>(session->render_scene(), c.render);
+      ASSIGN_OR_RETURN(query, session->NewQuery());
     }
     // What re-scoring needs: the snapped start, d0 and the reference path.
-    ASSIGN_OR_RETURN(auto query, session->NewQuery());
     nav::Snap start = query->SnapPoint(ep.start_position);
     std::vector<Vec3> goals;
     for (const auto& g : ep.goals) goals.push_back(g.position);
@@ -205,7 +197,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
       policy = agent::NewOraclePolicy(o);
     }
     std::vector<store::StepRecord> steps;
-    auto result = agent::RunEpisode(*session, ep, c.harness, policy.get(), renderer.get(),
+    auto result = agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), renderer.get(),
                                     [&](const store::StepRecord& s) {
                                       steps.push_back(s);
                                       return store->CommitStep(s);
@@ -220,7 +212,6 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
     } else {
       report::Trajectory t = TrajectoryOf(rec, steps, result->called_stop, result->actions);
       report::EpisodeMetrics m = report::ComputeVlnce(t, c.success_distance_m);
-      metrics.push_back(m);
       rec.status = store::kEpisodeDone;
       rec.end_reason = result->end_reason;
       rec.metrics = m.ToJson();
@@ -238,17 +229,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
   std::vector<report::EpisodeMetrics> done;
   for (const auto& e : state) {
     if (e.status != store::kEpisodeDone || e.metrics.is_null()) continue;
-    report::EpisodeMetrics m;
-    m.distance_to_goal = e.metrics.value("distance_to_goal", NAN);
-    m.success = e.metrics.value("success", NAN);
-    m.oracle_success = e.metrics.value("oracle_success", NAN);
-    m.spl = e.metrics.value("spl", NAN);
-    m.ndtw = e.metrics.value("ndtw", NAN);
-    m.sdtw = e.metrics.value("sdtw", NAN);
-    m.path_length = e.metrics.value("path_length", NAN);
-    m.steps_taken = e.metrics.value("steps_taken", NAN);
-    m.collisions = e.metrics.value("collisions", NAN);
-    done.push_back(m);
+    done.push_back(report::EpisodeMetrics::FromJson(e.metrics));
   }
   summary.aggregate = report::Aggregate(done);
   return summary;

@@ -55,7 +55,7 @@ class NavQuery {
  public:
   // REQUIRES: `mesh` outlives the query.
   static Result<std::unique_ptr<NavQuery>> Create(const NavMesh& mesh,
-                                                 const NavQueryOptions& options = {});
+                                                  const NavQueryOptions& options = {});
   ~NavQuery();
   NavQuery(const NavQuery&) = delete;
   NavQuery& operator=(const NavQuery&) = delete;

@@ -26,6 +26,24 @@ Json EpisodeMetrics::ToJson() const {
               {"collisions", collisions}};
 }
 
+EpisodeMetrics EpisodeMetrics::FromJson(const Json& j) {
+  auto get = [&](const char* key) {
+    return j.contains(key) && j[key].is_number() ? j[key].get<double>()
+                                                 : std::numeric_limits<double>::quiet_NaN();
+  };
+  EpisodeMetrics m;
+  m.distance_to_goal = get("distance_to_goal");
+  m.success = get("success");
+  m.oracle_success = get("oracle_success");
+  m.spl = get("spl");
+  m.ndtw = get("ndtw");
+  m.sdtw = get("sdtw");
+  m.path_length = get("path_length");
+  m.steps_taken = get("steps_taken");
+  m.collisions = get("collisions");
+  return m;
+}
+
 double Dtw(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   if (a.empty() || b.empty()) return std::numeric_limits<double>::infinity();
   const double inf = std::numeric_limits<double>::infinity();

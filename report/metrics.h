@@ -38,6 +38,8 @@ struct EpisodeMetrics {
   double steps_taken = 0;
   double collisions = 0;  // collided sub-steps
   Json ToJson() const;    // habitat-lab names
+  // The inverse of ToJson; a missing key reads as NaN (and so shows in Aggregate).
+  static EpisodeMetrics FromJson(const Json& j);
 };
 
 // Protocol vlnce: success needs STOP and NE < success_distance_m (strict);

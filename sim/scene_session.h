@@ -20,10 +20,10 @@
 namespace agnav::sim {
 
 struct SceneSessionOptions {
-  bool navmesh = true;         // load the stored navmesh
-  bool navmesh_required = true;// false: a scene without one opens (has_navmesh() false)
-  bool render = true;          // build the Embree scene
-  bool keep_mesh = false;      // keep the SceneMesh after building (benches re-bake from it)
+  bool navmesh = true;           // load the stored navmesh
+  bool navmesh_required = true;  // false: a scene without one opens (has_navmesh() false)
+  bool render = true;            // build the Embree scene
+  bool keep_mesh = false;        // keep the SceneMesh after building (benches re-bake from it)
 };
 
 // Where a pose ended up after snapping onto the navmesh.

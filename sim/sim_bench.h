@@ -15,7 +15,7 @@
 namespace agnav::sim {
 
 struct BenchRenderOptions {
-  std::string dataset, scene;  // a scene to measure; empty: the default scenes
+  std::string dataset, scene;             // a scene to measure; empty: the default scenes
   std::string shared = "../shared/data";  // holds the default real scene
   std::string work = "bench-work";        // scratch directory
   int64_t synth_tris = 1'000'000;         // triangles of the default synth scene (0 = none)

@@ -49,7 +49,8 @@ TEST(StatusTest, NetworkAndJobCodes) {
 // Regression: value() on an error threw std::bad_variant_access, which said
 // nothing about the error.
 TEST(StatusDeathTest, ValueOnErrorIsACheckFailureWithTheMessage) {
-  EXPECT_DEATH((void)Half(3).value(), "Result::value\\(\\) on an error: invalid argument: 3 is odd");
+  EXPECT_DEATH((void)Half(3).value(),
+               "Result::value\\(\\) on an error: invalid argument: 3 is odd");
 }
 
 }  // namespace

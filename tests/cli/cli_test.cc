@@ -57,7 +57,8 @@ TEST(CliTest, BadInputExitsNonZeroNamingTheFile) {
   EXPECT_EQ(RunAgnav("ingest scene --id x").exit_code, 2);
   EXPECT_EQ(RunAgnav("no-such-command").exit_code, 2);
   // Regression: a bad --log-level was only a warning.
-  auto level = RunAgnav("--log-level loud nav geodesic --dataset x --scene y --from 0,0,0 --to 1,0,0");
+  auto level =
+      RunAgnav("--log-level loud nav geodesic --dataset x --scene y --from 0,0,0 --to 1,0,0");
   EXPECT_EQ(level.exit_code, 2);
   EXPECT_NE(level.err.find("loud"), std::string::npos) << level.err;
 }

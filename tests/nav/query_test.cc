@@ -76,11 +76,9 @@ TEST(QueryTest, IslandRadiusOfKnownShapes) {
 // Regression: a path that ran out of Detour's corridor budget was reported
 // as unreachable, like a goal on another island.
 TEST(QueryTest, PartialPathIsReportedAsPartial) {
-  auto mesh = NavMesh::Bake(testing::SceneBuilder()
-                                .Floor(-5, -5, 5, 5)
-                                .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
-                                .Build(),
-                            NavMeshSettings{});
+  auto mesh = NavMesh::Bake(
+      testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f}).Build(),
+      NavMeshSettings{});
   ASSERT_OK_R(mesh);
   NavQueryOptions tight;
   tight.max_path_polys = 1;

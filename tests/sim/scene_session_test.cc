@@ -10,7 +10,8 @@ namespace {
 
 store::ScenePack FloorPack(bool with_navmesh) {
   store::ScenePack pack;
-  pack.mesh = testing::SceneBuilder().Floor(-3, -3, 3, 3).Box({-3, 0, -3.2f}, {3, 2.5f, -3}).Build();
+  pack.mesh =
+      testing::SceneBuilder().Floor(-3, -3, 3, 3).Box({-3, 0, -3.2f}, {3, 2.5f, -3}).Build();
   if (with_navmesh) {
     nav::SceneNavReport report;
     EXPECT_TRUE(nav::AddNavMesh(nav::SceneNavOptions{}, &pack, &report).ok());
