@@ -1,7 +1,10 @@
 // The scripted policies: random and oracle.
+#include <algorithm>
 #include <cmath>
 
 #include "agent/policy.h"
+#include "agent/tools.h"
+#include "nav/motion.h"
 #include "base/sha256.h"
 
 namespace agnav::agent {
@@ -72,15 +75,16 @@ class OraclePolicy : public Policy {
       if (result.is_object() && result.contains("points")) {
         for (size_t i = 0; i < result["points"].size() && i < candidates_.size(); ++i) {
           const Json& p = result["points"][i];
-          double depth = p.value("depth_m", 0.0);
-          bool visible = depth > 0 && std::abs(depth - candidates_[i].expected_depth) <
-                                          0.1 * candidates_[i].expected_depth + 0.3;
-          candidates_[i].usable = visible && p["preview"].value("action", "") == "execute";
+          candidates_[i].usable = Visible(candidates_[i], p.value("depth_m", 0.0)) &&
+                                  p["preview"].value("action", "") == "execute";
         }
       }
       next_ = 0;
     }
     while (next_ < candidates_.size() && !candidates_[next_].usable) ++next_;
+    if (next_ >= candidates_.size() && distance_ < o_.close_enough_m) {
+      return Reply({ToolCall("stop", Json::object())}, v);  // nothing in view gets closer
+    }
     if (next_ >= candidates_.size()) {
       PolicyReply r;
       r.message = {{"role", "assistant"}, {"content", "No safe target in view."}};
@@ -102,38 +106,63 @@ class OraclePolicy : public Policy {
     std::vector<Vec3> goals;
     for (const auto& g : v.episode->goals) goals.push_back(g.position);
     nav::GeodesicPath path = v.query->Geodesic(v.pose->position, goals);
+    distance_ = path.reachable ? path.distance_m : INFINITY;
     if (!path.reachable || path.distance_m < o_.stop_m) {
       return Reply({ToolCall("stop", Json::object())}, v);
     }
-    // Points along the path, far to near; the nearest visible floor wins last.
-    Json points = Json::array();
-    // Floor is in view from 1.25 m out (HFOV 90 at 1.25 m camera height):
-    // walk along the path and keep points 1.4 to lookahead_m away in a
-    // straight line, far first. Paths hug corners at the agent radius, where
-    // the safety corridor touches the wall: also try points shifted sideways.
+    // Candidate floor points on a polar grid around the agent, from 1.4 m
+    // (the floor is in view from 1.25 m out: VFOV 90 at 1.25 m camera height)
+    // to lookahead_m, ranked by the geodesic distance to the goal of where
+    // move_to would land (rho falls short of the target by the margin).
+    // query_depth then tells which of them are actually in sight.
     const Vec3& at = v.pose->position;
-    std::vector<Vec3> along;
-    for (double s = path.distance_m; s > 0; s -= 0.25) {
-      Vec3 p = PointAlong(path.points, s);
-      double d = std::hypot(p[0] - at[0], p[2] - at[2]);
-      if (d >= 1.4 && d <= o_.lookahead_m) along.push_back(p);
-    }
-    // At most five spread-out distances, three points each.
-    const size_t picks = std::min<size_t>(5, along.size());
-    for (size_t i = 0; i < picks && points.size() < 16; ++i) {
-      const Vec3& p = along[picks == 1 ? 0 : i * (along.size() - 1) / (picks - 1)];
-      double dx = p[0] - at[0], dz = p[2] - at[2], len = std::hypot(dx, dz);
-      for (double shift : {0.0, 0.2, -0.2}) {
-        Vec3 q = {p[0] - dz / len * shift, p[1], p[2] + dx / len * shift};
-        if (shift != 0 && !v.query->IsNavigable(q)) continue;
+    struct Ranked {
+      double landing_distance;
+      Candidate c;
+    };
+    std::vector<Ranked> ranked;
+    for (int b = 0; b < 72; ++b) {
+      const double bearing = 2 * M_PI * b / 72;
+      for (double r = 1.5; r <= o_.lookahead_m + 1e-9; r += 0.5) {
+        Vec3 q = {at[0] - std::sin(bearing) * r, at[1], at[2] - std::cos(bearing) * r};
+        if (!v.query->IsNavigable(q)) continue;
+        // Where move_to would leave the agent: simulated, sliding included.
+        const ToolConfig& t = o_.tools;
+        const double rho =
+            t.step_m * std::floor(std::min(t.rho_max_m, r - t.margin_m) / t.step_m + 1e-9);
+        if (rho < t.step_m) continue;
+        Pose land = *v.pose;
+        nav::ExecuteMove(*v.query, nav::WrapAngle(bearing - v.pose->yaw), rho, &land);
+        nav::GeodesicPath g = v.query->Geodesic(land.position, goals);
+        if (!g.reachable || g.distance_m > path.distance_m - 0.25) continue;
         auto c = Project(*v.rig, *v.pose, q);
-        if (!c) continue;
-        candidates_.push_back(*c);
-        points.push_back({{"view", c->view}, {"u", c->u}, {"v", c->v}});
+        // Privileged look at the depth: drop points hidden behind a wall
+        // (the navmesh continues in the next room); query_depth confirms.
+        if (c && Visible(*c, DepthAt(*v.observation, *v.rig, *c))) {
+          ranked.push_back({g.distance_m, *c});
+        }
       }
     }
+    std::sort(ranked.begin(), ranked.end(), [](const Ranked& a, const Ranked& b) {
+      return a.landing_distance < b.landing_distance;
+    });
+    // The best 16 that move_to would execute (the same safety check, run
+    // privileged here; query_depth then reports it to the record).
+    BodyHeightPoints(*v.observation, *v.rig, o_.tools, &body_);
+    Json points = Json::array();
+    for (size_t i = 0; i < ranked.size() && points.size() < 16; ++i) {
+      if (!PlanMove(*v.observation, *v.rig, body_, ranked[i].c.view, ranked[i].c.u, ranked[i].c.v,
+                    o_.tools)
+               .execute()) {
+        continue;
+      }
+      candidates_.push_back(ranked[i].c);
+      points.push_back({{"view", ranked[i].c.view}, {"u", ranked[i].c.u}, {"v", ranked[i].c.v}});
+    }
+    if (points.empty() && path.distance_m < o_.close_enough_m) {
+      return Reply({ToolCall("stop", Json::object())}, v);  // nothing in view gets closer
+    }
     if (points.empty()) {
-      // The path bends right beside the agent: aim at the goal direction's floor farther out.
       PolicyReply r;
       r.message = {{"role", "assistant"}, {"content", "The path is out of view."}};
       return r;
@@ -141,18 +170,16 @@ class OraclePolicy : public Policy {
     return Reply({ToolCall("query_depth", {{"points", points}})}, v);
   }
 
-  static Vec3 PointAlong(const std::vector<Vec3>& pts, double s) {
-    for (size_t i = 1; i < pts.size(); ++i) {
-      double len = std::hypot(pts[i][0] - pts[i - 1][0], pts[i][2] - pts[i - 1][2]);
-      if (s <= len && len > 0) {
-        double t = s / len;
-        return {pts[i - 1][0] + t * (pts[i][0] - pts[i - 1][0]),
-                pts[i - 1][1] + t * (pts[i][1] - pts[i - 1][1]),
-                pts[i - 1][2] + t * (pts[i][2] - pts[i - 1][2])};
-      }
-      s -= len;
-    }
-    return pts.back();
+  // A floor point is in sight when the depth at its pixel is about its own
+  // (the navmesh lies up to a cell height above the floor, so rays reach a
+  // little farther).
+  static bool Visible(const Candidate& c, double depth) {
+    return depth > 0 && std::abs(depth - c.expected_depth) < 0.2 * c.expected_depth + 0.3;
+  }
+  static double DepthAt(const render::Observation& obs, const render::Rig& rig,
+                        const Candidate& c) {
+    Pixel px = PixelAt(rig.camera, c.u, c.v);
+    return obs.views[c.view].DepthAt(px.x, px.y);
   }
 
   // The view and pixel where world floor point p appears, with its z-depth.
@@ -171,6 +198,8 @@ class OraclePolicy : public Policy {
 
   OracleOptions o_;
   std::vector<Candidate> candidates_;
+  std::vector<double> body_;    // body-height points of the step's observation
+  double distance_ = INFINITY;  // geodesic distance to the goal at this step
   size_t next_ = 0;
 };
 

@@ -194,6 +194,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
     } else {
       agent::OracleOptions o;
       o.stop_m = c.policy.oracle_stop_m;
+      o.tools = c.harness.tools;
       policy = agent::NewOraclePolicy(o);
     }
     std::vector<store::StepRecord> steps;
