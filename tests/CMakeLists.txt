@@ -26,7 +26,8 @@ agnav_test(ingest_test SOURCES
   ingest/scene_import_test.cc ingest/episodes_test.cc ingest/synth_test.cc ingest/ingest_test.cc
   ingest/synth_episodes_test.cc
   LIBS agnav::ingest)
-agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc LIBS agnav::base agnav::store)
+agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test.cc
+  LIBS agnav::base agnav::store)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES
@@ -34,3 +35,5 @@ agnav_test(nav_test SOURCES
   LIBS agnav::nav agnav::store)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
 agnav_test(agent_test SOURCES agent/tools_test.cc LIBS agnav::agent)
+agnav_test(report_test SOURCES report/metrics_test.cc LIBS agnav::report)
+agnav_test(jobs_test SOURCES jobs/run_test.cc LIBS agnav::jobs agnav::ingest)

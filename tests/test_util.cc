@@ -41,4 +41,19 @@ RunResult RunAgnav(const std::string& args) {
   return r;
 }
 
+int SpawnAgnav(const std::vector<std::string>& args) {
+  pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(AGNAV_BINARY));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen("/dev/null", "w", stderr);
+    ::execv(AGNAV_BINARY, argv.data());
+    ::_exit(127);
+  }
+  return static_cast<int>(pid);
+}
+
 }  // namespace agnav::testing

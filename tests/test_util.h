@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "base/status.h"
 
@@ -32,6 +33,9 @@ struct RunResult {
 };
 // Runs the agnav binary with `args` (a shell-quoted string).
 RunResult RunAgnav(const std::string& args);
+// Starts it in the background (output to /dev/null); returns its pid, to be
+// killed or waited for by the caller.
+int SpawnAgnav(const std::vector<std::string>& args);
 
 }  // namespace agnav::testing
 

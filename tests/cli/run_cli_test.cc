@@ -1,0 +1,119 @@
+// `agnav run` end to end, with kill -9 at random points: after each restart
+// the run finishes with metrics identical to an uninterrupted run.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <random>
+#include <thread>
+
+#include "base/file.h"
+#include "store/sqlite.h"
+#include "tests/test_util.h"
+
+namespace agnav {
+namespace {
+
+using Json = nlohmann::json;
+using testing::RunAgnav;
+
+std::string WriteConfig(const testing::TempDir& dir, const std::string& name) {
+  std::string path = dir / (name + ".yaml");
+  std::string text = "dataset: " + dir / "ds" + "\nsplit: val\nrun_dir: " + dir / name +
+                     "\nsim: {width: 384, height: 384}\npolicy: {type: oracle}\n";
+  EXPECT_TRUE(WriteFileAtomic(path, text).ok());
+  return path;
+}
+
+int64_t CommittedSteps(const std::string& db_path) {
+  if (!FileExists(db_path)) return 0;
+  store::Db::Options o;
+  o.create = false;
+  o.busy_timeout_ms = 50;
+  auto db = store::Db::Open(db_path, o);
+  if (!db.ok()) return 0;
+  auto q = (*db)->Prepare("SELECT COUNT(*) FROM steps");
+  if (!q.ok()) return 0;
+  auto row = q->Step();
+  return row.ok() && *row ? q->ColumnInt(0) : 0;
+}
+
+// Episode id -> metrics, from `run --json` of a finished run.
+Json EpisodeMetrics(const std::string& db_path) {
+  store::Db::Options o;
+  o.create = false;
+  auto db = store::Db::Open(db_path, o);
+  EXPECT_TRUE(db.ok());
+  auto q = (*db)->Prepare("SELECT episode_id, status, metrics FROM episodes ORDER BY episode_id");
+  Json out = Json::object();
+  while (true) {
+    auto row = q->Step();
+    if (!row.ok() || !*row) break;
+    out[std::to_string(q->ColumnInt(0))] = {{"status", q->ColumnText(1)},
+                                            {"metrics", Json::parse(q->ColumnText(2))}};
+  }
+  return out;
+}
+
+TEST(RunCliTest, KillNineAtRandomPointsThenResumeGivesTheSameMetrics) {
+  testing::TempDir dir;
+  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 2 --episodes 8 --seed 4 " +
+                        "--dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  auto reference = RunAgnav("--json run '" + WriteConfig(dir, "reference") + "'");
+  ASSERT_EQ(reference.exit_code, 0) << reference.err;
+  const int64_t total_steps = CommittedSteps(dir / "reference/run.sqlite");
+  ASSERT_GT(total_steps, 8);
+
+  const std::string config = WriteConfig(dir, "crashed");
+  const std::string db = dir / "crashed/run.sqlite";
+  std::mt19937 rng(7);
+  int kills = 0;
+  for (int round = 0; round < 5; ++round) {
+    int64_t before = CommittedSteps(db);
+    int64_t target = before + 1 + rng() % 4;  // kill after a few more steps
+    int pid = testing::SpawnAgnav({"run", config});
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    int status = 0;
+    bool exited = false;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        exited = true;
+        break;
+      }
+      if (CommittedSteps(db) >= target) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (exited) break;  // finished before the kill point
+    // Somewhere inside the next step: rendering, a tool call or a commit.
+    std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 20));
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+    ++kills;
+  }
+  EXPECT_GE(kills, 2) << "the run finished too fast to be interrupted";
+  auto finish = RunAgnav("--json run '" + config + "'");
+  ASSERT_EQ(finish.exit_code, 0) << finish.err;
+  Json summary = Json::parse(finish.out);
+  EXPECT_EQ(summary["done"], 8);
+  EXPECT_EQ(summary["failed"], 0);
+  EXPECT_EQ(EpisodeMetrics(db), EpisodeMetrics(dir / "reference/run.sqlite"));
+  EXPECT_EQ(CommittedSteps(db), total_steps);  // no step counted twice
+  EXPECT_EQ(summary["aggregate"], Json::parse(reference.out)["aggregate"]);
+}
+
+TEST(RunCliTest, BadConfigIsAUsageOfTheFileNotACrash) {
+  testing::TempDir dir;
+  ASSERT_TRUE(WriteFileAtomic(dir / "bad.yaml", "dataset: x\nrun_dir: y\nsim: {veiws: 4}\n").ok());
+  auto r = RunAgnav("run '" + dir / "bad.yaml" + "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("bad.yaml"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("sim.veiws"), std::string::npos) << r.err;
+  EXPECT_FALSE(FileExists(dir / "y/run.sqlite"));
+}
+
+}  // namespace
+}  // namespace agnav

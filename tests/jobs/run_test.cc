@@ -1,0 +1,123 @@
+#include "jobs/run.h"
+
+#include "base/file.h"
+#include "ingest/ingest.h"
+#include "store/run_store.h"
+#include "tests/test_util.h"
+
+namespace agnav::jobs {
+namespace {
+
+// Two synthetic apartments with 20 episodes, ingested once for all tests.
+class RunTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    ingest::SynthOptions o;
+    o.out_dir = *dir_ / "synth";
+    o.scenes = 2;
+    o.episodes = 20;
+    o.seed = 11;
+    auto r = ingest::SynthAndIngest(o, *dir_ / "ds");
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+  }
+  static void TearDownTestSuite() { delete dir_; }
+
+  static Result<RunConfig> Config(const std::string& policy, const std::string& run) {
+    Json root = {{"dataset", *dir_ / "ds"},
+                 {"split", "val"},
+                 {"run_dir", *dir_ / run},
+                 {"sim", {{"width", 160}, {"height", 160}}},
+                 {"policy", {{"type", policy}, {"seed", 3}}}};
+    return RunConfig::FromJson(root, "test.yaml");
+  }
+  static testing::TempDir* dir_;
+};
+testing::TempDir* RunTest::dir_ = nullptr;
+
+// The simulator's end-to-end check: the oracle acts only through
+// query_depth / move_to / stop on rendered pixels.
+TEST_F(RunTest, OracleSucceedsAndRandomDoesNot) {
+  auto oc = Config("oracle", "oracle");
+  ASSERT_OK_R(oc);
+  auto oracle = jobs::Run(*oc, false);
+  ASSERT_OK_R(oracle);
+  EXPECT_EQ(oracle->done, 20);
+  EXPECT_EQ(oracle->failed, 0);
+  EXPECT_GE(oracle->aggregate["success"].template get<double>(), 0.9) << oracle->aggregate.dump();
+  EXPECT_EQ(oracle->aggregate["episodes"], 20);
+  auto rc = Config("random", "random");
+  ASSERT_OK_R(rc);
+  auto random = jobs::Run(*rc, false);
+  ASSERT_OK_R(random);
+  EXPECT_LE(random->aggregate["success"].template get<double>(), 0.25) << random->aggregate.dump();
+}
+
+TEST_F(RunTest, SecondRunSkipsFinishedEpisodesAndAnotherConfigIsRefused) {
+  auto c = Config("random", "again");
+  ASSERT_OK_R(c);
+  auto first = jobs::Run(*c, false);
+  ASSERT_OK_R(first);
+  auto second = jobs::Run(*c, false);
+  ASSERT_OK_R(second);
+  EXPECT_EQ(second->skipped, 20);
+  EXPECT_EQ(second->decision_steps, 0);
+  EXPECT_EQ(second->aggregate, first->aggregate);
+  RunConfig other = *c;
+  other.harness.max_decisions = 5;
+  auto refused = jobs::Run(other, false);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("another config"), std::string::npos);
+}
+
+TEST_F(RunTest, UnfinishedEpisodeRestartsFromItsFirstStep) {
+  auto c = Config("random", "resume");
+  ASSERT_OK_R(c);
+  ASSERT_OK_R(jobs::Run(*c, false));
+  auto store = store::RunStore::Open(*dir_ / "resume/run.sqlite", false);
+  ASSERT_OK_R(store);
+  auto before = (*store)->Episodes();
+  ASSERT_OK_R(before);
+  const store::RunEpisode& victim = (*before)[3];
+  auto steps_before = (*store)->LoadSteps(victim.episode_id);
+  ASSERT_OK_R(steps_before);
+  // As a crash mid-episode leaves it: running, one stale step committed.
+  ASSERT_OK((*store)->BeginEpisode(victim.episode_id, victim.info));
+  ASSERT_OK((*store)->CommitStep((*steps_before)[0]));
+  auto again = jobs::Run(*c, false);
+  ASSERT_OK_R(again);
+  EXPECT_EQ(again->skipped, 19);
+  auto after = (*store)->Episodes();
+  ASSERT_OK_R(after);
+  EXPECT_EQ((*after)[3].status, store::kEpisodeDone);
+  EXPECT_EQ((*after)[3].attempts, victim.attempts + 2);
+  EXPECT_EQ((*after)[3].metrics, victim.metrics);  // the simulator is deterministic
+  auto steps_after = (*store)->LoadSteps(victim.episode_id);
+  ASSERT_OK_R(steps_after);
+  ASSERT_EQ(steps_after->size(), steps_before->size());
+  for (size_t i = 0; i < steps_after->size(); ++i) {
+    EXPECT_EQ((*steps_after)[i].tool_calls, (*steps_before)[i].tool_calls);
+    EXPECT_EQ((*steps_after)[i].path, (*steps_before)[i].path);
+  }
+}
+
+TEST_F(RunTest, BadConfigsNameTheKey) {
+  Json root = {{"dataset", "x"}, {"run_dir", "y"}, {"sim", {{"veiws", 4}}}};
+  auto bad = RunConfig::FromJson(root, "run.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("sim.veiws"), std::string::npos) << bad.status().message();
+  root = {{"dataset", "x"}, {"run_dir", "y"}, {"episodes", {1, "two"}}};
+  EXPECT_NE(RunConfig::FromJson(root, "run.yaml").status().message().find("episodes"),
+            std::string::npos);
+  root = {{"dataset", "x"}, {"run_dir", "y"}, {"policy", {{"type", "gpt"}}}};
+  EXPECT_FALSE(RunConfig::FromJson(root, "run.yaml").ok());
+  auto missing = Config("oracle", "m");
+  ASSERT_OK_R(missing);
+  missing->episodes = {999999};
+  auto r = jobs::Run(*missing, false);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("episode 999999"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace agnav::jobs
