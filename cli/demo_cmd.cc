@@ -1,7 +1,9 @@
-// agnav demo: the built-in default job. At this stage: synthesize apartments,
-// ingest them, and print what the dataset holds.
+// agnav demo: the built-in default job: synthesize apartments with episodes,
+// ingest them, run the oracle and the random policy on them (resumable: a
+// second demo skips what is done) and print their metrics.
 #include "cli/command.h"
 #include "ingest/synth_apartment.h"
+#include "jobs/run.h"
 #include "store/dataset.h"
 
 namespace agnav::cli {
@@ -50,8 +52,20 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                      eps[i].instruction_text.c_str());
       }
     }
-    return Outcome{Json{
-        {"dataset", dataset_dir}, {"synth", synth}, {"scenes", scene_list}, {"splits", splits}}};
+    Json runs = Json::object();
+    for (const char* policy : {"oracle", "random"}) {
+      jobs::RunConfig c =
+          jobs::DemoRunConfig(dataset_dir, opt->split, *out + "/runs/" + policy, policy);
+      ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
+      std::fprintf(stderr, "\npolicy %s (%s), protocol vlnce:\n", policy, s.run_dir.c_str());
+      PrintAggregate(s.aggregate);
+      runs[policy] = s.ToJson();
+    }
+    return Outcome{Json{{"dataset", dataset_dir},
+                        {"synth", synth},
+                        {"scenes", scene_list},
+                        {"splits", splits},
+                        {"runs", runs}}};
   });
 }
 

@@ -81,6 +81,18 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   return c;
 }
 
+RunConfig DemoRunConfig(const std::string& dataset, const std::string& split,
+                        const std::string& run_dir, const std::string& policy) {
+  RunConfig c;
+  c.origin = "agnav demo";
+  c.dataset = dataset;
+  c.split = split;
+  c.run_dir = run_dir;
+  c.policy.type = policy;
+  c.policy.seed = 1;
+  return c;
+}
+
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets) {
   ASSIGN_OR_RETURN(Json root, LoadConfigFile(path));
   for (const auto& s : sets) RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));

@@ -83,6 +83,15 @@ TEST(CliTest, DemoRunsFromNothing) {
   Json j = Json::parse(r.out);
   EXPECT_EQ(j["scenes"].size(), 2u);
   EXPECT_NE(r.err.find("agnav demo: dataset"), std::string::npos);
+  // Both policies ran on all 10 episodes; the oracle succeeds, random rarely.
+  EXPECT_EQ(j["runs"]["oracle"]["done"], 10);
+  EXPECT_EQ(j["runs"]["random"]["done"], 10);
+  EXPECT_GE(j["runs"]["oracle"]["aggregate"]["success"].get<double>(), 0.8) << r.out;
+  EXPECT_LE(j["runs"]["random"]["aggregate"]["success"].get<double>(), 0.3) << r.out;
+  // A second demo resumes: nothing is run again.
+  auto again = RunAgnav("--json demo --out '" + dir / "demo" + "'");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(Json::parse(again.out)["runs"]["oracle"]["skipped"], 10);
 }
 
 TEST(CliTest, BenchIngestReportsSpeedupAgainstAssimp) {
