@@ -59,10 +59,10 @@ std::unique_ptr<Policy> NewRandomPolicy(uint64_t seed, double stop_probability);
 // Privileged navmesh-path follower that still acts only through
 // query_depth / move_to / stop on pixels (the simulator's end-to-end check).
 struct OracleOptions {
-  double stop_m = 1.5;          // call stop once the geodesic distance is below this
+  double stop_m = 1.5;           // call stop once the geodesic distance is below this
   double close_enough_m = 2.75;  // ... or below this when no move in view gets closer
-  double lookahead_m = 3.5;     // candidate floor points up to this far away
-  ToolConfig tools;             // the harness's: predicts where move_to leaves the agent
+  double lookahead_m = 3.5;      // candidate floor points up to this far away
+  ToolConfig tools;              // the harness's: predicts where move_to leaves the agent
 };
 std::unique_ptr<Policy> NewOraclePolicy(const OracleOptions& options);
 

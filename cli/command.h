@@ -21,6 +21,7 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitError = 1;
 inline constexpr int kExitUsage = 2;
 inline constexpr int kExitPartial = 3;  // some work done, some inputs missing/failed
+inline constexpr int kExitQuota = 4;    // a quota ran out (API credit, disk): add and rerun
 
 struct GlobalFlags {
   bool json = false;

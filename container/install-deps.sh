@@ -17,10 +17,14 @@ PACKAGES=(
   libembree-dev libstb-dev
   # ingest/: mesh import
   libassimp-dev
+  # agent/: HTTP to the VLM endpoints; images the model sees and the map image
+  libcurl4-openssl-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   # cli/
   libcli11-dev
   # tests/
   libgtest-dev libgmock-dev
+  # tests/: the loopback OpenAI-compatible fake server
+  libcpp-httplib-dev
 )
 
 missing=()

@@ -21,11 +21,7 @@ Json RunConfig::ToJson() const {
               {"sim", h["sim"]},
               {"harness", h["harness"]},
               {"render", render.ToJson()},
-              {"policy",
-               {{"type", policy.type},
-                {"seed", policy.seed},
-                {"stop_probability", policy.stop_probability},
-                {"oracle_stop_m", policy.oracle_stop_m}}},
+              {"policy", policy.ToJson()},
               {"metrics", {{"protocol", "vlnce"}, {"success_distance_m", success_distance_m}}}};
 }
 
@@ -57,18 +53,8 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   ASSIGN_OR_RETURN(c.render, render::RenderOptions::FromConfig(&render));
   RETURN_IF_ERROR(render.Finish());
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
-  RETURN_IF_ERROR(policy.Get("type", &c.policy.type));
-  int64_t seed = 0;
-  RETURN_IF_ERROR(policy.Get("seed", &seed));
-  c.policy.seed = static_cast<uint64_t>(seed);
-  RETURN_IF_ERROR(policy.Get("stop_probability", &c.policy.stop_probability));
-  RETURN_IF_ERROR(policy.Get("oracle_stop_m", &c.policy.oracle_stop_m));
+  ASSIGN_OR_RETURN(c.policy, PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());
-  if (c.policy.type != "oracle" && c.policy.type != "random") {
-    return Status::InvalidArgument(origin +
-                                   ": policy.type must be oracle or random in this build, not '" +
-                                   c.policy.type + "'");
-  }
   ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
   std::string protocol = "vlnce";
   RETURN_IF_ERROR(metrics.Get("protocol", &protocol));
@@ -97,6 +83,46 @@ Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::
   ASSIGN_OR_RETURN(Json root, LoadConfigFile(path));
   for (const auto& s : sets) RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));
   return RunConfig::FromJson(root, path);
+}
+
+Json PolicyConfig::ToJson() const {
+  if (type == "openai") {
+    Json j = openai.ToJson();
+    j["type"] = type;
+    return j;
+  }
+  if (type == "random")
+    return Json{{"type", type}, {"seed", seed}, {"stop_probability", stop_probability}};
+  return Json{{"type", type}, {"oracle_stop_m", oracle_stop_m}};
+}
+
+Result<PolicyConfig> PolicyConfig::FromConfig(ConfigReader* r) {
+  PolicyConfig p;
+  RETURN_IF_ERROR(r->Get("type", &p.type));
+  if (p.type == "random") {
+    int64_t seed = 0;
+    RETURN_IF_ERROR(r->Get("seed", &seed));
+    p.seed = static_cast<uint64_t>(seed);
+    RETURN_IF_ERROR(r->Get("stop_probability", &p.stop_probability));
+  } else if (p.type == "oracle") {
+    RETURN_IF_ERROR(r->Get("oracle_stop_m", &p.oracle_stop_m));
+  } else if (p.type == "openai") {
+    ASSIGN_OR_RETURN(p.openai, agent::OpenAiOptions::FromConfig(r));
+  } else {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("type") +
+                                   " must be oracle, random or openai, not '" + p.type + "'");
+  }
+  return p;
+}
+
+Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(const agent::ToolConfig& tools,
+                                                          const agent::OpenAiHooks& hooks) const {
+  if (type == "random") return agent::NewRandomPolicy(seed, stop_probability);
+  if (type == "openai") return agent::NewOpenAiPolicy(openai, hooks);
+  agent::OracleOptions o;
+  o.stop_m = oracle_stop_m;
+  o.tools = tools;
+  return agent::NewOraclePolicy(o);
 }
 
 Json RunSummary::ToJson() const {
@@ -130,7 +156,7 @@ report::Trajectory TrajectoryOf(const store::RunEpisode& e,
 
 }  // namespace
 
-Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
+Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
   RunSummary summary;
   summary.run_dir = c.run_dir;
   ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
@@ -152,6 +178,14 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
   }
   if (episodes.empty())
     return Status::InvalidArgument(c.origin + ": no episodes in split " + c.split);
+  // One rate limiter for all episodes; a policy that cannot be made (a
+  // missing API key) stops the run before anything is written.
+  agent::OpenAiHooks shared = hooks;
+  if (!shared.limiter && c.policy.type == "openai") {
+    shared.limiter = std::make_shared<agent::RateLimiter>(
+        c.policy.openai.requests_per_minute, c.policy.openai.tokens_per_minute, shared.sleep);
+  }
+  RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared).status());
   RETURN_IF_ERROR(MakeDirs(c.run_dir));
   ASSIGN_OR_RETURN(auto store, store::RunStore::Open(c.run_dir + "/run.sqlite", true));
   const Json config = c.ToJson();
@@ -200,21 +234,16 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress) {
     rec.info["start_distance_m"] = d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
     rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
     RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
-    std::unique_ptr<agent::Policy> policy;
-    if (c.policy.type == "random") {
-      policy = agent::NewRandomPolicy(c.policy.seed, c.policy.stop_probability);
-    } else {
-      agent::OracleOptions o;
-      o.stop_m = c.policy.oracle_stop_m;
-      o.tools = c.harness.tools;
-      policy = agent::NewOraclePolicy(o);
-    }
+    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy, c.policy.Make(c.harness.tools, shared));
     std::vector<store::StepRecord> steps;
     auto result = agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), renderer.get(),
                                     [&](const store::StepRecord& s) {
                                       steps.push_back(s);
                                       return store->CommitStep(s);
                                     });
+    if (!result.ok() && result.status().code() == Status::Code::kResourceExhausted) {
+      return result.status();  // quota: stop now; the episode restarts on the next start
+    }
     if (!result.ok()) {
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";

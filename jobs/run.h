@@ -9,16 +9,24 @@
 #include <vector>
 
 #include "agent/harness.h"
+#include "agent/openai_policy.h"
 #include "base/config.h"
 #include "base/status.h"
 
 namespace agnav::jobs {
 
 struct PolicyConfig {
-  std::string type = "oracle";    // oracle | random
+  std::string type = "oracle";    // oracle | random | openai
   uint64_t seed = 0;              // random
   double stop_probability = 0.1;  // random: per decision step
   double oracle_stop_m = 1.5;     // oracle
+  agent::OpenAiOptions openai;    // openai: the other keys of `policy`
+
+  Json ToJson() const;  // the keys of `type` only
+  static Result<PolicyConfig> FromConfig(ConfigReader* reader);
+  // A fresh policy for one episode; openai policies share `limiter`.
+  Result<std::unique_ptr<agent::Policy>> Make(const agent::ToolConfig& tools,
+                                              const agent::OpenAiHooks& hooks) const;
 };
 
 struct RunConfig {
@@ -53,7 +61,12 @@ struct RunSummary {
   Json ToJson() const;
 };
 
-// Runs the config; progress on stderr when `progress` is set.
-Result<RunSummary> Run(const RunConfig& config, bool progress);
+// Runs the config; progress on stderr when `progress` is set. `hooks` reach
+// the openai policy (tests inject a transport; empty = libcurl). A policy
+// that reports ResourceExhausted (quota) stops the run at once with that
+// error, leaving its episode unfinished for the next start; other episode
+// errors mark the episode failed and the run goes on.
+Result<RunSummary> Run(const RunConfig& config, bool progress,
+                       const agent::OpenAiHooks& hooks = {});
 
 }  // namespace agnav::jobs

@@ -37,3 +37,6 @@ agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav:
 agnav_test(agent_test SOURCES agent/tools_test.cc LIBS agnav::agent)
 agnav_test(report_test SOURCES report/metrics_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc LIBS agnav::jobs agnav::ingest)
+# The loopback fake server (Debian builds cpp-httplib as a library).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest PkgConfig::HTTPLIB)

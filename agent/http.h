@@ -1,0 +1,43 @@
+// HTTP POST behind a small interface, so tests can inject a 429, a timeout or
+// a dropped connection (STYLE.md practice 8). The real transport is libcurl;
+// nothing else in agnav includes it.
+//
+// Thread safety: a transport is used by one thread at a time.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "base/status.h"
+
+namespace agnav::agent {
+
+struct HttpRequest {
+  std::string url;
+  std::vector<std::pair<std::string, std::string>> headers;  // never logged
+  std::string body;
+  double timeout_s = 120;  // whole request, connect included
+};
+
+struct HttpResponse {
+  int status = 0;
+  std::map<std::string, std::string> headers;  // names lower-cased
+  std::string body;
+  double latency_s = 0;
+};
+
+class HttpTransport {
+ public:
+  virtual ~HttpTransport() = default;
+  // An HTTP response of any status is OK; a timeout is DeadlineExceeded, a
+  // connection that fails or drops is Unavailable. Messages name the URL,
+  // never a header.
+  virtual Result<HttpResponse> Post(const HttpRequest& request) = 0;
+};
+
+std::unique_ptr<HttpTransport> NewCurlTransport();
+
+}  // namespace agnav::agent

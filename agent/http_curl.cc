@@ -1,0 +1,105 @@
+// The libcurl transport.
+#include <curl/curl.h>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <mutex>
+
+#include "agent/http.h"
+
+namespace agnav::agent {
+namespace {
+
+void GlobalInit() {
+  static std::once_flag once;
+  std::call_once(once, [] { curl_global_init(CURL_GLOBAL_DEFAULT); });
+}
+
+struct CurlDeleter {
+  void operator()(CURL* c) const { curl_easy_cleanup(c); }
+};
+struct SlistDeleter {
+  void operator()(curl_slist* l) const { curl_slist_free_all(l); }
+};
+
+size_t OnBody(char* data, size_t size, size_t n, void* out) {
+  static_cast<std::string*>(out)->append(data, size * n);
+  return size * n;
+}
+
+size_t OnHeader(char* data, size_t size, size_t n, void* out) {
+  std::string line(data, size * n);
+  auto colon = line.find(':');
+  if (colon != std::string::npos) {
+    std::string name = line.substr(0, colon), value = line.substr(colon + 1);
+    std::transform(name.begin(), name.end(), name.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
+    auto trim = [](std::string s) {
+      size_t a = s.find_first_not_of(" \t\r\n"), b = s.find_last_not_of(" \t\r\n");
+      return a == std::string::npos ? std::string() : s.substr(a, b - a + 1);
+    };
+    (*static_cast<std::map<std::string, std::string>*>(out))[name] = trim(value);
+  }
+  return size * n;
+}
+
+class CurlTransport : public HttpTransport {
+ public:
+  CurlTransport() {
+    GlobalInit();
+    curl_.reset(curl_easy_init());
+  }
+
+  Result<HttpResponse> Post(const HttpRequest& r) override {
+    if (!curl_) return Status::Internal("cannot create a libcurl handle");
+    CURL* c = curl_.get();
+    curl_easy_reset(c);
+    curl_slist* list = nullptr;
+    for (const auto& [k, v] : r.headers) {
+      curl_slist* next = curl_slist_append(list, (k + ": " + v).c_str());
+      if (next == nullptr) {
+        curl_slist_free_all(list);
+        return Status::ResourceExhausted("curl_slist_append failed");
+      }
+      list = next;
+    }
+    std::unique_ptr<curl_slist, SlistDeleter> headers(list);
+    HttpResponse out;
+    curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
+    curl_easy_setopt(c, CURLOPT_POST, 1L);
+    curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
+    curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
+    curl_easy_setopt(c, CURLOPT_HTTPHEADER, headers.get());
+    curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
+    curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
+    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, OnBody);
+    curl_easy_setopt(c, CURLOPT_WRITEDATA, &out.body);
+    curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
+    curl_easy_setopt(c, CURLOPT_HEADERDATA, &out.headers);
+    curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // gzip/deflate if the server offers
+    auto start = std::chrono::steady_clock::now();
+    CURLcode rc = curl_easy_perform(c);
+    out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (rc == CURLE_OPERATION_TIMEDOUT) {
+      return Status::DeadlineExceeded("POST " + r.url + ": no complete answer within " +
+                                      std::to_string(r.timeout_s) + " s");
+    }
+    if (rc != CURLE_OK) {
+      return Status::Unavailable("POST " + r.url + ": " + curl_easy_strerror(rc));
+    }
+    long status = 0;
+    curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
+    out.status = static_cast<int>(status);
+    return out;
+  }
+
+ private:
+  std::unique_ptr<CURL, CurlDeleter> curl_;
+};
+
+}  // namespace
+
+std::unique_ptr<HttpTransport> NewCurlTransport() { return std::make_unique<CurlTransport>(); }
+
+}  // namespace agnav::agent

@@ -1,0 +1,343 @@
+// The openai policy against an OpenAI-compatible fake server on loopback
+// (cpp-httplib, started by the test), over real HTTP through libcurl.
+#include "agent/openai_policy.h"
+
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include "base/file.h"
+#include "ingest/ingest.h"
+#include "jobs/run.h"
+#include "tests/test_util.h"
+
+namespace agnav::agent {
+namespace {
+
+constexpr const char* kKey = "sk-test-SECRET-4242";
+
+// A scripted server: each request is recorded and answered by the next
+// handler of the script (the last one repeats).
+class FakeServer {
+ public:
+  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+  FakeServer() {
+    server_.Post("/v1/chat/completions", [this](const httplib::Request& q, httplib::Response& r) {
+      Handler h;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        requests_.push_back(q.body);
+        auth_.push_back(q.get_header_value("Authorization"));
+        h = script_.size() > 1 ? script_.front() : script_.back();
+        if (script_.size() > 1) script_.pop_front();
+      }
+      h(q, r);
+    });
+    port_ = server_.bind_to_any_port("127.0.0.1");
+    thread_ = std::thread([this] { server_.listen_after_bind(); });
+    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ~FakeServer() {
+    server_.stop();
+    thread_.join();
+  }
+  void Script(std::deque<Handler> s) {
+    std::lock_guard<std::mutex> lock(mu_);
+    script_ = std::move(s);
+  }
+  std::string base_url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+  std::vector<std::string> requests() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return requests_;
+  }
+  std::vector<std::string> auth() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return auth_;
+  }
+
+ private:
+  httplib::Server server_;
+  int port_ = 0;
+  std::thread thread_;
+  std::mutex mu_;
+  std::deque<Handler> script_;
+  std::vector<std::string> requests_, auth_;
+};
+
+FakeServer::Handler Status(int code, Json body, std::map<std::string, std::string> headers = {}) {
+  return [=](const httplib::Request&, httplib::Response& r) {
+    r.status = code;
+    for (const auto& [k, v] : headers) r.set_header(k, v);
+    r.set_content(body.dump(), "application/json");
+  };
+}
+
+Json Completion(Json message, Json usage = {{"prompt_tokens", 1000},
+                                            {"completion_tokens", 50},
+                                            {"prompt_tokens_details", {{"cached_tokens", 400}}}}) {
+  message["role"] = "assistant";
+  return Json{{"id", "chatcmpl-1"},
+              {"object", "chat.completion"},
+              {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}},
+              {"usage", usage}};
+}
+
+Json Call(const std::string& id, const std::string& name, const std::string& arguments) {
+  return Json{
+      {"id", id}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}};
+}
+
+class OpenAiTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ::setenv("AGNAV_TEST_KEY", kKey, 1); }
+  OpenAiOptions Options() {
+    OpenAiOptions o;
+    o.base_url = server_.base_url();
+    o.model = "fake-vlm";
+    o.api_key_env = "AGNAV_TEST_KEY";
+    o.timeout_s = 5;
+    o.max_retries = 3;
+    o.price = {2.0, 0.5, 8.0};
+    return o;
+  }
+  OpenAiHooks Hooks() {
+    OpenAiHooks h;
+    h.sleep = [this](double s) { sleeps_.push_back(s); };
+    h.jitter = [] { return 0.0; };
+    return h;
+  }
+  Result<PolicyReply> Ask(Policy* p) {
+    store::Episode ep;
+    ep.episode_id = 7;
+    EpisodeView view;
+    view.episode = &ep;
+    ChatRequest req;
+    req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
+    return p->Respond(req, view);
+  }
+  FakeServer server_;
+  std::vector<double> sleeps_;
+};
+
+TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
+  Json ok = Completion({{"content", nullptr}, {"tool_calls", {Call("c1", "stop", "{}")}}});
+  server_.Script(
+      {Status(429, {{"error", {{"message", "slow down"}, {"code", "rate_limit_exceeded"}}}},
+              {{"retry-after", "2"}}),
+       Status(500, {{"error", {{"message", "boom"}}}}),
+       Status(429, {{"error", {{"message", "again"}}}}, {{"retry-after-ms", "250"}}),
+       Status(200, ok)});
+  auto p = NewOpenAiPolicy(Options(), Hooks());
+  ASSERT_OK_R(p);
+  auto r = Ask(p->get());
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->attempts, 4);
+  EXPECT_EQ(r->message["tool_calls"][0]["id"], "c1");
+  // retry-after (s), then the backoff 0.5 s x 2^1, then retry-after-ms.
+  ASSERT_EQ(sleeps_.size(), 3u);
+  EXPECT_DOUBLE_EQ(sleeps_[0], 2.0);
+  EXPECT_DOUBLE_EQ(sleeps_[1], 1.0);
+  EXPECT_DOUBLE_EQ(sleeps_[2], 0.25);
+  // (1000 - 400) x 2 + 400 x 0.5 + 50 x 8 per million.
+  EXPECT_NEAR(r->usage["cost_usd"].get<double>(), (600 * 2.0 + 400 * 0.5 + 50 * 8.0) / 1e6, 1e-15);
+  auto requests = server_.requests();
+  ASSERT_EQ(requests.size(), 4u);
+  for (const auto& q : requests) EXPECT_EQ(q, requests[0]);  // the same bytes each attempt
+  for (const auto& a : server_.auth()) EXPECT_EQ(a, std::string("Bearer ") + kKey);
+  Json body = Json::parse(requests[0]);
+  EXPECT_EQ(body["model"], "fake-vlm");
+  EXPECT_EQ(body["max_completion_tokens"], 2048);
+}
+
+TEST_F(OpenAiTest, InsufficientQuotaStopsAtOnce) {
+  server_.Script({Status(
+      429, {{"error",
+             {{"message", "You exceeded your current quota"}, {"code", "insufficient_quota"}}}})});
+  auto p = NewOpenAiPolicy(Options(), Hooks());
+  ASSERT_OK_R(p);
+  auto r = Ask(p->get());
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kResourceExhausted);
+  EXPECT_NE(r.status().message().find("episode 7 step 0 turn 0"), std::string::npos);
+  EXPECT_NE(r.status().message().find("quota"), std::string::npos);
+  EXPECT_EQ(r.status().message().find(kKey), std::string::npos);
+  EXPECT_EQ(server_.requests().size(), 1u);
+  EXPECT_TRUE(sleeps_.empty());
+}
+
+TEST_F(OpenAiTest, ClientErrorsAreNotRetried) {
+  server_.Script({Status(400, {{"error", {{"message", "Invalid 'messages[3]'"}}}})});
+  auto p = NewOpenAiPolicy(Options(), Hooks());
+  auto r = Ask(p->get());
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("HTTP 400"), std::string::npos);
+  EXPECT_NE(r.status().message().find("Invalid 'messages[3]'"), std::string::npos);
+  EXPECT_EQ(server_.requests().size(), 1u);
+}
+
+TEST_F(OpenAiTest, AStalledResponseHitsTheTimeoutAndIsRetried) {
+  server_.Script({[](const httplib::Request&, httplib::Response& r) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    r.set_content("{}", "application/json");
+  }});
+  OpenAiOptions o = Options();
+  o.timeout_s = 0.3;
+  o.max_retries = 1;
+  auto p = NewOpenAiPolicy(o, Hooks());
+  auto start = std::chrono::steady_clock::now();
+  auto r = Ask(p->get());
+  double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kDeadlineExceeded) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("gave up after 2 attempts"), std::string::npos);
+  EXPECT_EQ(server_.requests().size(), 2u);
+  EXPECT_LT(took, 1.4);  // each attempt was cut at 0.3 s, not left to the 1.5 s stall
+}
+
+TEST_F(OpenAiTest, AMissingKeyIsAClearErrorNamingTheVariable) {
+  ::unsetenv("AGNAV_TEST_KEY");
+  auto p = NewOpenAiPolicy(Options(), Hooks());
+  ASSERT_FALSE(p.ok());
+  EXPECT_NE(p.status().message().find("AGNAV_TEST_KEY"), std::string::npos);
+}
+
+// A whole episode over HTTP through `jobs::Run`: text without a tool call,
+// parallel calls with an unknown tool and malformed arguments, then stop.
+TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
+  testing::TempDir dir;
+  ingest::SynthOptions so;
+  so.out_dir = dir / "synth";
+  so.scenes = 1;
+  so.episodes = 2;
+  so.seed = 5;
+  ASSERT_OK_R(ingest::SynthAndIngest(so, dir / "ds"));
+  // The model: answers by how far the conversation is.
+  server_.Script({[](const httplib::Request& q, httplib::Response& r) {
+    Json body = Json::parse(q.body);
+    int assistant_turns = 0;
+    for (const auto& m : body["messages"]) assistant_turns += m["role"] == "assistant";
+    Json message;
+    if (assistant_turns == 0) {
+      message = {{"content", "I will look around first."}};  // text only: reminded
+    } else if (assistant_turns == 1) {
+      message = {{"content", "Checking."},
+                 {"tool_calls",
+                  {Call("a", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.8}]})"),
+                   Call("b", "fly", "{}"), Call("c", "move_to", "{\"view\": 0, \"u\": ")}},
+                 {"extra_content", {{"google", {{"thought_signature", "sig-123"}}}}}};
+    } else {
+      message = {{"content", nullptr}, {"tool_calls", {Call("d", "stop", "{}")}}};
+    }
+    r.set_content(Completion(message).dump(), "application/json");
+  }});
+  auto run = [&](const std::string& name) {
+    Json root = {{"dataset", dir / "ds"},
+                 {"split", "val"},
+                 {"episodes", {1}},
+                 {"run_dir", dir / name},
+                 {"sim", {{"width", 64}, {"height", 64}}},
+                 {"policy",
+                  {{"type", "openai"},
+                   {"base_url", server_.base_url()},
+                   {"model", "fake-vlm"},
+                   {"api_key_env", "AGNAV_TEST_KEY"}}}};
+    auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+    EXPECT_TRUE(c.ok()) << c.status().ToString();
+    return jobs::Run(*c, false, Hooks());
+  };
+  auto first = run("a");
+  ASSERT_OK_R(first);
+  EXPECT_EQ(first->done, 1);
+  auto requests = server_.requests();
+  ASSERT_EQ(requests.size(), 3u);
+  for (const auto& q : requests) {
+    Json body = Json::parse(q);
+    ASSERT_EQ(body["tools"].size(), 4u);  // the schemas go with every request
+    EXPECT_EQ(body["tools"][2]["function"]["name"], "move_to");
+    EXPECT_EQ(body["tool_choice"], "required");
+  }
+  // The third request answers a, b and c (in order, after the assistant turn
+  // that made them, which is echoed verbatim with its thought signature).
+  Json third = Json::parse(requests[2])["messages"];
+  std::vector<std::string> answered;
+  bool signature = false;
+  for (const auto& m : third) {
+    if (m["role"] == "tool") answered.push_back(m["tool_call_id"]);
+    if (m.contains("extra_content"))
+      signature = m["extra_content"]["google"]["thought_signature"] == "sig-123";
+  }
+  EXPECT_EQ(answered, (std::vector<std::string>{"a", "b", "c"}));
+  EXPECT_TRUE(signature);
+  // The reminder after the text-only answer is a user message.
+  Json second = Json::parse(requests[1])["messages"];
+  EXPECT_EQ(second.back()["role"], "user");
+  // Counters and end reason in the run store.
+  auto store = store::RunStore::Open(dir / "a/run.sqlite", false);
+  auto eps = (*store)->Episodes();
+  ASSERT_OK_R(eps);
+  const store::RunEpisode& e = (*eps)[0];
+  EXPECT_EQ(e.end_reason, "stop");
+  EXPECT_EQ(e.metrics["counters"]["reminders"], 1);
+  EXPECT_EQ(e.metrics["counters"]["invalid_calls"], 2);  // fly and the malformed move_to
+  EXPECT_EQ(e.metrics["counters"]["calls_query_depth"], 1);
+  auto steps = (*store)->LoadSteps(e.episode_id);
+  ASSERT_EQ(steps->size(), 1u);
+  EXPECT_EQ((*steps)[0].vlm_calls.size(), 3u);
+  EXPECT_NEAR((*steps)[0].vlm_calls[0]["usage"]["cost_usd"].get<double>(), 0, 1);
+  // The key is in no file of the run.
+  for (const auto& f : {dir / "a/run.sqlite", dir / "a/run.sqlite-wal"}) {
+    if (!FileExists(f)) continue;
+    EXPECT_EQ(ReadFile(f)->find(kKey), std::string::npos) << f;
+  }
+  // The same state gives the same request bytes: a second run sends exactly these.
+  auto second_run = run("b");
+  ASSERT_OK_R(second_run);
+  auto all = server_.requests();
+  ASSERT_EQ(all.size(), 6u);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(all[3 + i], all[i]) << "request " << i;
+}
+
+TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
+  testing::TempDir dir;
+  ingest::SynthOptions so;
+  so.out_dir = dir / "synth";
+  so.scenes = 1;
+  so.episodes = 2;
+  so.seed = 5;
+  ASSERT_OK_R(ingest::SynthAndIngest(so, dir / "ds"));
+  Json root = {{"dataset", dir / "ds"},
+               {"split", "val"},
+               {"run_dir", dir / "run"},
+               {"sim", {{"width", 64}, {"height", 64}}},
+               {"policy",
+                {{"type", "openai"},
+                 {"base_url", server_.base_url()},
+                 {"model", "fake-vlm"},
+                 {"api_key_env", "AGNAV_TEST_KEY"}}}};
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_OK_R(c);
+  server_.Script(
+      {Status(429, {{"error", {{"message", "quota"}, {"code", "insufficient_quota"}}}})});
+  auto stopped = jobs::Run(*c, false, Hooks());
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.status().code(), Status::Code::kResourceExhausted);
+  EXPECT_EQ(server_.requests().size(), 1u);  // at once: no retry, no second episode
+  auto store = store::RunStore::Open(dir / "run/run.sqlite", false);
+  EXPECT_EQ((*(*store)->Episodes())[0].status, store::kEpisodeRunning);  // not failed
+  server_.Script(
+      {Status(200, Completion({{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}}))});
+  auto resumed = jobs::Run(*c, false, Hooks());
+  ASSERT_OK_R(resumed);
+  EXPECT_EQ(resumed->done, 2);
+  EXPECT_EQ(resumed->failed, 0);
+}
+
+}  // namespace
+}  // namespace agnav::agent
