@@ -28,7 +28,8 @@ class RunTest : public ::testing::Test {
                  {"split", "val"},
                  {"run_dir", *dir_ / run},
                  {"sim", {{"width", 160}, {"height", 160}}},
-                 {"policy", {{"type", policy}, {"seed", 3}}}};
+                 {"policy", policy == "random" ? Json{{"type", policy}, {"seed", 3}}
+                                               : Json{{"type", policy}}}};
     return RunConfig::FromJson(root, "test.yaml");
   }
   static testing::TempDir* dir_;
