@@ -20,8 +20,7 @@ void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn)
                     {"code", Status::CodeName(r.status().code())}};
         std::cout << err.dump() << std::endl;
       }
-      *exit_code =
-          r.status().code() == Status::Code::kResourceExhausted ? kExitQuota : kExitError;
+      *exit_code = r.status().code() == Status::Code::kResourceExhausted ? kExitQuota : kExitError;
       return;
     }
     if (flags.json) {

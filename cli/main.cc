@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   cli::AddNavCommands(&app, flags, &exit_code);
   cli::AddRenderCommand(&app, flags, &exit_code);
   cli::AddRunCommand(&app, flags, &exit_code);
+  cli::AddCacheCommands(&app, flags, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -36,6 +36,13 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     std::fprintf(stderr,
                  "run %s: %d episodes, %d done (%d from before), %d failed; protocol vlnce\n",
                  s.run_dir.c_str(), s.episodes, s.done, s.skipped, s.failed);
+    if (s.requests + s.cache_hits > 0) {
+      std::fprintf(stderr,
+                   "  model calls: %lld sent (%lld attempts), %lld from the cache; tokens %lld in, "
+                   "%lld out; cost $%.4f\n",
+                   (long long)s.requests, (long long)s.attempts, (long long)s.cache_hits,
+                   (long long)s.prompt_tokens, (long long)s.completion_tokens, s.cost_usd);
+    }
     PrintAggregate(s.aggregate);
     Outcome o{s.ToJson()};
     if (s.failed > 0) o.exit_code = kExitPartial;

@@ -55,6 +55,11 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
   ASSIGN_OR_RETURN(c.policy, PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());
+  ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
+  RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
+  RETURN_IF_ERROR(cache.Get("mode", &c.cache_mode));
+  RETURN_IF_ERROR(cache.Finish());
+  RETURN_IF_ERROR(cache.InContext(agent::ParseCacheMode(c.cache_mode).status()));
   ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
   std::string protocol = "vlnce";
   RETURN_IF_ERROR(metrics.Get("protocol", &protocol));
@@ -115,10 +120,18 @@ Result<PolicyConfig> PolicyConfig::FromConfig(ConfigReader* r) {
   return p;
 }
 
-Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(const agent::ToolConfig& tools,
-                                                          const agent::OpenAiHooks& hooks) const {
+Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(
+    const agent::ToolConfig& tools, const agent::OpenAiHooks& hooks,
+    std::shared_ptr<store::ResponseCache> cache, agent::CacheMode mode) const {
   if (type == "random") return agent::NewRandomPolicy(seed, stop_probability);
-  if (type == "openai") return agent::NewOpenAiPolicy(openai, hooks);
+  if (type == "openai") {
+    std::unique_ptr<agent::Policy> inner;
+    if (mode != agent::CacheMode::kReplay) {
+      ASSIGN_OR_RETURN(inner, agent::NewOpenAiPolicy(openai, hooks));
+    }
+    if (mode == agent::CacheMode::kOff) return inner;
+    return agent::NewCachedPolicy(std::move(inner), openai, std::move(cache), mode);
+  }
   agent::OracleOptions o;
   o.stop_m = oracle_stop_m;
   o.tools = tools;
@@ -126,12 +139,39 @@ Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(const agent::ToolConfi
 }
 
 Json RunSummary::ToJson() const {
-  return Json{{"run_dir", run_dir},    {"episodes", episodes}, {"done", done},
-              {"failed", failed},      {"skipped", skipped},   {"decision_steps", decision_steps},
+  return Json{{"run_dir", run_dir},
+              {"episodes", episodes},
+              {"done", done},
+              {"failed", failed},
+              {"skipped", skipped},
+              {"decision_steps", decision_steps},
+              {"requests", requests},
+              {"attempts", attempts},
+              {"cache_hits", cache_hits},
+              {"prompt_tokens", prompt_tokens},
+              {"completion_tokens", completion_tokens},
+              {"cost_usd", cost_usd},
               {"aggregate", aggregate}};
 }
 
 namespace {
+
+// Adds a committed step's policy calls to the summary.
+void CountCalls(const store::StepRecord& s, RunSummary* out) {
+  for (const Json& call : s.vlm_calls) {
+    if (call.value("cached", false)) {
+      ++out->cache_hits;
+      continue;
+    }
+    const Json& usage = call.value("usage", Json::object());
+    if (usage.empty()) continue;  // scripted policies send nothing
+    ++out->requests;
+    out->attempts += call.value("attempts", 1);
+    out->prompt_tokens += usage.value("prompt_tokens", 0);
+    out->completion_tokens += usage.value("completion_tokens", 0);
+    out->cost_usd += usage.value("cost_usd", 0.0);
+  }
+}
 
 report::Trajectory TrajectoryOf(const store::RunEpisode& e,
                                 const std::vector<store::StepRecord>& steps, bool called_stop,
@@ -185,8 +225,17 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     shared.limiter = std::make_shared<agent::RateLimiter>(
         c.policy.openai.requests_per_minute, c.policy.openai.tokens_per_minute, shared.sleep);
   }
-  RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared).status());
+  ASSIGN_OR_RETURN(agent::CacheMode mode, agent::ParseCacheMode(c.cache_mode));
+  std::shared_ptr<store::ResponseCache> cache;
   RETURN_IF_ERROR(MakeDirs(c.run_dir));
+  if (c.policy.type == "openai" && mode != agent::CacheMode::kOff) {
+    std::string path = c.cache_path.empty() ? c.run_dir + "/responses.sqlite" : c.cache_path;
+    if (mode == agent::CacheMode::kReplay && !FileExists(path)) {
+      return Status::NotFound(c.origin + ": cache.mode is replay but " + path + " does not exist");
+    }
+    ASSIGN_OR_RETURN(cache, store::ResponseCache::Open(path, /*create=*/true));
+  }
+  RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
   ASSIGN_OR_RETURN(auto store, store::RunStore::Open(c.run_dir + "/run.sqlite", true));
   const Json config = c.ToJson();
   std::vector<store::RunEpisode> manifest;
@@ -234,11 +283,13 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     rec.info["start_distance_m"] = d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
     rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
     RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
-    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy, c.policy.Make(c.harness.tools, shared));
+    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
+                     c.policy.Make(c.harness.tools, shared, cache, mode));
     std::vector<store::StepRecord> steps;
     auto result = agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), renderer.get(),
                                     [&](const store::StepRecord& s) {
                                       steps.push_back(s);
+                                      CountCalls(s, &summary);
                                       return store->CommitStep(s);
                                     });
     if (!result.ok() && result.status().code() == Status::Code::kResourceExhausted) {

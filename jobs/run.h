@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "agent/harness.h"
+#include "agent/cached_policy.h"
 #include "agent/openai_policy.h"
 #include "base/config.h"
 #include "base/status.h"
@@ -24,9 +25,12 @@ struct PolicyConfig {
 
   Json ToJson() const;  // the keys of `type` only
   static Result<PolicyConfig> FromConfig(ConfigReader* reader);
-  // A fresh policy for one episode; openai policies share `limiter`.
+  // A fresh policy for one episode. openai policies share hooks.limiter and,
+  // unless `mode` is off, go through `cache` (replay needs no API key).
   Result<std::unique_ptr<agent::Policy>> Make(const agent::ToolConfig& tools,
-                                              const agent::OpenAiHooks& hooks) const;
+                                              const agent::OpenAiHooks& hooks,
+                                              std::shared_ptr<store::ResponseCache> cache,
+                                              agent::CacheMode mode) const;
 };
 
 struct RunConfig {
@@ -39,8 +43,13 @@ struct RunConfig {
   render::RenderOptions render;
   PolicyConfig policy;
   double success_distance_m = 3.0;
+  // `cache`: the response cache of openai policies (default
+  // <run_dir>/responses.sqlite). Not part of the identity: a run may be
+  // resumed or replayed from the cache without becoming another run.
+  std::string cache_path;
+  std::string cache_mode = "read-write";
 
-  Json ToJson() const;  // canonical: the run's identity is its SHA-256
+  Json ToJson() const;  // canonical, without `cache`: the run's identity is its SHA-256
   // Reads the keys of DESIGN.md section 8 that this build knows; unknown keys are errors.
   static Result<RunConfig> FromJson(const Json& root, const std::string& origin);
 };
@@ -57,6 +66,11 @@ struct RunSummary {
   std::string run_dir;
   int episodes = 0, done = 0, failed = 0, skipped = 0;
   int decision_steps = 0;
+  // Policy calls of this invocation: sent to the model (requests, incl.
+  // retries as attempts) or answered from the cache, their tokens and cost.
+  int64_t requests = 0, attempts = 0, cache_hits = 0;
+  int64_t prompt_tokens = 0, completion_tokens = 0;
+  double cost_usd = 0;
   Json aggregate;  // report::Aggregate over done episodes
   Json ToJson() const;
 };

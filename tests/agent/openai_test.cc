@@ -237,8 +237,9 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
     }
     r.set_content(Completion(message).dump(), "application/json");
   }});
-  auto run = [&](const std::string& name) {
+  auto run = [&](const std::string& name, Json cache = Json::object()) {
     Json root = {{"dataset", dir / "ds"},
+                 {"cache", cache},
                  {"split", "val"},
                  {"episodes", {1}},
                  {"run_dir", dir / name},
@@ -302,6 +303,44 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
   auto all = server_.requests();
   ASSERT_EQ(all.size(), 6u);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(all[3 + i], all[i]) << "request " << i;
+  EXPECT_EQ(second_run->requests, 3);
+  EXPECT_EQ(second_run->cache_hits, 0);
+  EXPECT_EQ(second_run->prompt_tokens, 3000);
+
+  // Replay from run a's cache: no HTTP at all, the same steps and metrics.
+  auto replay = run("c", {{"path", dir / "a/responses.sqlite"}, {"mode", "replay"}});
+  ASSERT_OK_R(replay);
+  EXPECT_EQ(server_.requests().size(), 6u);
+  EXPECT_EQ(replay->requests, 0);
+  EXPECT_EQ(replay->cache_hits, 3);
+  auto replayed = store::RunStore::Open(dir / "c/run.sqlite", false);
+  auto replay_eps = (*replayed)->Episodes();
+  EXPECT_EQ((*replay_eps)[0].metrics, e.metrics);
+  auto replay_steps = (*replayed)->LoadSteps(e.episode_id);
+  ASSERT_EQ(replay_steps->size(), steps->size());
+  for (size_t i = 0; i < steps->size(); ++i) {
+    EXPECT_EQ((*replay_steps)[i].tool_calls.dump(), (*steps)[i].tool_calls.dump());
+    EXPECT_EQ((*replay_steps)[i].path.dump(), (*steps)[i].path.dump());
+    EXPECT_EQ((*replay_steps)[i].pose_after.dump(), (*steps)[i].pose_after.dump());
+    for (size_t k = 0; k < (*steps)[i].vlm_calls.size(); ++k) {
+      EXPECT_EQ((*replay_steps)[i].vlm_calls[k]["cache_key"],
+                (*steps)[i].vlm_calls[k]["cache_key"]);
+      EXPECT_TRUE((*replay_steps)[i].vlm_calls[k]["cached"].get<bool>());
+    }
+  }
+  // A cache without the answer: replay names where it missed.
+  auto cold = run("d", {{"path", dir / "b/responses.sqlite"}, {"mode", "replay"}});
+  ASSERT_OK_R(cold);  // b's cache holds the same requests: hits
+  EXPECT_EQ(cold->cache_hits, 3);
+  ASSERT_OK_R(store::ResponseCache::Open(dir / "empty.sqlite", true));
+  auto miss = run("e", {{"path", dir / "empty.sqlite"}, {"mode", "replay"}});
+  ASSERT_OK_R(miss);
+  EXPECT_EQ(miss->failed, 1);
+  auto missed = store::RunStore::Open(dir / "e/run.sqlite", false);
+  const std::string error = (*(*missed)->Episodes())[0].error;
+  EXPECT_NE(error.find("no cached response for episode 1 step 0 turn 0"), std::string::npos)
+      << error;
+  EXPECT_EQ(server_.requests().size(), 6u);
 }
 
 TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {

@@ -1,0 +1,157 @@
+#include "agent/cached_policy.h"
+
+#include "base/base64.h"
+#include "base/sha256.h"
+
+namespace agnav::agent {
+
+Result<CacheMode> ParseCacheMode(const std::string& name) {
+  if (name == "read-write") return CacheMode::kReadWrite;
+  if (name == "replay") return CacheMode::kReplay;
+  if (name == "refresh") return CacheMode::kRefresh;
+  if (name == "off") return CacheMode::kOff;
+  return Status::InvalidArgument("mode must be read-write, replay, refresh or off, not '" + name +
+                                 "'");
+}
+
+namespace {
+
+std::string HostOf(const std::string& url) {
+  size_t start = url.find("://");
+  start = start == std::string::npos ? 0 : start + 3;
+  size_t end = url.find('/', start);
+  return url.substr(start, end == std::string::npos ? std::string::npos : end - start);
+}
+
+// Replaces data-URL images in user content parts by their hashes.
+Status HashImages(Json* messages, store::ResponseCache* images) {
+  for (Json& m : *messages) {
+    if (!m.contains("content") || !m["content"].is_array()) continue;
+    for (Json& part : m["content"]) {
+      if (part.value("type", "") != "image_url" || !part.contains("image_url")) continue;
+      Json& image = part["image_url"];
+      const std::string url = image.value("url", "");
+      const std::string prefix = "data:";
+      size_t comma = url.find(";base64,");
+      if (url.rfind(prefix, 0) != 0 || comma == std::string::npos) continue;
+      std::string mime = url.substr(prefix.size(), comma - prefix.size());
+      auto bytes = Base64Decode(std::string_view(url).substr(comma + 8));
+      if (!bytes) return Status::InvalidArgument("an image data URL is not valid base64");
+      std::string sha = Sha256Hex(std::string_view(*bytes));
+      if (images != nullptr) RETURN_IF_ERROR(images->PutImage(sha, mime, *bytes));
+      image.erase("url");
+      image["sha256"] = sha;
+      image["mime"] = mime;
+    }
+  }
+  return Status::Ok();
+}
+
+class CachedPolicy : public Policy {
+ public:
+  CachedPolicy(std::unique_ptr<Policy> inner, OpenAiOptions o,
+               std::shared_ptr<store::ResponseCache> cache, CacheMode mode, int sample)
+      : inner_(std::move(inner)),
+        o_(std::move(o)),
+        cache_(std::move(cache)),
+        mode_(mode),
+        sample_(sample) {}
+  std::string name() const override { return inner_ ? inner_->name() : "replay"; }
+
+  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
+    if (mode_ == CacheMode::kOff) return inner_->Respond(request, view);
+    ASSIGN_OR_RETURN(CacheEnvelope env,
+                     MakeCacheEnvelope(o_, request, sample_,
+                                       mode_ == CacheMode::kReplay ? nullptr : cache_.get()));
+    if (mode_ != CacheMode::kRefresh) {
+      ASSIGN_OR_RETURN(auto hit, cache_->Get(env.key));
+      if (hit) {
+        PolicyReply r;
+        r.message = Json::parse(hit->response, nullptr, false);
+        if (r.message.is_discarded()) {
+          return Status::Corruption(cache_->path() + ": entry " + env.key +
+                                    ": the response is not JSON");
+        }
+        r.usage = hit->usage;
+        r.latency_s = hit->latency_s;
+        r.attempts = hit->attempts;
+        r.cached = true;
+        r.cache_key = env.key;
+        return r;
+      }
+      if (mode_ == CacheMode::kReplay) {
+        return Status::NotFound("replay: no cached response for episode " +
+                                std::to_string(view.episode->episode_id) + " step " +
+                                std::to_string(view.step) + " turn " + std::to_string(view.turn) +
+                                " (key " + env.key + ") in " + cache_->path());
+      }
+    }
+    ASSIGN_OR_RETURN(PolicyReply reply, inner_->Respond(request, view));
+    store::CachedResponse e;
+    e.key = env.key;
+    e.envelope = env.json;
+    e.response = reply.message.dump();
+    e.usage = reply.usage;
+    e.latency_s = reply.latency_s;
+    e.attempts = reply.attempts;
+    RETURN_IF_ERROR(cache_->Put(e));
+    reply.cache_key = env.key;
+    return reply;
+  }
+
+ private:
+  std::unique_ptr<Policy> inner_;
+  OpenAiOptions o_;
+  std::shared_ptr<store::ResponseCache> cache_;
+  CacheMode mode_;
+  int sample_;
+};
+
+}  // namespace
+
+Result<CacheEnvelope> MakeCacheEnvelope(const OpenAiOptions& o, const ChatRequest& request,
+                                        int sample_index, store::ResponseCache* images) {
+  Json body = ChatCompletionBody(o, request);
+  RETURN_IF_ERROR(HashImages(&body["messages"], images));
+  Json envelope = {{"key_version", kCacheKeyVersion},
+                   {"api", "chat.completions"},
+                   {"host", HostOf(o.base_url)},
+                   {"body", body},
+                   {"sample_index", sample_index}};
+  CacheEnvelope out;
+  out.json = envelope.dump();  // nlohmann's objects are sorted: canonical
+  out.key = Sha256Hex(std::string_view(out.json));
+  return out;
+}
+
+Result<Json> RequestAsSent(const std::string& envelope_json, store::ResponseCache* cache) {
+  Json env = Json::parse(envelope_json, nullptr, false);
+  if (!env.is_object() || !env.contains("body")) {
+    return Status::Corruption(cache->path() + ": an envelope is not JSON");
+  }
+  Json body = env["body"];
+  for (Json& m : body["messages"]) {
+    if (!m.contains("content") || !m["content"].is_array()) continue;
+    for (Json& part : m["content"]) {
+      if (part.value("type", "") != "image_url" || !part["image_url"].contains("sha256")) continue;
+      Json& image = part["image_url"];
+      const std::string sha = image["sha256"];
+      ASSIGN_OR_RETURN(auto bytes, cache->GetImage(sha));
+      if (!bytes) return Status::NotFound(cache->path() + ": image " + sha + " is missing");
+      image["url"] =
+          "data:" + image.value("mime", "image/jpeg") + ";base64," + Base64Encode(*bytes);
+      image.erase("sha256");
+      image.erase("mime");
+    }
+  }
+  return body;
+}
+
+std::unique_ptr<Policy> NewCachedPolicy(std::unique_ptr<Policy> inner, OpenAiOptions options,
+                                        std::shared_ptr<store::ResponseCache> cache, CacheMode mode,
+                                        int sample_index) {
+  return std::make_unique<CachedPolicy>(std::move(inner), std::move(options), std::move(cache),
+                                        mode, sample_index);
+}
+
+}  // namespace agnav::agent

@@ -1,0 +1,61 @@
+// The response cache: an ordinary SQLite file (schema in docs/formats.md,
+// "response cache") mapping a request key (SHA-256 of its canonical
+// envelope, agent/cached_policy.h) to the raw response, with its usage,
+// latency and attempts; images are stored once by content hash, so the full
+// request as sent can be shown again. A cache can be shared by runs and merged.
+//
+// Thread safety: internally locked; one ResponseCache may be shared by threads.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "base/config.h"
+#include "base/status.h"
+
+namespace agnav::store {
+
+class Db;
+
+struct CachedResponse {
+  std::string key;
+  std::string envelope;  // canonical JSON the key hashes (images as {"sha256", "mime"})
+  std::string response;  // raw response message JSON, verbatim
+  Json usage = Json::object();
+  double latency_s = 0;
+  int attempts = 1;
+  std::string created_at;
+  int64_t hits = 0;
+};
+
+struct CacheStats {
+  int64_t entries = 0, images = 0, hits = 0;
+  int64_t response_bytes = 0, image_bytes = 0;
+  Json ToJson() const;
+};
+
+class ResponseCache {
+ public:
+  static Result<std::unique_ptr<ResponseCache>> Open(const std::string& path, bool create);
+  ~ResponseCache();
+
+  // The entry for `key`, counting a hit unless `peek`; nullopt on a miss.
+  Result<std::optional<CachedResponse>> Get(const std::string& key, bool peek = false);
+  // Stores (or, refreshing, replaces) an entry in one transaction.
+  Status Put(const CachedResponse& entry);
+  // Stores image bytes under their SHA-256 unless present.
+  Status PutImage(const std::string& sha256, const std::string& mime, const std::string& bytes);
+  Result<std::optional<std::string>> GetImage(const std::string& sha256);
+  Result<CacheStats> Stats();
+  const std::string& path() const { return path_; }
+
+ private:
+  ResponseCache(std::string path, std::unique_ptr<Db> db);
+  std::string path_;
+  std::mutex mu_;
+  std::unique_ptr<Db> db_;
+};
+
+}  // namespace agnav::store
