@@ -1,6 +1,21 @@
 # The AgenticNav harness: tools, episode loop, policies.
 find_package(CURL REQUIRED)
-add_library(agnav_agent cached_policy.cc harness.cc http_curl.cc openai_policy.cc policies.cc tools.cc)
+# OpenCV from Debian's core/imgproc/imgcodecs -dev packages (they ship no CMake config).
+find_library(OPENCV_CORE opencv_core REQUIRED)
+find_library(OPENCV_IMGPROC opencv_imgproc REQUIRED)
+find_library(OPENCV_IMGCODECS opencv_imgcodecs REQUIRED)
+# The prompt templates, built in as string literals.
+set(prompts "")
+foreach(name IN ITEMS system step reminder)
+  set(file ${CMAKE_CURRENT_SOURCE_DIR}/prompts/${name}.txt)
+  file(READ ${file} text)
+  string(APPEND prompts "constexpr const char* kPrompt_${name} = R\"agnav_prompt(${text})agnav_prompt\";\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+endforeach()
+file(WRITE ${CMAKE_BINARY_DIR}/generated/agent/prompts_builtin.inc "${prompts}")
+
+add_library(agnav_agent cached_policy.cc harness.cc http_curl.cc images.cc prompt.cc openai_policy.cc policies.cc tools.cc)
 add_library(agnav::agent ALIAS agnav_agent)
 target_link_libraries(agnav_agent PUBLIC agnav::sim agnav::render agnav::nav agnav::store agnav::base
-  PRIVATE CURL::libcurl)
+  PRIVATE CURL::libcurl ${OPENCV_IMGCODECS} ${OPENCV_IMGPROC} ${OPENCV_CORE})
+target_include_directories(agnav_agent PRIVATE /usr/include/opencv4 ${CMAKE_BINARY_DIR}/generated)

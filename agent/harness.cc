@@ -1,11 +1,22 @@
 #include "agent/harness.h"
 
+#include <algorithm>
 #include <cmath>
+#include <deque>
+#include <map>
 #include <cstdio>
 
+#include "agent/images.h"
+#include "base/base64.h"
 #include "nav/motion.h"
 
 namespace agnav::agent {
+
+// The placeholder values of the templates (defined below).
+std::map<std::string, std::string> SystemValues(const HarnessConfig& c);
+std::map<std::string, std::string> StepValues(const HarnessConfig& c,
+                                              const std::string& instruction, int step,
+                                              const std::string& history);
 
 Status HarnessConfig::Validate() const {
   RETURN_IF_ERROR(rig.Validate());
@@ -22,7 +33,23 @@ Status HarnessConfig::Validate() const {
   if (recall_cache < 0 || recall_cache > 4096) {
     return Status::InvalidArgument("recall_cache must be in [0, 4096]");
   }
+  for (const std::string& t : enabled_tools) {
+    if (t != "query_depth" && t != "recall" && t != "move_to" && t != "stop") {
+      return Status::InvalidArgument("tools: unknown tool '" + t + "'");
+    }
+  }
+  if (!HasTool("move_to")) return Status::InvalidArgument("tools must include move_to");
+  if (jpeg_quality < 1 || jpeg_quality > 100) {
+    return Status::InvalidArgument("jpeg_quality must be in [1, 100]");
+  }
+  if (map_size_px < 64 || map_size_px > 4096) {
+    return Status::InvalidArgument("map_size_px must be in [64, 4096]");
+  }
   return Status::Ok();
+}
+
+bool HarnessConfig::HasTool(const std::string& name) const {
+  return std::find(enabled_tools.begin(), enabled_tools.end(), name) != enabled_tools.end();
 }
 
 Json HarnessConfig::ToJson() const {
@@ -33,6 +60,15 @@ Json HarnessConfig::ToJson() const {
   Json harness = tools.ToJson();
   harness["max_turns_per_step"] = max_turns_per_step;
   harness["recall_cache"] = recall_cache;
+  harness["tools"] = enabled_tools;
+  harness["images"] = images;
+  harness["depth_images"] = depth_images;
+  harness["map_image"] = map_image;
+  harness["jpeg_quality"] = jpeg_quality;
+  harness["map_size_px"] = map_size_px;
+  // The templates' text, not their directory, is what changes the prompts.
+  harness["prompts"] = {
+      {"system", prompts.system}, {"step", prompts.step}, {"reminder", prompts.reminder}};
   return Json{{"sim", sim}, {"harness", harness}};
 }
 
@@ -45,8 +81,47 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
   ASSIGN_OR_RETURN(c.tools, ToolConfig::FromConfig(harness));
   RETURN_IF_ERROR(harness->Get("max_turns_per_step", &c.max_turns_per_step));
   RETURN_IF_ERROR(harness->Get("recall_cache", &c.recall_cache));
-  RETURN_IF_ERROR(sim->InContext(c.Validate()));
+  RETURN_IF_ERROR(harness->Get("tools", &c.enabled_tools));
+  RETURN_IF_ERROR(harness->Get("images", &c.images));
+  RETURN_IF_ERROR(harness->Get("depth_images", &c.depth_images));
+  RETURN_IF_ERROR(harness->Get("map_image", &c.map_image));
+  RETURN_IF_ERROR(harness->Get("jpeg_quality", &c.jpeg_quality));
+  RETURN_IF_ERROR(harness->Get("map_size_px", &c.map_size_px));
+  RETURN_IF_ERROR(harness->Get("prompt_dir", &c.prompt_dir));
+  if (Status s = c.Validate(); !s.ok()) {
+    return Status::InvalidArgument(sim->origin() + ": sim/harness: " + s.message());
+  }
+  auto prompts = PromptTemplates::Load(c.prompt_dir);
+  if (!prompts.ok())
+    return prompts.status().WithContext(harness->origin() + ": harness.prompt_dir");
+  c.prompts = std::move(prompts).value();
+  // Every placeholder must be one the harness fills.
+  RETURN_IF_ERROR(FillTemplate(c.prompts.system, SystemValues(c), "system.txt").status());
+  RETURN_IF_ERROR(FillTemplate(c.prompts.step, StepValues(c, "", 0, ""), "step.txt").status());
+  RETURN_IF_ERROR(FillTemplate(c.prompts.reminder, {}, "reminder.txt").status());
   return c;
+}
+
+std::map<std::string, std::string> SystemValues(const HarnessConfig& c) {
+  char step_deg[32], step_m[32], rho_max[32], margin[32];
+  std::snprintf(step_deg, sizeof(step_deg), "%g", 360.0 / c.rig.views);
+  std::snprintf(step_m, sizeof(step_m), "%g", c.tools.step_m);
+  std::snprintf(rho_max, sizeof(rho_max), "%g", c.tools.rho_max_m);
+  std::snprintf(margin, sizeof(margin), "%g", c.tools.margin_m);
+  return {{"views", std::to_string(c.rig.views)},
+          {"view_step_deg", step_deg},
+          {"step_m", step_m},
+          {"rho_max_m", rho_max},
+          {"margin_m", margin}};
+}
+
+std::map<std::string, std::string> StepValues(const HarnessConfig& c,
+                                              const std::string& instruction, int step,
+                                              const std::string& history) {
+  return {{"instruction", instruction},
+          {"step", std::to_string(step)},
+          {"max_decisions", std::to_string(c.max_decisions)},
+          {"history", history.empty() ? "(none yet)" : history}};
 }
 
 Json ToolSchemas(const HarnessConfig& c) {
@@ -68,7 +143,7 @@ Json ToolSchemas(const HarnessConfig& c) {
        {{"view", view}, {"u", coord("0 left .. 1 right")}, {"v", coord("0 top .. 1 bottom")}}},
       {"required", {"view", "u", "v"}},
       {"additionalProperties", false}};
-  return Json::array(
+  Json all = Json::array(
       {fn("query_depth",
           "Metric depth at pixels, 5x5 depth statistics, and the move_to preview (theta, rho).",
           {{"type", "object"},
@@ -84,6 +159,11 @@ Json ToolSchemas(const HarnessConfig& c) {
        fn("move_to", "Walk towards the surface seen at pixel (u, v) of view `view`.", point),
        fn("stop", "End the episode here.",
           {{"type", "object"}, {"properties", Json::object()}, {"additionalProperties", false}})});
+  Json enabled = Json::array();
+  for (const Json& t : all) {
+    if (c.HasTool(t["function"]["name"])) enabled.push_back(t);
+  }
+  return enabled;
 }
 
 namespace {
@@ -117,6 +197,36 @@ Json PlanJson(const MovePlan& p) {
   return j;
 }
 
+Json TextPart(const std::string& text) { return Json{{"type", "text"}, {"text", text}}; }
+
+Json ImagePart(const std::string& mime, const std::string& bytes) {
+  return Json{{"type", "image_url"},
+              {"image_url", {{"url", "data:" + mime + ";base64," + Base64Encode(bytes)}}}};
+}
+
+// "step 3: turned -20 deg and walked 1.50 m (collided)".
+std::string HistoryLine(int step, bool moved, bool stopped, const MovePlan& plan,
+                        const std::vector<nav::SubStep>& substeps) {
+  char buf[160];
+  if (stopped) {
+    std::snprintf(buf, sizeof(buf), "step %d: stopped", step);
+  } else if (!moved) {
+    std::snprintf(buf, sizeof(buf), "step %d: did not move", step);
+  } else {
+    bool collided = false;
+    for (const auto& s : substeps) collided |= s.collided;
+    std::snprintf(buf, sizeof(buf), "step %d: turned %+.0f deg and walked %.2f m%s", step,
+                  plan.theta * 180 / M_PI, plan.rho, collided ? " (collided)" : "");
+  }
+  return buf;
+}
+
+std::string HistoryText(const std::vector<std::string>& lines) {
+  std::string out;
+  for (const auto& l : lines) out += (out.empty() ? "" : "; ") + l;
+  return out;
+}
+
 void Count(Json* counters, const std::string& key, int n = 1) {
   (*counters)[key] = counters->value(key, 0) + n;
 }
@@ -142,7 +252,15 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
   render::Observation obs;
   std::vector<double> body;  // the step's body-height points, shared by all its plans
   const Json tools = ToolSchemas(c);
-  Json history = Json::array();  // compact history H_t: one line per past step
+  ASSIGN_OR_RETURN(const std::string system_prompt,
+                   FillTemplate(c.prompts.system, SystemValues(c), "system.txt"));
+  ASSIGN_OR_RETURN(const std::string reminder,
+                   FillTemplate(c.prompts.reminder, {}, "reminder.txt"));
+  std::vector<std::string> history;           // compact history H_t: one line per past step
+  std::vector<Vec3> nodes;                    // pose of each decision node (B_t)
+  std::vector<Vec3> dense = {pose.position};  // the dense path so far (B_t)
+  std::deque<std::pair<std::pair<int, int>, std::string>>
+      recall_cache;  // C_t: (node, view) -> JPEG
   for (int step = 0; step < c.max_decisions; ++step) {
     renderer->RenderInto(c.rig, pose, &obs);
     BodyHeightPoints(obs, c.rig, c.tools, &body);
@@ -152,23 +270,47 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     rec.pose_before = PoseJson(pose);
     ChatRequest req;
     req.tools = tools;
-    std::string views;
+    req.messages.push_back({{"role", "system"}, {"content", system_prompt}});
+    ASSIGN_OR_RETURN(
+        std::string step_text,
+        FillTemplate(c.prompts.step, StepValues(c, ep.instruction_text, step, HistoryText(history)),
+                     "step.txt"));
+    Json content = Json::array({TextPart(step_text)});
+    // The views, C_t for recall, and B_t.
     for (int k = 0; k < c.rig.views; ++k) {
-      char buf[64];
-      std::snprintf(buf, sizeof(buf), "%sview %d (%+.0f deg)", k ? ", " : "", k,
+      std::string jpeg;
+      if (c.images || c.HasTool("recall")) {
+        ASSIGN_OR_RETURN(jpeg, EncodeJpeg(obs.views[k], c.jpeg_quality));
+      }
+      char caption[64];
+      std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
                     c.rig.ViewYaw(k) * 180 / M_PI);
-      views += buf;
+      if (c.images) {
+        content.push_back(TextPart(caption));
+        content.push_back(ImagePart("image/jpeg", jpeg));
+      }
+      if (c.depth_images) {
+        ASSIGN_OR_RETURN(std::string png, EncodeDepthPng(obs.views[k], renderer->max_depth_m()));
+        content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
+                                   " (white = near, black = 10 m or more):"));
+        content.push_back(ImagePart("image/png", png));
+      }
+      if (c.HasTool("recall") && c.recall_cache > 0) {
+        recall_cache.emplace_back(std::make_pair(step, k), std::move(jpeg));
+        while (static_cast<int>(recall_cache.size()) > c.recall_cache) recall_cache.pop_front();
+      }
     }
-    req.messages.push_back({{"role", "system"},
-                            {"content",
-                             "You navigate a house by calling tools. View 0 looks "
-                             "ahead; view k is turned 360k/N degrees to the left. "
-                             "Pixels (u, v) are in [0, 1], u to the right, v down."}});
-    req.messages.push_back(
-        {{"role", "user"},
-         {"content", "Instruction: " + ep.instruction_text + "\nStep " + std::to_string(step) +
-                         ". Views: " + views + ".\nHistory: " + history.dump()}});
+    nodes.push_back(pose.position);
+    if (c.map_image) {
+      MapImageOptions mo;
+      mo.size_px = c.map_size_px;
+      ASSIGN_OR_RETURN(std::string png, DrawMapImage({nodes, dense, pose}, mo));
+      content.push_back(TextPart("Map image (your path so far; the numbers are recall nodes):"));
+      content.push_back(ImagePart("image/png", png));
+    }
+    req.messages.push_back({{"role", "user"}, {"content", content}});
     bool moved = false, stopped = false;
+    MovePlan last_plan;
     std::vector<nav::SubStep> substeps;
     EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0};
     for (int turn = 0; turn < c.max_turns_per_step && !moved && !stopped; ++turn) {
@@ -185,12 +327,10 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
       const Json calls = msg.value("tool_calls", Json::array());
       if (calls.empty()) {
         Count(&out.counters, "reminders");
-        req.messages.push_back({{"role", "user"},
-                                {"content",
-                                 "Answer with a tool call: query_depth, recall, "
-                                 "move_to or stop."}});
+        req.messages.push_back({{"role", "user"}, {"content", reminder}});
         continue;
       }
+      Json recalled = Json::array();  // recall images: a user message after the tool messages
       for (const Json& call : calls) {
         const std::string id = call.value("id", "");
         const std::string name =
@@ -205,6 +345,9 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
           status = "ignored";
         } else if (args.is_discarded()) {
           result = {{"error", "arguments are not valid JSON"}};
+          status = "invalid";
+        } else if (!c.HasTool(name) && !name.empty()) {
+          result = {{"error", "tool '" + name + "' is not available in this run"}};
           status = "invalid";
         } else if (name == "query_depth") {
           Json points = args.is_object() ? args.value("points", Json()) : Json();
@@ -244,6 +387,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
             result = PlanJson(plan);
             if (plan.reselect == Reselect::kOutOfRange) status = "invalid";
             if (plan.execute()) {
+              last_plan = plan;
               substeps = nav::ExecuteMove(query, plan.theta, plan.rho, &pose);
               moved = true;
               out.actions +=
@@ -258,9 +402,33 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
           out.called_stop = true;
           out.actions += 1;
           result = {{"result", "stopped"}};
-        } else if (name == "recall") {
-          result = {{"error", "recall is not available in this build of the harness"}};
-          status = "invalid";
+        } else if (name == "recall" && c.HasTool("recall")) {
+          const bool shaped = args.is_object() && args.size() == 2 && args.contains("node") &&
+                              args["node"].is_number_integer() && args.contains("view") &&
+                              args["view"].is_number_integer();
+          const std::string* image = nullptr;
+          if (shaped) {
+            auto key = std::make_pair(args["node"].get<int>(), args["view"].get<int>());
+            for (const auto& [k, jpeg] : recall_cache) {
+              if (k == key) image = &jpeg;
+            }
+          }
+          if (!shaped) {
+            result = {{"error", "recall takes {node, view}, both integers"}};
+            status = "invalid";
+          } else if (image == nullptr) {
+            result = {{"error", "no image of node " + args["node"].dump() + " view " +
+                                    args["view"].dump() + " (nodes 0.." + std::to_string(step) +
+                                    "; older ones may have left the cache)"}};
+            status = "invalid";
+          } else {
+            result = {{"result", "node " + args["node"].dump() + " view " + args["view"].dump() +
+                                     ": the image follows in the next user message"}};
+            recalled.push_back(TextPart("Recalled node " + args["node"].dump() + ", view " +
+                                        args["view"].dump() + ":"));
+            recalled.push_back(ImagePart("image/jpeg", *image));
+            Count(&out.counters, "recall_images");
+          }
         } else {
           result = {{"error", "unknown tool '" + name + "'"}};
           status = "invalid";
@@ -276,6 +444,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         req.messages.push_back(
             {{"role", "tool"}, {"tool_call_id", id}, {"content", result.dump()}});
       }
+      if (!recalled.empty()) req.messages.push_back({{"role", "user"}, {"content", recalled}});
     }
     if (!moved && !stopped) Count(&out.counters, "turn_limit_steps");
     for (const auto& s : substeps) {
@@ -284,7 +453,10 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     }
     rec.pose_after = PoseJson(pose);
     rec.actions = out.actions;
-    history.push_back(moved ? "moved to " + PoseJson(pose)["position"].dump() : "no move");
+    dense.insert(dense.end(), substeps.size(), Vec3{});
+    for (size_t i = 0; i < substeps.size(); ++i)
+      dense[dense.size() - substeps.size() + i] = substeps[i].position;
+    history.push_back(HistoryLine(step, moved, stopped, last_plan, substeps));
     RETURN_IF_ERROR(sink(rec));
     out.decision_steps = step + 1;
     if (stopped) {

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "agent/policy.h"
+#include "agent/prompt.h"
 #include "agent/tools.h"
 #include "base/config.h"
 #include "base/status.h"
@@ -30,6 +31,18 @@ struct HarnessConfig {
   int max_turns_per_step = 8;  // policy turns per decision step, [1, 64]
   int recall_cache = 64;       // images kept for recall, [0, 4096]
   double max_snap_m = 0.5;     // start poses farther from the navmesh are refused
+  // Ablation switches (the paper's Table 3): which tools the model has, and
+  // what the step prompt shows.
+  std::vector<std::string> enabled_tools = {"query_depth", "recall", "move_to", "stop"};
+  bool images = true;         // the RGB views (JPEG)
+  bool depth_images = false;  // the depth views too (PNG, 0-10 m as 255-0)
+  bool map_image = true;      // B_t (PNG)
+  int jpeg_quality = 90;      // [1, 100]
+  int map_size_px = 384;      // [64, 4096]
+  std::string prompt_dir;     // edited templates; empty = the built-in agent/prompts
+  PromptTemplates prompts;    // loaded by FromConfig (built-in by default)
+
+  bool HasTool(const std::string& name) const;
 
   Status Validate() const;
   Json ToJson() const;

@@ -81,6 +81,7 @@ class Renderer {
   // else (no shading, no output). Returns the number of hits.
   int64_t TraceOnly(const Rig& rig, const Pose& pose);
   int threads() const { return pool_.threads(); }
+  double max_depth_m() const { return options_.max_depth_m; }
   // True when shading runs on the AVX2 path (CPU support, no vertex colours).
   bool UsesVectorShading() const;
 

@@ -1,0 +1,208 @@
+#include "agent/harness.h"
+
+#include <stb/stb_image.h>
+
+#include <functional>
+
+#include "agent/images.h"
+#include "base/base64.h"
+#include "nav/scene_nav.h"
+#include "tests/scene_builder.h"
+#include "tests/test_util.h"
+
+namespace agnav::agent {
+namespace {
+
+// A policy that answers from a script of (step, turn) -> assistant message,
+// and keeps every request it got.
+class ScriptedPolicy : public Policy {
+ public:
+  using Script = std::function<Json(int step, int turn)>;
+  explicit ScriptedPolicy(Script s) : script_(std::move(s)) {}
+  std::string name() const override { return "scripted"; }
+  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
+    requests.push_back(request.messages);
+    PolicyReply r;
+    r.message = script_(v.step, v.turn);
+    r.message["role"] = "assistant";
+    return r;
+  }
+  std::vector<Json> requests;
+
+ private:
+  Script script_;
+};
+
+Json Calls(std::vector<std::pair<std::string, Json>> calls) {
+  Json tc = Json::array();
+  int i = 0;
+  for (auto& [name, args] : calls) {
+    tc.push_back({{"id", "c" + std::to_string(i++)},
+                  {"type", "function"},
+                  {"function", {{"name", name}, {"arguments", args.dump()}}}});
+  }
+  return Json{{"content", nullptr}, {"tool_calls", tc}};
+}
+
+std::unique_ptr<sim::SceneSession> Room() {
+  store::ScenePack pack;
+  pack.mesh =
+      testing::SceneBuilder().Floor(-6, -6, 6, 6).Box({-6, 0, -6.2f}, {6, 2.5f, -6}).Build();
+  nav::SceneNavReport report;
+  EXPECT_TRUE(nav::AddNavMesh(nav::SceneNavOptions{}, &pack, &report).ok());
+  auto s = sim::SceneSession::FromPack(std::move(pack), "room", "room.agscene");
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return std::move(s).value();
+}
+
+store::Episode Walk() {
+  store::Episode e;
+  e.episode_id = 3;
+  e.instruction_text = "Walk to the far wall.";
+  e.start_position = {0, 0, 2};
+  e.goals = {{{0, 0, -4}, 3.0}};
+  return e;
+}
+
+HarnessConfig Config() {
+  HarnessConfig c;
+  c.rig.camera.width = c.rig.camera.height = 96;
+  c.prompts = *PromptTemplates::Load("");
+  c.max_decisions = 4;
+  return c;
+}
+
+// The image of a user content part, decoded from its data URL.
+std::string ImageBytes(const Json& part) {
+  std::string url = part["image_url"]["url"];
+  return *Base64Decode(url.substr(url.find(',') + 1));
+}
+
+TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
+  auto session = Room();
+  auto query = session->NewQuery();
+  render::Renderer renderer(session->render_scene(), render::RenderOptions{});
+  ScriptedPolicy policy([](int step, int turn) {
+    if (step == 0) return Calls({{"move_to", {{"view", 0}, {"u", 0.5}, {"v", 0.8}}}});
+    if (turn == 0) {
+      return Calls(
+          {{"recall", {{"node", 0}, {"view", 1}}}, {"recall", {{"node", 5}, {"view", 0}}}});
+    }
+    return Calls({{"stop", Json::object()}});
+  });
+  std::vector<store::StepRecord> steps;
+  auto r = RunEpisode(*session, **query, Walk(), Config(), &policy, &renderer,
+                      [&](const store::StepRecord& s) {
+                        steps.push_back(s);
+                        return Status::Ok();
+                      });
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->end_reason, "stop");
+  ASSERT_EQ(steps.size(), 2u);
+  ASSERT_EQ(policy.requests.size(), 3u);
+  // Step 0's prompt: system, then one user message with the step text, four
+  // captioned views and the map image.
+  const Json& step0 = policy.requests[0];
+  ASSERT_EQ(step0.size(), 2u);
+  const Json& parts = step0[1]["content"];
+  ASSERT_EQ(parts.size(), 1u + 2 * 4 + 2);
+  EXPECT_EQ(parts[3]["text"], "View 1 (+90 deg):");
+  const std::string view1_at_node0 = ImageBytes(parts[4]);
+  EXPECT_EQ(view1_at_node0.substr(0, 2), "\xFF\xD8");  // a JPEG
+  // Step 1, turn 1: tool messages for both calls, then the recalled image.
+  const Json& turn1 = policy.requests[2];
+  const Json& tool_a = turn1[turn1.size() - 3];
+  const Json& tool_b = turn1[turn1.size() - 2];
+  EXPECT_EQ(tool_a["role"], "tool");
+  EXPECT_EQ(tool_a["tool_call_id"], "c0");
+  EXPECT_EQ(tool_b["tool_call_id"], "c1");
+  EXPECT_NE(tool_b["content"].get<std::string>().find("no image of node 5"), std::string::npos);
+  const Json& user = turn1.back();
+  EXPECT_EQ(user["role"], "user");
+  EXPECT_EQ(user["content"][0]["text"], "Recalled node 0, view 1:");
+  EXPECT_EQ(ImageBytes(user["content"][1]), view1_at_node0);
+  EXPECT_EQ(r->counters["recall_images"], 1);
+  EXPECT_EQ(r->counters["invalid_calls"], 1);
+  // The history line of step 0 is in step 1's prompt.
+  EXPECT_NE(policy.requests[1][1]["content"][0]["text"].get<std::string>().find("step 0: turned"),
+            std::string::npos);
+}
+
+TEST(HarnessTest, DisabledToolsAreNotOfferedAndCallingOneIsAnError) {
+  auto session = Room();
+  auto query = session->NewQuery();
+  render::Renderer renderer(session->render_scene(), render::RenderOptions{});
+  HarnessConfig c = Config();
+  c.enabled_tools = {"move_to", "stop"};
+  c.map_image = false;
+  c.images = false;
+  ScriptedPolicy policy([](int, int turn) {
+    if (turn == 0)
+      return Calls({{"query_depth", {{"points", {{{"view", 0}, {"u", 0.5}, {"v", 0.5}}}}}}});
+    return Calls({{"stop", Json::object()}});
+  });
+  auto r = RunEpisode(*session, **query, Walk(), c, &policy, &renderer,
+                      [](const store::StepRecord&) { return Status::Ok(); });
+  ASSERT_OK_R(r);
+  Json schemas = ToolSchemas(c);
+  ASSERT_EQ(schemas.size(), 2u);
+  EXPECT_EQ(schemas[0]["function"]["name"], "move_to");
+  EXPECT_EQ(r->counters["invalid_calls"], 1);
+  EXPECT_EQ(policy.requests[0][1]["content"].size(), 1u);  // text only: no views, no map
+  const Json& tool = policy.requests[1].back();
+  EXPECT_NE(tool["content"].get<std::string>().find("not available"), std::string::npos);
+}
+
+TEST(HarnessTest, TheTurnLimitEndsAStepWithoutMoving) {
+  auto session = Room();
+  auto query = session->NewQuery();
+  render::Renderer renderer(session->render_scene(), render::RenderOptions{});
+  HarnessConfig c = Config();
+  c.max_turns_per_step = 3;
+  c.max_decisions = 2;
+  ScriptedPolicy policy([](int, int) { return Json{{"content", "thinking..."}}; });
+  std::vector<store::StepRecord> steps;
+  auto r =
+      RunEpisode(*session, **query, Walk(), c, &policy, &renderer, [&](const store::StepRecord& s) {
+        steps.push_back(s);
+        return Status::Ok();
+      });
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->end_reason, "max_decisions");
+  EXPECT_EQ(r->counters["reminders"], 6);
+  EXPECT_EQ(r->counters["turn_limit_steps"], 2);
+  EXPECT_EQ(steps[1].pose_after, steps[0].pose_before);  // never moved
+  EXPECT_EQ(policy.requests.size(), 6u);
+}
+
+TEST(MapImageTest, NodesAreWhereTheyWereAndNumberedFromZero) {
+  MapInput in;
+  in.nodes = {{0, 0, 0}, {2, 0, 0}};
+  in.path = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  in.pose = {{2, 0, 0}, 0};
+  MapImageOptions o;  // 384 px; extent max(2, 6) * 1.2 = 7.2 m, centred at x = 1
+  auto png = DrawMapImage(in, o);
+  ASSERT_OK_R(png);
+  int w = 0, h = 0, n = 0;
+  unsigned char* px = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png->data()),
+                                            static_cast<int>(png->size()), &w, &h, &n, 3);
+  ASSERT_NE(px, nullptr);
+  ASSERT_EQ(w, 384);
+  auto at = [&](int x, int y) {
+    const unsigned char* p = px + 3 * (size_t(y) * w + x);
+    return std::array<int, 3>{p[0], p[1], p[2]};
+  };
+  // Node 0 at x = (0 - 1) * 384 / 7.2 + 192 = 138.7, y = 192: its red disc
+  // (left of the white label).
+  auto node = at(133, 192);
+  EXPECT_GT(node[0], 150);
+  EXPECT_LT(node[1], 90);
+  // Far from everything: white.
+  EXPECT_EQ(at(192, 40), (std::array<int, 3>{255, 255, 255}));
+  stbi_image_free(px);
+  // Deterministic bytes.
+  EXPECT_EQ(*DrawMapImage(in, o), *png);
+}
+
+}  // namespace
+}  // namespace agnav::agent
