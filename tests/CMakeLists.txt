@@ -13,6 +13,7 @@ add_library(agnav_test_util STATIC test_util.cc scene_builder.cc)
 target_link_libraries(agnav_test_util PUBLIC agnav::base agnav::store GTest::gtest)
 target_compile_definitions(agnav_test_util PRIVATE
   AGNAV_SHARED_DATA="${AGNAV_SHARED_DATA}"
+  AGNAV_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   AGNAV_BINARY="$<TARGET_FILE:agnav>")
 
 agnav_test(base_test SOURCES

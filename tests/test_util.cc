@@ -29,6 +29,10 @@ std::string SharedData(const std::string& rel) {
       .string();
 }
 
+std::string SourcePath(const std::string& rel) {
+  return std::string(AGNAV_SOURCE_DIR) + "/" + rel;
+}
+
 RunResult RunAgnav(const std::string& args) {
   TempDir dir;
   std::string cmd = std::string("'") + AGNAV_BINARY + "' " + args + " >" + dir.path() + "/out 2>" +

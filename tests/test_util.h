@@ -25,6 +25,8 @@ class TempDir {
 
 // Absolute path of a file under shared/data.
 std::string SharedData(const std::string& rel);
+// Absolute path of a file of this repository (e.g. "configs/agenticnav.yaml").
+std::string SourcePath(const std::string& rel);
 
 struct RunResult {
   int exit_code = -1;

@@ -1,5 +1,7 @@
 #include "jobs/run.h"
 
+#include <filesystem>
+
 #include "base/file.h"
 #include "ingest/ingest.h"
 #include "store/run_store.h"
@@ -118,6 +120,26 @@ TEST_F(RunTest, BadConfigsNameTheKey) {
   auto r = jobs::Run(*missing, false);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("episode 999999"), std::string::npos);
+}
+
+// Every shipped config parses, with the keys this build knows.
+TEST(ShippedConfigsTest, EveryConfigLoads) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(testing::SourcePath("configs"))) {
+    if (e.path().extension() != ".yaml") continue;
+    auto c = LoadRunConfig(e.path().string(), {});
+    EXPECT_TRUE(c.ok()) << e.path() << ": " << c.status().ToString();
+    ++n;
+  }
+  EXPECT_GE(n, 13);
+  auto main = LoadRunConfig(testing::SourcePath("configs/agenticnav.yaml"), {});
+  ASSERT_OK_R(main);
+  EXPECT_EQ(main->policy.openai.model, "gpt-5.5");
+  EXPECT_EQ(main->harness.enabled_tools.size(), 4u);
+  auto no_memory = LoadRunConfig(testing::SourcePath("configs/ablation-no-memory.yaml"), {});
+  ASSERT_OK_R(no_memory);
+  EXPECT_FALSE(no_memory->harness.map_image);
+  EXPECT_FALSE(no_memory->harness.HasTool("recall"));
 }
 
 }  // namespace
