@@ -8,6 +8,7 @@
 
 #include "agent/images.h"
 #include "base/base64.h"
+#include "base/clock.h"
 #include "nav/motion.h"
 
 namespace agnav::agent {
@@ -124,6 +125,13 @@ std::map<std::string, std::string> StepValues(const HarnessConfig& c,
           {"history", history.empty() ? "(none yet)" : history}};
 }
 
+Json StepTimings::ToJson() const {
+  return Json{{"render_s", render_s}, {"safety_points_s", safety_points_s},
+              {"images_s", images_s}, {"map_s", map_s},
+              {"tools_s", tools_s},   {"policy_s", policy_s},
+              {"sink_s", sink_s}};
+}
+
 Json ToolSchemas(const HarnessConfig& c) {
   const int last = c.rig.views - 1;
   auto view = Json{{"type", "integer"},
@@ -227,6 +235,17 @@ std::string HistoryText(const std::vector<std::string>& lines) {
   return out;
 }
 
+// Adds the lifetime of a scope to *total.
+class Timed {
+ public:
+  explicit Timed(double* total) : total_(total) {}
+  ~Timed() { *total_ += watch_.Seconds(); }
+
+ private:
+  double* total_;
+  Stopwatch watch_;
+};
+
 void Count(Json* counters, const std::string& key, int n = 1) {
   (*counters)[key] = counters->value(key, 0) + n;
 }
@@ -250,7 +269,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
 
   EpisodeResult out;
   render::Observation obs;
-  std::vector<double> body;  // the step's body-height points, shared by all its plans
+  BodyPoints body;  // the step's body-height points, shared by all its plans
   const Json tools = ToolSchemas(c);
   ASSIGN_OR_RETURN(const std::string system_prompt,
                    FillTemplate(c.prompts.system, SystemValues(c), "system.txt"));
@@ -262,8 +281,14 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
   std::deque<std::pair<std::pair<int, int>, std::string>>
       recall_cache;  // C_t: (node, view) -> JPEG
   for (int step = 0; step < c.max_decisions; ++step) {
-    renderer->RenderInto(c.rig, pose, &obs);
-    BodyHeightPoints(obs, c.rig, c.tools, &body);
+    {
+      Timed t(&out.timings.render_s);
+      renderer->RenderInto(c.rig, pose, &obs);
+    }
+    {
+      Timed t(&out.timings.safety_points_s);
+      body.Build(obs, c.rig, c.tools);
+    }
     store::StepRecord rec;
     rec.episode_id = ep.episode_id;
     rec.step = step;
@@ -277,11 +302,16 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
                      "step.txt"));
     Json content = Json::array({TextPart(step_text)});
     // The views, C_t for recall, and B_t.
+    // The views are encoded on the render threads (they are idle between renders).
+    std::vector<Result<std::string>> jpegs(c.rig.views, std::string());
+    if (c.images || c.HasTool("recall")) {
+      Timed t(&out.timings.images_s);
+      renderer->pool()->ParallelFor(
+          c.rig.views, [&](int k, int) { jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality); });
+    }
     for (int k = 0; k < c.rig.views; ++k) {
-      std::string jpeg;
-      if (c.images || c.HasTool("recall")) {
-        ASSIGN_OR_RETURN(jpeg, EncodeJpeg(obs.views[k], c.jpeg_quality));
-      }
+      if (!jpegs[k].ok()) return jpegs[k].status();
+      std::string jpeg = std::move(jpegs[k]).value();
       char caption[64];
       std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
                     c.rig.ViewYaw(k) * 180 / M_PI);
@@ -290,6 +320,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         content.push_back(ImagePart("image/jpeg", jpeg));
       }
       if (c.depth_images) {
+        Timed t(&out.timings.images_s);
         ASSIGN_OR_RETURN(std::string png, EncodeDepthPng(obs.views[k], renderer->max_depth_m()));
         content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
                                    " (white = near, black = 10 m or more):"));
@@ -304,6 +335,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     if (c.map_image) {
       MapImageOptions mo;
       mo.size_px = c.map_size_px;
+      Timed t(&out.timings.map_s);
       ASSIGN_OR_RETURN(std::string png, DrawMapImage({nodes, dense, pose}, mo));
       content.push_back(TextPart("Map image (your path so far; the numbers are recall nodes):"));
       content.push_back(ImagePart("image/png", png));
@@ -315,7 +347,9 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0};
     for (int turn = 0; turn < c.max_turns_per_step && !moved && !stopped; ++turn) {
       view.turn = turn;
+      Stopwatch policy_time;
       ASSIGN_OR_RETURN(PolicyReply reply, policy->Respond(req, view));
+      out.timings.policy_s += policy_time.Seconds();
       rec.vlm_calls.push_back({{"turn", turn},
                                {"cache_key", reply.cache_key},
                                {"usage", reply.usage},
@@ -330,6 +364,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         req.messages.push_back({{"role", "user"}, {"content", reminder}});
         continue;
       }
+      Timed tools_time(&out.timings.tools_s);
       Json recalled = Json::array();  // recall images: a user message after the tool messages
       for (const Json& call : calls) {
         const std::string id = call.value("id", "");
@@ -457,7 +492,10 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     for (size_t i = 0; i < substeps.size(); ++i)
       dense[dense.size() - substeps.size() + i] = substeps[i].position;
     history.push_back(HistoryLine(step, moved, stopped, last_plan, substeps));
-    RETURN_IF_ERROR(sink(rec));
+    {
+      Timed t(&out.timings.sink_s);
+      RETURN_IF_ERROR(sink(rec));
+    }
     out.decision_steps = step + 1;
     if (stopped) {
       out.end_reason = "stop";

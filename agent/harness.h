@@ -50,12 +50,26 @@ struct HarnessConfig {
   static Result<HarnessConfig> FromConfig(ConfigReader* sim, ConfigReader* harness);
 };
 
+// Where a step's time goes (seconds, summed over the episode): the
+// harness's own stages, the policy, and the sink.
+struct StepTimings {
+  double render_s = 0;         // RenderInto
+  double safety_points_s = 0;  // BodyHeightPoints, once per step
+  double images_s = 0;         // JPEG views, depth PNGs
+  double map_s = 0;            // B_t
+  double tools_s = 0;          // executing the tool calls, motion and path distances included
+  double policy_s = 0;         // the policy's answers (a VLM call, a cache lookup, the oracle)
+  double sink_s = 0;           // committing the step
+  Json ToJson() const;
+};
+
 struct EpisodeResult {
   std::string end_reason;  // stop | max_decisions | max_actions
   int decision_steps = 0;
   int actions = 0;  // low-level actions, STOP included
   bool called_stop = false;
   Json counters = Json::object();  // tool calls by name, invalid calls, reminders, reselects...
+  StepTimings timings;
 };
 
 using StepSink = std::function<Status(const store::StepRecord&)>;

@@ -1,10 +1,13 @@
 #include "agent/images.h"
 
+#include "base/png.h"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <span>
 #include <cmath>
 
 namespace agnav::agent {
@@ -39,11 +42,10 @@ Result<std::string> EncodeDepthPng(const render::View& view, double max_depth_m)
                                      : 0;
     }
   }
-  std::vector<uchar> out;
-  if (!cv::imencode(".png", grey, out, {cv::IMWRITE_PNG_COMPRESSION, 6})) {
-    return Status::Internal("PNG encoding failed");
-  }
-  return std::string(out.begin(), out.end());
+  ASSIGN_OR_RETURN(std::vector<uint8_t> png,
+                   EncodePng({view.width, view.height, 1, 8},
+                             std::span<const uint8_t>(grey.data, grey.total()), 1));
+  return std::string(png.begin(), png.end());
 }
 
 Result<std::string> DrawMapImage(const MapInput& in, const MapImageOptions& o) {
@@ -67,7 +69,8 @@ Result<std::string> DrawMapImage(const MapInput& in, const MapImageOptions& o) {
     return cv::Point(static_cast<int>(std::lround((p[0] - cx) * px_per_m + S / 2.0)),
                      static_cast<int>(std::lround((p[2] - cz) * px_per_m + S / 2.0)));
   };
-  const cv::Scalar kPath(200, 120, 40), kNode(40, 40, 200), kAgent(30, 160, 30), kInk(0, 0, 0);
+  // The Mat holds RGB (it goes to base/png.h, not to OpenCV's BGR codecs).
+  const cv::Scalar kPath(40, 120, 200), kNode(200, 40, 40), kAgent(30, 160, 30), kInk(0, 0, 0);
   for (size_t i = 1; i < in.path.size(); ++i) {
     cv::line(img, to_px(in.path[i - 1]), to_px(in.path[i]), kPath, 2, cv::LINE_AA);
   }
@@ -102,15 +105,10 @@ Result<std::string> DrawMapImage(const MapInput& in, const MapImageOptions& o) {
   cv::putText(img, label, {bx + bw + 6, y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, kInk, 1,
               cv::LINE_AA);
   cv::putText(img, "N", {S - 20, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, kInk, 1, cv::LINE_AA);
-  std::vector<uchar> out;
-  try {
-    if (!cv::imencode(".png", img, out, {cv::IMWRITE_PNG_COMPRESSION, 6})) {
-      return Status::Internal("PNG encoding failed");
-    }
-  } catch (const cv::Exception& e) {
-    return Status::Internal(std::string("PNG encoding failed: ") + e.what());
-  }
-  return std::string(out.begin(), out.end());
+  // base/png.h: OpenCV's PNG writer spent 3.5 ms on this image at any level.
+  ASSIGN_OR_RETURN(std::vector<uint8_t> png,
+                   EncodePng({S, S, 3, 8}, std::span<const uint8_t>(img.data, img.total() * 3), 1));
+  return std::string(png.begin(), png.end());
 }
 
 }  // namespace agnav::agent

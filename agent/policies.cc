@@ -148,7 +148,7 @@ class OraclePolicy : public Policy {
     });
     // The best 16 that move_to would execute (the same safety check, run
     // privileged here; query_depth then reports it to the record).
-    BodyHeightPoints(*v.observation, *v.rig, o_.tools, &body_);
+    body_.Build(*v.observation, *v.rig, o_.tools);
     Json points = Json::array();
     for (size_t i = 0; i < ranked.size() && points.size() < 16; ++i) {
       if (!PlanMove(*v.observation, *v.rig, body_, ranked[i].c.view, ranked[i].c.u, ranked[i].c.v,
@@ -198,7 +198,7 @@ class OraclePolicy : public Policy {
 
   OracleOptions o_;
   std::vector<Candidate> candidates_;
-  std::vector<double> body_;    // body-height points of the step's observation
+  BodyPoints body_;             // body-height points of the step's observation
   double distance_ = INFINITY;  // geodesic distance to the goal at this step
   size_t next_ = 0;
 };

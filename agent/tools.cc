@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 namespace agnav::agent {
 
@@ -104,59 +105,112 @@ bool InRange(const render::Observation& obs, int view, double u, double v) {
          v <= 1 && std::isfinite(u) && std::isfinite(v);
 }
 
-// Nearest distance along b of a body-height point inside the corridor
-// 0 < q.b < length, |q.l| < radius; +inf when there is none.
-double FirstBlocker(std::span<const double> body_xz, double theta, double length,
-                    const ToolConfig& c) {
+}  // namespace
+
+void BodyPoints::Build(const render::Observation& obs, const render::Rig& rig,
+                       const ToolConfig& c) {
+  reach_ = c.rho_max_m + c.agent_radius_m;
+  side_ = static_cast<int>(std::ceil(2 * reach_ / kCell));
+  // One grid per view (built on two threads, they were no faster: the
+  // scatter into cells is memory-bound).
+  grids_.resize(obs.views.size());
+  for (size_t k = 0; k < obs.views.size(); ++k) {
+    BuildView(obs.views[k], static_cast<int>(k), rig, c, &grids_[k]);
+  }
+}
+
+size_t BodyPoints::size() const {
+  size_t n = 0;
+  for (const Grid& g : grids_) n += g.xz.size() / 2;
+  return n;
+}
+
+void BodyPoints::BuildView(const render::View& view, int k, const render::Rig& rig,
+                           const ToolConfig& c, Grid* g) const {
+  g->raw.clear();
+  g->cell.clear();
+  const double reach2 = reach_ * reach_;
+  const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
+  const double yaw = rig.ViewYaw(k), cs = std::cos(yaw), sn = std::sin(yaw);
+  for (int y = 0; y < view.height; ++y) {
+    const double ry = (1 - 2 * (y + 0.5) / view.height) * ty;  // camera-frame y per unit depth
+    const float* row = &view.depth[size_t(y) * view.width];
+    for (int x = 0; x < view.width; ++x) {
+      const double d = row[x];
+      if (d <= 0) continue;
+      const double h = ry * d + rig.camera_height_m;
+      if (h < c.body_min_m || h > c.body_max_m) continue;
+      // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
+      const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
+      const double ax = cs * cx + sn * cz, az = -sn * cx + cs * cz;
+      if (ax * ax + az * az >= reach2) continue;  // beyond every corridor
+      g->raw.push_back(ax);
+      g->raw.push_back(az);
+      const int gx = std::clamp(static_cast<int>((ax + reach_) / kCell), 0, side_ - 1);
+      const int gz = std::clamp(static_cast<int>((az + reach_) / kCell), 0, side_ - 1);
+      g->cell.push_back(static_cast<uint32_t>(gz * side_ + gx));
+    }
+  }
+  // Counting sort by cell; `cell` then serves as each cell's write cursor.
+  g->start.assign(size_t(side_) * side_ + 1, 0);
+  for (uint32_t cell : g->cell) ++g->start[cell + 1];
+  for (size_t i = 1; i < g->start.size(); ++i) g->start[i] += g->start[i - 1];
+  g->xz.resize(g->raw.size());
+  for (size_t i = 0; i < g->cell.size(); ++i) {
+    const uint32_t slot = g->start[g->cell[i]]++;
+    g->xz[2 * slot] = g->raw[2 * i];
+    g->xz[2 * slot + 1] = g->raw[2 * i + 1];
+  }
+  // start[c] now holds the end of cell c: shift back.
+  for (size_t i = g->start.size() - 1; i > 0; --i) g->start[i] = g->start[i - 1];
+  g->start[0] = 0;
+}
+
+double BodyPoints::FirstBlocker(double theta, double length, double radius) const {
   const double bx = -std::sin(theta), bz = -std::cos(theta);  // forward on the ground plane
   const double lx = std::cos(theta), lz = -std::sin(theta);   // to the right
   double nearest = INFINITY;
-  for (size_t i = 0; i + 1 < body_xz.size(); i += 2) {
-    const double ax = body_xz[i], az = body_xz[i + 1];
-    const double along = ax * bx + az * bz;
-    if (along <= 0 || along >= length) continue;
-    if (std::abs(ax * lx + az * lz) >= c.agent_radius_m) continue;
-    nearest = std::min(nearest, along);
+  if (side_ == 0) return nearest;
+  // The cells under the corridor's bounding box.
+  double x0 = INFINITY, x1 = -INFINITY, z0 = INFINITY, z1 = -INFINITY;
+  for (double s : {0.0, length}) {
+    for (double t : {-radius, radius}) {
+      const double x = s * bx + t * lx, z = s * bz + t * lz;
+      x0 = std::min(x0, x);
+      x1 = std::max(x1, x);
+      z0 = std::min(z0, z);
+      z1 = std::max(z1, z);
+    }
+  }
+  auto cell = [&](double v) {
+    return std::clamp(static_cast<int>((v + reach_) / kCell), 0, side_ - 1);
+  };
+  for (const Grid& g : grids_) {
+    for (int gz = cell(z0); gz <= cell(z1); ++gz) {
+      for (int gx = cell(x0); gx <= cell(x1); ++gx) {
+        const size_t c = size_t(gz) * side_ + gx;
+        for (uint32_t i = g.start[c]; i < g.start[c + 1]; ++i) {
+          const double ax = g.xz[2 * i], az = g.xz[2 * i + 1];
+          const double along = ax * bx + az * bz;
+          if (along <= 0 || along >= length) continue;
+          if (std::abs(ax * lx + az * lz) >= radius) continue;
+          nearest = std::min(nearest, along);
+        }
+      }
+    }
   }
   return nearest;
 }
 
-}  // namespace
-
-void BodyHeightPoints(const render::Observation& obs, const render::Rig& rig, const ToolConfig& c,
-                      std::vector<double>* xz) {
-  xz->clear();
-  const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
-  for (int k = 0; k < static_cast<int>(obs.views.size()); ++k) {
-    const render::View& view = obs.views[k];
-    const double yaw = rig.ViewYaw(k), cs = std::cos(yaw), sn = std::sin(yaw);
-    for (int y = 0; y < view.height; ++y) {
-      const double ry = (1 - 2 * (y + 0.5) / view.height) * ty;  // camera-frame y per unit depth
-      const float* row = &view.depth[size_t(y) * view.width];
-      for (int x = 0; x < view.width; ++x) {
-        const double d = row[x];
-        if (d <= 0) continue;
-        const double h = ry * d + rig.camera_height_m;
-        if (h < c.body_min_m || h > c.body_max_m) continue;
-        // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
-        const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
-        xz->push_back(cs * cx + sn * cz);
-        xz->push_back(-sn * cx + cs * cz);
-      }
-    }
-  }
-}
-
 MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
                   double v, const ToolConfig& c) {
-  std::vector<double> body;
-  BodyHeightPoints(obs, rig, c, &body);
+  BodyPoints body;
+  body.Build(obs, rig, c);
   return PlanMove(obs, rig, body, view, u, v, c);
 }
 
-MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
-                  std::span<const double> body_xz, int view, double u, double v,
-                  const ToolConfig& c) {
+MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, const BodyPoints& body,
+                  int view, double u, double v, const ToolConfig& c) {
   MovePlan plan;
   if (!InRange(obs, view, u, v)) {
     plan.reselect = Reselect::kOutOfRange;
@@ -181,7 +235,8 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
     plan.reselect = Reselect::kTooShort;
     return plan;
   }
-  const double blocked = FirstBlocker(body_xz, plan.theta, plan.rho + c.agent_radius_m, c);
+  const double blocked =
+      body.FirstBlocker(plan.theta, plan.rho + c.agent_radius_m, c.agent_radius_m);
   if (std::isfinite(blocked)) {
     plan.reselect = Reselect::kBlocked;
     plan.blocked_at_m = blocked;
@@ -191,16 +246,15 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
 
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig, int view, double u,
                        double v, const ToolConfig& c) {
-  std::vector<double> body;
-  BodyHeightPoints(obs, rig, c, &body);
+  BodyPoints body;
+  body.Build(obs, rig, c);
   return QueryDepth(obs, rig, body, view, u, v, c);
 }
 
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig,
-                       std::span<const double> body_xz, int view, double u, double v,
-                       const ToolConfig& c) {
+                       const BodyPoints& body, int view, double u, double v, const ToolConfig& c) {
   DepthSample s;
-  s.preview = PlanMove(obs, rig, body_xz, view, u, v, c);
+  s.preview = PlanMove(obs, rig, body, view, u, v, c);
   if (!InRange(obs, view, u, v)) return s;
   s.in_range = true;
   const render::View& img = obs.views[view];

@@ -63,17 +63,39 @@ struct MovePlan {
 
 // The obstacles of the safety check: every valid depth pixel of every view
 // back-projected, those with a height above the agent base in [body_min_m,
-// body_max_m], as agent-frame ground-plane pairs (x0, z0, x1, z1, ...).
-// Built once per observation and shared by all of its plans; `xz` keeps its
-// capacity, so a harness that reuses it allocates nothing per step.
-void BodyHeightPoints(const render::Observation& obs, const render::Rig& rig,
-                      const ToolConfig& config, std::vector<double>* xz);
+// body_max_m] and nearer than rho_max_m + agent_radius_m (farther ones cannot
+// be in any corridor), kept as agent-frame ground-plane points in a grid of
+// 0.1 m cells, so a corridor test visits only the cells it crosses. Built
+// once per observation and shared by all of its plans; a reused BodyPoints
+// allocates nothing once its buffers have grown.
+class BodyPoints {
+ public:
+  void Build(const render::Observation& obs, const render::Rig& rig, const ToolConfig& config);
+  // The nearest distance along b_theta = (-sin theta, -cos theta) of a point
+  // with 0 < q.b < length and |q.l| < radius (l = (cos theta, -sin theta));
+  // +inf when there is none.
+  double FirstBlocker(double theta, double length, double radius) const;
+  size_t size() const;
+
+ private:
+  static constexpr double kCell = 0.1;  // metres
+  struct Grid {
+    std::vector<double> raw;      // (x, z) pairs as collected
+    std::vector<uint32_t> cell;   // the cell of each raw point
+    std::vector<uint32_t> start;  // cell c holds points [start[c], start[c + 1]) of xz
+    std::vector<double> xz;       // (x, z) pairs sorted by cell
+  };
+  void BuildView(const render::View& view, int k, const render::Rig& rig, const ToolConfig& c,
+                 Grid* grid) const;
+  double reach_ = 0;
+  int side_ = 0;  // cells per grid side
+  std::vector<Grid> grids_;
+};
 
 // The action move_to(view, u, v) would take: back-projection, theta, rho,
-// and the safety check against `body_xz` (BodyHeightPoints of `obs`).
-MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig,
-                  std::span<const double> body_xz, int view, double u, double v,
-                  const ToolConfig& config);
+// and the safety check against `body` (built from `obs`).
+MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, const BodyPoints& body,
+                  int view, double u, double v, const ToolConfig& config);
 // The same, collecting the body-height points itself (one-off calls, tests).
 MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
                   double v, const ToolConfig& config);
@@ -87,7 +109,7 @@ struct DepthSample {
 };
 
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig,
-                       std::span<const double> body_xz, int view, double u, double v,
+                       const BodyPoints& body, int view, double u, double v,
                        const ToolConfig& config);
 DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig, int view, double u,
                        double v, const ToolConfig& config);

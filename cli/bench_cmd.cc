@@ -5,6 +5,7 @@
 #include "base/clock.h"
 #include "cli/command.h"
 #include "ingest/ingest_bench.h"
+#include "jobs/bench_step.h"
 #include "sim/sim_bench.h"
 
 namespace agnav::cli {
@@ -95,6 +96,30 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ren->add_option("--poses", rf->poses, "random navigable poses cycled through")
       ->capture_default_str();
   AddRigSizeFlags(ren, &rf->rig);
+  auto sf = std::make_shared<jobs::BenchStepOptions>();
+  CLI::App* st =
+      bench->add_subcommand("step", "a decision step: the harness's own time vs rendering");
+  st->add_option("--synth-tris", sf->synth_tris, "triangles of the synthetic apartment")
+      ->capture_default_str();
+  st->add_option("--episodes", sf->episodes, "oracle episodes")->capture_default_str();
+  st->add_option("--threads", sf->threads, "render threads (0 = all cores)")->capture_default_str();
+  st->add_option("--work", sf->work, "scratch directory")->capture_default_str();
+  AddRigSizeFlags(st, &sf->rig);
+  Bind(st, flags, exit_code, [sf]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(Json j, jobs::BenchStep(*sf));
+    const Json& m = j["per_step_ms"];
+    std::fprintf(stderr,
+                 "%lld steps: render %.2f ms; harness %.2f ms = safety points %.2f + images %.2f + "
+                 "map %.2f + tools %.2f + cache %.2f + commit %.2f; harness / render = %.3f "
+                 "(oracle planning %.2f ms apart)\n",
+                 (long long)j["steps"].get<int64_t>(), m["render"].get<double>(),
+                 j["harness_ms_per_step"].get<double>(), m["safety_points"].get<double>(),
+                 m["images"].get<double>(), m["map"].get<double>(), m["tools"].get<double>(),
+                 m["cache_lookup"].get<double>(), m["commit"].get<double>(),
+                 j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
+    return Outcome{j};
+  });
+
   Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(Json out, sim::BenchRender(*rf));
     for (const Json& j : out["scenes"]) PrintRenderScene(j);

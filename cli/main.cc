@@ -2,6 +2,8 @@
 // into the stage libraries; this file only wires them up.
 #include <CLI/CLI.hpp>
 
+#include <malloc.h>
+
 #include <cstdio>
 
 #include "base/log.h"
@@ -9,6 +11,12 @@
 
 int main(int argc, char** argv) {
   using namespace agnav;
+  // Keep freed memory in the process: every decision step allocates and
+  // frees buffers of a few MB (images, requests), and glibc's default of
+  // returning them to the kernel page-faults them in again each time (a map
+  // image took 3.6 ms instead of 0.9 on the project's VMs).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"agnav: zero-shot vision-and-language navigation evaluator (VLN-CE)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "agnav 0.1.0");

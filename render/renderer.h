@@ -82,6 +82,9 @@ class Renderer {
   int64_t TraceOnly(const Rig& rig, const Pose& pose);
   int threads() const { return pool_.threads(); }
   double max_depth_m() const { return options_.max_depth_m; }
+  // The render threads, for work between renders (the harness encodes the
+  // views on them). Not during a Render call.
+  ThreadPool* pool() { return &pool_; }
   // True when shading runs on the AVX2 path (CPU support, no vertex colours).
   bool UsesVectorShading() const;
 
