@@ -32,6 +32,7 @@ int64_t CommittedSteps(const std::string& db_path) {
   if (!FileExists(db_path)) return 0;
   store::Db::Options o;
   o.create = false;
+  o.read_only = true;  // no journal-mode PRAGMA racing the run's own setup
   o.busy_timeout_ms = 50;
   auto db = store::Db::Open(db_path, o);
   if (!db.ok()) return 0;
@@ -87,7 +88,10 @@ TEST(RunCliTest, KillNineAtRandomPointsThenResumeGivesTheSameMetrics) {
       if (CommittedSteps(db) >= target) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
-    if (exited) break;  // finished before the kill point
+    if (exited) {  // finished before the kill point
+      EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the run failed: " << status;
+      break;
+    }
     // Somewhere inside the next step: rendering, a tool call or a commit.
     std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 20));
     ::kill(pid, SIGKILL);
