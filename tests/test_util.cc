@@ -29,9 +29,7 @@ std::string SharedData(const std::string& rel) {
       .string();
 }
 
-std::string SourcePath(const std::string& rel) {
-  return std::string(AGNAV_SOURCE_DIR) + "/" + rel;
-}
+std::string SourcePath(const std::string& rel) { return std::string(AGNAV_SOURCE_DIR) + "/" + rel; }
 
 RunResult RunAgnav(const std::string& args) {
   TempDir dir;

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <thread>
 
+#include "base/base64.h"
 #include "base/file.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
@@ -91,6 +92,16 @@ Json Completion(Json message, Json usage = {{"prompt_tokens", 1000},
 Json Call(const std::string& id, const std::string& name, const std::string& arguments) {
   return Json{
       {"id", id}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}};
+}
+
+// One synthetic apartment with two episodes, ingested into dir/ds.
+Result<ingest::SynthIngestResult> SynthDataset(const testing::TempDir& dir) {
+  ingest::SynthOptions so;
+  so.out_dir = dir / "synth";
+  so.scenes = 1;
+  so.episodes = 2;
+  so.seed = 5;
+  return ingest::SynthAndIngest(so, dir / "ds");
 }
 
 class OpenAiTest : public ::testing::Test {
@@ -212,12 +223,7 @@ TEST_F(OpenAiTest, AMissingKeyIsAClearErrorNamingTheVariable) {
 // parallel calls with an unknown tool and malformed arguments, then stop.
 TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
   testing::TempDir dir;
-  ingest::SynthOptions so;
-  so.out_dir = dir / "synth";
-  so.scenes = 1;
-  so.episodes = 2;
-  so.seed = 5;
-  ASSERT_OK_R(ingest::SynthAndIngest(so, dir / "ds"));
+  ASSERT_OK_R(SynthDataset(dir));
   // The model: answers by how far the conversation is.
   server_.Script({[](const httplib::Request& q, httplib::Response& r) {
     Json body = Json::parse(q.body);
@@ -276,6 +282,22 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
   }
   EXPECT_EQ(answered, (std::vector<std::string>{"a", "b", "c"}));
   EXPECT_TRUE(signature);
+  // The views and the map image arrive as decodable JPEG / PNG data URLs.
+  int images = 0;
+  const Json first_request = Json::parse(requests[0]);
+  for (const Json& part : first_request["messages"][1]["content"]) {
+    if (part["type"] != "image_url") continue;
+    std::string url = part["image_url"]["url"];
+    auto bytes = Base64Decode(url.substr(url.find(',') + 1));
+    ASSERT_TRUE(bytes.has_value());
+    if (url.rfind("data:image/jpeg", 0) == 0) {
+      EXPECT_EQ(bytes->substr(0, 2), "\xFF\xD8");
+    } else {
+      EXPECT_EQ(bytes->substr(1, 3), "PNG");
+    }
+    ++images;
+  }
+  EXPECT_EQ(images, 4 + 1);
   // The reminder after the text-only answer is a user message.
   Json second = Json::parse(requests[1])["messages"];
   EXPECT_EQ(second.back()["role"], "user");
@@ -345,12 +367,7 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
 
 TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   testing::TempDir dir;
-  ingest::SynthOptions so;
-  so.out_dir = dir / "synth";
-  so.scenes = 1;
-  so.episodes = 2;
-  so.seed = 5;
-  ASSERT_OK_R(ingest::SynthAndIngest(so, dir / "ds"));
+  ASSERT_OK_R(SynthDataset(dir));
   Json root = {{"dataset", dir / "ds"},
                {"split", "val"},
                {"run_dir", dir / "run"},
