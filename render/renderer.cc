@@ -38,9 +38,10 @@ inline int Wrap(int i, int n, int mask) {
   return i < 0 ? i + n : i;
 }
 
-// Bilinear, repeat-wrapped texture lookup; returns RGBA8 packed as
+// Bilinear, repeat-wrapped lookup in one mip level; returns RGBA8 packed as
 // r | g << 8 | b << 16 | a << 24 (weights as in scene_impl.h Lerp8).
-inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, float u, float v) {
+inline uint32_t SampleLevel(const uint8_t* texels, const RenderScene::Impl::Level& t, float u,
+                            float v) {
   // Pack UVs follow OpenGL: v = 0 is the bottom row. Texel centres at +0.5.
   float x = u * t.w - 0.5f, y = (1.0f - v) * t.h - 0.5f;
   // Texture coordinates of real scenes stay far inside int range; clamp
@@ -61,6 +62,68 @@ inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, f
     out |= static_cast<uint32_t>(Lerp8(top, bottom, fy)) << (8 * c);
   }
   return out;
+}
+
+// Trilinear lookup at mip level l256 / 256 (scene_impl.h MipLevel256).
+inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, int l256, float u,
+                       float v) {
+  const int level = l256 >> 8, frac = l256 & 255;
+  uint32_t a = SampleLevel(texels, t.level[level], u, v);
+  if (frac == 0) return a;
+  uint32_t b = SampleLevel(texels, t.level[std::min(level + 1, t.levels - 1)], u, v);
+  uint32_t out = 0;
+  for (int c = 0; c < 32; c += 8) {
+    out |= static_cast<uint32_t>(Lerp8((a >> c) & 0xff, (b >> c) & 0xff, frac)) << c;
+  }
+  return out;
+}
+
+// Appends the mip levels below level 0 of `t` (already in `texels`): each
+// texel the rounded mean of the 2 x 2 texels above it, clamped at odd edges.
+void BuildMipLevels(RenderScene::Impl::Tex* t, std::vector<uint8_t>* texels) {
+  using Level = RenderScene::Impl::Level;
+  while (t->levels < RenderScene::Impl::kMaxMipLevels) {
+    const Level& up = t->level[t->levels - 1];
+    if (up.w == 1 && up.h == 1) break;
+    Level l;
+    l.w = std::max(1, up.w >> 1);
+    l.h = std::max(1, up.h >> 1);
+    l.wmask = up.wmask >= 0 ? l.w - 1 : -1;
+    l.hmask = up.hmask >= 0 ? l.h - 1 : -1;
+    l.wshift = l.wmask >= 0 ? __builtin_ctz(static_cast<unsigned>(l.w)) : -1;
+    l.offset = texels->size() / 4;
+    texels->resize(texels->size() + size_t(l.w) * l.h * 4);
+    const uint8_t* src = texels->data() + 4 * up.offset;
+    uint8_t* dst = texels->data() + 4 * l.offset;
+    for (int y = 0; y < l.h; ++y) {
+      const int y0 = std::min(2 * y, up.h - 1), y1 = std::min(2 * y + 1, up.h - 1);
+      for (int x = 0; x < l.w; ++x) {
+        const int x0 = std::min(2 * x, up.w - 1), x1 = std::min(2 * x + 1, up.w - 1);
+        for (int c = 0; c < 4; ++c) {
+          int sum = src[4 * (size_t(y0) * up.w + x0) + c] + src[4 * (size_t(y0) * up.w + x1) + c] +
+                    src[4 * (size_t(y1) * up.w + x0) + c] + src[4 * (size_t(y1) * up.w + x1) + c];
+          dst[4 * (size_t(y) * l.w + x) + c] = static_cast<uint8_t>((sum + 2) >> 2);
+        }
+      }
+    }
+    t->level[t->levels++] = l;
+  }
+}
+
+// Level-0 texels per square metre of triangle t (0 when it has no area).
+float TexelDensity(const SceneMesh& m, size_t t, int tex_w, int tex_h) {
+  const uint32_t* i = &m.indices[3 * t];
+  double e[2][3], f[2][2];
+  for (int k = 0; k < 2; ++k) {
+    for (int c = 0; c < 3; ++c) e[k][c] = m.positions[3 * i[k + 1] + c] - m.positions[3 * i[0] + c];
+    for (int c = 0; c < 2; ++c) f[k][c] = m.uvs[2 * i[k + 1] + c] - m.uvs[2 * i[0] + c];
+  }
+  const double cx = e[0][1] * e[1][2] - e[0][2] * e[1][1],
+               cy = e[0][2] * e[1][0] - e[0][0] * e[1][2],
+               cz = e[0][0] * e[1][1] - e[0][1] * e[1][0];
+  const double world = std::sqrt(cx * cx + cy * cy + cz * cz);
+  const double uv = std::abs(f[0][0] * f[1][1] - f[0][1] * f[1][0]);
+  return world > 0 ? static_cast<float>(uv * tex_w * tex_h / world) : 0.0f;
 }
 
 struct TileJob {
@@ -156,7 +219,7 @@ struct TileGrid {
 // The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
 // of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
 // the mesh has no vertex colours).
-void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
     size_t px = size_t(row0 + i / kPacketW) * strip->stride + x0 + i % kPacketW;
@@ -170,23 +233,30 @@ void ShadePacket(const RenderScene::Impl& s, bool headlight, int x0, int row0,
     const RenderScene::Impl::Mat& mat = s.materials[tri.material];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
+    const float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
+    const float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
+    // Unfused, in this order, in both shaders.
+    const float nd = nx * dx + ny * dy + nz * dz;
+    const float nn = nx * nx + ny * ny + nz * nz, dd = dx * dx + dy * dy + dz * dz;
     if (mat.texture >= 0) {
-      uint32_t t = Sample(s.texels.data(), s.textures[mat.texture],
-                          b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
-                          b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
+      const float t = rh.ray.tfar[i];
+      float q = t * t;
+      q *= params.pixel_area;
+      q *= tri.texel_density;
+      const float a = q * q * nn / (nd * nd);
+      uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], MipLevel256(a, mat.levels),
+                              b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
+                              b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
       for (int k = 0; k < 3; ++k)
-        c[k] *= static_cast<float>((t >> (8 * k)) & 0xff) * (1.0f / 255.0f);
+        c[k] *= static_cast<float>((texel >> (8 * k)) & 0xff) * (1.0f / 255.0f);
     }
     if (!s.tri_colors.empty()) {
       const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
       for (int k = 0; k < 3; ++k)
         c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
     }
-    if (headlight) {
-      float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
-      float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
-      float cosine = std::abs(nx * dx + ny * dy + nz * dz) /
-                     std::sqrt((nx * nx + ny * ny + nz * nz) * (dx * dx + dy * dy + dz * dz));
+    if (params.headlight) {
+      float cosine = std::abs(nd) / std::sqrt(nn * dd);
       float shade = 0.35f + 0.65f * cosine;
       c[0] *= shade;
       c[1] *= shade;
@@ -252,24 +322,32 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
                                      ") cannot be decoded: " + stbi_failure_reason());
     }
     Impl::Tex tex;
-    tex.w = w;
-    tex.h = h;
-    tex.wmask = (w & (w - 1)) == 0 ? w - 1 : -1;
-    tex.hmask = (h & (h - 1)) == 0 ? h - 1 : -1;
-    tex.wshift = tex.wmask >= 0 ? __builtin_ctz(static_cast<unsigned>(w)) : -1;
-    tex.offset = s.texels.size() / 4;
+    Impl::Level& l0 = tex.level[0];
+    l0.w = w;
+    l0.h = h;
+    l0.wmask = (w & (w - 1)) == 0 ? w - 1 : -1;
+    l0.hmask = (h & (h - 1)) == 0 ? h - 1 : -1;
+    l0.wshift = l0.wmask >= 0 ? __builtin_ctz(static_cast<unsigned>(w)) : -1;
+    l0.offset = s.texels.size() / 4;
+    tex.levels = 1;
     s.texels.insert(s.texels.end(), px, px + size_t(w) * h * 4);
     stbi_image_free(px);
+    BuildMipLevels(&tex, &s.texels);
+    for (int l = 0; l < Impl::kMaxMipLevels; ++l) {
+      // < 2^31 whenever the vector path runs (it checks the texel count)
+      s.level_offsets.push_back(static_cast<int>(tex.level[std::min(l, tex.levels - 1)].offset));
+    }
     s.textures.push_back(tex);
   }
   for (const Material& mat : m.materials) {
     Impl::Mat rm{
-        {mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 0};
+        {mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 1};
     if (mat.texture >= 0) {
       const Impl::Tex& t = s.textures[mat.texture];
-      rm.tex_w = t.w;
-      rm.tex_h = t.h;
-      rm.tex_offset = static_cast<int>(t.offset);  // < 2^31 whenever the vector path runs
+      rm.tex_w = t.level[0].w;
+      rm.tex_h = t.level[0].h;
+      rm.tex_offset = static_cast<int>(t.level[0].offset);  // < 2^31 whenever the vector path runs
+      rm.levels = t.levels;
     }
     s.materials.push_back(rm);
   }
@@ -278,7 +356,7 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
   for (size_t t = 0; t < s.triangles; ++t) {
     Impl::Tri& tri = s.tris[t];
     tri.material = m.material_ids[t];
-    tri.pad = 0;
+    tri.texel_density = 0;
     for (int c = 0; c < 3; ++c) {
       tri.uv[2 * c] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c]];
       tri.uv[2 * c + 1] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c] + 1];
@@ -286,6 +364,8 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
     // A material without UVs to sample cannot use its texture.
     if (m.uvs.empty() && s.materials[tri.material].texture >= 0)
       s.materials[tri.material].texture = -1;
+    const Impl::Mat& mat = s.materials[tri.material];
+    if (mat.texture >= 0) tri.texel_density = TexelDensity(m, t, mat.tex_w, mat.tex_h);
   }
   if (!m.colors.empty()) {
     s.tri_colors.resize(9 * s.triangles);
@@ -366,7 +446,10 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     rays[k] = MakeViewRays(rig, pose, k);
   }
   const float max_depth = static_cast<float>(options_.max_depth_m);
-  const bool headlight = options_.headlight;
+  ShadeParams params;
+  params.headlight = options_.headlight;
+  params.pixel_area =
+      static_cast<float>((2 * rig.camera.TanHalfH() / W) * (2 * rig.camera.TanHalfV() / H));
   const bool vector_shading = UsesVectorShading();
   const bool avx2_copy = CpuHasAvx2() && !options_.scalar_shading;
   const TileGrid tiles(rig);
@@ -382,9 +465,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     TraceTile(s, rig, rays[job.view], job, max_depth,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, headlight, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacketAvx2(s, params, x0, y0 - strip_y0, rh, valid, &strip);
                 } else {
-                  ShadePacket(s, headlight, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacket(s, params, x0, y0 - strip_y0, rh, valid, &strip);
                 }
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);

@@ -2,8 +2,9 @@
 // read-only, and a renderer that traces coherent ray packets in tiles over
 // a thread pool.
 //
-// RGB is base colour x texture (bilinear with weights in 1/256 steps, as GPU
-// texture units filter; repeat wrapping) x vertex colour, unlit by default
+// RGB is base colour x texture (trilinear over mipmaps with the level from
+// the pixel's footprint and weights in 1/256 steps, as GPU texture units
+// filter; repeat wrapping) x vertex colour, unlit by default
 // (scans carry baked light); `headlight` adds simple cosine shading for
 // synthetic scenes. Depth is z-depth in metres; 0 means no
 // hit or beyond max_depth_m. Output is deterministic for a binary and CPU.

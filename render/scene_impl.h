@@ -4,7 +4,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "render/renderer.h"
@@ -20,29 +22,43 @@ struct RenderScene::Impl {
   struct alignas(32) Tri {
     float uv[6];  // corners' UVs (0 when the mesh has none)
     uint32_t material;
-    uint32_t pad;
+    // Level-0 texel area per square metre of this triangle (UV area x
+    // texture size / world area); 0 without a texture. Picks the mip level.
+    float texel_density;
   };
   std::vector<Tri> tris;
   std::vector<uint8_t> tri_colors;  // 9 per triangle or empty
   size_t triangles = 0;
   // 8 words, so the vector shader gathers everything about a material by
-  // index: base colour, texture, and that texture's size and first texel.
+  // index: base colour, texture, and that texture's level-0 size, first
+  // texel and number of mip levels.
   struct Mat {
     float base[3];
     int texture;       // -1 = none
     int tex_w, tex_h;  // 0 without a texture
     int tex_offset;    // first texel of the texture in `texels`
-    int pad;
+    int levels;        // mip levels (1 without a texture)
   };
   std::vector<Mat> materials;
-  struct Tex {
+  // Textures are mipmapped: level l is max(1, w >> l) x max(1, h >> l),
+  // each texel the rounded mean of (up to) four of level l - 1, down to 1 x 1
+  // or kMaxMipLevels levels.
+  static constexpr int kMaxMipLevels = 16;
+  struct Level {
     int w = 0, h = 0;
     int wmask = -1, hmask = -1;  // w - 1 and h - 1 for power-of-two sizes, else -1
     int wshift = -1;             // log2(w) for power-of-two sizes, else -1
     size_t offset = 0;           // first texel in `texels`
   };
+  struct Tex {
+    int levels = 0;
+    Level level[kMaxMipLevels];
+  };
   std::vector<Tex> textures;
-  std::vector<uint8_t> texels;  // every texture's RGBA texels, one after another
+  // First texel of level l of texture t at [t * kMaxMipLevels + l] (for the vector shader's
+  // gathers).
+  std::vector<int> level_offsets;
+  std::vector<uint8_t> texels;  // every level of every texture, RGBA, one after another
 
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
@@ -68,16 +84,38 @@ struct StripBuffer {
   }
 };
 
-// Bilinear filtering weighs texels in 1/256 steps, as GPU texture units do,
+// Trilinear filtering weighs texels in 1/256 steps, as GPU texture units do,
 // so the portable and the vector shader compute the same integers:
 // per channel, lerp(a, b, f) = (a * (256 - f) + b * f) >> 8 with f in [0, 256],
-// first along x in both rows, then along y.
+// first along x in both rows, then along y, then between the two mip levels.
 inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f) >> 8; }
+
+// The mip level of a hit, in 1/256ths, from its pixel footprint (as GPUs
+// pick it from UV derivatives): the pixel's area on the surface in level-0
+// texels, t^2 * pixel_area * |n| / |n . d| * texel_density for z-depth t,
+// normal n and ray direction d (z = -1 in the camera frame), and
+// level = log2(sqrt(area)). Both shaders pass a = area^2 (no square root)
+// and take log2(a) piecewise-linearly between powers of two (the exponent
+// and top mantissa bits of a's float), so they get the same integer.
+// Clamped to [0, (levels - 1) * 256]: level 0 when magnified, the coarsest
+// at grazing angles (n . d = 0 gives inf or NaN, whose bits clamp high).
+inline int MipLevel256(float a, int levels) {
+  uint32_t bits;
+  std::memcpy(&bits, &a, sizeof bits);
+  int l = (static_cast<int>(bits >> 15) - 127 * 256) >> 2;
+  return std::min(std::max(l, 0), (levels - 1) * 256);
+}
+
+// What a packet's shading needs beyond the scene and the hits.
+struct ShadeParams {
+  bool headlight = false;
+  float pixel_area = 0;  // a pixel's area on the plane at z-depth 1
+};
 
 // Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
 // with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
                      const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).

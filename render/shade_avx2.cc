@@ -48,6 +48,96 @@ AVX2 inline __m256i Bilerp(__m256i t00, __m256i t10, __m256i t01, __m256i t11, _
   return _mm256_or_si256(rb, _mm256_slli_epi32(ga, 8));
 }
 
+// r[k] lane i = r[i] lane k. (Written out: arrays in loops get spilled.)
+AVX2 inline void Transpose8(__m256 r[8]) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u5 = _mm256_shuffle_ps(t4, t6, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 u7 = _mm256_shuffle_ps(t5, t7, _MM_SHUFFLE(3, 2, 3, 2));
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// Per channel Lerp8(a, b, f) of RGBA8 lanes, f in [0, 256) a lane.
+AVX2 inline __m256i Lerp4(__m256i a, __m256i b, __m256i f) {
+  __m256i f2 = _mm256_or_si256(f, _mm256_slli_epi32(f, 16));
+  __m256i g2 = _mm256_sub_epi16(_mm256_set1_epi32(0x01000100), f2);
+  __m256i rb = Lerp16(RedBlue(a), RedBlue(b), f2, g2);
+  __m256i ga = Lerp16(GreenAlpha(a), GreenAlpha(b), f2, g2);
+  return _mm256_or_si256(rb, _mm256_slli_epi32(ga, 8));
+}
+
+// a . b per lane, unfused: (ax bx + ay by) + az bz, as the portable shader rounds it.
+AVX2 inline __m256 Dot(__m256 ax, __m256 ay, __m256 az, __m256 bx, __m256 by, __m256 bz) {
+  return _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(ax, bx), _mm256_mul_ps(ay, by)),
+                       _mm256_mul_ps(az, bz));
+}
+
+// Bilinear, repeat-wrapped lookup (renderer.cc SampleLevel) in the lanes of
+// `mask`: texture `tex` (level-0 size w0 x h0) at mip level `level`, a lane
+// each. pow2_shift >= 0 when every lane has the same power-of-two texture,
+// of level-0 width 2^pow2_shift: then wrapping is a mask.
+AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256i level, __m256i w0,
+                                 __m256i h0, int pow2_shift, __m256 u, __m256 vv, __m256i mask) {
+  const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
+  const __m256i w_i = _mm256_max_epi32(_mm256_srlv_epi32(w0, level), one);
+  const __m256i h_i = _mm256_max_epi32(_mm256_srlv_epi32(h0, level), one);
+  const __m256i off = _mm256_mask_i32gather_epi32(
+      zero, s.level_offsets.data(), _mm256_add_epi32(_mm256_slli_epi32(tex, 4), level), mask,
+      4);  // kMaxMipLevels = 16
+  __m256 wf = _mm256_cvtepi32_ps(w_i), hf = _mm256_cvtepi32_ps(h_i);
+  // OpenGL UVs: v = 0 is the bottom row; texel centres at +0.5.
+  __m256 x = _mm256_sub_ps(_mm256_mul_ps(u, wf), _mm256_set1_ps(0.5f));
+  __m256 y = _mm256_sub_ps(_mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), vv), hf),
+                           _mm256_set1_ps(0.5f));
+  __m256 floor_x = _mm256_floor_ps(x), floor_y = _mm256_floor_ps(y);
+  const __m256 k256 = _mm256_set1_ps(256.0f);
+  __m256i fx = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256));
+  __m256i fy = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256));
+  __m256i x0i, x1i, r0, r1;
+  if (pow2_shift >= 0) {
+    // (Out-of-range floors convert to INT_MIN, which masks into the texture too.)
+    const __m256i wmask = _mm256_sub_epi32(w_i, one), hmask = _mm256_sub_epi32(h_i, one);
+    const __m256i shift =
+        _mm256_max_epi32(_mm256_sub_epi32(_mm256_set1_epi32(pow2_shift), level), zero);
+    __m256i ix = _mm256_cvttps_epi32(floor_x), iy = _mm256_cvttps_epi32(floor_y);
+    x0i = _mm256_and_si256(ix, wmask);
+    x1i = _mm256_and_si256(_mm256_add_epi32(ix, one), wmask);
+    r0 = _mm256_add_epi32(off, _mm256_sllv_epi32(_mm256_and_si256(iy, hmask), shift));
+    r1 = _mm256_add_epi32(
+        off, _mm256_sllv_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), hmask), shift));
+  } else {
+    x0i = WrapFloor(x, wf, w_i);
+    __m256i y0i = WrapFloor(y, hf, h_i);
+    x1i = _mm256_add_epi32(x0i, one);
+    __m256i y1i = _mm256_add_epi32(y0i, one);
+    x1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, w_i), x1i);  // wrap w -> 0
+    y1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1i, h_i), y1i);
+    r0 = _mm256_add_epi32(off, _mm256_mullo_epi32(y0i, w_i));
+    r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
+  }
+  const int* texels = reinterpret_cast<const int*>(s.texels.data());
+  __m256i t00 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x0i), mask, 4);
+  __m256i t10 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x1i), mask, 4);
+  __m256i t01 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x0i), mask, 4);
+  __m256i t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), mask, 4);
+  return Bilerp(t00, t10, t01, t11, fx, fy);
+}
+
 // Channel `shift / 8` of RGBA8 lanes as floats in [0, 1].
 AVX2 inline __m256 Unit(__m256i texel, int shift) {
   __m256 c = _mm256_cvtepi32_ps(
@@ -71,7 +161,7 @@ AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgb
   _mm_storeu_ps(depth_out + stride, _mm256_extractf128_ps(depth, 1));
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, int row0,
+AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
@@ -91,15 +181,17 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
 
   // Triangle records: 8 words each (uv[6], material, pad).
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
-  __m256i rec = _mm256_slli_epi32(prim, 3);
-  __m256 uv[6];
-  for (int k = 0; k < 6; ++k) {
-    uv[k] = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), tris,
-                                     _mm256_add_epi32(rec, _mm256_set1_epi32(k)), hitf, 4);
-  }
-  __m256i mat =
-      _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), reinterpret_cast<const int*>(tris),
-                                  _mm256_add_epi32(rec, _mm256_set1_epi32(6)), hit, 4);
+  // Loaded whole and transposed (cheaper than eight gathers): rec[k] holds
+  // word k of every lane's record. Missed lanes read triangle 0's record
+  // (their prim is 0), which nothing below uses.
+  alignas(32) int prims[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(prims), prim);
+  __m256 rec[8];
+  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 8 * size_t(prims[i]));
+  Transpose8(rec);
+  const __m256* uv = rec;
+  const __m256i mat = _mm256_castps_si256(rec[6]);
+  const __m256 density = rec[7];
 
   // Materials: 8 words each (base r, g, b, texture, width, height, first
   // texel, pad). Neighbouring pixels mostly share one: then its record is
@@ -111,7 +203,7 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
   const bool uniform = (_mm256_movemask_ps(_mm256_castsi256_ps(same)) | ~hit_bits | ~0xff) == -1;
   const RenderScene::Impl::Mat& m = s.materials[first_mat];
   __m256 cr, cg, cb;
-  __m256i textured, w_i, h_i, off;
+  __m256i textured, w_i, h_i, tex, levels;
   if (uniform) {
     cr = _mm256_set1_ps(m.base[0]);
     cg = _mm256_set1_ps(m.base[1]);
@@ -119,7 +211,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     textured = m.texture >= 0 ? hit : _mm256_setzero_si256();
     w_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_w : 1);
     h_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_h : 1);
-    off = _mm256_set1_epi32(m.tex_offset);
+    tex = _mm256_set1_epi32(m.texture);
+    levels = _mm256_set1_epi32(m.levels);
   } else {
     const float* mats = reinterpret_cast<const float*>(s.materials.data());
     const int* mat_words = reinterpret_cast<const int*>(mats);
@@ -129,8 +222,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
                                   _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
     cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats,
                                   _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
-    __m256i tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words,
-                                              _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
+    tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words,
+                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
     textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
     // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is
     // discarded).
@@ -138,59 +231,61 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
                                       _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
     h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
                                       _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
-    off = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), mat_words,
-                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(6)), textured, 4);
+    levels = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
+                                         _mm256_add_epi32(mrec, _mm256_set1_epi32(7)), textured, 4);
+  }
+
+  // The hit's geometry, unfused and in the portable shader's order: the mip
+  // level and the headlight use it.
+  __m256 nd = _mm256_setzero_ps(), nn = nd, dd = nd;
+  const bool any_textured = !_mm256_testz_si256(textured, textured);
+  if (any_textured || params.headlight) {
+    __m256 nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]), ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
+    __m256 nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
+    __m256 dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]), dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
+    __m256 dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
+    nd = Dot(nx, ny, nz, dx, dy, dz);
+    nn = Dot(nx, ny, nz, nx, ny, nz);
+    if (params.headlight) dd = Dot(dx, dy, dz, dx, dy, dz);
   }
 
   __m256i texel = _mm256_setzero_si256();  // RGBA8 of the textured lanes
-  if (!_mm256_testz_si256(textured, textured)) {
+  if (any_textured) {
     __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
     __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
     __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
     __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
-    __m256 wf = _mm256_cvtepi32_ps(w_i), hf = _mm256_cvtepi32_ps(h_i);
-    // OpenGL UVs: v = 0 is the bottom row; texel centres at +0.5.
-    __m256 x = _mm256_fmsub_ps(u, wf, _mm256_set1_ps(0.5f));
-    __m256 y = _mm256_fmsub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), vv), hf, _mm256_set1_ps(0.5f));
-    __m256 floor_x = _mm256_floor_ps(x), floor_y = _mm256_floor_ps(y);
-    const __m256 k256 = _mm256_set1_ps(256.0f);
-    __m256i fx = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256));
-    __m256i fy = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256));
+    // Mip level (scene_impl.h MipLevel256).
+    __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
+    __m256 q = _mm256_mul_ps(t, t);
+    q = _mm256_mul_ps(q, _mm256_set1_ps(params.pixel_area));
+    q = _mm256_mul_ps(q, density);
+    __m256 a = _mm256_div_ps(_mm256_mul_ps(_mm256_mul_ps(q, q), nn), _mm256_mul_ps(nd, nd));
+    __m256i l256 = _mm256_srai_epi32(_mm256_sub_epi32(_mm256_srli_epi32(_mm256_castps_si256(a), 15),
+                                                      _mm256_set1_epi32(127 * 256)),
+                                     2);
     const __m256i one = _mm256_set1_epi32(1);
-    __m256i x0i, x1i, r0, r1;
-    const RenderScene::Impl::Tex* t = uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
-    if (t != nullptr && t->wshift >= 0 && t->hmask >= 0) {
-      // One power-of-two texture: wrapping is a mask. (Out-of-range floors
-      // convert to INT_MIN, which masks into the texture too.)
-      const __m256i wmask = _mm256_set1_epi32(t->wmask), hmask = _mm256_set1_epi32(t->hmask);
-      __m256i ix = _mm256_cvttps_epi32(floor_x), iy = _mm256_cvttps_epi32(floor_y);
-      x0i = _mm256_and_si256(ix, wmask);
-      x1i = _mm256_and_si256(_mm256_add_epi32(ix, one), wmask);
-      const __m128i shift = _mm_cvtsi32_si128(t->wshift);
-      r0 = _mm256_add_epi32(off, _mm256_sll_epi32(_mm256_and_si256(iy, hmask), shift));
-      r1 = _mm256_add_epi32(
-          off, _mm256_sll_epi32(_mm256_and_si256(_mm256_add_epi32(iy, one), hmask), shift));
-    } else {
-      x0i = WrapFloor(x, wf, w_i);
-      __m256i y0i = WrapFloor(y, hf, h_i);
-      x1i = _mm256_add_epi32(x0i, one);
-      __m256i y1i = _mm256_add_epi32(y0i, one);
-      x1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, w_i), x1i);  // wrap w -> 0
-      y1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1i, h_i), y1i);
-      r0 = _mm256_add_epi32(off, _mm256_mullo_epi32(y0i, w_i));
-      r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
+    const __m256i top = _mm256_sub_epi32(levels, one);
+    l256 =
+        _mm256_min_epi32(_mm256_max_epi32(l256, _mm256_setzero_si256()), _mm256_slli_epi32(top, 8));
+    const __m256i level = _mm256_srai_epi32(l256, 8);
+    const __m256i frac = _mm256_and_si256(l256, _mm256_set1_epi32(255));
+    const RenderScene::Impl::Tex* tx = uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
+    const int pow2_shift = tx != nullptr && tx->level[0].wshift >= 0 && tx->level[0].hmask >= 0
+                               ? tx->level[0].wshift
+                               : -1;
+    texel = SampleLevel8(s, tex, level, w_i, h_i, pow2_shift, u, vv, textured);
+    const __m256i blend =
+        _mm256_and_si256(textured, _mm256_cmpgt_epi32(frac, _mm256_setzero_si256()));
+    if (!_mm256_testz_si256(blend, blend)) {  // trilinear: lanes between two levels
+      __m256i next = SampleLevel8(s, tex, _mm256_min_epi32(_mm256_add_epi32(level, one), top), w_i,
+                                  h_i, pow2_shift, u, vv, blend);
+      texel = Lerp4(texel, next, frac);
     }
-    const int* texels = reinterpret_cast<const int*>(s.texels.data());
-    const __m256i zero = _mm256_setzero_si256();
-    __m256i t00 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x0i), textured, 4);
-    __m256i t10 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x1i), textured, 4);
-    __m256i t01 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x0i), textured, 4);
-    __m256i t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), textured, 4);
-    texel = Bilerp(t00, t10, t01, t11, fx, fy);
   }
 
   __m256i rgbx;
-  if (uniform && m.texture >= 0 && !headlight && m.base[0] == 1.0f && m.base[1] == 1.0f &&
+  if (uniform && m.texture >= 0 && !params.headlight && m.base[0] == 1.0f && m.base[1] == 1.0f &&
       m.base[2] == 1.0f) {
     // White base, no light: the colour is the texel (the general formula
     // below gives the same bytes).
@@ -200,15 +295,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
     cr = _mm256_blendv_ps(cr, _mm256_mul_ps(cr, Unit(texel, 0)), texturedf);
     cg = _mm256_blendv_ps(cg, _mm256_mul_ps(cg, Unit(texel, 8)), texturedf);
     cb = _mm256_blendv_ps(cb, _mm256_mul_ps(cb, Unit(texel, 16)), texturedf);
-    if (headlight) {
-      __m256 nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]), ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
-      __m256 nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
-      __m256 dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]), dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
-      __m256 dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
-      __m256 dot = _mm256_fmadd_ps(nx, dx, _mm256_fmadd_ps(ny, dy, _mm256_mul_ps(nz, dz)));
-      __m256 nn = _mm256_fmadd_ps(nx, nx, _mm256_fmadd_ps(ny, ny, _mm256_mul_ps(nz, nz)));
-      __m256 dd = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
-      __m256 absdot = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), dot);
+    if (params.headlight) {
+      __m256 absdot = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), nd);
       __m256 cosine = _mm256_div_ps(absdot, _mm256_sqrt_ps(_mm256_mul_ps(nn, dd)));
       __m256 shade = _mm256_fmadd_ps(_mm256_set1_ps(0.65f), cosine, _mm256_set1_ps(0.35f));
       cr = _mm256_mul_ps(cr, shade);
@@ -227,10 +315,10 @@ AVX2 void Shade8(const RenderScene::Impl& s, bool headlight, int lane0, int x0, 
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, bool headlight, int x0, int row0,
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
                           const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
-  Shade8(s, headlight, 0, x0, row0, rh, valid, strip);
-  Shade8(s, headlight, 8, x0, row0, rh, valid, strip);
+  Shade8(s, params, 0, x0, row0, rh, valid, strip);
+  Shade8(s, params, 8, x0, row0, rh, valid, strip);
 }
 
 AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {

@@ -1,5 +1,9 @@
 #include "render/renderer.h"
 
+#include <limits>
+
+#include "render/scene_impl.h"
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -259,33 +263,99 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
       .Floor(-4, -3, 4, 3, 0, 2)
       .Box({1, 0, -2}, {2, 1, -1}, 3);
   b.Box({-2, 0, 1}, {-1, 2, 2}, 4);
-  SceneMesh m = b.Build();
-  for (float& uv : m.uvs) uv = uv * 3.3f - 1.1f;  // repeats and negative coordinates
-  auto scene = RenderScene::Build(m, "t");
-  ASSERT_OK_R(scene);
+  const SceneMesh base = b.Build();
   Rig rig;
   rig.camera.width = 61;  // not a multiple of the packet size
   rig.camera.height = 45;
   Pose pose{{0.3, 0, 0.5}, 0.4};
   int differing = 0;
-  for (bool headlight : {false, true}) {
-    RenderOptions vec_opts, scalar_opts;
-    vec_opts.headlight = scalar_opts.headlight = headlight;
-    scalar_opts.scalar_shading = true;
-    Renderer vec(**scene, vec_opts), scalar(**scene, scalar_opts);
-    EXPECT_FALSE(scalar.UsesVectorShading());
-    if (!vec.UsesVectorShading()) GTEST_SKIP() << "no AVX2 on this CPU";
-    Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
-    for (int k = 0; k < rig.views; ++k) {
-      EXPECT_EQ(a.views[k].depth, c.views[k].depth);
-      for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
-        ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1)
-            << "view " << k << " byte " << i << " headlight " << headlight;
-        differing += a.views[k].rgb[i] != c.views[k].rgb[i];
+  // Repeats and negative coordinates; at 40 repeats the textures are
+  // minified: trilinear between mip levels.
+  for (float repeats : {3.3f, 40.0f}) {
+    SceneMesh m = base;
+    for (float& uv : m.uvs) uv = uv * repeats - 1.1f;
+    auto scene = RenderScene::Build(m, "t");
+    ASSERT_OK_R(scene);
+    for (bool headlight : {false, true}) {
+      RenderOptions vec_opts, scalar_opts;
+      vec_opts.headlight = scalar_opts.headlight = headlight;
+      scalar_opts.scalar_shading = true;
+      Renderer vec(**scene, vec_opts), scalar(**scene, scalar_opts);
+      EXPECT_FALSE(scalar.UsesVectorShading());
+      if (!vec.UsesVectorShading()) GTEST_SKIP() << "no AVX2 on this CPU";
+      Observation a = vec.Render(rig, pose), c = scalar.Render(rig, pose);
+      for (int k = 0; k < rig.views; ++k) {
+        EXPECT_EQ(a.views[k].depth, c.views[k].depth);
+        for (size_t i = 0; i < a.views[k].rgb.size(); ++i) {
+          ASSERT_NEAR(a.views[k].rgb[i], c.views[k].rgb[i], 1)
+              << "view " << k << " byte " << i << " headlight " << headlight;
+          differing += a.views[k].rgb[i] != c.views[k].rgb[i];
+        }
       }
     }
   }
-  EXPECT_LT(differing, 200);  // rounding differences only
+  EXPECT_LT(differing, 400);  // rounding differences only
+}
+
+TEST(RendererTest, MipLevelIsLog2OfTheFootprintInTexels) {
+  // MipLevel256 takes the footprint's area squared: area 1 texel -> level 0,
+  // 4 -> 1, 32 -> 2.5; magnified clamps to 0, grazing to the coarsest.
+  EXPECT_EQ(MipLevel256(1.0f, 8), 0);
+  EXPECT_EQ(MipLevel256(16.0f, 8), 256);
+  EXPECT_EQ(MipLevel256(32.0f * 32.0f, 8), 640);
+  EXPECT_EQ(MipLevel256(0.01f, 8), 0);
+  EXPECT_EQ(MipLevel256(0.0f, 8), 0);
+  EXPECT_EQ(MipLevel256(std::numeric_limits<float>::infinity(), 8), 7 * 256);
+  EXPECT_EQ(MipLevel256(std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
+  EXPECT_EQ(MipLevel256(-std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
+  EXPECT_EQ(MipLevel256(1e6f, 1), 0);  // one level only
+}
+
+TEST(RendererTest, MinifiedStripesFilterToTheirMeanInBothShaders) {
+  // 64 x 64 texels of 4-wide black and white stripes on the 2 m wall at 1 m
+  // that fills a 90 degree view of 8 x 8 pixels: a pixel covers 8 x 8
+  // texels (0.25 m x 0.25 m at 32 texels a metre), level 3 exactly, where
+  // every texel is the rounded mean (0 + 255 + 0 + 255 + 2) >> 2 = 128 of
+  // level 2's 1-wide stripes. Without mipmaps the pixel centres, shifted a
+  // quarter pixel, would land on the stripes: 0 or 255.
+  std::vector<uint8_t> px(64 * 64 * 3);
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      for (int c = 0; c < 3; ++c) px[3 * (64 * y + x) + c] = (x / 4) % 2 ? 255 : 0;
+    }
+  }
+  auto png = EncodePng({64, 64, 3, 8}, px);
+  testing::SceneBuilder b;
+  b.AddTexture({"stripes", "image/png", *png}).AddMaterial({"stripes", {1, 1, 1, 1}, 0});
+  b.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
+  SceneMesh m = b.Build();
+  for (size_t i = 0; i < m.uvs.size(); i += 2) m.uvs[i] += 2.0f / 64;  // a quarter pixel
+  auto scene = Build(m);
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(*scene, o);
+    Observation obs = r.Render(OneView(8, 8), Pose{{0, 0, 0}, 0});
+    for (size_t i = 0; i < obs.views[0].rgb.size(); ++i) {
+      ASSERT_EQ(obs.views[0].rgb[i], 128) << "byte " << i << " scalar " << scalar;
+    }
+  }
+  // The same wall at 32 x 32 pixels: a pixel covers 2 x 2 texels, level 1,
+  // whose stripes are 2 texels wide, and the shifted pixel centres fall on
+  // its texel centres: pure black and white, as many of each.
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(*scene, o);
+    Observation obs = r.Render(OneView(32, 32), Pose{{0, 0, 0}, 0});
+    int black = 0, white = 0;
+    for (uint8_t v : obs.views[0].rgb) {
+      black += v == 0;
+      white += v == 255;
+    }
+    EXPECT_EQ(black + white, 32 * 32 * 3) << "scalar " << scalar;
+    EXPECT_EQ(black, white) << "scalar " << scalar;
+  }
 }
 
 // Regression: RenderInto promised no allocation but built its rays in a
