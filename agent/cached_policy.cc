@@ -23,8 +23,9 @@ std::string HostOf(const std::string& url) {
   return url.substr(start, end == std::string::npos ? std::string::npos : end - start);
 }
 
-// Replaces data-URL images in user content parts by their hashes.
-Status HashImages(Json* messages, store::ResponseCache* images) {
+// Replaces data-URL images in user content parts by their hashes, keeping
+// their bytes in `images`.
+Status HashImages(Json* messages, std::vector<store::CachedImage>* images) {
   for (Json& m : *messages) {
     if (!m.contains("content") || !m["content"].is_array()) continue;
     for (Json& part : m["content"]) {
@@ -38,7 +39,7 @@ Status HashImages(Json* messages, store::ResponseCache* images) {
       auto bytes = Base64Decode(std::string_view(url).substr(comma + 8));
       if (!bytes) return Status::InvalidArgument("an image data URL is not valid base64");
       std::string sha = Sha256Hex(std::string_view(*bytes));
-      if (images != nullptr) RETURN_IF_ERROR(images->PutImage(sha, mime, *bytes));
+      images->push_back({sha, mime, std::move(*bytes)});
       image.erase("url");
       image["sha256"] = sha;
       image["mime"] = mime;
@@ -60,9 +61,7 @@ class CachedPolicy : public Policy {
 
   Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
     if (mode_ == CacheMode::kOff) return inner_->Respond(request, view);
-    ASSIGN_OR_RETURN(CacheEnvelope env,
-                     MakeCacheEnvelope(o_, request, sample_,
-                                       mode_ == CacheMode::kReplay ? nullptr : cache_.get()));
+    ASSIGN_OR_RETURN(CacheEnvelope env, MakeCacheEnvelope(o_, request, sample_));
     if (mode_ != CacheMode::kRefresh) {
       ASSIGN_OR_RETURN(auto hit, cache_->Get(env.key));
       if (hit) {
@@ -94,6 +93,7 @@ class CachedPolicy : public Policy {
     e.usage = reply.usage;
     e.latency_s = reply.latency_s;
     e.attempts = reply.attempts;
+    e.images = std::move(env.images);
     RETURN_IF_ERROR(cache_->Put(e));
     reply.cache_key = env.key;
     return reply;
@@ -110,15 +110,15 @@ class CachedPolicy : public Policy {
 }  // namespace
 
 Result<CacheEnvelope> MakeCacheEnvelope(const OpenAiOptions& o, const ChatRequest& request,
-                                        int sample_index, store::ResponseCache* images) {
+                                        int sample_index) {
+  CacheEnvelope out;
   Json body = ChatCompletionBody(o, request);
-  RETURN_IF_ERROR(HashImages(&body["messages"], images));
+  RETURN_IF_ERROR(HashImages(&body["messages"], &out.images));
   Json envelope = {{"key_version", kCacheKeyVersion},
                    {"api", "chat.completions"},
                    {"host", HostOf(o.base_url)},
                    {"body", body},
                    {"sample_index", sample_index}};
-  CacheEnvelope out;
   out.json = envelope.dump();  // nlohmann's objects are sorted: canonical
   out.key = Sha256Hex(std::string_view(out.json));
   return out;

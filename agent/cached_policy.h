@@ -14,6 +14,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "agent/openai_policy.h"
 #include "agent/policy.h"
@@ -27,13 +28,15 @@ Result<CacheMode> ParseCacheMode(const std::string& name);  // read-write | repl
 inline constexpr int kCacheKeyVersion = 1;
 
 // The canonical envelope of `request` and its key; data-URL images are
-// replaced by their hashes and, with `images`, stored there.
+// replaced by their hashes, their bytes kept in `images` for storing with
+// the entry (ResponseCache::Put).
 struct CacheEnvelope {
   std::string json;  // canonical (sorted keys, compact)
   std::string key;   // SHA-256 hex of json
+  std::vector<store::CachedImage> images;
 };
 Result<CacheEnvelope> MakeCacheEnvelope(const OpenAiOptions& options, const ChatRequest& request,
-                                        int sample_index, store::ResponseCache* images);
+                                        int sample_index);
 
 // The request body of a stored envelope as it was sent: image hashes turned
 // back into data URLs from `cache`'s images.

@@ -126,8 +126,7 @@ std::map<std::string, std::string> StepValues(const HarnessConfig& c,
 }
 
 Json StepTimings::ToJson() const {
-  return Json{{"render_s", render_s}, {"safety_points_s", safety_points_s},
-              {"images_s", images_s}, {"map_s", map_s},
+  return Json{{"render_s", render_s}, {"views_s", views_s}, {"map_s", map_s},
               {"tools_s", tools_s},   {"policy_s", policy_s},
               {"sink_s", sink_s}};
 }
@@ -285,9 +284,27 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
       Timed t(&out.timings.render_s);
       renderer->RenderInto(c.rig, pose, &obs);
     }
+    // Per view, on the render threads (idle between renders): the safety
+    // check's body-height points, the JPEG view and the depth PNG, one task each.
+    const int views = c.rig.views;
+    const bool jpeg = c.images || c.HasTool("recall");
+    std::vector<Result<std::string>> jpegs(views, std::string()), pngs(views, std::string());
     {
-      Timed t(&out.timings.safety_points_s);
-      body.Build(obs, c.rig, c.tools);
+      Timed t(&out.timings.views_s);
+      body.Prepare(obs, c.tools);
+      renderer->pool()->ParallelFor(3 * views, [&](int j, int) {
+        const int k = j % views;
+        switch (j / views) {
+          case 0:
+            body.CollectView(obs, k, c.rig, c.tools);
+            break;
+          case 1:
+            if (jpeg) jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality);
+            break;
+          default:
+            if (c.depth_images) pngs[k] = EncodeDepthPng(obs.views[k], renderer->max_depth_m());
+        }
+      });
     }
     store::StepRecord rec;
     rec.episode_id = ep.episode_id;
@@ -302,15 +319,9 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
                      "step.txt"));
     Json content = Json::array({TextPart(step_text)});
     // The views, C_t for recall, and B_t.
-    // The views are encoded on the render threads (they are idle between renders).
-    std::vector<Result<std::string>> jpegs(c.rig.views, std::string());
-    if (c.images || c.HasTool("recall")) {
-      Timed t(&out.timings.images_s);
-      renderer->pool()->ParallelFor(
-          c.rig.views, [&](int k, int) { jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality); });
-    }
-    for (int k = 0; k < c.rig.views; ++k) {
+    for (int k = 0; k < views; ++k) {
       if (!jpegs[k].ok()) return jpegs[k].status();
+      if (!pngs[k].ok()) return pngs[k].status();
       std::string jpeg = std::move(jpegs[k]).value();
       char caption[64];
       std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
@@ -320,8 +331,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         content.push_back(ImagePart("image/jpeg", jpeg));
       }
       if (c.depth_images) {
-        Timed t(&out.timings.images_s);
-        ASSIGN_OR_RETURN(std::string png, EncodeDepthPng(obs.views[k], renderer->max_depth_m()));
+        std::string png = std::move(pngs[k]).value();
         content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
                                    " (white = near, black = 10 m or more):"));
         content.push_back(ImagePart("image/png", png));

@@ -54,8 +54,9 @@ struct HarnessConfig {
 // harness's own stages, the policy, and the sink.
 struct StepTimings {
   double render_s = 0;         // RenderInto
-  double safety_points_s = 0;  // BodyHeightPoints, once per step
-  double images_s = 0;         // JPEG views, depth PNGs
+  // Per view, in parallel on the render threads: the safety check's
+  // body-height points (BodyPoints), JPEG views, depth PNGs.
+  double views_s = 0;
   double map_s = 0;            // B_t
   double tools_s = 0;          // executing the tool calls, motion and path distances included
   double policy_s = 0;         // the policy's answers (a VLM call, a cache lookup, the oracle)

@@ -109,14 +109,16 @@ bool InRange(const render::Observation& obs, int view, double u, double v) {
 
 void BodyPoints::Build(const render::Observation& obs, const render::Rig& rig,
                        const ToolConfig& c) {
+  Prepare(obs, c);
+  // One view after another (on two threads they were no faster: the scatter
+  // into cells is memory-bound); the harness overlaps them with encoding.
+  for (size_t k = 0; k < obs.views.size(); ++k) CollectView(obs, static_cast<int>(k), rig, c);
+}
+
+void BodyPoints::Prepare(const render::Observation& obs, const ToolConfig& c) {
   reach_ = c.rho_max_m + c.agent_radius_m;
   side_ = static_cast<int>(std::ceil(2 * reach_ / kCell));
-  // One grid per view (built on two threads, they were no faster: the
-  // scatter into cells is memory-bound).
   grids_.resize(obs.views.size());
-  for (size_t k = 0; k < obs.views.size(); ++k) {
-    BuildView(obs.views[k], static_cast<int>(k), rig, c, &grids_[k]);
-  }
 }
 
 size_t BodyPoints::size() const {
@@ -125,31 +127,64 @@ size_t BodyPoints::size() const {
   return n;
 }
 
-void BodyPoints::BuildView(const render::View& view, int k, const render::Rig& rig,
-                           const ToolConfig& c, Grid* g) const {
+void BodyPoints::CollectView(const render::Observation& obs, int k, const render::Rig& rig,
+                             const ToolConfig& c) {
+  const render::View& view = obs.views[k];
+  Grid* g = &grids_[k];
   g->raw.clear();
   g->cell.clear();
   const double reach2 = reach_ * reach_;
   const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
   const double yaw = rig.ViewYaw(k), cs = std::cos(yaw), sn = std::sin(yaw);
+  // All pixels of a column share one azimuth on the ground plane (the rig
+  // has no pitch or roll): their points lie on one ray from the agent, at
+  // ground distance depth * sqrt(1 + rx^2). A corridor from the agent that
+  // contains a point of that ray contains every nearer point of it, and the
+  // nearest is the first blocker along the corridor. So each column keeps
+  // only its nearest body-band point: exact, and a few thousand points a
+  // step instead of hundreds of thousands (walls fill whole columns).
+  //
+  // Cheap float bounds on the depth per row (height is linear in depth
+  // along a row) reject floor and ceiling pixels first; they are widened by
+  // 1e-5, so they only pre-filter: the exact double test decides.
+  constexpr double kSlack = 1e-5;
+  g->col_min.assign(view.width, INFINITY);
+  const double below = c.body_min_m - rig.camera_height_m, above = c.body_max_m - rig.camera_height_m;
   for (int y = 0; y < view.height; ++y) {
     const double ry = (1 - 2 * (y + 0.5) / view.height) * ty;  // camera-frame y per unit depth
-    const float* row = &view.depth[size_t(y) * view.width];
-    for (int x = 0; x < view.width; ++x) {
-      const double d = row[x];
-      if (d <= 0) continue;
-      const double h = ry * d + rig.camera_height_m;
-      if (h < c.body_min_m || h > c.body_max_m) continue;
-      // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
-      const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
-      const double ax = cs * cx + sn * cz, az = -sn * cx + cs * cz;
-      if (ax * ax + az * az >= reach2) continue;  // beyond every corridor
-      g->raw.push_back(ax);
-      g->raw.push_back(az);
-      const int gx = std::clamp(static_cast<int>((ax + reach_) / kCell), 0, side_ - 1);
-      const int gz = std::clamp(static_cast<int>((az + reach_) / kCell), 0, side_ - 1);
-      g->cell.push_back(static_cast<uint32_t>(gz * side_ + gx));
+    // Depths with body_min <= camera_height + ry * d <= body_max.
+    double lo = 0, hi = reach_;
+    if (ry > 0) {
+      lo = std::max(lo, below / ry);
+      hi = std::min(hi, above / ry);
+    } else if (ry < 0) {
+      lo = std::max(lo, above / ry);
+      hi = std::min(hi, below / ry);
+    } else if (below > 0 || above < 0) {
+      continue;  // the camera's own height is outside the band
     }
+    if (lo > hi) continue;
+    const float lo_f = static_cast<float>(lo * (1 - kSlack));
+    const float hi_f = static_cast<float>(hi * (1 + kSlack));
+    const float* row = &view.depth[size_t(y) * view.width];
+    float* col_min = g->col_min.data();
+    for (int x = 0; x < view.width; ++x) {
+      const float d = row[x];
+      if (!(d > 0 && d >= lo_f && d <= hi_f && d < col_min[x])) continue;
+      const double h = ry * d + rig.camera_height_m;
+      if (h >= c.body_min_m && h <= c.body_max_m) col_min[x] = d;
+    }
+  }
+  for (int x = 0; x < view.width; ++x) {
+    const double d = g->col_min[x];
+    if (!(d < INFINITY)) continue;
+    // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
+    const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
+    const double ax = cs * cx + sn * cz, az = -sn * cx + cs * cz;
+    if (ax * ax + az * az >= reach2) continue;  // beyond every corridor
+    g->raw.push_back(ax);
+    g->raw.push_back(az);
+    g->cell.push_back(static_cast<uint32_t>(CellOf(az) * side_ + CellOf(ax)));
   }
   // Counting sort by cell; `cell` then serves as each cell's write cursor.
   g->start.assign(size_t(side_) * side_ + 1, 0);
@@ -182,9 +217,7 @@ double BodyPoints::FirstBlocker(double theta, double length, double radius) cons
       z1 = std::max(z1, z);
     }
   }
-  auto cell = [&](double v) {
-    return std::clamp(static_cast<int>((v + reach_) / kCell), 0, side_ - 1);
-  };
+  auto cell = [&](double v) { return CellOf(v); };
   for (const Grid& g : grids_) {
     for (int gz = cell(z0); gz <= cell(z1); ++gz) {
       for (int gx = cell(x0); gx <= cell(x1); ++gx) {

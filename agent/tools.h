@@ -9,6 +9,8 @@
 // Thread safety: free functions over values.
 #pragma once
 
+#include <algorithm>
+
 #include <span>
 #include <string>
 #include <vector>
@@ -61,16 +63,24 @@ struct MovePlan {
   std::string Describe() const;  // "Execute(theta=12.3 deg, rho=1.75 m)" or the Reselect reason
 };
 
-// The obstacles of the safety check: every valid depth pixel of every view
+// The obstacles of the safety check: the valid depth pixels of every view
 // back-projected, those with a height above the agent base in [body_min_m,
 // body_max_m] and nearer than rho_max_m + agent_radius_m (farther ones cannot
-// be in any corridor), kept as agent-frame ground-plane points in a grid of
-// 0.1 m cells, so a corridor test visits only the cells it crosses. Built
-// once per observation and shared by all of its plans; a reused BodyPoints
-// allocates nothing once its buffers have grown.
+// be in any corridor), as agent-frame ground-plane points. A pixel column's
+// points lie on one ray from the agent, so only each column's nearest point
+// can be a first blocker: that one is kept (tools.cc says why this is exact),
+// in a grid of 0.1 m cells, so a corridor test visits only the cells it
+// crosses. Built once per observation and shared by all of its plans; a
+// reused BodyPoints allocates nothing once its buffers have grown.
 class BodyPoints {
  public:
   void Build(const render::Observation& obs, const render::Rig& rig, const ToolConfig& config);
+  // The same in parts, so views can be collected on several threads:
+  // Prepare, then CollectView once for every view (distinct views may run
+  // concurrently), then nothing else until all have returned.
+  void Prepare(const render::Observation& obs, const ToolConfig& config);
+  void CollectView(const render::Observation& obs, int view, const render::Rig& rig,
+                   const ToolConfig& config);
   // The nearest distance along b_theta = (-sin theta, -cos theta) of a point
   // with 0 < q.b < length and |q.l| < radius (l = (cos theta, -sin theta));
   // +inf when there is none.
@@ -84,9 +94,13 @@ class BodyPoints {
     std::vector<uint32_t> cell;   // the cell of each raw point
     std::vector<uint32_t> start;  // cell c holds points [start[c], start[c + 1]) of xz
     std::vector<double> xz;       // (x, z) pairs sorted by cell
+    std::vector<float> col_min;   // per column: the nearest body-band depth
   };
-  void BuildView(const render::View& view, int k, const render::Rig& rig, const ToolConfig& c,
-                 Grid* grid) const;
+  // The grid row or column of an agent-frame coordinate (one function for
+  // collecting and for visiting, so a point is found in the cells it was put in).
+  int CellOf(double v) const {
+    return std::clamp(static_cast<int>((v + reach_) * (1 / kCell)), 0, side_ - 1);
+  }
   double reach_ = 0;
   int side_ = 0;  // cells per grid side
   std::vector<Grid> grids_;

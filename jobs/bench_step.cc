@@ -12,40 +12,24 @@
 namespace agnav::jobs {
 namespace {
 
-// Times the cache lookup a cached openai policy does per call (envelope with
-// image hashes, read, and the write of a miss), then lets the oracle answer.
-class CacheProbe : public agent::Policy {
+// Times the policy it wraps (the oracle), so the cached policy around it
+// is measured without it: the cache's own time is the outer time less this.
+class TimedPolicy : public agent::Policy {
  public:
-  CacheProbe(std::unique_ptr<agent::Policy> inner, store::ResponseCache* cache)
-      : inner_(std::move(inner)), cache_(cache) {
-    options_.model = "bench";
-  }
-  std::string name() const override { return "oracle"; }
+  TimedPolicy(std::unique_ptr<agent::Policy> inner, double* seconds)
+      : inner_(std::move(inner)), seconds_(seconds) {}
+  std::string name() const override { return inner_->name(); }
   Result<agent::PolicyReply> Respond(const agent::ChatRequest& request,
                                      const agent::EpisodeView& view) override {
     Stopwatch w;
-    ASSIGN_OR_RETURN(agent::CacheEnvelope env,
-                     agent::MakeCacheEnvelope(options_, request, 0, cache_));
-    ASSIGN_OR_RETURN(auto hit, cache_->Get(env.key));
-    cache_s += w.Seconds();
-    ASSIGN_OR_RETURN(agent::PolicyReply reply, inner_->Respond(request, view));
-    if (!hit) {
-      Stopwatch put;
-      store::CachedResponse e;
-      e.key = env.key;
-      e.envelope = env.json;
-      e.response = reply.message.dump();
-      RETURN_IF_ERROR(cache_->Put(e));
-      cache_s += put.Seconds();
-    }
+    auto reply = inner_->Respond(request, view);
+    *seconds_ += w.Seconds();
     return reply;
   }
-  double cache_s = 0;
 
  private:
   std::unique_ptr<agent::Policy> inner_;
-  store::ResponseCache* cache_;
-  agent::OpenAiOptions options_;
+  double* seconds_;
 };
 
 }  // namespace
@@ -73,36 +57,44 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
   std::vector<store::RunEpisode> manifest;
   for (const auto& e : episodes) manifest.push_back({e.episode_id, e.scene_id});
   RETURN_IF_ERROR(runs->Initialise(Json::object(), "bench", manifest));
-  ASSIGN_OR_RETURN(auto cache, store::ResponseCache::Open(o.work + "/step/cache.sqlite", true));
+  ASSIGN_OR_RETURN(std::shared_ptr<store::ResponseCache> cache,
+                   store::ResponseCache::Open(o.work + "/step/cache.sqlite", true));
   agent::HarnessConfig hc;
   hc.rig = o.rig;
   ASSIGN_OR_RETURN(hc.prompts, agent::PromptTemplates::Load(""));
   agent::StepTimings total;
-  double cache_s = 0;
+  double cache_s = 0, oracle_total_s = 0;
   int steps = 0;
   for (const auto& ep : episodes) {
     RETURN_IF_ERROR(runs->BeginEpisode(ep.episode_id, Json::object()));
     agent::OracleOptions oo;
     oo.tools = hc.tools;
-    CacheProbe policy(agent::NewOraclePolicy(oo), cache.get());
+    // The read-write cache an openai run has (every call a miss: the
+    // envelope, the lookup and the write of the entry with its images).
+    agent::OpenAiOptions bench_model;
+    bench_model.model = "bench";
+    double oracle_s = 0;
+    auto policy = agent::NewCachedPolicy(
+        std::make_unique<TimedPolicy>(agent::NewOraclePolicy(oo), &oracle_s), bench_model, cache,
+        agent::CacheMode::kReadWrite);
     ASSIGN_OR_RETURN(
         agent::EpisodeResult r,
-        agent::RunEpisode(*session, *query, ep, hc, &policy, &renderer,
+        agent::RunEpisode(*session, *query, ep, hc, policy.get(), &renderer,
                           [&](const store::StepRecord& s) { return runs->CommitStep(s); }));
     steps += r.decision_steps;
     total.render_s += r.timings.render_s;
-    total.safety_points_s += r.timings.safety_points_s;
-    total.images_s += r.timings.images_s;
+    total.views_s += r.timings.views_s;
     total.map_s += r.timings.map_s;
     total.tools_s += r.timings.tools_s;
     total.policy_s += r.timings.policy_s;
     total.sink_s += r.timings.sink_s;
-    cache_s += policy.cache_s;
+    cache_s += r.timings.policy_s - oracle_s;
+    oracle_total_s += oracle_s;
   }
   if (steps == 0) return Status::Internal("bench step: no decision step ran");
   auto ms = [&](double s) { return 1000 * s / steps; };
   const double harness =
-      total.safety_points_s + total.images_s + total.map_s + total.tools_s + cache_s + total.sink_s;
+      total.views_s + total.map_s + total.tools_s + cache_s + total.sink_s;
   return Json{{"benchmark", "step"},
               {"scene", synth.written.scenes[0].scene_id},
               {"triangles", session->render_scene().triangle_count()},
@@ -113,13 +105,12 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
               {"steps", steps},
               {"per_step_ms",
                {{"render", ms(total.render_s)},
-                {"safety_points", ms(total.safety_points_s)},
-                {"images", ms(total.images_s)},
+                {"views", ms(total.views_s)},
                 {"map", ms(total.map_s)},
                 {"tools", ms(total.tools_s)},
                 {"cache_lookup", ms(cache_s)},
                 {"commit", ms(total.sink_s)},
-                {"oracle_policy", ms(total.policy_s - cache_s)}}},
+                {"oracle_policy", ms(oracle_total_s)}}},
               {"harness_ms_per_step", ms(harness)},
               {"harness_over_render", harness / total.render_s}};
 }

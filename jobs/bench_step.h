@@ -23,8 +23,8 @@ struct BenchStepOptions {
   render::Rig rig;                  // default: 4 views of 512 x 512
 };
 
-// Keys: steps, per_step_ms.{render, safety_points, images, map, tools,
-// cache_lookup, commit, policy}, harness_ms_per_step, harness_over_render.
+// Keys: steps, per_step_ms.{render, views (safety points and images, on the
+// render threads), map, tools, cache_lookup, commit, oracle_policy}, harness_ms_per_step, harness_over_render.
 Result<Json> BenchStep(const BenchStepOptions& options);
 
 }  // namespace agnav::jobs

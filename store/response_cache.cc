@@ -79,21 +79,20 @@ Result<std::optional<CachedResponse>> ResponseCache::Get(const std::string& key,
 
 Status ResponseCache::Put(const CachedResponse& e) {
   std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+  for (const CachedImage& image : e.images) {
+    ASSIGN_OR_RETURN(Statement i, db_->Prepare("INSERT OR IGNORE INTO images(sha256, mime, bytes) "
+                                               "VALUES (?, ?, ?)"));
+    i.Bind(1, image.sha256).Bind(2, image.mime).BindBlob(3, image.bytes.data(), image.bytes.size());
+    RETURN_IF_ERROR(i.Run());
+  }
   ASSIGN_OR_RETURN(Statement q, db_->Prepare("INSERT OR REPLACE INTO responses(key, envelope, "
                                              "response, usage, latency_s, attempts, created_at, "
                                              "hits) VALUES (?, ?, ?, ?, ?, ?, ?, 0)"));
   q.Bind(1, e.key).Bind(2, e.envelope).Bind(3, e.response).Bind(4, e.usage.dump());
   q.Bind(5, e.latency_s).Bind(6, e.attempts).Bind(7, UtcNowIso8601());
-  return q.Run();
-}
-
-Status ResponseCache::PutImage(const std::string& sha, const std::string& mime,
-                               const std::string& bytes) {
-  std::lock_guard<std::mutex> lock(mu_);
-  ASSIGN_OR_RETURN(Statement q, db_->Prepare("INSERT OR IGNORE INTO images(sha256, mime, bytes) "
-                                             "VALUES (?, ?, ?)"));
-  q.Bind(1, sha).Bind(2, mime).BindBlob(3, bytes.data(), bytes.size());
-  return q.Run();
+  RETURN_IF_ERROR(q.Run());
+  return txn.Commit();
 }
 
 Result<std::optional<std::string>> ResponseCache::GetImage(const std::string& sha) {

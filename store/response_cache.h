@@ -11,6 +11,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "base/config.h"
 #include "base/status.h"
@@ -18,6 +19,12 @@
 namespace agnav::store {
 
 class Db;
+
+struct CachedImage {
+  std::string sha256;  // hex, of the bytes
+  std::string mime;
+  std::string bytes;
+};
 
 struct CachedResponse {
   std::string key;
@@ -28,6 +35,9 @@ struct CachedResponse {
   int attempts = 1;
   std::string created_at;
   int64_t hits = 0;
+  // Images the envelope names, stored with the entry unless present (Put
+  // only; Get leaves it empty).
+  std::vector<CachedImage> images;
 };
 
 struct CacheStats {
@@ -43,10 +53,9 @@ class ResponseCache {
 
   // The entry for `key`, counting a hit unless `peek`; nullopt on a miss.
   Result<std::optional<CachedResponse>> Get(const std::string& key, bool peek = false);
-  // Stores (or, refreshing, replaces) an entry in one transaction.
+  // Stores (or, refreshing, replaces) an entry and its images in one
+  // transaction: an entry is never stored without the images it names.
   Status Put(const CachedResponse& entry);
-  // Stores image bytes under their SHA-256 unless present.
-  Status PutImage(const std::string& sha256, const std::string& mime, const std::string& bytes);
   Result<std::optional<std::string>> GetImage(const std::string& sha256);
   Result<CacheStats> Stats();
   const std::string& path() const { return path_; }

@@ -34,16 +34,16 @@ TEST(CacheTest, KeysHashImageBytesAndEverythingThatChangesTheAnswer) {
   ASSERT_OK_R(cache);
   OpenAiOptions o;
   o.model = "m";
-  auto a = MakeCacheEnvelope(o, WithImage("pixels-1"), 0, cache->get());
-  auto same = MakeCacheEnvelope(o, WithImage("pixels-1"), 0, cache->get());
-  auto other_image = MakeCacheEnvelope(o, WithImage("pixels-2"), 0, cache->get());
-  auto other_sample = MakeCacheEnvelope(o, WithImage("pixels-1"), 1, nullptr);
+  auto a = MakeCacheEnvelope(o, WithImage("pixels-1"), 0);
+  auto same = MakeCacheEnvelope(o, WithImage("pixels-1"), 0);
+  auto other_image = MakeCacheEnvelope(o, WithImage("pixels-2"), 0);
+  auto other_sample = MakeCacheEnvelope(o, WithImage("pixels-1"), 1);
   OpenAiOptions warm = o;
   warm.temperature = 0.7;
-  auto other_temperature = MakeCacheEnvelope(warm, WithImage("pixels-1"), 0, nullptr);
+  auto other_temperature = MakeCacheEnvelope(warm, WithImage("pixels-1"), 0);
   OpenAiOptions keyed = o;
   keyed.api_key_env = "SOME_OTHER_KEY";  // the key is never part of the key
-  auto other_key_env = MakeCacheEnvelope(keyed, WithImage("pixels-1"), 0, nullptr);
+  auto other_key_env = MakeCacheEnvelope(keyed, WithImage("pixels-1"), 0);
   ASSERT_OK_R(a);
   EXPECT_EQ(a->key, same->key);
   EXPECT_NE(a->key, other_image->key);
@@ -51,8 +51,21 @@ TEST(CacheTest, KeysHashImageBytesAndEverythingThatChangesTheAnswer) {
   EXPECT_NE(a->key, other_temperature->key);
   EXPECT_EQ(a->key, other_key_env->key);
   EXPECT_EQ(a->json.find("base64"), std::string::npos);  // images by hash only
+  ASSERT_EQ(a->images.size(), 1u);
+  EXPECT_EQ(a->images[0].bytes, "pixels-1");
+  EXPECT_EQ(a->images[0].mime, "image/jpeg");
+  // Entries are stored with their images, each image once.
+  for (auto* env : {&a, &same, &other_image}) {
+    store::CachedResponse e;
+    e.key = (*env)->key;
+    e.envelope = (*env)->json;
+    e.response = "{}";
+    e.images = (*env)->images;
+    ASSERT_OK((*cache)->Put(e));
+  }
   auto stats = (*cache)->Stats();
-  EXPECT_EQ(stats->images, 2);  // each image once
+  EXPECT_EQ(stats->entries, 2);
+  EXPECT_EQ(stats->images, 2);
   // The request as sent comes back from the envelope and the image table.
   auto sent = RequestAsSent(a->json, cache->get());
   ASSERT_OK_R(sent);
