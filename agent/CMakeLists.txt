@@ -6,7 +6,7 @@ find_library(OPENCV_IMGPROC opencv_imgproc REQUIRED)
 find_library(OPENCV_IMGCODECS opencv_imgcodecs REQUIRED)
 # The prompt templates, built in as string literals.
 set(prompts "")
-foreach(name IN ITEMS system step reminder)
+foreach(name IN ITEMS system system_candidates step reminder)
   set(file ${CMAKE_CURRENT_SOURCE_DIR}/prompts/${name}.txt)
   file(READ ${file} text)
   string(APPEND prompts "constexpr const char* kPrompt_${name} = R\"agnav_prompt(${text})agnav_prompt\";\n")

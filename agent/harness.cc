@@ -40,6 +40,18 @@ Status HarnessConfig::Validate() const {
     }
   }
   if (!HasTool("move_to")) return Status::InvalidArgument("tools must include move_to");
+  if (action != "pixel" && action != "candidates") {
+    return Status::InvalidArgument("action must be pixel or candidates, not '" + action + "'");
+  }
+  if (candidates.max_candidates < 1 || candidates.max_candidates > 32) {
+    return Status::InvalidArgument("max_candidates must be in [1, 32]");
+  }
+  if (!(candidates.bin_deg > 0 && candidates.bin_deg <= 45)) {
+    return Status::InvalidArgument("candidate_bin_deg must be in (0, 45]");
+  }
+  if (!(candidates.nms_deg >= 0 && candidates.nms_deg <= 180)) {
+    return Status::InvalidArgument("candidate_nms_deg must be in [0, 180]");
+  }
   if (jpeg_quality < 1 || jpeg_quality > 100) {
     return Status::InvalidArgument("jpeg_quality must be in [1, 100]");
   }
@@ -67,9 +79,15 @@ Json HarnessConfig::ToJson() const {
   harness["map_image"] = map_image;
   harness["jpeg_quality"] = jpeg_quality;
   harness["map_size_px"] = map_size_px;
+  harness["action"] = action;
+  if (action == "candidates") {
+    harness["max_candidates"] = candidates.max_candidates;
+    harness["candidate_bin_deg"] = candidates.bin_deg;
+    harness["candidate_nms_deg"] = candidates.nms_deg;
+  }
   // The templates' text, not their directory, is what changes the prompts.
   harness["prompts"] = {
-      {"system", prompts.system}, {"step", prompts.step}, {"reminder", prompts.reminder}};
+      {"system", SystemTemplate()}, {"step", prompts.step}, {"reminder", prompts.reminder}};
   return Json{{"sim", sim}, {"harness", harness}};
 }
 
@@ -89,6 +107,10 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
   RETURN_IF_ERROR(harness->Get("jpeg_quality", &c.jpeg_quality));
   RETURN_IF_ERROR(harness->Get("map_size_px", &c.map_size_px));
   RETURN_IF_ERROR(harness->Get("prompt_dir", &c.prompt_dir));
+  RETURN_IF_ERROR(harness->Get("action", &c.action));
+  RETURN_IF_ERROR(harness->Get("max_candidates", &c.candidates.max_candidates));
+  RETURN_IF_ERROR(harness->Get("candidate_bin_deg", &c.candidates.bin_deg));
+  RETURN_IF_ERROR(harness->Get("candidate_nms_deg", &c.candidates.nms_deg));
   if (Status s = c.Validate(); !s.ok()) {
     return Status::InvalidArgument(sim->origin() + ": sim/harness: " + s.message());
   }
@@ -97,7 +119,7 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
     return prompts.status().WithContext(harness->origin() + ": harness.prompt_dir");
   c.prompts = std::move(prompts).value();
   // Every placeholder must be one the harness fills.
-  RETURN_IF_ERROR(FillTemplate(c.prompts.system, SystemValues(c), "system.txt").status());
+  RETURN_IF_ERROR(FillTemplate(c.SystemTemplate(), SystemValues(c), "system.txt").status());
   RETURN_IF_ERROR(FillTemplate(c.prompts.step, StepValues(c, "", 0, ""), "step.txt").status());
   RETURN_IF_ERROR(FillTemplate(c.prompts.reminder, {}, "reminder.txt").status());
   return c;
@@ -126,9 +148,8 @@ std::map<std::string, std::string> StepValues(const HarnessConfig& c,
 }
 
 Json StepTimings::ToJson() const {
-  return Json{{"render_s", render_s}, {"views_s", views_s}, {"map_s", map_s},
-              {"tools_s", tools_s},   {"policy_s", policy_s},
-              {"sink_s", sink_s}};
+  return Json{{"render_s", render_s}, {"views_s", views_s},   {"map_s", map_s},
+              {"tools_s", tools_s},   {"policy_s", policy_s}, {"sink_s", sink_s}};
 }
 
 Json ToolSchemas(const HarnessConfig& c) {
@@ -163,12 +184,24 @@ Json ToolSchemas(const HarnessConfig& c) {
            {"properties", {{"node", {{"type", "integer"}, {"minimum", 0}}}, {"view", view}}},
            {"required", {"node", "view"}},
            {"additionalProperties", false}}),
-       fn("move_to", "Walk towards the surface seen at pixel (u, v) of view `view`.", point),
+       c.action == "candidates"
+           ? fn("move_to_candidate", "Turn and walk to the numbered candidate move `candidate`.",
+                {{"type", "object"},
+                 {"properties",
+                  {{"candidate",
+                    {{"type", "integer"},
+                     {"minimum", 0},
+                     {"description", "a candidate number shown on the views"}}}}},
+                 {"required", {"candidate"}},
+                 {"additionalProperties", false}})
+           : fn("move_to", "Walk towards the surface seen at pixel (u, v) of view `view`.", point),
        fn("stop", "End the episode here.",
           {{"type", "object"}, {"properties", Json::object()}, {"additionalProperties", false}})});
   Json enabled = Json::array();
   for (const Json& t : all) {
-    if (c.HasTool(t["function"]["name"])) enabled.push_back(t);
+    std::string name = t["function"]["name"];
+    if (name == "move_to_candidate") name = "move_to";  // stands for it
+    if (c.HasTool(name)) enabled.push_back(t);
   }
   return enabled;
 }
@@ -228,6 +261,20 @@ std::string HistoryLine(int step, bool moved, bool stopped, const MovePlan& plan
   return buf;
 }
 
+// "Candidates (numbered on the views): 0: view 1, turn +32 deg, walk 2.50 m; ...".
+std::string CandidateText(const std::vector<Candidate>& candidates) {
+  if (candidates.empty()) return "No candidate moves this step (nothing free in view).";
+  std::string out = "Candidate moves (numbered on the views):";
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    char buf[96];
+    std::snprintf(buf, sizeof(buf), "%s %zu: view %d, turn %+.0f deg, walk %.2f m",
+                  i == 0 ? "" : ";", i, candidates[i].view, candidates[i].theta * 180 / M_PI,
+                  candidates[i].rho);
+    out += buf;
+  }
+  return out;
+}
+
 std::string HistoryText(const std::vector<std::string>& lines) {
   std::string out;
   for (const auto& l : lines) out += (out.empty() ? "" : "; ") + l;
@@ -271,7 +318,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
   BodyPoints body;  // the step's body-height points, shared by all its plans
   const Json tools = ToolSchemas(c);
   ASSIGN_OR_RETURN(const std::string system_prompt,
-                   FillTemplate(c.prompts.system, SystemValues(c), "system.txt"));
+                   FillTemplate(c.SystemTemplate(), SystemValues(c), "system.txt"));
   ASSIGN_OR_RETURN(const std::string reminder,
                    FillTemplate(c.prompts.reminder, {}, "reminder.txt"));
   std::vector<std::string> history;           // compact history H_t: one line per past step
@@ -288,23 +335,38 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     // check's body-height points, the JPEG view and the depth PNG, one task each.
     const int views = c.rig.views;
     const bool jpeg = c.images || c.HasTool("recall");
+    // With candidates the JPEGs show them, so the points come first.
+    const bool with_candidates = c.action == "candidates";
     std::vector<Result<std::string>> jpegs(views, std::string()), pngs(views, std::string());
+    std::vector<Candidate> candidates;
+    std::vector<std::vector<Marker>> markers(views);
     {
       Timed t(&out.timings.views_s);
       body.Prepare(obs, c.tools);
-      renderer->pool()->ParallelFor(3 * views, [&](int j, int) {
+      auto task = [&](int j, int) {
         const int k = j % views;
         switch (j / views) {
           case 0:
             body.CollectView(obs, k, c.rig, c.tools);
             break;
           case 1:
-            if (jpeg) jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality);
+            if (jpeg) jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality, markers[k]);
             break;
           default:
             if (c.depth_images) pngs[k] = EncodeDepthPng(obs.views[k], renderer->max_depth_m());
         }
-      });
+      };
+      if (with_candidates) {
+        renderer->pool()->ParallelFor(views, task);
+        candidates = ProposeCandidates(obs, c.rig, body, c.tools, c.candidates);
+        for (size_t i = 0; i < candidates.size(); ++i) {
+          const Candidate& k = candidates[i];
+          markers[k.view].push_back({k.u, k.v, static_cast<int>(i)});
+        }
+        renderer->pool()->ParallelFor(2 * views, [&](int j, int w) { task(j + views, w); });
+      } else {
+        renderer->pool()->ParallelFor(3 * views, task);
+      }
     }
     store::StepRecord rec;
     rec.episode_id = ep.episode_id;
@@ -341,6 +403,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         while (static_cast<int>(recall_cache.size()) > c.recall_cache) recall_cache.pop_front();
       }
     }
+    if (with_candidates) content.push_back(TextPart(CandidateText(candidates)));
     nodes.push_back(pose.position);
     if (c.map_image) {
       MapImageOptions mo;
@@ -354,7 +417,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
     bool moved = false, stopped = false;
     MovePlan last_plan;
     std::vector<nav::SubStep> substeps;
-    EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0};
+    EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0, &candidates};
     for (int turn = 0; turn < c.max_turns_per_step && !moved && !stopped; ++turn) {
       view.turn = turn;
       Stopwatch policy_time;
@@ -391,7 +454,9 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
         } else if (args.is_discarded()) {
           result = {{"error", "arguments are not valid JSON"}};
           status = "invalid";
-        } else if (!c.HasTool(name) && !name.empty()) {
+        } else if ((name == "move_to" && with_candidates) ||
+                   (name == "move_to_candidate" && !with_candidates) ||
+                   (!c.HasTool(name == "move_to_candidate" ? "move_to" : name) && !name.empty())) {
           result = {{"error", "tool '" + name + "' is not available in this run"}};
           status = "invalid";
         } else if (name == "query_depth") {
@@ -441,6 +506,29 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
             } else {
               Count(&out.counters, std::string("reselect_") + ReselectName(plan.reselect));
             }
+          }
+        } else if (name == "move_to_candidate") {
+          const bool shaped = args.is_object() && args.size() == 1 && args.contains("candidate") &&
+                              args["candidate"].is_number_integer();
+          const int64_t id = shaped ? args["candidate"].get<int64_t>() : -1;
+          if (!shaped) {
+            result = {{"error", "move_to_candidate takes {candidate}, an integer"}};
+            status = "invalid";
+          } else if (id < 0 || id >= static_cast<int64_t>(candidates.size())) {
+            result = {{"error", "no candidate " + std::to_string(id) + " (this step has " +
+                                    std::to_string(candidates.size()) + ")"}};
+            status = "invalid";
+          } else {
+            const Candidate& k = candidates[id];
+            last_plan = MovePlan();
+            last_plan.theta = k.theta;
+            last_plan.rho = k.rho;
+            result = PlanJson(last_plan);
+            substeps = nav::ExecuteMove(query, k.theta, k.rho, &pose);
+            moved = true;
+            out.actions +=
+                static_cast<int>(std::lround(std::abs(k.theta) * 180 / M_PI / nav::kTurnDeg)) +
+                static_cast<int>(substeps.size());
           }
         } else if (name == "stop") {
           stopped = true;

@@ -41,8 +41,18 @@ struct HarnessConfig {
   int map_size_px = 384;      // [64, 4096]
   std::string prompt_dir;     // edited templates; empty = the built-in agent/prompts
   PromptTemplates prompts;    // loaded by FromConfig (built-in by default)
+  // pixel: move_to(view, u, v), the paper's action tool. candidates: Table
+  // 3's waypoint-predictor row; the model has move_to_candidate(candidate)
+  // over ProposeCandidates' moves, numbered on the views and listed in the
+  // prompt, instead of move_to ("move_to" in `tools` stands for it).
+  std::string action = "pixel";
+  CandidateOptions candidates;
 
   bool HasTool(const std::string& name) const;
+  // The system prompt template of `action`.
+  const std::string& SystemTemplate() const {
+    return action == "candidates" ? prompts.system_candidates : prompts.system;
+  }
 
   Status Validate() const;
   Json ToJson() const;
@@ -53,14 +63,14 @@ struct HarnessConfig {
 // Where a step's time goes (seconds, summed over the episode): the
 // harness's own stages, the policy, and the sink.
 struct StepTimings {
-  double render_s = 0;         // RenderInto
+  double render_s = 0;  // RenderInto
   // Per view, in parallel on the render threads: the safety check's
   // body-height points (BodyPoints), JPEG views, depth PNGs.
   double views_s = 0;
-  double map_s = 0;            // B_t
-  double tools_s = 0;          // executing the tool calls, motion and path distances included
-  double policy_s = 0;         // the policy's answers (a VLM call, a cache lookup, the oracle)
-  double sink_s = 0;           // committing the step
+  double map_s = 0;     // B_t
+  double tools_s = 0;   // executing the tool calls, motion and path distances included
+  double policy_s = 0;  // the policy's answers (a VLM call, a cache lookup, the oracle)
+  double sink_s = 0;    // committing the step
   Json ToJson() const;
 };
 

@@ -12,13 +12,28 @@
 
 namespace agnav::agent {
 
-Result<std::string> EncodeJpeg(const render::View& view, int quality) {
+Result<std::string> EncodeJpeg(const render::View& view, int quality,
+                               const std::vector<Marker>& markers) {
   if (quality < 1 || quality > 100)
     return Status::InvalidArgument("jpeg_quality must be in [1, 100]");
   // The view is RGB; OpenCV encodes BGR.
   cv::Mat rgb(view.height, view.width, CV_8UC3, const_cast<uint8_t*>(view.rgb.data()));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  // Markers: a white disc with a dark ring and the label, sized to the image.
+  const int r = std::max(6, std::min(view.width, view.height) / 28);
+  for (const Marker& m : markers) {
+    const cv::Point c(static_cast<int>(std::lround(m.u * (view.width - 1))),
+                      static_cast<int>(std::lround(m.v * (view.height - 1))));
+    cv::circle(bgr, c, r, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+    cv::circle(bgr, c, r, cv::Scalar(40, 40, 200), 2, cv::LINE_AA);
+    const std::string label = std::to_string(m.label);
+    const double scale = r / 14.0;
+    int base = 0;
+    const cv::Size t = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &base);
+    cv::putText(bgr, label, c + cv::Point(-t.width / 2, t.height / 2), cv::FONT_HERSHEY_SIMPLEX,
+                scale, cv::Scalar(20, 20, 20), 1, cv::LINE_AA);
+  }
   std::vector<uchar> out;
   // (OpenCV 4.6 encodes colour JPEG 4:2:0 always.)
   const std::vector<int> params = {cv::IMWRITE_JPEG_QUALITY,     quality,

@@ -14,9 +14,16 @@
 
 namespace agnav::agent {
 
+// A numbered circle drawn on a view (harness.action: candidates).
+struct Marker {
+  double u = 0, v = 0;  // centre, in [0, 1]^2 of the image
+  int label = 0;
+};
+
 // Baseline JPEG of a view's RGB at `quality` in [1, 100] (no optimisation
-// passes, no progressive scan).
-Result<std::string> EncodeJpeg(const render::View& view, int quality);
+// passes, no progressive scan), with `markers` drawn on it.
+Result<std::string> EncodeJpeg(const render::View& view, int quality,
+                               const std::vector<Marker>& markers = {});
 
 // The depth of a view as an 8-bit grey PNG: 255 at 0 m down to 0 at
 // `max_depth_m` and beyond; 0 where the depth is invalid.

@@ -28,6 +28,16 @@ PolicyReply Reply(std::vector<Json> calls, const EpisodeView& v) {
   return r;
 }
 
+// True when the request offers move_to_candidate (harness.action: candidates).
+bool CandidateMode(const ChatRequest& request, const EpisodeView& v) {
+  if (v.candidates == nullptr) return false;
+  for (const Json& t : request.tools) {
+    if (t.contains("function") && t["function"].value("name", "") == "move_to_candidate")
+      return true;
+  }
+  return false;
+}
+
 // splitmix64 of a key: deterministic per (seed, episode, step, turn, draw).
 double Uniform01(uint64_t seed, int64_t episode, int step, int turn, int draw) {
   uint64_t z = seed ^ (uint64_t(episode) * 0x9E3779B97F4A7C15ULL) ^ (uint64_t(step) << 40) ^
@@ -43,10 +53,17 @@ class RandomPolicy : public Policy {
  public:
   RandomPolicy(uint64_t seed, double p_stop) : seed_(seed), p_stop_(p_stop) {}
   std::string name() const override { return "random"; }
-  Result<PolicyReply> Respond(const ChatRequest&, const EpisodeView& v) override {
+  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
     const int64_t id = v.episode->episode_id;
     if (v.turn == 0 && Uniform01(seed_, id, v.step, 0, 0) < p_stop_) {
       return Reply({ToolCall("stop", Json::object())}, v);
+    }
+    if (CandidateMode(request, v)) {
+      const int n = static_cast<int>(v.candidates->size());
+      if (n == 0) return Reply({ToolCall("stop", Json::object())}, v);
+      const int pick =
+          std::min(n - 1, static_cast<int>(Uniform01(seed_, id, v.step, v.turn, 1) * n));
+      return Reply({ToolCall("move_to_candidate", {{"candidate", pick}})}, v);
     }
     int views = v.rig->views;
     int view =
@@ -67,6 +84,7 @@ class OraclePolicy : public Policy {
   std::string name() const override { return "oracle"; }
 
   Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
+    if (CandidateMode(request, v)) return PickCandidate(v);
     if (v.turn == 0) return Plan(v);
     // The last tool message answers our query_depth (turn 1) or move_to (later turns).
     const Json& last = request.messages.back();
@@ -100,6 +118,31 @@ class OraclePolicy : public Policy {
     double u, v, expected_depth;
     bool usable = false;
   };
+
+  // With candidates: the one whose landing (simulated, sliding included) is
+  // geodesically nearest the goal, if it gets closer; else stop.
+  Result<PolicyReply> PickCandidate(const EpisodeView& v) {
+    std::vector<Vec3> goals;
+    for (const auto& g : v.episode->goals) goals.push_back(g.position);
+    nav::GeodesicPath path = v.query->Geodesic(v.pose->position, goals);
+    if (!path.reachable || path.distance_m < o_.stop_m) {
+      return Reply({ToolCall("stop", Json::object())}, v);
+    }
+    int best = -1;
+    double best_d = path.distance_m - 0.25;
+    for (size_t i = 0; i < v.candidates->size(); ++i) {
+      const agent::Candidate& k = (*v.candidates)[i];
+      Pose land = *v.pose;
+      nav::ExecuteMove(*v.query, k.theta, k.rho, &land);
+      nav::GeodesicPath g = v.query->Geodesic(land.position, goals);
+      if (g.reachable && g.distance_m < best_d) {
+        best_d = g.distance_m;
+        best = static_cast<int>(i);
+      }
+    }
+    if (best < 0) return Reply({ToolCall("stop", Json::object())}, v);
+    return Reply({ToolCall("move_to_candidate", {{"candidate", best}})}, v);
+  }
 
   Result<PolicyReply> Plan(const EpisodeView& v) {
     candidates_.clear();

@@ -43,6 +43,7 @@ struct EpisodeView {
   const render::Observation* observation = nullptr;  // what the views show now
   const render::Rig* rig = nullptr;
   int step = 0, turn = 0;
+  const std::vector<Candidate>* candidates = nullptr;  // harness.action: candidates
 };
 
 class Policy {

@@ -11,11 +11,13 @@ Result<PromptTemplates> PromptTemplates::Load(const std::string& dir) {
   PromptTemplates t;
   if (dir.empty()) {
     t.system = kPrompt_system;
+    t.system_candidates = kPrompt_system_candidates;
     t.step = kPrompt_step;
     t.reminder = kPrompt_reminder;
     return t;
   }
   ASSIGN_OR_RETURN(t.system, ReadFile(dir + "/system.txt"));
+  ASSIGN_OR_RETURN(t.system_candidates, ReadFile(dir + "/system_candidates.txt"));
   ASSIGN_OR_RETURN(t.step, ReadFile(dir + "/step.txt"));
   ASSIGN_OR_RETURN(t.reminder, ReadFile(dir + "/reminder.txt"));
   return t;

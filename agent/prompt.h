@@ -14,11 +14,13 @@
 namespace agnav::agent {
 
 struct PromptTemplates {
-  std::string system;    // the task, the tools and their coordinate conventions
-  std::string step;      // per decision step: instruction, step number, history
-  std::string reminder;  // after an answer without a tool call
+  std::string system;             // the task, the tools and their coordinate conventions
+  std::string system_candidates;  // the same for harness.action: candidates
+  std::string step;               // per decision step: instruction, step number, history
+  std::string reminder;           // after an answer without a tool call
 
-  // From `dir` (system.txt, step.txt, reminder.txt), or the built-in ones when empty.
+  // From `dir` (system.txt, system_candidates.txt, step.txt, reminder.txt),
+  // or the built-in ones when empty.
   static Result<PromptTemplates> Load(const std::string& dir);
 };
 

@@ -1,9 +1,13 @@
 #include "agent/tools.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <optional>
+
+#include "nav/motion.h"
 
 namespace agnav::agent {
 
@@ -149,7 +153,8 @@ void BodyPoints::CollectView(const render::Observation& obs, int k, const render
   // 1e-5, so they only pre-filter: the exact double test decides.
   constexpr double kSlack = 1e-5;
   g->col_min.assign(view.width, INFINITY);
-  const double below = c.body_min_m - rig.camera_height_m, above = c.body_max_m - rig.camera_height_m;
+  const double below = c.body_min_m - rig.camera_height_m,
+               above = c.body_max_m - rig.camera_height_m;
   for (int y = 0; y < view.height; ++y) {
     const double ry = (1 - 2 * (y + 0.5) / view.height) * ty;  // camera-frame y per unit depth
     // Depths with body_min <= camera_height + ry * d <= body_max.
@@ -312,6 +317,75 @@ DepthSample QueryDepth(const render::Observation& obs, const render::Rig& rig,
     s.median_m = n % 2 ? window[n / 2] : 0.5 * (window[n / 2 - 1] + window[n / 2]);
   }
   return s;
+}
+
+std::vector<Candidate> ProposeCandidates(const render::Observation& obs, const render::Rig& rig,
+                                         const BodyPoints& body, const ToolConfig& c,
+                                         const CandidateOptions& o) {
+  struct Bin {
+    int off_ahead;  // bins from straight ahead, either way
+    double theta;
+    Candidate best;  // rho 0 = nothing free
+  };
+  std::vector<Bin> bins;
+  const int n = static_cast<int>(std::lround(360 / o.bin_deg));
+  for (int i = 0; i < n; ++i) {
+    const double theta = nav::WrapAngle(i * 2 * M_PI / n);
+    Bin bin{std::min(i, n - i), theta, {}};
+    const double blocker = body.FirstBlocker(theta, c.rho_max_m + c.margin_m, c.agent_radius_m);
+    double free = std::min(c.rho_max_m, blocker - c.margin_m);
+    for (double rho = c.step_m * std::floor(free / c.step_m + 1e-9); rho >= c.step_m - 1e-9;
+         rho -= c.step_m) {
+      // The floor point rho ahead along theta, in the camera's frame (agent
+      // frame shifted down by the camera height), and the view that sees it.
+      const Vec3 ground = {-std::sin(theta) * rho, -rig.camera_height_m, -std::cos(theta) * rho};
+      std::optional<std::array<double, 2>> uv;
+      int view = -1;
+      for (int k = 0; k < rig.views && !uv; ++k) {
+        const Vec3 cam = render::RotateY(ground, -rig.ViewYaw(k));
+        uv = rig.camera.Project(cam);
+        if (uv && ((*uv)[0] < 0 || (*uv)[0] > 1 || (*uv)[1] < 0 || (*uv)[1] > 1)) uv.reset();
+        view = k;
+      }
+      if (!uv) continue;  // out of every view (too near to see the floor)
+      const Pixel px = PixelAt(rig.camera, (*uv)[0], (*uv)[1]);
+      // The surface seen there must be floor: between kMaxDrop below the
+      // agent's base (the navmesh floats up to a cell height above the mesh)
+      // and body_min_m above it. Nothing there, or lower, is a hole or a drop.
+      constexpr double kMaxDrop = 0.5;
+      const double d = obs.views[view].DepthAt(px.x, px.y);
+      const double ry = (1 - 2 * (px.y + 0.5) / rig.camera.height) * rig.camera.TanHalfV();
+      const double h = rig.camera_height_m + ry * d;
+      if (d <= 0 || h < -kMaxDrop || h > c.body_min_m) continue;
+      bin.best = {view, (*uv)[0], (*uv)[1], theta, rho};
+      break;
+    }
+    bins.push_back(bin);
+  }
+  // Longest first, nearest straight ahead on ties, left before right (bins
+  // are in left-turn order: the sort is stable), then suppression.
+  std::vector<const Bin*> order;
+  for (const Bin& b : bins) {
+    if (b.best.rho > 0) order.push_back(&b);
+  }
+  std::stable_sort(order.begin(), order.end(), [](const Bin* a, const Bin* b) {
+    if (a->best.rho != b->best.rho) return a->best.rho > b->best.rho;
+    return a->off_ahead < b->off_ahead;
+  });
+  std::vector<Candidate> out;
+  const double nms = o.nms_deg * M_PI / 180;
+  for (const Bin* b : order) {
+    if (static_cast<int>(out.size()) >= o.max_candidates) break;
+    bool near = false;
+    for (const Candidate& k : out)
+      near |= std::abs(nav::WrapAngle(k.theta - b->theta)) < nms - 1e-9;
+    if (!near) out.push_back(b->best);
+  }
+  auto turn_left = [](double theta) { return theta < 0 ? theta + 2 * M_PI : theta; };
+  std::sort(out.begin(), out.end(), [&](const Candidate& a, const Candidate& b) {
+    return turn_left(a.theta) < turn_left(b.theta);
+  });
+  return out;
 }
 
 }  // namespace agnav::agent

@@ -114,6 +114,33 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, const 
 MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, int view, double u,
                   double v, const ToolConfig& config);
 
+// Table 3's "waypoint predictor" row (harness.action: candidates): a
+// geometric, non-learned stand-in for a learned waypoint predictor that
+// proposes a few moves for the model to pick by id. Over azimuth bins of
+// bin_deg around the agent (where a view sees), the free distance is the
+// longest multiple of step_m up to rho_max_m whose corridor (agent radius,
+// plus the margin ahead) holds no body-height point and whose floor point is
+// in sight (the surface seen at its pixel lies between 0.5 m below the
+// agent's base and body_min_m above it: not a hole or a drop, not an
+// obstacle); non-maximum suppression then keeps the longest free
+// directions at least nms_deg apart, at most max_candidates, ordered by
+// angle (ahead first, then turning left). Like a waypoint predictor's
+// candidates they are shown on the views and executed as (theta, rho).
+struct CandidateOptions {
+  int max_candidates = 5;  // [1, 32]
+  double bin_deg = 3;      // (0, 45]
+  double nms_deg = 15;     // [0, 180]
+};
+struct Candidate {
+  int view = 0;
+  double u = 0, v = 0;  // where its floor point shows in `view` (the marker)
+  double theta = 0;     // radians, left positive
+  double rho = 0;       // metres, a multiple of step_m
+};
+std::vector<Candidate> ProposeCandidates(const render::Observation& obs, const render::Rig& rig,
+                                         const BodyPoints& body, const ToolConfig& config,
+                                         const CandidateOptions& options);
+
 struct DepthSample {
   bool in_range = false;                       // view and (u, v) valid
   double depth_m = 0;                          // at the pixel; 0 = invalid

@@ -26,6 +26,7 @@ harness:
   images: true                    # RGB views in the prompt
   depth_images: false             # depth views in the prompt (an ablation)
   map_image: true                 # the map image B_t
+  action: pixel                   # pixel: move_to(view, u, v) | candidates (Table 3 waypoint row)
   max_turns_per_step: 8           # model turns per decision step
   recall_cache: 64                # images kept for recall
   step_m: 0.25                    # Delta

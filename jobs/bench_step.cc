@@ -74,9 +74,9 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
     agent::OpenAiOptions bench_model;
     bench_model.model = "bench";
     double oracle_s = 0;
-    auto policy = agent::NewCachedPolicy(
-        std::make_unique<TimedPolicy>(agent::NewOraclePolicy(oo), &oracle_s), bench_model, cache,
-        agent::CacheMode::kReadWrite);
+    auto policy =
+        agent::NewCachedPolicy(std::make_unique<TimedPolicy>(agent::NewOraclePolicy(oo), &oracle_s),
+                               bench_model, cache, agent::CacheMode::kReadWrite);
     ASSIGN_OR_RETURN(
         agent::EpisodeResult r,
         agent::RunEpisode(*session, *query, ep, hc, policy.get(), &renderer,
@@ -93,8 +93,7 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
   }
   if (steps == 0) return Status::Internal("bench step: no decision step ran");
   auto ms = [&](double s) { return 1000 * s / steps; };
-  const double harness =
-      total.views_s + total.map_s + total.tools_s + cache_s + total.sink_s;
+  const double harness = total.views_s + total.map_s + total.tools_s + cache_s + total.sink_s;
   return Json{{"benchmark", "step"},
               {"scene", synth.written.scenes[0].scene_id},
               {"triangles", session->render_scene().triangle_count()},

@@ -6,6 +6,7 @@
 
 #include "agent/images.h"
 #include "base/base64.h"
+#include "nav/motion.h"
 #include "nav/scene_nav.h"
 #include "tests/scene_builder.h"
 #include "tests/test_util.h"
@@ -173,6 +174,78 @@ TEST(HarnessTest, TheTurnLimitEndsAStepWithoutMoving) {
   EXPECT_EQ(r->counters["turn_limit_steps"], 2);
   EXPECT_EQ(steps[1].pose_after, steps[0].pose_before);  // never moved
   EXPECT_EQ(policy.requests.size(), 6u);
+}
+
+// Table 3's waypoint row: the model gets move_to_candidate instead of
+// move_to, the candidates listed in the step prompt and drawn on the views;
+// a candidate id executes its (theta, rho); a bad id or move_to is an error.
+TEST(HarnessTest, CandidateActionExecutesThePickedCandidate) {
+  auto session = Room();
+  auto query = session->NewQuery();
+  render::Renderer renderer(session->render_scene(), render::RenderOptions{});
+  HarnessConfig c = Config();
+  c.action = "candidates";
+  c.prompts = *PromptTemplates::Load("");
+  ASSERT_OK(c.Validate());
+  std::vector<Candidate> offered;
+  ScriptedPolicy policy([&](int step, int turn) {
+    if (step == 0 && turn == 0) {
+      return Calls({{"move_to", {{"view", 0}, {"u", 0.5}, {"v", 0.8}}},
+                    {"move_to_candidate", {{"candidate", 99}}}});
+    }
+    if (step == 0) return Calls({{"move_to_candidate", {{"candidate", 0}}}});
+    return Calls({{"stop", Json::object()}});
+  });
+  // Keep what the harness offered at step 0 (the policy sees it in EpisodeView).
+  class Spy : public Policy {
+   public:
+    Spy(Policy* inner, std::vector<Candidate>* out) : inner_(inner), out_(out) {}
+    std::string name() const override { return "spy"; }
+    Result<PolicyReply> Respond(const ChatRequest& r, const EpisodeView& v) override {
+      if (v.step == 0) *out_ = *v.candidates;
+      return inner_->Respond(r, v);
+    }
+    Policy* inner_;
+    std::vector<Candidate>* out_;
+  } spy(&policy, &offered);
+  std::vector<store::StepRecord> steps;
+  auto r =
+      RunEpisode(*session, **query, Walk(), c, &spy, &renderer, [&](const store::StepRecord& s) {
+        steps.push_back(s);
+        return Status::Ok();
+      });
+  ASSERT_OK_R(r);
+  Json schemas = ToolSchemas(c);
+  std::vector<std::string> names;
+  for (const Json& t : schemas) names.push_back(t["function"]["name"]);
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"query_depth", "recall", "move_to_candidate", "stop"}));
+  EXPECT_EQ(r->counters["invalid_calls"], 2);  // move_to, and candidate 99
+  ASSERT_FALSE(offered.empty());
+  // The prompt lists them; the system prompt is the candidates one.
+  const Json& user = policy.requests[0][1]["content"];
+  bool listed = false;
+  for (const Json& part : user) {
+    if (part.value("type", "") == "text" &&
+        part["text"].get<std::string>().find("Candidate moves") != std::string::npos) {
+      listed = true;
+    }
+  }
+  EXPECT_TRUE(listed);
+  EXPECT_NE(policy.requests[0][0]["content"].get<std::string>().find("move_to_candidate"),
+            std::string::npos);
+  // Candidate 0 was executed: turn by its theta, walk its rho.
+  ASSERT_GE(steps.size(), 1u);
+  EXPECT_NEAR(steps[0].pose_after["yaw"].get<double>(),
+              nav::WrapAngle(steps[0].pose_before["yaw"].get<double>() + offered[0].theta), 1e-9);
+  double walked = 0;
+  Vec3 prev = steps[0].pose_before["position"].get<Vec3>();
+  for (const auto& p : steps[0].path) {
+    walked += std::hypot(p[0].get<double>() - prev[0], p[2].get<double>() - prev[2]);
+    prev = {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+  }
+  EXPECT_NEAR(walked, offered[0].rho, 1e-6);  // open floor: no sliding
+  EXPECT_EQ(r->end_reason, "stop");
 }
 
 TEST(MapImageTest, NodesAreWhereTheyWereAndNumberedFromZero) {

@@ -81,6 +81,56 @@ TEST(ToolsTest, SafetyCheckBlocksBodyHeightAndPassesUnderTableBand) {
   EXPECT_TRUE(PlanMove(obs, rig, 0, 0.5, 0.75, c).execute());
 }
 
+// The free-space proposer on an open floor: every direction is free to
+// rho_max, so suppression keeps straight ahead and then the nearest
+// directions 15 degrees apart (ties: left before right). A box 2 m ahead
+// blocks the bins within 9 degrees of ahead (corridor radius 0.1 against its
+// 0.5 m face and sides), so ahead is only 1.5 m free (2 - margin) and the
+// longest moves are 12 degrees either side and then 15 degrees apart.
+TEST(ToolsTest, CandidatesAreTheLongestFreeDirectionsFifteenDegreesApart) {
+  render::Rig rig;  // 4 views of 90 degrees
+  rig.camera.width = rig.camera.height = 128;
+  ToolConfig c;
+  CandidateOptions o;
+  auto degrees = [](const std::vector<Candidate>& cs) {
+    std::vector<long> out;
+    for (const Candidate& k : cs) out.push_back(std::lround(k.theta * 180 / M_PI));
+    return out;
+  };
+  {
+    auto obs = See(testing::SceneBuilder().Floor(-20, -20, 20, 20).Build(), rig);
+    BodyPoints body;
+    body.Build(obs, rig, c);
+    std::vector<Candidate> cs = ProposeCandidates(obs, rig, body, c, o);
+    EXPECT_EQ(degrees(cs), (std::vector<long>{0, 15, 30, -30, -15}));
+    for (const Candidate& k : cs) {
+      EXPECT_DOUBLE_EQ(k.rho, 3.0);
+      EXPECT_EQ(k.view, 0);
+      // The marker is where the floor point 3 m out along theta shows.
+      const double z = 3.0 * std::cos(k.theta), x = -3.0 * std::sin(k.theta);
+      EXPECT_NEAR(k.u, 0.5 + 0.5 * x / z, 1e-9);
+      EXPECT_NEAR(k.v, 0.5 + 0.5 * 1.25 / z, 1e-9);
+    }
+  }
+  auto obs = See(testing::SceneBuilder()
+                     .Floor(-20, -20, 20, 20)
+                     .Box({-0.25f, 0, -2.5f}, {0.25f, 1.2f, -2.0f})
+                     .Build(),
+                 rig);
+  BodyPoints body;
+  body.Build(obs, rig, c);
+  std::vector<Candidate> cs = ProposeCandidates(obs, rig, body, c, o);
+  EXPECT_EQ(degrees(cs), (std::vector<long>{12, 27, 42, -27, -12}));
+  o.max_candidates = 8;
+  o.nms_deg = 45;  // farther apart: 12 first (left wins the tie with -12), then -33, 57, ...
+  cs = ProposeCandidates(obs, rig, body, c, o);
+  EXPECT_EQ(degrees(cs).front(), 12);
+  for (size_t i = 1; i < cs.size(); ++i) {
+    EXPECT_GE(std::abs(std::remainder(cs[i].theta - cs[i - 1].theta, 2 * M_PI)),
+              45 * M_PI / 180 - 1e-9);
+  }
+}
+
 TEST(ToolsTest, DepthStatisticsAtADepthEdge) {
   render::Rig rig = OneView();
   // A wall 2 m ahead covering the left half of the view (x < 0).

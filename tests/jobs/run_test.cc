@@ -131,7 +131,7 @@ TEST(ShippedConfigsTest, EveryConfigLoads) {
     EXPECT_TRUE(c.ok()) << e.path() << ": " << c.status().ToString();
     ++n;
   }
-  EXPECT_GE(n, 13);
+  EXPECT_GE(n, 14);
   auto main = LoadRunConfig(testing::SourcePath("configs/agenticnav.yaml"), {});
   ASSERT_OK_R(main);
   EXPECT_EQ(main->policy.openai.model, "gpt-5.5");
@@ -140,6 +140,15 @@ TEST(ShippedConfigsTest, EveryConfigLoads) {
   ASSERT_OK_R(no_memory);
   EXPECT_FALSE(no_memory->harness.map_image);
   EXPECT_FALSE(no_memory->harness.HasTool("recall"));
+  auto waypoints =
+      LoadRunConfig(testing::SourcePath("configs/ablation-waypoint-candidates.yaml"), {});
+  ASSERT_OK_R(waypoints);
+  EXPECT_EQ(waypoints->harness.action, "candidates");
+  EXPECT_EQ(waypoints->harness.candidates.max_candidates, 5);
+  EXPECT_EQ(main->harness.action, "pixel");
+  // The action is part of the run's identity (it changes every prompt).
+  EXPECT_NE(waypoints->harness.ToJson()["harness"].value("action", ""),
+            main->harness.ToJson()["harness"].value("action", ""));
 }
 
 }  // namespace
