@@ -30,8 +30,10 @@ Progress::Progress(std::string label, uint64_t total, Options options)
 Progress::~Progress() { Finish(); }
 
 std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64_t total,
-                                 double elapsed_s, bool bar) {
-  double rate = elapsed_s > 0 ? done / elapsed_s : 0.0;
+                                 double elapsed_s, bool bar, uint64_t skipped,
+                                 const std::string& detail) {
+  const uint64_t worked = done >= skipped ? done - skipped : 0;
+  double rate = elapsed_s > 0 ? worked / elapsed_s : 0.0;
   double eta = (rate > 0 && total >= done) ? (total - done) / rate : NAN;
   char buf[256];
   std::string out = label + " ";
@@ -46,7 +48,9 @@ std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64
                 static_cast<unsigned long long>(done), static_cast<unsigned long long>(total), rate,
                 FormatDuration(elapsed_s).c_str(),
                 done >= total ? "0:00" : FormatDuration(eta).c_str());
-  return out + buf;
+  out += buf;
+  if (!detail.empty()) out += "  " + detail;
+  return out;
 }
 
 void Progress::Add(uint64_t n) {
@@ -61,9 +65,20 @@ void Progress::Add(uint64_t n) {
   }
 }
 
+void Progress::AddSkipped(uint64_t n) {
+  skipped_ += n;
+  Add(n);
+}
+
+void Progress::SetDetail(std::string detail) {
+  std::lock_guard<std::mutex> lock(mu_);
+  detail_ = std::move(detail);
+}
+
 void Progress::Draw(bool final_line) {
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  std::string line = FormatLine(label_, done_.load(), total_, elapsed, tty_);
+  std::string line =
+      FormatLine(label_, done_.load(), total_, elapsed, tty_, skipped_.load(), detail_);
   if (tty_) {
     std::fprintf(options_.out, "\r\033[K%s%s", line.c_str(), final_line ? "\n" : "");
   } else {

@@ -196,6 +196,24 @@ report::Trajectory TrajectoryOf(const store::RunEpisode& e,
 
 }  // namespace
 
+namespace {
+
+// "steps 514 (+3), 1.23M tokens, 210 cached, $3.41, 2 failed" for the progress line.
+std::string ProgressDetail(const RunSummary& s, size_t episode_steps) {
+  char buf[160];
+  const double tokens = static_cast<double>(s.prompt_tokens + s.completion_tokens);
+  const char* unit = tokens >= 1e6 ? "M" : (tokens >= 1e3 ? "k" : "");
+  const double scaled = tokens >= 1e6 ? tokens / 1e6 : (tokens >= 1e3 ? tokens / 1e3 : tokens);
+  std::snprintf(buf, sizeof(buf), "steps %d (+%zu), %.*f%s tokens, %lld cached, $%.2f", 
+                s.decision_steps, episode_steps, unit[0] ? 2 : 0, scaled, unit,
+                static_cast<long long>(s.cache_hits), s.cost_usd);
+  std::string out = buf;
+  if (s.failed > 0) out += ", " + std::to_string(s.failed) + " failed";
+  return out;
+}
+
+}  // namespace
+
 Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
   RunSummary summary;
   summary.run_dir = c.run_dir;
@@ -263,7 +281,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     if (rec.status == store::kEpisodeDone) {
       ++summary.skipped;
       ++summary.done;
-      progress.Add();
+      progress.AddSkipped();
       continue;
     }
     if (!session || session->scene_id() != ep.scene_id) {
@@ -290,7 +308,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
                                     [&](const store::StepRecord& s) {
                                       steps.push_back(s);
                                       CountCalls(s, &summary);
-                                      return store->CommitStep(s);
+                                      RETURN_IF_ERROR(store->CommitStep(s));
+                                      progress.SetDetail(ProgressDetail(summary, steps.size()));
+                                      progress.Refresh();
+                                      return Status::Ok();
                                     });
     if (!result.ok() && result.status().code() == Status::Code::kResourceExhausted) {
       return result.status();  // quota: stop now; the episode restarts on the next start

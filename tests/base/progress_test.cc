@@ -14,6 +14,11 @@ TEST(ProgressTest, LineShowsCountRateAndEta) {
   std::string plain = Progress::FormatLine("episodes", 100, 100, 4000.0, /*bar=*/false);
   EXPECT_EQ(plain.find('['), std::string::npos);
   EXPECT_NE(plain.find("elapsed 1:06:40 ETA 0:00"), std::string::npos) << plain;
+  // Resumed: 50 of the 75 done were skipped, so the rate is 25 in 10 s and
+  // the remaining 25 take 10 s more; the detail follows.
+  std::string resumed = Progress::FormatLine("episodes", 75, 100, 10.0, false, 50, "$1.50");
+  EXPECT_NE(resumed.find("75/100 2.5/s elapsed 0:10 ETA 0:10  $1.50"), std::string::npos)
+      << resumed;
 }
 
 TEST(ProgressTest, PlainModeWritesWholeLines) {

@@ -66,6 +66,11 @@ TEST(RunCliTest, KillNineAtRandomPointsThenResumeGivesTheSameMetrics) {
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
   auto reference = RunAgnav("--json run '" + WriteConfig(dir, "reference") + "'");
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
+  // The progress line (stderr is no TTY here: plain lines) counts episodes
+  // and steps, tokens and cost.
+  EXPECT_NE(reference.err.find("episodes 8/8"), std::string::npos) << reference.err;
+  EXPECT_NE(reference.err.find("ETA 0:00  steps "), std::string::npos) << reference.err;
+  EXPECT_NE(reference.err.find("tokens, 0 cached, $0.00"), std::string::npos) << reference.err;
   const int64_t total_steps = CommittedSteps(dir / "reference/run.sqlite");
   ASSERT_GT(total_steps, 8);
 
@@ -101,6 +106,7 @@ TEST(RunCliTest, KillNineAtRandomPointsThenResumeGivesTheSameMetrics) {
   EXPECT_GE(kills, 2) << "the run finished too fast to be interrupted";
   auto finish = RunAgnav("--json run '" + config + "'");
   ASSERT_EQ(finish.exit_code, 0) << finish.err;
+  EXPECT_NE(finish.err.find("episodes 8/8"), std::string::npos) << finish.err;
   Json summary = Json::parse(finish.out);
   EXPECT_EQ(summary["done"], 8);
   EXPECT_EQ(summary["failed"], 0);
