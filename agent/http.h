@@ -17,10 +17,15 @@ namespace agnav::agent {
 
 struct HttpRequest {
   std::string url;
-  std::vector<std::pair<std::string, std::string>> headers;  // never logged
+  std::vector<std::pair<std::string, std::string>> headers;  // logged only redacted
   std::string body;
   double timeout_s = 120;  // whole request, connect included
 };
+
+// "POST URL (N bytes; Content-Type: application/json, Authorization:
+// [redacted])": for debug logs. Credentials (Authorization, api-key,
+// x-api-key, x-goog-api-key) are never shown.
+std::string DescribeRequest(const HttpRequest& request);
 
 struct HttpResponse {
   int status = 0;

@@ -100,6 +100,19 @@ class CurlTransport : public HttpTransport {
 
 }  // namespace
 
+std::string DescribeRequest(const HttpRequest& r) {
+  std::string out = "POST " + r.url + " (" + std::to_string(r.body.size()) + " bytes";
+  for (size_t i = 0; i < r.headers.size(); ++i) {
+    std::string name = r.headers[i].first;
+    std::string lower = name;
+    for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    const bool secret = lower == "authorization" || lower == "api-key" || lower == "x-api-key" ||
+                        lower == "x-goog-api-key";
+    out += (i == 0 ? "; " : ", ") + name + ": " + (secret ? "[redacted]" : r.headers[i].second);
+  }
+  return out + ")";
+}
+
 std::unique_ptr<HttpTransport> NewCurlTransport() { return std::make_unique<CurlTransport>(); }
 
 }  // namespace agnav::agent

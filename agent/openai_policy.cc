@@ -206,6 +206,7 @@ class OpenAiPolicy : public Policy {
     http.timeout_s = o_.timeout_s;
     http.headers.emplace_back("Content-Type", "application/json");
     if (!key_.empty()) http.headers.emplace_back("Authorization", "Bearer " + key_);
+    log::Debug("{}", DescribeRequest(http));
     const std::string where = "episode " + std::to_string(view.episode->episode_id) + " step " +
                               std::to_string(view.step) + " turn " + std::to_string(view.turn);
     // Prompt tokens are estimated at 4 bytes a token for the limiter.

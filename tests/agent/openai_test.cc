@@ -3,11 +3,15 @@
 #include "agent/openai_policy.h"
 
 #include <httplib.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <deque>
+#include <filesystem>
+#include <sstream>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -259,9 +263,19 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
     EXPECT_TRUE(c.ok()) << c.status().ToString();
     return jobs::Run(*c, false, Hooks());
   };
+  // Everything logged at debug level, the requests' headers included, is captured.
+  std::ostringstream log_text;
+  auto previous = spdlog::default_logger();
+  auto capture = std::make_shared<spdlog::logger>(
+      "capture", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+  capture->set_level(spdlog::level::debug);
+  spdlog::set_default_logger(capture);
   auto first = run("a");
+  spdlog::set_default_logger(previous);
   ASSERT_OK_R(first);
   EXPECT_EQ(first->done, 1);
+  EXPECT_NE(log_text.str().find("Authorization: [redacted]"), std::string::npos) << log_text.str();
+  EXPECT_EQ(log_text.str().find(kKey), std::string::npos);
   auto requests = server_.requests();
   ASSERT_EQ(requests.size(), 3u);
   for (const auto& q : requests) {
@@ -314,11 +328,14 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
   ASSERT_EQ(steps->size(), 1u);
   EXPECT_EQ((*steps)[0].vlm_calls.size(), 3u);
   EXPECT_NEAR((*steps)[0].vlm_calls[0]["usage"]["cost_usd"].get<double>(), 0, 1);
-  // The key is in no file of the run.
-  for (const auto& f : {dir / "a/run.sqlite", dir / "a/run.sqlite-wal"}) {
-    if (!FileExists(f)) continue;
-    EXPECT_EQ(ReadFile(f)->find(kKey), std::string::npos) << f;
+  // The key is in no file of the run (run store, cache, their WAL files).
+  int files = 0;
+  for (const auto& f : std::filesystem::recursive_directory_iterator(dir / "a")) {
+    if (!f.is_regular_file()) continue;
+    ++files;
+    EXPECT_EQ(ReadFile(f.path().string())->find(kKey), std::string::npos) << f.path();
   }
+  EXPECT_GE(files, 2);
   // The same state gives the same request bytes: a second run sends exactly these.
   auto second_run = run("b");
   ASSERT_OK_R(second_run);
