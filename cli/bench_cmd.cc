@@ -108,15 +108,15 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   Bind(st, flags, exit_code, [sf]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(Json j, jobs::BenchStep(*sf));
     const Json& m = j["per_step_ms"];
-    std::fprintf(stderr,
-                 "%lld steps: render %.2f ms; harness %.2f ms = views (safety points, images) %.2f + "
-                 "map %.2f + tools %.2f + cache %.2f + commit %.2f; harness / render = %.3f "
-                 "(oracle planning %.2f ms apart)\n",
-                 (long long)j["steps"].get<int64_t>(), m["render"].get<double>(),
-                 j["harness_ms_per_step"].get<double>(), m["views"].get<double>(),
-                 m["map"].get<double>(), m["tools"].get<double>(),
-                 m["cache_lookup"].get<double>(), m["commit"].get<double>(),
-                 j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
+    std::fprintf(
+        stderr,
+        "%lld steps: render %.2f ms; harness %.2f ms = views (safety points, images) %.2f + "
+        "map %.2f + tools %.2f + cache %.2f + commit %.2f; harness / render = %.3f "
+        "(oracle planning %.2f ms apart)\n",
+        (long long)j["steps"].get<int64_t>(), m["render"].get<double>(),
+        j["harness_ms_per_step"].get<double>(), m["views"].get<double>(), m["map"].get<double>(),
+        m["tools"].get<double>(), m["cache_lookup"].get<double>(), m["commit"].get<double>(),
+        j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
     return Outcome{j};
   });
 

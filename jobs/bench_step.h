@@ -24,7 +24,8 @@ struct BenchStepOptions {
 };
 
 // Keys: steps, per_step_ms.{render, views (safety points and images, on the
-// render threads), map, tools, cache_lookup, commit, oracle_policy}, harness_ms_per_step, harness_over_render.
+// render threads), map, tools, cache_lookup, commit, oracle_policy}, harness_ms_per_step,
+// harness_over_render.
 Result<Json> BenchStep(const BenchStepOptions& options);
 
 }  // namespace agnav::jobs

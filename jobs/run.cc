@@ -204,7 +204,7 @@ std::string ProgressDetail(const RunSummary& s, size_t episode_steps) {
   const double tokens = static_cast<double>(s.prompt_tokens + s.completion_tokens);
   const char* unit = tokens >= 1e6 ? "M" : (tokens >= 1e3 ? "k" : "");
   const double scaled = tokens >= 1e6 ? tokens / 1e6 : (tokens >= 1e3 ? tokens / 1e3 : tokens);
-  std::snprintf(buf, sizeof(buf), "steps %d (+%zu), %.*f%s tokens, %lld cached, $%.2f", 
+  std::snprintf(buf, sizeof(buf), "steps %d (+%zu), %.*f%s tokens, %lld cached, $%.2f",
                 s.decision_steps, episode_steps, unit[0] ? 2 : 0, scaled, unit,
                 static_cast<long long>(s.cache_hits), s.cost_usd);
   std::string out = buf;
