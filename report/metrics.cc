@@ -44,21 +44,6 @@ EpisodeMetrics EpisodeMetrics::FromJson(const Json& j) {
   return m;
 }
 
-double Dtw(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  if (a.empty() || b.empty()) return std::numeric_limits<double>::infinity();
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> prev(b.size() + 1, inf), cur(b.size() + 1, inf);
-  prev[0] = 0;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = inf;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      cur[j] = Dist(a[i - 1], b[j - 1]) + std::min({prev[j], cur[j - 1], prev[j - 1]});
-    }
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
 EpisodeMetrics ComputeVlnce(const Trajectory& t, double success_distance_m) {
   EpisodeMetrics m;
   if (t.path.empty()) {

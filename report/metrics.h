@@ -9,6 +9,7 @@
 
 #include "base/config.h"
 #include "base/geometry.h"
+#include "report/dtw.h"
 
 namespace agnav::report {
 
@@ -45,9 +46,6 @@ struct EpisodeMetrics {
 // Protocol vlnce: success needs STOP and NE < success_distance_m (strict);
 // OSR over every dense point; DTW exact (FastDTW comes with the report issue).
 EpisodeMetrics ComputeVlnce(const Trajectory& t, double success_distance_m = 3.0);
-
-// Exact DTW over 3-D Euclidean distances; O(|a| |b|) time, O(|b|) memory.
-double Dtw(const std::vector<Vec3>& a, const std::vector<Vec3>& b);
 
 // Means over episodes under the same names, plus "episodes" (the count).
 // NaN in any episode makes that mean NaN (never swallowed).
