@@ -8,6 +8,7 @@
 #include "base/progress.h"
 #include "base/sha256.h"
 #include "report/metrics.h"
+#include "report/rescore.h"
 #include "store/run_store.h"
 
 namespace agnav::jobs {
@@ -22,7 +23,7 @@ Json RunConfig::ToJson() const {
               {"harness", h["harness"]},
               {"render", render.ToJson()},
               {"policy", policy.ToJson()},
-              {"metrics", {{"protocol", "vlnce"}, {"success_distance_m", success_distance_m}}}};
+              {"metrics", score.ToJson()}};
 }
 
 Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin) {
@@ -61,13 +62,8 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(cache.Finish());
   RETURN_IF_ERROR(cache.InContext(agent::ParseCacheMode(c.cache_mode).status()));
   ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
-  std::string protocol = "vlnce";
-  RETURN_IF_ERROR(metrics.Get("protocol", &protocol));
-  RETURN_IF_ERROR(metrics.Get("success_distance_m", &c.success_distance_m));
+  ASSIGN_OR_RETURN(c.score, report::ScoreOptions::FromConfig(&metrics));
   RETURN_IF_ERROR(metrics.Finish());
-  if (protocol != "vlnce") {
-    return Status::InvalidArgument(origin + ": metrics.protocol must be vlnce in this build");
-  }
   RETURN_IF_ERROR(r.Finish());
   return c;
 }
@@ -171,27 +167,6 @@ void CountCalls(const store::StepRecord& s, RunSummary* out) {
     out->completion_tokens += usage.value("completion_tokens", 0);
     out->cost_usd += usage.value("cost_usd", 0.0);
   }
-}
-
-report::Trajectory TrajectoryOf(const store::RunEpisode& e,
-                                const std::vector<store::StepRecord>& steps, bool called_stop,
-                                int actions) {
-  report::Trajectory t;
-  const Json& info = e.info;
-  Json start = info["start"];
-  t.path.push_back({start.get<Vec3>(), info.value("start_distance_m", 0.0), false});
-  for (const auto& s : steps) {
-    for (const Json& p : s.path) {
-      t.path.push_back({{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()},
-                        p[3].is_number() ? p[3].get<double>() : INFINITY,
-                        p[4].get<bool>()});
-    }
-  }
-  t.called_stop = called_stop;
-  t.steps_taken = actions;
-  t.start_distance_m = info.value("start_distance_m", 0.0);
-  for (const Json& p : info["reference"]) t.reference.push_back(p.get<Vec3>());
-  return t;
 }
 
 }  // namespace
@@ -324,11 +299,15 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       log::Error("{}", rec.error);
       ++summary.failed;
     } else {
-      report::Trajectory t = TrajectoryOf(rec, steps, result->called_stop, result->actions);
-      report::EpisodeMetrics m = report::ComputeVlnce(t, c.success_distance_m);
+      report::Trajectory t =
+          report::TrajectoryOf(rec.info, steps, result->called_stop, result->actions);
+      report::EpisodeMetrics m = report::Score(t, c.score);
       rec.status = store::kEpisodeDone;
       rec.end_reason = result->end_reason;
       rec.metrics = m.ToJson();
+      // The trajectory's own facts, so re-scoring under another protocol needs nothing else.
+      rec.metrics["actions"] = result->actions;
+      rec.metrics["called_stop"] = result->called_stop;
       rec.metrics["decision_steps"] = result->decision_steps;
       rec.metrics["counters"] = result->counters;
       summary.decision_steps += result->decision_steps;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "agent/harness.h"
+#include "report/metrics.h"
 #include "agent/cached_policy.h"
 #include "agent/openai_policy.h"
 #include "base/config.h"
@@ -42,7 +43,7 @@ struct RunConfig {
   agent::HarnessConfig harness;
   render::RenderOptions render;
   PolicyConfig policy;
-  double success_distance_m = 3.0;
+  report::ScoreOptions score;  // `metrics`: protocol, success distance, DTW
   // `cache`: the response cache of openai policies (default
   // <run_dir>/responses.sqlite). Not part of the identity: a run may be
   // resumed or replayed from the cache without becoming another run.

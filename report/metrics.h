@@ -1,5 +1,19 @@
-// VLN-CE episode metrics under habitat-lab's names (DESIGN.md section 7,
-// protocol `vlnce`), as pure functions of a stored trajectory: no simulator.
+// VLN-CE episode metrics under habitat-lab's names (DESIGN.md section 7),
+// under a named protocol, as pure functions of a stored trajectory: no
+// simulator.
+//
+// vlnce (habitat-lab VLN-CE): success needs STOP and NE < d (strict); OSR
+// over every dense point; TL over the dense path; nDTW over the dense path
+// with repeated locations skipped; steps = low-level actions, STOP
+// included; collisions = collided sub-steps.
+// opennav (Open-Nav's evaluator, reference/opennav_harness.md section 5):
+// D = the distance at the start and after each move (skipped when the
+// position did not change); NE = the last of D; success = NE <= d, no STOP
+// needed; OSR = any of D <= d; the path P = the start and the sub-steps of
+// every move but the last (TL, SPL and nDTW use it, duplicates kept); SPL's
+// d0 = the first of D; steps = moves; collisions = the mean collided flag
+// over P's sub-steps (0 when none); SDTW (which Open-Nav does not report)
+// = success x nDTW.
 //
 // Thread safety: free functions over values.
 #pragma once
@@ -9,6 +23,7 @@
 
 #include "base/config.h"
 #include "base/geometry.h"
+#include "base/status.h"
 #include "report/dtw.h"
 
 namespace agnav::report {
@@ -18,6 +33,7 @@ struct PathPoint {
   Vec3 position{};
   double distance_to_goal_m = 0;  // geodesic, from nav/ at run time (+inf when unreachable)
   bool collided = false;          // the sub-step that reached it collided (false for the start)
+  int move = 0;                   // the move (1, 2, ...) it belongs to; 0 for the start
 };
 
 struct Trajectory {
@@ -43,9 +59,21 @@ struct EpisodeMetrics {
   static EpisodeMetrics FromJson(const Json& j);
 };
 
-// Protocol vlnce: success needs STOP and NE < success_distance_m (strict);
-// OSR over every dense point; DTW exact (FastDTW comes with the report issue).
-EpisodeMetrics ComputeVlnce(const Trajectory& t, double success_distance_m = 3.0);
+enum class Protocol { kVlnce, kOpenNav };
+Result<Protocol> ParseProtocol(const std::string& name);  // vlnce | opennav
+const char* ProtocolName(Protocol p);
+
+struct ScoreOptions {
+  Protocol protocol = Protocol::kVlnce;
+  double success_distance_m = 3.0;  // (0, 100]
+  DtwMethod dtw = DtwMethod::kFast;
+  Status Validate() const;
+  Json ToJson() const;  // {protocol, success_distance_m, dtw}
+  // Keys protocol, success_distance_m, dtw; the caller finishes `reader`.
+  static Result<ScoreOptions> FromConfig(ConfigReader* reader);
+};
+
+EpisodeMetrics Score(const Trajectory& t, const ScoreOptions& options);
 
 // Means over episodes under the same names, plus "episodes" (the count).
 // NaN in any episode makes that mean NaN (never swallowed).

@@ -56,6 +56,26 @@ Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool c
   return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
 }
 
+Result<std::unique_ptr<RunStore>> RunStore::OpenReadOnly(const std::string& path) {
+  Db::Options o;
+  o.create = false;
+  o.read_only = true;
+  ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
+  // The schema must be this build's: reading does not migrate.
+  ASSIGN_OR_RETURN(Statement q,
+                   db->Prepare("SELECT version FROM schema_version WHERE name = 'run_store'"));
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  const int latest = Migrations().back().version;
+  if (!row || q.ColumnInt(0) != latest) {
+    return Status::Unsupported(
+        path + ": run store schema version " +
+        (row ? std::to_string(q.ColumnInt(0)) : std::string("none")) + ", this agnav reads " +
+        std::to_string(latest) +
+        (row && q.ColumnInt(0) < latest ? " (run agnav run on it to upgrade)" : ""));
+  }
+  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
+}
+
 Status RunStore::Initialise(const Json& config, const std::string& sha,
                             const std::vector<RunEpisode>& episodes) {
   std::lock_guard<std::mutex> lock(mu_);

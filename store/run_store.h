@@ -53,6 +53,9 @@ struct StepRecord {
 class RunStore {
  public:
   static Result<std::unique_ptr<RunStore>> Open(const std::string& path, bool create);
+  // For readers (rescore, report, status): no writes, no migration, no
+  // journal-mode change, so it never races a run that is writing.
+  static Result<std::unique_ptr<RunStore>> OpenReadOnly(const std::string& path);
   ~RunStore();
 
   // First open: stores the config and episodes. Later opens: OK when the

@@ -1,0 +1,66 @@
+#include "report/rescore.h"
+
+#include <cmath>
+
+namespace agnav::report {
+
+Trajectory TrajectoryOf(const Json& info, const std::vector<store::StepRecord>& steps,
+                        bool called_stop, int actions) {
+  Trajectory t;
+  t.start_distance_m = info.value("start_distance_m", 0.0);
+  t.path.push_back({info.value("start", Vec3{}), t.start_distance_m, false, 0});
+  int move = 0;
+  for (const auto& s : steps) {
+    if (!s.path.empty()) ++move;
+    for (const Json& p : s.path) {
+      t.path.push_back({{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()},
+                        p[3].is_number() ? p[3].get<double>() : INFINITY,
+                        p[4].get<bool>(),
+                        move});
+    }
+  }
+  t.called_stop = called_stop;
+  t.steps_taken = actions;
+  if (info.contains("reference")) {
+    for (const Json& p : info["reference"]) t.reference.push_back(p.get<Vec3>());
+  }
+  return t;
+}
+
+Json RescoredRun::ToJson() const {
+  return Json{{"options", options.ToJson()},
+              {"episodes", episodes},
+              {"aggregate", aggregate},
+              {"not_done", not_done}};
+}
+
+Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& options) {
+  RETURN_IF_ERROR(options.Validate());
+  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(run_sqlite));
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
+  RescoredRun out;
+  out.options = options;
+  std::vector<EpisodeMetrics> scored;
+  for (const store::RunEpisode& e : episodes) {
+    if (e.status != store::kEpisodeDone) {
+      out.not_done.push_back(e.episode_id);
+      continue;
+    }
+    ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, store->LoadSteps(e.episode_id));
+    const Json& stored = e.metrics.is_object() ? e.metrics : Json::object();
+    // Runs written before "actions" and "called_stop" were stored: the
+    // vlnce steps_taken and the end reason say the same.
+    const int actions =
+        stored.value("actions", stored.value("steps_taken", 0.0) > 0
+                                    ? static_cast<int>(stored.value("steps_taken", 0.0))
+                                    : 0);
+    const bool called_stop = stored.value("called_stop", e.end_reason == "stop");
+    EpisodeMetrics m = Score(TrajectoryOf(e.info, steps, called_stop, actions), options);
+    out.episodes[std::to_string(e.episode_id)] = m.ToJson();
+    scored.push_back(m);
+  }
+  out.aggregate = Aggregate(scored);
+  return out;
+}
+
+}  // namespace agnav::report

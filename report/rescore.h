@@ -1,0 +1,36 @@
+// Re-scoring a run from its run store alone (DESIGN.md section 7): the
+// trajectories, the geodesic distances stored at every point, the start
+// distance and the reference path are all in run.sqlite, so no simulator,
+// navmesh, pack or VLM is touched.
+//
+// Thread safety: free functions; Rescore opens the run store read-only.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "report/metrics.h"
+#include "store/run_store.h"
+
+namespace agnav::report {
+
+// The trajectory of one stored episode: `info` as BeginEpisode stored it
+// (start, start_distance_m, reference), its steps' dense paths (each step
+// with a path is one move), whether it called STOP and its low-level actions.
+Trajectory TrajectoryOf(const Json& info, const std::vector<store::StepRecord>& steps,
+                        bool called_stop, int actions);
+
+struct RescoredRun {
+  ScoreOptions options;
+  Json episodes = Json::object();  // episode id -> metrics (habitat-lab names)
+  Json aggregate;                  // Aggregate over the scored episodes
+  std::vector<int64_t> not_done;   // pending, running or failed: not scored
+  Json ToJson() const;             // {options, episodes, aggregate, not_done}
+};
+
+// Scores every done episode of the run store at `run_sqlite` under `options`.
+Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& options);
+
+}  // namespace agnav::report
