@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   cli::AddRenderCommand(&app, flags, &exit_code);
   cli::AddRunCommand(&app, flags, &exit_code);
   cli::AddCacheCommands(&app, flags, &exit_code);
+  cli::AddRescoreCommand(&app, flags, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -34,8 +34,9 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
     ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
     std::fprintf(stderr,
-                 "run %s: %d episodes, %d done (%d from before), %d failed; protocol vlnce\n",
-                 s.run_dir.c_str(), s.episodes, s.done, s.skipped, s.failed);
+                 "run %s: %d episodes, %d done (%d from before), %d failed; protocol %s, DTW %s\n",
+                 s.run_dir.c_str(), s.episodes, s.done, s.skipped, s.failed,
+                 report::ProtocolName(c.score.protocol), report::DtwMethodName(c.score.dtw));
     if (s.requests + s.cache_hits > 0) {
       std::fprintf(stderr,
                    "  model calls: %lld sent (%lld attempts), %lld from the cache; tokens %lld in, "

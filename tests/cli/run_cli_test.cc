@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <filesystem>
 #include <random>
 #include <thread>
 
@@ -123,6 +124,57 @@ TEST(RunCliTest, BadConfigIsAUsageOfTheFileNotACrash) {
   EXPECT_NE(r.err.find("bad.yaml"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("sim.veiws"), std::string::npos) << r.err;
   EXPECT_FALSE(FileExists(dir / "y/run.sqlite"));
+}
+
+// Re-scoring reads run.sqlite only: with the dataset moved away (no pack,
+// no navmesh can be opened) it reproduces the run's own numbers, and a
+// smaller success distance lowers SR exactly as the stored distances say.
+TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
+  testing::TempDir dir;
+  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes 6 --seed 9 " +
+                        "--dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  auto run = RunAgnav("--json run '" + WriteConfig(dir, "r") + "'");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  Json ran = Json::parse(run.out);
+  std::filesystem::rename(dir / "ds", dir / "ds-moved");
+  auto same = RunAgnav("--json rescore '" + dir / "r" + "'");
+  ASSERT_EQ(same.exit_code, 0) << same.err;
+  Json rescored = Json::parse(same.out);
+  EXPECT_EQ(rescored["aggregate"], ran["aggregate"]);
+  EXPECT_EQ(rescored["options"]["protocol"], "vlnce");
+  EXPECT_EQ(rescored["options"]["dtw"], "fast");
+  Json stored = EpisodeMetrics(dir / "r/run.sqlite");
+  ASSERT_EQ(rescored["episodes"].size(), 6u);
+  for (const auto& [id, m] : rescored["episodes"].items()) {
+    for (const auto& [key, value] : m.items()) {
+      EXPECT_EQ(value, stored[id]["metrics"][key]) << "episode " << id << " " << key;
+    }
+  }
+  // Success within 0.5 m: the episodes that stopped with NE < 0.5.
+  auto tight = RunAgnav("--json rescore '" + dir / "r" + "' --success-distance 0.5");
+  ASSERT_EQ(tight.exit_code, 0) << tight.err;
+  Json t = Json::parse(tight.out);
+  int expect = 0;
+  for (const auto& [id, m] : stored.items()) {
+    expect += m["metrics"]["called_stop"].get<bool>() &&
+              m["metrics"]["distance_to_goal"].get<double>() < 0.5;
+  }
+  EXPECT_DOUBLE_EQ(t["aggregate"]["success"].get<double>(), expect / 6.0);
+  EXPECT_LT(t["aggregate"]["success"].get<double>(), ran["aggregate"]["success"].get<double>());
+  EXPECT_EQ(t["options"]["success_distance_m"], 0.5);
+  // Open-Nav's protocol and exact DTW on the same trajectories.
+  auto opennav = RunAgnav("--json rescore '" + dir / "r" + "' --protocol opennav --dtw exact");
+  ASSERT_EQ(opennav.exit_code, 0) << opennav.err;
+  EXPECT_NE(opennav.err.find("protocol opennav"), std::string::npos) << opennav.err;
+  EXPECT_GE(Json::parse(opennav.out)["aggregate"]["success"].get<double>(),
+            ran["aggregate"]["success"].get<double>());  // <= and no STOP: never fewer
+  auto bad = RunAgnav("rescore '" + dir / "r" + "' --protocol habitat");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("vlnce or opennav"), std::string::npos) << bad.err;
+  auto missing = RunAgnav("rescore '" + dir / "nothing" + "'");
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.err.find("no run store"), std::string::npos) << missing.err;
 }
 
 }  // namespace

@@ -1,0 +1,66 @@
+// agnav rescore RUN_DIR [--protocol P] [--success-distance D] [--dtw M]
+#include <cstdio>
+#include <filesystem>
+
+#include "cli/command.h"
+#include "report/rescore.h"
+
+namespace agnav::cli {
+namespace {
+
+// RUN_DIR/run.sqlite, or a run store file named directly.
+std::string RunStorePath(const std::string& arg) {
+  return std::filesystem::is_directory(arg) ? arg + "/run.sqlite" : arg;
+}
+
+struct RescoreFlags {
+  std::string run_dir, protocol, dtw;
+  double success_distance_m = 0;  // 0 = the run's own
+};
+
+Result<Outcome> Rescore(const RescoreFlags& f) {
+  const std::string path = RunStorePath(f.run_dir);
+  if (!std::filesystem::exists(path)) {
+    return Status::NotFound(path + ": no run store (is " + f.run_dir + " a run directory?)");
+  }
+  // The run's own metrics options, then the flags.
+  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(Json config, store->Config());
+  Json metrics = config.value("metrics", Json::object());
+  if (!f.protocol.empty()) metrics["protocol"] = f.protocol;
+  if (!f.dtw.empty()) metrics["dtw"] = f.dtw;
+  if (f.success_distance_m != 0) metrics["success_distance_m"] = f.success_distance_m;
+  ConfigReader reader(metrics, path, "metrics");
+  ASSIGN_OR_RETURN(report::ScoreOptions options, report::ScoreOptions::FromConfig(&reader));
+  ASSIGN_OR_RETURN(report::RescoredRun r, report::Rescore(path, options));
+  std::fprintf(stderr, "rescored %s: protocol %s, success distance %.2f m, DTW %s\n", path.c_str(),
+               report::ProtocolName(options.protocol), options.success_distance_m,
+               report::DtwMethodName(options.dtw));
+  if (!r.not_done.empty()) {
+    std::string ids;
+    for (size_t i = 0; i < r.not_done.size() && i < 20; ++i) {
+      ids += (i ? ", " : "") + std::to_string(r.not_done[i]);
+    }
+    if (r.not_done.size() > 20) ids += ", ...";
+    std::fprintf(stderr, "  %zu episodes not done (not scored): %s\n", r.not_done.size(),
+                 ids.c_str());
+  }
+  PrintAggregate(r.aggregate);
+  return Outcome{r.ToJson()};
+}
+
+}  // namespace
+
+void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  auto f = std::make_shared<RescoreFlags>();
+  CLI::App* cmd = app->add_subcommand(
+      "rescore", "recompute a run's metrics from its stored trajectories (no simulator, no VLM)");
+  cmd->add_option("run_dir", f->run_dir, "run directory (or its run.sqlite)")->required();
+  cmd->add_option("--protocol", f->protocol, "vlnce | opennav (default: the run's)");
+  cmd->add_option("--success-distance", f->success_distance_m,
+                  "success distance in metres (default: the run's)");
+  cmd->add_option("--dtw", f->dtw, "fast (FastDTW radius 1, as published) | exact");
+  Bind(cmd, flags, exit_code, [f]() { return Rescore(*f); });
+}
+
+}  // namespace agnav::cli
