@@ -51,6 +51,7 @@ void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddCacheCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddExportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 // Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate (stderr).
 void PrintAggregate(const Json& aggregate);
 

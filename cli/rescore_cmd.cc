@@ -3,6 +3,8 @@
 #include <filesystem>
 
 #include "cli/command.h"
+#include "base/file.h"
+#include "report/export.h"
 #include "report/rescore.h"
 
 namespace agnav::cli {
@@ -49,7 +51,40 @@ Result<Outcome> Rescore(const RescoreFlags& f) {
   return Outcome{r.ToJson()};
 }
 
+Result<Outcome> Export(const std::string& run_dir, const std::string& format,
+                       const std::string& out, bool json) {
+  if (json && out.empty()) {
+    return Status::InvalidArgument("--json needs --out: without it the export itself is stdout");
+  }
+  const std::string path = RunStorePath(run_dir);
+  if (!std::filesystem::exists(path)) {
+    return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
+  }
+  ASSIGN_OR_RETURN(report::ExportFormat f, report::ParseExportFormat(format));
+  ASSIGN_OR_RETURN(std::string text, report::ExportRun(path, f));
+  if (out.empty()) {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return Outcome{Json(nullptr)};
+  }
+  RETURN_IF_ERROR(WriteFileAtomic(out, text));
+  std::fprintf(stderr, "wrote %s (%zu bytes)\n", out.c_str(), text.size());
+  return Outcome{Json{{"out", out}, {"bytes", text.size()}}};
+}
+
 }  // namespace
+
+void AddExportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  auto run_dir = std::make_shared<std::string>();
+  auto format = std::make_shared<std::string>("vlnce");
+  auto out = std::make_shared<std::string>();
+  CLI::App* cmd = app->add_subcommand(
+      "export", "a run's trajectories in VLN-CE's inference format, or its metrics as JSON lines");
+  cmd->add_option("run_dir", *run_dir, "run directory (or its run.sqlite)")->required();
+  cmd->add_option("--format", *format, "vlnce | jsonl")->capture_default_str();
+  cmd->add_option("--out", *out, "file to write (default: stdout)");
+  Bind(cmd, flags, exit_code,
+       [=, &flags]() { return Export(*run_dir, *format, *out, flags.json); });
+}
 
 void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   auto f = std::make_shared<RescoreFlags>();

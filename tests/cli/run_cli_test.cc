@@ -6,7 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <thread>
@@ -169,6 +171,34 @@ TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
   EXPECT_NE(opennav.err.find("protocol opennav"), std::string::npos) << opennav.err;
   EXPECT_GE(Json::parse(opennav.out)["aggregate"]["success"].get<double>(),
             ran["aggregate"]["success"].get<double>());  // <= and no STOP: never fewer
+  // Export: VLN-CE's inference format (start + every sub-step, STOP on the
+  // last state of episodes that called it) and one JSON line per episode.
+  auto vlnce = RunAgnav("export '" + dir / "r" + "' --format vlnce");
+  ASSERT_EQ(vlnce.exit_code, 0) << vlnce.err;
+  Json states = Json::parse(vlnce.out);
+  ASSERT_EQ(states.size(), 6u);
+  for (const auto& [id, list] : states.items()) {
+    ASSERT_FALSE(list.empty());
+    EXPECT_EQ(list.back()["stop"].get<bool>(), stored[id]["metrics"]["called_stop"].get<bool>());
+    double walked = 0;
+    for (size_t i = 1; i < list.size(); ++i) {
+      const Json &a = list[i - 1]["position"], &b = list[i]["position"];
+      walked += std::hypot(std::hypot(b[0].get<double>() - a[0].get<double>(),
+                                      b[1].get<double>() - a[1].get<double>()),
+                           b[2].get<double>() - a[2].get<double>());
+      EXPECT_GE(list[i]["heading"].get<double>(), 0);
+      EXPECT_LT(list[i]["heading"].get<double>(), 2 * M_PI);
+    }
+    EXPECT_NEAR(walked, stored[id]["metrics"]["path_length"].get<double>(), 1e-9) << id;
+  }
+  auto lines = RunAgnav("export '" + dir / "r" + "' --format jsonl");
+  ASSERT_EQ(lines.exit_code, 0) << lines.err;
+  EXPECT_EQ(std::count(lines.out.begin(), lines.out.end(), '\n'), 6);
+  Json first = Json::parse(lines.out.substr(0, lines.out.find('\n')));
+  EXPECT_EQ(first["metrics"],
+            stored[std::to_string(first["episode_id"].get<int64_t>())]["metrics"]);
+  EXPECT_NE(RunAgnav("--json export '" + dir / "r" + "'").exit_code, 0);  // --json needs --out
+
   auto bad = RunAgnav("rescore '" + dir / "r" + "' --protocol habitat");
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.err.find("vlnce or opennav"), std::string::npos) << bad.err;
