@@ -6,6 +6,7 @@
 #include "cli/command.h"
 #include "ingest/ingest_bench.h"
 #include "jobs/bench_step.h"
+#include "report/bench_report.h"
 #include "sim/sim_bench.h"
 
 namespace agnav::cli {
@@ -117,6 +118,24 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         j["harness_ms_per_step"].get<double>(), m["views"].get<double>(), m["map"].get<double>(),
         m["tools"].get<double>(), m["cache_lookup"].get<double>(), m["commit"].get<double>(),
         j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
+    return Outcome{j};
+  });
+
+  auto bf = std::make_shared<report::BenchReportOptions>();
+  CLI::App* rep = bench->add_subcommand(
+      "report", "re-scoring synthetic trajectories vs reading them from the run store");
+  rep->add_option("--episodes", bf->episodes, "synthetic episodes")->capture_default_str();
+  rep->add_option("--steps", bf->steps, "moves per episode")->capture_default_str();
+  rep->add_option("--work", bf->work, "scratch directory")->capture_default_str();
+  Bind(rep, flags, exit_code, [bf]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(Json j, report::BenchReport(*bf));
+    std::fprintf(stderr,
+                 "%lld episodes (%lld points): read %.2f s; rescore %.2f s (%.0f episodes/s, "
+                 "%.2fx reading), exact DTW %.2f s (%.2fx)\n",
+                 (long long)j["episodes"].get<int64_t>(), (long long)j["points"].get<int64_t>(),
+                 j["read_s"].get<double>(), j["rescore_s"].get<double>(),
+                 j["episodes_per_s"].get<double>(), j["rescore_over_read"].get<double>(),
+                 j["rescore_exact_s"].get<double>(), j["rescore_exact_over_read"].get<double>());
     return Outcome{j};
   });
 

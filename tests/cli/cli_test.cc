@@ -107,5 +107,19 @@ TEST(CliTest, BenchIngestReportsSpeedupAgainstAssimp) {
   EXPECT_GT(s["assimp_import_s"].get<double>(), 0.0);
 }
 
+TEST(CliTest, BenchReportRescoresEveryEpisodeItWrote) {
+  testing::TempDir dir;
+  auto r = RunAgnav("--json bench report --episodes 30 --steps 3 --work '" + dir / "w" + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["episodes"], 30);
+  EXPECT_EQ(j["points"], 30 * 3 * 8);
+  EXPECT_EQ(j["aggregate"]["episodes"], 30);
+  // Every walk stops 8 - 24 x 0.2 = 3.2 m short: no success at 3 m.
+  EXPECT_NEAR(j["aggregate"]["distance_to_goal"].get<double>(), 8 - 24 * 0.2, 1e-9);
+  EXPECT_EQ(j["aggregate"]["success"], 0.0);
+  EXPECT_GT(j["rescore_over_read"].get<double>(), 0.0);
+}
+
 }  // namespace
 }  // namespace agnav
