@@ -62,11 +62,17 @@ Json EpisodeMetrics(const std::string& db_path) {
   return out;
 }
 
+// Synthesizes `scenes` apartments with `episodes` episodes into dir/ds.
+void Synthesize(const testing::TempDir& dir, int scenes, int episodes, int seed) {
+  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes " + std::to_string(scenes) +
+                        " --episodes " + std::to_string(episodes) + " --seed " +
+                        std::to_string(seed) + " --dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+}
+
 TEST(RunCliTest, KillNineAtRandomPointsThenResumeGivesTheSameMetrics) {
   testing::TempDir dir;
-  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 2 --episodes 8 --seed 4 " +
-                        "--dataset '" + dir / "ds" + "'");
-  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  ASSERT_NO_FATAL_FAILURE(Synthesize(dir, 2, 8, 4));
   auto reference = RunAgnav("--json run '" + WriteConfig(dir, "reference") + "'");
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
   // The progress line (stderr is no TTY here: plain lines) counts episodes
@@ -133,9 +139,7 @@ TEST(RunCliTest, BadConfigIsAUsageOfTheFileNotACrash) {
 // smaller success distance lowers SR exactly as the stored distances say.
 TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
   testing::TempDir dir;
-  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes 6 --seed 9 " +
-                        "--dataset '" + dir / "ds" + "'");
-  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  ASSERT_NO_FATAL_FAILURE(Synthesize(dir, 1, 6, 9));
   auto run = RunAgnav("--json run '" + WriteConfig(dir, "r") + "'");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   Json ran = Json::parse(run.out);
