@@ -29,6 +29,8 @@ Result<Outcome> Rescore(const RescoreFlags& f) {
   ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
   ASSIGN_OR_RETURN(Json config, store->Config());
   Json metrics = config.value("metrics", Json::object());
+  // Runs from before metrics.dtw existed were scored with exact DTW.
+  if (metrics.is_object() && !metrics.contains("dtw")) metrics["dtw"] = "exact";
   if (!f.protocol.empty()) metrics["protocol"] = f.protocol;
   if (!f.dtw.empty()) metrics["dtw"] = f.dtw;
   if (f.success_distance_m != 0) metrics["success_distance_m"] = f.success_distance_m;

@@ -80,8 +80,8 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
   ASSIGN_OR_RETURN(RescoredRun r_exact, Rescore(path, exact));
   const double rescore_exact_s = rescore_exact.Seconds();
   if (r.episodes.size() != static_cast<size_t>(o.episodes)) {
-    return Status::Internal("bench report: rescored " + std::to_string(r.episodes.size()) +
-                            " of " + std::to_string(o.episodes) + " episodes");
+    return Status::Internal("bench report: rescored " + std::to_string(r.episodes.size()) + " of " +
+                            std::to_string(o.episodes) + " episodes");
   }
   return Json{{"benchmark", "report"},
               {"episodes", o.episodes},

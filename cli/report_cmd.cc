@@ -1,0 +1,95 @@
+// agnav report RUN_DIR... [--table T]... [--format md|latex|csv] [--out DIR]
+//              [--baselines FILE|paper] [--protocol P] [--success-distance D] [--dtw M]
+#include <cstdio>
+#include <filesystem>
+
+#include "base/file.h"
+#include "cli/command.h"
+#include "report/tables.h"
+
+namespace agnav::cli {
+namespace {
+
+struct ReportFlags {
+  std::vector<std::string> run_dirs, tables;
+  std::string format = "md", out, baselines, protocol, dtw;
+  double success_distance_m = 0;
+};
+
+Result<Outcome> Report(const ReportFlags& f, bool json) {
+  if (json && f.out.empty()) {
+    return Status::InvalidArgument("--json needs --out: without it the tables are stdout");
+  }
+  ASSIGN_OR_RETURN(report::TableFormat format, report::ParseTableFormat(f.format));
+  std::vector<report::TableKind> kinds;
+  for (const std::string& t :
+       f.tables.empty() ? std::vector<std::string>{"main", "ablation", "backbone", "tools"}
+                        : f.tables) {
+    ASSIGN_OR_RETURN(report::TableKind k, report::ParseTableKind(t));
+    kinds.push_back(k);
+  }
+  // Re-score only when asked; otherwise each run's stored metrics.
+  std::optional<report::ScoreOptions> rescore;
+  if (!f.protocol.empty() || !f.dtw.empty() || f.success_distance_m != 0) {
+    Json m = Json::object();
+    if (!f.protocol.empty()) m["protocol"] = f.protocol;
+    if (!f.dtw.empty()) m["dtw"] = f.dtw;
+    if (f.success_distance_m != 0) m["success_distance_m"] = f.success_distance_m;
+    ConfigReader reader(m, "report flags", "");
+    ASSIGN_OR_RETURN(rescore, report::ScoreOptions::FromConfig(&reader));
+  }
+  std::vector<report::RunReport> runs;
+  Json summary_runs = Json::array();
+  for (const std::string& dir : f.run_dirs) {
+    ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(dir, rescore));
+    summary_runs.push_back({{"run_dir", dir},
+                            {"label", r.Label(report::TableKind::kMain)},
+                            {"options", r.options.ToJson()},
+                            {"aggregate", r.aggregate},
+                            {"not_done", r.not_done.size()},
+                            {"failed", r.failed.size()}});
+    runs.push_back(std::move(r));
+  }
+  std::vector<report::Baseline> baselines;
+  if (!f.baselines.empty()) {
+    ASSIGN_OR_RETURN(baselines, report::LoadBaselines(f.baselines));
+  }
+  Json files = Json::array();
+  std::string all;
+  for (report::TableKind k : kinds) {
+    const std::string text = report::RenderTable(k, runs, baselines, format);
+    if (f.out.empty()) {
+      all += (all.empty() ? "" : "\n") + text;
+      continue;
+    }
+    std::error_code ec;
+    std::filesystem::create_directories(f.out, ec);
+    const std::string path =
+        f.out + "/" + report::TableKindName(k) + "." + report::TableFormatExtension(format);
+    RETURN_IF_ERROR(WriteFileAtomic(path, text));
+    std::fprintf(stderr, "wrote %s\n", path.c_str());
+    files.push_back(path);
+  }
+  if (f.out.empty()) std::fwrite(all.data(), 1, all.size(), stdout);
+  return Outcome{Json{{"runs", summary_runs}, {"files", files}}};
+}
+
+}  // namespace
+
+void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  auto f = std::make_shared<ReportFlags>();
+  CLI::App* cmd = app->add_subcommand(
+      "report", "the paper's tables (main, ablation, backbone) and per-tool statistics of runs");
+  cmd->add_option("run_dirs", f->run_dirs, "run directories (or their run.sqlite)")->required();
+  cmd->add_option("--table", f->tables, "main | ablation | backbone | tools (repeatable; all)");
+  cmd->add_option("--format", f->format, "md | latex | csv")->capture_default_str();
+  cmd->add_option("--out", f->out, "directory for <table>.<md|tex|csv> (default: stdout)");
+  cmd->add_option("--baselines", f->baselines,
+                  "reference rows: a baselines YAML, or `paper` (the AgenticNav paper's)");
+  cmd->add_option("--protocol", f->protocol, "re-score under vlnce | opennav");
+  cmd->add_option("--success-distance", f->success_distance_m, "re-score with this (m)");
+  cmd->add_option("--dtw", f->dtw, "re-score with fast | exact DTW");
+  Bind(cmd, flags, exit_code, [f, &flags]() { return Report(*f, flags.json); });
+}
+
+}  // namespace agnav::cli

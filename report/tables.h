@@ -1,0 +1,63 @@
+// The paper's tables from runs (DESIGN.md section 7): the main comparison,
+// the tool ablation and the VLM backbone tables, with rows labelled from
+// each run's config and reference rows from a baselines file, plus a
+// per-tool statistics table; as Markdown, LaTeX (booktabs, best bold,
+// second underlined per column) or CSV. Every table says which protocol and
+// DTW it used and over how many episodes each mean is; episodes not done
+// (missing, failed) are listed, never dropped silently.
+//
+// Thread safety: free functions; runs are read through read-only run stores.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "report/metrics.h"
+
+namespace agnav::report {
+
+enum class TableKind { kMain, kAblation, kBackbone, kTools };
+Result<TableKind> ParseTableKind(const std::string& name);  // main | ablation | backbone | tools
+const char* TableKindName(TableKind k);
+
+enum class TableFormat { kMarkdown, kLatex, kCsv };
+Result<TableFormat> ParseTableFormat(const std::string& name);  // md | latex | csv
+const char* TableFormatExtension(TableFormat f);                // md | tex | csv
+
+// One run as the tables see it.
+struct RunReport {
+  std::string run_dir;
+  Json config;                                          // the run's resolved config
+  ScoreOptions options;                                 // what `aggregate` was scored under
+  Json aggregate;                                       // habitat-lab names, fractions; "episodes"
+  int manifest = 0;                                     // episodes of the run
+  std::vector<int64_t> not_done;                        // pending or running: not scored
+  std::vector<std::pair<int64_t, std::string>> failed;  // episode id, error
+  Json tools;                                           // per-tool statistics (ToolStatistics)
+  // The row label of this run in table `kind` (model, ablation switches, views).
+  std::string Label(TableKind kind) const;
+};
+
+// Reads RUN_DIR/run.sqlite (or a run store file). With `rescore`, the
+// episodes are re-scored under it; otherwise the stored metrics are used.
+Result<RunReport> LoadRunReport(const std::string& run_dir,
+                                const std::optional<ScoreOptions>& rescore);
+
+// Published rows: {table, label, source, group?, SR, SPL, OSR, nDTW, NE
+// (percent and metres), depth_input?, trained_modules?, episodic_zero_shot?}.
+struct Baseline {
+  std::string table, label, source, group;
+  Json row;
+};
+// From a YAML/JSON file with `rows: [...]`; "paper" is the built-in copy of
+// report/baselines/agenticnav-paper.yaml (the AgenticNav paper's Tables 1, 3, 4).
+Result<std::vector<Baseline>> LoadBaselines(const std::string& path_or_paper);
+
+// Table `kind` over `runs` (and the baselines of that table) in `format`.
+std::string RenderTable(TableKind kind, const std::vector<RunReport>& runs,
+                        const std::vector<Baseline>& baselines, TableFormat format);
+
+}  // namespace agnav::report
