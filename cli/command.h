@@ -53,6 +53,7 @@ void AddCacheCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddExportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 // Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate (stderr).
 void PrintAggregate(const Json& aggregate);
 

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   cli::AddRescoreCommand(&app, flags, &exit_code);
   cli::AddExportCommand(&app, flags, &exit_code);
   cli::AddReportCommand(&app, flags, &exit_code);
+  cli::AddImportCommands(&app, flags, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

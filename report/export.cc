@@ -1,5 +1,6 @@
 #include "report/export.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "base/geometry.h"
@@ -42,24 +43,41 @@ Result<std::string> ExportRun(const std::string& run_sqlite, ExportFormat format
   for (const store::RunEpisode& e : episodes) {
     if (e.status != store::kEpisodeDone) continue;
     ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, store->LoadSteps(e.episode_id));
-    Json states = Json::array();
-    double yaw = steps.empty() ? 0.0 : steps[0].pose_before.value("yaw", 0.0);
-    states.push_back(
-        {{"position", e.info.value("start", Vec3{})}, {"heading", Heading(yaw)}, {"stop", false}});
-    for (const store::StepRecord& s : steps) {
-      // A move turns first, then walks: its sub-steps share the new heading.
-      yaw = s.pose_after.value("yaw", yaw);
-      for (const Json& p : s.path) {
-        states.push_back(
-            {{"position", Vec3{p[0].get<double>(), p[1].get<double>(), p[2].get<double>()}},
-             {"heading", Heading(yaw)},
-             {"stop", false}});
-      }
-    }
     const bool stopped = e.metrics.is_object()
                              ? e.metrics.value("called_stop", e.end_reason == "stop")
                              : e.end_reason == "stop";
-    if (stopped) states.back()["stop"] = true;
+    // One state per low-level action, as VLN-CE's inference writes them: a
+    // move's turns (15 degrees each, in place), then its forward sub-steps,
+    // and STOP last.
+    Json states = Json::array();
+    Vec3 at = e.info.value("start", Vec3{});
+    double yaw = steps.empty() ? 0.0 : steps[0].pose_before.value("yaw", 0.0);
+    auto state = [&](const Vec3& p, double heading) {
+      states.push_back({{"position", p}, {"heading", Heading(heading)}, {"stop", false}});
+    };
+    state(at, yaw);
+    int actions_before = 0;
+    for (size_t k = 0; k < steps.size(); ++k) {
+      const store::StepRecord& s = steps[k];
+      const bool last = k + 1 == steps.size();
+      const double after = s.pose_after.value("yaw", yaw);
+      // rec.actions is the episode's running total at the end of the step.
+      const int actions = s.actions - actions_before;
+      actions_before = s.actions;
+      const int turns =
+          std::max(0, actions - static_cast<int>(s.path.size()) - (last && stopped ? 1 : 0));
+      const double turn = turns > 0 ? std::remainder(after - yaw, 2 * M_PI) / turns : 0.0;
+      for (int t = 1; t <= turns; ++t) state(at, yaw + turn * t);
+      yaw = after;
+      for (const Json& p : s.path) {
+        at = {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
+        state(at, yaw);
+      }
+    }
+    if (stopped) {
+      state(at, yaw);
+      states.back()["stop"] = true;
+    }
     all[std::to_string(e.episode_id)] = states;
   }
   return all.dump() + "\n";

@@ -3,9 +3,9 @@
 //
 // vlnce: VLN-CE's inference format, what its leaderboard takes:
 //   {"<episode_id>": [{"position": [x, y, z], "heading": h, "stop": b}, ...]}
-// one entry for the start and one per dense point (sub-step), heading =
-// yaw mod 2 pi (habitat's heading_from_quaternion), "stop" true on the last
-// entry of an episode that called STOP. jsonl: one line per episode with
+// one entry for the start and one per low-level action after it (each
+// 15-degree turn in place, each forward sub-step, STOP last with "stop":
+// true), heading = yaw mod 2 pi (habitat's heading_from_quaternion). jsonl: one line per episode with
 // its id, scene, status, end reason and every stored metric.
 //
 // Thread safety: free functions.

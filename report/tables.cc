@@ -574,6 +574,9 @@ std::string RunReport::Label(TableKind kind) const {
   const std::string model = type == "openai"   ? policy.value("model", "openai")
                             : type == "oracle" ? "Oracle"
                                                : (type == "random" ? "Random" : type);
+  if (type == "imported") {  // agnav import trajectories: no harness of ours
+    return "Imported (" + std::filesystem::path(config.value("file", "")).filename().string() + ")";
+  }
   const Json& h = config.value("harness", Json::object());
   const int views = config.value("sim", Json::object()).value("views", 4);
   if (kind == TableKind::kBackbone) return model;

@@ -195,6 +195,45 @@ TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
     }
     EXPECT_NEAR(walked, stored[id]["metrics"]["path_length"].get<double>(), 1e-9) << id;
   }
+  // One state per low-level action after the start.
+  for (const auto& [id, list] : states.items()) {
+    EXPECT_EQ(list.size() - 1, stored[id]["metrics"]["actions"].get<size_t>()) << id;
+  }
+  // Export -> import round trip: scored again on the dataset's navmeshes
+  // (the geodesic distances recomputed), the same metrics; collisions are
+  // not in the format (null).
+  ASSERT_OK(WriteFileAtomic(dir / "traj.json", vlnce.out));
+  auto imported = RunAgnav("--json import trajectories '" + dir / "traj.json" + "' --dataset '" +
+                           dir / "ds-moved" + "' --episodes val --run-dir '" + dir / "imp" + "'");
+  ASSERT_EQ(imported.exit_code, 0) << imported.err;
+  Json imp = Json::parse(imported.out);
+  ASSERT_EQ(imp["episodes"].size(), 6u);
+  for (const auto& [id, m] : imp["episodes"].items()) {
+    for (const auto& [key, value] : m.items()) {
+      if (key == "collisions") {
+        EXPECT_TRUE(value.is_null());
+        continue;
+      }
+      EXPECT_NEAR(value.get<double>(), stored[id]["metrics"][key].get<double>(), 1e-9)
+          << "episode " << id << " " << key;
+    }
+  }
+  // The imported run is a run: rescore and report read it.
+  auto again = RunAgnav("--json rescore '" + dir / "imp" + "'");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NEAR(Json::parse(again.out)["aggregate"]["spl"].get<double>(),
+              ran["aggregate"]["spl"].get<double>(), 1e-9);
+  auto table = RunAgnav("report '" + dir / "imp" + "' --table main");
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("| Imported (traj.json) |"), std::string::npos) << table.out;
+  // An id that is not in the split is an error naming it; nothing is stored.
+  ASSERT_OK(WriteFileAtomic(dir / "bad.json", R"({"424242": [{"position": [0, 0, 0]}]})"));
+  auto bad_id = RunAgnav("import trajectories '" + dir / "bad.json" + "' --dataset '" +
+                         dir / "ds-moved" + "' --episodes val --run-dir '" + dir / "bad" + "'");
+  EXPECT_NE(bad_id.exit_code, 0);
+  EXPECT_NE(bad_id.err.find("episode 424242"), std::string::npos) << bad_id.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad"));
+
   auto lines = RunAgnav("export '" + dir / "r" + "' --format jsonl");
   ASSERT_EQ(lines.exit_code, 0) << lines.err;
   EXPECT_EQ(std::count(lines.out.begin(), lines.out.end(), '\n'), 6);
