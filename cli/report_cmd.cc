@@ -5,6 +5,7 @@
 
 #include "base/file.h"
 #include "cli/command.h"
+#include "jobs/html_report.h"
 #include "report/tables.h"
 
 namespace agnav::cli {
@@ -14,9 +15,13 @@ struct ReportFlags {
   std::vector<std::string> run_dirs, tables;
   std::string format = "md", out, baselines, protocol, dtw;
   double success_distance_m = 0;
+  bool no_images = false;
 };
 
 Result<Outcome> Report(const ReportFlags& f, bool json) {
+  if (f.format == "html" && f.out.empty()) {
+    return Status::InvalidArgument("--format html writes a directory: give --out DIR");
+  }
   if (json && f.out.empty()) {
     return Status::InvalidArgument("--json needs --out: without it the tables are stdout");
   }
@@ -54,6 +59,19 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
   if (!f.baselines.empty()) {
     ASSIGN_OR_RETURN(baselines, report::LoadBaselines(f.baselines));
   }
+  if (format == report::TableFormat::kHtml) {
+    jobs::HtmlReportOptions ho;
+    ho.out_dir = f.out;
+    ho.images = !f.no_images;
+    ASSIGN_OR_RETURN(Json written, jobs::WriteHtmlReport(runs, baselines, ho));
+    std::fprintf(stderr, "wrote %s (%lld episode pages, %lld images)\n",
+                 written["index"].get<std::string>().c_str(),
+                 (long long)written["pages"].get<int64_t>(),
+                 (long long)written["images"].get<int64_t>());
+    for (const Json& n : written["notes"])
+      std::fprintf(stderr, "  %s\n", n.get<std::string>().c_str());
+    return Outcome{Json{{"runs", summary_runs}, {"html", written}}};
+  }
   Json files = Json::array();
   std::string all;
   for (report::TableKind k : kinds) {
@@ -82,7 +100,8 @@ void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       "report", "the paper's tables (main, ablation, backbone) and per-tool statistics of runs");
   cmd->add_option("run_dirs", f->run_dirs, "run directories (or their run.sqlite)")->required();
   cmd->add_option("--table", f->tables, "main | ablation | backbone | tools (repeatable; all)");
-  cmd->add_option("--format", f->format, "md | latex | csv")->capture_default_str();
+  cmd->add_option("--format", f->format, "md | latex | csv | html")->capture_default_str();
+  cmd->add_flag("--no-images", f->no_images, "html: do not re-render the views and map images");
   cmd->add_option("--out", f->out, "directory for <table>.<md|tex|csv> (default: stdout)");
   cmd->add_option("--baselines", f->baselines,
                   "reference rows: a baselines YAML, or `paper` (the AgenticNav paper's)");

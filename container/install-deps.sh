@@ -25,8 +25,9 @@ PACKAGES=(
   libgtest-dev libgmock-dev
   # tests/: the loopback OpenAI-compatible fake server
   libcpp-httplib-dev
-  # report/: LaTeX tables are checked to compile (booktabs is in -recommended)
-  texlive-latex-base texlive-latex-recommended
+  # report/: LaTeX tables are checked to compile (booktabs is in -recommended),
+  # and the HTML report to render in a headless browser
+  texlive-latex-base texlive-latex-recommended chromium
 )
 
 missing=()
@@ -51,10 +52,11 @@ fi
 echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
-# texlive without its recommends (gigabytes of fonts and docs); the rest as usual.
+# texlive and chromium without their recommends (gigabytes of fonts and
+# docs); the rest as usual.
 tex=() rest=()
 for p in "${missing[@]}"; do
-  case "$p" in texlive-*) tex+=("$p") ;; *) rest+=("$p") ;; esac
+  case "$p" in texlive-* | chromium) tex+=("$p") ;; *) rest+=("$p") ;; esac
 done
 if [ ${#rest[@]} -gt 0 ]; then $SUDO apt-get install -y -qq "${rest[@]}"; fi
 if [ ${#tex[@]} -gt 0 ]; then $SUDO apt-get install -y -qq --no-install-recommends "${tex[@]}"; fi

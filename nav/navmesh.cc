@@ -141,6 +141,26 @@ int NavMesh::polygon_count() const {
   return n;
 }
 
+std::vector<std::vector<Vec3>> NavMesh::PolygonOutlines() const {
+  std::vector<std::vector<Vec3>> out;
+  const dtNavMesh* m = mesh_.get();
+  for (int i = 0; i < m->getMaxTiles(); ++i) {
+    const dtMeshTile* t = m->getTile(i);
+    if (!t || !t->header) continue;
+    for (int p = 0; p < t->header->polyCount; ++p) {
+      const dtPoly& poly = t->polys[p];
+      if (poly.getType() == DT_POLYTYPE_OFFMESH_CONNECTION) continue;
+      std::vector<Vec3> outline;
+      for (int v = 0; v < poly.vertCount; ++v) {
+        const float* xyz = &t->verts[3 * poly.verts[v]];
+        outline.push_back({xyz[0], xyz[1], xyz[2]});
+      }
+      out.push_back(std::move(outline));
+    }
+  }
+  return out;
+}
+
 Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const NavMeshSettings& s,
                                                BakeStats* stats) {
   RETURN_IF_ERROR(s.Validate());

@@ -8,10 +8,12 @@
 #pragma once
 
 #include <array>
+#include <vector>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "base/geometry.h"
 #include "base/config.h"
 #include "base/status.h"
 #include "store/scene_mesh.h"
@@ -71,6 +73,8 @@ class NavMesh {
 
   const dtNavMesh* detour() const { return mesh_.get(); }
   int polygon_count() const;
+  // Every walkable polygon's vertices (metres), for drawing floor plans.
+  std::vector<std::vector<Vec3>> PolygonOutlines() const;
   // Connected components of the polygon graph: island id per polygon index
   // (tile-major), and each island's walkable area (m^2) and radius (m:
   // the largest distance of a polygon centre from the island's centroid).

@@ -5,8 +5,8 @@
 //   {"<episode_id>": [{"position": [x, y, z], "heading": h, "stop": b}, ...]}
 // one entry for the start and one per low-level action after it (each
 // 15-degree turn in place, each forward sub-step, STOP last with "stop":
-// true), heading = yaw mod 2 pi (habitat's heading_from_quaternion). jsonl: one line per episode with
-// its id, scene, status, end reason and every stored metric.
+// true), heading = yaw mod 2 pi (habitat's heading_from_quaternion). jsonl: one line per episode
+// with its id, scene, status, end reason and every stored metric.
 //
 // Thread safety: free functions.
 #pragma once

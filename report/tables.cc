@@ -321,8 +321,39 @@ std::string RenderLatex(const Table& t) {
   return out;
 }
 
+std::string RenderHtml(const Table& t) {
+  std::string out = "<h2>" + HtmlEscape(t.title) + "</h2>\n<table>\n<thead><tr><th></th>";
+  for (const Column& c : t.columns) out += "<th>" + HtmlEscape(c.name) + "</th>";
+  out += "</tr></thead>\n<tbody>\n";
+  const auto rank = Ranks(t);
+  std::string group;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Row& r = t.rows[i];
+    if (r.group != group) {
+      group = r.group;
+      if (!group.empty()) {
+        out += "<tr class=\"group\"><td colspan=\"" + std::to_string(t.columns.size() + 1) + "\">" +
+               HtmlEscape(group) + "</td></tr>\n";
+      }
+    }
+    out += "<tr><th>" + HtmlEscape(r.label) + "</th>";
+    for (size_t c = 0; c < t.columns.size(); ++c) {
+      std::string v = HtmlEscape(Cell(r, c, t.columns[c]));
+      if (rank[i][c] == 1) v = "<b>" + v + "</b>";
+      if (rank[i][c] == 2) v = "<u>" + v + "</u>";
+      out += "<td>" + v + "</td>";
+    }
+    out += "</tr>\n";
+  }
+  out += "</tbody>\n</table>\n<p class=\"caption\">" + HtmlEscape(t.caption) + "</p>\n";
+  for (const std::string& n : t.notes) out += "<p class=\"note\">" + HtmlEscape(n) + "</p>\n";
+  return out;
+}
+
 std::string Render(const Table& t, TableFormat f) {
   switch (f) {
+    case TableFormat::kHtml:
+      return RenderHtml(t);
     case TableFormat::kMarkdown:
       return RenderMarkdown(t);
     case TableFormat::kLatex:
@@ -557,15 +588,53 @@ const char* TableKindName(TableKind k) {
   return "";
 }
 
+std::string HtmlEscape(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
 Result<TableFormat> ParseTableFormat(const std::string& name) {
+  if (name == "html") return TableFormat::kHtml;
   if (name == "md") return TableFormat::kMarkdown;
   if (name == "latex") return TableFormat::kLatex;
   if (name == "csv") return TableFormat::kCsv;
-  return Status::InvalidArgument("format must be md, latex or csv, not '" + name + "'");
+  return Status::InvalidArgument("format must be md, latex, csv or html, not '" + name + "'");
 }
 
 const char* TableFormatExtension(TableFormat f) {
-  return f == TableFormat::kMarkdown ? "md" : (f == TableFormat::kLatex ? "tex" : "csv");
+  switch (f) {
+    case TableFormat::kMarkdown:
+      return "md";
+    case TableFormat::kLatex:
+      return "tex";
+    case TableFormat::kCsv:
+      return "csv";
+    case TableFormat::kHtml:
+      return "html";
+  }
+  return "";
 }
 
 std::string RunReport::Label(TableKind kind) const {

@@ -23,9 +23,13 @@ enum class TableKind { kMain, kAblation, kBackbone, kTools };
 Result<TableKind> ParseTableKind(const std::string& name);  // main | ablation | backbone | tools
 const char* TableKindName(TableKind k);
 
-enum class TableFormat { kMarkdown, kLatex, kCsv };
-Result<TableFormat> ParseTableFormat(const std::string& name);  // md | latex | csv
-const char* TableFormatExtension(TableFormat f);                // md | tex | csv
+enum class TableFormat { kMarkdown, kLatex, kCsv, kHtml };
+// md | latex | csv | html (an HTML fragment: a <table> and its caption)
+Result<TableFormat> ParseTableFormat(const std::string& name);
+const char* TableFormatExtension(TableFormat f);  // md | tex | csv | html
+
+// Text as HTML, escaped (& < > " ').
+std::string HtmlEscape(const std::string& text);
 
 // One run as the tables see it.
 struct RunReport {
