@@ -10,18 +10,13 @@
 namespace agnav::cli {
 namespace {
 
-// RUN_DIR/run.sqlite, or a run store file named directly.
-std::string RunStorePath(const std::string& arg) {
-  return std::filesystem::is_directory(arg) ? arg + "/run.sqlite" : arg;
-}
-
 struct RescoreFlags {
   std::string run_dir, protocol, dtw;
   double success_distance_m = 0;  // 0 = the run's own
 };
 
 Result<Outcome> Rescore(const RescoreFlags& f) {
-  const std::string path = RunStorePath(f.run_dir);
+  const std::string path = report::RunStorePath(f.run_dir);
   if (!std::filesystem::exists(path)) {
     return Status::NotFound(path + ": no run store (is " + f.run_dir + " a run directory?)");
   }
@@ -58,7 +53,7 @@ Result<Outcome> Export(const std::string& run_dir, const std::string& format,
   if (json && out.empty()) {
     return Status::InvalidArgument("--json needs --out: without it the export itself is stdout");
   }
-  const std::string path = RunStorePath(run_dir);
+  const std::string path = report::RunStorePath(run_dir);
   if (!std::filesystem::exists(path)) {
     return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
   }

@@ -9,6 +9,7 @@
 #include "agent/images.h"
 #include "base/file.h"
 #include "render/renderer.h"
+#include "report/rescore.h"
 #include "sim/scene_session.h"
 #include "store/dataset.h"
 #include "store/response_cache.h"
@@ -242,8 +243,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     const std::string label = run.Label(report::TableKind::kMain);
     const std::string dir = "run" + std::to_string(ri);
     std::filesystem::create_directories(o.out_dir + "/" + dir + "/img", ec);
-    const std::string store_path =
-        std::filesystem::is_directory(run.run_dir) ? run.run_dir + "/run.sqlite" : run.run_dir;
+    const std::string store_path = report::RunStorePath(run.run_dir);
     ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(store_path));
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
     // The response cache, for the model's text.

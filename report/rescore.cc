@@ -1,6 +1,7 @@
 #include "report/rescore.h"
 
 #include <cmath>
+#include <filesystem>
 
 namespace agnav::report {
 
@@ -25,6 +26,10 @@ Trajectory TrajectoryOf(const Json& info, const std::vector<store::StepRecord>& 
     for (const Json& p : info["reference"]) t.reference.push_back(p.get<Vec3>());
   }
   return t;
+}
+
+std::string RunStorePath(const std::string& run_dir) {
+  return std::filesystem::is_directory(run_dir) ? run_dir + "/run.sqlite" : run_dir;
 }
 
 Json RescoredRun::ToJson() const {

@@ -30,6 +30,9 @@ struct RescoredRun {
   Json ToJson() const;             // {options, episodes, aggregate, not_done}
 };
 
+// RUN_DIR/run.sqlite, or the run store file itself when given one.
+std::string RunStorePath(const std::string& run_dir);
+
 // Scores every done episode of the run store at `run_sqlite` under `options`.
 Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& options);
 

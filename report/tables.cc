@@ -17,10 +17,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string StorePath(const std::string& run_dir) {
-  return std::filesystem::is_directory(run_dir) ? run_dir + "/run.sqlite" : run_dir;
-}
-
 // Nearest-rank percentile of sorted values; NaN when empty.
 double Percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return kNaN;
@@ -565,28 +561,20 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
 
 }  // namespace
 
+// Names by enum value.
+constexpr const char* kTableKindNames[] = {"main", "ablation", "backbone", "tools"};
+constexpr const char* kTableFormatNames[] = {"md", "latex", "csv", "html"};
+constexpr const char* kTableFormatExtensions[] = {"md", "tex", "csv", "html"};
+
 Result<TableKind> ParseTableKind(const std::string& name) {
-  if (name == "main") return TableKind::kMain;
-  if (name == "ablation") return TableKind::kAblation;
-  if (name == "backbone") return TableKind::kBackbone;
-  if (name == "tools") return TableKind::kTools;
+  for (int k = 0; k < 4; ++k) {
+    if (name == kTableKindNames[k]) return static_cast<TableKind>(k);
+  }
   return Status::InvalidArgument("table must be main, ablation, backbone or tools, not '" + name +
                                  "'");
 }
 
-const char* TableKindName(TableKind k) {
-  switch (k) {
-    case TableKind::kMain:
-      return "main";
-    case TableKind::kAblation:
-      return "ablation";
-    case TableKind::kBackbone:
-      return "backbone";
-    case TableKind::kTools:
-      return "tools";
-  }
-  return "";
-}
+const char* TableKindName(TableKind k) { return kTableKindNames[static_cast<int>(k)]; }
 
 std::string HtmlEscape(const std::string& s) {
   std::string out;
@@ -616,25 +604,14 @@ std::string HtmlEscape(const std::string& s) {
 }
 
 Result<TableFormat> ParseTableFormat(const std::string& name) {
-  if (name == "html") return TableFormat::kHtml;
-  if (name == "md") return TableFormat::kMarkdown;
-  if (name == "latex") return TableFormat::kLatex;
-  if (name == "csv") return TableFormat::kCsv;
+  for (int f = 0; f < 4; ++f) {
+    if (name == kTableFormatNames[f]) return static_cast<TableFormat>(f);
+  }
   return Status::InvalidArgument("format must be md, latex, csv or html, not '" + name + "'");
 }
 
 const char* TableFormatExtension(TableFormat f) {
-  switch (f) {
-    case TableFormat::kMarkdown:
-      return "md";
-    case TableFormat::kLatex:
-      return "tex";
-    case TableFormat::kCsv:
-      return "csv";
-    case TableFormat::kHtml:
-      return "html";
-  }
-  return "";
+  return kTableFormatExtensions[static_cast<int>(f)];
 }
 
 std::string RunReport::Label(TableKind kind) const {
@@ -679,7 +656,7 @@ std::string RunReport::Label(TableKind kind) const {
 
 Result<RunReport> LoadRunReport(const std::string& run_dir,
                                 const std::optional<ScoreOptions>& rescore) {
-  const std::string path = StorePath(run_dir);
+  const std::string path = RunStorePath(run_dir);
   if (!std::filesystem::exists(path)) {
     return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
   }
