@@ -24,7 +24,7 @@ struct Browsed {
 Browsed Browse(const testing::TempDir& dir, const std::string& page, const std::string& tag) {
   const std::string dom = dir / (tag + ".dom"), log = dir / (tag + ".log");
   const std::string cmd =
-      "timeout 120 chromium --headless --no-sandbox --disable-gpu "
+      "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-dev-shm-usage "
       "--enable-logging=stderr --v=0 --user-data-dir='" +
       dir / ("profile-" + tag) + "' --dump-dom 'file://" + page + "' > '" + dom + "' 2> '" + log +
       "'";
