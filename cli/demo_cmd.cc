@@ -1,9 +1,10 @@
 // agnav demo: the built-in default job: synthesize apartments with episodes,
 // ingest them, run the oracle and the random policy on them (resumable: a
-// second demo skips what is done) and print their metrics.
+// second demo skips what is done) and print their metrics and the report.
 #include "cli/command.h"
 #include "ingest/synth_apartment.h"
 #include "jobs/run.h"
+#include "report/tables.h"
 #include "store/dataset.h"
 
 namespace agnav::cli {
@@ -53,6 +54,7 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       }
     }
     Json runs = Json::object();
+    std::vector<report::RunReport> reports;
     for (const char* policy : {"oracle", "random"}) {
       jobs::RunConfig c =
           jobs::DemoRunConfig(dataset_dir, opt->split, *out + "/runs/" + policy, policy);
@@ -60,7 +62,23 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       std::fprintf(stderr, "\npolicy %s (%s), protocol vlnce:\n", policy, s.run_dir.c_str());
       PrintAggregate(s.aggregate);
       runs[policy] = s.ToJson();
+      ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(s.run_dir, std::nullopt));
+      reports.push_back(std::move(r));
     }
+    // The report: the main table with the paper's published rows, and the
+    // tool statistics (agnav report writes these and more, also as HTML).
+    ASSIGN_OR_RETURN(auto paper, report::LoadBaselines("paper"));
+    std::string text =
+        "\n" +
+        report::RenderTable(report::TableKind::kMain, reports, paper,
+                            report::TableFormat::kMarkdown) +
+        "\n" +
+        report::RenderTable(report::TableKind::kTools, reports, {}, report::TableFormat::kMarkdown);
+    std::fputs(text.c_str(), stderr);
+    std::fprintf(
+        stderr,
+        "\nHTML report: agnav report %s/runs/oracle %s/runs/random --format html --out %s/report\n",
+        out->c_str(), out->c_str(), out->c_str());
     return Outcome{Json{{"dataset", dataset_dir},
                         {"synth", synth},
                         {"scenes", scene_list},
