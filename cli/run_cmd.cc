@@ -30,8 +30,12 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   CLI::App* cmd = app->add_subcommand("run", "run a config's episodes into its run directory");
   cmd->add_option("config", *config, "run config (YAML)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--set", *sets, "override a config key: a.b=value (repeatable)");
-  Bind(cmd, flags, exit_code, [config, sets, &flags]() -> Result<Outcome> {
+  auto force_new = std::make_shared<bool>(false);
+  cmd->add_flag("--force-new", *force_new,
+                "discard the run directory's run store and start over (the cache is kept)");
+  Bind(cmd, flags, exit_code, [config, sets, force_new, &flags]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
+    c.force_new = *force_new;
     ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
     std::fprintf(stderr,
                  "run %s: %d episodes, %d done (%d from before), %d failed; protocol %s, DTW %s\n",

@@ -1,6 +1,7 @@
 #include "jobs/run.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <map>
 
 #include "base/file.h"
@@ -229,7 +230,16 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     ASSIGN_OR_RETURN(cache, store::ResponseCache::Open(path, /*create=*/true));
   }
   RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
-  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(c.run_dir + "/run.sqlite", true));
+  const std::string store_path = c.run_dir + "/run.sqlite";
+  if (c.force_new && FileExists(store_path)) {
+    log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);
+    for (const char* suffix : {"", "-wal", "-shm"}) {
+      std::error_code ec;
+      std::filesystem::remove(store_path + suffix, ec);
+      if (ec) return Status::IoError(store_path + suffix + ": cannot remove: " + ec.message());
+    }
+  }
+  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(store_path, true));
   const Json config = c.ToJson();
   std::vector<store::RunEpisode> manifest;
   for (const auto& e : episodes) {

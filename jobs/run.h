@@ -40,6 +40,10 @@ struct RunConfig {
   std::string split = "val_unseen";
   std::vector<int64_t> episodes;  // empty = all of the split
   std::string run_dir;
+  // `agnav run --force-new`: discard the run directory's run store (not its
+  // response cache: answers already paid for are reused) and start over.
+  // Not a config key and not part of the identity.
+  bool force_new = false;
   agent::HarnessConfig harness;
   render::RenderOptions render;
   PolicyConfig policy;

@@ -1,5 +1,8 @@
 #include "store/run_store.h"
 
+#include <map>
+#include <set>
+
 #include "base/clock.h"
 #include "store/sqlite.h"
 
@@ -76,6 +79,44 @@ Result<std::unique_ptr<RunStore>> RunStore::OpenReadOnly(const std::string& path
   return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
 }
 
+namespace {
+
+// Leaf key paths of a JSON object ("harness.rho_max_m") and their values.
+void Flatten(const Json& j, const std::string& prefix, std::map<std::string, std::string>* out) {
+  if (j.is_object() && !j.empty()) {
+    for (const auto& [k, v] : j.items()) Flatten(v, prefix.empty() ? k : prefix + "." + k, out);
+    return;
+  }
+  (*out)[prefix] = j.dump();
+}
+
+// "harness.rho_max_m: 3.0 -> 2.5; policy.model: (none) -> gpt-x" (at most 8).
+std::string ConfigDiff(const Json& before, const Json& after) {
+  std::map<std::string, std::string> a, b;
+  Flatten(before, "", &a);
+  Flatten(after, "", &b);
+  std::set<std::string> keys;
+  for (const auto& [k, _] : a) keys.insert(k);
+  for (const auto& [k, _] : b) keys.insert(k);
+  std::string out;
+  int n = 0;
+  for (const std::string& k : keys) {
+    auto x = a.find(k), y = b.find(k);
+    const std::string va = x == a.end() ? "(none)" : x->second;
+    const std::string vb = y == b.end() ? "(none)" : y->second;
+    if (va == vb) continue;
+    if (++n > 8) {
+      out += "; ...";
+      break;
+    }
+    auto shorten = [](const std::string& v) { return v.size() > 40 ? v.substr(0, 37) + "..." : v; };
+    out += (out.empty() ? "" : "; ") + k + ": " + shorten(va) + " -> " + shorten(vb);
+  }
+  return out;
+}
+
+}  // namespace
+
 Status RunStore::Initialise(const Json& config, const std::string& sha,
                             const std::vector<RunEpisode>& episodes) {
   std::lock_guard<std::mutex> lock(mu_);
@@ -83,14 +124,40 @@ Status RunStore::Initialise(const Json& config, const std::string& sha,
   ASSIGN_OR_RETURN(bool row, q.Step());
   if (row) {
     if (q.ColumnText(0) != sha) {
-      return Status::InvalidArgument(path_ + ": holds a run of another config (sha256 " +
-                                     q.ColumnText(0).substr(0, 12) + ", this one " +
-                                     sha.substr(0, 12) + "); use another run_dir");
+      ASSIGN_OR_RETURN(Statement c, db_->Prepare("SELECT value FROM run WHERE key = 'config'"));
+      ASSIGN_OR_RETURN(bool has, c.Step());
+      const Json stored = has ? Json::parse(c.ColumnText(0), nullptr, false) : Json();
+      return Status::InvalidArgument(path_ + ": holds a run of another config (" +
+                                     ConfigDiff(stored, config) +
+                                     "); use another run_dir, or --force-new to start over");
     }
-    ASSIGN_OR_RETURN(Statement c, db_->Prepare("SELECT COUNT(*) FROM episodes"));
-    ASSIGN_OR_RETURN(bool has, c.Step());
-    if (!has || c.ColumnInt(0) != static_cast<int64_t>(episodes.size())) {
-      return Status::InvalidArgument(path_ + ": holds another episode set");
+    // The same episode ids, no more, no less.
+    ASSIGN_OR_RETURN(Statement c, db_->Prepare("SELECT episode_id FROM episodes"));
+    std::set<int64_t> stored, wanted;
+    while (true) {
+      ASSIGN_OR_RETURN(bool more, c.Step());
+      if (!more) break;
+      stored.insert(c.ColumnInt(0));
+    }
+    for (const RunEpisode& e : episodes) wanted.insert(e.episode_id);
+    if (stored != wanted) {
+      std::vector<int64_t> added, removed;
+      for (int64_t id : wanted) {
+        if (!stored.count(id)) added.push_back(id);
+      }
+      for (int64_t id : stored) {
+        if (!wanted.count(id)) removed.push_back(id);
+      }
+      auto few = [](const std::vector<int64_t>& ids) {
+        std::string s;
+        for (size_t i = 0; i < ids.size() && i < 5; ++i)
+          s += (i ? ", " : "") + std::to_string(ids[i]);
+        return s + (ids.size() > 5 ? ", ..." : "");
+      };
+      return Status::InvalidArgument(path_ + ": holds another episode set (" +
+                                     std::to_string(added.size()) + " new: " + few(added) + "; " +
+                                     std::to_string(removed.size()) + " gone: " + few(removed) +
+                                     "); use another run_dir, or --force-new to start over");
     }
     return Status::Ok();
   }

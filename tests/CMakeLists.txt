@@ -21,7 +21,7 @@ agnav_test(base_test SOURCES
   base/progress_test.cc base/png_test.cc base/thread_pool_test.cc
   LIBS agnav::base)
 agnav_test(store_test SOURCES
-  store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc
+  store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc store/run_store_test.cc
   LIBS agnav::store)
 agnav_test(ingest_test SOURCES
   ingest/scene_import_test.cc ingest/episodes_test.cc ingest/synth_test.cc ingest/ingest_test.cc

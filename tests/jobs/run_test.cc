@@ -70,7 +70,32 @@ TEST_F(RunTest, SecondRunSkipsFinishedEpisodesAndAnotherConfigIsRefused) {
   other.harness.max_decisions = 5;
   auto refused = jobs::Run(other, false);
   ASSERT_FALSE(refused.ok());
-  EXPECT_NE(refused.status().message().find("another config"), std::string::npos);
+  // The refusal names the differing key, old and new value.
+  EXPECT_NE(refused.status().message().find("sim.max_decisions: 25 -> 5"), std::string::npos)
+      << refused.status().message();
+  EXPECT_NE(refused.status().message().find("--force-new"), std::string::npos);
+  // Another episode set: named by what is new and what is gone.
+  RunConfig fewer = *c;
+  auto store = store::RunStore::Open(*dir_ / "again/run.sqlite", false);
+  ASSERT_OK_R(store);
+  auto eps = (*store)->Episodes();
+  ASSERT_OK_R(eps);
+  fewer.episodes = {(*eps)[0].episode_id, (*eps)[1].episode_id};
+  auto other_set = jobs::Run(fewer, false);
+  ASSERT_FALSE(other_set.ok());
+  // (The episode list is part of the config, so its change is a config diff.)
+  EXPECT_NE(other_set.status().message().find("episodes: \"all\" -> ["), std::string::npos)
+      << other_set.status().message();
+  // --force-new starts over: every episode runs again.
+  other.force_new = true;
+  auto fresh = jobs::Run(other, false);
+  ASSERT_OK_R(fresh);
+  EXPECT_EQ(fresh->skipped, 0);
+  EXPECT_EQ(fresh->done, 20);
+  other.force_new = false;
+  auto again = jobs::Run(other, false);  // and resumes like any run
+  ASSERT_OK_R(again);
+  EXPECT_EQ(again->skipped, 20);
 }
 
 TEST_F(RunTest, UnfinishedEpisodeRestartsFromItsFirstStep) {
