@@ -31,11 +31,16 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("config", *config, "run config (YAML)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--set", *sets, "override a config key: a.b=value (repeatable)");
   auto force_new = std::make_shared<bool>(false);
+  auto shard = std::make_shared<std::string>();
+  cmd->add_option("--shard", *shard,
+                  "run shard i of n (i/n); default: the array job's environment (Slurm, "
+                  "Kubernetes Indexed Job, AWS Batch), else all");
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
-  Bind(cmd, flags, exit_code, [config, sets, force_new, &flags]() -> Result<Outcome> {
+  Bind(cmd, flags, exit_code, [config, sets, force_new, shard, &flags]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
     c.force_new = *force_new;
+    c.shard = *shard;
     ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
     std::fprintf(stderr,
                  "run %s: %d episodes, %d done (%d from before), %d failed; protocol %s, DTW %s\n",

@@ -8,6 +8,7 @@
 #include "base/log.h"
 #include "base/progress.h"
 #include "base/sha256.h"
+#include "jobs/shard.h"
 #include "report/metrics.h"
 #include "report/rescore.h"
 #include "store/run_store.h"
@@ -57,6 +58,12 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
   ASSIGN_OR_RETURN(c.policy, PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());
+  ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
+  RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
+  RETURN_IF_ERROR(jobs.Finish());
+  if (c.shards < 0 || c.shards > 100000) {
+    return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
+  }
   ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
   RETURN_IF_ERROR(cache.Get("mode", &c.cache_mode));
@@ -137,6 +144,7 @@ Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(
 
 Json RunSummary::ToJson() const {
   return Json{{"run_dir", run_dir},
+              {"shard", shard},
               {"episodes", episodes},
               {"done", done},
               {"failed", failed},
@@ -212,6 +220,24 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   }
   if (episodes.empty())
     return Status::InvalidArgument(c.origin + ": no episodes in split " + c.split);
+  // This process's shard of them (jobs/shard.h): its own run store file.
+  ASSIGN_OR_RETURN(Shard shard,
+                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+  if (shard.count > 1) {
+    std::vector<store::RunEpisode> manifest(episodes.size());
+    for (size_t i = 0; i < episodes.size(); ++i) {
+      manifest[i] = {episodes[i].episode_id, episodes[i].scene_id};
+    }
+    const std::vector<int> assigned = AssignShards(manifest, shard.count);
+    std::vector<store::Episode> mine;
+    for (size_t i = 0; i < episodes.size(); ++i) {
+      if (assigned[i] == shard.index) mine.push_back(std::move(episodes[i]));
+    }
+    episodes = std::move(mine);
+    log::Info("shard {}/{} (from {}): {} episodes", shard.index, shard.count, shard.source,
+              episodes.size());
+  }
+  summary.shard = std::to_string(shard.index) + "/" + std::to_string(shard.count);
   // One rate limiter for all episodes; a policy that cannot be made (a
   // missing API key) stops the run before anything is written.
   agent::OpenAiHooks shared = hooks;
@@ -230,7 +256,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     ASSIGN_OR_RETURN(cache, store::ResponseCache::Open(path, /*create=*/true));
   }
   RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
-  const std::string store_path = c.run_dir + "/run.sqlite";
+  const std::string store_path = c.run_dir + "/" + shard.StoreFileName();
   if (c.force_new && FileExists(store_path)) {
     log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);
     for (const char* suffix : {"", "-wal", "-shm"}) {

@@ -44,6 +44,11 @@ struct RunConfig {
   // response cache: answers already paid for are reused) and start over.
   // Not a config key and not part of the identity.
   bool force_new = false;
+  // Sharding (jobs/shard.h): `--shard i/n`, or the array job's environment;
+  // `jobs.shards` gives n where the environment has only an index
+  // (Kubernetes). Not part of the identity: every shard is the same run.
+  std::string shard;
+  int shards = 0;
   agent::HarnessConfig harness;
   render::RenderOptions render;
   PolicyConfig policy;
@@ -69,6 +74,7 @@ Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::
 
 struct RunSummary {
   std::string run_dir;
+  std::string shard = "0/1";  // this process's shard
   int episodes = 0, done = 0, failed = 0, skipped = 0;
   int decision_steps = 0;
   // Policy calls of this invocation: sent to the model (requests, incl.

@@ -1,5 +1,7 @@
 #include "jobs/run.h"
 
+#include <map>
+
 #include <filesystem>
 
 #include "base/file.h"
@@ -127,6 +129,46 @@ TEST_F(RunTest, UnfinishedEpisodeRestartsFromItsFirstStep) {
     EXPECT_EQ((*steps_after)[i].tool_calls, (*steps_before)[i].tool_calls);
     EXPECT_EQ((*steps_after)[i].path, (*steps_before)[i].path);
   }
+}
+
+// Two shards run disjoint halves into their own files; together they are
+// the unsharded run, episode for episode.
+TEST_F(RunTest, TwoShardsTogetherAreTheWholeRun) {
+  auto whole = Config("random", "whole");
+  ASSERT_OK_R(whole);
+  ASSERT_OK_R(jobs::Run(*whole, false));
+  std::map<int64_t, Json> expected;
+  {
+    auto store = store::RunStore::Open(*dir_ / "whole/run.sqlite", false);
+    ASSERT_OK_R(store);
+    auto eps = (*store)->Episodes();
+    ASSERT_OK_R(eps);
+    for (const auto& e : *eps) expected[e.episode_id] = e.metrics;
+  }
+  auto sharded = Config("random", "sharded");
+  ASSERT_OK_R(sharded);
+  std::map<int64_t, Json> got;
+  int total = 0;
+  for (const char* shard : {"0/2", "1/2"}) {
+    sharded->shard = shard;
+    auto s = jobs::Run(*sharded, false);
+    ASSERT_OK_R(s);
+    EXPECT_EQ(s->shard, shard);
+    total += s->episodes;
+    const std::string file = *dir_ / ("sharded/shard-" + std::string(1, shard[0]) + "-of-2.sqlite");
+    auto store = store::RunStore::Open(file, false);
+    ASSERT_OK_R(store);
+    auto eps = (*store)->Episodes();
+    ASSERT_OK_R(eps);
+    for (const auto& e : *eps) {
+      EXPECT_TRUE(got.emplace(e.episode_id, e.metrics).second) << "episode in both shards";
+    }
+  }
+  EXPECT_EQ(total, 20);
+  EXPECT_EQ(got, expected);
+  EXPECT_FALSE(FileExists(*dir_ / "sharded/run.sqlite"));
+  sharded->shard = "2/2";
+  EXPECT_FALSE(jobs::Run(*sharded, false).ok());
 }
 
 TEST_F(RunTest, BadConfigsNameTheKey) {
