@@ -228,35 +228,45 @@ std::string Cell(const Row& r, size_t c, const Column& col) {
   return Number(c < r.values.size() ? r.values[c] : kNaN, col.decimals);
 }
 
+// Calls group(name) where a new non-empty group of rows starts, and row(i)
+// for every row, in order: the row walk the text formats share.
+template <typename OnGroup, typename OnRow>
+void WalkRows(const Table& t, OnGroup group, OnRow row) {
+  std::string current;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    if (t.rows[i].group != current) {
+      current = t.rows[i].group;
+      if (!current.empty()) group(current);
+    }
+    row(i);
+  }
+}
+
 std::string RenderMarkdown(const Table& t) {
-  std::string out = "### " + t.title + "\n\n| " + MdEscape(t.columns.empty() ? "" : "");
-  out = "### " + t.title + "\n\n|";
-  out += " Row |";
+  std::string out = "### " + t.title + "\n\n| Row |";
   for (const Column& c : t.columns) out += " " + MdEscape(c.name) + " |";
   out += "\n|---|";
   for (size_t i = 0; i < t.columns.size(); ++i) out += "---|";
   out += "\n";
   const auto rank = Ranks(t);
-  std::string group;
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const Row& r = t.rows[i];
-    if (r.group != group) {
-      group = r.group;
-      if (!group.empty()) {
+  WalkRows(
+      t,
+      [&](const std::string& group) {
         out += "| *" + MdEscape(group) + "* |";
         for (size_t c = 0; c < t.columns.size(); ++c) out += " |";
         out += "\n";
-      }
-    }
-    out += "| " + MdEscape(r.label) + " |";
-    for (size_t c = 0; c < t.columns.size(); ++c) {
-      std::string v = MdEscape(Cell(r, c, t.columns[c]));
-      if (rank[i][c] == 1) v = "**" + v + "**";
-      if (rank[i][c] == 2) v = "<u>" + v + "</u>";
-      out += " " + v + " |";
-    }
-    out += "\n";
-  }
+      },
+      [&](size_t i) {
+        const Row& r = t.rows[i];
+        out += "| " + MdEscape(r.label) + " |";
+        for (size_t c = 0; c < t.columns.size(); ++c) {
+          std::string v = MdEscape(Cell(r, c, t.columns[c]));
+          if (rank[i][c] == 1) v = "**" + v + "**";
+          if (rank[i][c] == 2) v = "<u>" + v + "</u>";
+          out += " " + v + " |";
+        }
+        out += "\n";
+      });
   out += "\n" + t.caption + "\n";
   for (const std::string& n : t.notes) out += "\n- " + n;
   if (!t.notes.empty()) out += "\n";
@@ -291,26 +301,26 @@ std::string RenderLatex(const Table& t) {
   for (const Column& c : t.columns) out += " & " + c.latex;
   out += " \\\\\n\\midrule\n";
   const auto rank = Ranks(t);
-  std::string group;
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const Row& r = t.rows[i];
-    if (r.group != group) {
-      if (!group.empty()) out += "\\midrule\n";
-      group = r.group;
-      if (!group.empty()) {
+  bool first_group = true;
+  WalkRows(
+      t,
+      [&](const std::string& group) {
+        if (!first_group) out += "\\midrule\n";
+        first_group = false;
         out += "\\multicolumn{" + std::to_string(t.columns.size() + 1) + "}{l}{\\textit{" +
                LatexEscape(group) + "}} \\\\\n";
-      }
-    }
-    out += LatexEscape(r.label);
-    for (size_t c = 0; c < t.columns.size(); ++c) {
-      std::string v = LatexEscape(Cell(r, c, t.columns[c]));
-      if (rank[i][c] == 1) v = "\\textbf{" + v + "}";
-      if (rank[i][c] == 2) v = "\\underline{" + v + "}";
-      out += " & " + v;
-    }
-    out += " \\\\\n";
-  }
+      },
+      [&](size_t i) {
+        const Row& r = t.rows[i];
+        out += LatexEscape(r.label);
+        for (size_t c = 0; c < t.columns.size(); ++c) {
+          std::string v = LatexEscape(Cell(r, c, t.columns[c]));
+          if (rank[i][c] == 1) v = "\\textbf{" + v + "}";
+          if (rank[i][c] == 2) v = "\\underline{" + v + "}";
+          out += " & " + v;
+        }
+        out += " \\\\\n";
+      });
   out += "\\bottomrule\n\\end{tabular}\n\\caption{" + LatexEscape(t.caption);
   for (const std::string& n : t.notes) out += " " + LatexEscape(n);
   out += "}\n\\end{table}\n";
@@ -322,25 +332,23 @@ std::string RenderHtml(const Table& t) {
   for (const Column& c : t.columns) out += "<th>" + HtmlEscape(c.name) + "</th>";
   out += "</tr></thead>\n<tbody>\n";
   const auto rank = Ranks(t);
-  std::string group;
-  for (size_t i = 0; i < t.rows.size(); ++i) {
-    const Row& r = t.rows[i];
-    if (r.group != group) {
-      group = r.group;
-      if (!group.empty()) {
+  WalkRows(
+      t,
+      [&](const std::string& group) {
         out += "<tr class=\"group\"><td colspan=\"" + std::to_string(t.columns.size() + 1) + "\">" +
                HtmlEscape(group) + "</td></tr>\n";
-      }
-    }
-    out += "<tr><th>" + HtmlEscape(r.label) + "</th>";
-    for (size_t c = 0; c < t.columns.size(); ++c) {
-      std::string v = HtmlEscape(Cell(r, c, t.columns[c]));
-      if (rank[i][c] == 1) v = "<b>" + v + "</b>";
-      if (rank[i][c] == 2) v = "<u>" + v + "</u>";
-      out += "<td>" + v + "</td>";
-    }
-    out += "</tr>\n";
-  }
+      },
+      [&](size_t i) {
+        const Row& r = t.rows[i];
+        out += "<tr><th>" + HtmlEscape(r.label) + "</th>";
+        for (size_t c = 0; c < t.columns.size(); ++c) {
+          std::string v = HtmlEscape(Cell(r, c, t.columns[c]));
+          if (rank[i][c] == 1) v = "<b>" + v + "</b>";
+          if (rank[i][c] == 2) v = "<u>" + v + "</u>";
+          out += "<td>" + v + "</td>";
+        }
+        out += "</tr>\n";
+      });
   out += "</tbody>\n</table>\n<p class=\"caption\">" + HtmlEscape(t.caption) + "</p>\n";
   for (const std::string& n : t.notes) out += "<p class=\"note\">" + HtmlEscape(n) + "</p>\n";
   return out;
