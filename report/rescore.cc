@@ -1,6 +1,7 @@
 #include "report/rescore.h"
 
 #include <cmath>
+#include <limits>
 #include <filesystem>
 
 namespace agnav::report {
@@ -43,6 +44,9 @@ Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& o
   RETURN_IF_ERROR(options.Validate());
   ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(run_sqlite));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
+  // Imported trajectories carry no collision flags (jobs/import.h).
+  ASSIGN_OR_RETURN(Json config, store->Config());
+  const bool imported = config.value("source", "") == "import";
   RescoredRun out;
   out.options = options;
   std::vector<EpisodeMetrics> scored;
@@ -61,7 +65,10 @@ Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& o
                                     : 0);
     const bool called_stop = stored.value("called_stop", e.end_reason == "stop");
     EpisodeMetrics m = Score(TrajectoryOf(e.info, steps, called_stop, actions), options);
-    out.episodes[std::to_string(e.episode_id)] = m.ToJson();
+    if (imported) m.collisions = std::numeric_limits<double>::quiet_NaN();
+    Json j = m.ToJson();
+    if (imported) j["collisions"] = nullptr;  // unknown, as the import said
+    out.episodes[std::to_string(e.episode_id)] = j;
     scored.push_back(m);
   }
   out.aggregate = Aggregate(scored);

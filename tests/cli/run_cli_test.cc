@@ -223,6 +223,7 @@ TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_NEAR(Json::parse(again.out)["aggregate"]["spl"].get<double>(),
               ran["aggregate"]["spl"].get<double>(), 1e-9);
+  EXPECT_TRUE(Json::parse(again.out)["aggregate"]["collisions"].is_null());  // still unknown
   auto table = RunAgnav("report '" + dir / "imp" + "' --table main");
   ASSERT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("| Imported (traj.json) |"), std::string::npos) << table.out;
