@@ -1,6 +1,5 @@
 // agnav rescore RUN_DIR [--protocol P] [--success-distance D] [--dtw M]
 #include <cstdio>
-#include <filesystem>
 
 #include "cli/command.h"
 #include "base/file.h"
@@ -17,15 +16,10 @@ struct RescoreFlags {
 
 Result<Outcome> Rescore(const RescoreFlags& f) {
   const std::string path = report::RunStorePath(f.run_dir);
-  if (!std::filesystem::exists(path)) {
-    return Status::NotFound(path + ": no run store (is " + f.run_dir + " a run directory?)");
-  }
   // The run's own metrics options, then the flags.
-  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(auto store, report::OpenRun(f.run_dir));
   ASSIGN_OR_RETURN(Json config, store->Config());
-  Json metrics = config.value("metrics", Json::object());
-  // Runs from before metrics.dtw existed were scored with exact DTW.
-  if (metrics.is_object() && !metrics.contains("dtw")) metrics["dtw"] = "exact";
+  Json metrics = report::StoredMetricsConfig(config);
   if (!f.protocol.empty()) metrics["protocol"] = f.protocol;
   if (!f.dtw.empty()) metrics["dtw"] = f.dtw;
   if (f.success_distance_m != 0) metrics["success_distance_m"] = f.success_distance_m;
@@ -54,9 +48,6 @@ Result<Outcome> Export(const std::string& run_dir, const std::string& format,
     return Status::InvalidArgument("--json needs --out: without it the export itself is stdout");
   }
   const std::string path = report::RunStorePath(run_dir);
-  if (!std::filesystem::exists(path)) {
-    return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
-  }
   ASSIGN_OR_RETURN(report::ExportFormat f, report::ParseExportFormat(format));
   ASSIGN_OR_RETURN(std::string text, report::ExportRun(path, f));
   if (out.empty()) {

@@ -191,26 +191,38 @@ std::string TrajectorySvg(const std::vector<std::vector<Vec3>>& floor, const std
 
 Vec3 Position(const Json& pose) { return pose.value("position", Vec3{}); }
 
-// What one run needs for its episode pages: the scenes, a renderer, the cache.
+// The scene of the episode pages being written, loaded once for all its
+// episodes (they come grouped by scene): the session, one renderer over it,
+// its floor plan; or why it could not be loaded.
 struct Scenes {
   std::unique_ptr<store::Dataset> dataset;
-  std::map<std::string, std::unique_ptr<sim::SceneSession>> sessions;
-  std::string error;
-  sim::SceneSession* Get(const std::string& scene, std::string* why) {
-    auto it = sessions.find(scene);
-    if (it != sessions.end()) return it->second.get();
+  std::string dataset_error;
+  struct Loaded {
+    std::string scene_id, error;
+    std::unique_ptr<sim::SceneSession> session;
+    std::unique_ptr<render::Renderer> renderer;
+    std::vector<std::vector<Vec3>> floor;  // navmesh polygons
+  } current;
+  const Loaded& Get(const std::string& scene) {
+    if (current.scene_id == scene) return current;
+    current.renderer.reset();  // before the scene it renders
+    current = Loaded();
+    current.scene_id = scene;
     if (!dataset) {
-      *why = error;
-      return nullptr;
+      current.error = dataset_error;
+      return current;
     }
-    // One scene at a time stays loaded: episodes are grouped by scene.
-    sessions.clear();
     auto s = sim::SceneSession::Open(dataset.get(), scene);
     if (!s.ok()) {
-      *why = s.status().message();
-      return nullptr;
+      current.error = s.status().message();
+      return current;
     }
-    return (sessions[scene] = std::move(s).value()).get();
+    current.session = std::move(s).value();
+    if (current.session->has_navmesh())
+      current.floor = current.session->navmesh().PolygonOutlines();
+    current.renderer = std::make_unique<render::Renderer>(current.session->render_scene(),
+                                                          render::RenderOptions{});
+    return current;
   }
 };
 
@@ -244,7 +256,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     const std::string dir = "run" + std::to_string(ri);
     std::filesystem::create_directories(o.out_dir + "/" + dir + "/img", ec);
     const std::string store_path = report::RunStorePath(run.run_dir);
-    ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(store_path));
+    ASSIGN_OR_RETURN(auto store, report::OpenRun(run.run_dir));
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
     // The response cache, for the model's text.
     std::unique_ptr<store::ResponseCache> cache;
@@ -269,8 +281,8 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       if (ds.ok()) {
         scenes.dataset = std::move(ds).value();
       } else {
-        scenes.error = ds.status().message();
-        notes.push_back(label + ": views not redrawn: " + scenes.error);
+        scenes.dataset_error = ds.status().message();
+        notes.push_back(label + ": views not redrawn: " + scenes.dataset_error);
       }
     }
     // Plots: SR and SPL of episodes finished within k decision steps.
@@ -358,18 +370,13 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
           path.push_back({q[0].get<double>(), q[1].get<double>(), q[2].get<double>()});
         }
       }
-      std::vector<std::vector<Vec3>> floor;
-      std::string why;
-      sim::SceneSession* session = o.images ? scenes.Get(e.scene_id, &why) : nullptr;
-      if (session && session->has_navmesh()) floor = session->navmesh().PolygonOutlines();
-      p += "<h2>Trajectory</h2>" + TrajectorySvg(floor, gt, path, nodes);
+      static const Scenes::Loaded kNone;
+      const Scenes::Loaded& scene = o.images ? scenes.Get(e.scene_id) : kNone;
+      p += "<h2>Trajectory</h2>" + TrajectorySvg(scene.floor, gt, path, nodes);
       // Steps.
-      std::unique_ptr<render::Renderer> renderer;
-      if (session && session->has_render_scene()) {
-        renderer =
-            std::make_unique<render::Renderer>(session->render_scene(), render::RenderOptions{});
-      } else if (o.images && !why.empty()) {
-        p += "<p class=\"note\">Views not redrawn: " + HtmlEscape(why) + "</p>";
+      render::Renderer* renderer = scene.renderer.get();
+      if (o.images && !scene.error.empty()) {
+        p += "<p class=\"note\">Views not redrawn: " + HtmlEscape(scene.error) + "</p>";
       }
       std::vector<Vec3> dense = {path.front()};
       for (size_t k = 0; k < steps.size(); ++k) {

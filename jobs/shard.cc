@@ -89,9 +89,8 @@ std::vector<int> AssignShards(const std::vector<store::RunEpisode>& manifest, in
   };
   std::vector<Piece> pieces;
   for (auto& [scene, list] : by_scene) {
-    std::sort(list.begin(), list.end(), [&](size_t a, size_t b) {
-      return manifest[a].episode_id < manifest[b].episode_id;
-    });
+    std::sort(list.begin(), list.end(),
+              [&](size_t a, size_t b) { return manifest[a].episode_id < manifest[b].episode_id; });
     // A scene larger than a shard's share is cut into consecutive pieces.
     for (size_t at = 0; at < list.size(); at += share) {
       Piece p{scene, {}};
@@ -105,8 +104,7 @@ std::vector<int> AssignShards(const std::vector<store::RunEpisode>& manifest, in
   });
   std::vector<size_t> load(count, 0);
   for (const Piece& p : pieces) {
-    const int shard =
-        static_cast<int>(std::min_element(load.begin(), load.end()) - load.begin());
+    const int shard = static_cast<int>(std::min_element(load.begin(), load.end()) - load.begin());
     load[shard] += p.episodes.size();
     for (size_t i : p.episodes) out[i] = shard;
   }

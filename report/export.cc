@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "base/geometry.h"
+#include "report/rescore.h"
 #include "store/run_store.h"
 
 namespace agnav::report {
@@ -24,7 +25,7 @@ double Heading(double yaw) {
 }  // namespace
 
 Result<std::string> ExportRun(const std::string& run_sqlite, ExportFormat format) {
-  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(run_sqlite));
+  ASSIGN_OR_RETURN(auto store, OpenRun(run_sqlite));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
   if (format == ExportFormat::kJsonl) {
     std::string out;

@@ -33,6 +33,26 @@ std::string RunStorePath(const std::string& run_dir) {
   return std::filesystem::is_directory(run_dir) ? run_dir + "/run.sqlite" : run_dir;
 }
 
+Result<std::unique_ptr<store::RunStore>> OpenRun(const std::string& run_dir) {
+  const std::string path = RunStorePath(run_dir);
+  if (!std::filesystem::exists(path)) {
+    return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
+  }
+  return store::RunStore::OpenReadOnly(path);
+}
+
+Json StoredMetricsConfig(const Json& run_config) {
+  Json m = run_config.value("metrics", Json::object());
+  if (m.is_object() && !m.contains("dtw")) m["dtw"] = "exact";
+  return m;
+}
+
+Result<ScoreOptions> StoredScoreOptions(const Json& run_config, const std::string& origin) {
+  const Json m = StoredMetricsConfig(run_config);
+  ConfigReader reader(m, origin, "metrics");
+  return ScoreOptions::FromConfig(&reader);
+}
+
 Json RescoredRun::ToJson() const {
   return Json{{"options", options.ToJson()},
               {"episodes", episodes},
@@ -42,7 +62,7 @@ Json RescoredRun::ToJson() const {
 
 Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& options) {
   RETURN_IF_ERROR(options.Validate());
-  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(run_sqlite));
+  ASSIGN_OR_RETURN(auto store, OpenRun(run_sqlite));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
   // Imported trajectories carry no collision flags (jobs/import.h).
   ASSIGN_OR_RETURN(Json config, store->Config());
@@ -59,10 +79,7 @@ Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& o
     const Json& stored = e.metrics.is_object() ? e.metrics : Json::object();
     // Runs written before "actions" and "called_stop" were stored: the
     // vlnce steps_taken and the end reason say the same.
-    const int actions =
-        stored.value("actions", stored.value("steps_taken", 0.0) > 0
-                                    ? static_cast<int>(stored.value("steps_taken", 0.0))
-                                    : 0);
+    const int actions = static_cast<int>(stored.value("actions", stored.value("steps_taken", 0.0)));
     const bool called_stop = stored.value("called_stop", e.end_reason == "stop");
     EpisodeMetrics m = Score(TrajectoryOf(e.info, steps, called_stop, actions), options);
     if (imported) m.collisions = std::numeric_limits<double>::quiet_NaN();

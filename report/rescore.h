@@ -6,6 +6,7 @@
 // Thread safety: free functions; Rescore opens the run store read-only.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,13 @@ struct RescoredRun {
 
 // RUN_DIR/run.sqlite, or the run store file itself when given one.
 std::string RunStorePath(const std::string& run_dir);
+// That run store, opened read-only; NotFound naming it when there is none.
+Result<std::unique_ptr<store::RunStore>> OpenRun(const std::string& run_dir);
+// The `metrics` section of a run's stored config (runs from before
+// metrics.dtw existed were scored with exact DTW), as JSON to override and
+// as options.
+Json StoredMetricsConfig(const Json& run_config);
+Result<ScoreOptions> StoredScoreOptions(const Json& run_config, const std::string& origin);
 
 // Scores every done episode of the run store at `run_sqlite` under `options`.
 Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& options);

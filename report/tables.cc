@@ -665,10 +665,7 @@ std::string RunReport::Label(TableKind kind) const {
 Result<RunReport> LoadRunReport(const std::string& run_dir,
                                 const std::optional<ScoreOptions>& rescore) {
   const std::string path = RunStorePath(run_dir);
-  if (!std::filesystem::exists(path)) {
-    return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
-  }
-  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(auto store, OpenRun(run_dir));
   RunReport r;
   r.run_dir = run_dir;
   ASSIGN_OR_RETURN(r.config, store->Config());
@@ -686,11 +683,7 @@ Result<RunReport> LoadRunReport(const std::string& run_dir,
     r.options = *rescore;
     r.aggregate = rs.aggregate;
   } else {
-    Json m = r.config.value("metrics", Json::object());
-    // Runs from before metrics.dtw existed were scored with exact DTW.
-    if (m.is_object() && !m.contains("dtw")) m["dtw"] = "exact";
-    ConfigReader reader(m, path, "metrics");
-    ASSIGN_OR_RETURN(r.options, ScoreOptions::FromConfig(&reader));
+    ASSIGN_OR_RETURN(r.options, StoredScoreOptions(r.config, path));
     std::vector<EpisodeMetrics> done;
     for (const auto& e : episodes) {
       if (e.status == store::kEpisodeDone) done.push_back(EpisodeMetrics::FromJson(e.metrics));

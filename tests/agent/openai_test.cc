@@ -121,6 +121,18 @@ class OpenAiTest : public ::testing::Test {
     o.price = {2.0, 0.5, 8.0};
     return o;
   }
+  // A run config over the synthetic dataset of `dir` against the fake server.
+  Json RunRoot(const testing::TempDir& dir, const std::string& run_dir) {
+    return Json{{"dataset", dir / "ds"},
+                {"split", "val"},
+                {"run_dir", dir / run_dir},
+                {"sim", {{"width", 64}, {"height", 64}}},
+                {"policy",
+                 {{"type", "openai"},
+                  {"base_url", server_.base_url()},
+                  {"model", "fake-vlm"},
+                  {"api_key_env", "AGNAV_TEST_KEY"}}}};
+  }
   OpenAiHooks Hooks() {
     OpenAiHooks h;
     h.sleep = [this](double s) { sleeps_.push_back(s); };
@@ -248,17 +260,9 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
     r.set_content(Completion(message).dump(), "application/json");
   }});
   auto run = [&](const std::string& name, Json cache = Json::object()) {
-    Json root = {{"dataset", dir / "ds"},
-                 {"cache", cache},
-                 {"split", "val"},
-                 {"episodes", {1}},
-                 {"run_dir", dir / name},
-                 {"sim", {{"width", 64}, {"height", 64}}},
-                 {"policy",
-                  {{"type", "openai"},
-                   {"base_url", server_.base_url()},
-                   {"model", "fake-vlm"},
-                   {"api_key_env", "AGNAV_TEST_KEY"}}}};
+    Json root = RunRoot(dir, name);
+    root["cache"] = cache;
+    root["episodes"] = {1};
     auto c = jobs::RunConfig::FromJson(root, "test.yaml");
     EXPECT_TRUE(c.ok()) << c.status().ToString();
     return jobs::Run(*c, false, Hooks());
@@ -385,15 +389,7 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
 TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   testing::TempDir dir;
   ASSERT_OK_R(SynthDataset(dir));
-  Json root = {{"dataset", dir / "ds"},
-               {"split", "val"},
-               {"run_dir", dir / "run"},
-               {"sim", {{"width", 64}, {"height", 64}}},
-               {"policy",
-                {{"type", "openai"},
-                 {"base_url", server_.base_url()},
-                 {"model", "fake-vlm"},
-                 {"api_key_env", "AGNAV_TEST_KEY"}}}};
+  Json root = RunRoot(dir, "run");
   auto c = jobs::RunConfig::FromJson(root, "test.yaml");
   ASSERT_OK_R(c);
   server_.Script(

@@ -62,8 +62,8 @@ TEST(ShardTest, TheShardComesFromTheFlagOrTheArrayJobsEnvironment) {
   ASSERT_OK_R(none);
   EXPECT_EQ(none->count, 1);
   EXPECT_EQ(none->StoreFileName(), "run.sqlite");
-  env = {{"SLURM_ARRAY_TASK_ID", "7"}, {"SLURM_ARRAY_TASK_COUNT", "4"},
-         {"SLURM_ARRAY_TASK_MIN", "5"}};
+  env = {
+      {"SLURM_ARRAY_TASK_ID", "7"}, {"SLURM_ARRAY_TASK_COUNT", "4"}, {"SLURM_ARRAY_TASK_MIN", "5"}};
   auto slurm = ResolveShard("", 0, get);
   ASSERT_OK_R(slurm);
   EXPECT_EQ(slurm->index, 2);
