@@ -216,6 +216,9 @@ class OpenAiPolicy : public Policy {
     Status last;
     for (int attempt = 0; attempt <= o_.max_retries; ++attempt) {
       reply.attempts = attempt + 1;
+      if (hooks_.cancelled && hooks_.cancelled()) {
+        return Status::Cancelled(where + ": stopping (signal); the request was not sent");
+      }
       hooks_.limiter->Acquire(estimate);
       auto response = hooks_.transport->Post(http);
       double delay = Backoff(attempt);

@@ -74,6 +74,10 @@ struct OpenAiHooks {
   std::shared_ptr<RateLimiter> limiter;      // default: one from the options
   std::function<void(double)> sleep;         // default: std::this_thread::sleep_for
   std::function<double()> jitter;            // in [0, 1); default: a fixed-seed generator
+  // Asked before each attempt: true stops the policy with Cancelled (a stop
+  // signal), so no new request is paid for once the run is stopping; a
+  // request already sent is waited for (and cached by the cached policy).
+  std::function<bool()> cancelled;
 };
 
 // InvalidArgument when the options are bad or the key variable is unset.

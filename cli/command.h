@@ -22,6 +22,7 @@ inline constexpr int kExitError = 1;
 inline constexpr int kExitUsage = 2;
 inline constexpr int kExitPartial = 3;  // some work done, some inputs missing/failed
 inline constexpr int kExitQuota = 4;    // a quota ran out (API credit, disk): add and rerun
+inline constexpr int kExitStopped = 5;  // a stop signal (SIGTERM/SIGUSR1/SIGINT): rerun to resume
 
 struct GlobalFlags {
   bool json = false;
@@ -53,6 +54,8 @@ void AddCacheCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddExportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddMergeCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 // Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate (stderr).
 void PrintAggregate(const Json& aggregate);

@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
   cli::AddNavCommands(&app, flags, &exit_code);
   cli::AddRenderCommand(&app, flags, &exit_code);
   cli::AddRunCommand(&app, flags, &exit_code);
+  cli::AddMergeCommand(&app, flags, &exit_code);
+  cli::AddStatusCommand(&app, flags, &exit_code);
   cli::AddCacheCommands(&app, flags, &exit_code);
   cli::AddRescoreCommand(&app, flags, &exit_code);
   cli::AddExportCommand(&app, flags, &exit_code);

@@ -1,7 +1,8 @@
-// agnav run CONFIG.yaml [--set key=value ...]
+// agnav run CONFIG.yaml [--set key=value ...] [--shard i/n] [--parallel K] [--force-new]
 #include <cstdio>
 
 #include "cli/command.h"
+#include "base/stop_signal.h"
 #include "jobs/run.h"
 
 namespace agnav::cli {
@@ -31,21 +32,31 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("config", *config, "run config (YAML)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--set", *sets, "override a config key: a.b=value (repeatable)");
   auto force_new = std::make_shared<bool>(false);
+  auto parallel = std::make_shared<int>(0);
+  cmd->add_option("--parallel", *parallel,
+                  "episodes in flight in this process (default: jobs.parallel, 1)")
+      ->check(CLI::Range(1, 1024));
   auto shard = std::make_shared<std::string>();
   cmd->add_option("--shard", *shard,
                   "run shard i of n (i/n); default: the array job's environment (Slurm, "
                   "Kubernetes Indexed Job, AWS Batch), else all");
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
-  Bind(cmd, flags, exit_code, [config, sets, force_new, shard, &flags]() -> Result<Outcome> {
+  Bind(cmd, flags, exit_code, [config, sets, force_new, shard, parallel]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
     c.force_new = *force_new;
     c.shard = *shard;
+    if (*parallel > 0) c.parallel = *parallel;
+    InstallStopSignalHandlers();
     ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
     std::fprintf(stderr,
-                 "run %s: %d episodes, %d done (%d from before), %d failed; protocol %s, DTW %s\n",
-                 s.run_dir.c_str(), s.episodes, s.done, s.skipped, s.failed,
+                 "run %s (shard %s): %d episodes, %d done (%d from before), %d failed; protocol "
+                 "%s, DTW %s\n",
+                 s.store.c_str(), s.shard.c_str(), s.episodes, s.done, s.skipped, s.failed,
                  report::ProtocolName(c.score.protocol), report::DtwMethodName(c.score.dtw));
+    for (const auto& [id, error] : s.failures) {
+      std::fprintf(stderr, "  failed: episode %lld: %s\n", (long long)id, error.c_str());
+    }
     if (s.requests + s.cache_hits > 0) {
       std::fprintf(stderr,
                    "  model calls: %lld sent (%lld attempts), %lld from the cache; tokens %lld in, "
@@ -55,7 +66,13 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     }
     PrintAggregate(s.aggregate);
     Outcome o{s.ToJson()};
-    if (s.failed > 0) o.exit_code = kExitPartial;
+    if (!s.stopped_by.empty()) {
+      std::fprintf(stderr, "  stopped by %s with %d episodes unfinished; rerun to resume\n",
+                   s.stopped_by.c_str(), s.unfinished);
+      o.exit_code = kExitStopped;
+    } else if (s.failed > 0) {
+      o.exit_code = kExitPartial;
+    }
     return o;
   });
 }

@@ -1,6 +1,8 @@
 #include "jobs/run.h"
 
+#include <atomic>
 #include <cstdio>
+#include <thread>
 #include <filesystem>
 #include <map>
 
@@ -8,6 +10,9 @@
 #include "base/log.h"
 #include "base/progress.h"
 #include "base/sha256.h"
+#include "base/stop_signal.h"
+#include "base/thread_pool.h"
+#include "jobs/scene_cache.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
 #include "report/rescore.h"
@@ -60,9 +65,19 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(policy.Finish());
   ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
   RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
+  RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
+  RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
+  RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
   RETURN_IF_ERROR(jobs.Finish());
   if (c.shards < 0 || c.shards > 100000) {
     return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
+  }
+  if (c.parallel < 1 || c.parallel > 1024) {
+    return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024]");
+  }
+  if (c.max_attempts < 1) return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
+  if (c.scene_cache_mb < 0) {
+    return Status::InvalidArgument(origin + ": jobs.scene_cache_mb must be >= 0");
   }
   ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
@@ -143,12 +158,19 @@ Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(
 }
 
 Json RunSummary::ToJson() const {
+  Json f = Json::array();
+  for (const auto& [id, error] : failures) f.push_back({{"episode_id", id}, {"error", error}});
   return Json{{"run_dir", run_dir},
               {"shard", shard},
+              {"store", store},
               {"episodes", episodes},
               {"done", done},
               {"failed", failed},
+              {"failed_final", failed_final},
+              {"unfinished", unfinished},
               {"skipped", skipped},
+              {"stopped_by", stopped_by},
+              {"failures", f},
               {"decision_steps", decision_steps},
               {"requests", requests},
               {"attempts", attempts},
@@ -182,14 +204,14 @@ void CountCalls(const store::StepRecord& s, RunSummary* out) {
 
 namespace {
 
-// "steps 514 (+3), 1.23M tokens, 210 cached, $3.41, 2 failed" for the progress line.
-std::string ProgressDetail(const RunSummary& s, size_t episode_steps) {
-  char buf[160];
+// "steps 514, 3 in flight, 1.23M tokens, 210 cached, $3.41, 2 failed" for the progress line.
+std::string ProgressDetail(const RunSummary& s, int in_flight) {
+  char buf[192];
   const double tokens = static_cast<double>(s.prompt_tokens + s.completion_tokens);
   const char* unit = tokens >= 1e6 ? "M" : (tokens >= 1e3 ? "k" : "");
   const double scaled = tokens >= 1e6 ? tokens / 1e6 : (tokens >= 1e3 ? tokens / 1e3 : tokens);
-  std::snprintf(buf, sizeof(buf), "steps %d (+%zu), %.*f%s tokens, %lld cached, $%.2f",
-                s.decision_steps, episode_steps, unit[0] ? 2 : 0, scaled, unit,
+  std::snprintf(buf, sizeof(buf), "steps %d, %d in flight, %.*f%s tokens, %lld cached, $%.2f",
+                s.decision_steps, in_flight, unit[0] ? 2 : 0, scaled, unit,
                 static_cast<long long>(s.cache_hits), s.cost_usd);
   std::string out = buf;
   if (s.failed > 0) out += ", " + std::to_string(s.failed) + " failed";
@@ -198,14 +220,14 @@ std::string ProgressDetail(const RunSummary& s, size_t episode_steps) {
 
 }  // namespace
 
-Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
-  RunSummary summary;
-  summary.run_dir = c.run_dir;
-  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
+namespace {
+
+// The episodes of the config, in the dataset's order; errors name the config.
+Result<std::vector<store::Episode>> SelectEpisodes(const RunConfig& c, store::Dataset* dataset) {
   ASSIGN_OR_RETURN(std::vector<store::Episode> all, dataset->LoadEpisodes(c.split));
   std::vector<store::Episode> episodes;
   if (c.episodes.empty()) {
-    episodes = all;
+    episodes = std::move(all);
   } else {
     std::map<int64_t, const store::Episode*> by_id;
     for (const auto& e : all) by_id[e.episode_id] = &e;
@@ -218,38 +240,84 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       episodes.push_back(*it->second);
     }
   }
-  if (episodes.empty())
+  if (episodes.empty()) {
     return Status::InvalidArgument(c.origin + ": no episodes in split " + c.split);
+  }
+  return episodes;
+}
+
+// The run's identity beyond its config: every shard of it stores the full
+// manifest and the run id (SHA-256 of config hash and manifest), so `agnav
+// merge` can check the shards belong together and recompute the assignment.
+Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
+                     const std::vector<store::Episode>& manifest, const Shard& shard,
+                     int max_attempts) {
+  Json m = Json::array();
+  for (const auto& e : manifest) m.push_back(Json::array({e.episode_id, e.scene_id}));
+  const std::string manifest_text = m.dump();
+  const std::string run_id = Sha256Hex(std::string_view(config_sha + "\n" + manifest_text));
+  ASSIGN_OR_RETURN(auto info, store->RunInfo());
+  auto it = info.find("run_id");
+  if (it != info.end() && it->second != run_id) {
+    return Status::InvalidArgument(
+        store->path() + ": holds run " + it->second.substr(0, 12) + ", but this config and the " +
+        "dataset's episodes make run " + run_id.substr(0, 12) +
+        " (the split's episodes changed); use another run_dir, or --force-new to start over");
+  }
+  if (it == info.end()) {
+    RETURN_IF_ERROR(store->SetRunInfo("run_id", run_id));
+    RETURN_IF_ERROR(store->SetRunInfo("manifest", manifest_text));
+    RETURN_IF_ERROR(store->SetRunInfo("shard", shard.ToString()));
+  }
+  return store->SetRunInfo("max_attempts", std::to_string(max_attempts));
+}
+
+}  // namespace
+
+Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
+  RunSummary summary;
+  summary.run_dir = c.run_dir;
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
+  ASSIGN_OR_RETURN(const std::vector<store::Episode> manifest, SelectEpisodes(c, dataset.get()));
   // This process's shard of them (jobs/shard.h): its own run store file.
   ASSIGN_OR_RETURN(Shard shard,
                    ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+  std::vector<store::Episode> episodes;
   if (shard.count > 1) {
-    std::vector<store::RunEpisode> manifest(episodes.size());
-    for (size_t i = 0; i < episodes.size(); ++i) {
-      manifest[i] = {episodes[i].episode_id, episodes[i].scene_id};
+    std::vector<store::RunEpisode> ids(manifest.size());
+    for (size_t i = 0; i < manifest.size(); ++i) {
+      ids[i] = {manifest[i].episode_id, manifest[i].scene_id};
     }
-    const std::vector<int> assigned = AssignShards(manifest, shard.count);
-    std::vector<store::Episode> mine;
-    for (size_t i = 0; i < episodes.size(); ++i) {
-      if (assigned[i] == shard.index) mine.push_back(std::move(episodes[i]));
+    const std::vector<int> assigned = AssignShards(ids, shard.count);
+    for (size_t i = 0; i < manifest.size(); ++i) {
+      if (assigned[i] == shard.index) episodes.push_back(manifest[i]);
     }
-    episodes = std::move(mine);
-    log::Info("shard {}/{} (from {}): {} episodes", shard.index, shard.count, shard.source,
-              episodes.size());
+    log::Info("shard {} (from {}): {} of {} episodes", shard.ToString(), shard.source,
+              episodes.size(), manifest.size());
+  } else {
+    episodes = manifest;
   }
-  summary.shard = std::to_string(shard.index) + "/" + std::to_string(shard.count);
-  // One rate limiter for all episodes; a policy that cannot be made (a
-  // missing API key) stops the run before anything is written.
+  summary.shard = shard.ToString();
+  // One rate limiter for all episodes in flight; a policy that cannot be
+  // made (a missing API key) stops the run before anything is written.
   agent::OpenAiHooks shared = hooks;
   if (!shared.limiter && c.policy.type == "openai") {
     shared.limiter = std::make_shared<agent::RateLimiter>(
         c.policy.openai.requests_per_minute, c.policy.openai.tokens_per_minute, shared.sleep);
   }
+  std::atomic<bool> stopping{false};  // a fatal error or a stop signal: no new work
+  auto should_stop = [&stopping] { return stopping.load() || StopSignal() != 0; };
+  {
+    auto outer = shared.cancelled;
+    shared.cancelled = [outer, should_stop] { return should_stop() || (outer && outer()); };
+  }
   ASSIGN_OR_RETURN(agent::CacheMode mode, agent::ParseCacheMode(c.cache_mode));
   std::shared_ptr<store::ResponseCache> cache;
   RETURN_IF_ERROR(MakeDirs(c.run_dir));
   if (c.policy.type == "openai" && mode != agent::CacheMode::kOff) {
-    std::string path = c.cache_path.empty() ? c.run_dir + "/responses.sqlite" : c.cache_path;
+    // A shard's own cache unless one is configured (merge combines them).
+    std::string path =
+        c.cache_path.empty() ? c.run_dir + "/" + shard.CacheFileName() : c.cache_path;
     if (mode == agent::CacheMode::kReplay && !FileExists(path)) {
       return Status::NotFound(c.origin + ": cache.mode is replay but " + path + " does not exist");
     }
@@ -257,6 +325,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   }
   RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
   const std::string store_path = c.run_dir + "/" + shard.StoreFileName();
+  summary.store = store_path;
   if (c.force_new && FileExists(store_path)) {
     log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);
     for (const char* suffix : {"", "-wal", "-shm"}) {
@@ -267,73 +336,119 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   }
   ASSIGN_OR_RETURN(auto store, store::RunStore::Open(store_path, true));
   const Json config = c.ToJson();
-  std::vector<store::RunEpisode> manifest;
-  for (const auto& e : episodes) {
-    store::RunEpisode r;
-    r.episode_id = e.episode_id;
-    r.scene_id = e.scene_id;
-    r.info = {{"instruction", e.instruction_text}};
-    manifest.push_back(r);
+  const std::string config_sha = Sha256Hex(std::string_view(config.dump()));
+  {
+    std::vector<store::RunEpisode> mine;
+    for (const auto& e : episodes) {
+      store::RunEpisode r;
+      r.episode_id = e.episode_id;
+      r.scene_id = e.scene_id;
+      r.info = {{"instruction", e.instruction_text}};
+      mine.push_back(r);
+    }
+    RETURN_IF_ERROR(store->Initialise(config, config_sha, mine));
   }
-  RETURN_IF_ERROR(store->Initialise(config, Sha256Hex(std::string_view(config.dump())), manifest));
+  RETURN_IF_ERROR(StoreIdentity(store.get(), config_sha, manifest, shard, c.max_attempts));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store->Episodes());
   std::map<int64_t, store::RunEpisode> status;
   for (auto& s : state) status[s.episode_id] = s;
 
+  // What to run: not done, and not failed out of its attempts.
   summary.episodes = static_cast<int>(episodes.size());
-  Progress::Options po;
-  po.enabled = show_progress;
-  Progress progress("episodes", episodes.size(), po);
-  std::unique_ptr<sim::SceneSession> session;
-  std::unique_ptr<render::Renderer> renderer;
-  std::unique_ptr<nav::NavQuery> query;
+  std::vector<const store::Episode*> todo;
+  int skipped_failed = 0;
   for (const store::Episode& ep : episodes) {
-    store::RunEpisode& rec = status[ep.episode_id];
+    const store::RunEpisode& rec = status[ep.episode_id];
     if (rec.status == store::kEpisodeDone) {
       ++summary.skipped;
       ++summary.done;
-      progress.AddSkipped();
-      continue;
+    } else if (rec.status == store::kEpisodeFailed && rec.failures >= c.max_attempts) {
+      ++summary.failed;
+      ++summary.failed_final;
+      ++skipped_failed;
+      summary.failures.emplace_back(ep.episode_id, rec.error);
+    } else {
+      todo.push_back(&ep);
     }
-    if (!session || session->scene_id() != ep.scene_id) {
-      query.reset();
-      renderer.reset();
-      session.reset();
-      ASSIGN_OR_RETURN(session, sim::SceneSession::Open(dataset.get(), ep.scene_id));
-      renderer = std::make_unique<render::Renderer>(session->render_scene(), c.render);
-      ASSIGN_OR_RETURN(query, session->NewQuery());
+  }
+  if (skipped_failed > 0) {
+    log::Warn("{}: {} episodes failed {} times and are not tried again (agnav status {} lists "
+              "them; --set jobs.max_attempts=N allows more)",
+              store_path, skipped_failed, c.max_attempts, c.run_dir);
+  }
+  Progress::Options po;
+  po.enabled = show_progress;
+  Progress progress("episodes", episodes.size(), po);
+  progress.AddSkipped(summary.skipped + skipped_failed);
+
+  // The episodes in flight share one render pool and one scene cache.
+  std::unique_ptr<ThreadPool> render_pool = render::NewRenderPool(c.render.threads);
+  SceneCache scenes(dataset.get(), static_cast<size_t>(c.scene_cache_mb) << 20);
+  std::mutex mu;  // guards summary, status, fatal, in_flight
+  Status fatal;
+  int in_flight = 0;
+  std::atomic<size_t> next{0};
+
+  // Runs one episode to its end (or to a stop); only store errors and
+  // quota errors are returned, and they stop the run.
+  auto run_one = [&](const store::Episode& ep) -> Status {
+    store::RunEpisode rec;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      rec = status[ep.episode_id];
     }
-    // What re-scoring needs: the snapped start, d0 and the reference path.
-    nav::Snap start = query->SnapPoint(ep.start_position);
-    std::vector<Vec3> goals;
-    for (const auto& g : ep.goals) goals.push_back(g.position);
-    nav::GeodesicPath d0 = query->Geodesic(ep.start_position, goals);
-    rec.info["start"] = start.found ? start.point : ep.start_position;
-    rec.info["start_distance_m"] = d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
-    rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
-    RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
-    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
-                     c.policy.Make(c.harness.tools, shared, cache, mode));
     std::vector<store::StepRecord> steps;
-    auto result = agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), renderer.get(),
-                                    [&](const store::StepRecord& s) {
-                                      steps.push_back(s);
-                                      CountCalls(s, &summary);
-                                      RETURN_IF_ERROR(store->CommitStep(s));
-                                      progress.SetDetail(ProgressDetail(summary, steps.size()));
-                                      progress.Refresh();
-                                      return Status::Ok();
-                                    });
-    if (!result.ok() && result.status().code() == Status::Code::kResourceExhausted) {
-      return result.status();  // quota: stop now; the episode restarts on the next start
-    }
+    auto episode = [&]() -> Result<agent::EpisodeResult> {
+      ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
+                       scenes.Acquire(ep.scene_id));
+      ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery());
+      render::Renderer renderer(session->render_scene(), c.render, render_pool.get());
+      // What re-scoring needs: the snapped start, d0 and the reference path.
+      nav::Snap start = query->SnapPoint(ep.start_position);
+      std::vector<Vec3> goals;
+      for (const auto& g : ep.goals) goals.push_back(g.position);
+      nav::GeodesicPath d0 = query->Geodesic(ep.start_position, goals);
+      rec.info["start"] = start.found ? start.point : ep.start_position;
+      rec.info["start_distance_m"] =
+          d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
+      rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
+      RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
+      ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
+                       c.policy.Make(c.harness.tools, shared, cache, mode));
+      return agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), &renderer,
+                               [&](const store::StepRecord& s) -> Status {
+                                 RETURN_IF_ERROR(store->CommitStep(s));
+                                 steps.push_back(s);
+                                 {
+                                   std::lock_guard<std::mutex> lock(mu);
+                                   CountCalls(s, &summary);
+                                   ++summary.decision_steps;
+                                   progress.SetDetail(ProgressDetail(summary, in_flight));
+                                 }
+                                 progress.Refresh();
+                                 if (should_stop()) {
+                                   return Status::Cancelled("stopped after step " +
+                                                            std::to_string(s.step));
+                                 }
+                                 return Status::Ok();
+                               });
+    };
+    auto result = episode();
     if (!result.ok()) {
+      const Status& st = result.status();
+      if (st.code() == Status::Code::kCancelled && should_stop()) {
+        return Status::Ok();  // left running: it restarts, replayed from the cache
+      }
+      if (st.code() == Status::Code::kResourceExhausted || st.code() == Status::Code::kIoError ||
+          st.code() == Status::Code::kCorruption) {
+        stopping = true;
+        return st;  // quota, disk, store: stop now; the episode restarts on the next start
+      }
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";
-      rec.error = result.status().message();
+      rec.error = st.message();
       rec.metrics = nullptr;
-      log::Error("{}", rec.error);
-      ++summary.failed;
+      log::Error("episode {}: {}", ep.episode_id, rec.error);
     } else {
       report::Trajectory t =
           report::TrajectoryOf(rec.info, steps, result->called_stop, result->actions);
@@ -346,17 +461,58 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       rec.metrics["called_stop"] = result->called_stop;
       rec.metrics["decision_steps"] = result->decision_steps;
       rec.metrics["counters"] = result->counters;
-      summary.decision_steps += result->decision_steps;
-      ++summary.done;
     }
+    rec.episode_id = ep.episode_id;
     RETURN_IF_ERROR(store->FinishEpisode(rec));
-    progress.Add();
+    std::lock_guard<std::mutex> lock(mu);
+    if (rec.status == store::kEpisodeDone) {
+      ++summary.done;
+    } else {
+      ++summary.failed;
+      summary.failures.emplace_back(ep.episode_id, rec.error);
+      if (rec.failures + 1 >= c.max_attempts) ++summary.failed_final;
+    }
+    status[ep.episode_id] = rec;
+    return Status::Ok();
+  };
+
+  auto worker = [&] {
+    while (!should_stop()) {
+      const size_t i = next++;
+      if (i >= todo.size()) return;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        ++in_flight;
+      }
+      Status s = run_one(*todo[i]);
+      std::lock_guard<std::mutex> lock(mu);
+      --in_flight;
+      if (!s.ok() && fatal.ok()) fatal = s;
+      progress.SetDetail(ProgressDetail(summary, in_flight));
+      if (s.ok()) progress.Add();
+    }
+  };
+  const int k = std::max(1, std::min<int>(c.parallel, static_cast<int>(todo.size())));
+  {
+    std::vector<std::thread> threads;
+    for (int i = 1; i < k; ++i) threads.emplace_back(worker);
+    worker();
+    for (auto& t : threads) t.join();
   }
   progress.Finish();
+  RETURN_IF_ERROR(fatal);
+  if (StopSignal() != 0) {
+    summary.stopped_by = StopSignalName(StopSignal());
+    log::Warn("{}: stopped by {}; every committed step is kept, rerun to resume", store_path,
+              summary.stopped_by);
+  }
   // The aggregate covers every done episode, including those of earlier runs.
   ASSIGN_OR_RETURN(state, store->Episodes());
   std::vector<report::EpisodeMetrics> done;
   for (const auto& e : state) {
+    if (e.status == store::kEpisodePending || e.status == store::kEpisodeRunning) {
+      ++summary.unfinished;
+    }
     if (e.status != store::kEpisodeDone || e.metrics.is_null()) continue;
     done.push_back(report::EpisodeMetrics::FromJson(e.metrics));
   }

@@ -49,6 +49,14 @@ struct RunConfig {
   // (Kubernetes). Not part of the identity: every shard is the same run.
   std::string shard;
   int shards = 0;
+  // `jobs`: episodes in flight in this process (VLM calls take seconds,
+  // rendering milliseconds), the memory the shared scene cache may keep, and
+  // how many times an episode that failed (the API refused it, its scene
+  // would not load) is tried in all before it is reported failed for good.
+  // Not part of the identity.
+  int parallel = 1;
+  int max_attempts = 3;
+  int64_t scene_cache_mb = 4096;
   agent::HarnessConfig harness;
   render::RenderOptions render;
   PolicyConfig policy;
@@ -75,7 +83,14 @@ Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::
 struct RunSummary {
   std::string run_dir;
   std::string shard = "0/1";  // this process's shard
+  std::string store;          // its run store file
   int episodes = 0, done = 0, failed = 0, skipped = 0;
+  int failed_final = 0;  // failed out of their attempts (not retried again)
+  int unfinished = 0;    // left pending or running (a stop signal)
+  // Set when a stop signal ended the run early: its name ("SIGTERM").
+  // Every committed step is kept; the next start resumes.
+  std::string stopped_by;
+  std::vector<std::pair<int64_t, std::string>> failures;  // episode, error
   int decision_steps = 0;
   // Policy calls of this invocation: sent to the model (requests, incl.
   // retries as attempts) or answered from the cache, their tokens and cost.
@@ -86,11 +101,15 @@ struct RunSummary {
   Json ToJson() const;
 };
 
-// Runs the config; progress on stderr when `progress` is set. `hooks` reach
-// the openai policy (tests inject a transport; empty = libcurl). A policy
-// that reports ResourceExhausted (quota) stops the run at once with that
-// error, leaving its episode unfinished for the next start; other episode
-// errors mark the episode failed and the run goes on.
+// Runs the config's episodes (this process's shard of them), `parallel` at
+// a time on one render pool and one scene cache; progress on stderr when
+// `progress` is set. `hooks` reach the openai policy (tests inject a
+// transport; empty = libcurl). A policy that reports ResourceExhausted
+// (quota) stops the run with that error, leaving the episodes in flight
+// unfinished for the next start; other episode errors mark the episode
+// failed (retried on later starts up to max_attempts) and the run goes on.
+// A stop signal (base/stop_signal.h) ends it after the steps in flight are
+// committed, with RunSummary::stopped_by set.
 Result<RunSummary> Run(const RunConfig& config, bool progress,
                        const agent::OpenAiHooks& hooks = {});
 

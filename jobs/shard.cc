@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
+#include <regex>
 
 namespace agnav::jobs {
 namespace {
@@ -28,6 +30,34 @@ Result<Shard> Make(long long index, long long count, const std::string& source) 
 std::string Shard::StoreFileName() const {
   if (count == 1) return "run.sqlite";
   return "shard-" + std::to_string(index) + "-of-" + std::to_string(count) + ".sqlite";
+}
+
+std::string Shard::CacheFileName() const {
+  if (count == 1) return "responses.sqlite";
+  return "responses-shard-" + std::to_string(index) + "-of-" + std::to_string(count) + ".sqlite";
+}
+
+std::string Shard::ToString() const {
+  return std::to_string(index) + "/" + std::to_string(count);
+}
+
+Result<std::vector<ShardFile>> ListShardFiles(const std::string& run_dir) {
+  std::vector<ShardFile> out;
+  std::error_code ec;
+  std::filesystem::directory_iterator it(run_dir, ec);
+  if (ec) return Status::IoError(run_dir + ": cannot list: " + ec.message());
+  static const std::regex kName(R"(shard-(\d{1,6})-of-(\d{1,6})\.sqlite)");
+  for (const auto& entry : it) {
+    std::smatch m;
+    const std::string name = entry.path().filename().string();
+    if (!std::regex_match(name, m, kName)) continue;
+    ASSIGN_OR_RETURN(Shard shard, Make(std::stoll(m[1]), std::stoll(m[2]), entry.path().string()));
+    out.push_back({entry.path().string(), shard});
+  }
+  std::sort(out.begin(), out.end(), [](const ShardFile& a, const ShardFile& b) {
+    return std::pair(a.shard.count, a.shard.index) < std::pair(b.shard.count, b.shard.index);
+  });
+  return out;
 }
 
 Result<Shard> ParseShard(const std::string& text) {

@@ -22,7 +22,20 @@ struct Shard {
   std::string source;        // where it came from: "--shard", "SLURM_ARRAY_TASK_ID", ...
   // run.sqlite for an unsharded run, else shard-<index>-of-<count>.sqlite.
   std::string StoreFileName() const;
+  // The default response cache of the shard: responses.sqlite unsharded,
+  // else responses-shard-<index>-of-<count>.sqlite (an array task's files
+  // may live on node-local disk; `agnav merge` combines them).
+  std::string CacheFileName() const;
+  std::string ToString() const;  // "i/n"
 };
+
+// A shard's run store file in a run directory.
+struct ShardFile {
+  std::string path;
+  Shard shard;
+};
+// The shard-<i>-of-<n>.sqlite files of `run_dir`, by n, then i.
+Result<std::vector<ShardFile>> ListShardFiles(const std::string& run_dir);
 
 // "i/n" with 0 <= i < n <= 100000.
 Result<Shard> ParseShard(const std::string& text);

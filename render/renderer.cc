@@ -405,13 +405,19 @@ struct Renderer::Strips {
   std::vector<StripBuffer> buffers;  // by worker index
 };
 
-Renderer::Renderer(const RenderScene& scene, const RenderOptions& options)
+Renderer::Renderer(const RenderScene& scene, const RenderOptions& options, ThreadPool* pool)
     : scene_(scene),
       options_(options),
-      pool_(options.threads),
+      own_pool_(pool ? nullptr : NewRenderPool(options.threads)),
+      pool_(pool ? pool : own_pool_.get()),
       strips_(std::make_unique<Strips>()) {
-  pool_.SetThreadInit(SetFloatModes);
-  strips_->buffers.resize(pool_.threads());
+  strips_->buffers.resize(pool_->threads());
+}
+
+std::unique_ptr<ThreadPool> NewRenderPool(int threads) {
+  auto pool = std::make_unique<ThreadPool>(threads);
+  pool->SetThreadInit(SetFloatModes);
+  return pool;
 }
 
 Renderer::~Renderer() = default;
@@ -473,7 +479,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
   };
   // By reference: a std::function holding the lambda itself would allocate.
-  pool_.ParallelFor(tiles.count, std::ref(shade_strip));
+  pool_->ParallelFor(tiles.count, std::ref(shade_strip));
 }
 
 int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
@@ -483,8 +489,8 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   CHECK(rig.views >= 1 && rig.views <= kMaxViews);
   std::array<ViewRays, kMaxViews> rays;
   for (int k = 0; k < rig.views; ++k) rays[k] = MakeViewRays(rig, pose, k);
-  std::vector<int64_t> hits(pool_.threads(), 0);
-  pool_.ParallelFor(tiles.count, [&](int j, int worker) {
+  std::vector<int64_t> hits(pool_->threads(), 0);
+  pool_->ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
     TraceTile(s, rig, rays[job.view], job, max_depth,

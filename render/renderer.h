@@ -68,9 +68,16 @@ struct Observation {
   std::vector<View> views;
 };
 
+// A render thread pool (`threads` 0 = one per core) with the float modes
+// the shaders need set on every thread; renderers may share one.
+std::unique_ptr<ThreadPool> NewRenderPool(int threads);
+
 class Renderer {
  public:
-  Renderer(const RenderScene& scene, const RenderOptions& options);
+  // Renders on `pool` when given (shared by the renderers of the episodes
+  // in flight, made by NewRenderPool; it must outlive the renderer), else on
+  // a pool of its own of options.threads.
+  Renderer(const RenderScene& scene, const RenderOptions& options, ThreadPool* pool = nullptr);
   ~Renderer();
 
   // REQUIRES: rig.Validate() is OK.
@@ -81,18 +88,19 @@ class Renderer {
   // Benchmark baseline: traces exactly the rays Render() would, with nothing
   // else (no shading, no output). Returns the number of hits.
   int64_t TraceOnly(const Rig& rig, const Pose& pose);
-  int threads() const { return pool_.threads(); }
+  int threads() const { return pool_->threads(); }
   double max_depth_m() const { return options_.max_depth_m; }
   // The render threads, for work between renders (the harness encodes the
   // views on them). Not during a Render call.
-  ThreadPool* pool() { return &pool_; }
+  ThreadPool* pool() { return pool_; }
   // True when shading runs on the AVX2 path (CPU support, no vertex colours).
   bool UsesVectorShading() const;
 
  private:
   const RenderScene& scene_;
   RenderOptions options_;
-  ThreadPool pool_;
+  std::unique_ptr<ThreadPool> own_pool_;
+  ThreadPool* pool_;
   struct Strips;  // per-worker shading buffers (renderer.cc)
   std::unique_ptr<Strips> strips_;
 };

@@ -125,4 +125,43 @@ Result<CacheStats> ResponseCache::Stats() {
   return s;
 }
 
+Result<int64_t> ResponseCache::MergeFrom(const std::string& other) {
+  // Opened first on its own, so a file that is no cache (or of another
+  // schema) is refused before anything is attached.
+  {
+    Db::Options o;
+    o.create = false;
+    o.read_only = true;
+    ASSIGN_OR_RETURN(auto probe, Db::Open(other, o));
+    ASSIGN_OR_RETURN(int version, probe->SchemaVersion("response_cache"));
+    if (version != Migrations().back().version) {
+      return Status::Unsupported(other + ": response cache schema version " +
+                                 std::to_string(version) + ", this agnav reads " +
+                                 std::to_string(Migrations().back().version));
+    }
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement attach, db_->Prepare("ATTACH DATABASE ? AS other"));
+  attach.Bind(1, other);
+  RETURN_IF_ERROR(attach.Run().WithContext(other));
+  int64_t added = 0;
+  Status status = [&]() -> Status {
+    ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+    RETURN_IF_ERROR(db_->ExecScript(
+        "INSERT OR IGNORE INTO main.images SELECT sha256, mime, bytes FROM other.images;"));
+    ASSIGN_OR_RETURN(Statement put,
+                     db_->Prepare("INSERT OR IGNORE INTO main.responses SELECT key, envelope, "
+                                  "response, usage, latency_s, attempts, created_at, hits FROM "
+                                  "other.responses"));
+    RETURN_IF_ERROR(put.Run());
+    added = db_->Changes();
+    return txn.Commit();
+  }();
+  ASSIGN_OR_RETURN(Statement detach, db_->Prepare("DETACH DATABASE other"));
+  Status detached = detach.Run();
+  RETURN_IF_ERROR(status.WithContext(other));
+  RETURN_IF_ERROR(detached);
+  return added;
+}
+
 }  // namespace agnav::store

@@ -58,6 +58,11 @@ class ResponseCache {
   Status Put(const CachedResponse& entry);
   Result<std::optional<std::string>> GetImage(const std::string& sha256);
   Result<CacheStats> Stats();
+  // Adds the entries and images of the cache file `other` that this one
+  // lacks (by key; an entry both hold is kept as it is here), in one
+  // transaction: merging twice adds nothing the second time. Returns the
+  // number of entries added.
+  Result<int64_t> MergeFrom(const std::string& other);
   const std::string& path() const { return path_; }
 
  private:

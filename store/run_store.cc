@@ -33,6 +33,12 @@ const std::vector<Db::Migration>& Migrations() {
           actions INTEGER NOT NULL,
           PRIMARY KEY (episode_id, step));
       )sql"},
+      // Failures are counted apart from starts: a crash restart is not a
+      // failed attempt (jobs.max_attempts).
+      {2, R"sql(
+        ALTER TABLE episodes ADD COLUMN failures INTEGER NOT NULL DEFAULT 0;
+        UPDATE episodes SET failures = 1 WHERE status = 'failed';
+      )sql"},
   };
   return kMigrations;
 }
@@ -90,7 +96,8 @@ void Flatten(const Json& j, const std::string& prefix, std::map<std::string, std
   (*out)[prefix] = j.dump();
 }
 
-// "harness.rho_max_m: 3.0 -> 2.5; policy.model: (none) -> gpt-x" (at most 8).
+}  // namespace
+
 std::string ConfigDiff(const Json& before, const Json& after) {
   std::map<std::string, std::string> a, b;
   Flatten(before, "", &a);
@@ -115,7 +122,6 @@ std::string ConfigDiff(const Json& before, const Json& after) {
   return out;
 }
 
-}  // namespace
 
 Status RunStore::Initialise(const Json& config, const std::string& sha,
                             const std::vector<RunEpisode>& episodes) {
@@ -194,7 +200,7 @@ Result<std::vector<RunEpisode>> RunStore::Episodes() {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Statement q,
                    db_->Prepare("SELECT episode_id, scene_id, status, end_reason, error, attempts, "
-                                "metrics, info FROM episodes ORDER BY episode_id"));
+                                "metrics, info, failures FROM episodes ORDER BY episode_id"));
   std::vector<RunEpisode> out;
   while (true) {
     ASSIGN_OR_RETURN(bool row, q.Step());
@@ -211,6 +217,7 @@ Result<std::vector<RunEpisode>> RunStore::Episodes() {
       ASSIGN_OR_RETURN(e.metrics, ParseColumn(q.ColumnText(6), where + ": metrics"));
     }
     ASSIGN_OR_RETURN(e.info, ParseColumn(q.ColumnText(7), where + ": info"));
+    e.failures = static_cast<int>(q.ColumnInt(8));
     out.push_back(std::move(e));
   }
   return out;
@@ -248,15 +255,16 @@ Status RunStore::CommitStep(const StepRecord& s) {
 
 Status RunStore::FinishEpisode(const RunEpisode& e) {
   std::lock_guard<std::mutex> lock(mu_);
-  ASSIGN_OR_RETURN(Statement up, db_->Prepare("UPDATE episodes SET status = ?, end_reason = ?, "
-                                              "error = ?, metrics = ? WHERE episode_id = ?"));
+  ASSIGN_OR_RETURN(Statement up,
+                   db_->Prepare("UPDATE episodes SET status = ?, end_reason = ?, error = ?, "
+                                "metrics = ?, failures = failures + ? WHERE episode_id = ?"));
   up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, e.error);
   if (e.metrics.is_null()) {
     up.BindNull(4);
   } else {
     up.Bind(4, e.metrics.dump());
   }
-  up.Bind(5, e.episode_id);
+  up.Bind(5, e.status == kEpisodeFailed ? 1 : 0).Bind(6, e.episode_id);
   return up.Run();
 }
 
@@ -284,6 +292,89 @@ Result<std::vector<StepRecord>> RunStore::LoadSteps(int64_t id) {
     out.push_back(std::move(s));
   }
   return out;
+}
+
+Result<std::map<std::string, std::string>> RunStore::RunInfo() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT key, value FROM run"));
+  std::map<std::string, std::string> out;
+  while (true) {
+    ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    out[q.ColumnText(0)] = q.ColumnText(1);
+  }
+  return out;
+}
+
+Status RunStore::SetRunInfo(const std::string& key, const std::string& value) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement put,
+                   db_->Prepare("INSERT OR REPLACE INTO run(key, value) VALUES (?, ?)"));
+  put.Bind(1, key).Bind(2, value);
+  return put.Run();
+}
+
+Status RunStore::PutEpisode(const RunEpisode& e, const std::vector<StepRecord>& steps) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
+  ASSIGN_OR_RETURN(Statement del, db_->Prepare("DELETE FROM steps WHERE episode_id = ?"));
+  del.Bind(1, e.episode_id);
+  RETURN_IF_ERROR(del.Run());
+  ASSIGN_OR_RETURN(Statement put,
+                   db_->Prepare("INSERT OR REPLACE INTO episodes(episode_id, scene_id, status, "
+                                "end_reason, error, attempts, metrics, info, failures) VALUES (?, "
+                                "?, ?, ?, ?, ?, ?, ?, ?)"));
+  put.Bind(1, e.episode_id).Bind(2, e.scene_id).Bind(3, e.status).Bind(4, e.end_reason);
+  put.Bind(5, e.error).Bind(6, e.attempts);
+  if (e.metrics.is_null()) {
+    put.BindNull(7);
+  } else {
+    put.Bind(7, e.metrics.dump());
+  }
+  put.Bind(8, e.info.dump()).Bind(9, e.failures);
+  RETURN_IF_ERROR(put.Run());
+  ASSIGN_OR_RETURN(Statement ins, db_->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
+                                               "pose_after, vlm_calls, tool_calls, path, actions) "
+                                               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
+  for (const StepRecord& s : steps) {
+    ins.Reset();
+    ins.Bind(1, e.episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
+    ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
+    ins.Bind(7, s.path.dump()).Bind(8, s.actions);
+    RETURN_IF_ERROR(ins.Run());
+  }
+  return txn.Commit();
+}
+
+Result<RunStore::Usage> RunStore::StepUsage() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Usage u;
+  ASSIGN_OR_RETURN(Statement n, db_->Prepare("SELECT count(*) FROM steps"));
+  ASSIGN_OR_RETURN(bool row, n.Step());
+  if (row) u.steps = n.ColumnInt(0);
+  // One row per policy call that carries usage (scripted policies carry none).
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare(R"sql(
+      SELECT coalesce(json_extract(c.value, '$.cached'), 0) AS cached, count(*),
+             sum(coalesce(json_extract(c.value, '$.usage.prompt_tokens'), 0)),
+             sum(coalesce(json_extract(c.value, '$.usage.completion_tokens'), 0)),
+             sum(coalesce(json_extract(c.value, '$.usage.cost_usd'), 0.0))
+      FROM steps, json_each(steps.vlm_calls) AS c
+      WHERE json_type(c.value, '$.usage.prompt_tokens') IS NOT NULL
+      GROUP BY cached)sql"));
+  while (true) {
+    ASSIGN_OR_RETURN(bool more, q.Step());
+    if (!more) break;
+    if (q.ColumnInt(0) != 0) {
+      u.cache_hits += q.ColumnInt(1);
+      u.cached_cost_usd += q.ColumnDouble(4);
+      continue;
+    }
+    u.requests += q.ColumnInt(1);
+    u.prompt_tokens += q.ColumnInt(2);
+    u.completion_tokens += q.ColumnInt(3);
+    u.cost_usd += q.ColumnDouble(4);
+  }
+  return u;
 }
 
 }  // namespace agnav::store

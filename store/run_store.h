@@ -9,6 +9,7 @@
 // Thread safety: internally locked; one RunStore may be shared by threads.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -21,7 +22,7 @@ namespace agnav::store {
 
 class Db;
 
-inline constexpr int kRunStoreVersion = 1;
+inline constexpr int kRunStoreVersion = 2;
 
 // Episode status values, stored as text.
 inline constexpr const char* kEpisodePending = "pending";
@@ -35,7 +36,8 @@ struct RunEpisode {
   std::string status = kEpisodePending;
   std::string end_reason;      // stop | max_decisions | max_actions | error
   std::string error;           // failed: the message
-  int attempts = 0;            // times it was started
+  int attempts = 0;            // times it was started (crash restarts included)
+  int failures = 0;            // attempts an error ended (FinishEpisode with kEpisodeFailed)
   Json metrics = nullptr;      // habitat-lab names (report/metrics.h)
   Json info = Json::object();  // start distance, reference path: what re-scoring needs
 };
@@ -49,6 +51,10 @@ struct StepRecord {
   Json path = Json::array();        // [[x, y, z, distance_to_goal, collided], ...] after the move
   int actions = 0;                  // low-level actions this step (turns + forwards + stop)
 };
+
+// The leaf keys of two configs that differ, old -> new:
+// "harness.rho_max_m: 3.0 -> 2.5; policy.model: (none) -> gpt-x" (at most 8).
+std::string ConfigDiff(const Json& before, const Json& after);
 
 class RunStore {
  public:
@@ -65,6 +71,12 @@ class RunStore {
                     const std::vector<RunEpisode>& episodes);
   Result<Json> Config();
   Result<std::vector<RunEpisode>> Episodes();
+  // The `run` table's values (config, config_sha256, run_id, manifest,
+  // shard, created_at, merged_from...); absent keys are absent.
+  Result<std::map<std::string, std::string>> RunInfo();
+  // Sets one `run` table value (the run's identity, its shard, a merge's
+  // sources); replaces an earlier one.
+  Status SetRunInfo(const std::string& key, const std::string& value);
 
   // Marks the episode running, counts the attempt, stores `info` (start pose,
   // start distance, reference path) and drops steps of an earlier, unfinished
@@ -73,6 +85,21 @@ class RunStore {
   Status CommitStep(const StepRecord& step);
   Status FinishEpisode(const RunEpisode& episode);
   Result<std::vector<StepRecord>> LoadSteps(int64_t episode_id);
+  // Merging: writes `episode` as stored elsewhere (status, attempts, metrics,
+  // info as they are) with its steps, replacing what this store had for it,
+  // in one transaction.
+  Status PutEpisode(const RunEpisode& episode, const std::vector<StepRecord>& steps);
+
+  // What the policy calls of all stored steps cost (`agnav status`): calls
+  // sent to the model (their tokens and cost), and calls answered from the
+  // cache with what they cost when they were sent (by an attempt cut short,
+  // or another run sharing the cache).
+  struct Usage {
+    int64_t steps = 0, requests = 0, cache_hits = 0;
+    int64_t prompt_tokens = 0, completion_tokens = 0;
+    double cost_usd = 0, cached_cost_usd = 0;
+  };
+  Result<Usage> StepUsage();
 
   const std::string& path() const { return path_; }
 

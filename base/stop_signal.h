@@ -1,0 +1,24 @@
+// Stop signals of long commands (agnav run): SIGTERM (Slurm's time limit,
+// Kubernetes, docker stop), SIGUSR1 (Slurm's --signal before the limit) and
+// SIGINT (Ctrl-C) are recorded, not acted on at once; the run finishes the
+// step in hand, commits it and exits with kExitStopped, so the array task
+// can be requeued and resumes where it stopped. A second SIGINT exits at
+// once (nothing committed is lost: every step is its own transaction).
+//
+// Thread safety: StopSignal() may be called from any thread.
+#pragma once
+
+namespace agnav {
+
+// Installs the handlers (idempotent).
+void InstallStopSignalHandlers();
+// 0, or the first stop signal received.
+int StopSignal();
+// Records `signo` as if it had been received (tests, and callers stopping a run).
+void RequestStop(int signo);
+// Forgets a received signal (tests; a process that runs again).
+void ClearStopSignal();
+// "SIGTERM", "SIGUSR1", "SIGINT", else "a stop request".
+const char* StopSignalName(int signo);
+
+}  // namespace agnav

@@ -1,0 +1,418 @@
+#include "jobs/merge.h"
+
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "base/file.h"
+#include "base/log.h"
+#include "jobs/shard.h"
+#include "store/response_cache.h"
+
+namespace agnav::jobs {
+namespace {
+
+namespace fs = std::filesystem;
+
+// What merging needs of one shard file.
+struct ShardRun {
+  ShardFile file;
+  std::unique_ptr<store::RunStore> store;
+  std::map<std::string, std::string> info;
+};
+
+Result<ShardRun> OpenShard(const ShardFile& f) {
+  ShardRun s;
+  s.file = f;
+  ASSIGN_OR_RETURN(s.store, store::RunStore::OpenReadOnly(f.path));
+  ASSIGN_OR_RETURN(s.info, s.store->RunInfo());
+  for (const char* key : {"run_id", "manifest", "config", "config_sha256"}) {
+    if (!s.info.count(key)) {
+      return Status::Unsupported(f.path + ": no '" + key +
+                                 "' in its run table (written by an older agnav?): rerun its "
+                                 "shard with this agnav");
+    }
+  }
+  if (s.info.count("shard") && s.info["shard"] != f.shard.ToString()) {
+    return Status::Corruption(f.path + ": holds shard " + s.info["shard"] +
+                              ", not the one its name says (" + f.shard.ToString() + ")");
+  }
+  return s;
+}
+
+Result<std::vector<store::RunEpisode>> ParseManifest(const std::string& text,
+                                                     const std::string& origin) {
+  const Json j = Json::parse(text, nullptr, false);
+  if (!j.is_array()) return Status::Corruption(origin + ": manifest is not a JSON array");
+  std::vector<store::RunEpisode> out;
+  for (const Json& e : j) {
+    if (!e.is_array() || e.size() != 2 || !e[0].is_number_integer() || !e[1].is_string()) {
+      return Status::Corruption(origin + ": manifest entry " + e.dump() +
+                                " is not [episode_id, scene_id]");
+    }
+    store::RunEpisode r;
+    r.episode_id = e[0].get<int64_t>();
+    r.scene_id = e[1].get<std::string>();
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::string FewIds(const std::vector<int64_t>& ids) {
+  std::string s;
+  for (size_t i = 0; i < ids.size() && i < 8; ++i) s += (i ? ", " : "") + std::to_string(ids[i]);
+  return s + (ids.size() > 8 ? ", ..." : "");
+}
+
+Status RemoveStoreFiles(const std::string& path) {
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) {
+    std::error_code ec;
+    fs::remove(path + suffix, ec);
+    if (ec) return Status::IoError(path + suffix + ": cannot remove: " + ec.message());
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Json MergeResult::ToJson() const {
+  Json f = Json::array();
+  for (const auto& e : failures) {
+    f.push_back({{"episode_id", e.episode_id}, {"error", e.error}, {"attempts", e.attempts}});
+  }
+  return Json{{"run_dir", run_dir},
+              {"out", out},
+              {"run_id", run_id},
+              {"shard_count", shard_count},
+              {"shards_found", shards_found},
+              {"missing_shards", missing_shards},
+              {"episodes", episodes},
+              {"done", done},
+              {"failed", failed},
+              {"unfinished", unfinished},
+              {"missing_episodes", missing},
+              {"failures", f},
+              {"cache", cache},
+              {"cache_entries_added", cache_entries_added},
+              {"nothing_to_merge", nothing_to_merge}};
+}
+
+Result<MergeResult> Merge(const std::string& run_dir) {
+  MergeResult r;
+  r.run_dir = run_dir;
+  r.out = run_dir + "/run.sqlite";
+  ASSIGN_OR_RETURN(std::vector<ShardFile> files, ListShardFiles(run_dir));
+  std::unique_ptr<store::RunStore> existing;
+  std::map<std::string, std::string> existing_info;
+  if (FileExists(r.out)) {
+    ASSIGN_OR_RETURN(existing, store::RunStore::OpenReadOnly(r.out));
+    ASSIGN_OR_RETURN(existing_info, existing->RunInfo());
+    existing.reset();
+  }
+  if (files.empty()) {
+    if (!FileExists(r.out)) {
+      return Status::NotFound(run_dir + ": no shard files (shard-<i>-of-<n>.sqlite) and no "
+                                        "run.sqlite: is it a run directory?");
+    }
+    r.nothing_to_merge = true;
+    r.run_id = existing_info["run_id"];
+    return r;
+  }
+  if (!existing_info.empty() && !existing_info.count("merged_from")) {
+    return Status::InvalidArgument(r.out + ": holds an unsharded run of its own; move it away to "
+                                           "merge the shard files into its place");
+  }
+  // One split of the run: every file of the same shard count.
+  std::set<int> counts;
+  for (const auto& f : files) counts.insert(f.shard.count);
+  if (counts.size() > 1) {
+    std::string list;
+    for (int n : counts) list += (list.empty() ? "" : ", ") + std::to_string(n);
+    return Status::InvalidArgument(run_dir + ": shard files of " + list +
+                                   " shards; keep one split and remove the others");
+  }
+  r.shard_count = files.front().shard.count;
+  std::vector<ShardRun> shards;
+  for (const auto& f : files) {
+    ASSIGN_OR_RETURN(ShardRun s, OpenShard(f));
+    if (!shards.empty() && s.info["run_id"] != shards.front().info["run_id"]) {
+      ShardRun& a = shards.front();
+      std::string why =
+          s.info["config_sha256"] != a.info["config_sha256"]
+              ? "its config differs: " + store::ConfigDiff(Json::parse(a.info["config"]),
+                                                           Json::parse(s.info["config"]))
+              : std::string("the same config over another episode manifest");
+      return Status::InvalidArgument(f.path + ": a shard of another run (run id " +
+                                     s.info["run_id"].substr(0, 12) + ", " + a.file.path +
+                                     " has " + a.info["run_id"].substr(0, 12) + "; " + why + ")");
+    }
+    shards.push_back(std::move(s));
+  }
+  r.run_id = shards.front().info["run_id"];
+  if (!existing_info.empty() && existing_info["run_id"] != r.run_id) {
+    return Status::InvalidArgument(r.out + ": a merge of another run (run id " +
+                                   existing_info["run_id"].substr(0, 12) +
+                                   "); move it away to merge these shards");
+  }
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> manifest,
+                   ParseManifest(shards.front().info["manifest"], shards.front().file.path));
+  r.episodes = static_cast<int>(manifest.size());
+  const std::vector<int> assigned = AssignShards(manifest, r.shard_count);
+
+  // Each file must hold exactly the episodes the assignment gives its shard.
+  std::vector<bool> present(r.shard_count, false);
+  for (const auto& s : shards) present[s.file.shard.index] = true;
+  for (int i = 0; i < r.shard_count; ++i) {
+    if (!present[i]) r.missing_shards.push_back(i);
+  }
+  r.shards_found = static_cast<int>(shards.size());
+  std::map<int64_t, int> seen;  // episode -> files holding it
+  for (auto& s : shards) {
+    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, s.store->Episodes());
+    std::set<int64_t> want, have;
+    for (size_t i = 0; i < manifest.size(); ++i) {
+      if (assigned[i] == s.file.shard.index) want.insert(manifest[i].episode_id);
+    }
+    for (const auto& e : eps) {
+      have.insert(e.episode_id);
+      ++seen[e.episode_id];
+    }
+    if (want != have) {
+      std::vector<int64_t> extra, lacking;
+      for (int64_t id : have) {
+        if (!want.count(id)) extra.push_back(id);
+      }
+      for (int64_t id : want) {
+        if (!have.count(id)) lacking.push_back(id);
+      }
+      return Status::Corruption(s.file.path + ": holds other episodes than shard " +
+                                s.file.shard.ToString() + " is assigned (" +
+                                std::to_string(extra.size()) + " extra: " + FewIds(extra) + "; " +
+                                std::to_string(lacking.size()) + " lacking: " + FewIds(lacking) +
+                                ")");
+    }
+  }
+  for (const auto& [id, n] : seen) {
+    if (n > 1) {
+      return Status::Corruption(run_dir + ": episode " + std::to_string(id) + " is in " +
+                                std::to_string(n) + " shard files");
+    }
+  }
+  for (size_t i = 0; i < manifest.size(); ++i) {
+    if (!present[assigned[i]]) r.missing.push_back(manifest[i].episode_id);
+  }
+
+  // Rebuild beside, then rename into place.
+  const std::string tmp = r.out + ".merging";
+  RETURN_IF_ERROR(RemoveStoreFiles(tmp));
+  {
+    ASSIGN_OR_RETURN(auto out, store::RunStore::Open(tmp, /*create=*/true));
+    ShardRun& first = shards.front();
+    RETURN_IF_ERROR(out->Initialise(Json::parse(first.info["config"]),
+                                    first.info["config_sha256"], manifest));
+    Json sources = Json::array();
+    for (auto& s : shards) {
+      ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, s.store->Episodes());
+      int done = 0;
+      for (const auto& e : eps) {
+        ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, s.store->LoadSteps(e.episode_id));
+        RETURN_IF_ERROR(out->PutEpisode(e, steps).WithContext(tmp));
+        if (e.status == store::kEpisodeDone) ++done;
+      }
+      sources.push_back({{"file", fs::path(s.file.path).filename().string()},
+                         {"shard", s.file.shard.ToString()},
+                         {"episodes", eps.size()},
+                         {"done", done}});
+    }
+    for (const char* key : {"run_id", "manifest", "created_at"}) {
+      if (first.info.count(key)) RETURN_IF_ERROR(out->SetRunInfo(key, first.info.at(key)));
+    }
+    if (first.info.count("max_attempts")) {
+      RETURN_IF_ERROR(out->SetRunInfo("max_attempts", first.info.at("max_attempts")));
+    }
+    RETURN_IF_ERROR(out->SetRunInfo("merged_from", sources.dump()));
+    RETURN_IF_ERROR(out->SetRunInfo("shard", "merged/" + std::to_string(r.shard_count)));
+    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> merged, out->Episodes());
+    for (const auto& e : merged) {
+      if (e.status == store::kEpisodeDone) {
+        ++r.done;
+      } else if (e.status == store::kEpisodeFailed) {
+        ++r.failed;
+        r.failures.push_back(e);
+      } else {
+        ++r.unfinished;
+      }
+    }
+  }  // closed: its WAL is checkpointed into the file
+  shards.clear();
+  RETURN_IF_ERROR(RemoveStoreFiles(r.out + "-wal").WithContext("merge"));
+  {
+    std::error_code ec;
+    fs::remove(r.out + "-shm", ec);
+    fs::rename(tmp, r.out, ec);
+    if (ec) return Status::IoError(tmp + ": cannot rename to " + r.out + ": " + ec.message());
+  }
+
+  // The shards' own response caches, into the run's.
+  std::vector<std::string> caches;
+  for (const auto& f : files) {
+    const std::string c = run_dir + "/" + f.shard.CacheFileName();
+    if (FileExists(c)) caches.push_back(c);
+  }
+  if (!caches.empty()) {
+    r.cache = run_dir + "/responses.sqlite";
+    ASSIGN_OR_RETURN(auto cache, store::ResponseCache::Open(r.cache, /*create=*/true));
+    for (const auto& c : caches) {
+      ASSIGN_OR_RETURN(int64_t added, cache->MergeFrom(c));
+      r.cache_entries_added += added;
+    }
+  }
+  return r;
+}
+
+Json StoreStatus::ToJson() const {
+  Json f = Json::array();
+  for (const auto& e : failures) {
+    f.push_back({{"episode_id", e.episode_id},
+                 {"scene_id", e.scene_id},
+                 {"error", e.error},
+                 {"attempts", e.attempts}});
+  }
+  return Json{{"file", file},
+              {"shard", shard},
+              {"episodes", episodes},
+              {"pending", pending},
+              {"running", running},
+              {"done", done},
+              {"failed", failed},
+              {"failed_final", failed_final},
+              {"steps", usage.steps},
+              {"requests", usage.requests},
+              {"cache_hits", usage.cache_hits},
+              {"prompt_tokens", usage.prompt_tokens},
+              {"completion_tokens", usage.completion_tokens},
+              {"cost_usd", usage.cost_usd},
+              {"cached_cost_usd", usage.cached_cost_usd},
+              {"failures", f},
+              {"in_progress", in_progress}};
+}
+
+Json RunStatus::ToJson() const {
+  Json s = Json::array();
+  for (const auto& x : stores) s.push_back(x.ToJson());
+  return Json{{"run_dir", run_dir},
+              {"run_id", run_id},
+              {"manifest_episodes", manifest_episodes},
+              {"shard_count", shard_count},
+              {"missing_shards", missing_shards},
+              {"stores", s},
+              {"total", total.ToJson()},
+              {"merged", merged},
+              {"merge_stale", merge_stale}};
+}
+
+namespace {
+
+Result<StoreStatus> InspectStore(const std::string& path, const std::string& shard,
+                                 std::map<std::string, std::string>* info) {
+  StoreStatus s;
+  s.file = path;
+  s.shard = shard;
+  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(*info, store->RunInfo());
+  int max_attempts = 0;
+  if (info->count("max_attempts")) max_attempts = std::atoi(info->at("max_attempts").c_str());
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, store->Episodes());
+  for (auto& e : eps) {
+    ++s.episodes;
+    if (e.status == store::kEpisodeDone) {
+      ++s.done;
+    } else if (e.status == store::kEpisodeFailed) {
+      ++s.failed;
+      if (max_attempts == 0 || e.failures >= max_attempts) ++s.failed_final;
+      s.failures.push_back(std::move(e));
+    } else if (e.status == store::kEpisodeRunning) {
+      ++s.running;
+      s.in_progress.push_back(e.episode_id);
+    } else {
+      ++s.pending;
+    }
+  }
+  ASSIGN_OR_RETURN(s.usage, store->StepUsage());
+  return s;
+}
+
+void AddTo(const StoreStatus& s, StoreStatus* total) {
+  total->episodes += s.episodes;
+  total->pending += s.pending;
+  total->running += s.running;
+  total->done += s.done;
+  total->failed += s.failed;
+  total->failed_final += s.failed_final;
+  total->usage.steps += s.usage.steps;
+  total->usage.requests += s.usage.requests;
+  total->usage.cache_hits += s.usage.cache_hits;
+  total->usage.prompt_tokens += s.usage.prompt_tokens;
+  total->usage.completion_tokens += s.usage.completion_tokens;
+  total->usage.cost_usd += s.usage.cost_usd;
+  total->usage.cached_cost_usd += s.usage.cached_cost_usd;
+  total->failures.insert(total->failures.end(), s.failures.begin(), s.failures.end());
+  total->in_progress.insert(total->in_progress.end(), s.in_progress.begin(), s.in_progress.end());
+}
+
+}  // namespace
+
+Result<RunStatus> InspectRun(const std::string& run_dir) {
+  RunStatus r;
+  r.run_dir = run_dir;
+  r.total.shard = "total";
+  ASSIGN_OR_RETURN(std::vector<ShardFile> files, ListShardFiles(run_dir));
+  const std::string merged_path = run_dir + "/run.sqlite";
+  std::map<std::string, std::string> info;
+  if (FileExists(merged_path)) {
+    std::map<std::string, std::string> merged_info;
+    ASSIGN_OR_RETURN(StoreStatus s, InspectStore(merged_path, "all", &merged_info));
+    r.merged = merged_info.count("merged_from") > 0;
+    if (r.merged) {
+      s.shard = "merged";
+      std::error_code ec;
+      const auto merged_time = fs::last_write_time(merged_path, ec);
+      for (const auto& f : files) {
+        for (const char* suffix : {"", "-wal"}) {
+          std::error_code e2;
+          const auto t = fs::last_write_time(f.path + suffix, e2);
+          if (!ec && !e2 && t > merged_time) r.merge_stale = true;
+        }
+      }
+    }
+    if (files.empty()) {
+      r.run_id = merged_info["run_id"];
+      r.manifest_episodes = s.episodes;
+      AddTo(s, &r.total);
+      r.stores.push_back(std::move(s));
+      return r;
+    }
+  }
+  if (files.empty()) {
+    return Status::NotFound(run_dir + ": no run.sqlite and no shard files: is it a run directory?");
+  }
+  r.shard_count = files.back().shard.count;
+  std::vector<bool> present(r.shard_count, false);
+  for (const auto& f : files) {
+    ASSIGN_OR_RETURN(StoreStatus s, InspectStore(f.path, f.shard.ToString(), &info));
+    if (f.shard.count == r.shard_count) present[f.shard.index] = true;
+    if (r.run_id.empty()) {
+      r.run_id = info["run_id"];
+      const Json m = Json::parse(info["manifest"], nullptr, false);
+      r.manifest_episodes = m.is_array() ? static_cast<int>(m.size()) : 0;
+    }
+    AddTo(s, &r.total);
+    r.stores.push_back(std::move(s));
+  }
+  for (int i = 0; i < r.shard_count; ++i) {
+    if (!present[i]) r.missing_shards.push_back(i);
+  }
+  return r;
+}
+
+}  // namespace agnav::jobs

@@ -1,0 +1,73 @@
+// `agnav merge RUN_DIR` and `agnav status RUN_DIR`: the shards of a run
+// (shard-<i>-of-<n>.sqlite, jobs/shard.h) combined into <run_dir>/run.sqlite,
+// which rescore, export and report read; and what each shard has done.
+//
+// Merging is a rebuild from the shard files, so it is idempotent and may be
+// repeated while shards are still running (each merge reflects what they
+// had committed). It refuses shard files of another run (run id: SHA-256 of
+// the config and the full episode manifest) or of another shard count, and
+// checks that every manifest episode is in exactly the shard the assignment
+// gives it. The merged store is written beside and renamed into place: a
+// failed merge leaves the old run.sqlite as it was.
+//
+// Thread safety: one merge at a time per run directory; status only reads.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "store/run_store.h"
+
+namespace agnav::jobs {
+
+struct MergeResult {
+  std::string run_dir;
+  std::string out;        // <run_dir>/run.sqlite
+  std::string run_id;
+  int shard_count = 0;    // n of shard-<i>-of-<n>
+  int shards_found = 0;
+  std::vector<int> missing_shards;  // indices without a file
+  int episodes = 0;       // of the manifest
+  int done = 0, failed = 0, unfinished = 0;  // unfinished: pending or running
+  std::vector<int64_t> missing;     // episodes of missing shards
+  std::vector<store::RunEpisode> failures;  // id, error, attempts
+  std::string cache;                // merged response cache ("" when no shard had one)
+  int64_t cache_entries_added = 0;
+  bool nothing_to_merge = false;    // an unsharded run: run.sqlite is the run
+  Json ToJson() const;
+};
+
+Result<MergeResult> Merge(const std::string& run_dir);
+
+// One run store file of a run directory.
+struct StoreStatus {
+  std::string file;
+  std::string shard;  // "i/n"; "merged" or "all" for run.sqlite
+  int episodes = 0, pending = 0, running = 0, done = 0, failed = 0;
+  int failed_final = 0;  // failed and out of attempts (jobs.max_attempts)
+  store::RunStore::Usage usage;
+  std::vector<store::RunEpisode> failures;  // with their errors
+  std::vector<int64_t> in_progress;         // running: in flight now, or cut short
+  Json ToJson() const;
+};
+
+struct RunStatus {
+  std::string run_dir;
+  std::string run_id;
+  int manifest_episodes = 0;
+  int shard_count = 0;               // 0: unsharded
+  std::vector<int> missing_shards;   // no file yet (never started)
+  std::vector<StoreStatus> stores;   // the shards, else run.sqlite
+  StoreStatus total;                 // over `stores`
+  bool merged = false;               // run.sqlite is a merge of the shards
+  bool merge_stale = false;          // a shard changed after the merge
+  Json ToJson() const;
+};
+
+// Failures are final when out of the attempts the last start allowed
+// (jobs.max_attempts, kept in the store).
+Result<RunStatus> InspectRun(const std::string& run_dir);
+
+}  // namespace agnav::jobs
