@@ -398,6 +398,11 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       rec = status[ep.episode_id];
     }
     std::vector<store::StepRecord> steps;
+    Status store_error;  // the run store failing stops the run (the disk is full, say)
+    auto stored = [&store_error](Status s) {
+      if (!s.ok()) store_error = s;
+      return s;
+    };
     auto episode = [&]() -> Result<agent::EpisodeResult> {
       ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
                        scenes.Acquire(ep.scene_id));
@@ -412,12 +417,12 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       rec.info["start_distance_m"] =
           d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0);
       rec.info["reference"] = ep.has_gt ? ep.gt_locations : ep.reference_path;
-      RETURN_IF_ERROR(store->BeginEpisode(ep.episode_id, rec.info));
+      RETURN_IF_ERROR(stored(store->BeginEpisode(ep.episode_id, rec.info)));
       ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
                        c.policy.Make(c.harness.tools, shared, cache, mode));
       return agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), &renderer,
                                [&](const store::StepRecord& s) -> Status {
-                                 RETURN_IF_ERROR(store->CommitStep(s));
+                                 RETURN_IF_ERROR(stored(store->CommitStep(s)));
                                  steps.push_back(s);
                                  {
                                    std::lock_guard<std::mutex> lock(mu);
@@ -439,10 +444,9 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       if (st.code() == Status::Code::kCancelled && should_stop()) {
         return Status::Ok();  // left running: it restarts, replayed from the cache
       }
-      if (st.code() == Status::Code::kResourceExhausted || st.code() == Status::Code::kIoError ||
-          st.code() == Status::Code::kCorruption) {
+      if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted) {
         stopping = true;
-        return st;  // quota, disk, store: stop now; the episode restarts on the next start
+        return st;  // the store or the quota: stop now; the episode restarts on the next start
       }
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";

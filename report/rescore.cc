@@ -1,8 +1,10 @@
 #include "report/rescore.h"
 
 #include <cmath>
-#include <limits>
 #include <filesystem>
+#include <limits>
+
+#include "base/log.h"
 
 namespace agnav::report {
 
@@ -35,8 +37,28 @@ std::string RunStorePath(const std::string& run_dir) {
 
 Result<std::unique_ptr<store::RunStore>> OpenRun(const std::string& run_dir) {
   const std::string path = RunStorePath(run_dir);
+  // A sharded run is read once merged (jobs/merge.h); say so rather than "no run store".
+  bool shards = false, newer = false;
+  if (std::filesystem::is_directory(run_dir)) {
+    std::error_code ec;
+    const auto merged = std::filesystem::last_write_time(path, ec);
+    for (const auto& e : std::filesystem::directory_iterator(run_dir, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind("shard-", 0) != 0 || name.find(".sqlite") == std::string::npos) continue;
+      shards = true;
+      std::error_code e2;
+      if (!ec && std::filesystem::last_write_time(e.path(), e2) > merged && !e2) newer = true;
+    }
+  }
   if (!std::filesystem::exists(path)) {
+    if (shards) {
+      return Status::NotFound(run_dir + ": a sharded run not merged yet: agnav merge " + run_dir);
+    }
     return Status::NotFound(path + ": no run store (is " + run_dir + " a run directory?)");
+  }
+  if (newer) {
+    log::Warn("{}: shard files changed after the last merge; agnav merge {} brings them in",
+              run_dir, run_dir);
   }
   return store::RunStore::OpenReadOnly(path);
 }
