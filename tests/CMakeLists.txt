@@ -43,4 +43,9 @@ agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
 # The loopback fake server (Debian builds cpp-httplib as a library).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest PkgConfig::HTTPLIB)
+add_library(agnav_fake_openai STATIC fake_openai.cc)
+target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
+agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+# Runs killed with -9 and stopped with signals, against the fake server.
+agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+add_dependencies(crash_test agnav)

@@ -20,83 +20,18 @@
 #include "base/file.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
+#include "tests/fake_openai.h"
 #include "tests/test_util.h"
 
 namespace agnav::agent {
 namespace {
 
+using testing::Call;
+using testing::Completion;
+using testing::FakeServer;
+using testing::Respond;
+
 constexpr const char* kKey = "sk-test-SECRET-4242";
-
-// A scripted server: each request is recorded and answered by the next
-// handler of the script (the last one repeats).
-class FakeServer {
- public:
-  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
-  FakeServer() {
-    server_.Post("/v1/chat/completions", [this](const httplib::Request& q, httplib::Response& r) {
-      Handler h;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        requests_.push_back(q.body);
-        auth_.push_back(q.get_header_value("Authorization"));
-        h = script_.size() > 1 ? script_.front() : script_.back();
-        if (script_.size() > 1) script_.pop_front();
-      }
-      h(q, r);
-    });
-    port_ = server_.bind_to_any_port("127.0.0.1");
-    thread_ = std::thread([this] { server_.listen_after_bind(); });
-    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  ~FakeServer() {
-    server_.stop();
-    thread_.join();
-  }
-  void Script(std::deque<Handler> s) {
-    std::lock_guard<std::mutex> lock(mu_);
-    script_ = std::move(s);
-  }
-  std::string base_url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
-  std::vector<std::string> requests() {
-    std::lock_guard<std::mutex> lock(mu_);
-    return requests_;
-  }
-  std::vector<std::string> auth() {
-    std::lock_guard<std::mutex> lock(mu_);
-    return auth_;
-  }
-
- private:
-  httplib::Server server_;
-  int port_ = 0;
-  std::thread thread_;
-  std::mutex mu_;
-  std::deque<Handler> script_;
-  std::vector<std::string> requests_, auth_;
-};
-
-FakeServer::Handler Status(int code, Json body, std::map<std::string, std::string> headers = {}) {
-  return [=](const httplib::Request&, httplib::Response& r) {
-    r.status = code;
-    for (const auto& [k, v] : headers) r.set_header(k, v);
-    r.set_content(body.dump(), "application/json");
-  };
-}
-
-Json Completion(Json message, Json usage = {{"prompt_tokens", 1000},
-                                            {"completion_tokens", 50},
-                                            {"prompt_tokens_details", {{"cached_tokens", 400}}}}) {
-  message["role"] = "assistant";
-  return Json{{"id", "chatcmpl-1"},
-              {"object", "chat.completion"},
-              {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}},
-              {"usage", usage}};
-}
-
-Json Call(const std::string& id, const std::string& name, const std::string& arguments) {
-  return Json{
-      {"id", id}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}};
-}
 
 // One synthetic apartment with two episodes, ingested into dir/ds.
 Result<ingest::SynthIngestResult> SynthDataset(const testing::TempDir& dir) {
@@ -155,11 +90,11 @@ class OpenAiTest : public ::testing::Test {
 TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
   Json ok = Completion({{"content", nullptr}, {"tool_calls", {Call("c1", "stop", "{}")}}});
   server_.Script(
-      {Status(429, {{"error", {{"message", "slow down"}, {"code", "rate_limit_exceeded"}}}},
+      {Respond(429, {{"error", {{"message", "slow down"}, {"code", "rate_limit_exceeded"}}}},
               {{"retry-after", "2"}}),
-       Status(500, {{"error", {{"message", "boom"}}}}),
-       Status(429, {{"error", {{"message", "again"}}}}, {{"retry-after-ms", "250"}}),
-       Status(200, ok)});
+       Respond(500, {{"error", {{"message", "boom"}}}}),
+       Respond(429, {{"error", {{"message", "again"}}}}, {{"retry-after-ms", "250"}}),
+       Respond(200, ok)});
   auto p = NewOpenAiPolicy(Options(), Hooks());
   ASSERT_OK_R(p);
   auto r = Ask(p->get());
@@ -183,7 +118,7 @@ TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
 }
 
 TEST_F(OpenAiTest, InsufficientQuotaStopsAtOnce) {
-  server_.Script({Status(
+  server_.Script({Respond(
       429, {{"error",
              {{"message", "You exceeded your current quota"}, {"code", "insufficient_quota"}}}})});
   auto p = NewOpenAiPolicy(Options(), Hooks());
@@ -199,7 +134,7 @@ TEST_F(OpenAiTest, InsufficientQuotaStopsAtOnce) {
 }
 
 TEST_F(OpenAiTest, ClientErrorsAreNotRetried) {
-  server_.Script({Status(400, {{"error", {{"message", "Invalid 'messages[3]'"}}}})});
+  server_.Script({Respond(400, {{"error", {{"message", "Invalid 'messages[3]'"}}}})});
   auto p = NewOpenAiPolicy(Options(), Hooks());
   auto r = Ask(p->get());
   ASSERT_FALSE(r.ok());
@@ -393,7 +328,7 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   auto c = jobs::RunConfig::FromJson(root, "test.yaml");
   ASSERT_OK_R(c);
   server_.Script(
-      {Status(429, {{"error", {{"message", "quota"}, {"code", "insufficient_quota"}}}})});
+      {Respond(429, {{"error", {{"message", "quota"}, {"code", "insufficient_quota"}}}})});
   auto stopped = jobs::Run(*c, false, Hooks());
   ASSERT_FALSE(stopped.ok());
   EXPECT_EQ(stopped.status().code(), Status::Code::kResourceExhausted);
@@ -401,7 +336,7 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   auto store = store::RunStore::Open(dir / "run/run.sqlite", false);
   EXPECT_EQ((*(*store)->Episodes())[0].status, store::kEpisodeRunning);  // not failed
   server_.Script(
-      {Status(200, Completion({{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}}))});
+      {Respond(200, Completion({{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}}))});
   auto resumed = jobs::Run(*c, false, Hooks());
   ASSERT_OK_R(resumed);
   EXPECT_EQ(resumed->done, 2);

@@ -1,0 +1,248 @@
+// Crash safety of `agnav run` against the loopback fake model: the run is
+// killed with -9 at random points (mid-call, mid-commit) many times, and
+// stopped with SIGTERM; after each restart it finishes with the results of
+// an uninterrupted run, and no request is sent again once its response was
+// received (stored in the response cache).
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "base/file.h"
+#include "base/sha256.h"
+#include "ingest/ingest.h"
+#include "store/run_store.h"
+#include "store/sqlite.h"
+#include "tests/fake_openai.h"
+#include "tests/test_util.h"
+
+namespace agnav {
+namespace {
+
+using testing::Call;
+using testing::Completion;
+
+// The fake model: a deterministic function of the request body (so a
+// request sent again gets the same answer), answering a little slowly so
+// that kills land mid-call. Its text names the request, so the cache shows
+// which responses were received.
+class Model {
+ public:
+  Model() {
+    server_.Script({[this](const httplib::Request& q, httplib::Response& r) {
+      ++in_flight_;
+      const std::string id = Sha256Hex(std::string_view(q.body)).substr(0, 16);
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        bodies_.push_back(id);
+      }
+      Json body = Json::parse(q.body);
+      int turns = 0;
+      for (const auto& m : body["messages"]) turns += m["role"] == "assistant";
+      Json message;
+      if (turns == 0) {
+        message = {{"content", "r:" + id},
+                   {"tool_calls",
+                    {Call("q", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.8}]})")}}};
+      } else {
+        message = {{"content", "r:" + id},
+                   {"tool_calls", {Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.8})")}}};
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10 + (id[0] % 4) * 10));
+      r.set_content(Completion(message).dump(), "application/json");
+      --in_flight_;
+    }});
+  }
+  std::string base_url() const { return server_.base_url(); }
+  std::vector<std::string> bodies() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return bodies_;
+  }
+  int in_flight() const { return in_flight_; }
+
+ private:
+  testing::FakeServer server_;
+  std::mutex mu_;
+  std::vector<std::string> bodies_;
+  std::atomic<int> in_flight_{0};
+};
+
+class CrashTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ::setenv("AGNAV_CRASH_KEY", "sk-crash-test", 1);
+    ingest::SynthOptions o;
+    o.out_dir = dir_ / "synth";
+    o.scenes = 2;
+    o.episodes = 8;
+    o.seed = 21;
+    ASSERT_OK_R(ingest::SynthAndIngest(o, dir_ / "ds"));
+  }
+  // A run config file for run directory `name`.
+  std::string Config(const std::string& name) {
+    const std::string path = dir_ / (name + ".yaml");
+    std::ofstream f(path);
+    f << "dataset: " << std::string(dir_ / "ds") << "\nsplit: val\nrun_dir: "
+      << std::string(dir_ / name) << "\nsim: {width: 64, height: 64, max_decisions: 3}\n"
+      << "policy: {type: openai, base_url: '" << model_.base_url()
+      << "', model: fake-vlm, api_key_env: AGNAV_CRASH_KEY, timeout_s: 10}\n";
+    return path;
+  }
+  // Request ids whose responses are in the run's cache.
+  std::set<std::string> Cached(const std::string& name) {
+    std::set<std::string> out;
+    const std::string path = dir_ / (name + "/responses.sqlite");
+    if (!FileExists(path)) return out;
+    store::Db::Options o;
+    o.create = false;
+    o.read_only = true;
+    auto db = store::Db::Open(path, o);
+    EXPECT_TRUE(db.ok()) << db.status().ToString();
+    auto q = (*db)->Prepare("SELECT response FROM responses");
+    EXPECT_TRUE(q.ok());
+    while (true) {
+      auto row = q->Step();
+      if (!row.ok() || !*row) break;
+      const Json m = Json::parse(q->ColumnText(0), nullptr, false);
+      const std::string text = m.is_object() ? m.value("content", "") : "";
+      if (text.rfind("r:", 0) == 0) out.insert(text.substr(2));
+    }
+    return out;
+  }
+  // Every episode's status, metrics and steps (what a report reads).
+  Json Results(const std::string& name) {
+    auto store = store::RunStore::OpenReadOnly(dir_ / (name + "/run.sqlite"));
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    if (!store.ok()) return nullptr;
+    Json out = Json::object();
+    const auto episodes = (*store)->Episodes();
+    EXPECT_TRUE(episodes.ok());
+    for (const auto& e : *episodes) {
+      Json steps = Json::array();
+      const auto records = (*store)->LoadSteps(e.episode_id);
+      EXPECT_TRUE(records.ok());
+      for (const auto& s : *records) {
+        steps.push_back({s.pose_after, s.tool_calls, s.path, s.actions});
+      }
+      out[std::to_string(e.episode_id)] = {
+          {"status", e.status}, {"metrics", e.metrics}, {"steps", steps}};
+    }
+    return out;
+  }
+  // Waits for `pid`; its exit code, or 128 + the signal that killed it.
+  static int Wait(int pid) {
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  // Runs `name` to its end; the request ids it sent.
+  void RunToEnd(const std::string& config, std::vector<std::string>* sent) {
+    const size_t before = model_.bodies().size();
+    const int pid = testing::SpawnAgnav({"run", config});
+    EXPECT_EQ(Wait(pid), 0);
+    const auto all = model_.bodies();
+    sent->insert(sent->end(), all.begin() + before, all.end());
+  }
+
+  testing::TempDir dir_;
+  Model model_;
+};
+
+TEST_F(CrashTest, KilledRunsFinishWithTheUninterruptedResultsAndNeverPayTwice) {
+  std::vector<std::string> reference;
+  RunToEnd(Config("reference"), &reference);
+  const Json expected = Results("reference");
+  ASSERT_EQ(expected.size(), 8u);
+  for (const auto& [id, e] : expected.items()) EXPECT_EQ(e["status"], "done") << id;
+  const std::set<std::string> distinct(reference.begin(), reference.end());
+  EXPECT_EQ(distinct.size(), reference.size());  // each request once
+
+  const std::string config = Config("crashed");
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> delay_ms(150, 1200);
+  int kills = 0, mid_call = 0, finished_early = 0;
+  std::vector<std::string> sent;
+  for (int round = 0; round < 14; ++round) {
+    const std::set<std::string> cached = Cached("crashed");
+    const size_t before = model_.bodies().size();
+    // Alternating 1 and 2 episodes in flight (not part of the run's identity).
+    const int pid =
+        testing::SpawnAgnav({"run", config, "--parallel", round % 2 ? "2" : "1"});
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    const bool in_call = model_.in_flight() > 0;
+    ::kill(pid, SIGKILL);
+    const int rc = Wait(pid);
+    if (rc == 0) {
+      ++finished_early;
+      break;
+    }
+    EXPECT_EQ(rc, 128 + SIGKILL);
+    ++kills;
+    mid_call += in_call;
+    const auto all = model_.bodies();
+    for (size_t i = before; i < all.size(); ++i) {
+      EXPECT_FALSE(cached.count(all[i])) << "request " << all[i] << " sent again in round "
+                                         << round << " after its response was cached";
+      sent.push_back(all[i]);
+    }
+  }
+  const std::set<std::string> cached = Cached("crashed");
+  std::vector<std::string> last;
+  RunToEnd(config, &last);
+  for (const auto& id : last) {
+    EXPECT_FALSE(cached.count(id)) << "request " << id << " sent again after being cached";
+  }
+  sent.insert(sent.end(), last.begin(), last.end());
+  EXPECT_EQ(Results("crashed"), expected);
+  // The same requests as the uninterrupted run; a kill wastes at most the
+  // requests in flight (received by the server, not yet by the run).
+  EXPECT_EQ(std::set<std::string>(sent.begin(), sent.end()), distinct);
+  EXPECT_LE(sent.size(), reference.size() + 2 * kills);
+  EXPECT_GE(kills, 8);
+  EXPECT_GE(mid_call, 1) << "no kill landed during a model call";
+  std::fprintf(stderr, "%d kills (%d mid-call, %d finished early); %zu requests for %zu\n", kills,
+               mid_call, finished_early, sent.size(), reference.size());
+}
+
+// SIGTERM (and SIGUSR1, Slurm's warning) finish the step, commit and exit
+// with code 5; the next start finishes the run with the same results.
+TEST_F(CrashTest, StopSignalsExitWithTheirCodeAndTheRunResumes) {
+  std::vector<std::string> reference;
+  RunToEnd(Config("reference"), &reference);
+  const Json expected = Results("reference");
+  for (int signo : {SIGTERM, SIGUSR1}) {
+    const std::string name = signo == SIGTERM ? "term" : "usr1";
+    const std::string config = Config(name);
+    const int pid = testing::SpawnAgnav({"run", config, "--parallel", "2"});
+    // Signalled once a few steps are committed.
+    const std::string store_path = dir_ / (name + "/run.sqlite");
+    for (int i = 0; i < 2000; ++i) {
+      auto store = store::RunStore::OpenReadOnly(store_path);
+      if (store.ok()) {
+        auto usage = (*store)->StepUsage();
+        if (usage.ok() && usage->steps >= 3) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ::kill(pid, signo);
+    EXPECT_EQ(Wait(pid), 5) << name;
+    auto store = store::RunStore::OpenReadOnly(store_path);
+    ASSERT_OK_R(store);
+    int done = 0;
+    const auto episodes = (*store)->Episodes();
+    ASSERT_OK_R(episodes);
+    for (const auto& e : *episodes) done += e.status == store::kEpisodeDone;
+    EXPECT_LT(done, 8) << name;
+    std::vector<std::string> rest;
+    RunToEnd(config, &rest);
+    EXPECT_EQ(Results(name), expected) << name;
+  }
+}
+
+}  // namespace
+}  // namespace agnav
