@@ -33,6 +33,14 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--set", *sets, "override a config key: a.b=value (repeatable)");
   auto force_new = std::make_shared<bool>(false);
   auto parallel = std::make_shared<int>(0);
+  auto store_dir = std::make_shared<std::string>();
+  auto plan = std::make_shared<bool>(false);
+  cmd->add_option("--store-dir", *store_dir,
+                  "write this process's run store and cache here instead of run_dir (node-local "
+                  "disk; copy them back when done)");
+  cmd->add_flag("--plan", *plan,
+                "print where this process would write (run_dir=, shard=, store=, cache= lines) "
+                "and exit");
   cmd->add_option("--parallel", *parallel,
                   "episodes in flight in this process (default: jobs.parallel, 1)")
       ->check(CLI::Range(1, 1024));
@@ -42,11 +50,21 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                   "Kubernetes Indexed Job, AWS Batch), else all");
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
-  Bind(cmd, flags, exit_code, [config, sets, force_new, shard, parallel]() -> Result<Outcome> {
+  Bind(cmd, flags, exit_code,
+       [config, sets, force_new, shard, parallel, store_dir, plan, &flags]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
     c.force_new = *force_new;
     c.shard = *shard;
     if (*parallel > 0) c.parallel = *parallel;
+    if (!store_dir->empty()) c.store_dir = *store_dir;
+    if (*plan) {
+      ASSIGN_OR_RETURN(jobs::RunPlan p, jobs::PlanRun(c));
+      if (!flags.json) {
+        std::printf("run_dir=%s\nshard=%s\nstore=%s\ncache=%s\nepisodes=%d\n", p.run_dir.c_str(),
+                    p.shard.ToString().c_str(), p.store.c_str(), p.cache.c_str(), p.shard_episodes);
+      }
+      return Outcome{p.ToJson()};
+    }
     InstallStopSignalHandlers();
     ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
     std::fprintf(stderr,

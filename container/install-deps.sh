@@ -1,8 +1,14 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package agnav's build, tests and CI need.
-# The one list of dependencies: the Dockerfile and Apptainer definition reuse it.
+# The one list of dependencies: the Dockerfile and Apptainer definition reuse it
+# with --no-tests (what building and running agnav needs, not its tests).
 # Idempotent and non-interactive; run as root (or with sudo available).
+#
+#   container/install-deps.sh [--no-tests]
 set -euo pipefail
+
+WITH_TESTS=1
+if [ "${1:-}" = "--no-tests" ]; then WITH_TESTS=0; fi
 
 PACKAGES=(
   # toolchain
@@ -21,6 +27,8 @@ PACKAGES=(
   libcurl4-openssl-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   # cli/
   libcli11-dev
+)
+TEST_PACKAGES=(
   # tests/
   libgtest-dev libgmock-dev
   # tests/: the loopback OpenAI-compatible fake server
@@ -28,7 +36,11 @@ PACKAGES=(
   # report/: LaTeX tables are checked to compile (booktabs is in -recommended),
   # and the HTML report to render in a headless browser
   texlive-latex-base texlive-latex-recommended chromium
+  # tests/slurm: a single-node Slurm cluster runs the sbatch template
+  # (container/slurm/local-cluster.sh)
+  slurmctld slurmd slurm-client munge
 )
+if [ "$WITH_TESTS" = 1 ]; then PACKAGES+=("${TEST_PACKAGES[@]}"); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -52,11 +64,11 @@ fi
 echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
-# texlive and chromium without their recommends (gigabytes of fonts and
-# docs); the rest as usual.
+# texlive, chromium and Slurm without their recommends (gigabytes of fonts
+# and docs, Slurm's MPI and X11 extras); the rest as usual.
 tex=() rest=()
 for p in "${missing[@]}"; do
-  case "$p" in texlive-* | chromium) tex+=("$p") ;; *) rest+=("$p") ;; esac
+  case "$p" in texlive-* | chromium | slurm* | munge) tex+=("$p") ;; *) rest+=("$p") ;; esac
 done
 if [ ${#rest[@]} -gt 0 ]; then $SUDO apt-get install -y -qq "${rest[@]}"; fi
 if [ ${#tex[@]} -gt 0 ]; then $SUDO apt-get install -y -qq --no-install-recommends "${tex[@]}"; fi

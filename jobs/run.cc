@@ -68,6 +68,7 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
   RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
   RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
+  RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
   RETURN_IF_ERROR(jobs.Finish());
   if (c.shards < 0 || c.shards > 100000) {
     return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
@@ -272,7 +273,42 @@ Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
   return store->SetRunInfo("max_attempts", std::to_string(max_attempts));
 }
 
+// The files a process of the config writes for `shard`.
+void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
+  const std::string dir = c.store_dir.empty() ? c.run_dir : c.store_dir;
+  plan->run_dir = c.run_dir;
+  plan->shard = shard;
+  plan->store = dir + "/" + shard.StoreFileName();
+  const bool cached = c.policy.type == "openai" && c.cache_mode != "off";
+  plan->cache = !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName()
+                                                     : c.cache_path);
+}
+
 }  // namespace
+
+Json RunPlan::ToJson() const {
+  return Json{{"run_dir", run_dir},
+              {"shard", shard.ToString()},
+              {"shard_source", shard.source},
+              {"store", store},
+              {"cache", cache},
+              {"manifest_episodes", manifest_episodes},
+              {"shard_episodes", shard_episodes}};
+}
+
+Result<RunPlan> PlanRun(const RunConfig& c) {
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
+  ASSIGN_OR_RETURN(const std::vector<store::Episode> manifest, SelectEpisodes(c, dataset.get()));
+  ASSIGN_OR_RETURN(Shard shard,
+                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+  RunPlan plan;
+  PlanFiles(c, shard, &plan);
+  plan.manifest_episodes = static_cast<int>(manifest.size());
+  std::vector<store::RunEpisode> ids(manifest.size());
+  for (size_t i = 0; i < manifest.size(); ++i) ids[i] = {manifest[i].episode_id, manifest[i].scene_id};
+  for (int s : AssignShards(ids, shard.count)) plan.shard_episodes += s == shard.index;
+  return plan;
+}
 
 Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
   RunSummary summary;
@@ -282,6 +318,8 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   // This process's shard of them (jobs/shard.h): its own run store file.
   ASSIGN_OR_RETURN(Shard shard,
                    ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+  RunPlan plan;
+  PlanFiles(c, shard, &plan);
   std::vector<store::Episode> episodes;
   if (shard.count > 1) {
     std::vector<store::RunEpisode> ids(manifest.size());
@@ -314,17 +352,17 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   ASSIGN_OR_RETURN(agent::CacheMode mode, agent::ParseCacheMode(c.cache_mode));
   std::shared_ptr<store::ResponseCache> cache;
   RETURN_IF_ERROR(MakeDirs(c.run_dir));
+  if (!c.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c.store_dir));
   if (c.policy.type == "openai" && mode != agent::CacheMode::kOff) {
     // A shard's own cache unless one is configured (merge combines them).
-    std::string path =
-        c.cache_path.empty() ? c.run_dir + "/" + shard.CacheFileName() : c.cache_path;
+    const std::string& path = plan.cache;
     if (mode == agent::CacheMode::kReplay && !FileExists(path)) {
       return Status::NotFound(c.origin + ": cache.mode is replay but " + path + " does not exist");
     }
     ASSIGN_OR_RETURN(cache, store::ResponseCache::Open(path, /*create=*/true));
   }
   RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
-  const std::string store_path = c.run_dir + "/" + shard.StoreFileName();
+  const std::string& store_path = plan.store;
   summary.store = store_path;
   if (c.force_new && FileExists(store_path)) {
     log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);

@@ -14,6 +14,7 @@
 #include "agent/openai_policy.h"
 #include "base/config.h"
 #include "base/status.h"
+#include "jobs/shard.h"
 
 namespace agnav::jobs {
 
@@ -57,6 +58,11 @@ struct RunConfig {
   int parallel = 1;
   int max_attempts = 3;
   int64_t scene_cache_mb = 4096;
+  // `jobs.store_dir` / `--store-dir`: where this process writes its run
+  // store and default cache file instead of run_dir (an array task's
+  // node-local disk; container/slurm/agnav-array.sbatch copies them back).
+  // Not part of the identity.
+  std::string store_dir;
   agent::HarnessConfig harness;
   render::RenderOptions render;
   PolicyConfig policy;
@@ -79,6 +85,18 @@ RunConfig DemoRunConfig(const std::string& dataset, const std::string& split,
 
 // Loads CONFIG.yaml and applies `--set key=value` overrides.
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets);
+
+// Where a process of the config writes, and what it runs: `agnav run
+// --plan` prints it (the sbatch template reads it).
+struct RunPlan {
+  std::string run_dir;
+  Shard shard;
+  std::string store;  // its run store file
+  std::string cache;  // its response cache file ("" when the policy uses none)
+  int manifest_episodes = 0, shard_episodes = 0;
+  Json ToJson() const;
+};
+Result<RunPlan> PlanRun(const RunConfig& config);
 
 struct RunSummary {
   std::string run_dir;

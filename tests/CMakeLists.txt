@@ -49,3 +49,9 @@ agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::inge
 # Runs killed with -9 and stopped with signals, against the fake server.
 agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 add_dependencies(crash_test agnav)
+# A real Slurm array job and requeue (skipped without a controller, unless
+# AGNAV_REQUIRE_SLURM=1 as in .ci/run, which starts one).
+add_test(NAME SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:agnav> ${CMAKE_SOURCE_DIR})
+set_tests_properties(SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues PROPERTIES
+  SKIP_RETURN_CODE 77 TIMEOUT 900)
