@@ -1,8 +1,13 @@
 // agnav demo: the built-in default job: synthesize apartments with episodes,
-// ingest them, run the oracle and the random policy on them (resumable: a
-// second demo skips what is done) and print their metrics and the report.
+// ingest them, run the oracle and the random policy on them, each sharded
+// over local worker processes (resumable: a second demo skips what is
+// done), merge the shards and print their metrics and the report.
 #include "cli/command.h"
 #include "ingest/synth_apartment.h"
+#include "base/file.h"
+#include "base/stop_signal.h"
+#include "jobs/local_workers.h"
+#include "jobs/merge.h"
 #include "jobs/run.h"
 #include "report/tables.h"
 #include "store/dataset.h"
@@ -20,7 +25,11 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--scenes", opt->scenes, "apartments")->capture_default_str();
   cmd->add_option("--seed", opt->seed, "random seed")->capture_default_str();
   cmd->add_option("--episodes", opt->episodes, "synthetic episodes")->capture_default_str();
-  Bind(cmd, flags, exit_code, [out, opt]() -> Result<Outcome> {
+  auto workers = std::make_shared<int>(2);
+  cmd->add_option("--workers", *workers, "local worker processes, one shard each")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  Bind(cmd, flags, exit_code, [out, opt, workers]() -> Result<Outcome> {
     opt->out_dir = *out + "/synth";
     std::string dataset_dir = *out + "/dataset";
     ASSIGN_OR_RETURN(Json synth, RunSynth(*opt, dataset_dir));
@@ -53,16 +62,60 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                      eps[i].instruction_text.c_str());
       }
     }
+    // Each policy: its config written out, its 2 shards run by 2 local
+    // worker processes (resumable: a second demo skips what is done), merged.
+    InstallStopSignalHandlers();  // Ctrl-C: the workers commit and stop; wait for them
     Json runs = Json::object();
     std::vector<report::RunReport> reports;
+    const std::string self = jobs::SelfExecutable();
     for (const char* policy : {"oracle", "random"}) {
-      jobs::RunConfig c =
-          jobs::DemoRunConfig(dataset_dir, opt->split, *out + "/runs/" + policy, policy);
-      ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
-      std::fprintf(stderr, "\npolicy %s (%s), protocol vlnce:\n", policy, s.run_dir.c_str());
-      PrintAggregate(s.aggregate);
-      runs[policy] = s.ToJson();
-      ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(s.run_dir, std::nullopt));
+      const std::string run_dir = *out + "/runs/" + policy;
+      const std::string config = *out + "/configs/" + policy + ".yaml";
+      RETURN_IF_ERROR(MakeDirs(*out + "/configs"));
+      RETURN_IF_ERROR(WriteFileAtomic(
+          config, jobs::DemoRunConfigYaml(dataset_dir, opt->split, run_dir, policy)));
+      RETURN_IF_ERROR(jobs::LoadRunConfig(config, {}).status());  // before any worker starts
+      std::fprintf(stderr, "\npolicy %s: agnav run %s --shard i/%d, %d local workers\n", policy,
+                   config.c_str(), *workers, *workers);
+      ASSIGN_OR_RETURN(std::vector<jobs::WorkerResult> ws,
+                       jobs::RunLocalShards(self, config, run_dir, *workers));
+      Json shards = Json::array();
+      int done = 0, skipped = 0;
+      bool stopped = false;
+      for (const auto& w : ws) {
+        shards.push_back({{"shard", w.shard.ToString()},
+                          {"exit_code", w.exit_code},
+                          {"log", w.log},
+                          {"summary", w.summary}});
+        if (w.exit_code == kExitStopped) stopped = true;
+        if (w.exit_code != kExitOk && w.exit_code != kExitStopped) {
+          auto log = ReadFile(w.log);
+          std::string tail = log.ok() ? log->substr(log->size() > 600 ? log->size() - 600 : 0) : "";
+          return Status::Internal("demo: worker " + w.shard.ToString() + " of " + policy +
+                                  " exited " + std::to_string(w.exit_code) + " (" + w.log +
+                                  "):\n" + tail);
+        }
+        if (w.summary.is_object()) {
+          done += w.summary.value("done", 0);
+          skipped += w.summary.value("skipped", 0);
+          std::fprintf(stderr, "  worker %s: %d episodes, %d done (%d from before), log %s\n",
+                       w.shard.ToString().c_str(), w.summary.value("episodes", 0),
+                       w.summary.value("done", 0), w.summary.value("skipped", 0), w.log.c_str());
+        }
+      }
+      if (stopped) {
+        std::fprintf(stderr, "demo stopped by a signal; rerun agnav demo to resume\n");
+        return Outcome{Json{{"stopped", true}, {"runs", runs}}, kExitStopped};
+      }
+      ASSIGN_OR_RETURN(jobs::MergeResult m, jobs::Merge(run_dir));
+      std::fprintf(stderr, "  merged %d shards into %s: %d of %d episodes done\n",
+                   m.shards_found, m.out.c_str(), m.done, m.episodes);
+      ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(run_dir, std::nullopt));
+      std::fprintf(stderr, "policy %s (%s), protocol vlnce:\n", policy, run_dir.c_str());
+      PrintAggregate(r.aggregate);
+      runs[policy] = {{"config", config},     {"run_dir", run_dir}, {"workers", shards},
+                      {"merge", m.ToJson()},  {"done", done},       {"skipped", skipped},
+                      {"aggregate", r.aggregate}};
       reports.push_back(std::move(r));
     }
     // The report: the main table with the paper's published rows, and the

@@ -92,16 +92,12 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   return c;
 }
 
-RunConfig DemoRunConfig(const std::string& dataset, const std::string& split,
-                        const std::string& run_dir, const std::string& policy) {
-  RunConfig c;
-  c.origin = "agnav demo";
-  c.dataset = dataset;
-  c.split = split;
-  c.run_dir = run_dir;
-  c.policy.type = policy;
-  c.policy.seed = 1;
-  return c;
+std::string DemoRunConfigYaml(const std::string& dataset, const std::string& split,
+                              const std::string& run_dir, const std::string& policy) {
+  const Json q = Json::array({dataset, split, run_dir});  // JSON strings are YAML strings
+  return "# agnav demo: policy " + policy + " with every default (DESIGN.md section 8)\n" +
+         "dataset: " + q[0].dump() + "\nsplit: " + q[1].dump() + "\nrun_dir: " + q[2].dump() +
+         "\npolicy: {type: " + policy + (policy == "random" ? ", seed: 1" : "") + "}\n";
 }
 
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets) {

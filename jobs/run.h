@@ -78,10 +78,11 @@ struct RunConfig {
   static Result<RunConfig> FromJson(const Json& root, const std::string& origin);
 };
 
-// The built-in config of `agnav demo`: every default, `policy` (oracle or
-// random) on `split` of `dataset`, into `run_dir`.
-RunConfig DemoRunConfig(const std::string& dataset, const std::string& split,
-                        const std::string& run_dir, const std::string& policy);
+// The built-in config of `agnav demo` as a YAML file's text: every default,
+// `policy` (oracle or random) on `split` of `dataset`, into `run_dir` (the
+// demo writes it for its workers).
+std::string DemoRunConfigYaml(const std::string& dataset, const std::string& split,
+                              const std::string& run_dir, const std::string& policy);
 
 // Loads CONFIG.yaml and applies `--set key=value` overrides.
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets);

@@ -88,6 +88,17 @@ TEST(CliTest, DemoRunsFromNothing) {
   EXPECT_EQ(j["runs"]["random"]["done"], 10);
   EXPECT_GE(j["runs"]["oracle"]["aggregate"]["success"].get<double>(), 0.8) << r.out;
   EXPECT_LE(j["runs"]["random"]["aggregate"]["success"].get<double>(), 0.3) << r.out;
+  // Each policy ran as 2 local worker processes, one shard each, merged.
+  for (const char* policy : {"oracle", "random"}) {
+    const Json& run = j["runs"][policy];
+    ASSERT_EQ(run["workers"].size(), 2u) << run.dump();
+    EXPECT_EQ(run["workers"][0]["exit_code"], 0);
+    EXPECT_EQ(run["workers"][0]["summary"]["shard"], "0/2");
+    EXPECT_EQ(run["workers"][1]["summary"]["shard"], "1/2");
+    EXPECT_EQ(run["merge"]["done"], 10);
+    EXPECT_TRUE(FileExists(dir / ("demo/runs/" + std::string(policy) + "/shard-1-of-2.sqlite")));
+    EXPECT_TRUE(FileExists(dir / ("demo/runs/" + std::string(policy) + "/run.sqlite")));
+  }
   // A second demo resumes: nothing is run again.
   auto again = RunAgnav("--json demo --out '" + dir / "demo" + "'");
   ASSERT_EQ(again.exit_code, 0) << again.err;
