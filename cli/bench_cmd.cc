@@ -5,6 +5,7 @@
 #include "base/clock.h"
 #include "cli/command.h"
 #include "ingest/ingest_bench.h"
+#include "jobs/bench_replay.h"
 #include "jobs/bench_step.h"
 #include "report/bench_report.h"
 #include "sim/sim_bench.h"
@@ -119,6 +120,41 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         m["tools"].get<double>(), m["cache_lookup"].get<double>(), m["commit"].get<double>(),
         j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
     return Outcome{j};
+  });
+
+  auto pf = std::make_shared<jobs::BenchReplayOptions>();
+  CLI::App* rp = bench->add_subcommand(
+      "replay", "a finished run replayed from its cache (no model) at --parallel 1, 2, 4, 8");
+  rp->add_option("--episodes", pf->episodes, "synthetic episodes")->capture_default_str();
+  rp->add_option("--scenes", pf->scenes, "synthetic apartments")->capture_default_str();
+  rp->add_option("--parallel", pf->parallel, "episodes in flight, one replay each (e.g. 1,2,4,8)")
+      ->delimiter(',')
+      ->capture_default_str();
+  rp->add_option("--width", pf->width, "view width")->capture_default_str();
+  rp->add_option("--height", pf->height, "view height")->capture_default_str();
+  rp->add_option("--work", pf->work, "scratch directory")->capture_default_str();
+  Bind(rp, flags, exit_code, [pf]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(Json j, jobs::BenchReplay(*pf));
+    std::fprintf(stderr,
+                 "%lld episodes, %lld decision steps, %lld model calls; recording %.1f s "
+                 "(%.2f episodes/s)\n",
+                 (long long)j["episodes"].get<int64_t>(), (long long)j["steps"].get<int64_t>(),
+                 (long long)j["model_calls"].get<int64_t>(), j["record"]["seconds"].get<double>(),
+                 j["record"]["episodes_per_s"].get<double>());
+    for (const Json& r : j["replay"]) {
+      std::fprintf(stderr,
+                   "  replay --parallel %d: %.1f s, %.2f episodes/s, %.1f steps/s, %lld HTTP "
+                   "requests, %.2fx --parallel %d, %.2fx the recording%s\n",
+                   r["parallel"].get<int>(), r["seconds"].get<double>(),
+                   r["episodes_per_s"].get<double>(), r["steps_per_s"].get<double>(),
+                   (long long)r["http_requests"].get<int64_t>(),
+                   r["speedup_vs_first"].get<double>(), pf->parallel.front(),
+                   r["vs_record"].get<double>(),
+                   r["identical_results"].get<bool>() ? "" : " (RESULTS DIFFER)");
+    }
+    Outcome o{j};
+    if (!j["identical_results"].get<bool>()) o.exit_code = kExitError;
+    return o;
   });
 
   auto bf = std::make_shared<report::BenchReportOptions>();
