@@ -14,8 +14,7 @@ std::atomic<int> g_signal{0};
 
 void OnSignal(int signo) {
   int expected = 0;
-  if (!g_signal.compare_exchange_strong(expected, signo) && signo == SIGINT &&
-      expected == SIGINT) {
+  if (!g_signal.compare_exchange_strong(expected, signo) && signo == SIGINT && expected == SIGINT) {
     _exit(128 + SIGINT);  // a second Ctrl-C: now
   }
   static const char kMsg[] = "agnav: stop signal received; finishing the current step\n";

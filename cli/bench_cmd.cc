@@ -142,15 +142,14 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                  (long long)j["model_calls"].get<int64_t>(), j["record"]["seconds"].get<double>(),
                  j["record"]["episodes_per_s"].get<double>());
     for (const Json& r : j["replay"]) {
-      std::fprintf(stderr,
-                   "  replay --parallel %d: %.1f s, %.2f episodes/s, %.1f steps/s, %lld HTTP "
-                   "requests, %.2fx --parallel %d, %.2fx the recording%s\n",
-                   r["parallel"].get<int>(), r["seconds"].get<double>(),
-                   r["episodes_per_s"].get<double>(), r["steps_per_s"].get<double>(),
-                   (long long)r["http_requests"].get<int64_t>(),
-                   r["speedup_vs_first"].get<double>(), pf->parallel.front(),
-                   r["vs_record"].get<double>(),
-                   r["identical_results"].get<bool>() ? "" : " (RESULTS DIFFER)");
+      std::fprintf(
+          stderr,
+          "  replay --parallel %d: %.1f s, %.2f episodes/s, %.1f steps/s, %lld HTTP "
+          "requests, %.2fx --parallel %d, %.2fx the recording%s\n",
+          r["parallel"].get<int>(), r["seconds"].get<double>(), r["episodes_per_s"].get<double>(),
+          r["steps_per_s"].get<double>(), (long long)r["http_requests"].get<int64_t>(),
+          r["speedup_vs_first"].get<double>(), pf->parallel.front(), r["vs_record"].get<double>(),
+          r["identical_results"].get<bool>() ? "" : " (RESULTS DIFFER)");
     }
     Outcome o{j};
     if (!j["identical_results"].get<bool>()) o.exit_code = kExitError;

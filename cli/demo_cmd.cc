@@ -92,8 +92,8 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
           auto log = ReadFile(w.log);
           std::string tail = log.ok() ? log->substr(log->size() > 600 ? log->size() - 600 : 0) : "";
           return Status::Internal("demo: worker " + w.shard.ToString() + " of " + policy +
-                                  " exited " + std::to_string(w.exit_code) + " (" + w.log +
-                                  "):\n" + tail);
+                                  " exited " + std::to_string(w.exit_code) + " (" + w.log + "):\n" +
+                                  tail);
         }
         if (w.summary.is_object()) {
           done += w.summary.value("done", 0);
@@ -108,13 +108,13 @@ void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         return Outcome{Json{{"stopped", true}, {"runs", runs}}, kExitStopped};
       }
       ASSIGN_OR_RETURN(jobs::MergeResult m, jobs::Merge(run_dir));
-      std::fprintf(stderr, "  merged %d shards into %s: %d of %d episodes done\n",
-                   m.shards_found, m.out.c_str(), m.done, m.episodes);
+      std::fprintf(stderr, "  merged %d shards into %s: %d of %d episodes done\n", m.shards_found,
+                   m.out.c_str(), m.done, m.episodes);
       ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(run_dir, std::nullopt));
       std::fprintf(stderr, "policy %s (%s), protocol vlnce:\n", policy, run_dir.c_str());
       PrintAggregate(r.aggregate);
-      runs[policy] = {{"config", config},     {"run_dir", run_dir}, {"workers", shards},
-                      {"merge", m.ToJson()},  {"done", done},       {"skipped", skipped},
+      runs[policy] = {{"config", config},        {"run_dir", run_dir}, {"workers", shards},
+                      {"merge", m.ToJson()},     {"done", done},       {"skipped", skipped},
                       {"aggregate", r.aggregate}};
       reports.push_back(std::move(r));
     }

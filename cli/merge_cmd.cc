@@ -70,17 +70,17 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     std::fprintf(stderr, "run %s (run id %s): %d episodes", dir->c_str(),
                  r.run_id.substr(0, 12).c_str(), r.manifest_episodes);
     if (r.shard_count > 0) std::fprintf(stderr, ", %d shards", r.shard_count);
-    if (r.merged) std::fprintf(stderr, r.merge_stale ? ", merged (stale: merge again)" : ", merged");
-    std::fprintf(stderr, "\n  %-12s %8s %6s %6s %8s %8s %7s %8s %7s %10s %9s\n", "shard", "episodes",
-                 "done", "failed", "running", "pending", "steps", "requests", "cached", "tokens",
-                 "cost $");
+    if (r.merged)
+      std::fprintf(stderr, r.merge_stale ? ", merged (stale: merge again)" : ", merged");
+    std::fprintf(stderr, "\n  %-12s %8s %6s %6s %8s %8s %7s %8s %7s %10s %9s\n", "shard",
+                 "episodes", "done", "failed", "running", "pending", "steps", "requests", "cached",
+                 "tokens", "cost $");
     auto row = [](const jobs::StoreStatus& s) {
-      std::fprintf(stderr, "  %-12s %8d %6d %6d %8d %8d %7lld %8lld %7lld %10lld %9.4f\n",
-                   s.shard.c_str(), s.episodes, s.done, s.failed, s.running, s.pending,
-                   (long long)s.usage.steps, (long long)s.usage.requests,
-                   (long long)s.usage.cache_hits,
-                   (long long)(s.usage.prompt_tokens + s.usage.completion_tokens),
-                   s.usage.cost_usd);
+      std::fprintf(
+          stderr, "  %-12s %8d %6d %6d %8d %8d %7lld %8lld %7lld %10lld %9.4f\n", s.shard.c_str(),
+          s.episodes, s.done, s.failed, s.running, s.pending, (long long)s.usage.steps,
+          (long long)s.usage.requests, (long long)s.usage.cache_hits,
+          (long long)(s.usage.prompt_tokens + s.usage.completion_tokens), s.usage.cost_usd);
     };
     for (const auto& s : r.stores) row(s);
     if (r.stores.size() > 1) row(r.total);
@@ -93,7 +93,8 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                    r.total.usage.cached_cost_usd);
     }
     if (!r.total.in_progress.empty()) {
-      std::fprintf(stderr, "  running (in flight, or cut short and resumed on the next start): %s\n",
+      std::fprintf(stderr,
+                   "  running (in flight, or cut short and resumed on the next start): %s\n",
                    Ids(r.total.in_progress).c_str());
     }
     PrintFailures(r.total.failures, 20);

@@ -52,47 +52,50 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                 "discard the run directory's run store and start over (the cache is kept)");
   Bind(cmd, flags, exit_code,
        [config, sets, force_new, shard, parallel, store_dir, plan, &flags]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
-    c.force_new = *force_new;
-    c.shard = *shard;
-    if (*parallel > 0) c.parallel = *parallel;
-    if (!store_dir->empty()) c.store_dir = *store_dir;
-    if (*plan) {
-      ASSIGN_OR_RETURN(jobs::RunPlan p, jobs::PlanRun(c));
-      if (!flags.json) {
-        std::printf("run_dir=%s\nshard=%s\nstore=%s\ncache=%s\nepisodes=%d\n", p.run_dir.c_str(),
-                    p.shard.ToString().c_str(), p.store.c_str(), p.cache.c_str(), p.shard_episodes);
-      }
-      return Outcome{p.ToJson()};
-    }
-    InstallStopSignalHandlers();
-    ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
-    std::fprintf(stderr,
-                 "run %s (shard %s): %d episodes, %d done (%d from before), %d failed; protocol "
-                 "%s, DTW %s\n",
-                 s.store.c_str(), s.shard.c_str(), s.episodes, s.done, s.skipped, s.failed,
-                 report::ProtocolName(c.score.protocol), report::DtwMethodName(c.score.dtw));
-    for (const auto& [id, error] : s.failures) {
-      std::fprintf(stderr, "  failed: episode %lld: %s\n", (long long)id, error.c_str());
-    }
-    if (s.requests + s.cache_hits > 0) {
-      std::fprintf(stderr,
-                   "  model calls: %lld sent (%lld attempts), %lld from the cache; tokens %lld in, "
-                   "%lld out; cost $%.4f\n",
-                   (long long)s.requests, (long long)s.attempts, (long long)s.cache_hits,
-                   (long long)s.prompt_tokens, (long long)s.completion_tokens, s.cost_usd);
-    }
-    PrintAggregate(s.aggregate);
-    Outcome o{s.ToJson()};
-    if (!s.stopped_by.empty()) {
-      std::fprintf(stderr, "  stopped by %s with %d episodes unfinished; rerun to resume\n",
-                   s.stopped_by.c_str(), s.unfinished);
-      o.exit_code = kExitStopped;
-    } else if (s.failed > 0) {
-      o.exit_code = kExitPartial;
-    }
-    return o;
-  });
+         ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
+         c.force_new = *force_new;
+         c.shard = *shard;
+         if (*parallel > 0) c.parallel = *parallel;
+         if (!store_dir->empty()) c.store_dir = *store_dir;
+         if (*plan) {
+           ASSIGN_OR_RETURN(jobs::RunPlan p, jobs::PlanRun(c));
+           if (!flags.json) {
+             std::printf("run_dir=%s\nshard=%s\nstore=%s\ncache=%s\nepisodes=%d\n",
+                         p.run_dir.c_str(), p.shard.ToString().c_str(), p.store.c_str(),
+                         p.cache.c_str(), p.shard_episodes);
+           }
+           return Outcome{p.ToJson()};
+         }
+         InstallStopSignalHandlers();
+         ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));
+         std::fprintf(
+             stderr,
+             "run %s (shard %s): %d episodes, %d done (%d from before), %d failed; protocol "
+             "%s, DTW %s\n",
+             s.store.c_str(), s.shard.c_str(), s.episodes, s.done, s.skipped, s.failed,
+             report::ProtocolName(c.score.protocol), report::DtwMethodName(c.score.dtw));
+         for (const auto& [id, error] : s.failures) {
+           std::fprintf(stderr, "  failed: episode %lld: %s\n", (long long)id, error.c_str());
+         }
+         if (s.requests + s.cache_hits > 0) {
+           std::fprintf(
+               stderr,
+               "  model calls: %lld sent (%lld attempts), %lld from the cache; tokens %lld in, "
+               "%lld out; cost $%.4f\n",
+               (long long)s.requests, (long long)s.attempts, (long long)s.cache_hits,
+               (long long)s.prompt_tokens, (long long)s.completion_tokens, s.cost_usd);
+         }
+         PrintAggregate(s.aggregate);
+         Outcome o{s.ToJson()};
+         if (!s.stopped_by.empty()) {
+           std::fprintf(stderr, "  stopped by %s with %d episodes unfinished; rerun to resume\n",
+                        s.stopped_by.c_str(), s.unfinished);
+           o.exit_code = kExitStopped;
+         } else if (s.failed > 0) {
+           o.exit_code = kExitPartial;
+         }
+         return o;
+       });
 }
 
 }  // namespace agnav::cli

@@ -44,18 +44,19 @@ class ScriptedModel : public agent::HttpTransport {
     }
     // Episodes of 4 to 12 decision steps, by their instruction.
     const int last =
-        4 + static_cast<int>(std::stoul(Sha256Hex(std::string_view(instruction)).substr(0, 4),
-                                        nullptr, 16) %
-                             9);
+        4 + static_cast<int>(
+                std::stoul(Sha256Hex(std::string_view(instruction)).substr(0, 4), nullptr, 16) % 9);
     Json call;
     if (step >= last) {
-      call = {{"id", "s"}, {"type", "function"}, {"function", {{"name", "stop"}, {"arguments", "{}"}}}};
+      call = {
+          {"id", "s"}, {"type", "function"}, {"function", {{"name", "stop"}, {"arguments", "{}"}}}};
     } else if (turns == 0) {
       call = {{"id", "q"},
               {"type", "function"},
               {"function",
                {{"name", "query_depth"},
-                {"arguments", R"({"points":[{"view":0,"u":0.5,"v":0.8},{"view":1,"u":0.5,"v":0.8}]})"}}}};
+                {"arguments",
+                 R"({"points":[{"view":0,"u":0.5,"v":0.8},{"view":1,"u":0.5,"v":0.8}]})"}}}};
     } else {
       const int view = step % 4;
       call = {{"id", "m"},
@@ -65,10 +66,11 @@ class ScriptedModel : public agent::HttpTransport {
                 {"arguments", "{\"view\":" + std::to_string(view) + ",\"u\":0.5,\"v\":0.8}"}}}};
     }
     Json message = {{"role", "assistant"}, {"content", "Going on."}, {"tool_calls", {call}}};
-    Json reply = {{"id", "chatcmpl-bench"},
-                  {"object", "chat.completion"},
-                  {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}},
-                  {"usage", {{"prompt_tokens", 2000}, {"completion_tokens", 40}}}};
+    Json reply = {
+        {"id", "chatcmpl-bench"},
+        {"object", "chat.completion"},
+        {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}},
+        {"usage", {{"prompt_tokens", 2000}, {"completion_tokens", 40}}}};
     agent::HttpResponse r;
     r.status = 200;
     r.body = reply.dump();

@@ -24,7 +24,7 @@ struct BenchReplayOptions {
   int scenes = 4;
   int episodes = 100;
   int seed = 1;
-  int width = 512, height = 512;    // each of the 4 views
+  int width = 512, height = 512;  // each of the 4 views
   std::vector<int> parallel = {1, 2, 4, 8};
 };
 

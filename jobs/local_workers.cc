@@ -35,8 +35,8 @@ Result<std::vector<WorkerResult>> RunLocalShards(const std::string& agnav,
     const std::string base = run_dir + "/shard-" + std::to_string(i) + "-of-" + std::to_string(n);
     w.log = base + ".log";
     json_files[i] = base + ".json";
-    std::vector<std::string> args = {agnav, "--json", "run", config_path, "--shard",
-                                     w.shard.ToString()};
+    std::vector<std::string> args = {agnav,       "--json",  "run",
+                                     config_path, "--shard", w.shard.ToString()};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

@@ -111,16 +111,18 @@ Result<MergeResult> Merge(const std::string& run_dir) {
   }
   if (files.empty()) {
     if (!FileExists(r.out)) {
-      return Status::NotFound(run_dir + ": no shard files (shard-<i>-of-<n>.sqlite) and no "
-                                        "run.sqlite: is it a run directory?");
+      return Status::NotFound(run_dir +
+                              ": no shard files (shard-<i>-of-<n>.sqlite) and no "
+                              "run.sqlite: is it a run directory?");
     }
     r.nothing_to_merge = true;
     r.run_id = existing_info["run_id"];
     return r;
   }
   if (!existing_info.empty() && !existing_info.count("merged_from")) {
-    return Status::InvalidArgument(r.out + ": holds an unsharded run of its own; move it away to "
-                                           "merge the shard files into its place");
+    return Status::InvalidArgument(r.out +
+                                   ": holds an unsharded run of its own; move it away to "
+                                   "merge the shard files into its place");
   }
   // One split of the run: every file of the same shard count.
   std::set<int> counts;
@@ -139,12 +141,12 @@ Result<MergeResult> Merge(const std::string& run_dir) {
       ShardRun& a = shards.front();
       std::string why =
           s.info["config_sha256"] != a.info["config_sha256"]
-              ? "its config differs: " + store::ConfigDiff(Json::parse(a.info["config"]),
-                                                           Json::parse(s.info["config"]))
+              ? "its config differs: " +
+                    store::ConfigDiff(Json::parse(a.info["config"]), Json::parse(s.info["config"]))
               : std::string("the same config over another episode manifest");
       return Status::InvalidArgument(f.path + ": a shard of another run (run id " +
-                                     s.info["run_id"].substr(0, 12) + ", " + a.file.path +
-                                     " has " + a.info["run_id"].substr(0, 12) + "; " + why + ")");
+                                     s.info["run_id"].substr(0, 12) + ", " + a.file.path + " has " +
+                                     a.info["run_id"].substr(0, 12) + "; " + why + ")");
     }
     shards.push_back(std::move(s));
   }
@@ -185,11 +187,10 @@ Result<MergeResult> Merge(const std::string& run_dir) {
       for (int64_t id : want) {
         if (!have.count(id)) lacking.push_back(id);
       }
-      return Status::Corruption(s.file.path + ": holds other episodes than shard " +
-                                s.file.shard.ToString() + " is assigned (" +
-                                std::to_string(extra.size()) + " extra: " + FewIds(extra) + "; " +
-                                std::to_string(lacking.size()) + " lacking: " + FewIds(lacking) +
-                                ")");
+      return Status::Corruption(
+          s.file.path + ": holds other episodes than shard " + s.file.shard.ToString() +
+          " is assigned (" + std::to_string(extra.size()) + " extra: " + FewIds(extra) + "; " +
+          std::to_string(lacking.size()) + " lacking: " + FewIds(lacking) + ")");
     }
   }
   for (const auto& [id, n] : seen) {
@@ -208,8 +209,8 @@ Result<MergeResult> Merge(const std::string& run_dir) {
   {
     ASSIGN_OR_RETURN(auto out, store::RunStore::Open(tmp, /*create=*/true));
     ShardRun& first = shards.front();
-    RETURN_IF_ERROR(out->Initialise(Json::parse(first.info["config"]),
-                                    first.info["config_sha256"], manifest));
+    RETURN_IF_ERROR(
+        out->Initialise(Json::parse(first.info["config"]), first.info["config_sha256"], manifest));
     Json sources = Json::array();
     for (auto& s : shards) {
       ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, s.store->Episodes());

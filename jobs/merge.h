@@ -24,18 +24,18 @@ namespace agnav::jobs {
 
 struct MergeResult {
   std::string run_dir;
-  std::string out;        // <run_dir>/run.sqlite
+  std::string out;  // <run_dir>/run.sqlite
   std::string run_id;
-  int shard_count = 0;    // n of shard-<i>-of-<n>
+  int shard_count = 0;  // n of shard-<i>-of-<n>
   int shards_found = 0;
-  std::vector<int> missing_shards;  // indices without a file
-  int episodes = 0;       // of the manifest
+  std::vector<int> missing_shards;           // indices without a file
+  int episodes = 0;                          // of the manifest
   int done = 0, failed = 0, unfinished = 0;  // unfinished: pending or running
-  std::vector<int64_t> missing;     // episodes of missing shards
-  std::vector<store::RunEpisode> failures;  // id, error, attempts
-  std::string cache;                // merged response cache ("" when no shard had one)
+  std::vector<int64_t> missing;              // episodes of missing shards
+  std::vector<store::RunEpisode> failures;   // id, error, attempts
+  std::string cache;                         // merged response cache ("" when no shard had one)
   int64_t cache_entries_added = 0;
-  bool nothing_to_merge = false;    // an unsharded run: run.sqlite is the run
+  bool nothing_to_merge = false;  // an unsharded run: run.sqlite is the run
   Json ToJson() const;
 };
 
@@ -57,12 +57,12 @@ struct RunStatus {
   std::string run_dir;
   std::string run_id;
   int manifest_episodes = 0;
-  int shard_count = 0;               // 0: unsharded
-  std::vector<int> missing_shards;   // no file yet (never started)
-  std::vector<StoreStatus> stores;   // the shards, else run.sqlite
-  StoreStatus total;                 // over `stores`
-  bool merged = false;               // run.sqlite is a merge of the shards
-  bool merge_stale = false;          // a shard changed after the merge
+  int shard_count = 0;              // 0: unsharded
+  std::vector<int> missing_shards;  // no file yet (never started)
+  std::vector<StoreStatus> stores;  // the shards, else run.sqlite
+  StoreStatus total;                // over `stores`
+  bool merged = false;              // run.sqlite is a merge of the shards
+  bool merge_stale = false;         // a shard changed after the merge
   Json ToJson() const;
 };
 

@@ -76,7 +76,8 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   if (c.parallel < 1 || c.parallel > 1024) {
     return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024]");
   }
-  if (c.max_attempts < 1) return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
+  if (c.max_attempts < 1)
+    return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
   if (c.scene_cache_mb < 0) {
     return Status::InvalidArgument(origin + ": jobs.scene_cache_mb must be >= 0");
   }
@@ -276,8 +277,8 @@ void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   plan->shard = shard;
   plan->store = dir + "/" + shard.StoreFileName();
   const bool cached = c.policy.type == "openai" && c.cache_mode != "off";
-  plan->cache = !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName()
-                                                     : c.cache_path);
+  plan->cache =
+      !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
 }
 
 }  // namespace
@@ -292,44 +293,55 @@ Json RunPlan::ToJson() const {
               {"shard_episodes", shard_episodes}};
 }
 
-Result<RunPlan> PlanRun(const RunConfig& c) {
-  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
-  ASSIGN_OR_RETURN(const std::vector<store::Episode> manifest, SelectEpisodes(c, dataset.get()));
-  ASSIGN_OR_RETURN(Shard shard,
-                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+namespace {
+
+// The config's episodes and this process's shard of them (jobs/shard.h).
+struct Selection {
+  std::unique_ptr<store::Dataset> dataset;
+  std::vector<store::Episode> manifest, mine;
+  Shard shard;
   RunPlan plan;
-  PlanFiles(c, shard, &plan);
-  plan.manifest_episodes = static_cast<int>(manifest.size());
-  std::vector<store::RunEpisode> ids(manifest.size());
-  for (size_t i = 0; i < manifest.size(); ++i) ids[i] = {manifest[i].episode_id, manifest[i].scene_id};
-  for (int s : AssignShards(ids, shard.count)) plan.shard_episodes += s == shard.index;
-  return plan;
+};
+
+Result<Selection> Select(const RunConfig& c) {
+  Selection s;
+  ASSIGN_OR_RETURN(s.dataset, store::Dataset::Open(c.dataset, /*create=*/false));
+  ASSIGN_OR_RETURN(s.manifest, SelectEpisodes(c, s.dataset.get()));
+  ASSIGN_OR_RETURN(s.shard,
+                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
+  std::vector<store::RunEpisode> ids(s.manifest.size());
+  for (size_t i = 0; i < s.manifest.size(); ++i) {
+    ids[i] = {s.manifest[i].episode_id, s.manifest[i].scene_id};
+  }
+  const std::vector<int> assigned = AssignShards(ids, s.shard.count);
+  for (size_t i = 0; i < s.manifest.size(); ++i) {
+    if (assigned[i] == s.shard.index) s.mine.push_back(s.manifest[i]);
+  }
+  PlanFiles(c, s.shard, &s.plan);
+  s.plan.manifest_episodes = static_cast<int>(s.manifest.size());
+  s.plan.shard_episodes = static_cast<int>(s.mine.size());
+  return s;
+}
+
+}  // namespace
+
+Result<RunPlan> PlanRun(const RunConfig& c) {
+  ASSIGN_OR_RETURN(Selection s, Select(c));
+  return s.plan;
 }
 
 Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
   RunSummary summary;
   summary.run_dir = c.run_dir;
-  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(c.dataset, /*create=*/false));
-  ASSIGN_OR_RETURN(const std::vector<store::Episode> manifest, SelectEpisodes(c, dataset.get()));
-  // This process's shard of them (jobs/shard.h): its own run store file.
-  ASSIGN_OR_RETURN(Shard shard,
-                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
-  RunPlan plan;
-  PlanFiles(c, shard, &plan);
-  std::vector<store::Episode> episodes;
+  ASSIGN_OR_RETURN(Selection selection, Select(c));
+  std::unique_ptr<store::Dataset> dataset = std::move(selection.dataset);
+  const std::vector<store::Episode>& manifest = selection.manifest;
+  const std::vector<store::Episode>& episodes = selection.mine;
+  const Shard& shard = selection.shard;
+  const RunPlan& plan = selection.plan;
   if (shard.count > 1) {
-    std::vector<store::RunEpisode> ids(manifest.size());
-    for (size_t i = 0; i < manifest.size(); ++i) {
-      ids[i] = {manifest[i].episode_id, manifest[i].scene_id};
-    }
-    const std::vector<int> assigned = AssignShards(ids, shard.count);
-    for (size_t i = 0; i < manifest.size(); ++i) {
-      if (assigned[i] == shard.index) episodes.push_back(manifest[i]);
-    }
     log::Info("shard {} (from {}): {} of {} episodes", shard.ToString(), shard.source,
               episodes.size(), manifest.size());
-  } else {
-    episodes = manifest;
   }
   summary.shard = shard.ToString();
   // One rate limiter for all episodes in flight; a policy that cannot be
@@ -406,9 +418,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     }
   }
   if (skipped_failed > 0) {
-    log::Warn("{}: {} episodes failed {} times and are not tried again (agnav status {} lists "
-              "them; --set jobs.max_attempts=N allows more)",
-              store_path, skipped_failed, c.max_attempts, c.run_dir);
+    log::Warn(
+        "{}: {} episodes failed {} times and are not tried again (agnav status {} lists "
+        "them; --set jobs.max_attempts=N allows more)",
+        store_path, skipped_failed, c.max_attempts, c.run_dir);
   }
   Progress::Options po;
   po.enabled = show_progress;
@@ -454,23 +467,23 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       RETURN_IF_ERROR(stored(store->BeginEpisode(ep.episode_id, rec.info)));
       ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
                        c.policy.Make(c.harness.tools, shared, cache, mode));
-      return agent::RunEpisode(*session, *query, ep, c.harness, policy.get(), &renderer,
-                               [&](const store::StepRecord& s) -> Status {
-                                 RETURN_IF_ERROR(stored(store->CommitStep(s)));
-                                 steps.push_back(s);
-                                 {
-                                   std::lock_guard<std::mutex> lock(mu);
-                                   CountCalls(s, &summary);
-                                   ++summary.decision_steps;
-                                   progress.SetDetail(ProgressDetail(summary, in_flight));
-                                 }
-                                 progress.Refresh();
-                                 if (should_stop()) {
-                                   return Status::Cancelled("stopped after step " +
-                                                            std::to_string(s.step));
-                                 }
-                                 return Status::Ok();
-                               });
+      return agent::RunEpisode(
+          *session, *query, ep, c.harness, policy.get(), &renderer,
+          [&](const store::StepRecord& s) -> Status {
+            RETURN_IF_ERROR(stored(store->CommitStep(s)));
+            steps.push_back(s);
+            {
+              std::lock_guard<std::mutex> lock(mu);
+              CountCalls(s, &summary);
+              ++summary.decision_steps;
+              progress.SetDetail(ProgressDetail(summary, in_flight));
+            }
+            progress.Refresh();
+            if (should_stop()) {
+              return Status::Cancelled("stopped after step " + std::to_string(s.step));
+            }
+            return Status::Ok();
+          });
     };
     auto result = episode();
     if (!result.ok()) {

@@ -37,9 +37,7 @@ std::string Shard::CacheFileName() const {
   return "responses-shard-" + std::to_string(index) + "-of-" + std::to_string(count) + ".sqlite";
 }
 
-std::string Shard::ToString() const {
-  return std::to_string(index) + "/" + std::to_string(count);
-}
+std::string Shard::ToString() const { return std::to_string(index) + "/" + std::to_string(count); }
 
 Result<std::vector<ShardFile>> ListShardFiles(const std::string& run_dir) {
   std::vector<ShardFile> out;

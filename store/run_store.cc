@@ -122,7 +122,6 @@ std::string ConfigDiff(const Json& before, const Json& after) {
   return out;
 }
 
-
 Status RunStore::Initialise(const Json& config, const std::string& sha,
                             const std::vector<RunEpisode>& episodes) {
   std::lock_guard<std::mutex> lock(mu_);

@@ -91,7 +91,7 @@ TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
   Json ok = Completion({{"content", nullptr}, {"tool_calls", {Call("c1", "stop", "{}")}}});
   server_.Script(
       {Respond(429, {{"error", {{"message", "slow down"}, {"code", "rate_limit_exceeded"}}}},
-              {{"retry-after", "2"}}),
+               {{"retry-after", "2"}}),
        Respond(500, {{"error", {{"message", "boom"}}}}),
        Respond(429, {{"error", {{"message", "again"}}}}, {{"retry-after-ms", "250"}}),
        Respond(200, ok)});
@@ -335,8 +335,8 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   EXPECT_EQ(server_.requests().size(), 1u);  // at once: no retry, no second episode
   auto store = store::RunStore::Open(dir / "run/run.sqlite", false);
   EXPECT_EQ((*(*store)->Episodes())[0].status, store::kEpisodeRunning);  // not failed
-  server_.Script(
-      {Respond(200, Completion({{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}}))});
+  server_.Script({Respond(
+      200, Completion({{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}}))});
   auto resumed = jobs::Run(*c, false, Hooks());
   ASSERT_OK_R(resumed);
   EXPECT_EQ(resumed->done, 2);

@@ -87,8 +87,9 @@ class CrashTest : public ::testing::Test {
   std::string Config(const std::string& name) {
     const std::string path = dir_ / (name + ".yaml");
     std::ofstream f(path);
-    f << "dataset: " << std::string(dir_ / "ds") << "\nsplit: val\nrun_dir: "
-      << std::string(dir_ / name) << "\nsim: {width: 64, height: 64, max_decisions: 3}\n"
+    f << "dataset: " << std::string(dir_ / "ds")
+      << "\nsplit: val\nrun_dir: " << std::string(dir_ / name)
+      << "\nsim: {width: 64, height: 64, max_decisions: 3}\n"
       << "policy: {type: openai, base_url: '" << model_.base_url()
       << "', model: fake-vlm, api_key_env: AGNAV_CRASH_KEY, timeout_s: 10}\n";
     return path;
@@ -171,8 +172,7 @@ TEST_F(CrashTest, KilledRunsFinishWithTheUninterruptedResultsAndNeverPayTwice) {
     const std::set<std::string> cached = Cached("crashed");
     const size_t before = model_.bodies().size();
     // Alternating 1 and 2 episodes in flight (not part of the run's identity).
-    const int pid =
-        testing::SpawnAgnav({"run", config, "--parallel", round % 2 ? "2" : "1"});
+    const int pid = testing::SpawnAgnav({"run", config, "--parallel", round % 2 ? "2" : "1"});
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
     const bool in_call = model_.in_flight() > 0;
     ::kill(pid, SIGKILL);
@@ -186,8 +186,8 @@ TEST_F(CrashTest, KilledRunsFinishWithTheUninterruptedResultsAndNeverPayTwice) {
     mid_call += in_call;
     const auto all = model_.bodies();
     for (size_t i = before; i < all.size(); ++i) {
-      EXPECT_FALSE(cached.count(all[i])) << "request " << all[i] << " sent again in round "
-                                         << round << " after its response was cached";
+      EXPECT_FALSE(cached.count(all[i])) << "request " << all[i] << " sent again in round " << round
+                                         << " after its response was cached";
       sent.push_back(all[i]);
     }
   }

@@ -13,7 +13,6 @@
 namespace agnav::jobs {
 namespace {
 
-
 // The simulator's end-to-end check: the oracle acts only through
 // query_depth / move_to / stop on rendered pixels.
 TEST_F(RunTest, OracleSucceedsAndRandomDoesNot) {
