@@ -38,7 +38,7 @@ TEST_PACKAGES=(
   texlive-latex-base texlive-latex-recommended chromium
   # tests/slurm: a single-node Slurm cluster runs the sbatch template
   # (container/slurm/local-cluster.sh)
-  slurmctld slurmd slurm-client munge
+  slurmctld slurmd slurm-client munge procps
 )
 if [ "$WITH_TESTS" = 1 ]; then PACKAGES+=("${TEST_PACKAGES[@]}"); fi
 
