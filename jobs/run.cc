@@ -255,6 +255,11 @@ Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
   const std::string manifest_text = m.dump();
   const std::string run_id = Sha256Hex(std::string_view(config_sha + "\n" + manifest_text));
   ASSIGN_OR_RETURN(auto info, store->RunInfo());
+  if (info.count("merged_from")) {
+    return Status::InvalidArgument(
+        store->path() + ": a merge of the run's shards, not a store to run into; run the shards " +
+        "(--shard i/n) and agnav merge again, or use another run_dir");
+  }
   auto it = info.find("run_id");
   if (it != info.end() && it->second != run_id) {
     return Status::InvalidArgument(

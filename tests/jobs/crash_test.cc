@@ -53,7 +53,9 @@ class Model {
         message = {{"content", "r:" + id},
                    {"tool_calls", {Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.8})")}}};
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10 + (id[0] % 4) * 10));
+      // 20-50 ms: the run's time is mostly waiting, as with a real model, so
+      // the kills land the same way on fast and slow machines.
+      std::this_thread::sleep_for(std::chrono::milliseconds(20 + (id[0] % 4) * 10));
       r.set_content(Completion(message).dump(), "application/json");
       --in_flight_;
     }});
@@ -104,6 +106,11 @@ class CrashTest : public ::testing::Test {
     o.read_only = true;
     auto db = store::Db::Open(path, o);
     EXPECT_TRUE(db.ok()) << db.status().ToString();
+    // A kill can land before the new file's schema was committed: nothing cached yet.
+    auto schema = (*db)->Prepare("SELECT count(*) FROM sqlite_master WHERE name = 'responses'");
+    EXPECT_TRUE(schema.ok());
+    auto has = schema->Step();
+    if (!has.ok() || !*has || schema->ColumnInt(0) == 0) return out;
     auto q = (*db)->Prepare("SELECT response FROM responses");
     EXPECT_TRUE(q.ok());
     while (true) {
@@ -165,7 +172,7 @@ TEST_F(CrashTest, KilledRunsFinishWithTheUninterruptedResultsAndNeverPayTwice) {
 
   const std::string config = Config("crashed");
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> delay_ms(150, 1200);
+  std::uniform_int_distribution<int> delay_ms(100, 700);
   int kills = 0, mid_call = 0, finished_early = 0;
   std::vector<std::string> sent;
   for (int round = 0; round < 14; ++round) {

@@ -146,6 +146,12 @@ TEST_F(RunTest, MergeOfAllShardsIsTheWholeRunAndIdempotent) {
   EXPECT_TRUE(info->count("merged_from"));
   EXPECT_EQ(info->at("run_id").size(), 64u);
   EXPECT_FALSE(fs::exists(dir + "/run.sqlite.merging"));
+  // The merge is not a store to run into (a later merge would overwrite it).
+  sharded->shard = "";
+  auto into_merge = jobs::Run(*sharded, false);
+  ASSERT_FALSE(into_merge.ok());
+  EXPECT_NE(into_merge.status().message().find("a merge of the run's shards"), std::string::npos)
+      << into_merge.status().message();
 }
 
 TEST_F(RunTest, MergeRefusesAShardOfAnotherRun) {
