@@ -34,12 +34,12 @@ fail() {
   squeue || true
   exit 1
 }
-config() {  # config NAME RUN_DIR SIZE
+config() {  # config NAME RUN_DIR SIZE [VIEWS]
   cat > "$T/$1.yaml" <<CONF
 dataset: $T/ds
 split: val
 run_dir: $2
-sim: {width: $3, height: $3}
+sim: {width: $3, height: $3, views: ${4:-4}}
 policy: {type: oracle}
 CONF
 }
@@ -69,7 +69,9 @@ done
 echo "array: 4 tasks, merged, 16 episodes identical to the local run"
 
 # 2. SIGUSR1 -> commit, exit 5 -> requeue -> the requeued task finishes.
-config requeue "$T/runs/requeue" 320
+# 12 views of 512 x 512: steps slow enough (a few a second) that the signal
+# lands mid-run.
+config requeue "$T/runs/requeue" 512 12
 mkdir -p "$T/scratch"
 JOB=$(AGNAV_SCRATCH="$T/scratch" sbatch --parsable --array=0-1 --cpus-per-task=1 -D "$T" \
   -o "$T/requeue-%a.log" "$SBATCH_FILE" "$T/requeue.yaml") || fail "sbatch"
@@ -80,11 +82,11 @@ for _ in $(seq 1 600); do
   if [ -n "$f" ]; then
     steps=$("$AGNAV_BIN" --json status "$(dirname "$f")" 2> /dev/null |
       grep -o '"steps":[0-9]*' | head -n 1 | cut -d: -f2)
-    [ "${steps:-0}" -ge 5 ] && break
+    [ "${steps:-0}" -ge 3 ] && break
   fi
   sleep 0.2
 done
-[ "${steps:-0}" -ge 5 ] || fail "task 0 committed no steps"
+[ "${steps:-0}" -ge 3 ] || fail "task 0 committed no steps"
 scancel --signal=USR1 --batch "${JOB}_0" || fail "scancel --signal=USR1"
 for _ in $(seq 1 600); do
   squeue -h -j "$JOB" 2> /dev/null | grep -q . || break
@@ -102,7 +104,7 @@ scontrol show job "${JOB}_0" 2> /dev/null | grep -q "Restarts=1" || fail "Slurm 
 "$AGNAV_BIN" merge "$T/runs/requeue" > "$T/merge2.log" 2>&1 || fail "merge after requeue"
 grep -q "16 episodes, 16 done, 0 failed, 0 unfinished" "$T/merge2.log" ||
   fail "merge after requeue: $(cat "$T/merge2.log")"
-config requeue_local "$T/runs/requeue_local" 320
+config requeue_local "$T/runs/requeue_local" 512 12
 "$AGNAV_BIN" run "$T/requeue_local.yaml" > "$T/requeue_local.log" 2>&1 || fail "local run"
 "$AGNAV_BIN" export "$T/runs/requeue" --format jsonl --out "$T/rq.jsonl" 2> /dev/null
 "$AGNAV_BIN" export "$T/runs/requeue_local" --format jsonl --out "$T/rql.jsonl" 2> /dev/null
