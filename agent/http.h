@@ -5,6 +5,7 @@
 // Thread safety: a transport is used by one thread at a time.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -20,6 +21,9 @@ struct HttpRequest {
   std::vector<std::pair<std::string, std::string>> headers;  // logged only redacted
   std::string body;
   double timeout_s = 120;  // whole request, connect included
+  // Polled while the request is under way (about once a second at least):
+  // true abandons it, and Post returns Cancelled.
+  std::function<bool()> abandon;
 };
 
 // "POST URL (N bytes; Content-Type: application/json, Authorization:

@@ -44,6 +44,11 @@ size_t OnHeader(char* data, size_t size, size_t n, void* out) {
   return size * n;
 }
 
+int OnProgress(void* abandon, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
+  const auto& f = *static_cast<const std::function<bool()>*>(abandon);
+  return f && f() ? 1 : 0;  // non-zero aborts the transfer
+}
+
 class CurlTransport : public HttpTransport {
  public:
   CurlTransport() {
@@ -78,12 +83,20 @@ class CurlTransport : public HttpTransport {
     curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
     curl_easy_setopt(c, CURLOPT_HEADERDATA, &out.headers);
     curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // gzip/deflate if the server offers
+    if (r.abandon) {
+      curl_easy_setopt(c, CURLOPT_NOPROGRESS, 0L);
+      curl_easy_setopt(c, CURLOPT_XFERINFOFUNCTION, OnProgress);
+      curl_easy_setopt(c, CURLOPT_XFERINFODATA, &r.abandon);
+    }
     auto start = std::chrono::steady_clock::now();
     CURLcode rc = curl_easy_perform(c);
     out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (rc == CURLE_OPERATION_TIMEDOUT) {
       return Status::DeadlineExceeded("POST " + r.url + ": no complete answer within " +
                                       std::to_string(r.timeout_s) + " s");
+    }
+    if (rc == CURLE_ABORTED_BY_CALLBACK) {
+      return Status::Cancelled("POST " + r.url + ": abandoned (stop signal)");
     }
     if (rc != CURLE_OK) {
       return Status::Unavailable("POST " + r.url + ": " + curl_easy_strerror(rc));

@@ -204,6 +204,7 @@ class OpenAiPolicy : public Policy {
     http.url = url_;
     http.body = body;
     http.timeout_s = o_.timeout_s;
+    http.abandon = hooks_.abandon;
     http.headers.emplace_back("Content-Type", "application/json");
     if (!key_.empty()) http.headers.emplace_back("Authorization", "Bearer " + key_);
     log::Debug("{}", DescribeRequest(http));

@@ -78,6 +78,9 @@ struct OpenAiHooks {
   // signal), so no new request is paid for once the run is stopping; a
   // request already sent is waited for (and cached by the cached policy).
   std::function<bool()> cancelled;
+  // Polled while a request is under way: true abandons it (a second stop
+  // signal: the provider may still bill it; a resumed run sends it again).
+  std::function<bool()> abandon;
 };
 
 // InvalidArgument when the options are bad or the key variable is unset.

@@ -11,8 +11,10 @@ namespace agnav {
 namespace {
 
 std::atomic<int> g_signal{0};
+std::atomic<int> g_count{0};
 
 void OnSignal(int signo) {
+  g_count.fetch_add(1);
   int expected = 0;
   if (!g_signal.compare_exchange_strong(expected, signo) && signo == SIGINT && expected == SIGINT) {
     _exit(128 + SIGINT);  // a second Ctrl-C: now
@@ -37,11 +39,16 @@ void InstallStopSignalHandlers() {
 }
 
 int StopSignal() { return g_signal.load(std::memory_order_relaxed); }
+int StopSignalCount() { return g_count.load(std::memory_order_relaxed); }
 void RequestStop(int signo) {
+  g_count.fetch_add(1);
   int expected = 0;
   g_signal.compare_exchange_strong(expected, signo);
 }
-void ClearStopSignal() { g_signal.store(0); }
+void ClearStopSignal() {
+  g_signal.store(0);
+  g_count.store(0);
+}
 
 const char* StopSignalName(int signo) {
   switch (signo) {

@@ -1,9 +1,11 @@
 // Stop signals of long commands (agnav run): SIGTERM (Slurm's time limit,
 // Kubernetes, docker stop), SIGUSR1 (Slurm's --signal before the limit) and
 // SIGINT (Ctrl-C) are recorded, not acted on at once; the run finishes the
-// step in hand, commits it and exits with kExitStopped, so the array task
-// can be requeued and resumes where it stopped. A second SIGINT exits at
-// once (nothing committed is lost: every step is its own transaction).
+// step in hand (waiting for a model call under way), commits it and exits
+// with kExitStopped, so the array task can be requeued and resumes where it
+// stopped. A second stop signal abandons model calls under way (Slurm's
+// SIGTERM at the limit after its USR1); a second SIGINT exits at once.
+// Nothing committed is lost either way: every step is its own transaction.
 //
 // Thread safety: StopSignal() may be called from any thread.
 #pragma once
@@ -14,6 +16,8 @@ namespace agnav {
 void InstallStopSignalHandlers();
 // 0, or the first stop signal received.
 int StopSignal();
+// How many stop signals were received.
+int StopSignalCount();
 // Records `signo` as if it had been received (tests, and callers stopping a run).
 void RequestStop(int signo);
 // Forgets a received signal (tests; a process that runs again).

@@ -361,6 +361,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   {
     auto outer = shared.cancelled;
     shared.cancelled = [outer, should_stop] { return should_stop() || (outer && outer()); };
+    if (!shared.abandon) shared.abandon = [] { return StopSignalCount() >= 2; };
   }
   ASSIGN_OR_RETURN(agent::CacheMode mode, agent::ParseCacheMode(c.cache_mode));
   std::shared_ptr<store::ResponseCache> cache;

@@ -55,7 +55,9 @@ class Model {
       }
       // 20-50 ms: the run's time is mostly waiting, as with a real model, so
       // the kills land the same way on fast and slow machines.
-      std::this_thread::sleep_for(std::chrono::milliseconds(20 + (id[0] % 4) * 10));
+      const int slow = slow_ms_;
+      std::this_thread::sleep_for(
+          std::chrono::milliseconds(slow > 0 ? slow : 20 + (id[0] % 4) * 10));
       r.set_content(Completion(message).dump(), "application/json");
       --in_flight_;
     }});
@@ -66,12 +68,15 @@ class Model {
     return bodies_;
   }
   int in_flight() const { return in_flight_; }
+  // Every answer takes `ms` (0: the usual 20-50 ms).
+  void SetSlow(int ms) { slow_ms_ = ms; }
 
  private:
   testing::FakeServer server_;
   std::mutex mu_;
   std::vector<std::string> bodies_;
   std::atomic<int> in_flight_{0};
+  std::atomic<int> slow_ms_{0};
 };
 
 class CrashTest : public ::testing::Test {
@@ -249,6 +254,40 @@ TEST_F(CrashTest, StopSignalsExitWithTheirCodeAndTheRunResumes) {
     RunToEnd(config, &rest);
     EXPECT_EQ(Results(name), expected) << name;
   }
+}
+
+// One stop signal waits for the model call under way; a second abandons it
+// (Slurm's SIGTERM at the time limit after its USR1 warning), and the run
+// still commits, exits 5 and resumes to the same results.
+TEST_F(CrashTest, ASecondStopSignalAbandonsTheModelCallUnderWay) {
+  std::vector<std::string> reference;
+  RunToEnd(Config("reference"), &reference);
+  const Json expected = Results("reference");
+  const std::string config = Config("abandoned");
+  const int pid = testing::SpawnAgnav({"run", config});
+  for (int i = 0; i < 2000 && model_.bodies().size() < reference.size() + 4; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  model_.SetSlow(4000);
+  for (int i = 0; i < 2000 && model_.in_flight() == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the slow call under way
+  ASSERT_GT(model_.in_flight(), 0);
+  ::kill(pid, SIGUSR1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  int status = 0;
+  EXPECT_EQ(::waitpid(pid, &status, WNOHANG), 0) << "exited while its model call was under way";
+  const auto start = std::chrono::steady_clock::now();
+  ::kill(pid, SIGTERM);
+  EXPECT_EQ(Wait(pid), 5);
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(waited, 2.5) << "the call was not abandoned";
+  model_.SetSlow(0);
+  std::vector<std::string> rest;
+  RunToEnd(config, &rest);
+  EXPECT_EQ(Results("abandoned"), expected);
 }
 
 }  // namespace
