@@ -251,5 +251,50 @@ TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
   EXPECT_NE(missing.err.find("no run store"), std::string::npos) << missing.err;
 }
 
+// The scheduler's commands end to end: --plan, shards, status, merge.
+TEST(RunCliTest, ShardsStatusAndMergeThroughTheCommands) {
+  testing::TempDir dir;
+  Synthesize(dir, 2, 6, 4);
+  const std::string config = WriteConfig(dir, "sharded");
+  auto plan =
+      RunAgnav("run '" + config + "' --shard 1/3 --plan --store-dir '" + dir / "local" + "'");
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find("shard=1/3\n"), std::string::npos) << plan.out;
+  EXPECT_NE(plan.out.find("store=" + dir / "local/shard-1-of-3.sqlite\n"), std::string::npos)
+      << plan.out;
+  EXPECT_FALSE(FileExists(dir / "local"));  // a plan writes nothing
+  for (const char* shard : {"0/3", "2/3"}) {
+    auto r = RunAgnav("run '" + config + "' --shard " + shard + " --parallel 2");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  auto status = RunAgnav("status '" + dir / "sharded" + "'");
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  EXPECT_NE(status.err.find("3 shards"), std::string::npos) << status.err;
+  EXPECT_NE(status.err.find("1/3          not started (no file)"), std::string::npos) << status.err;
+  auto report = RunAgnav("report '" + dir / "sharded" + "'");
+  EXPECT_EQ(report.exit_code, 1);
+  EXPECT_NE(report.err.find("not merged yet: agnav merge"), std::string::npos) << report.err;
+  auto partial = RunAgnav("--json merge '" + dir / "sharded" + "'");
+  EXPECT_EQ(partial.exit_code, 3) << partial.err;  // partial: shard 1 missing
+  EXPECT_EQ(Json::parse(partial.out)["missing_shards"], Json::array({1}));
+  auto last = RunAgnav("run '" + config + "' --shard 1/3");
+  ASSERT_EQ(last.exit_code, 0) << last.err;
+  auto merged = RunAgnav("--json merge '" + dir / "sharded" + "'");
+  ASSERT_EQ(merged.exit_code, 0) << merged.err;
+  const Json m = Json::parse(merged.out);
+  EXPECT_EQ(m["done"], 6);
+  EXPECT_EQ(m["episodes"], 6);
+  auto after = RunAgnav("--json status '" + dir / "sharded" + "'");
+  ASSERT_EQ(after.exit_code, 0) << after.err;
+  const Json st = Json::parse(after.out);
+  EXPECT_TRUE(st["merged"].get<bool>());
+  EXPECT_FALSE(st["merge_stale"].get<bool>());
+  EXPECT_EQ(st["total"]["done"], 6);
+  EXPECT_EQ(st["stores"].size(), 3u);
+  auto rescored = RunAgnav("--json rescore '" + dir / "sharded" + "'");
+  ASSERT_EQ(rescored.exit_code, 0) << rescored.err;
+  EXPECT_EQ(Json::parse(rescored.out)["aggregate"]["episodes"], 6);
+}
+
 }  // namespace
 }  // namespace agnav
