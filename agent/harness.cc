@@ -359,10 +359,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
       if (with_candidates) {
         renderer->pool()->ParallelFor(views, task);
         candidates = ProposeCandidates(obs, c.rig, body, c.tools, c.candidates);
-        for (size_t i = 0; i < candidates.size(); ++i) {
-          const Candidate& k = candidates[i];
-          markers[k.view].push_back({k.u, k.v, static_cast<int>(i)});
-        }
+        markers = CandidateMarkers(candidates, views);
         renderer->pool()->ParallelFor(2 * views, [&](int j, int w) { task(j + views, w); });
       } else {
         renderer->pool()->ParallelFor(3 * views, task);

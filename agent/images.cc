@@ -126,4 +126,14 @@ Result<std::string> DrawMapImage(const MapInput& in, const MapImageOptions& o) {
   return std::string(png.begin(), png.end());
 }
 
+std::vector<std::vector<Marker>> CandidateMarkers(const std::vector<Candidate>& candidates,
+                                                  int views) {
+  std::vector<std::vector<Marker>> out(views);
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const Candidate& k = candidates[i];
+    if (k.view >= 0 && k.view < views) out[k.view].push_back({k.u, k.v, static_cast<int>(i)});
+  }
+  return out;
+}
+
 }  // namespace agnav::agent

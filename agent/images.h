@@ -10,6 +10,7 @@
 
 #include "base/geometry.h"
 #include "base/status.h"
+#include "agent/tools.h"
 #include "render/renderer.h"
 
 namespace agnav::agent {
@@ -19,6 +20,11 @@ struct Marker {
   double u = 0, v = 0;  // centre, in [0, 1]^2 of the image
   int label = 0;
 };
+
+// The numbered markers of `candidates` (harness.action: candidates), per
+// view of a `views`-view rig: candidate i is labelled i.
+std::vector<std::vector<Marker>> CandidateMarkers(const std::vector<Candidate>& candidates,
+                                                  int views);
 
 // Baseline JPEG of a view's RGB at `quality` in [1, 100] (no optimisation
 // passes, no progressive scan), with `markers` drawn on it.

@@ -199,8 +199,8 @@ class OraclePolicy : public Policy {
       // The best 16 that move_to would execute (the same safety check, run
       // privileged here; query_depth then reports it to the record).
       for (size_t i = 0; i < ranked.size() && points.size() < 16; ++i) {
-        if (!PlanMove(*v.observation, *v.rig, body_, ranked[i].c.view, ranked[i].c.u,
-                      ranked[i].c.v, o_.tools)
+        if (!PlanMove(*v.observation, *v.rig, body_, ranked[i].c.view, ranked[i].c.u, ranked[i].c.v,
+                      o_.tools)
                  .execute()) {
           continue;
         }

@@ -269,6 +269,12 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     Scenes scenes;
     render::Rig rig;
     int jpeg_quality = 90, map_px = 384;
+    // A run whose model chose among numbered candidates saw them on its
+    // views: they are proposed again from the redrawn observation (the
+    // proposer is deterministic) and drawn the same way.
+    bool with_candidates = false;
+    agent::ToolConfig tools;
+    agent::CandidateOptions candidate_options;
     if (o.images) {
       const Json sim = run.config.value("sim", Json::object());
       ConfigReader reader(sim, store_path, "sim");
@@ -277,6 +283,15 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       const Json h = run.config.value("harness", Json::object());
       jpeg_quality = h.value("jpeg_quality", 90);
       map_px = h.value("map_size_px", 384);
+      with_candidates = h.value("action", "pixel") == "candidates";
+      if (with_candidates) {
+        ConfigReader hr(h, store_path, "harness");
+        auto t = agent::ToolConfig::FromConfig(&hr);
+        if (t.ok()) tools = *t;
+        candidate_options.max_candidates = h.value("max_candidates", 5);
+        candidate_options.bin_deg = h.value("candidate_bin_deg", 3.0);
+        candidate_options.nms_deg = h.value("candidate_nms_deg", 15.0);
+      }
       auto ds = store::Dataset::Open(run.config.value("dataset", ""), false);
       if (ds.ok()) {
         scenes.dataset = std::move(ds).value();
@@ -386,8 +401,16 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
         if (renderer) {
           Pose pose{Position(s.pose_before), s.pose_before.value("yaw", 0.0)};
           render::Observation obs = renderer->Render(rig, pose);
+          std::vector<std::vector<agent::Marker>> markers(obs.views.size());
+          if (with_candidates) {
+            agent::BodyPoints body;
+            body.Build(obs, rig, tools);
+            markers = agent::CandidateMarkers(
+                agent::ProposeCandidates(obs, rig, body, tools, candidate_options),
+                static_cast<int>(obs.views.size()));
+          }
           for (size_t v = 0; v < obs.views.size(); ++v) {
-            auto jpeg = agent::EncodeJpeg(obs.views[v], jpeg_quality);
+            auto jpeg = agent::EncodeJpeg(obs.views[v], jpeg_quality, markers[v]);
             if (!jpeg.ok()) continue;
             const std::string name = "img/ep" + std::to_string(e.episode_id) + "_s" +
                                      std::to_string(s.step) + "_v" + std::to_string(v) + ".jpg";

@@ -40,7 +40,7 @@ find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc LIBS agnav::report)
-agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
+agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc jobs/html_views_test.cc LIBS agnav::jobs agnav::ingest)
 # The loopback fake server (Debian builds cpp-httplib as a library).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(agnav_fake_openai STATIC fake_openai.cc)
