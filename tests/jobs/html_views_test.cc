@@ -31,13 +31,14 @@ class CandidateModel : public agent::HttpTransport {
     }
     Json call = {{"id", "c"},
                  {"type", "function"},
-                 {"function",
-                  steps >= 2 ? Json{{"name", "stop"}, {"arguments", "{}"}}
-                             : Json{{"name", "move_to_candidate"}, {"arguments", "{\"candidate\":0}"}}}};
-    Json reply = {{"choices",
-                   {{{"index", 0},
-                     {"message", {{"role", "assistant"}, {"content", nullptr}, {"tool_calls", {call}}}}}}},
-                  {"usage", {{"prompt_tokens", 10}, {"completion_tokens", 1}}}};
+                 {"function", steps >= 2 ? Json{{"name", "stop"}, {"arguments", "{}"}}
+                                         : Json{{"name", "move_to_candidate"},
+                                                {"arguments", "{\"candidate\":0}"}}}};
+    Json reply = {
+        {"choices",
+         {{{"index", 0},
+           {"message", {{"role", "assistant"}, {"content", nullptr}, {"tool_calls", {call}}}}}}},
+        {"usage", {{"prompt_tokens", 10}, {"completion_tokens", 1}}}};
     agent::HttpResponse r;
     r.status = 200;
     r.body = reply.dump();
@@ -106,8 +107,8 @@ TEST_F(RunTest, HtmlViewsAreTheImagesTheModelWasSentCandidatesIncluded) {
       CollectImages(Json::parse((*entry)->envelope), &sent);
       ASSERT_EQ(sent.size(), 4u);  // the 4 views (no map image)
       for (int v = 0; v < 4; ++v) {
-        const std::string name = "ep" + std::to_string(id) + "_s" + std::to_string(s.step) +
-                                 "_v" + std::to_string(v) + ".jpg";
+        const std::string name = "ep" + std::to_string(id) + "_s" + std::to_string(s.step) + "_v" +
+                                 std::to_string(v) + ".jpg";
         ASSERT_TRUE(written.count(name)) << name;
         EXPECT_EQ(written[name], sent[v]) << name << ": not the image the model was sent";
         ++compared;
