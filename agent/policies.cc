@@ -163,42 +163,46 @@ class OraclePolicy : public Policy {
       double landing_distance;
       Candidate c;
     };
-    body_.Build(*v.observation, *v.rig, o_.tools);
-    // Moves that gain at least 0.25 m of geodesic distance; when none is in
-    // sight (the path turns a corner close by), any gain; when none either,
-    // the least loss, so the agent steps out of the trap instead of waiting
-    // (there is no turn tool: every decision must move).
-    Json points = Json::array();
-    for (double min_gain : {0.25, 1e-3, -double(INFINITY)}) {
-      std::vector<Ranked> ranked;
-      for (int b = 0; b < 72; ++b) {
-        const double bearing = 2 * M_PI * b / 72;
-        for (double r = 1.5; r <= o_.lookahead_m + 1e-9; r += 0.5) {
-          Vec3 q = {at[0] - std::sin(bearing) * r, at[1], at[2] - std::cos(bearing) * r};
-          if (!v.query->IsNavigable(q)) continue;
-          // Where move_to would leave the agent: simulated, sliding included.
-          const ToolConfig& t = o_.tools;
-          const double rho =
-              t.step_m * std::floor(std::min(t.rho_max_m, r - t.margin_m) / t.step_m + 1e-9);
-          if (rho < t.step_m) continue;
-          Pose land = *v.pose;
-          nav::ExecuteMove(*v.query, nav::WrapAngle(bearing - v.pose->yaw), rho, &land);
-          nav::GeodesicPath g = v.query->Geodesic(land.position, goals);
-          if (!g.reachable || g.distance_m > path.distance_m - min_gain) continue;
-          auto c = Project(*v.rig, *v.pose, q);
-          // Privileged look at the depth: drop points hidden behind a wall
-          // (the navmesh continues in the next room); query_depth confirms.
-          if (c && Visible(*c, DepthAt(*v.observation, *v.rig, *c))) {
-            ranked.push_back({g.distance_m, *c});
-          }
+    std::vector<Ranked> ranked;
+    for (int b = 0; b < 72; ++b) {
+      const double bearing = 2 * M_PI * b / 72;
+      for (double r = 1.5; r <= o_.lookahead_m + 1e-9; r += 0.5) {
+        Vec3 q = {at[0] - std::sin(bearing) * r, at[1], at[2] - std::cos(bearing) * r};
+        if (!v.query->IsNavigable(q)) continue;
+        // Where move_to would leave the agent: simulated, sliding included.
+        const ToolConfig& t = o_.tools;
+        const double rho =
+            t.step_m * std::floor(std::min(t.rho_max_m, r - t.margin_m) / t.step_m + 1e-9);
+        if (rho < t.step_m) continue;
+        Pose land = *v.pose;
+        nav::ExecuteMove(*v.query, nav::WrapAngle(bearing - v.pose->yaw), rho, &land);
+        nav::GeodesicPath g = v.query->Geodesic(land.position, goals);
+        if (!g.reachable) continue;
+        auto c = Project(*v.rig, *v.pose, q);
+        // Privileged look at the depth: drop points hidden behind a wall
+        // (the navmesh continues in the next room); query_depth confirms.
+        if (c && Visible(*c, DepthAt(*v.observation, *v.rig, *c))) {
+          ranked.push_back({g.distance_m, *c});
         }
       }
-      std::sort(ranked.begin(), ranked.end(), [](const Ranked& a, const Ranked& b) {
-        return a.landing_distance < b.landing_distance;
-      });
-      // The best 16 that move_to would execute (the same safety check, run
-      // privileged here; query_depth then reports it to the record).
-      for (size_t i = 0; i < ranked.size() && points.size() < 16; ++i) {
+    }
+    std::stable_sort(ranked.begin(), ranked.end(), [](const Ranked& a, const Ranked& b) {
+      return a.landing_distance < b.landing_distance;
+    });
+    // The best 16 that move_to would execute (the same safety check, run
+    // privileged here; query_depth then reports it to the record): moves
+    // that gain at least 0.25 m of geodesic distance; when none is in sight
+    // (the path turns a corner close by), any gain; when none either, the
+    // least loss, so the agent steps out of the trap instead of waiting
+    // (there is no turn tool: every decision must move). Close to the goal,
+    // only a real gain is worth a move. `ranked` is sorted, so each looser
+    // gain only extends the prefix the previous one searched.
+    body_.Build(*v.observation, *v.rig, o_.tools);
+    Json points = Json::array();
+    size_t i = 0;
+    for (double min_gain : {0.25, 1e-3, -double(INFINITY)}) {
+      for (; i < ranked.size() && points.size() < 16; ++i) {
+        if (ranked[i].landing_distance > path.distance_m - min_gain) break;
         if (!PlanMove(*v.observation, *v.rig, body_, ranked[i].c.view, ranked[i].c.u, ranked[i].c.v,
                       o_.tools)
                  .execute()) {
@@ -207,7 +211,6 @@ class OraclePolicy : public Policy {
         candidates_.push_back(ranked[i].c);
         points.push_back({{"view", ranked[i].c.view}, {"u", ranked[i].c.u}, {"v", ranked[i].c.v}});
       }
-      // Close to the goal, only a real gain is worth a move.
       if (!points.empty() || path.distance_m < o_.close_enough_m) break;
     }
     if (points.empty() && path.distance_m < o_.close_enough_m) {

@@ -19,6 +19,7 @@ struct ShardRun {
   ShardFile file;
   std::unique_ptr<store::RunStore> store;
   std::map<std::string, std::string> info;
+  std::vector<store::RunEpisode> episodes;
 };
 
 Result<ShardRun> OpenShard(const ShardFile& f) {
@@ -58,14 +59,10 @@ Result<std::vector<store::RunEpisode>> ParseManifest(const std::string& text,
   return out;
 }
 
-std::string FewIds(const std::vector<int64_t>& ids) {
-  std::string s;
-  for (size_t i = 0; i < ids.size() && i < 8; ++i) s += (i ? ", " : "") + std::to_string(ids[i]);
-  return s + (ids.size() > 8 ? ", ..." : "");
-}
-
-Status RemoveStoreFiles(const std::string& path) {
-  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) {
+// Removes the SQLite file `path` with the files beside it (`suffixes`).
+Status RemoveStoreFiles(const std::string& path, std::initializer_list<const char*> suffixes = {
+                                                     "", "-wal", "-shm", "-journal"}) {
+  for (const char* suffix : suffixes) {
     std::error_code ec;
     fs::remove(path + suffix, ec);
     if (ec) return Status::IoError(path + suffix + ": cannot remove: " + ec.message());
@@ -170,27 +167,19 @@ Result<MergeResult> Merge(const std::string& run_dir) {
   r.shards_found = static_cast<int>(shards.size());
   std::map<int64_t, int> seen;  // episode -> files holding it
   for (auto& s : shards) {
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, s.store->Episodes());
+    ASSIGN_OR_RETURN(s.episodes, s.store->Episodes());
     std::set<int64_t> want, have;
     for (size_t i = 0; i < manifest.size(); ++i) {
       if (assigned[i] == s.file.shard.index) want.insert(manifest[i].episode_id);
     }
-    for (const auto& e : eps) {
+    for (const auto& e : s.episodes) {
       have.insert(e.episode_id);
       ++seen[e.episode_id];
     }
     if (want != have) {
-      std::vector<int64_t> extra, lacking;
-      for (int64_t id : have) {
-        if (!want.count(id)) extra.push_back(id);
-      }
-      for (int64_t id : want) {
-        if (!have.count(id)) lacking.push_back(id);
-      }
-      return Status::Corruption(
-          s.file.path + ": holds other episodes than shard " + s.file.shard.ToString() +
-          " is assigned (" + std::to_string(extra.size()) + " extra: " + FewIds(extra) + "; " +
-          std::to_string(lacking.size()) + " lacking: " + FewIds(lacking) + ")");
+      return Status::Corruption(s.file.path + ": holds other episodes than shard " +
+                                s.file.shard.ToString() + " is assigned (" +
+                                store::EpisodeSetDiff(want, have, "extra", "lacking") + ")");
     }
   }
   for (const auto& [id, n] : seen) {
@@ -213,23 +202,19 @@ Result<MergeResult> Merge(const std::string& run_dir) {
         out->Initialise(Json::parse(first.info["config"]), first.info["config_sha256"], manifest));
     Json sources = Json::array();
     for (auto& s : shards) {
-      ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, s.store->Episodes());
       int done = 0;
-      for (const auto& e : eps) {
+      for (const auto& e : s.episodes) {
         ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, s.store->LoadSteps(e.episode_id));
         RETURN_IF_ERROR(out->PutEpisode(e, steps).WithContext(tmp));
         if (e.status == store::kEpisodeDone) ++done;
       }
       sources.push_back({{"file", fs::path(s.file.path).filename().string()},
                          {"shard", s.file.shard.ToString()},
-                         {"episodes", eps.size()},
+                         {"episodes", s.episodes.size()},
                          {"done", done}});
     }
-    for (const char* key : {"run_id", "manifest", "created_at"}) {
+    for (const char* key : {"run_id", "manifest", "created_at", "max_attempts"}) {
       if (first.info.count(key)) RETURN_IF_ERROR(out->SetRunInfo(key, first.info.at(key)));
-    }
-    if (first.info.count("max_attempts")) {
-      RETURN_IF_ERROR(out->SetRunInfo("max_attempts", first.info.at("max_attempts")));
     }
     RETURN_IF_ERROR(out->SetRunInfo("merged_from", sources.dump()));
     RETURN_IF_ERROR(out->SetRunInfo("shard", "merged/" + std::to_string(r.shard_count)));
@@ -246,10 +231,10 @@ Result<MergeResult> Merge(const std::string& run_dir) {
     }
   }  // closed: its WAL is checkpointed into the file
   shards.clear();
-  RETURN_IF_ERROR(RemoveStoreFiles(r.out + "-wal").WithContext("merge"));
+  // The old store's WAL must not outlive it: it would be applied to the new file.
+  RETURN_IF_ERROR(RemoveStoreFiles(r.out, {"-wal", "-shm"}));
   {
     std::error_code ec;
-    fs::remove(r.out + "-shm", ec);
     fs::rename(tmp, r.out, ec);
     if (ec) return Status::IoError(tmp + ": cannot rename to " + r.out + ": " + ec.message());
   }

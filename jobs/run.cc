@@ -198,10 +198,6 @@ void CountCalls(const store::StepRecord& s, RunSummary* out) {
   }
 }
 
-}  // namespace
-
-namespace {
-
 // "steps 514, 3 in flight, 1.23M tokens, 210 cached, $3.41, 2 failed" for the progress line.
 std::string ProgressDetail(const RunSummary& s, int in_flight) {
   char buf[192];
@@ -215,10 +211,6 @@ std::string ProgressDetail(const RunSummary& s, int in_flight) {
   if (s.failed > 0) out += ", " + std::to_string(s.failed) + " failed";
   return out;
 }
-
-}  // namespace
-
-namespace {
 
 // The episodes of the config, in the dataset's order; errors name the config.
 Result<std::vector<store::Episode>> SelectEpisodes(const RunConfig& c, store::Dataset* dataset) {
@@ -442,9 +434,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   int in_flight = 0;
   std::atomic<size_t> next{0};
 
-  // Runs one episode to its end (or to a stop); only store errors and
-  // quota errors are returned, and they stop the run.
-  auto run_one = [&](const store::Episode& ep) -> Status {
+  // Runs one episode to its end (true: done or failed) or to a stop
+  // (false: left running); only store errors and quota errors are
+  // returned, and they stop the run.
+  auto run_one = [&](const store::Episode& ep) -> Result<bool> {
     store::RunEpisode rec;
     {
       std::lock_guard<std::mutex> lock(mu);
@@ -495,7 +488,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     if (!result.ok()) {
       const Status& st = result.status();
       if (st.code() == Status::Code::kCancelled && should_stop()) {
-        return Status::Ok();  // left running: it restarts, replayed from the cache
+        return false;  // left running: it restarts, replayed from the cache
       }
       if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted) {
         stopping = true;
@@ -505,6 +498,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       rec.end_reason = "error";
       rec.error = st.message();
       rec.metrics = nullptr;
+      ++rec.failures;  // as FinishEpisode counts it
       log::Error("episode {}: {}", ep.episode_id, rec.error);
     } else {
       report::Trajectory t =
@@ -527,10 +521,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     } else {
       ++summary.failed;
       summary.failures.emplace_back(ep.episode_id, rec.error);
-      if (rec.failures + 1 >= c.max_attempts) ++summary.failed_final;
+      if (rec.failures >= c.max_attempts) ++summary.failed_final;
     }
     status[ep.episode_id] = rec;
-    return Status::Ok();
+    return true;
   };
 
   auto worker = [&] {
@@ -541,12 +535,12 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
         std::lock_guard<std::mutex> lock(mu);
         ++in_flight;
       }
-      Status s = run_one(*todo[i]);
+      Result<bool> finished = run_one(*todo[i]);
       std::lock_guard<std::mutex> lock(mu);
       --in_flight;
-      if (!s.ok() && fatal.ok()) fatal = s;
+      if (!finished.ok() && fatal.ok()) fatal = finished.status();
       progress.SetDetail(ProgressDetail(summary, in_flight));
-      if (s.ok()) progress.Add();
+      if (finished.ok() && *finished) progress.Add();
     }
   };
   const int k = std::max(1, std::min<int>(c.parallel, static_cast<int>(todo.size())));

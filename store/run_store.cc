@@ -1,7 +1,10 @@
 #include "store/run_store.h"
 
+#include <algorithm>
+#include <iterator>
 #include <map>
 #include <set>
+#include <span>
 
 #include "base/clock.h"
 #include "store/sqlite.h"
@@ -41,6 +44,21 @@ const std::vector<Db::Migration>& Migrations() {
       )sql"},
   };
   return kMigrations;
+}
+
+// Inserts `steps` as steps of `episode_id` (inside the caller's transaction).
+Status InsertSteps(Db* db, int64_t episode_id, std::span<const StepRecord> steps) {
+  ASSIGN_OR_RETURN(Statement ins, db->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
+                                              "pose_after, vlm_calls, tool_calls, path, actions) "
+                                              "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
+  for (const StepRecord& s : steps) {
+    ins.Reset();
+    ins.Bind(1, episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
+    ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
+    ins.Bind(7, s.path.dump()).Bind(8, s.actions);
+    RETURN_IF_ERROR(ins.Run());
+  }
+  return Status::Ok();
 }
 
 Result<Json> ParseColumn(const std::string& text, const std::string& where) {
@@ -121,6 +139,21 @@ std::string ConfigDiff(const Json& before, const Json& after) {
   }
   return out;
 }
+std::string EpisodeSetDiff(const std::set<int64_t>& before, const std::set<int64_t>& after,
+                           const char* added_name, const char* removed_name) {
+  std::vector<int64_t> added, removed;
+  std::set_difference(after.begin(), after.end(), before.begin(), before.end(),
+                      std::back_inserter(added));
+  std::set_difference(before.begin(), before.end(), after.begin(), after.end(),
+                      std::back_inserter(removed));
+  auto few = [](const std::vector<int64_t>& ids) {
+    std::string s;
+    for (size_t i = 0; i < ids.size() && i < 5; ++i) s += (i ? ", " : "") + std::to_string(ids[i]);
+    return s + (ids.size() > 5 ? ", ..." : "");
+  };
+  return std::to_string(added.size()) + " " + added_name + ": " + few(added) + "; " +
+         std::to_string(removed.size()) + " " + removed_name + ": " + few(removed);
+}
 
 Status RunStore::Initialise(const Json& config, const std::string& sha,
                             const std::vector<RunEpisode>& episodes) {
@@ -146,22 +179,8 @@ Status RunStore::Initialise(const Json& config, const std::string& sha,
     }
     for (const RunEpisode& e : episodes) wanted.insert(e.episode_id);
     if (stored != wanted) {
-      std::vector<int64_t> added, removed;
-      for (int64_t id : wanted) {
-        if (!stored.count(id)) added.push_back(id);
-      }
-      for (int64_t id : stored) {
-        if (!wanted.count(id)) removed.push_back(id);
-      }
-      auto few = [](const std::vector<int64_t>& ids) {
-        std::string s;
-        for (size_t i = 0; i < ids.size() && i < 5; ++i)
-          s += (i ? ", " : "") + std::to_string(ids[i]);
-        return s + (ids.size() > 5 ? ", ..." : "");
-      };
       return Status::InvalidArgument(path_ + ": holds another episode set (" +
-                                     std::to_string(added.size()) + " new: " + few(added) + "; " +
-                                     std::to_string(removed.size()) + " gone: " + few(removed) +
+                                     EpisodeSetDiff(stored, wanted, "new", "gone") +
                                      "); use another run_dir, or --force-new to start over");
     }
     return Status::Ok();
@@ -242,13 +261,7 @@ Status RunStore::BeginEpisode(int64_t id, const Json& info) {
 Status RunStore::CommitStep(const StepRecord& s) {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
-  ASSIGN_OR_RETURN(Statement ins, db_->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
-                                               "pose_after, vlm_calls, tool_calls, path, actions) "
-                                               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
-  ins.Bind(1, s.episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
-  ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
-  ins.Bind(7, s.path.dump()).Bind(8, s.actions);
-  RETURN_IF_ERROR(ins.Run());
+  RETURN_IF_ERROR(InsertSteps(db_.get(), s.episode_id, {&s, 1}));
   return txn.Commit();
 }
 
@@ -332,16 +345,7 @@ Status RunStore::PutEpisode(const RunEpisode& e, const std::vector<StepRecord>& 
   }
   put.Bind(8, e.info.dump()).Bind(9, e.failures);
   RETURN_IF_ERROR(put.Run());
-  ASSIGN_OR_RETURN(Statement ins, db_->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
-                                               "pose_after, vlm_calls, tool_calls, path, actions) "
-                                               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
-  for (const StepRecord& s : steps) {
-    ins.Reset();
-    ins.Bind(1, e.episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
-    ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
-    ins.Bind(7, s.path.dump()).Bind(8, s.actions);
-    RETURN_IF_ERROR(ins.Run());
-  }
+  RETURN_IF_ERROR(InsertSteps(db_.get(), e.episode_id, steps));
   return txn.Commit();
 }
 

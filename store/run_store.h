@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,10 @@ struct StepRecord {
 // The leaf keys of two configs that differ, old -> new:
 // "harness.rho_max_m: 3.0 -> 2.5; policy.model: (none) -> gpt-x" (at most 8).
 std::string ConfigDiff(const Json& before, const Json& after);
+// "2 new: 4, 5; 1 gone: 1": the ids of `after` not in `before` and those of
+// `before` not in `after` (at most 5 of each listed), under the given names.
+std::string EpisodeSetDiff(const std::set<int64_t>& before, const std::set<int64_t>& after,
+                           const char* added_name, const char* removed_name);
 
 class RunStore {
  public:
