@@ -1,6 +1,11 @@
 #include "agent/cached_policy.h"
 
+#include <cmath>
+
+#include "agent/answer.h"
 #include "base/base64.h"
+#include "base/json.h"
+#include "base/log.h"
 #include "base/sha256.h"
 
 namespace agnav::agent {
@@ -65,20 +70,20 @@ class CachedPolicy : public Policy {
     if (mode_ != CacheMode::kRefresh) {
       ASSIGN_OR_RETURN(auto hit, cache_->Get(env.key));
       if (hit) {
-        PolicyReply r;
-        r.message = Json::parse(hit->response, nullptr, false);
-        if (r.message.is_discarded()) {
-          return Status::Corruption(cache_->path() + ": entry " + env.key +
-                                    ": the response is not JSON");
+        // A cached answer is input from disk like any other: the same checks
+        // as a fresh one, and a bad one is asked again (replay cannot).
+        auto message = ParseJsonBounded(hit->response, "the cached answer");
+        Status shape = message.ok() ? CheckAssistantMessage(*message) : message.status();
+        if (shape.ok()) return Hit(std::move(*message), *hit, env.key);
+        const std::string what = cache_->path() + ": entry " + env.key + " (episode " +
+                                 std::to_string(view.episode->episode_id) + " step " +
+                                 std::to_string(view.step) + " turn " +
+                                 std::to_string(view.turn) + "): " + shape.message();
+        if (mode_ == CacheMode::kReplay) {
+          return Status::InvalidArgument(what + "; replay cannot ask the model again");
         }
-        r.usage = hit->usage;
-        r.latency_s = hit->latency_s;
-        r.attempts = hit->attempts;
-        r.cached = true;
-        r.cache_key = env.key;
-        return r;
-      }
-      if (mode_ == CacheMode::kReplay) {
+        log::Warn("{}; asking the model again", what);
+      } else if (mode_ == CacheMode::kReplay) {
         return Status::NotFound("replay: no cached response for episode " +
                                 std::to_string(view.episode->episode_id) + " step " +
                                 std::to_string(view.step) + " turn " + std::to_string(view.turn) +
@@ -100,6 +105,27 @@ class CachedPolicy : public Policy {
   }
 
  private:
+  static Result<PolicyReply> Hit(Json message, const store::CachedResponse& hit,
+                                 const std::string& key) {
+    PolicyReply r;
+    r.message = std::move(message);
+    // Counts as a fresh answer's are, plus what the call cost and how it ended.
+    r.usage = NormalizeUsage(hit.usage);
+    if (hit.usage.is_object()) {
+      const Json& cost = hit.usage.value("cost_usd", Json());
+      if (cost.is_number() && std::isfinite(cost.get<double>()) && cost.get<double>() >= 0) {
+        r.usage["cost_usd"] = cost;
+      }
+      const Json& finish = hit.usage.value("finish_reason", Json());
+      if (finish.is_string()) r.usage["finish_reason"] = finish;
+    }
+    r.latency_s = std::isfinite(hit.latency_s) ? hit.latency_s : 0;
+    r.attempts = hit.attempts;
+    r.cached = true;
+    r.cache_key = key;
+    return r;
+  }
+
   std::unique_ptr<Policy> inner_;
   OpenAiOptions o_;
   std::shared_ptr<store::ResponseCache> cache_;

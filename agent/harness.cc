@@ -6,9 +6,11 @@
 #include <map>
 #include <cstdio>
 
+#include "agent/answer.h"
 #include "agent/images.h"
 #include "base/base64.h"
 #include "base/clock.h"
+#include "base/json.h"
 #include "nav/motion.h"
 
 namespace agnav::agent {
@@ -58,6 +60,11 @@ Status HarnessConfig::Validate() const {
   if (map_size_px < 64 || map_size_px > 4096) {
     return Status::InvalidArgument("map_size_px must be in [64, 4096]");
   }
+  if (!image_detail.empty() && image_detail != "auto" && image_detail != "low" &&
+      image_detail != "high") {
+    return Status::InvalidArgument("image_detail must be auto, low or high (or unset), not '" +
+                                   image_detail + "'");
+  }
   return Status::Ok();
 }
 
@@ -79,6 +86,7 @@ Json HarnessConfig::ToJson() const {
   harness["map_image"] = map_image;
   harness["jpeg_quality"] = jpeg_quality;
   harness["map_size_px"] = map_size_px;
+  if (!image_detail.empty()) harness["image_detail"] = image_detail;
   harness["action"] = action;
   if (action == "candidates") {
     harness["max_candidates"] = candidates.max_candidates;
@@ -106,6 +114,7 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
   RETURN_IF_ERROR(harness->Get("map_image", &c.map_image));
   RETURN_IF_ERROR(harness->Get("jpeg_quality", &c.jpeg_quality));
   RETURN_IF_ERROR(harness->Get("map_size_px", &c.map_size_px));
+  RETURN_IF_ERROR(harness->Get("image_detail", &c.image_detail));
   RETURN_IF_ERROR(harness->Get("prompt_dir", &c.prompt_dir));
   RETURN_IF_ERROR(harness->Get("action", &c.action));
   RETURN_IF_ERROR(harness->Get("max_candidates", &c.candidates.max_candidates));
@@ -215,7 +224,7 @@ Result<std::array<double, 3>> PointArgs(const Json& a) {
   if (!a.is_object()) return Status::InvalidArgument("arguments must be an object");
   for (const auto& [k, v] : a.items()) {
     if (k != "view" && k != "u" && k != "v") {
-      return Status::InvalidArgument("unknown argument '" + k + "'");
+      return Status::InvalidArgument("unknown argument '" + Excerpt(k, 64) + "'");
     }
   }
   if (!a.contains("view") || !a["view"].is_number_integer()) {
@@ -239,9 +248,10 @@ Json PlanJson(const MovePlan& p) {
 
 Json TextPart(const std::string& text) { return Json{{"type", "text"}, {"text", text}}; }
 
-Json ImagePart(const std::string& mime, const std::string& bytes) {
-  return Json{{"type", "image_url"},
-              {"image_url", {{"url", "data:" + mime + ";base64," + Base64Encode(bytes)}}}};
+Json ImagePart(const std::string& mime, const std::string& bytes, const std::string& detail) {
+  Json image = {{"url", "data:" + mime + ";base64," + Base64Encode(bytes)}};
+  if (!detail.empty()) image["detail"] = detail;
+  return Json{{"type", "image_url"}, {"image_url", image}};
 }
 
 // "step 3: turned -20 deg and walked 1.50 m (collided)".
@@ -296,313 +306,394 @@ void Count(Json* counters, const std::string& key, int n = 1) {
   (*counters)[key] = counters->value(key, 0) + n;
 }
 
+// What a tool call did: its result for the model and its status
+// (ok | invalid | ignored) for the statistics.
+struct ToolOutcome {
+  Json result;
+  std::string status = "ok";
+};
+
+ToolOutcome Invalid(const std::string& error) {
+  return ToolOutcome{{{"error", error}}, "invalid"};
+}
+
+// One episode in flight (RunEpisode's state): the step loop, one handler
+// per tool, and the action accounting in one place (Move).
+class EpisodeRun {
+ public:
+  EpisodeRun(const nav::NavQuery& query, const store::Episode& ep, const HarnessConfig& c,
+             Policy* policy, render::Renderer* renderer, const StepSink& sink)
+      : query_(query), ep_(ep), c_(c), policy_(policy), renderer_(renderer), sink_(sink) {
+    for (const auto& g : ep.goals) goals_.push_back(g.position);
+  }
+
+  Result<EpisodeResult> Run(const Pose& start) {
+    pose_ = start;
+    dense_ = {pose_.position};
+    tools_ = ToolSchemas(c_);
+    ASSIGN_OR_RETURN(system_prompt_,
+                     FillTemplate(c_.SystemTemplate(), SystemValues(c_), "system.txt"));
+    ASSIGN_OR_RETURN(reminder_, FillTemplate(c_.prompts.reminder, {}, "reminder.txt"));
+    for (int step = 0; step < c_.max_decisions; ++step) {
+      RETURN_IF_ERROR(Step(step));
+      out_.decision_steps = step + 1;
+      if (now_.stopped) {
+        out_.end_reason = "stop";
+        return out_;
+      }
+      if (out_.actions >= c_.max_actions) {
+        out_.end_reason = "max_actions";
+        return out_;
+      }
+    }
+    out_.end_reason = "max_decisions";
+    return out_;
+  }
+
+ private:
+  // What the model can do within one decision step, and what it did.
+  struct StepState {
+    int step = 0, turn = 0;
+    bool moved = false, stopped = false;
+    MovePlan plan;  // the executed move
+    std::vector<nav::SubStep> substeps;
+    Json recalled = Json::array();  // recall images: a user message after the tool messages
+  };
+  using Handler = ToolOutcome (EpisodeRun::*)(const Json& args);
+
+  Status Step(int step) {
+    now_ = StepState();
+    now_.step = step;
+    RETURN_IF_ERROR(PrepareViews());
+    store::StepRecord rec;
+    rec.episode_id = ep_.episode_id;
+    rec.step = step;
+    rec.pose_before = PoseJson(pose_);
+    ChatRequest req;
+    req.tools = tools_;
+    req.messages.push_back({{"role", "system"}, {"content", system_prompt_}});
+    ASSIGN_OR_RETURN(Json content, StepContent());
+    req.messages.push_back({{"role", "user"}, {"content", std::move(content)}});
+    for (int turn = 0; turn < c_.max_turns_per_step && !now_.moved && !now_.stopped; ++turn) {
+      now_.turn = turn;
+      RETURN_IF_ERROR(Turn(&req, &rec));
+    }
+    if (!now_.moved && !now_.stopped) Count(&out_.counters, "turn_limit_steps");
+    return FinishStep(&rec);
+  }
+
+  // Renders the views at the pose and, per view on the render threads (idle
+  // between renders), the safety check's body-height points, the JPEG view
+  // and the depth PNG. With candidates the JPEGs show them, so the points
+  // come first.
+  Status PrepareViews() {
+    {
+      Timed t(&out_.timings.render_s);
+      renderer_->RenderInto(c_.rig, pose_, &obs_);
+    }
+    const int views = c_.rig.views;
+    const bool jpeg = c_.images || c_.HasTool("recall");
+    const bool with_candidates = c_.action == "candidates";
+    std::vector<Result<std::string>> jpegs(views, std::string()), pngs(views, std::string());
+    std::vector<std::vector<Marker>> markers(views);
+    candidates_.clear();
+    Timed t(&out_.timings.views_s);
+    body_.Prepare(obs_, c_.tools);
+    auto task = [&](int j, int) {
+      const int k = j % views;
+      switch (j / views) {
+        case 0:
+          body_.CollectView(obs_, k, c_.rig, c_.tools);
+          break;
+        case 1:
+          if (jpeg) jpegs[k] = EncodeJpeg(obs_.views[k], c_.jpeg_quality, markers[k]);
+          break;
+        default:
+          if (c_.depth_images) pngs[k] = EncodeDepthPng(obs_.views[k], renderer_->max_depth_m());
+      }
+    };
+    if (with_candidates) {
+      renderer_->pool()->ParallelFor(views, task);
+      candidates_ = ProposeCandidates(obs_, c_.rig, body_, c_.tools, c_.candidates);
+      markers = CandidateMarkers(candidates_, views);
+      renderer_->pool()->ParallelFor(2 * views, [&](int j, int w) { task(j + views, w); });
+    } else {
+      renderer_->pool()->ParallelFor(3 * views, task);
+    }
+    jpegs_.assign(views, std::string());
+    pngs_.assign(views, std::string());
+    for (int k = 0; k < views; ++k) {
+      if (!jpegs[k].ok()) return jpegs[k].status();
+      if (!pngs[k].ok()) return pngs[k].status();
+      jpegs_[k] = std::move(jpegs[k]).value();
+      pngs_[k] = std::move(pngs[k]).value();
+    }
+    return Status::Ok();
+  }
+
+  // The step's user message: the step text, the views, B_t; and C_t keeps
+  // the views for recall.
+  Result<Json> StepContent() {
+    const int step = now_.step;
+    ASSIGN_OR_RETURN(std::string step_text,
+                     FillTemplate(c_.prompts.step,
+                                  StepValues(c_, ep_.instruction_text, step, HistoryText(history_)),
+                                  "step.txt"));
+    Json content = Json::array({TextPart(step_text)});
+    for (int k = 0; k < c_.rig.views; ++k) {
+      char caption[64];
+      std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
+                    c_.rig.ViewYaw(k) * 180 / M_PI);
+      if (c_.images) {
+        content.push_back(TextPart(caption));
+        content.push_back(ImagePart("image/jpeg", jpegs_[k], c_.image_detail));
+      }
+      if (c_.depth_images) {
+        content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
+                                   " (white = near, black = 10 m or more):"));
+        content.push_back(ImagePart("image/png", pngs_[k], c_.image_detail));
+      }
+      if (c_.HasTool("recall") && c_.recall_cache > 0) {
+        recall_cache_.emplace_back(std::make_pair(step, k), std::move(jpegs_[k]));
+        while (static_cast<int>(recall_cache_.size()) > c_.recall_cache) {
+          recall_cache_.pop_front();
+        }
+      }
+    }
+    if (c_.action == "candidates") content.push_back(TextPart(CandidateText(candidates_)));
+    nodes_.push_back(pose_.position);
+    if (c_.map_image) {
+      MapImageOptions mo;
+      mo.size_px = c_.map_size_px;
+      Timed t(&out_.timings.map_s);
+      ASSIGN_OR_RETURN(std::string png, DrawMapImage({nodes_, dense_, pose_}, mo));
+      content.push_back(TextPart("Map image (your path so far; the numbers are recall nodes):"));
+      content.push_back(ImagePart("image/png", png, c_.image_detail));
+    }
+    return content;
+  }
+
+  // One policy turn: its answer, and every tool call of it answered.
+  Status Turn(ChatRequest* req, store::StepRecord* rec) {
+    EpisodeView view{&ep_, &query_, &pose_, &obs_, &c_.rig, now_.step, now_.turn, &candidates_};
+    Stopwatch policy_time;
+    ASSIGN_OR_RETURN(PolicyReply reply, policy_->Respond(*req, view));
+    out_.timings.policy_s += policy_time.Seconds();
+    rec->vlm_calls.push_back({{"turn", now_.turn},
+                              {"cache_key", reply.cache_key},
+                              {"usage", reply.usage},
+                              {"latency_s", reply.latency_s},
+                              {"attempts", reply.attempts},
+                              {"cached", reply.cached}});
+    // Any policy's message is judged as a server's is (a cache may hold anything).
+    if (Status shape = CheckAssistantMessage(reply.message); !shape.ok()) {
+      return shape.WithContext("episode " + std::to_string(ep_.episode_id) + " step " +
+                               std::to_string(now_.step) + " turn " + std::to_string(now_.turn) +
+                               ": the policy's answer");
+    }
+    const std::vector<ToolCallItem> calls = ReadToolCalls(
+        reply.message, "call_" + std::to_string(now_.step) + "_" + std::to_string(now_.turn));
+    req->messages.push_back(EchoedMessage(reply.message, calls));
+    if (calls.empty()) {
+      // Reasoning models that spend the completion budget end with "length".
+      if (reply.usage.is_object() && reply.usage.value("finish_reason", Json()) == "length") {
+        Count(&out_.counters, "truncated_answers");
+      }
+      Count(&out_.counters, "reminders");
+      req->messages.push_back({{"role", "user"}, {"content", reminder_}});
+      return Status::Ok();
+    }
+    Timed tools_time(&out_.timings.tools_s);
+    now_.recalled = Json::array();
+    for (const ToolCallItem& call : calls) {
+      ToolOutcome o = Execute(call);
+      const std::string& name = call.name;
+      Count(&out_.counters, "calls_" + (name.empty() ? std::string("unnamed") : name));
+      if (o.status == "invalid") Count(&out_.counters, "invalid_calls");
+      rec->tool_calls.push_back({{"turn", now_.turn},
+                                 {"id", call.id},
+                                 {"name", name},
+                                 {"arguments", call.arguments},
+                                 {"result", o.result},
+                                 {"status", o.status}});
+      req->messages.push_back(
+          {{"role", "tool"}, {"tool_call_id", call.id}, {"content", o.result.dump()}});
+    }
+    if (!now_.recalled.empty()) {
+      req->messages.push_back({{"role", "user"}, {"content", now_.recalled}});
+    }
+    return Status::Ok();
+  }
+
+  // One tool call, through the table of handlers.
+  ToolOutcome Execute(const ToolCallItem& call) {
+    static const std::map<std::string, Handler> kHandlers = {
+        {"query_depth", &EpisodeRun::QueryDepthTool},
+        {"recall", &EpisodeRun::RecallTool},
+        {"move_to", &EpisodeRun::MoveToTool},
+        {"move_to_candidate", &EpisodeRun::MoveToCandidateTool},
+        {"stop", &EpisodeRun::StopTool}};
+    if (now_.moved || now_.stopped) {
+      return ToolOutcome{{{"error", "ignored: the step already ended with an earlier call"}},
+                         "ignored"};
+    }
+    if (!call.error.empty()) return Invalid(call.error);
+    const std::string& name = call.name;
+    const bool candidates = c_.action == "candidates";
+    auto handler = kHandlers.find(name);
+    if (handler == kHandlers.end()) return Invalid("unknown tool '" + Excerpt(name, 64) + "'");
+    if ((name == "move_to" && candidates) || (name == "move_to_candidate" && !candidates) ||
+        !c_.HasTool(name == "move_to_candidate" ? "move_to" : name)) {
+      return Invalid("tool '" + name + "' is not available in this run");
+    }
+    return (this->*handler->second)(call.arguments);
+  }
+
+  ToolOutcome QueryDepthTool(const Json& args) {
+    Json points = args.is_object() ? args.value("points", Json()) : Json();
+    if (!points.is_array() || points.empty() || points.size() > 16 || args.size() != 1) {
+      return Invalid("query_depth takes {points: [{view, u, v}, ...]} (1 to 16 points)");
+    }
+    ToolOutcome o{{{"points", Json::array()}}, "ok"};
+    for (const Json& p : points) {
+      auto a = PointArgs(p);
+      if (!a.ok()) {
+        o.result["points"].push_back({{"error", a.status().message()}});
+        o.status = "invalid";
+        continue;
+      }
+      DepthSample s = QueryDepth(obs_, c_.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
+      if (!s.in_range) o.status = "invalid";
+      o.result["points"].push_back({{"view", (*a)[0]},
+                                    {"u", (*a)[1]},
+                                    {"v", (*a)[2]},
+                                    {"depth_m", s.depth_m},
+                                    {"min_m", s.min_m},
+                                    {"mean_m", s.mean_m},
+                                    {"median_m", s.median_m},
+                                    {"valid", s.valid},
+                                    {"preview", PlanJson(s.preview)}});
+    }
+    return o;
+  }
+
+  ToolOutcome MoveToTool(const Json& args) {
+    auto a = PointArgs(args);
+    if (!a.ok()) return Invalid(a.status().message());
+    MovePlan plan = PlanMove(obs_, c_.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
+    ToolOutcome o{PlanJson(plan), plan.reselect == Reselect::kOutOfRange ? "invalid" : "ok"};
+    if (plan.execute()) {
+      Move(plan);
+    } else {
+      Count(&out_.counters, std::string("reselect_") + ReselectName(plan.reselect));
+    }
+    return o;
+  }
+
+  ToolOutcome MoveToCandidateTool(const Json& args) {
+    const bool shaped = args.is_object() && args.size() == 1 && args.contains("candidate") &&
+                        args["candidate"].is_number_integer();
+    if (!shaped) return Invalid("move_to_candidate takes {candidate}, an integer");
+    const int64_t id = args["candidate"].get<int64_t>();
+    if (id < 0 || id >= static_cast<int64_t>(candidates_.size())) {
+      return Invalid("no candidate " + std::to_string(id) + " (this step has " +
+                     std::to_string(candidates_.size()) + ")");
+    }
+    MovePlan plan;
+    plan.theta = candidates_[id].theta;
+    plan.rho = candidates_[id].rho;
+    Move(plan);
+    return ToolOutcome{PlanJson(plan), "ok"};
+  }
+
+  ToolOutcome StopTool(const Json&) {
+    now_.stopped = true;
+    out_.called_stop = true;
+    out_.actions += 1;
+    return ToolOutcome{{{"result", "stopped"}}, "ok"};
+  }
+
+  ToolOutcome RecallTool(const Json& args) {
+    const bool shaped = args.is_object() && args.size() == 2 && args.contains("node") &&
+                        args["node"].is_number_integer() && args.contains("view") &&
+                        args["view"].is_number_integer();
+    if (!shaped) return Invalid("recall takes {node, view}, both integers");
+    const std::string node = args["node"].dump(), view = args["view"].dump();
+    const std::string* image = nullptr;
+    const auto key = std::make_pair(args["node"].get<int64_t>(), args["view"].get<int64_t>());
+    for (const auto& [k, jpeg] : recall_cache_) {
+      if (k.first == key.first && k.second == key.second) image = &jpeg;
+    }
+    if (image == nullptr) {
+      return Invalid("no image of node " + node + " view " + view + " (nodes 0.." +
+                     std::to_string(now_.step) + "; older ones may have left the cache)");
+    }
+    now_.recalled.push_back(TextPart("Recalled node " + node + ", view " + view + ":"));
+    now_.recalled.push_back(ImagePart("image/jpeg", *image, c_.image_detail));
+    Count(&out_.counters, "recall_images");
+    return ToolOutcome{{{"result", "node " + node + " view " + view +
+                                       ": the image follows in the next user message"}},
+                       "ok"};
+  }
+
+  // Executes an accepted move: turns in 15-degree actions, then forward
+  // steps through try_step (nav/motion.h). The only place actions are counted.
+  void Move(const MovePlan& plan) {
+    now_.plan = plan;
+    now_.substeps = nav::ExecuteMove(query_, plan.theta, plan.rho, &pose_);
+    now_.moved = true;
+    out_.actions += static_cast<int>(std::lround(std::abs(plan.theta) * 180 / M_PI / nav::kTurnDeg)) +
+                    static_cast<int>(now_.substeps.size());
+  }
+
+  // The dense path with its distances, the pose after, the sink.
+  Status FinishStep(store::StepRecord* rec) {
+    for (const auto& s : now_.substeps) {
+      nav::GeodesicPath g = query_.Geodesic(s.position, goals_);
+      rec->path.push_back({s.position[0], s.position[1], s.position[2],
+                           g.reachable ? g.distance_m : INFINITY, s.collided});
+      dense_.push_back(s.position);
+    }
+    rec->pose_after = PoseJson(pose_);
+    rec->actions = out_.actions;
+    history_.push_back(HistoryLine(now_.step, now_.moved, now_.stopped, now_.plan, now_.substeps));
+    Timed t(&out_.timings.sink_s);
+    return sink_(*rec);
+  }
+
+  const nav::NavQuery& query_;
+  const store::Episode& ep_;
+  const HarnessConfig& c_;
+  Policy* policy_;
+  render::Renderer* renderer_;
+  const StepSink& sink_;
+  std::vector<Vec3> goals_;
+  Json tools_;
+  std::string system_prompt_, reminder_;
+
+  Pose pose_;
+  EpisodeResult out_;
+  render::Observation obs_;
+  BodyPoints body_;  // the step's body-height points, shared by all its plans
+  std::vector<std::string> jpegs_, pngs_;
+  std::vector<Candidate> candidates_;
+  std::vector<std::string> history_;          // one line per past step (harness.history)
+  std::vector<Vec3> nodes_;                   // pose of each decision node (B_t)
+  std::vector<Vec3> dense_;                   // the dense path so far (B_t)
+  std::deque<std::pair<std::pair<int64_t, int64_t>, std::string>> recall_cache_;  // C_t
+  StepState now_;
+};
+
 }  // namespace
 
 Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::NavQuery& query,
                                  const store::Episode& ep, const HarnessConfig& c, Policy* policy,
                                  render::Renderer* renderer, const StepSink& sink) {
-  const std::string where = "episode " + std::to_string(ep.episode_id);
   Pose start{ep.start_position, nav::YawFromQuaternion(ep.start_rotation)};
   auto snapped = session.Snap(query, start, c.max_snap_m);
-  if (!snapped.ok()) return snapped.status().WithContext(where);
-  Pose pose = snapped->pose;
-  std::vector<Vec3> goals;
-  for (const auto& g : ep.goals) goals.push_back(g.position);
-  auto distance = [&](const Vec3& p) {
-    nav::GeodesicPath g = query.Geodesic(p, goals);
-    return g.reachable ? g.distance_m : INFINITY;
-  };
-
-  EpisodeResult out;
-  render::Observation obs;
-  BodyPoints body;  // the step's body-height points, shared by all its plans
-  const Json tools = ToolSchemas(c);
-  ASSIGN_OR_RETURN(const std::string system_prompt,
-                   FillTemplate(c.SystemTemplate(), SystemValues(c), "system.txt"));
-  ASSIGN_OR_RETURN(const std::string reminder,
-                   FillTemplate(c.prompts.reminder, {}, "reminder.txt"));
-  std::vector<std::string> history;           // compact history H_t: one line per past step
-  std::vector<Vec3> nodes;                    // pose of each decision node (B_t)
-  std::vector<Vec3> dense = {pose.position};  // the dense path so far (B_t)
-  std::deque<std::pair<std::pair<int, int>, std::string>>
-      recall_cache;  // C_t: (node, view) -> JPEG
-  for (int step = 0; step < c.max_decisions; ++step) {
-    {
-      Timed t(&out.timings.render_s);
-      renderer->RenderInto(c.rig, pose, &obs);
-    }
-    // Per view, on the render threads (idle between renders): the safety
-    // check's body-height points, the JPEG view and the depth PNG, one task each.
-    const int views = c.rig.views;
-    const bool jpeg = c.images || c.HasTool("recall");
-    // With candidates the JPEGs show them, so the points come first.
-    const bool with_candidates = c.action == "candidates";
-    std::vector<Result<std::string>> jpegs(views, std::string()), pngs(views, std::string());
-    std::vector<Candidate> candidates;
-    std::vector<std::vector<Marker>> markers(views);
-    {
-      Timed t(&out.timings.views_s);
-      body.Prepare(obs, c.tools);
-      auto task = [&](int j, int) {
-        const int k = j % views;
-        switch (j / views) {
-          case 0:
-            body.CollectView(obs, k, c.rig, c.tools);
-            break;
-          case 1:
-            if (jpeg) jpegs[k] = EncodeJpeg(obs.views[k], c.jpeg_quality, markers[k]);
-            break;
-          default:
-            if (c.depth_images) pngs[k] = EncodeDepthPng(obs.views[k], renderer->max_depth_m());
-        }
-      };
-      if (with_candidates) {
-        renderer->pool()->ParallelFor(views, task);
-        candidates = ProposeCandidates(obs, c.rig, body, c.tools, c.candidates);
-        markers = CandidateMarkers(candidates, views);
-        renderer->pool()->ParallelFor(2 * views, [&](int j, int w) { task(j + views, w); });
-      } else {
-        renderer->pool()->ParallelFor(3 * views, task);
-      }
-    }
-    store::StepRecord rec;
-    rec.episode_id = ep.episode_id;
-    rec.step = step;
-    rec.pose_before = PoseJson(pose);
-    ChatRequest req;
-    req.tools = tools;
-    req.messages.push_back({{"role", "system"}, {"content", system_prompt}});
-    ASSIGN_OR_RETURN(
-        std::string step_text,
-        FillTemplate(c.prompts.step, StepValues(c, ep.instruction_text, step, HistoryText(history)),
-                     "step.txt"));
-    Json content = Json::array({TextPart(step_text)});
-    // The views, C_t for recall, and B_t.
-    for (int k = 0; k < views; ++k) {
-      if (!jpegs[k].ok()) return jpegs[k].status();
-      if (!pngs[k].ok()) return pngs[k].status();
-      std::string jpeg = std::move(jpegs[k]).value();
-      char caption[64];
-      std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
-                    c.rig.ViewYaw(k) * 180 / M_PI);
-      if (c.images) {
-        content.push_back(TextPart(caption));
-        content.push_back(ImagePart("image/jpeg", jpeg));
-      }
-      if (c.depth_images) {
-        std::string png = std::move(pngs[k]).value();
-        content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
-                                   " (white = near, black = 10 m or more):"));
-        content.push_back(ImagePart("image/png", png));
-      }
-      if (c.HasTool("recall") && c.recall_cache > 0) {
-        recall_cache.emplace_back(std::make_pair(step, k), std::move(jpeg));
-        while (static_cast<int>(recall_cache.size()) > c.recall_cache) recall_cache.pop_front();
-      }
-    }
-    if (with_candidates) content.push_back(TextPart(CandidateText(candidates)));
-    nodes.push_back(pose.position);
-    if (c.map_image) {
-      MapImageOptions mo;
-      mo.size_px = c.map_size_px;
-      Timed t(&out.timings.map_s);
-      ASSIGN_OR_RETURN(std::string png, DrawMapImage({nodes, dense, pose}, mo));
-      content.push_back(TextPart("Map image (your path so far; the numbers are recall nodes):"));
-      content.push_back(ImagePart("image/png", png));
-    }
-    req.messages.push_back({{"role", "user"}, {"content", content}});
-    bool moved = false, stopped = false;
-    MovePlan last_plan;
-    std::vector<nav::SubStep> substeps;
-    EpisodeView view{&ep, &query, &pose, &obs, &c.rig, step, 0, &candidates};
-    for (int turn = 0; turn < c.max_turns_per_step && !moved && !stopped; ++turn) {
-      view.turn = turn;
-      Stopwatch policy_time;
-      ASSIGN_OR_RETURN(PolicyReply reply, policy->Respond(req, view));
-      out.timings.policy_s += policy_time.Seconds();
-      rec.vlm_calls.push_back({{"turn", turn},
-                               {"cache_key", reply.cache_key},
-                               {"usage", reply.usage},
-                               {"latency_s", reply.latency_s},
-                               {"attempts", reply.attempts},
-                               {"cached", reply.cached}});
-      Json msg = reply.message;
-      req.messages.push_back(msg);
-      const Json calls = msg.value("tool_calls", Json::array());
-      if (calls.empty()) {
-        Count(&out.counters, "reminders");
-        req.messages.push_back({{"role", "user"}, {"content", reminder}});
-        continue;
-      }
-      Timed tools_time(&out.timings.tools_s);
-      Json recalled = Json::array();  // recall images: a user message after the tool messages
-      for (const Json& call : calls) {
-        const std::string id = call.value("id", "");
-        const std::string name =
-            call.contains("function") ? call["function"].value("name", "") : "";
-        Json args = Json::parse(
-            call.contains("function") ? call["function"].value("arguments", "") : std::string(),
-            nullptr, false);
-        Json result;
-        std::string status = "ok";
-        if (moved || stopped) {
-          result = {{"error", "ignored: the step already ended with an earlier call"}};
-          status = "ignored";
-        } else if (args.is_discarded()) {
-          result = {{"error", "arguments are not valid JSON"}};
-          status = "invalid";
-        } else if ((name == "move_to" && with_candidates) ||
-                   (name == "move_to_candidate" && !with_candidates) ||
-                   (!c.HasTool(name == "move_to_candidate" ? "move_to" : name) && !name.empty())) {
-          result = {{"error", "tool '" + name + "' is not available in this run"}};
-          status = "invalid";
-        } else if (name == "query_depth") {
-          Json points = args.is_object() ? args.value("points", Json()) : Json();
-          if (!points.is_array() || points.empty() || points.size() > 16 || args.size() != 1) {
-            result = {
-                {"error", "query_depth takes {points: [{view, u, v}, ...]} (1 to 16 points)"}};
-            status = "invalid";
-          } else {
-            result = {{"points", Json::array()}};
-            for (const Json& p : points) {
-              auto a = PointArgs(p);
-              if (!a.ok()) {
-                result["points"].push_back({{"error", a.status().message()}});
-                status = "invalid";
-                continue;
-              }
-              DepthSample s = QueryDepth(obs, c.rig, body, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
-              if (!s.in_range) status = "invalid";
-              result["points"].push_back({{"view", (*a)[0]},
-                                          {"u", (*a)[1]},
-                                          {"v", (*a)[2]},
-                                          {"depth_m", s.depth_m},
-                                          {"min_m", s.min_m},
-                                          {"mean_m", s.mean_m},
-                                          {"median_m", s.median_m},
-                                          {"valid", s.valid},
-                                          {"preview", PlanJson(s.preview)}});
-            }
-          }
-        } else if (name == "move_to") {
-          auto a = PointArgs(args);
-          if (!a.ok()) {
-            result = {{"error", a.status().message()}};
-            status = "invalid";
-          } else {
-            MovePlan plan = PlanMove(obs, c.rig, body, int((*a)[0]), (*a)[1], (*a)[2], c.tools);
-            result = PlanJson(plan);
-            if (plan.reselect == Reselect::kOutOfRange) status = "invalid";
-            if (plan.execute()) {
-              last_plan = plan;
-              substeps = nav::ExecuteMove(query, plan.theta, plan.rho, &pose);
-              moved = true;
-              out.actions +=
-                  static_cast<int>(std::lround(std::abs(plan.theta) * 180 / M_PI / nav::kTurnDeg)) +
-                  static_cast<int>(substeps.size());
-            } else {
-              Count(&out.counters, std::string("reselect_") + ReselectName(plan.reselect));
-            }
-          }
-        } else if (name == "move_to_candidate") {
-          const bool shaped = args.is_object() && args.size() == 1 && args.contains("candidate") &&
-                              args["candidate"].is_number_integer();
-          const int64_t id = shaped ? args["candidate"].get<int64_t>() : -1;
-          if (!shaped) {
-            result = {{"error", "move_to_candidate takes {candidate}, an integer"}};
-            status = "invalid";
-          } else if (id < 0 || id >= static_cast<int64_t>(candidates.size())) {
-            result = {{"error", "no candidate " + std::to_string(id) + " (this step has " +
-                                    std::to_string(candidates.size()) + ")"}};
-            status = "invalid";
-          } else {
-            const Candidate& k = candidates[id];
-            last_plan = MovePlan();
-            last_plan.theta = k.theta;
-            last_plan.rho = k.rho;
-            result = PlanJson(last_plan);
-            substeps = nav::ExecuteMove(query, k.theta, k.rho, &pose);
-            moved = true;
-            out.actions +=
-                static_cast<int>(std::lround(std::abs(k.theta) * 180 / M_PI / nav::kTurnDeg)) +
-                static_cast<int>(substeps.size());
-          }
-        } else if (name == "stop") {
-          stopped = true;
-          out.called_stop = true;
-          out.actions += 1;
-          result = {{"result", "stopped"}};
-        } else if (name == "recall" && c.HasTool("recall")) {
-          const bool shaped = args.is_object() && args.size() == 2 && args.contains("node") &&
-                              args["node"].is_number_integer() && args.contains("view") &&
-                              args["view"].is_number_integer();
-          const std::string* image = nullptr;
-          if (shaped) {
-            auto key = std::make_pair(args["node"].get<int>(), args["view"].get<int>());
-            for (const auto& [k, jpeg] : recall_cache) {
-              if (k == key) image = &jpeg;
-            }
-          }
-          if (!shaped) {
-            result = {{"error", "recall takes {node, view}, both integers"}};
-            status = "invalid";
-          } else if (image == nullptr) {
-            result = {{"error", "no image of node " + args["node"].dump() + " view " +
-                                    args["view"].dump() + " (nodes 0.." + std::to_string(step) +
-                                    "; older ones may have left the cache)"}};
-            status = "invalid";
-          } else {
-            result = {{"result", "node " + args["node"].dump() + " view " + args["view"].dump() +
-                                     ": the image follows in the next user message"}};
-            recalled.push_back(TextPart("Recalled node " + args["node"].dump() + ", view " +
-                                        args["view"].dump() + ":"));
-            recalled.push_back(ImagePart("image/jpeg", *image));
-            Count(&out.counters, "recall_images");
-          }
-        } else {
-          result = {{"error", "unknown tool '" + name + "'"}};
-          status = "invalid";
-        }
-        Count(&out.counters, "calls_" + (name.empty() ? std::string("unnamed") : name));
-        if (status == "invalid") Count(&out.counters, "invalid_calls");
-        rec.tool_calls.push_back({{"turn", turn},
-                                  {"id", id},
-                                  {"name", name},
-                                  {"arguments", args.is_discarded() ? Json(nullptr) : args},
-                                  {"result", result},
-                                  {"status", status}});
-        req.messages.push_back(
-            {{"role", "tool"}, {"tool_call_id", id}, {"content", result.dump()}});
-      }
-      if (!recalled.empty()) req.messages.push_back({{"role", "user"}, {"content", recalled}});
-    }
-    if (!moved && !stopped) Count(&out.counters, "turn_limit_steps");
-    for (const auto& s : substeps) {
-      rec.path.push_back(
-          {s.position[0], s.position[1], s.position[2], distance(s.position), s.collided});
-    }
-    rec.pose_after = PoseJson(pose);
-    rec.actions = out.actions;
-    dense.insert(dense.end(), substeps.size(), Vec3{});
-    for (size_t i = 0; i < substeps.size(); ++i)
-      dense[dense.size() - substeps.size() + i] = substeps[i].position;
-    history.push_back(HistoryLine(step, moved, stopped, last_plan, substeps));
-    {
-      Timed t(&out.timings.sink_s);
-      RETURN_IF_ERROR(sink(rec));
-    }
-    out.decision_steps = step + 1;
-    if (stopped) {
-      out.end_reason = "stop";
-      return out;
-    }
-    if (out.actions >= c.max_actions) {
-      out.end_reason = "max_actions";
-      return out;
-    }
-  }
-  out.end_reason = "max_decisions";
-  return out;
+  if (!snapped.ok()) return snapped.status().WithContext("episode " + std::to_string(ep.episode_id));
+  EpisodeRun run(query, ep, c, policy, renderer, sink);
+  return run.Run(snapped->pose);
 }
 
 }  // namespace agnav::agent

@@ -3,8 +3,9 @@
 // (query_depth, recall, move_to, stop) over as many turns as it needs, move
 // the agent on the navmesh and hand the step to a sink that commits it.
 //
-// Thread safety: one Harness per episode in flight; it borrows a shared
-// SceneSession and owns its query and renderer.
+// Thread safety: RunEpisode runs one episode on the calling thread; it
+// borrows a shared SceneSession, and the caller's query, renderer and
+// policy serve only this episode while it runs.
 #pragma once
 
 #include <functional>
@@ -39,6 +40,9 @@ struct HarnessConfig {
   bool map_image = true;      // B_t (PNG)
   int jpeg_quality = 90;      // [1, 100]
   int map_size_px = 384;      // [64, 4096]
+  // image_url.detail of every image sent (auto | low | high; "" = not sent).
+  // At OpenAI a 512x512 image costs 85 tokens at low and about 765 at high.
+  std::string image_detail;
   std::string prompt_dir;     // edited templates; empty = the built-in agent/prompts
   PromptTemplates prompts;    // loaded by FromConfig (built-in by default)
   // pixel: move_to(view, u, v), the paper's action tool. candidates: Table

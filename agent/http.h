@@ -21,6 +21,9 @@ struct HttpRequest {
   std::vector<std::pair<std::string, std::string>> headers;  // logged only redacted
   std::string body;
   double timeout_s = 120;  // whole request, connect included
+  // The body may not grow past this while it streams in (0 = no bound):
+  // a larger answer is refused as Corruption without being held in full.
+  size_t max_response_bytes = 0;
   // Polled while the request is under way (about once a second at least):
   // true abandons it, and Post returns Cancelled.
   std::function<bool()> abandon;
@@ -42,8 +45,8 @@ class HttpTransport {
  public:
   virtual ~HttpTransport() = default;
   // An HTTP response of any status is OK; a timeout is DeadlineExceeded, a
-  // connection that fails or drops is Unavailable. Messages name the URL,
-  // never a header.
+  // connection that fails or drops is Unavailable, a body past
+  // max_response_bytes is Corruption. Messages name the URL, never a header.
   virtual Result<HttpResponse> Post(const HttpRequest& request) = 0;
 };
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <mutex>
 
 #include "agent/http.h"
@@ -23,8 +24,19 @@ struct SlistDeleter {
   void operator()(curl_slist* l) const { curl_slist_free_all(l); }
 };
 
+struct Body {
+  std::string* text;
+  size_t limit;  // 0 = none
+  bool over = false;
+};
+
 size_t OnBody(char* data, size_t size, size_t n, void* out) {
-  static_cast<std::string*>(out)->append(data, size * n);
+  Body* body = static_cast<Body*>(out);
+  if (body->limit > 0 && body->text->size() + size * n > body->limit) {
+    body->over = true;
+    return 0;  // aborts the transfer: the rest is never held
+  }
+  body->text->append(data, size * n);
   return size * n;
 }
 
@@ -79,7 +91,12 @@ class CurlTransport : public HttpTransport {
     curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
     curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
     curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, OnBody);
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, &out.body);
+    Body body{&out.body, r.max_response_bytes};
+    curl_easy_setopt(c, CURLOPT_WRITEDATA, &body);
+    if (r.max_response_bytes > 0) {
+      curl_easy_setopt(c, CURLOPT_MAXFILESIZE_LARGE,
+                       static_cast<curl_off_t>(r.max_response_bytes));
+    }
     curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
     curl_easy_setopt(c, CURLOPT_HEADERDATA, &out.headers);
     curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // gzip/deflate if the server offers
@@ -94,6 +111,14 @@ class CurlTransport : public HttpTransport {
     if (rc == CURLE_OPERATION_TIMEDOUT) {
       return Status::DeadlineExceeded("POST " + r.url + ": no complete answer within " +
                                       std::to_string(r.timeout_s) + " s");
+    }
+    if (body.over || rc == CURLE_FILESIZE_EXCEEDED) {
+      out.body.clear();
+      out.body.shrink_to_fit();
+      char mb[32];
+      std::snprintf(mb, sizeof(mb), "%g", double(r.max_response_bytes) / (1 << 20));
+      return Status::Corruption("POST " + r.url + ": the answer is larger than " + mb +
+                                " MB (policy.max_response_mb); it was not read further");
     }
     if (rc == CURLE_ABORTED_BY_CALLBACK) {
       return Status::Cancelled("POST " + r.url + ": abandoned (stop signal)");

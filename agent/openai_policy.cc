@@ -1,12 +1,15 @@
 #include "agent/openai_policy.h"
 
-#include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <random>
 #include <thread>
 
+#include "agent/answer.h"
+#include "base/json.h"
 #include "base/log.h"
+#include "base/redact.h"
 
 namespace agnav::agent {
 
@@ -16,10 +19,30 @@ double PriceTable::Cost(int64_t prompt, int64_t cached, int64_t completion) cons
          1e6;
 }
 
+namespace {
+
+constexpr const char* kEfforts[] = {"none", "minimal", "low", "medium", "high", "xhigh"};
+
+const char* LimitsPerName(LimitsPer l) { return l == LimitsPer::kRun ? "run" : "process"; }
+
+}  // namespace
+
 Status OpenAiOptions::Validate() const {
   if (model.empty()) return Status::InvalidArgument("model is required");
   if (base_url.rfind("http://", 0) != 0 && base_url.rfind("https://", 0) != 0) {
     return Status::InvalidArgument("base_url must start with http:// or https://");
+  }
+  if (temperature && !(*temperature >= 0 && *temperature <= 2)) {
+    return Status::InvalidArgument("temperature must be in [0, 2] (or unset: not sent)");
+  }
+  if (top_p && !(*top_p > 0 && *top_p <= 1)) {
+    return Status::InvalidArgument("top_p must be in (0, 1] (or unset: not sent)");
+  }
+  if (!reasoning_effort.empty() &&
+      std::find(std::begin(kEfforts), std::end(kEfforts), reasoning_effort) == std::end(kEfforts)) {
+    return Status::InvalidArgument(
+        "reasoning_effort must be none, minimal, low, medium, high or xhigh (or unset), not '" +
+        reasoning_effort + "'");
   }
   if (max_tokens < 1 || max_tokens > 1000000) {
     return Status::InvalidArgument("max_tokens must be in [1, 1000000]");
@@ -39,22 +62,31 @@ Status OpenAiOptions::Validate() const {
   if (!(backoff_initial_s >= 0 && backoff_max_s >= backoff_initial_s && max_retry_after_s >= 0)) {
     return Status::InvalidArgument("backoff_initial_s <= backoff_max_s, both >= 0");
   }
-  if (requests_per_minute < 0 || tokens_per_minute < 0) {
+  if (!(requests_per_minute >= 0) || !(tokens_per_minute >= 0)) {
     return Status::InvalidArgument("requests_per_minute and tokens_per_minute must be >= 0");
+  }
+  if (!(max_response_mb > 0 && max_response_mb <= 4096)) {
+    return Status::InvalidArgument("max_response_mb must be in (0, 4096]");
   }
   return Status::Ok();
 }
 
 Json OpenAiOptions::ToJson() const {
+  Json j = {{"model", model},
+            {"max_tokens", max_tokens},
+            {"max_tokens_field", max_tokens_field},
+            {"seed", seed},
+            {"tool_choice", tool_choice},
+            {"parallel_tool_calls", parallel_tool_calls}};
+  if (temperature) j["temperature"] = *temperature;
+  if (top_p) j["top_p"] = *top_p;
+  if (!reasoning_effort.empty()) j["reasoning_effort"] = reasoning_effort;
+  return j;
+}
+
+Json OpenAiOptions::TransportJson() const {
   return Json{{"base_url", base_url},
-              {"model", model},
               {"api_key_env", api_key_env},
-              {"temperature", temperature},
-              {"max_tokens", max_tokens},
-              {"max_tokens_field", max_tokens_field},
-              {"seed", seed},
-              {"tool_choice", tool_choice},
-              {"parallel_tool_calls", parallel_tool_calls},
               {"timeout_s", timeout_s},
               {"max_retries", max_retries},
               {"backoff_initial_s", backoff_initial_s},
@@ -62,6 +94,8 @@ Json OpenAiOptions::ToJson() const {
               {"max_retry_after_s", max_retry_after_s},
               {"requests_per_minute", requests_per_minute},
               {"tokens_per_minute", tokens_per_minute},
+              {"limits_per", LimitsPerName(limits_per)},
+              {"max_response_mb", max_response_mb},
               {"price",
                {{"input_per_mtok", price.input_per_mtok},
                 {"cached_input_per_mtok", price.cached_input_per_mtok},
@@ -70,15 +104,17 @@ Json OpenAiOptions::ToJson() const {
 
 Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   OpenAiOptions o;
-  RETURN_IF_ERROR(r->Get("base_url", &o.base_url));
   RETURN_IF_ERROR(r->Get("model", &o.model));
-  RETURN_IF_ERROR(r->Get("api_key_env", &o.api_key_env));
-  RETURN_IF_ERROR(r->Get("temperature", &o.temperature));
+  RETURN_IF_ERROR(r->GetOptional("temperature", &o.temperature));
+  RETURN_IF_ERROR(r->GetOptional("top_p", &o.top_p));
+  RETURN_IF_ERROR(r->Get("reasoning_effort", &o.reasoning_effort));
   RETURN_IF_ERROR(r->Get("max_tokens", &o.max_tokens));
   RETURN_IF_ERROR(r->Get("max_tokens_field", &o.max_tokens_field));
   RETURN_IF_ERROR(r->Get("seed", &o.seed));
   RETURN_IF_ERROR(r->Get("tool_choice", &o.tool_choice));
   RETURN_IF_ERROR(r->Get("parallel_tool_calls", &o.parallel_tool_calls));
+  RETURN_IF_ERROR(r->Get("base_url", &o.base_url));
+  RETURN_IF_ERROR(r->Get("api_key_env", &o.api_key_env));
   RETURN_IF_ERROR(r->Get("timeout_s", &o.timeout_s));
   RETURN_IF_ERROR(r->Get("max_retries", &o.max_retries));
   RETURN_IF_ERROR(r->Get("backoff_initial_s", &o.backoff_initial_s));
@@ -86,6 +122,14 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("max_retry_after_s", &o.max_retry_after_s));
   RETURN_IF_ERROR(r->Get("requests_per_minute", &o.requests_per_minute));
   RETURN_IF_ERROR(r->Get("tokens_per_minute", &o.tokens_per_minute));
+  std::string limits_per = LimitsPerName(o.limits_per);
+  RETURN_IF_ERROR(r->Get("limits_per", &limits_per));
+  if (limits_per != "run" && limits_per != "process") {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("limits_per") +
+                                   " must be run or process, not '" + limits_per + "'");
+  }
+  o.limits_per = limits_per == "run" ? LimitsPer::kRun : LimitsPer::kProcess;
+  RETURN_IF_ERROR(r->Get("max_response_mb", &o.max_response_mb));
   ASSIGN_OR_RETURN(ConfigReader price, r->Child("price"));
   RETURN_IF_ERROR(price.Get("input_per_mtok", &o.price.input_per_mtok));
   RETURN_IF_ERROR(price.Get("cached_input_per_mtok", &o.price.cached_input_per_mtok));
@@ -95,43 +139,6 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   return o;
 }
 
-namespace {
-
-double NowSeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-void RealSleep(double s) {
-  if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
-}
-
-}  // namespace
-
-RateLimiter::RateLimiter(double rpm, double tpm, Sleep sleep)
-    : rpm_(rpm), tpm_(tpm), sleep_(sleep ? std::move(sleep) : Sleep(RealSleep)) {}
-
-void RateLimiter::Acquire(double tokens) {
-  if (rpm_ <= 0 && tpm_ <= 0) return;
-  std::unique_lock<std::mutex> lock(mu_);
-  while (true) {
-    const double now = NowSeconds();
-    std::erase_if(window_, [&](const auto& e) { return e.first <= now - 60; });
-    double used = 0;
-    for (const auto& e : window_) used += e.second;
-    const bool requests_ok = rpm_ <= 0 || window_.size() + 1 <= rpm_;
-    const bool tokens_ok = tpm_ <= 0 || window_.empty() || used + tokens <= tpm_;
-    if (requests_ok && tokens_ok) {
-      window_.emplace_back(now, tokens);
-      return;
-    }
-    // Wait until the oldest entry leaves the minute.
-    const double wait = std::max(0.01, window_.front().first + 60 - now);
-    lock.unlock();
-    sleep_(wait);
-    lock.lock();
-  }
-}
-
 Json ChatCompletionBody(const OpenAiOptions& o, const ChatRequest& request) {
   Json body = {{"model", o.model}, {"messages", request.messages}};
   if (!request.tools.empty()) {
@@ -139,7 +146,9 @@ Json ChatCompletionBody(const OpenAiOptions& o, const ChatRequest& request) {
     body["tool_choice"] = o.tool_choice;
     body["parallel_tool_calls"] = o.parallel_tool_calls;
   }
-  body["temperature"] = o.temperature;
+  if (o.temperature) body["temperature"] = *o.temperature;
+  if (o.top_p) body["top_p"] = *o.top_p;
+  if (!o.reasoning_effort.empty()) body["reasoning_effort"] = o.reasoning_effort;
   body[o.max_tokens_field] = o.max_tokens;
   if (o.seed >= 0) body["seed"] = o.seed;
   return body;
@@ -147,46 +156,146 @@ Json ChatCompletionBody(const OpenAiOptions& o, const ChatRequest& request) {
 
 namespace {
 
-// The server-requested delay of a 408/409/429/5xx, if it gave one:
-// retry-after-ms, x-ms-retry-after-ms, then retry-after in seconds.
-std::optional<double> RetryAfter(const HttpResponse& r) {
-  for (const char* ms : {"retry-after-ms", "x-ms-retry-after-ms"}) {
-    auto it = r.headers.find(ms);
-    if (it != r.headers.end()) {
-      char* end = nullptr;
-      double v = std::strtod(it->second.c_str(), &end);
-      if (end != it->second.c_str() && v >= 0) return v / 1000;
+void RealSleep(double s) {
+  if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
+}
+
+// What an error body says: OpenAI's {"error": {message, type, param, code}},
+// Gemini's [{"error": {code: 400, message, status, details}}], or raw text.
+struct ErrorInfo {
+  std::string code, type, param, message;
+  std::optional<double> retry_delay_s;  // Gemini's RetryInfo.retryDelay ("37s")
+};
+
+std::string StringField(const Json& e, const char* key) {
+  return e.contains(key) && e[key].is_string() ? e[key].get<std::string>() : "";
+}
+
+ErrorInfo ErrorOf(const std::string& body) {
+  ErrorInfo info;
+  auto parsed = ParseJsonBounded(body, "the error body");
+  const Json* e = nullptr;
+  if (parsed.ok()) {
+    const Json& j = *parsed;
+    const Json* top = j.is_array() && !j.empty() ? &j[0] : &j;
+    if (top->is_object() && top->contains("error")) {
+      e = &(*top)["error"];
+      if (e->is_array() && !e->empty()) e = &(*e)[0];
     }
   }
-  auto it = r.headers.find("retry-after");
-  if (it != r.headers.end()) {
-    char* end = nullptr;
-    double v = std::strtod(it->second.c_str(), &end);
-    if (end != it->second.c_str() && v >= 0) return v;  // (an HTTP date falls back to backoff)
+  if (e == nullptr || !e->is_object()) {
+    info.message = Excerpt(body, 300);
+    return info;
   }
-  return std::nullopt;
+  info.code = StringField(*e, "code");
+  if (info.code.empty()) info.code = StringField(*e, "status");
+  info.type = StringField(*e, "type");
+  info.param = StringField(*e, "param");
+  info.message = Excerpt(StringField(*e, "message"), 500);
+  if (e->contains("details") && (*e)["details"].is_array()) {
+    for (const Json& d : (*e)["details"]) {
+      if (d.is_object() && d.contains("retryDelay") && d["retryDelay"].is_string()) {
+        info.retry_delay_s = ParseResetDuration(d["retryDelay"].get<std::string>());
+      }
+    }
+  }
+  return info;
+}
+
+std::optional<double> NumberHeader(const HttpResponse& r, const char* name) {
+  auto it = r.headers.find(name);
+  if (it == r.headers.end()) return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || !(v >= 0)) return std::nullopt;
+  return v;
+}
+
+// The server-requested delay of a 408/409/429/5xx, if it gave one:
+// retry-after-ms, x-ms-retry-after-ms, retry-after in seconds, Gemini's
+// retryDelay, then (429s) the x-ratelimit-reset-* of the limit that ran out.
+std::optional<double> RetryAfter(const HttpResponse& r, const ErrorInfo& e) {
+  for (const char* ms : {"retry-after-ms", "x-ms-retry-after-ms"}) {
+    if (auto v = NumberHeader(r, ms)) return *v / 1000;
+  }
+  if (auto v = NumberHeader(r, "retry-after")) return *v;  // (an HTTP date falls back)
+  if (e.retry_delay_s) return e.retry_delay_s;
+  std::optional<double> reset;
+  for (const char* what : {"requests", "tokens"}) {
+    auto it = r.headers.find(std::string("x-ratelimit-reset-") + what);
+    if (it == r.headers.end()) continue;
+    auto remaining = NumberHeader(r, (std::string("x-ratelimit-remaining-") + what).c_str());
+    auto d = ParseResetDuration(it->second);
+    if (d && (!remaining || *remaining < 1)) reset = std::max(reset.value_or(0), *d);
+  }
+  return reset;
 }
 
 bool Retryable(int status) {
   return status == 408 || status == 409 || status == 429 || status >= 500;
 }
 
-// error.code / error.message of an OpenAI-style error body (or the raw text).
-std::pair<std::string, std::string> ErrorOf(const std::string& body) {
-  Json j = Json::parse(body, nullptr, false);
-  if (j.is_object() && j.contains("error")) {
-    const Json& e = j["error"].is_array() && !j["error"].empty() ? j["error"][0] : j["error"];
-    if (e.is_object()) {
-      std::string code = e.contains("code") && e["code"].is_string() ? e["code"].get<std::string>()
-                         : e.contains("status") && e["status"].is_string()
-                             ? e["status"].get<std::string>()
-                             : "";
-      std::string message = e.value("message", std::string());
-      return {code, message};
+// The config key that sets a request parameter the provider named.
+std::string KeyForParam(const std::string& param) {
+  if (param == "temperature") {
+    return "policy.temperature (leave it unset: this model takes only its default)";
+  }
+  if (param == "top_p") return "policy.top_p (leave it unset)";
+  if (param == "max_tokens") return "policy.max_tokens_field (max_completion_tokens)";
+  if (param == "max_completion_tokens") return "policy.max_tokens_field (max_tokens)";
+  if (param == "reasoning_effort") {
+    return "policy.reasoning_effort (a level this model supports, or unset)";
+  }
+  if (param.find("image_url.detail") != std::string::npos) {
+    return "harness.image_detail (auto, low, high, or unset)";
+  }
+  if (param.rfind("tools", 0) == 0) return "harness.tools";
+  if (param == "model") return "policy.model";
+  if (param.empty()) return "the policy section";
+  return "policy." + param;
+}
+
+}  // namespace
+
+ClientError ClassifyClientError(int status, const std::string& body) {
+  const ErrorInfo e = ErrorOf(body);
+  ClientError out;
+  if (!e.code.empty() || !e.param.empty()) {
+    out.detail = "(" + e.code + (e.code.empty() || e.param.empty() ? "" : ", ") +
+                 (e.param.empty() ? "" : "param " + e.param) + ")";
+  }
+  if (status == 401) {
+    out.dooms_run = true;
+    out.config_key = "the API key (the variable policy.api_key_env names)";
+  } else if (status == 403) {
+    out.dooms_run = true;
+    out.config_key = "the API key's access to policy.model (policy.api_key_env)";
+  } else if (status == 404) {
+    out.dooms_run = true;
+    out.config_key = "policy.model or policy.base_url";
+  } else if (status == 400 || status == 422) {
+    // A message's own problem (too long, an unreadable image) is this request's.
+    static const char* kPerRequest[] = {"context_length_exceeded", "string_above_max_length",
+                                        "invalid_image",           "invalid_image_format",
+                                        "image_parse_error",       "invalid_image_url",
+                                        "image_too_large",         "content_policy_violation"};
+    bool per_request = false;
+    for (const char* c : kPerRequest) per_request |= e.code == c;
+    const bool names_message =
+        e.param.rfind("messages", 0) == 0 && e.param.find("image_url.detail") == std::string::npos;
+    const bool parameter_code = e.code == "unsupported_value" ||
+                                e.code == "unsupported_parameter" ||
+                                e.code == "unknown_parameter" || e.code == "invalid_parameter" ||
+                                e.code == "model_not_found";
+    if (!per_request && !names_message && (!e.param.empty() || parameter_code)) {
+      out.dooms_run = true;
+      out.config_key = KeyForParam(e.code == "model_not_found" ? "model" : e.param);
     }
   }
-  return {"", body.substr(0, 300)};
+  return out;
 }
+
+namespace {
 
 class OpenAiPolicy : public Policy {
  public:
@@ -199,54 +308,62 @@ class OpenAiPolicy : public Policy {
   std::string name() const override { return "openai"; }
 
   Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
-    const std::string body = ChatCompletionBody(o_, request).dump();
     HttpRequest http;
     http.url = url_;
-    http.body = body;
+    http.body = ChatCompletionBody(o_, request).dump();
     http.timeout_s = o_.timeout_s;
     http.abandon = hooks_.abandon;
+    http.max_response_bytes = static_cast<size_t>(o_.max_response_mb * (1 << 20));
     http.headers.emplace_back("Content-Type", "application/json");
     if (!key_.empty()) http.headers.emplace_back("Authorization", "Bearer " + key_);
     log::Debug("{}", DescribeRequest(http));
     const std::string where = "episode " + std::to_string(view.episode->episode_id) + " step " +
                               std::to_string(view.step) + " turn " + std::to_string(view.turn);
     // Prompt tokens are estimated at 4 bytes a token for the limiter.
-    const double estimate = double(body.size()) / 4 + o_.max_tokens;
+    const double estimate = double(http.body.size()) / 4 + o_.max_tokens;
     PolicyReply reply;
-    reply.latency_s = 0;
     Status last;
     for (int attempt = 0; attempt <= o_.max_retries; ++attempt) {
       reply.attempts = attempt + 1;
       if (hooks_.cancelled && hooks_.cancelled()) {
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
-      hooks_.limiter->Acquire(estimate);
+      if (Status entered = hooks_.gate->Enter(hooks_.cancelled); !entered.ok()) return entered;
+      if (!hooks_.limiter->Acquire(estimate, hooks_.cancelled)) {
+        hooks_.gate->Abandon();
+        return Status::Cancelled(where + ": stopping (signal); the request was not sent");
+      }
       auto response = hooks_.transport->Post(http);
       double delay = Backoff(attempt);
       if (!response.ok()) {
-        last = response.status().WithContext(where);
-        if (!response.status().IsTransient()) return last;
-        log::Warn("{} (attempt {}); retrying in {:.2f} s", last.message(), attempt + 1, delay);
+        hooks_.gate->Open();
+        // An answer too large to read is retried like a malformed one; it is
+        // this request's failure (InvalidArgument), not a damaged file's.
+        const bool malformed = response.status().code() == Status::Code::kCorruption;
+        last = Status::FromCode(malformed ? Status::Code::kInvalidArgument : response.status().code(),
+                                where + ": " + Redact(response.status().message()));
+        if (!response.status().IsTransient() && !malformed) return last;
       } else {
         reply.latency_s += response->latency_s;
-        if (response->status == 200) return Parse(*response, where, std::move(reply));
-        auto [code, message] = ErrorOf(response->body);
-        std::string what = where + ": HTTP " + std::to_string(response->status) + " from " + url_ +
-                           (code.empty() ? "" : " (" + code + ")") + ": " + message;
-        if (response->status == 429 && code == "insufficient_quota") {
-          return Status::ResourceExhausted(what +
-                                           " -- the account is out of quota; add credit "
-                                           "and rerun (finished steps are kept)");
+        response->body = Redact(response->body);
+        if (response->status == 200) {
+          hooks_.gate->Open();
+          auto answer = ParseChatCompletion(response->body);
+          if (answer.ok()) return Finish(std::move(*answer), estimate, std::move(reply));
+          last = Status::InvalidArgument(where + ": " + url_ +
+                                         " answered 200 with a malformed answer: " +
+                                         answer.status().message());
+        } else {
+          Result<bool> retry = Refused(*response, where, &last, &delay);
+          if (!retry.ok()) return retry.status();
+          if (!*retry) return last;
         }
-        auto should = response->headers.find("x-should-retry");
-        bool retry = Retryable(response->status);
-        if (should != response->headers.end()) retry = should->second == "true";
-        if (!retry) return Status::InvalidArgument(what);
-        last = response->status == 429 ? Status::RateLimited(what) : Status::Unavailable(what);
-        if (auto after = RetryAfter(*response)) delay = std::min(*after, o_.max_retry_after_s);
-        log::Warn("{} (attempt {}); retrying in {:.2f} s", what, attempt + 1, delay);
       }
-      if (attempt < o_.max_retries) hooks_.sleep(delay);
+      if (attempt < o_.max_retries) {
+        log::Warn("{} (attempt {} of {}); retrying in {:.2f} s", last.message(), attempt + 1,
+                  o_.max_retries + 1, delay);
+        hooks_.sleep(delay);
+      }
     }
     return last.WithContext("gave up after " + std::to_string(o_.max_retries + 1) + " attempts");
   }
@@ -258,31 +375,66 @@ class OpenAiPolicy : public Policy {
     return d * (1 - 0.25 * hooks_.jitter());
   }
 
-  Result<PolicyReply> Parse(const HttpResponse& r, const std::string& where, PolicyReply reply) {
-    Json j = Json::parse(r.body, nullptr, false);
-    if (!j.is_object() || !j.contains("choices") || !j["choices"].is_array() ||
-        j["choices"].empty() || !j["choices"][0].contains("message") ||
-        !j["choices"][0]["message"].is_object()) {
-      return Status::Corruption(where + ": " + url_ + " answered 200 without choices[0].message");
+  // A non-200 answer: an error Status for a refusal of the whole run (and
+  // latched), or *last set and true to retry it (with *delay), false to
+  // give up on this request.
+  Result<bool> Refused(const HttpResponse& r, const std::string& where, Status* last,
+                       double* delay) {
+    const ErrorInfo e = ErrorOf(r.body);
+    const ClientError ce = ClassifyClientError(r.status, r.body);
+    const std::string what = where + ": HTTP " + std::to_string(r.status) + " from " + url_ +
+                             (ce.detail.empty() ? "" : " " + ce.detail) + ": " + e.message;
+    if (r.status == 429 && e.code == "insufficient_quota") {
+      Status s = Status::ResourceExhausted(
+          what + " -- the account is out of quota; add credit and rerun (finished steps are kept)");
+      hooks_.gate->Latch(s);
+      return s;
     }
-    // Verbatim: provider fields (e.g. Gemini's thought signatures) go back as received.
-    reply.message = j["choices"][0]["message"];
-    if (!reply.message.contains("role")) reply.message["role"] = "assistant";
-    const std::string finish = j["choices"][0].value("finish_reason", std::string());
-    if (finish == "length" && reply.message.contains("tool_calls")) {
+    auto should = r.headers.find("x-should-retry");
+    bool retry = Retryable(r.status);
+    if (should != r.headers.end()) retry = should->second == "true";
+    if (!retry && ce.dooms_run) {
+      Status s = Status::Refused(what + " -- every request of this config would be refused: fix " +
+                                 ce.config_key + " and rerun (finished steps are kept)");
+      hooks_.gate->Latch(s);
+      return s;
+    }
+    hooks_.gate->Open();
+    if (!retry) {
+      *last = Status::InvalidArgument(what);
+      return false;
+    }
+    *last = r.status == 429 ? Status::RateLimited(what) : Status::Unavailable(what);
+    if (auto after = RetryAfter(r, e)) {
+      *delay = std::min(*after, o_.max_retry_after_s);
+      // Everyone waits, not just this request: the limit is the process's.
+      if (r.status == 429) hooks_.limiter->HoldOff(*delay);
+    }
+    return true;
+  }
+
+  PolicyReply Finish(Answer answer, double estimate, PolicyReply reply) {
+    reply.message = std::move(answer.message);
+    if (answer.finish_reason == "length" && reply.message.contains("tool_calls")) {
       // Truncated: partial calls are not executed.
       reply.message.erase("tool_calls");
+      if (!reply.message.contains("content") || reply.message["content"].is_null()) {
+        reply.message["content"] = "";
+      }
     }
-    reply.usage = j.value("usage", Json::object());
-    const int64_t prompt = reply.usage.value("prompt_tokens", 0);
-    const int64_t completion = reply.usage.value("completion_tokens", 0);
+    reply.usage = std::move(answer.usage);
+    if (reply.usage.value("malformed", false)) {
+      log::Warn("{} answered with malformed usage counts; they are left out of the cost", url_);
+    }
+    const int64_t prompt = reply.usage.value("prompt_tokens", int64_t{0});
+    const int64_t completion = reply.usage.value("completion_tokens", int64_t{0});
     int64_t cached = 0;
-    if (reply.usage.contains("prompt_tokens_details") &&
-        reply.usage["prompt_tokens_details"].is_object()) {
-      cached = reply.usage["prompt_tokens_details"].value("cached_tokens", 0);
+    if (reply.usage.contains("prompt_tokens_details")) {
+      cached = reply.usage["prompt_tokens_details"].value("cached_tokens", int64_t{0});
     }
-    reply.usage["cost_usd"] = o_.price.Cost(prompt, cached, completion);
-    reply.usage["finish_reason"] = finish;
+    reply.usage["cost_usd"] = o_.price.Cost(prompt, std::min(cached, prompt), completion);
+    reply.usage["finish_reason"] = answer.finish_reason;
+    if (prompt + completion > 0) hooks_.limiter->Settle(estimate, double(prompt + completion));
     return reply;
   }
 
@@ -305,6 +457,7 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
                                      "there, or set policy.api_key_env: '' for a local server");
     }
     key = v;
+    RegisterSecret(key);
   }
   if (!hooks.transport) hooks.transport = NewCurlTransport();
   if (!hooks.sleep) hooks.sleep = RealSleep;
@@ -312,6 +465,7 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
     hooks.limiter = std::make_shared<RateLimiter>(options.requests_per_minute,
                                                   options.tokens_per_minute, hooks.sleep);
   }
+  if (!hooks.gate) hooks.gate = std::make_shared<RequestGate>();
   if (!hooks.jitter) {
     auto rng = std::make_shared<std::mt19937_64>(0x5eed);
     hooks.jitter = [rng] { return std::uniform_real_distribution<double>(0, 1)(*rng); };

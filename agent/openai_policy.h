@@ -4,18 +4,29 @@
 // (DESIGN.md section 5, shared/reference/vlm_api_and_cluster.md section 3).
 //
 // The API key is read from the environment variable `api_key_env` when the
-// policy is made; it goes into the Authorization header only and is never
-// stored, logged or put into an error message.
+// policy is made; it goes into the Authorization header only. It is
+// registered with base/redact.h, and every byte a server sends passes
+// through Redact before anything else sees it, so a proxy that echoes the
+// header cannot put the key into a log, a store or a report.
 //
-// Thread safety: an OpenAiPolicy serves one episode at a time; a RateLimiter
-// is internally locked and shared by all policies of a worker.
+// What a server answers becomes one of: an answer (validated before it is
+// cached or used, agent/answer.h); a per-request failure (retried when
+// transient or malformed, then an error naming the episode, step and turn);
+// Refused, when the provider refuses every request of this config (401,
+// 403, 404, a 400 naming a request parameter), with the config key to fix;
+// or ResourceExhausted (429 insufficient_quota). The last two are latched in
+// the shared RequestGate, so the run pays for them once.
+//
+// Thread safety: an OpenAiPolicy serves one episode at a time; the hooks'
+// RateLimiter and RequestGate are shared by all policies of a process.
 #pragma once
 
 #include <functional>
 #include <memory>
-#include <mutex>
+#include <optional>
 #include <string>
 
+#include "agent/endpoint.h"
 #include "agent/http.h"
 #include "agent/policy.h"
 #include "base/config.h"
@@ -29,16 +40,31 @@ struct PriceTable {
   double Cost(int64_t prompt, int64_t cached, int64_t completion) const;
 };
 
+// `policy.limits_per`: whose limits requests_per_minute / tokens_per_minute
+// are. kRun: the whole run's, so each of n shard processes takes 1/n of
+// them (what a provider tier allows the account). kProcess: each process's.
+enum class LimitsPer { kRun, kProcess };
+
 struct OpenAiOptions {
-  std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
-  std::string model;                                   // required
-  std::string api_key_env = "OPENAI_API_KEY";          // empty: no Authorization header (local)
-  double temperature = 0;
-  int max_tokens = 2048;                                   // [1, 1000000]
+  // --- What changes the answers: part of the run's identity (ToJson). ---
+  std::string model;  // required
+  // Sampling parameters are sent only when set: OpenAI's reasoning models
+  // (GPT-5 family, o-series) refuse a temperature other than 1 and top_p.
+  std::optional<double> temperature;  // [0, 2]
+  std::optional<double> top_p;        // (0, 1]
+  std::string reasoning_effort;       // "" = not sent; none|minimal|low|medium|high|xhigh
+  // Reasoning tokens count against the completion budget: a reasoning model
+  // can spend 2048 before it calls a tool.
+  int max_tokens = 16384;                                  // [1, 1000000]
   std::string max_tokens_field = "max_completion_tokens";  // or "max_tokens" (older servers)
   int64_t seed = -1;                                       // -1: not sent
   std::string tool_choice = "required";                    // auto | required | none
   bool parallel_tool_calls = true;
+
+  // --- Transport: how fast, where from, at what price. Not the identity:
+  // changing these resumes the run (TransportJson). ---
+  std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
+  std::string api_key_env = "OPENAI_API_KEY";          // empty: no Authorization header (local)
   double timeout_s = 120;          // per request, (0, 3600]
   int max_retries = 6;             // [0, 100]
   double backoff_initial_s = 0.5;  // then doubled, capped at backoff_max_s
@@ -46,32 +72,20 @@ struct OpenAiOptions {
   double max_retry_after_s = 120;  // server-requested delays beyond are capped
   double requests_per_minute = 0;  // 0 = no limit
   double tokens_per_minute = 0;    // 0 = no limit (prompt estimate + max_tokens)
-  PriceTable price;
+  LimitsPer limits_per = LimitsPer::kRun;
+  double max_response_mb = 16;  // (0, 4096]: a larger answer is refused as it streams in
+  PriceTable price;             // applies to calls made under it (the store keeps tokens)
 
   Status Validate() const;
-  Json ToJson() const;  // no secret in it: api_key_env is a variable name
+  Json ToJson() const;           // the identity keys
+  Json TransportJson() const;    // the transport keys; no secret: api_key_env is a name
   static Result<OpenAiOptions> FromConfig(ConfigReader* reader);  // the caller finishes it
-};
-
-// Requests- and tokens-per-minute limits over a sliding minute, shared by
-// every policy of a worker.
-class RateLimiter {
- public:
-  using Sleep = std::function<void(double seconds)>;
-  RateLimiter(double requests_per_minute, double tokens_per_minute, Sleep sleep = nullptr);
-  // Blocks (through `sleep`) until a request of `tokens` fits both limits.
-  void Acquire(double tokens);
-
- private:
-  double rpm_, tpm_;
-  Sleep sleep_;
-  std::mutex mu_;
-  std::vector<std::pair<double, double>> window_;  // (time s, tokens) of the last minute
 };
 
 struct OpenAiHooks {
   std::shared_ptr<HttpTransport> transport;  // default: libcurl
   std::shared_ptr<RateLimiter> limiter;      // default: one from the options
+  std::shared_ptr<RequestGate> gate;         // default: one of its own
   std::function<void(double)> sleep;         // default: std::this_thread::sleep_for
   std::function<double()> jitter;            // in [0, 1); default: a fixed-seed generator
   // Asked before each attempt: true stops the policy with Cancelled (a stop
@@ -89,7 +103,20 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options,
 
 // The request body the policy sends for `request` (exposed for the cache key
 // and for tests): model, messages, tools, tool_choice, parallel_tool_calls,
-// temperature, the max-tokens field and seed.
+// the sampling parameters that are set, reasoning_effort, the max-tokens
+// field and seed.
 Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request);
+
+// How a 4xx answer is to be taken.
+struct ClientError {
+  bool dooms_run = false;  // every request of this config would get it
+  std::string config_key;  // what to fix ("policy.temperature"), when dooms_run
+  std::string detail;      // "(unsupported_value, param temperature)"
+};
+// Classifies `status` with the error body's code, type and param: 401, 403
+// and 404 doom the run; a 400/422 doom it when they name a request
+// parameter (not a message: context length, an unreadable image stay this
+// request's).
+ClientError ClassifyClientError(int status, const std::string& body);
 
 }  // namespace agnav::agent

@@ -190,6 +190,18 @@ Status ConfigReader::Get(const std::string& key, std::vector<int64_t>* out) {
   return Status::Ok();
 }
 
+Status ConfigReader::GetOptional(const std::string& key, std::optional<double>* out) {
+  const Json* j = Find(key);
+  if (j == nullptr) return Status::Ok();
+  if (j->is_null()) {
+    out->reset();
+    return Status::Ok();
+  }
+  if (!j->is_number()) return TypeError(key, "a number or null");
+  *out = j->get<double>();
+  return Status::Ok();
+}
+
 Result<ConfigReader> ConfigReader::Child(const std::string& key) {
   const Json* j = Find(key);
   if (j == nullptr) return ConfigReader(Json::object(), origin_, KeyPath(key));

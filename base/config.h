@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -43,6 +44,9 @@ class ConfigReader {
   Status Get(const std::string& key, std::string* out);
   Status Get(const std::string& key, std::vector<std::string>* out);
   Status Get(const std::string& key, std::vector<int64_t>* out);
+  // A number that may be unset: absent leaves *out as it is, null unsets it
+  // (so `--set policy.temperature=null` removes an inherited value).
+  Status GetOptional(const std::string& key, std::optional<double>* out);
   // A nested object; absent -> reader over an empty object.
   Result<ConfigReader> Child(const std::string& key);
   bool Has(const std::string& key) const;

@@ -33,6 +33,8 @@ const char* Status::CodeName(Code code) {
       return "cancelled";
     case Code::kResourceExhausted:
       return "resource exhausted";
+    case Code::kRefused:
+      return "refused";
   }
   return "unknown";
 }

@@ -36,6 +36,8 @@ class [[nodiscard]] Status {
     kCancelled,         // stopped on request (SIGTERM, SIGUSR1, an interrupt)
     kResourceExhausted,  // a quota or a disk is used up (429 insufficient_quota, SQLITE_FULL): do
                          // not retry
+    kRefused,  // a server refuses every request as configured (401/403/404, a 400 naming a
+               // parameter): fix the config or the key; retrying cannot help
   };
 
   Status() = default;
@@ -60,6 +62,7 @@ class [[nodiscard]] Status {
   static Status ResourceExhausted(std::string msg) {
     return Status(Code::kResourceExhausted, std::move(msg));
   }
+  static Status Refused(std::string msg) { return Status(Code::kRefused, std::move(msg)); }
   static Status FromCode(Code code, std::string msg) {
     return code == Code::kOk ? Status() : Status(code, std::move(msg));
   }

@@ -292,7 +292,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
         candidate_options.bin_deg = h.value("candidate_bin_deg", 3.0);
         candidate_options.nms_deg = h.value("candidate_nms_deg", 15.0);
       }
-      auto ds = store::Dataset::Open(run.config.value("dataset", ""), false);
+      auto ds = store::Dataset::Open(run.location.value("dataset", ""), false);
       if (ds.ok()) {
         scenes.dataset = std::move(ds).value();
       } else {

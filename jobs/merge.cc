@@ -5,6 +5,7 @@
 #include <set>
 
 #include "base/file.h"
+#include "base/json.h"
 #include "base/log.h"
 #include "jobs/shard.h"
 #include "store/response_cache.h"
@@ -19,6 +20,7 @@ struct ShardRun {
   ShardFile file;
   std::unique_ptr<store::RunStore> store;
   std::map<std::string, std::string> info;
+  Json config;  // info["config"], parsed
   std::vector<store::RunEpisode> episodes;
 };
 
@@ -34,6 +36,13 @@ Result<ShardRun> OpenShard(const ShardFile& f) {
                                  "shard with this agnav");
     }
   }
+  auto config = ParseJsonBounded(s.info["config"], f.path + ": its stored config");
+  if (!config.ok() || !config->is_object()) {
+    return Status::Corruption(
+        (config.ok() ? f.path + ": its stored config is not an object" : config.status().message()) +
+        "; the file is damaged: rerun its shard (agnav run --shard " + f.shard.ToString() + ")");
+  }
+  s.config = std::move(*config);
   if (s.info.count("shard") && s.info["shard"] != f.shard.ToString()) {
     return Status::Corruption(f.path + ": holds shard " + s.info["shard"] +
                               ", not the one its name says (" + f.shard.ToString() + ")");
@@ -139,7 +148,7 @@ Result<MergeResult> Merge(const std::string& run_dir) {
       std::string why =
           s.info["config_sha256"] != a.info["config_sha256"]
               ? "its config differs: " +
-                    store::ConfigDiff(Json::parse(a.info["config"]), Json::parse(s.info["config"]))
+                    store::ConfigDiff(a.config, s.config)
               : std::string("the same config over another episode manifest");
       return Status::InvalidArgument(f.path + ": a shard of another run (run id " +
                                      s.info["run_id"].substr(0, 12) + ", " + a.file.path + " has " +
@@ -199,7 +208,7 @@ Result<MergeResult> Merge(const std::string& run_dir) {
     ASSIGN_OR_RETURN(auto out, store::RunStore::Open(tmp, /*create=*/true));
     ShardRun& first = shards.front();
     RETURN_IF_ERROR(
-        out->Initialise(Json::parse(first.info["config"]), first.info["config_sha256"], manifest));
+        out->Initialise(first.config, first.info["config_sha256"], manifest));
     Json sources = Json::array();
     for (auto& s : shards) {
       int done = 0;
@@ -213,7 +222,7 @@ Result<MergeResult> Merge(const std::string& run_dir) {
                          {"episodes", s.episodes.size()},
                          {"done", done}});
     }
-    for (const char* key : {"run_id", "manifest", "created_at", "max_attempts"}) {
+    for (const char* key : {"run_id", "manifest", "created_at", "max_attempts", "location"}) {
       if (first.info.count(key)) RETURN_IF_ERROR(out->SetRunInfo(key, first.info.at(key)));
     }
     RETURN_IF_ERROR(out->SetRunInfo("merged_from", sources.dump()));

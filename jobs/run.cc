@@ -1,6 +1,7 @@
 #include "jobs/run.h"
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <thread>
 #include <filesystem>
@@ -22,15 +23,19 @@ namespace agnav::jobs {
 
 Json RunConfig::ToJson() const {
   Json h = harness.ToJson();
-  return Json{{"dataset", dataset},
-              {"split", split},
+  return Json{{"split", split},
               {"episodes", episodes.empty() ? Json("all") : Json(episodes)},
-              {"run_dir", run_dir},
               {"sim", h["sim"]},
               {"harness", h["harness"]},
               {"render", render.ToJson()},
               {"policy", policy.ToJson()},
               {"metrics", score.ToJson()}};
+}
+
+Json RunConfig::LocationJson() const {
+  Json j = {{"dataset", dataset}, {"run_dir", run_dir}};
+  if (policy.type == "openai") j["policy"] = policy.openai.TransportJson();
+  return j;
 }
 
 Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin) {
@@ -267,6 +272,61 @@ Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
   return store->SetRunInfo("max_attempts", std::to_string(max_attempts));
 }
 
+// The rate limiter of this process: the run's limits split over its
+// shards (policy.limits_per: run), or the process's own.
+std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, const Shard& shard,
+                                                 const std::function<void(double)>& sleep) {
+  const double share = o.limits_per == agent::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
+  if (share < 1 && (o.requests_per_minute > 0 || o.tokens_per_minute > 0)) {
+    log::Info("shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
+              "(policy.limits_per: run)",
+              shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share,
+              shard.count);
+  }
+  return std::make_shared<agent::RateLimiter>(o.requests_per_minute * share,
+                                              o.tokens_per_minute * share, sleep);
+}
+
+Status RemoveStore(const std::string& path) {
+  for (const char* suffix : {"", "-wal", "-shm"}) {
+    std::error_code ec;
+    std::filesystem::remove(path + suffix, ec);
+    if (ec) return Status::IoError(path + suffix + ": cannot remove: " + ec.message());
+  }
+  return Status::Ok();
+}
+
+// Opens the run store. One that holds no results yet (no committed step, no
+// finished episode: its first request was refused, say, and the user fixed
+// the config) takes a changed config instead of refusing it: nothing of the
+// old config is lost.
+Result<std::unique_ptr<store::RunStore>> OpenStore(const std::string& path,
+                                                   const std::string& config_sha) {
+  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(path, true));
+  ASSIGN_OR_RETURN(auto info, store->RunInfo());
+  auto sha = info.find("config_sha256");
+  if (sha == info.end() || sha->second == config_sha || info.count("merged_from")) return store;
+  ASSIGN_OR_RETURN(bool results, store->HasResults());
+  if (results) return store;  // Initialise names what differs
+  log::Info("{}: holds no results yet; it starts over with the changed config", path);
+  store.reset();
+  RETURN_IF_ERROR(RemoveStore(path));
+  return store::RunStore::Open(path, true);
+}
+
+// Writes the answers the cache kept in memory (a busy shared cache, an I/O
+// error), trying for a while before giving up with an error that says so.
+Status FlushCache(store::ResponseCache* cache) {
+  Status s;
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    s = cache->Flush();
+    if (s.ok()) return s;
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+  }
+  return s.WithContext(cache->path() + ": could not write the cache; the answers named are lost " +
+                       "when this process ends, and a resume asks for them again");
+}
+
 // The files a process of the config writes for `shard`.
 void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   const std::string dir = c.store_dir.empty() ? c.run_dir : c.store_dir;
@@ -344,9 +404,9 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   // One rate limiter for all episodes in flight; a policy that cannot be
   // made (a missing API key) stops the run before anything is written.
   agent::OpenAiHooks shared = hooks;
-  if (!shared.limiter && c.policy.type == "openai") {
-    shared.limiter = std::make_shared<agent::RateLimiter>(
-        c.policy.openai.requests_per_minute, c.policy.openai.tokens_per_minute, shared.sleep);
+  if (c.policy.type == "openai") {
+    if (!shared.limiter) shared.limiter = ShardLimiter(c.policy.openai, shard, shared.sleep);
+    if (!shared.gate) shared.gate = std::make_shared<agent::RequestGate>();
   }
   std::atomic<bool> stopping{false};  // a fatal error or a stop signal: no new work
   auto should_stop = [&stopping] { return stopping.load() || StopSignal() != 0; };
@@ -372,15 +432,11 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   summary.store = store_path;
   if (c.force_new && FileExists(store_path)) {
     log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);
-    for (const char* suffix : {"", "-wal", "-shm"}) {
-      std::error_code ec;
-      std::filesystem::remove(store_path + suffix, ec);
-      if (ec) return Status::IoError(store_path + suffix + ": cannot remove: " + ec.message());
-    }
+    RETURN_IF_ERROR(RemoveStore(store_path));
   }
-  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(store_path, true));
   const Json config = c.ToJson();
   const std::string config_sha = Sha256Hex(std::string_view(config.dump()));
+  ASSIGN_OR_RETURN(auto store, OpenStore(store_path, config_sha));
   {
     std::vector<store::RunEpisode> mine;
     for (const auto& e : episodes) {
@@ -393,6 +449,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     RETURN_IF_ERROR(store->Initialise(config, config_sha, mine));
   }
   RETURN_IF_ERROR(StoreIdentity(store.get(), config_sha, manifest, shard, c.max_attempts));
+  RETURN_IF_ERROR(store->SetRunInfo("location", c.LocationJson().dump()));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store->Episodes());
   std::map<int64_t, store::RunEpisode> status;
   for (auto& s : state) status[s.episode_id] = s;
@@ -484,15 +541,27 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
             return Status::Ok();
           });
     };
-    auto result = episode();
+    // A bug must not take the process down (the episode would then fail the
+    // same way on every resume, never reaching max_attempts).
+    Result<agent::EpisodeResult> result = Status::Internal("not run");
+    try {
+      result = episode();
+    } catch (const std::exception& e) {
+      result = Status::Internal(std::string("internal error: ") + e.what());
+    } catch (...) {
+      result = Status::Internal("internal error: an unknown exception");
+    }
     if (!result.ok()) {
       const Status& st = result.status();
       if (st.code() == Status::Code::kCancelled && should_stop()) {
         return false;  // left running: it restarts, replayed from the cache
       }
-      if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted) {
+      if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
+          st.code() == Status::Code::kRefused) {
+        // The store, the quota or a refusal of every request: stop now; the
+        // episode is not charged and restarts on the next start.
         stopping = true;
-        return st;  // the store or the quota: stop now; the episode restarts on the next start
+        return st;
       }
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";
@@ -538,7 +607,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       Result<bool> finished = run_one(*todo[i]);
       std::lock_guard<std::mutex> lock(mu);
       --in_flight;
-      if (!finished.ok() && fatal.ok()) fatal = finished.status();
+      if (!finished.ok()) {
+        stopping = true;  // no worker starts or pays for anything more
+        if (fatal.ok()) fatal = finished.status();
+      }
       progress.SetDetail(ProgressDetail(summary, in_flight));
       if (finished.ok() && *finished) progress.Add();
     }
@@ -551,6 +623,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     for (auto& t : threads) t.join();
   }
   progress.Finish();
+  if (cache) RETURN_IF_ERROR(FlushCache(cache.get()));
   RETURN_IF_ERROR(fatal);
   if (StopSignal() != 0) {
     summary.stopped_by = StopSignalName(StopSignal());

@@ -73,7 +73,17 @@ struct RunConfig {
   std::string cache_path;
   std::string cache_mode = "read-write";
 
-  Json ToJson() const;  // canonical, without `cache`: the run's identity is its SHA-256
+  // The run's identity, canonical: what changes results (split, episodes,
+  // sim, harness, render, the policy's model and sampling, metrics). Its
+  // SHA-256 is the config hash a resumed run must match. Not in it: where
+  // things are and how fast they go (dataset and run directory, the
+  // policy's transport: base URL, key variable, timeouts, retries, rate
+  // limits, prices, response cap; `cache`; `jobs`), so a run moved from
+  // node-local scratch, or resumed with a longer timeout, stays the run.
+  Json ToJson() const;
+  // The rest, stored beside the identity and updated at every start:
+  // {dataset, run_dir, policy: transport keys}.
+  Json LocationJson() const;
   // Reads the keys of DESIGN.md section 8 that this build knows; unknown keys are errors.
   static Result<RunConfig> FromJson(const Json& root, const std::string& origin);
 };

@@ -669,6 +669,9 @@ Result<RunReport> LoadRunReport(const std::string& run_dir,
   RunReport r;
   r.run_dir = run_dir;
   ASSIGN_OR_RETURN(r.config, store->Config());
+  ASSIGN_OR_RETURN(auto info, store->RunInfo());
+  r.location = info.count("location") ? Json::parse(info["location"], nullptr, false) : Json();
+  if (!r.location.is_object()) r.location = Json{{"dataset", r.config.value("dataset", "")}};
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
   r.manifest = static_cast<int>(episodes.size());
   for (const auto& e : episodes) {

@@ -35,6 +35,9 @@ std::string HtmlEscape(const std::string& text);
 struct RunReport {
   std::string run_dir;
   Json config;                                          // the run's resolved config
+  // Where it ran: {dataset, run_dir, policy: transport} as the last start
+  // stored it (older stores: {dataset} from the config).
+  Json location;
   ScoreOptions options;                                 // what `aggregate` was scored under
   Json aggregate;                                       // habitat-lab names, fractions; "episodes"
   int manifest = 0;                                     // episodes of the run

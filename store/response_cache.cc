@@ -1,6 +1,7 @@
 #include "store/response_cache.h"
 
 #include "base/clock.h"
+#include "base/log.h"
 #include "store/sqlite.h"
 
 namespace agnav::store {
@@ -51,6 +52,11 @@ Result<std::unique_ptr<ResponseCache>> ResponseCache::Open(const std::string& pa
 
 Result<std::optional<CachedResponse>> ResponseCache::Get(const std::string& key, bool peek) {
   std::lock_guard<std::mutex> lock(mu_);
+  if (auto it = pending_.find(key); it != pending_.end()) {
+    CachedResponse c = it->second;
+    c.images.clear();
+    return std::optional<CachedResponse>(std::move(c));
+  }
   ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT envelope, response, usage, latency_s, "
                                              "attempts, created_at, hits FROM responses WHERE "
                                              "key = ?"));
@@ -70,15 +76,52 @@ Result<std::optional<CachedResponse>> ResponseCache::Get(const std::string& key,
   c.created_at = q.ColumnText(5);
   c.hits = q.ColumnInt(6) + (peek ? 0 : 1);
   if (peek) return std::optional<CachedResponse>(std::move(c));
-  ASSIGN_OR_RETURN(Statement hit,
-                   db_->Prepare("UPDATE responses SET hits = hits + 1 WHERE key = ?"));
-  hit.Bind(1, key);
-  RETURN_IF_ERROR(hit.Run());
+  // The hit count is bookkeeping: a busy shared cache must not fail the answer.
+  auto hit = db_->Prepare("UPDATE responses SET hits = hits + 1 WHERE key = ?");
+  if (hit.ok()) {
+    hit->Bind(1, key);
+    Status counted = hit->Run();
+    if (counted.code() == Status::Code::kCorruption) return counted;
+    if (!counted.ok()) log::Debug("{}: hit not counted: {}", path_, counted.message());
+  }
   return std::optional<CachedResponse>(std::move(c));
 }
 
 Status ResponseCache::Put(const CachedResponse& e) {
   std::lock_guard<std::mutex> lock(mu_);
+  (void)FlushLocked();
+  Status s = PutLocked(e);
+  if (s.ok() || s.code() == Status::Code::kCorruption) return s;
+  pending_[e.key] = e;
+  log::Warn("{}: the answer {} could not be written ({}); it is kept in memory and written later",
+            path_, e.key.substr(0, 12), s.message());
+  return Status::Ok();
+}
+
+Status ResponseCache::Flush() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return FlushLocked();
+}
+
+size_t ResponseCache::pending() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return pending_.size();
+}
+
+Status ResponseCache::FlushLocked() {
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    Status s = PutLocked(it->second);
+    if (!s.ok()) {
+      return Status::FromCode(s.code(), std::to_string(pending_.size()) +
+                                            " answers paid for are not yet written: " +
+                                            s.message());
+    }
+    it = pending_.erase(it);
+  }
+  return Status::Ok();
+}
+
+Status ResponseCache::PutLocked(const CachedResponse& e) {
   ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(db_.get()));
   for (const CachedImage& image : e.images) {
     ASSIGN_OR_RETURN(Statement i, db_->Prepare("INSERT OR IGNORE INTO images(sha256, mime, bytes) "

@@ -7,6 +7,7 @@
 // Thread safety: internally locked; one ResponseCache may be shared by threads.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -55,7 +56,16 @@ class ResponseCache {
   Result<std::optional<CachedResponse>> Get(const std::string& key, bool peek = false);
   // Stores (or, refreshing, replaces) an entry and its images in one
   // transaction: an entry is never stored without the images it names.
+  // An answer is paid for by the time it is put, so a write that fails for
+  // a reason that may pass (another writer holds a shared cache past the
+  // busy timeout, an I/O error, a full disk) keeps the entry in memory:
+  // Get answers from it, and every later Put and Flush tries the write
+  // again. Only a damaged file (Corruption) is returned as an error.
   Status Put(const CachedResponse& entry);
+  // Writes the entries kept in memory; an error (and they stay kept) when
+  // some still cannot be written.
+  Status Flush();
+  size_t pending() const;
   Result<std::optional<std::string>> GetImage(const std::string& sha256);
   Result<CacheStats> Stats();
   // Adds the entries and images of the cache file `other` that this one
@@ -67,8 +77,11 @@ class ResponseCache {
 
  private:
   ResponseCache(std::string path, std::unique_ptr<Db> db);
+  Status PutLocked(const CachedResponse& entry);
+  Status FlushLocked();
   std::string path_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
+  std::map<std::string, CachedResponse> pending_;  // paid for, not yet written
   std::unique_ptr<Db> db_;
 };
 

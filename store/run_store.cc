@@ -214,6 +214,15 @@ Result<Json> RunStore::Config() {
   return ParseColumn(q.ColumnText(0), path_ + ": run config");
 }
 
+Result<bool> RunStore::HasResults() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT (SELECT COUNT(*) FROM steps) + (SELECT "
+                                             "COUNT(*) FROM episodes WHERE status IN ('done', "
+                                             "'failed'))"));
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  return row && q.ColumnInt(0) > 0;
+}
+
 Result<std::vector<RunEpisode>> RunStore::Episodes() {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Statement q,

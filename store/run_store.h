@@ -75,6 +75,8 @@ class RunStore {
   Status Initialise(const Json& config, const std::string& config_sha256,
                     const std::vector<RunEpisode>& episodes);
   Result<Json> Config();
+  // True when any step is committed or any episode finished (done or failed).
+  Result<bool> HasResults();
   Result<std::vector<RunEpisode>> Episodes();
   // The `run` table's values (config, config_sha256, run_id, manifest,
   // shard, created_at, merged_from...); absent keys are absent.

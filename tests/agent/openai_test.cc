@@ -114,7 +114,8 @@ TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
   for (const auto& a : server_.auth()) EXPECT_EQ(a, std::string("Bearer ") + kKey);
   Json body = Json::parse(requests[0]);
   EXPECT_EQ(body["model"], "fake-vlm");
-  EXPECT_EQ(body["max_completion_tokens"], 2048);
+  EXPECT_EQ(body["max_completion_tokens"], 16384);
+  EXPECT_FALSE(body.contains("temperature"));  // unset: not sent
 }
 
 TEST_F(OpenAiTest, InsufficientQuotaStopsAtOnce) {

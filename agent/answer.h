@@ -1,0 +1,64 @@
+// A model's answer, checked before it is cached or used: whatever a server
+// (or a damaged cache) holds becomes either a usable assistant message, a
+// tool call answered to the model as invalid, or a clean error of that
+// request. Nothing here throws.
+//
+// Thread safety: pure functions.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+
+namespace agnav::agent {
+
+inline constexpr int kMaxToolCallsPerAnswer = 64;
+
+// Checks what the harness relies on in an assistant message: an object;
+// `content` absent, null, a string or an array; `tool_calls` absent, null
+// or an array of at most kMaxToolCallsPerAnswer items (each item is judged
+// by ReadToolCalls); `role` absent or a string. Corruption naming the
+// problem otherwise.
+Status CheckAssistantMessage(const Json& message);
+
+// One chat completion body (HTTP 200) read into the message of its first
+// choice, its finish reason and its usage. Corruption when the body is not
+// JSON, nests deeper than kMaxJsonDepth, or lacks a well-formed
+// choices[0].message.
+struct Answer {
+  Json message;
+  std::string finish_reason;  // "" when absent
+  Json usage;                 // NormalizeUsage of the body's usage
+};
+Result<Answer> ParseChatCompletion(const std::string& body);
+
+// `usage` reduced to counts agnav can add up: prompt_tokens,
+// completion_tokens, total_tokens, prompt_tokens_details.cached_tokens and
+// completion_tokens_details.reasoning_tokens, each kept only when it is an
+// integer in [0, 1e9]; "malformed": true when any present field was not.
+// Anything else (missing, null, a string) reads as no usage.
+Json NormalizeUsage(const Json& usage);
+
+// One item of `tool_calls`, read without trusting its shape.
+struct ToolCallItem {
+  std::string id;         // the item's id; a made-up one when it had none
+  std::string name;       // "" when missing or not a string
+  Json arguments;         // the parsed arguments object (null when `error` is set)
+  std::string error;      // why the call is invalid; "" when well-formed
+  bool well_formed_item;  // an object with a string id, type and function{name, arguments}
+  size_t index = 0;       // in message.tool_calls
+};
+// Reads every item of message.tool_calls. `fallback_id` prefixes made-up
+// ids ("<prefix>_<i>"). Arguments are parsed with the depth bound.
+std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& fallback_id);
+
+// The assistant message to put back into the conversation: `message`
+// verbatim (provider fields such as thought signatures go back as
+// received) when all its tool call items are well formed; otherwise a copy
+// whose malformed items are rewritten as {id, type, function: {name,
+// arguments: "{}"}} so that each can be answered by a tool message.
+Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls);
+
+}  // namespace agnav::agent
