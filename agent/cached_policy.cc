@@ -21,13 +21,6 @@ Result<CacheMode> ParseCacheMode(const std::string& name) {
 
 namespace {
 
-std::string HostOf(const std::string& url) {
-  size_t start = url.find("://");
-  start = start == std::string::npos ? 0 : start + 3;
-  size_t end = url.find('/', start);
-  return url.substr(start, end == std::string::npos ? std::string::npos : end - start);
-}
-
 // Replaces data-URL images in user content parts by their hashes, keeping
 // their bytes in `images`.
 Status HashImages(Json* messages, std::vector<store::CachedImage>* images) {
@@ -78,7 +71,8 @@ class CachedPolicy : public Policy {
         const std::string what = cache_->path() + ": entry " + env.key + " (episode " +
                                  std::to_string(view.episode->episode_id) + " step " +
                                  std::to_string(view.step) + " turn " +
-                                 std::to_string(view.turn) + "): " + shape.message();
+                                 std::to_string(view.turn) +
+                                 "): the cached answer is malformed: " + shape.message();
         if (mode_ == CacheMode::kReplay) {
           return Status::InvalidArgument(what + "; replay cannot ask the model again");
         }
@@ -142,7 +136,6 @@ Result<CacheEnvelope> MakeCacheEnvelope(const OpenAiOptions& o, const ChatReques
   RETURN_IF_ERROR(HashImages(&body["messages"], &out.images));
   Json envelope = {{"key_version", kCacheKeyVersion},
                    {"api", "chat.completions"},
-                   {"host", HostOf(o.base_url)},
                    {"body", body},
                    {"sample_index", sample_index}};
   out.json = envelope.dump();  // nlohmann's objects are sorted: canonical

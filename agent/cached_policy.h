@@ -1,8 +1,11 @@
 // The response cache as a decorator over the openai policy (DESIGN.md
 // section 5). Key = SHA-256 of a canonical envelope: key version, API family,
-// base URL host, the full request body as it would be sent (model, messages,
-// tools, tool_choice, sampling parameters) with every data-URL image replaced
-// by {"sha256", "mime"} of its bytes, and the sample index. The value is the
+// the full request body as it would be sent (model, messages, tools,
+// tool_choice, sampling parameters) with every data-URL image replaced by
+// {"sha256", "mime"} of its bytes, and the sample index. Not the endpoint:
+// the same model behind another URL (a gateway, the same vLLM server moved
+// to another node) answers the same request, and the base URL is transport
+// that a resumed run may change (version 1 keys had the host in them). The value is the
 // assistant message verbatim, with usage, latency and attempts.
 //
 // Modes: read-write (hits answer, misses ask the inner policy and are
@@ -25,7 +28,7 @@ namespace agnav::agent {
 enum class CacheMode { kReadWrite, kReplay, kRefresh, kOff };
 Result<CacheMode> ParseCacheMode(const std::string& name);  // read-write | replay | refresh | off
 
-inline constexpr int kCacheKeyVersion = 1;
+inline constexpr int kCacheKeyVersion = 2;
 
 // The canonical envelope of `request` and its key; data-URL images are
 // replaced by their hashes, their bytes kept in `images` for storing with

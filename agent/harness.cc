@@ -33,8 +33,9 @@ Status HarnessConfig::Validate() const {
   if (max_turns_per_step < 1 || max_turns_per_step > 64) {
     return Status::InvalidArgument("max_turns_per_step must be in [1, 64]");
   }
-  if (recall_cache < 0 || recall_cache > 4096) {
-    return Status::InvalidArgument("recall_cache must be in [0, 4096]");
+  if (recall_cache < -1 || recall_cache > 100000) {
+    return Status::InvalidArgument(
+        "recall_cache must be in [0, 100000] (or unset: views x max_decisions, the episode)");
   }
   for (const std::string& t : enabled_tools) {
     if (t != "query_depth" && t != "recall" && t != "move_to" && t != "stop") {
@@ -79,7 +80,7 @@ Json HarnessConfig::ToJson() const {
   sim["max_snap_m"] = max_snap_m;
   Json harness = tools.ToJson();
   harness["max_turns_per_step"] = max_turns_per_step;
-  harness["recall_cache"] = recall_cache;
+  harness["recall_cache"] = RecallCapacity();
   harness["tools"] = enabled_tools;
   harness["images"] = images;
   harness["depth_images"] = depth_images;
@@ -453,9 +454,9 @@ class EpisodeRun {
                                    " (white = near, black = 10 m or more):"));
         content.push_back(ImagePart("image/png", pngs_[k], c_.image_detail));
       }
-      if (c_.HasTool("recall") && c_.recall_cache > 0) {
+      if (c_.HasTool("recall") && c_.RecallCapacity() > 0) {
         recall_cache_.emplace_back(std::make_pair(step, k), std::move(jpegs_[k]));
-        while (static_cast<int>(recall_cache_.size()) > c_.recall_cache) {
+        while (static_cast<int>(recall_cache_.size()) > c_.RecallCapacity()) {
           recall_cache_.pop_front();
         }
       }
@@ -625,8 +626,16 @@ class EpisodeRun {
       if (k.first == key.first && k.second == key.second) image = &jpeg;
     }
     if (image == nullptr) {
-      return Invalid("no image of node " + node + " view " + view + " (nodes 0.." +
-                     std::to_string(now_.step) + "; older ones may have left the cache)");
+      const bool exists = key.first >= 0 && key.first <= now_.step && key.second >= 0 &&
+                          key.second < c_.rig.views;
+      if (exists) {
+        return Invalid("node " + node + " view " + view +
+                       " has left the recall cache (it keeps the last " +
+                       std::to_string(c_.RecallCapacity()) + " images: harness.recall_cache)");
+      }
+      return Invalid("no node " + node + " view " + view + " (nodes 0.." +
+                     std::to_string(now_.step) + ", views 0.." + std::to_string(c_.rig.views - 1) +
+                     ")");
     }
     now_.recalled.push_back(TextPart("Recalled node " + node + ", view " + view + ":"));
     now_.recalled.push_back(ImagePart("image/jpeg", *image, c_.image_detail));

@@ -30,7 +30,9 @@ struct HarnessConfig {
   int max_decisions = 25;      // decision steps per episode, [1, 500]
   int max_actions = 500;       // low-level actions per episode (VLN-CE), [1, 5000]
   int max_turns_per_step = 8;  // policy turns per decision step, [1, 64]
-  int recall_cache = 64;       // images kept for recall, [0, 4096]
+  // Images C_t keeps for recall, [0, 100000]; -1 = views x max_decisions,
+  // the whole episode (RecallCapacity).
+  int recall_cache = -1;
   double max_snap_m = 0.5;     // start poses farther from the navmesh are refused
   // Ablation switches (the paper's Table 3): which tools the model has, and
   // what the step prompt shows.
@@ -53,6 +55,7 @@ struct HarnessConfig {
   CandidateOptions candidates;
 
   bool HasTool(const std::string& name) const;
+  int RecallCapacity() const { return recall_cache < 0 ? rig.views * max_decisions : recall_cache; }
   // The system prompt template of `action`.
   const std::string& SystemTemplate() const {
     return action == "candidates" ? prompts.system_candidates : prompts.system;

@@ -462,8 +462,8 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
   if (!hooks.transport) hooks.transport = NewCurlTransport();
   if (!hooks.sleep) hooks.sleep = RealSleep;
   if (!hooks.limiter) {
-    hooks.limiter = std::make_shared<RateLimiter>(options.requests_per_minute,
-                                                  options.tokens_per_minute, hooks.sleep);
+    hooks.limiter = std::make_shared<RateLimiter>(
+        options.requests_per_minute, options.tokens_per_minute, hooks.sleep, hooks.clock);
   }
   if (!hooks.gate) hooks.gate = std::make_shared<RequestGate>();
   if (!hooks.jitter) {

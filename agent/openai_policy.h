@@ -87,6 +87,8 @@ struct OpenAiHooks {
   std::shared_ptr<RateLimiter> limiter;      // default: one from the options
   std::shared_ptr<RequestGate> gate;         // default: one of its own
   std::function<void(double)> sleep;         // default: std::this_thread::sleep_for
+  std::function<double()> clock;             // the limiter's (seconds); default: steady_clock
+                                             // (a test's fake sleep goes with a fake clock)
   std::function<double()> jitter;            // in [0, 1); default: a fixed-seed generator
   // Asked before each attempt: true stops the policy with Cancelled (a stop
   // signal), so no new request is paid for once the run is stopping; a

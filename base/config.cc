@@ -2,14 +2,34 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cerrno>
 #include <cmath>
+#include <filesystem>
 
 #include "base/file.h"
 
 namespace agnav {
 namespace {
 
-Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
+// Converts with a budget: aliases are shared nodes in yaml-cpp, so the
+// budget counts each node every time it is reached.
+struct Budget {
+  size_t nodes = 0;
+  const std::string& origin;
+};
+
+Result<Json> YamlToJson(const YAML::Node& node, Budget* budget, int depth) {
+  const std::string& origin = budget->origin;
+  if (++budget->nodes > kMaxConfigNodes) {
+    return Status::InvalidArgument(origin + ": more than " + std::to_string(kMaxConfigNodes) +
+                                   " values once its aliases are expanded; a config is far "
+                                   "smaller (is it an alias bomb?)");
+  }
+  if (depth > kMaxConfigDepth) {
+    return Status::InvalidArgument(origin + ": line " + std::to_string(node.Mark().line + 1) +
+                                   ": nested more than " + std::to_string(kMaxConfigDepth) +
+                                   " levels deep");
+  }
   switch (node.Type()) {
     case YAML::NodeType::Null:
     case YAML::NodeType::Undefined:
@@ -24,8 +44,15 @@ Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
       }
       if (s == "null" || s == "~") return Json(nullptr);
       char* end = nullptr;
+      errno = 0;
       long long i = std::strtoll(s.c_str(), &end, 10);
-      if (!s.empty() && end && *end == '\0') return Json(static_cast<int64_t>(i));
+      if (!s.empty() && end && *end == '\0') {
+        if (errno == ERANGE) {
+          return Status::InvalidArgument(origin + ": line " + std::to_string(node.Mark().line + 1) +
+                                         ": integer " + s + " is outside the 64-bit range");
+        }
+        return Json(static_cast<int64_t>(i));
+      }
       double d = std::strtod(s.c_str(), &end);
       if (!s.empty() && end && *end == '\0' && std::isfinite(d)) return Json(d);
       return Json(s);
@@ -33,7 +60,7 @@ Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
     case YAML::NodeType::Sequence: {
       Json arr = Json::array();
       for (const auto& child : node) {
-        ASSIGN_OR_RETURN(Json j, YamlToJson(child, origin));
+        ASSIGN_OR_RETURN(Json j, YamlToJson(child, budget, depth + 1));
         arr.push_back(std::move(j));
       }
       return arr;
@@ -41,13 +68,18 @@ Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
     case YAML::NodeType::Map: {
       Json obj = Json::object();
       for (const auto& kv : node) {
-        std::string key = kv.first.as<std::string>();
+        if (!kv.first.IsScalar()) {
+          return Status::InvalidArgument(origin + ": line " +
+                                         std::to_string(kv.first.Mark().line + 1) +
+                                         ": a key must be a plain value");
+        }
+        std::string key = kv.first.Scalar();
         if (obj.contains(key)) {
           return Status::InvalidArgument(origin + ": line " +
                                          std::to_string(kv.first.Mark().line + 1) +
                                          ": duplicate key '" + key + "'");
         }
-        ASSIGN_OR_RETURN(Json j, YamlToJson(kv.second, origin));
+        ASSIGN_OR_RETURN(Json j, YamlToJson(kv.second, budget, depth + 1));
         obj[key] = std::move(j);
       }
       return obj;
@@ -56,21 +88,108 @@ Result<Json> YamlToJson(const YAML::Node& node, const std::string& origin) {
   return Json(nullptr);
 }
 
+// Records the file of every leaf under `j` (key path `prefix`).
+void RecordSources(const Json& j, const std::string& prefix, const std::string& file,
+                   ConfigSources* out) {
+  if (j.is_object() && !j.empty()) {
+    for (const auto& [k, v] : j.items()) {
+      RecordSources(v, prefix.empty() ? k : prefix + "." + k, file, out);
+    }
+    return;
+  }
+  (*out)[prefix] = file;
+}
+
+Result<Json> LoadLayers(const std::string& path, std::vector<std::string>* chain,
+                        ConfigSources* sources) {
+  std::error_code ec;
+  std::string canonical = std::filesystem::weakly_canonical(path, ec).string();
+  if (ec) canonical = path;
+  for (const std::string& seen : *chain) {
+    if (seen == canonical) {
+      std::string cycle;
+      for (const std::string& c : *chain) cycle += c + " -> ";
+      return Status::InvalidArgument(path + ": its bases form a cycle (" + cycle + path + ")");
+    }
+  }
+  if (chain->size() >= 16) {
+    return Status::InvalidArgument(path + ": bases nest more than 16 deep");
+  }
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxConfigBytes) {
+    return Status::InvalidArgument(path + ": " + std::to_string(size) +
+                                   " bytes; a config may hold at most " +
+                                   std::to_string(kMaxConfigBytes) + " (1 MB)");
+  }
+  ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  if (text.size() > kMaxConfigBytes) {
+    return Status::InvalidArgument(path + ": larger than 1 MB; a config is far smaller");
+  }
+  ASSIGN_OR_RETURN(Json layer, ParseYaml(text, path));
+  if (!layer.is_object() || !layer.contains("base")) {
+    if (sources != nullptr) RecordSources(layer, "", path, sources);
+    return layer;
+  }
+  Json bases = layer["base"];
+  layer.erase("base");
+  if (bases.is_string()) bases = Json::array({bases});
+  if (!bases.is_array() || bases.empty()) {
+    return Status::InvalidArgument(path + ": key 'base' must be a file name or a list of them");
+  }
+  chain->push_back(canonical);
+  Json merged = Json::object();
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  for (const Json& b : bases) {
+    if (!b.is_string() || b.get<std::string>().empty()) {
+      return Status::InvalidArgument(path + ": key 'base' must be a file name or a list of them");
+    }
+    const std::filesystem::path file = b.get<std::string>();
+    const std::string base_path = file.is_absolute() ? file.string() : (dir / file).string();
+    auto base = LoadLayers(base_path, chain, sources);
+    if (!base.ok()) return base.status().WithContext(path + ": base " + b.get<std::string>());
+    MergeConfig(&merged, *base);
+  }
+  chain->pop_back();
+  if (sources != nullptr) RecordSources(layer, "", path, sources);
+  MergeConfig(&merged, layer);
+  return merged;
+}
+
 }  // namespace
 
-Result<Json> ParseYaml(const std::string& text, const std::string& origin) {
-  try {
-    YAML::Node node = YAML::Load(text);
-    return YamlToJson(node, origin);
-  } catch (const YAML::Exception& e) {
-    return Status::InvalidArgument(origin + ": line " + std::to_string(e.mark.line + 1) + ": " +
-                                   e.msg);
+void MergeConfig(Json* base, const Json& over) {
+  if (!base->is_object() || !over.is_object()) {
+    *base = over;
+    return;
+  }
+  for (const auto& [k, v] : over.items()) {
+    if (base->contains(k) && (*base)[k].is_object() && v.is_object()) {
+      MergeConfig(&(*base)[k], v);
+    } else {
+      (*base)[k] = v;
+    }
   }
 }
 
-Result<Json> LoadConfigFile(const std::string& path) {
-  ASSIGN_OR_RETURN(std::string text, ReadFile(path));
-  return ParseYaml(text, path);
+Result<Json> ParseYaml(const std::string& text, const std::string& origin) {
+  if (text.size() > kMaxConfigBytes) {
+    return Status::InvalidArgument(origin + ": larger than 1 MB; a config is far smaller");
+  }
+  try {
+    YAML::Node node = YAML::Load(text);
+    Budget budget{0, origin};
+    return YamlToJson(node, &budget, 0);
+  } catch (const YAML::Exception& e) {
+    return Status::InvalidArgument(origin + ": line " + std::to_string(e.mark.line + 1) + ": " +
+                                   e.msg);
+  } catch (const std::exception& e) {
+    return Status::InvalidArgument(origin + ": " + e.what());
+  }
+}
+
+Result<Json> LoadConfigFile(const std::string& path, ConfigSources* sources) {
+  std::vector<std::string> chain;
+  return LoadLayers(path, &chain, sources);
 }
 
 Status ApplyOverride(Json* root, const std::string& assignment) {
@@ -103,10 +222,23 @@ Status ApplyOverride(Json* root, const std::string& assignment) {
   }
 }
 
-ConfigReader::ConfigReader(const Json& object, std::string origin, std::string path)
+ConfigReader::ConfigReader(const Json& object, std::string origin, std::string path,
+                           std::shared_ptr<const ConfigSources> sources)
     : object_(object.is_null() ? Json::object() : object),
       origin_(std::move(origin)),
-      path_(std::move(path)) {}
+      path_(std::move(path)),
+      sources_(std::move(sources)) {}
+
+std::string ConfigReader::OriginOf(const std::string& key) const {
+  if (sources_ == nullptr) return origin_;
+  const std::string full = KeyPath(key);
+  auto it = sources_->lower_bound(full);  // the key itself, or the first leaf below it
+  if (it != sources_->end() &&
+      (it->first == full || it->first.rfind(full + ".", 0) == 0)) {
+    return it->second;
+  }
+  return origin_;
+}
 
 const Json* ConfigReader::Find(const std::string& key) {
   if (!object_.is_object()) return nullptr;
@@ -121,7 +253,8 @@ bool ConfigReader::Has(const std::string& key) const {
 }
 
 Status ConfigReader::TypeError(const std::string& key, const char* expected) const {
-  return Status::InvalidArgument(origin_ + ": key '" + KeyPath(key) + "' must be " + expected);
+  return Status::InvalidArgument(OriginOf(key) + ": key '" + KeyPath(key) + "' must be " +
+                                 expected);
 }
 
 Status ConfigReader::Get(const std::string& key, double* out) {
@@ -204,9 +337,9 @@ Status ConfigReader::GetOptional(const std::string& key, std::optional<double>* 
 
 Result<ConfigReader> ConfigReader::Child(const std::string& key) {
   const Json* j = Find(key);
-  if (j == nullptr) return ConfigReader(Json::object(), origin_, KeyPath(key));
+  if (j == nullptr) return ConfigReader(Json::object(), origin_, KeyPath(key), sources_);
   if (!j->is_object()) return TypeError(key, "a mapping");
-  return ConfigReader(*j, origin_, KeyPath(key));
+  return ConfigReader(*j, origin_, KeyPath(key), sources_);
 }
 
 Status ConfigReader::InContext(const Status& v) const {
@@ -219,7 +352,8 @@ Status ConfigReader::Finish() const {
   if (!object_.is_object()) return Status::Ok();
   for (auto it = object_.begin(); it != object_.end(); ++it) {
     if (!used_.count(it.key())) {
-      return Status::InvalidArgument(origin_ + ": unknown key '" + KeyPath(it.key()) + "'");
+      return Status::InvalidArgument(OriginOf(it.key()) + ": unknown key '" + KeyPath(it.key()) +
+                                     "'");
     }
   }
   return Status::Ok();

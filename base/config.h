@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <string>
@@ -22,18 +24,42 @@ namespace agnav {
 
 using Json = nlohmann::json;
 
-// Loads a .yaml/.yml/.json file into a JSON tree; parse errors name the file and line.
-Result<Json> LoadConfigFile(const std::string& path);
+// Bounds on a config, checked before it costs anything: a file larger than
+// kMaxConfigBytes is refused unread, and YAML aliases (which yaml-cpp shares
+// and a converter would expand: a 1 KB "billion laughs" file is gigabytes)
+// count towards a budget of kMaxConfigNodes converted nodes, nested at most
+// kMaxConfigDepth deep.
+inline constexpr size_t kMaxConfigBytes = 1 << 20;
+inline constexpr size_t kMaxConfigNodes = 100000;
+inline constexpr int kMaxConfigDepth = 64;
+
+// Which file set each leaf key path of a loaded config ("sim.views" ->
+// "configs/views-12.yaml"; "--set" for overrides), so errors can name the
+// layer a key came from.
+using ConfigSources = std::map<std::string, std::string>;
+
+// Loads a .yaml/.yml/.json file into a JSON tree; parse errors name the file
+// and line. A config may inherit: a top-level `base: FILE` (or a list of
+// files, applied in order) names configs, relative to this file's
+// directory, that are loaded first and deep-merged under it (mappings merge
+// key by key; lists and scalars of this file replace the base's). A cycle
+// of bases is an error naming the files. `sources`, when given, receives
+// the file of every leaf key.
+Result<Json> LoadConfigFile(const std::string& path, ConfigSources* sources = nullptr);
 // Parses YAML text (JSON is YAML) into a JSON tree; `origin` names it in errors.
 Result<Json> ParseYaml(const std::string& text, const std::string& origin);
+// `over` merged into `*base` as LoadConfigFile merges layers.
+void MergeConfig(Json* base, const Json& over);
 // Applies "a.b.c=value"; value is parsed as a YAML scalar/flow value.
 Status ApplyOverride(Json* root, const std::string& assignment);
 
 // Reads typed values out of one JSON object, tracking consumed keys.
 class ConfigReader {
  public:
-  // `origin` is the file name; `path` the dotted key path of `object` ("" = root).
-  ConfigReader(const Json& object, std::string origin, std::string path = "");
+  // `origin` is the file name; `path` the dotted key path of `object` ("" =
+  // root); `sources` (optional) names the file of each key, for errors.
+  ConfigReader(const Json& object, std::string origin, std::string path = "",
+               std::shared_ptr<const ConfigSources> sources = nullptr);
 
   // Each Get leaves *out untouched when the key is absent; a present key of
   // the wrong type is an error naming the key.
@@ -65,10 +91,13 @@ class ConfigReader {
  private:
   const Json* Find(const std::string& key);
   Status TypeError(const std::string& key, const char* expected) const;
+  // The file that set `key` (a leaf or a mapping below this reader).
+  std::string OriginOf(const std::string& key) const;
 
   Json object_;
   std::string origin_;
   std::string path_;
+  std::shared_ptr<const ConfigSources> sources_;
   std::set<std::string> used_;
 };
 

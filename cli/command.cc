@@ -4,29 +4,52 @@
 #include <iostream>
 
 #include "base/log.h"
+#include "base/redact.h"
 
 namespace agnav::cli {
 
+int ExitCodeFor(const Status& s) {
+  switch (s.code()) {
+    case Status::Code::kResourceExhausted:
+      return kExitQuota;
+    case Status::Code::kRefused:
+      return kExitRefused;
+    case Status::Code::kCancelled:
+      return kExitStopped;
+    default:
+      return kExitError;
+  }
+}
+
 void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn) {
   cmd->callback([cmd, &flags, exit_code, fn = std::move(fn)] {
-    Result<Outcome> r = fn();
+    Result<Outcome> r = Status::Internal("not run");
+    // Nothing escapes a command: a library's exception is a bug, but it ends
+    // the command with its message, never with std::terminate.
+    try {
+      r = fn();
+    } catch (const std::exception& e) {
+      r = Status::Internal(std::string("internal error: ") + e.what());
+    } catch (...) {
+      r = Status::Internal("internal error: an unknown exception");
+    }
     if (!r.ok()) {
-      std::fprintf(stderr, "agnav %s: error: %s\n", cmd->get_name().c_str(),
-                   r.status().message().c_str());
+      const std::string message = Redact(r.status().message());
+      std::fprintf(stderr, "agnav %s: error: %s\n", cmd->get_name().c_str(), message.c_str());
       if (flags.json) {
         Json err = {{"ok", false},
                     {"command", cmd->get_name()},
-                    {"error", r.status().message()},
+                    {"error", message},
                     {"code", Status::CodeName(r.status().code())}};
-        std::cout << err.dump() << std::endl;
+        std::cout << err.dump(-1, ' ', false, Json::error_handler_t::replace) << std::endl;
       }
-      *exit_code = r.status().code() == Status::Code::kResourceExhausted ? kExitQuota : kExitError;
+      *exit_code = ExitCodeFor(r.status());
       return;
     }
     if (flags.json) {
       Json out = r->summary;
       out["ok"] = r->exit_code == kExitOk;
-      std::cout << out.dump() << std::endl;
+      std::cout << Redact(out.dump(-1, ' ', false, Json::error_handler_t::replace)) << std::endl;
     }
     *exit_code = r->exit_code;
   });

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "base/log.h"
+#include "base/redact.h"
 #include "cli/command.h"
 
 int main(int argc, char** argv) {
@@ -51,6 +52,13 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     int rc = app.exit(e);
     return rc == 0 ? 0 : cli::kExitUsage;
+  } catch (const std::exception& e) {
+    // Commands catch their own (cli/command.cc); this is the last net.
+    std::fprintf(stderr, "agnav: internal error: %s\n", Redact(e.what()).c_str());
+    return cli::kExitError;
+  } catch (...) {
+    std::fprintf(stderr, "agnav: internal error: an unknown exception\n");
+    return cli::kExitError;
   }
   return exit_code;
 }

@@ -41,6 +41,9 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_flag("--plan", *plan,
                 "print where this process would write (run_dir=, shard=, store=, cache= lines) "
                 "and exit");
+  auto print_config = std::make_shared<bool>(false);
+  cmd->add_flag("--print-config", *print_config,
+                "with --plan: print the config as read (its bases merged, --set applied)");
   cmd->add_option("--parallel", *parallel,
                   "episodes in flight in this process (default: jobs.parallel, 1)")
       ->check(CLI::Range(1, 1024));
@@ -51,7 +54,8 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
   Bind(cmd, flags, exit_code,
-       [config, sets, force_new, shard, parallel, store_dir, plan, &flags]() -> Result<Outcome> {
+       [config, sets, force_new, shard, parallel, store_dir, plan, print_config,
+        &flags]() -> Result<Outcome> {
          ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
          c.force_new = *force_new;
          c.shard = *shard;
@@ -59,12 +63,20 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
          if (!store_dir->empty()) c.store_dir = *store_dir;
          if (*plan) {
            ASSIGN_OR_RETURN(jobs::RunPlan p, jobs::PlanRun(c));
+           Outcome o{p.ToJson()};
+           if (*print_config) {
+             ASSIGN_OR_RETURN(Json merged, jobs::LoadRunConfigJson(*config, *sets));
+             o.summary["config"] = merged;
+             o.summary["identity"] = c.ToJson();
+             if (!flags.json) std::printf("%s\n", merged.dump(2).c_str());
+             return o;
+           }
            if (!flags.json) {
              std::printf("run_dir=%s\nshard=%s\nstore=%s\ncache=%s\nepisodes=%d\n",
                          p.run_dir.c_str(), p.shard.ToString().c_str(), p.store.c_str(),
                          p.cache.c_str(), p.shard_episodes);
            }
-           return Outcome{p.ToJson()};
+           return o;
          }
          InstallStopSignalHandlers();
          ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/true));

@@ -2,69 +2,11 @@
 # agnav's stand-in is geometric, not learned (DESIGN.md section 4): a
 # free-space proposer over the depth views offers up to 5 moves, numbered on
 # the views, and the model picks one with move_to_candidate.
-#
-#   export OPENAI_API_KEY=...        # read from the environment, never stored
 #   agnav run configs/ablation-waypoint-candidates.yaml
-#
-# Every key can be overridden: --set policy.model=gpt-5.5-mini. An unknown
-# key is an error. Ingest the data first (README, "Ingesting Matterport3D").
-dataset: data/r2r                 # dataset directory (dataset.sqlite + scenes/)
-split: val_unseen
-episodes: all                     # or a list of episode ids
-run_dir: runs/ablation-waypoint-candidates    # run.sqlite (+ responses.sqlite) go here; reuse = resume
-
-sim:
-  views: 4                        # N views at 360k/N degrees to the left
-  width: 512
-  height: 512
-  hfov_deg: 90
-  camera_height_m: 1.25
-  max_decisions: 25               # decision steps per episode
-  max_actions: 500                # VLN-CE's low-level action limit
-  max_snap_m: 0.5                 # start poses farther from the navmesh are refused
-
+base: agenticnav.yaml
+run_dir: runs/ablation-waypoint-candidates
 harness:
-  tools: [query_depth, recall, move_to, stop]   # move_to stands for move_to_candidate
-  action: candidates              # pixel (move_to) | candidates
+  action: candidates              # move_to in `tools` stands for move_to_candidate
   max_candidates: 5               # like the CWP predictor's at most 5 peaks
   candidate_bin_deg: 3            # azimuth bins
   candidate_nms_deg: 15           # candidates at least this far apart
-  images: true                    # RGB views in the prompt
-  depth_images: false             # depth views in the prompt (an ablation)
-  map_image: true                 # the map image B_t
-  max_turns_per_step: 8           # model turns per decision step
-  recall_cache: 64                # images kept for recall
-  step_m: 0.25                    # Delta
-  rho_max_m: 3.0                  # longest move_to
-  margin_m: 0.5                   # stop this short of the target
-  body_min_m: 0.1                 # obstacle band above the floor for the safety check
-  body_max_m: 1.5
-  agent_radius_m: 0.1
-  jpeg_quality: 90
-  # prompt_dir: my-prompts        # edited copies of agent/prompts/*.txt
-
-policy:
-  type: openai
-  base_url: https://api.openai.com/v1
-  model: gpt-5.5
-  api_key_env: OPENAI_API_KEY
-  temperature: 0
-  max_tokens: 2048
-  tool_choice: required
-  parallel_tool_calls: true
-  timeout_s: 120
-  max_retries: 6
-  requests_per_minute: 60
-  tokens_per_minute: 0            # 0 = no limit
-  price:                          # USD per million tokens (check your provider's page)
-    input_per_mtok: 1.25
-    cached_input_per_mtok: 0.125
-    output_per_mtok: 10.0
-
-cache:
-  # path: cache/responses.sqlite  # default: <run_dir>/responses.sqlite
-  mode: read-write                # read-write | replay | refresh | off
-
-metrics:
-  protocol: vlnce
-  success_distance_m: 3.0

@@ -1,14 +1,18 @@
-# AgenticNav on R2R-CE val_unseen (the 100 episodes of the zero-shot papers),
-# GPT-5.5 through OpenAI's Chat Completions: the paper's main row.
+# AgenticNav on R2R-CE val_unseen, GPT-5.5 through OpenAI's Chat Completions:
+# the paper's main row. The variant configs (ablation-*, backbone-*, views-*)
+# name this file as their `base` and state only what differs.
 #
 #   export OPENAI_API_KEY=...        # read from the environment, never stored
 #   agnav run configs/agenticnav.yaml
+#   agnav run configs/agenticnav.yaml --plan --print-config   # the config as read
 #
 # Every key can be overridden: --set policy.model=gpt-5.5-mini. An unknown
 # key is an error. Ingest the data first (README, "Ingesting Matterport3D").
 dataset: data/r2r                 # dataset directory (dataset.sqlite + scenes/)
 split: val_unseen
-episodes: all                     # or a list of episode ids
+# The protocol's 100 episodes (Open-Nav, SmartWay, EvoNav, AgenticNav), built
+# into agnav; `all` runs the whole split (1,839 episodes of val_unseen).
+episodes: r2r-ce-val-unseen-100
 run_dir: runs/agenticnav-gpt55    # run.sqlite (+ responses.sqlite) go here; reuse = resume
 
 sim:
@@ -28,7 +32,6 @@ harness:
   map_image: true                 # the map image B_t
   action: pixel                   # pixel: move_to(view, u, v) | candidates (Table 3 waypoint row)
   max_turns_per_step: 8           # model turns per decision step
-  recall_cache: 64                # images kept for recall
   step_m: 0.25                    # Delta
   rho_max_m: 3.0                  # longest move_to
   margin_m: 0.5                   # stop this short of the target
@@ -36,20 +39,27 @@ harness:
   body_max_m: 1.5
   agent_radius_m: 0.1
   jpeg_quality: 90
+  # image_detail: low             # image_url.detail (auto | low | high); unset: not sent
   # prompt_dir: my-prompts        # edited copies of agent/prompts/*.txt
 
 policy:
   type: openai
-  base_url: https://api.openai.com/v1
   model: gpt-5.5
-  api_key_env: OPENAI_API_KEY
-  temperature: 0
-  max_tokens: 2048
+  # No temperature or top_p: OpenAI's reasoning models (GPT-5 family,
+  # o-series) refuse any but the default. Reasoning tokens count against
+  # max_completion_tokens, so the budget leaves room for thought before the
+  # tool call.
+  max_tokens: 16384
+  max_tokens_field: max_completion_tokens
+  # reasoning_effort: medium      # none | minimal | low | medium | high | xhigh; unset: not sent
   tool_choice: required
   parallel_tool_calls: true
+  # Transport: changing these resumes the run (they are not its identity).
+  base_url: https://api.openai.com/v1
+  api_key_env: OPENAI_API_KEY
   timeout_s: 120
   max_retries: 6
-  requests_per_minute: 60
+  requests_per_minute: 60         # the whole run's: n shards take 1/n each (limits_per: run)
   tokens_per_minute: 0            # 0 = no limit
   price:                          # USD per million tokens (check your provider's page)
     input_per_mtok: 1.25

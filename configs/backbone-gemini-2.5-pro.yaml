@@ -1,63 +1,9 @@
 # Table 4 (VLM backbone): Gemini 2.5 Pro through Gemini's OpenAI-compatible endpoint.
-#
-#   export OPENAI_API_KEY=...        # read from the environment, never stored
+#   export GEMINI_API_KEY=...
 #   agnav run configs/backbone-gemini-2.5-pro.yaml
-#
-# Every key can be overridden: --set policy.model=gpt-5.5-mini. An unknown
-# key is an error. Ingest the data first (README, "Ingesting Matterport3D").
-dataset: data/r2r                 # dataset directory (dataset.sqlite + scenes/)
-split: val_unseen
-episodes: all                     # or a list of episode ids
-run_dir: runs/backbone-gemini-2.5-pro    # run.sqlite (+ responses.sqlite) go here; reuse = resume
-
-sim:
-  views: 4                        # N views at 360k/N degrees to the left
-  width: 512
-  height: 512
-  hfov_deg: 90
-  camera_height_m: 1.25
-  max_decisions: 25               # decision steps per episode
-  max_actions: 500                # VLN-CE's low-level action limit
-  max_snap_m: 0.5                 # start poses farther from the navmesh are refused
-
-harness:
-  tools: [query_depth, recall, move_to, stop]
-  images: true                    # RGB views in the prompt
-  depth_images: false             # depth views in the prompt (an ablation)
-  map_image: true                 # the map image B_t
-  max_turns_per_step: 8           # model turns per decision step
-  recall_cache: 64                # images kept for recall
-  step_m: 0.25                    # Delta
-  rho_max_m: 3.0                  # longest move_to
-  margin_m: 0.5                   # stop this short of the target
-  body_min_m: 0.1                 # obstacle band above the floor for the safety check
-  body_max_m: 1.5
-  agent_radius_m: 0.1
-  jpeg_quality: 90
-  # prompt_dir: my-prompts        # edited copies of agent/prompts/*.txt
-
+base: agenticnav.yaml
+run_dir: runs/backbone-gemini-2.5-pro
 policy:
-  type: openai
-  base_url: https://generativelanguage.googleapis.com/v1beta/openai
   model: gemini-2.5-pro
+  base_url: https://generativelanguage.googleapis.com/v1beta/openai
   api_key_env: GEMINI_API_KEY
-  temperature: 0
-  max_tokens: 2048
-  tool_choice: required
-  parallel_tool_calls: true
-  timeout_s: 120
-  max_retries: 6
-  requests_per_minute: 60
-  tokens_per_minute: 0            # 0 = no limit
-  price:                          # USD per million tokens (check your provider's page)
-    input_per_mtok: 1.25
-    cached_input_per_mtok: 0.125
-    output_per_mtok: 10.0
-
-cache:
-  # path: cache/responses.sqlite  # default: <run_dir>/responses.sqlite
-  mode: read-write                # read-write | replay | refresh | off
-
-metrics:
-  protocol: vlnce
-  success_distance_m: 3.0

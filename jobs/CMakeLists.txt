@@ -1,3 +1,16 @@
-add_library(agnav_jobs bench_replay.cc bench_step.cc html_report.cc import.cc local_workers.cc merge.cc run.cc scene_cache.cc shard.cc)
+# The built-in episode sets, compiled in as string literals.
+set(sets "constexpr std::pair<const char*, const char*> kEpisodeSets[] = {\n")
+file(GLOB set_files ${CMAKE_CURRENT_SOURCE_DIR}/episode_sets/*.txt)
+foreach(file IN LISTS set_files)
+  get_filename_component(name ${file} NAME_WE)
+  file(READ ${file} text)
+  string(APPEND sets "  {\"${name}\", R\"agnav_set(${text})agnav_set\"},\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+endforeach()
+string(APPEND sets "};\n")
+file(WRITE ${CMAKE_BINARY_DIR}/generated/jobs/episode_sets_builtin.inc "${sets}")
+
+add_library(agnav_jobs bench_replay.cc bench_step.cc episode_sets.cc html_report.cc import.cc local_workers.cc merge.cc run.cc scene_cache.cc shard.cc)
 add_library(agnav::jobs ALIAS agnav_jobs)
 target_link_libraries(agnav_jobs PUBLIC agnav::agent agnav::report agnav::store agnav::base PRIVATE agnav::ingest)
+target_include_directories(agnav_jobs PRIVATE ${CMAKE_BINARY_DIR}/generated)

@@ -6,6 +6,7 @@
 #include <thread>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include "base/file.h"
 #include "base/log.h"
@@ -13,6 +14,7 @@
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
+#include "jobs/episode_sets.h"
 #include "jobs/scene_cache.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
@@ -38,22 +40,30 @@ Json RunConfig::LocationJson() const {
   return j;
 }
 
-Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin) {
+Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin,
+                                      std::shared_ptr<const ConfigSources> sources) {
   RunConfig c;
   c.origin = origin;
-  ConfigReader r(root, origin);
+  ConfigReader r(root, origin, "", sources);
   RETURN_IF_ERROR(r.Get("dataset", &c.dataset));
   RETURN_IF_ERROR(r.Get("split", &c.split));
   RETURN_IF_ERROR(r.Get("run_dir", &c.run_dir));
-  // 'all' or a list of episode ids.
+  // 'all', a list of episode ids, a built-in set or a file of ids (relative
+  // to the config file that set it).
   if (r.Has("episodes") && root["episodes"].is_string()) {
-    std::string all;
-    RETURN_IF_ERROR(r.Get("episodes", &all));
-    if (all != "all") {
-      return Status::InvalidArgument(origin + ": key 'episodes' must be 'all' or a list of ids");
-    }
+    std::string value;
+    RETURN_IF_ERROR(r.Get("episodes", &value));
+    const std::string file = sources && sources->count("episodes") ? sources->at("episodes")
+                                                                   : origin;
+    const std::string dir =
+        file == "--set" ? std::string() : std::filesystem::path(file).parent_path().string();
+    ASSIGN_OR_RETURN(c.episodes, ResolveEpisodeSet(value, dir, file));
   } else {
     RETURN_IF_ERROR(r.Get("episodes", &c.episodes));
+    std::set<int64_t> unique(c.episodes.begin(), c.episodes.end());
+    if (unique.size() != c.episodes.size()) {
+      return Status::InvalidArgument(origin + ": key 'episodes' lists an episode twice");
+    }
   }
   if (c.dataset.empty()) return Status::InvalidArgument(origin + ": key 'dataset' is required");
   if (c.run_dir.empty()) return Status::InvalidArgument(origin + ": key 'run_dir' is required");
@@ -106,10 +116,20 @@ std::string DemoRunConfigYaml(const std::string& dataset, const std::string& spl
          "\npolicy: {type: " + policy + (policy == "random" ? ", seed: 1" : "") + "}\n";
 }
 
+Result<Json> LoadRunConfigJson(const std::string& path, const std::vector<std::string>& sets,
+                               ConfigSources* sources) {
+  ASSIGN_OR_RETURN(Json root, LoadConfigFile(path, sources));
+  for (const auto& s : sets) {
+    RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));
+    if (sources != nullptr) (*sources)[s.substr(0, s.find('='))] = "--set";
+  }
+  return root;
+}
+
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets) {
-  ASSIGN_OR_RETURN(Json root, LoadConfigFile(path));
-  for (const auto& s : sets) RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));
-  return RunConfig::FromJson(root, path);
+  auto sources = std::make_shared<ConfigSources>();
+  ASSIGN_OR_RETURN(Json root, LoadRunConfigJson(path, sets, sources.get()));
+  return RunConfig::FromJson(root, path, sources);
 }
 
 Json PolicyConfig::ToJson() const {
@@ -275,7 +295,7 @@ Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
 // The rate limiter of this process: the run's limits split over its
 // shards (policy.limits_per: run), or the process's own.
 std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, const Shard& shard,
-                                                 const std::function<void(double)>& sleep) {
+                                                 const agent::OpenAiHooks& hooks) {
   const double share = o.limits_per == agent::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
   if (share < 1 && (o.requests_per_minute > 0 || o.tokens_per_minute > 0)) {
     log::Info("shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
@@ -283,8 +303,8 @@ std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, 
               shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share,
               shard.count);
   }
-  return std::make_shared<agent::RateLimiter>(o.requests_per_minute * share,
-                                              o.tokens_per_minute * share, sleep);
+  return std::make_shared<agent::RateLimiter>(
+      o.requests_per_minute * share, o.tokens_per_minute * share, hooks.sleep, hooks.clock);
 }
 
 Status RemoveStore(const std::string& path) {
@@ -405,7 +425,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   // made (a missing API key) stops the run before anything is written.
   agent::OpenAiHooks shared = hooks;
   if (c.policy.type == "openai") {
-    if (!shared.limiter) shared.limiter = ShardLimiter(c.policy.openai, shard, shared.sleep);
+    if (!shared.limiter) shared.limiter = ShardLimiter(c.policy.openai, shard, shared);
     if (!shared.gate) shared.gate = std::make_shared<agent::RequestGate>();
   }
   std::atomic<bool> stopping{false};  // a fatal error or a stop signal: no new work

@@ -84,8 +84,10 @@ struct RunConfig {
   // The rest, stored beside the identity and updated at every start:
   // {dataset, run_dir, policy: transport keys}.
   Json LocationJson() const;
-  // Reads the keys of DESIGN.md section 8 that this build knows; unknown keys are errors.
-  static Result<RunConfig> FromJson(const Json& root, const std::string& origin);
+  // Reads the keys of DESIGN.md section 8 that this build knows; unknown keys
+  // are errors, naming the file that set them when `sources` says.
+  static Result<RunConfig> FromJson(const Json& root, const std::string& origin,
+                                    std::shared_ptr<const ConfigSources> sources = nullptr);
 };
 
 // The built-in config of `agnav demo` as a YAML file's text: every default,
@@ -94,7 +96,11 @@ struct RunConfig {
 std::string DemoRunConfigYaml(const std::string& dataset, const std::string& split,
                               const std::string& run_dir, const std::string& policy);
 
-// Loads CONFIG.yaml and applies `--set key=value` overrides.
+// Loads CONFIG.yaml (with its bases, base/config.h) and applies `--set
+// key=value` overrides: the merged tree (`agnav run --print-config`), and
+// the config read from it.
+Result<Json> LoadRunConfigJson(const std::string& path, const std::vector<std::string>& sets,
+                               ConfigSources* sources = nullptr);
 Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets);
 
 // Where a process of the config writes, and what it runs: `agnav run

@@ -98,6 +98,11 @@ Status ResponseCache::Put(const CachedResponse& e) {
   return Status::Ok();
 }
 
+void ResponseCache::set_busy_timeout_ms(int ms) {
+  std::lock_guard<std::mutex> lock(mu_);
+  db_->SetBusyTimeout(ms);
+}
+
 Status ResponseCache::Flush() {
   std::lock_guard<std::mutex> lock(mu_);
   return FlushLocked();

@@ -74,6 +74,8 @@ class ResponseCache {
   // number of entries added.
   Result<int64_t> MergeFrom(const std::string& other);
   const std::string& path() const { return path_; }
+  // How long a write waits for another writer of a shared cache (default 30 s).
+  void set_busy_timeout_ms(int ms);
 
  private:
   ResponseCache(std::string path, std::unique_ptr<Db> db);

@@ -7,6 +7,7 @@
 #include <span>
 
 #include "base/clock.h"
+#include "base/redact.h"
 #include "store/sqlite.h"
 
 namespace agnav::store {
@@ -279,7 +280,8 @@ Status RunStore::FinishEpisode(const RunEpisode& e) {
   ASSIGN_OR_RETURN(Statement up,
                    db_->Prepare("UPDATE episodes SET status = ?, end_reason = ?, error = ?, "
                                 "metrics = ?, failures = failures + ? WHERE episode_id = ?"));
-  up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, e.error);
+  // Errors quote servers: no key is ever stored (base/redact.h).
+  up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, Redact(e.error));
   if (e.metrics.is_null()) {
     up.BindNull(4);
   } else {

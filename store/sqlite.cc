@@ -122,6 +122,8 @@ Status Db::Migrate(const std::vector<Migration>& migrations, const std::string& 
   return Status::Ok();
 }
 
+void Db::SetBusyTimeout(int ms) { sqlite3_busy_timeout(db_, ms); }
+
 int64_t Db::LastInsertRowId() const { return sqlite3_last_insert_rowid(db_); }
 int Db::Changes() const { return sqlite3_changes(db_); }
 

@@ -51,6 +51,8 @@ class Db {
   Status Migrate(const std::vector<Migration>& migrations, const std::string& schema_name);
   Result<int> SchemaVersion(const std::string& schema_name);
 
+  // Changes how long a statement waits for another writer (Options::busy_timeout_ms).
+  void SetBusyTimeout(int ms);
   int64_t LastInsertRowId() const;
   int Changes() const;
   const std::string& path() const { return path_; }

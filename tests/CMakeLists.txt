@@ -16,6 +16,10 @@ target_compile_definitions(agnav_test_util PRIVATE
   AGNAV_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   AGNAV_BINARY="$<TARGET_FILE:agnav>")
 
+# The loopback fake server (Debian builds cpp-httplib as a library).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(agnav_fake_openai STATIC fake_openai.cc)
+target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
   base/progress_test.cc base/png_test.cc base/thread_pool_test.cc
@@ -28,8 +32,8 @@ agnav_test(ingest_test SOURCES
   ingest/synth_episodes_test.cc
   LIBS agnav::ingest)
 agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test.cc
-  cli/report_html_test.cc
-  LIBS agnav::base agnav::store)
+  cli/report_html_test.cc cli/boundary_cli_test.cc
+  LIBS agnav::base agnav::store agnav_fake_openai)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES
@@ -41,11 +45,9 @@ agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harn
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc jobs/html_views_test.cc LIBS agnav::jobs agnav::ingest)
-# The loopback fake server (Debian builds cpp-httplib as a library).
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-add_library(agnav_fake_openai STATIC fake_openai.cc)
-target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
 agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+# The model boundary: providers' rules, refusals, malformed answers, transport changes.
+agnav_test(boundary_test SOURCES agent/boundary_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Runs killed with -9 and stopped with signals, against the fake server.
 agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 add_dependencies(crash_test agnav)

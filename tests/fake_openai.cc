@@ -1,16 +1,145 @@
 #include "tests/fake_openai.h"
 
+#include <algorithm>
 #include <chrono>
+#include <memory>
 
 namespace agnav::testing {
 
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Json Refusal(const std::string& code, const std::string& param, const std::string& message) {
+  return Json{{"error",
+               {{"message", message},
+                {"type", "invalid_request_error"},
+                {"param", param.empty() ? Json(nullptr) : Json(param)},
+                {"code", code}}}};
+}
+
+bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// The conversation rules every Chat Completions provider enforces.
+Json MessageRules(const Json& messages) {
+  if (!messages.is_array()) return Refusal("invalid_type", "messages", "messages must be a list");
+  std::vector<std::string> open;  // tool_call_ids of the last assistant turn not yet answered
+  for (size_t i = 0; i < messages.size(); ++i) {
+    const Json& m = messages[i];
+    const std::string where = "messages[" + std::to_string(i) + "]";
+    const std::string role = m.value("role", "");
+    if (role == "tool") {
+      const std::string id = m.value("tool_call_id", "");
+      auto it = std::find(open.begin(), open.end(), id);
+      if (it == open.end()) {
+        return Refusal("invalid_value", where,
+                       "Invalid parameter: messages with role 'tool' must be a response to a "
+                       "preceding message with 'tool_calls'.");
+      }
+      open.erase(it);
+      if (!m["content"].is_string()) {
+        return Refusal("invalid_type", where + ".content", "tool messages carry text only");
+      }
+      continue;
+    }
+    if (!open.empty()) {
+      return Refusal("invalid_value", "messages",
+                     "An assistant message with 'tool_calls' must be followed by tool messages "
+                     "responding to each 'tool_call_id'. The following tool_call_ids did not "
+                     "have response messages: " + open.front());
+    }
+    if (m.contains("content") && m["content"].is_array()) {
+      for (const Json& part : m["content"]) {
+        if (part.value("type", "") != "image_url") continue;
+        if (role != "user") {
+          return Refusal("invalid_value", where + ".content",
+                         "Image URLs are only allowed for messages with role 'user'");
+        }
+        const std::string detail = part["image_url"].value("detail", "auto");
+        if (detail != "auto" && detail != "low" && detail != "high") {
+          return Refusal("invalid_value", where + ".content.image_url.detail",
+                         "Invalid value: '" + detail + "'. Supported values are: 'auto', "
+                         "'low', and 'high'.");
+        }
+      }
+    }
+    if (role == "assistant" && m.contains("tool_calls") && m["tool_calls"].is_array()) {
+      for (const Json& c : m["tool_calls"]) {
+        if (!c.is_object() || !c.contains("id") || !c["id"].is_string() ||
+            !c.contains("function") || !c["function"].is_object() ||
+            !c["function"].value("arguments", Json()).is_string()) {
+          return Refusal("invalid_type", where + ".tool_calls", "a tool call is malformed");
+        }
+        open.push_back(c["id"]);
+      }
+    }
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+Json ProviderRules(const Json& body) {
+  if (!body.is_object()) return Refusal("invalid_json", "", "We could not parse the JSON body");
+  if (Json m = MessageRules(body.value("messages", Json())); !m.is_null()) return m;
+  const std::string model = body.value("model", "");
+  const bool reasoning = StartsWith(model, "gpt-5") || StartsWith(model, "o1") ||
+                         StartsWith(model, "o3") || StartsWith(model, "o4");
+  if (reasoning) {
+    for (const char* p : {"temperature", "top_p"}) {
+      if (body.contains(p) && body[p] != 1) {
+        return Refusal("unsupported_value", p,
+                       std::string("Unsupported value: '") + p + "' does not support " +
+                           body[p].dump() + " with this model. Only the default (1) value is "
+                           "supported.");
+      }
+    }
+    if (body.contains("max_tokens")) {
+      return Refusal("unsupported_parameter", "max_tokens",
+                     "Unsupported parameter: 'max_tokens' is not supported with this model. "
+                     "Use 'max_completion_tokens' instead.");
+    }
+    const std::string effort = body.value("reasoning_effort", "medium");
+    if (effort != "none" && effort != "minimal" && effort != "low" && effort != "medium" &&
+        effort != "high" && effort != "xhigh") {
+      return Refusal("unsupported_value", "reasoning_effort",
+                     "Unsupported value: '" + effort + "' is not supported with this model.");
+    }
+  }
+  if (StartsWith(model, "gemini-2.5-pro")) {
+    const std::string effort = body.value("reasoning_effort", "");
+    if (effort == "none" || effort == "minimal") {
+      return Json::array({{{"error",
+                            {{"code", 400},
+                             {"message", "Budget 0 is invalid. This model only works in "
+                                         "thinking mode."},
+                             {"status", "INVALID_ARGUMENT"}}}}});
+    }
+  }
+  return nullptr;
+}
+
 FakeServer::FakeServer() {
-  server_.Post("/v1/chat/completions", [this](const httplib::Request& q, httplib::Response& r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  server_.Post("/v1/chat/completions", [this, t0](const httplib::Request& q,
+                                                  httplib::Response& r) {
     Handler h;
     {
       std::lock_guard<std::mutex> lock(mu_);
       requests_.push_back(q.body);
+      arrivals_.push_back(Since(t0));
       auth_.push_back(q.get_header_value("Authorization"));
+      if (enforce_rules_) {
+        Json refusal = ProviderRules(Json::parse(q.body, nullptr, false));
+        if (!refusal.is_null()) {
+          refusals_.push_back(refusal.dump());
+          r.status = 400;
+          r.set_content(refusal.dump(), "application/json");
+          return;
+        }
+      }
       h = script_.size() > 1 ? script_.front() : script_.back();
       if (script_.size() > 1) script_.pop_front();
     }
@@ -39,6 +168,55 @@ std::vector<std::string> FakeServer::requests() {
 std::vector<std::string> FakeServer::auth() {
   std::lock_guard<std::mutex> lock(mu_);
   return auth_;
+}
+
+std::vector<std::string> FakeServer::refusals() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return refusals_;
+}
+
+std::vector<double> FakeServer::arrivals() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return arrivals_;
+}
+
+FakeServer::Handler EchoAuthorization(int code) {
+  return [code](const httplib::Request& q, httplib::Response& r) {
+    const std::string auth = q.get_header_value("Authorization");
+    r.status = code;
+    r.set_header("X-Echo-Authorization", auth);
+    r.set_content(Json{{"error",
+                        {{"message", "request with Authorization: " + auth + " failed"},
+                         {"type", "proxy_error"},
+                         {"code", "echo"}}}}
+                      .dump(),
+                  "application/json");
+  };
+}
+
+FakeServer::Handler HugeAnswer(size_t bytes) {
+  return [bytes](const httplib::Request&, httplib::Response& r) {
+    r.status = 200;
+    auto sent = std::make_shared<size_t>(0);
+    r.set_chunked_content_provider(
+        "application/json", [bytes, sent](size_t, httplib::DataSink& sink) {
+          static const std::string kChunk(1 << 16, 'x');
+          if (*sent == 0) {
+            const std::string head = R"({"choices":[{"message":{"content":")";
+            sink.write(head.data(), head.size());
+          }
+          if (*sent < bytes) {
+            const size_t n = std::min(kChunk.size(), bytes - *sent);
+            if (!sink.write(kChunk.data(), n)) return false;
+            *sent += n;
+            return true;
+          }
+          const std::string tail = R"("}}]})";
+          sink.write(tail.data(), tail.size());
+          sink.done();
+          return true;
+        });
+  };
 }
 
 FakeServer::Handler Respond(int code, Json body, std::map<std::string, std::string> headers) {

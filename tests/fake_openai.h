@@ -1,6 +1,11 @@
 // An OpenAI-compatible fake server on loopback (cpp-httplib), for the
 // tests of the openai policy and of runs against it: each request is
 // recorded and answered by the next handler of a script (the last repeats).
+//
+// It keeps the real API's rules before any script runs (ProviderRules), as
+// OpenAI answers them: a request that the provider would refuse is refused
+// here with the provider's 400, so a config or a harness bug that would
+// fail against the real API fails a test.
 #pragma once
 
 #include <httplib.h>
@@ -26,6 +31,11 @@ class FakeServer {
   std::string base_url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
   std::vector<std::string> requests();
   std::vector<std::string> auth();
+  // Requests refused by ProviderRules (their error bodies).
+  std::vector<std::string> refusals();
+  // Arrival times of the requests, seconds since the server started.
+  std::vector<double> arrivals();
+  void set_enforce_rules(bool on) { enforce_rules_ = on; }
 
  private:
   httplib::Server server_;
@@ -33,8 +43,29 @@ class FakeServer {
   std::thread thread_;
   std::mutex mu_;
   std::deque<Handler> script_;
-  std::vector<std::string> requests_, auth_;
+  std::vector<std::string> requests_, auth_, refusals_;
+  std::vector<double> arrivals_;
+  bool enforce_rules_ = true;
 };
+
+// The provider's refusal of a request body, or null when it would accept it:
+// - every model: a tool_call_id of an assistant turn is answered by a tool
+//   message before the next other message; tool messages carry text only;
+//   images appear only in user messages; image_url.detail is auto|low|high;
+// - OpenAI's reasoning models (gpt-5*, o1*, o3*, o4*): temperature and
+//   top_p other than 1 are 400 unsupported_value; max_tokens is 400
+//   unsupported_parameter ("Use 'max_completion_tokens' instead");
+//   reasoning_effort must be a level they know;
+// - gemini-2.5-pro: reasoning_effort none/minimal is refused (it always thinks).
+Json ProviderRules(const Json& body);
+
+// A handler that echoes the request's Authorization header in a `code`
+// error body and in a header (what some proxies do).
+FakeServer::Handler EchoAuthorization(int code);
+
+// A 200 whose body streams `bytes` of a JSON string in chunks: nothing that
+// large is ever held by the server.
+FakeServer::Handler HugeAnswer(size_t bytes);
 
 // A handler answering `code` with `body` (and headers).
 FakeServer::Handler Respond(int code, Json body, std::map<std::string, std::string> headers = {});

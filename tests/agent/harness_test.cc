@@ -117,7 +117,7 @@ TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
   EXPECT_EQ(tool_a["role"], "tool");
   EXPECT_EQ(tool_a["tool_call_id"], "c0");
   EXPECT_EQ(tool_b["tool_call_id"], "c1");
-  EXPECT_NE(tool_b["content"].get<std::string>().find("no image of node 5"), std::string::npos);
+  EXPECT_NE(tool_b["content"].get<std::string>().find("no node 5 view 0"), std::string::npos);
   const Json& user = turn1.back();
   EXPECT_EQ(user["role"], "user");
   EXPECT_EQ(user["content"][0]["text"], "Recalled node 0, view 1:");
@@ -127,6 +127,22 @@ TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
   // The history line of step 0 is in step 1's prompt.
   EXPECT_NE(policy.requests[1][1]["content"][0]["text"].get<std::string>().find("step 0: turned"),
             std::string::npos);
+
+  // By default C_t holds the whole episode; with a smaller bound, an image
+  // that left it is said to have left (not to be missing).
+  EXPECT_EQ(Config().RecallCapacity(), 4 * 4);
+  HarnessConfig small = Config();
+  small.recall_cache = 4;  // step 1's four views push out step 0's
+  ScriptedPolicy again = policy;
+  again.requests.clear();
+  auto evicted = RunEpisode(*session, **query, Walk(), small, &again, &renderer,
+                            [](const store::StepRecord&) { return Status::Ok(); });
+  ASSERT_OK_R(evicted);
+  const Json& late = again.requests[2];
+  const std::string said = late[late.size() - 2]["content"];  // the answer to recall(0, 1)
+  EXPECT_NE(said.find("node 0 view 1 has left the recall cache (it keeps the last 4 images"),
+            std::string::npos)
+      << said;
 }
 
 TEST(HarnessTest, DisabledToolsAreNotOfferedAndCallingOneIsAnError) {

@@ -68,9 +68,14 @@ class OpenAiTest : public ::testing::Test {
                   {"model", "fake-vlm"},
                   {"api_key_env", "AGNAV_TEST_KEY"}}}};
   }
+  // Sleeps are recorded, not slept: they advance a virtual clock instead.
   OpenAiHooks Hooks() {
     OpenAiHooks h;
-    h.sleep = [this](double s) { sleeps_.push_back(s); };
+    h.sleep = [this](double s) {
+      sleeps_.push_back(s);
+      virtual_s_ += s;
+    };
+    h.clock = [this] { return virtual_s_.load(); };
     h.jitter = [] { return 0.0; };
     return h;
   }
@@ -85,6 +90,7 @@ class OpenAiTest : public ::testing::Test {
   }
   FakeServer server_;
   std::vector<double> sleeps_;
+  std::atomic<double> virtual_s_{0};
 };
 
 TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
