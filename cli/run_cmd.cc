@@ -97,6 +97,12 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                (long long)s.requests, (long long)s.attempts, (long long)s.cache_hits,
                (long long)s.prompt_tokens, (long long)s.completion_tokens, s.cost_usd);
          }
+         if (s.truncated_answers > 0) {
+           std::fprintf(stderr,
+                        "  %lld answers were cut off at the completion budget (finish_reason "
+                        "length); raise policy.max_tokens if they lack tool calls\n",
+                        (long long)s.truncated_answers);
+         }
          PrintAggregate(s.aggregate);
          Outcome o{s.ToJson()};
          if (!s.stopped_by.empty()) {

@@ -201,6 +201,7 @@ Json RunSummary::ToJson() const {
               {"prompt_tokens", prompt_tokens},
               {"completion_tokens", completion_tokens},
               {"cost_usd", cost_usd},
+              {"truncated_answers", truncated_answers},
               {"aggregate", aggregate}};
 }
 
@@ -214,7 +215,8 @@ void CountCalls(const store::StepRecord& s, RunSummary* out) {
       continue;
     }
     const Json& usage = call.value("usage", Json::object());
-    if (usage.empty()) continue;  // scripted policies send nothing
+    if (!usage.is_object() || usage.empty()) continue;  // scripted policies send nothing
+    if (usage.value("finish_reason", Json()) == "length") ++out->truncated_answers;
     ++out->requests;
     out->attempts += call.value("attempts", 1);
     out->prompt_tokens += usage.value("prompt_tokens", 0);

@@ -132,6 +132,9 @@ struct RunSummary {
   int64_t requests = 0, attempts = 0, cache_hits = 0;
   int64_t prompt_tokens = 0, completion_tokens = 0;
   double cost_usd = 0;
+  // Answers that ended with finish_reason "length": the completion budget
+  // (policy.max_tokens) ran out, often before a tool call.
+  int64_t truncated_answers = 0;
   Json aggregate;  // report::Aggregate over done episodes
   Json ToJson() const;
 };

@@ -31,7 +31,7 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
                     Result<bool>* error) {
   int64_t episodes_done = 0, steps = 0, turns = 0, vlm_calls = 0, cached = 0, invalid = 0;
   int64_t prompt_tokens = 0, completion_tokens = 0, depth_queries = 0, depth_points = 0;
-  int64_t moves = 0, executed = 0, recall_calls = 0, recall_images = 0;
+  int64_t moves = 0, executed = 0, recall_calls = 0, recall_images = 0, truncated = 0;
   double cost = 0, rho = 0, abs_theta = 0;
   std::map<std::string, int64_t> calls, reselect, end_reasons;
   std::vector<double> latency;
@@ -56,6 +56,8 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
           latency.push_back(v["latency_s"].get<double>());
         }
         const Json& u = v.value("usage", Json::object());
+        // Cut off by the completion budget (reasoning models spend it thinking).
+        if (u.is_object() && u.value("finish_reason", Json()) == "length") ++truncated;
         prompt_tokens += u.value("prompt_tokens", int64_t{0});
         completion_tokens += u.value("completion_tokens", int64_t{0});
         cost += u.value("cost_usd", 0.0);
@@ -108,6 +110,7 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
               {"mean_rho_m", num(Ratio(rho, executed))},
               {"mean_abs_theta_deg", num(Ratio(abs_theta, executed))},
               {"invalid_calls", invalid},
+              {"truncated_answers", truncated},
               {"turns_per_step", num(Ratio(turns, steps))},
               {"prompt_tokens", prompt_tokens},
               {"completion_tokens", completion_tokens},
@@ -531,6 +534,8 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   fields.push_back(
       {"mean |theta| (deg)", [&](const Json& s) { return num(s["mean_abs_theta_deg"]); }, 1});
   fields.push_back({"invalid calls", [&](const Json& s) { return num(s["invalid_calls"]); }, 0});
+  fields.push_back({"answers cut at max_tokens",
+                    [&](const Json& s) { return num(s.value("truncated_answers", Json(0))); }, 0});
   fields.push_back({"turns/step", [&](const Json& s) { return num(s["turns_per_step"]); }, 2});
   fields.push_back({"prompt tokens", [&](const Json& s) { return num(s["prompt_tokens"]); }, 0});
   fields.push_back(
