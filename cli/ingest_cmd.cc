@@ -17,6 +17,16 @@ struct EpisodeFlags {
   std::string file, gt, split, dataset;
 };
 
+// --replace and --max-json-mb of the commands that ingest episode files.
+void AddEpisodeIngestFlags(CLI::App* cmd, ingest::EpisodeIngestOptions* o) {
+  cmd->add_flag("--replace", o->replace,
+                "replace the split even when the file lists no episodes or drops some it holds");
+  cmd->add_option_function<uint64_t>(
+         "--max-json-mb", [o](uint64_t mb) { o->max_json_bytes = mb << 20; },
+         "refuse an episode or gt file that inflates past this many MB (default 1024)")
+      ->check(CLI::Range(uint64_t(1), uint64_t(1) << 20));
+}
+
 void PrintScene(const ingest::SceneIngestResult& r) {
   std::fprintf(stderr,
                "scene %s: %s%llu triangles, %llu vertices, %llu textures, %llu degenerate dropped\n"
@@ -86,9 +96,11 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   eps->add_option("--gt", ef->gt, "ground-truth *_gt.json.gz")->check(CLI::ExistingFile);
   eps->add_option("--split", ef->split, "split name, e.g. val_unseen")->required();
   eps->add_option("--dataset", ef->dataset, "dataset directory")->required();
-  Bind(eps, flags, exit_code, [ef]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(ef->dataset, /*create=*/true));
-    ASSIGN_OR_RETURN(auto r, ingest::IngestEpisodes(dataset.get(), ef->file, ef->gt, ef->split));
+  auto eopts = std::make_shared<ingest::EpisodeIngestOptions>();
+  AddEpisodeIngestFlags(eps, eopts.get());
+  Bind(eps, flags, exit_code, [ef, eopts]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(auto r,
+                     ingest::IngestEpisodesInto(ef->dataset, ef->file, ef->gt, ef->split, *eopts));
     PrintEpisodes(r);
     return Outcome{r.ToJson()};
   });
@@ -108,6 +120,7 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   mp3d->add_option("--dataset", *mdataset, "dataset directory")->required();
   mp3d->add_option("--jobs,-j", mf->jobs, "scenes imported in parallel")->capture_default_str();
   mp3d->add_flag("--force", mf->force, "re-ingest unchanged scenes too");
+  AddEpisodeIngestFlags(mp3d, &mf->episodes);
   mp3d->add_flag("--allow-missing-textures", mf->allow_missing_textures,
                  "use base colours where textures are missing");
   mnav->Add(mp3d, /*allow_import=*/false);

@@ -1,11 +1,14 @@
 #include "ingest/episodes.h"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "base/file.h"
+#include "base/json_stream.h"
 #include "base/log.h"
 
 namespace agnav::ingest {
@@ -52,7 +55,13 @@ bool ReadVec(const Json& j, std::array<double, N>* out) {
   return true;
 }
 
+// An id within int64 (a larger one, 2^63 say, is refused: it would wrap).
 bool ReadId(const Json& j, int64_t* out) {
+  if (j.is_number_unsigned()) {
+    if (j.get<uint64_t>() > uint64_t(INT64_MAX)) return false;
+    *out = static_cast<int64_t>(j.get<uint64_t>());
+    return true;
+  }
   if (j.is_number_integer()) {
     *out = j.get<int64_t>();
     return true;
@@ -60,8 +69,9 @@ bool ReadId(const Json& j, int64_t* out) {
   if (j.is_string()) {
     const std::string s = j.get<std::string>();
     char* end = nullptr;
+    errno = 0;
     long long v = std::strtoll(s.c_str(), &end, 10);
-    if (!s.empty() && *end == '\0') {
+    if (!s.empty() && *end == '\0' && errno != ERANGE) {
       *out = v;
       return true;
     }
@@ -74,21 +84,11 @@ double Dist(const std::array<double, 3>& a, const std::array<double, 3>& b) {
                    (a[2] - b[2]) * (a[2] - b[2]));
 }
 
-Result<Json> LoadJson(const std::string& path) {
-  ASSIGN_OR_RETURN(std::string text, ReadGzipFile(path, /*allow_plain=*/true));
-  try {
-    return Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    return Status::InvalidArgument(path + ": invalid JSON at byte " + std::to_string(e.byte) +
-                                   ": " + e.what());
-  }
-}
-
 void ParseEpisode(const Json& j, const std::string& where, const EpisodeParseOptions& opt,
                   Errors* errors, std::set<std::string>* unknown_keys, store::Episode* e) {
   if (!j.is_object()) return errors->Add(where, "not an object");
   if (!j.contains("episode_id") || !ReadId(j["episode_id"], &e->episode_id)) {
-    return errors->Add(where, "missing or non-integer 'episode_id'");
+    return errors->Add(where, "missing 'episode_id', or not an integer within int64");
   }
   std::string at = where + " (episode " + std::to_string(e->episode_id) + ")";
   if (j.contains("trajectory_id") && !ReadId(j["trajectory_id"], &e->trajectory_id)) {
@@ -293,60 +293,123 @@ Result<std::string> SceneIdFromPath(const std::string& scene_path) {
   return stem;
 }
 
+namespace {
+
+// The episodes file, streamed: each element of `episodes` is parsed and
+// validated as it arrives, and only the Episode is kept.
+class EpisodesVisitor : public JsonVisitor {
+ public:
+  EpisodesVisitor(const std::string& path, const std::string& split,
+                  const EpisodeParseOptions& options, EpisodeFileReport* report)
+      : path_(path), split_(split), options_(options), report_(report),
+        errors_(path, options.max_errors) {}
+
+  Action TopKey(const std::string& key) override {
+    if (key == "episodes") {
+      saw_episodes_ = true;
+      return Action::kEachItem;
+    }
+    if (!kTopKeys.count(key)) {
+      report_->warnings.push_back(path_ + ": unknown top-level key '" + key + "' ignored");
+    }
+    return Action::kSkip;
+  }
+  Status Value(const std::string&, Json) override { return Status::Ok(); }
+  Status Item(const std::string&, const std::string& item, Json j) override {
+    store::Episode e;
+    e.split = split_;
+    const std::string where = "/episodes/" + item;
+    ParseEpisode(j, where, options_, &errors_, &unknown_keys_, &e);
+    auto [it, inserted] = seen_.emplace(e.episode_id, item);
+    if (!inserted && j.is_object() && j.contains("episode_id")) {
+      errors_.Add(where, "duplicate episode_id " + std::to_string(e.episode_id) +
+                             " (first at /episodes/" + it->second + ")");
+    }
+    episodes_.push_back(std::move(e));
+    // Enough errors to show: stop reading.
+    if (errors_.full()) return errors_.ToStatus();
+    return Status::Ok();
+  }
+
+  Result<std::vector<store::Episode>> Finish() {
+    if (!saw_episodes_) {
+      return Status::InvalidArgument(path_ + ": expected an object with an 'episodes' list");
+    }
+    for (const std::string& k : unknown_keys_) {
+      report_->warnings.push_back(path_ + ": unknown episode key '" + k +
+                                  "' kept in the episode's extra fields");
+    }
+    if (!errors_.empty()) return errors_.ToStatus();
+    return std::move(episodes_);
+  }
+
+ private:
+  std::string path_, split_;
+  EpisodeParseOptions options_;
+  EpisodeFileReport* report_;
+  Errors errors_;
+  bool saw_episodes_ = false;
+  std::set<std::string> unknown_keys_;
+  std::vector<store::Episode> episodes_;
+  std::map<int64_t, std::string> seen_;
+};
+
+// The gt file, streamed: a top-level object keyed by episode id, of which
+// only the entries of our episodes are built.
+class GtVisitor : public JsonVisitor {
+ public:
+  GtVisitor(const std::string& path, std::vector<store::Episode>* episodes,
+            const EpisodeParseOptions& options)
+      : errors_(path, options.max_errors) {
+    for (store::Episode& e : *episodes) by_id_[std::to_string(e.episode_id)] = &e;
+  }
+  Action TopKey(const std::string& key) override {
+    return by_id_.count(key) ? Action::kBuild : Action::kSkip;
+  }
+  Status Value(const std::string& key, Json g) override {
+    store::Episode* e = by_id_[key];
+    if (e->has_gt) {
+      errors_.Add("/" + key, "a second ground-truth entry for episode " + key);
+    } else {
+      ApplyGt(g, "/" + key, &errors_, e);
+    }
+    if (errors_.full()) return errors_.ToStatus();
+    return Status::Ok();
+  }
+  Status Item(const std::string&, const std::string&, Json) override { return Status::Ok(); }
+
+  Status Finish(EpisodeFileReport* report) {
+    for (const auto& [key, e] : by_id_) {
+      if (!e->has_gt) {
+        errors_.Add("episode " + key, "no ground-truth entry");
+      } else {
+        report->gt_matched++;
+      }
+    }
+    return errors_.empty() ? Status::Ok() : errors_.ToStatus();
+  }
+
+ private:
+  Errors errors_;
+  std::map<std::string, store::Episode*> by_id_;
+};
+
+}  // namespace
+
 Result<std::vector<store::Episode>> ParseEpisodeFiles(const std::string& episodes_path,
                                                       const std::string& gt_path,
                                                       const std::string& split,
                                                       const EpisodeParseOptions& options,
                                                       EpisodeFileReport* report) {
-  ASSIGN_OR_RETURN(Json root, LoadJson(episodes_path));
-  if (!root.is_object() || !root.contains("episodes") || !root["episodes"].is_array()) {
-    return Status::InvalidArgument(episodes_path + ": expected an object with an 'episodes' list");
-  }
-  for (auto it = root.begin(); it != root.end(); ++it) {
-    if (!kTopKeys.count(it.key())) {
-      report->warnings.push_back(episodes_path + ": unknown top-level key '" + it.key() +
-                                 "' ignored");
-    }
-  }
-  Errors errors(episodes_path, options.max_errors);
-  std::set<std::string> unknown_keys;
-  std::vector<store::Episode> episodes;
-  std::map<int64_t, size_t> seen;
-  const Json& list = root["episodes"];
-  for (size_t i = 0; i < list.size() && !errors.full(); ++i) {
-    store::Episode e;
-    e.split = split;
-    std::string where = "/episodes/" + std::to_string(i);
-    ParseEpisode(list[i], where, options, &errors, &unknown_keys, &e);
-    auto [it, inserted] = seen.emplace(e.episode_id, i);
-    if (!inserted && list[i].contains("episode_id")) {
-      errors.Add(where, "duplicate episode_id " + std::to_string(e.episode_id) +
-                            " (first at /episodes/" + std::to_string(it->second) + ")");
-    }
-    episodes.push_back(std::move(e));
-  }
-  for (const std::string& k : unknown_keys) {
-    report->warnings.push_back(episodes_path + ": unknown episode key '" + k +
-                               "' kept in the episode's extra fields");
-  }
-  if (!errors.empty()) return errors.ToStatus();
-
+  JsonStreamOptions so;
+  so.max_bytes = options.max_json_bytes;
+  EpisodesVisitor visitor(episodes_path, split, options, report);
+  RETURN_IF_ERROR(StreamJsonFile(episodes_path, &visitor, so));
+  ASSIGN_OR_RETURN(std::vector<store::Episode> episodes, visitor.Finish());
   if (!gt_path.empty()) {
-    ASSIGN_OR_RETURN(Json gt, LoadJson(gt_path));
-    if (!gt.is_object())
-      return Status::InvalidArgument(gt_path + ": expected an object keyed by episode id");
-    Errors gt_errors(gt_path, options.max_errors);
-    for (store::Episode& e : episodes) {
-      std::string key = std::to_string(e.episode_id);
-      auto it = gt.find(key);
-      if (it == gt.end()) {
-        gt_errors.Add("episode " + key, "no ground-truth entry");
-        continue;
-      }
-      ApplyGt(*it, "/" + key, &gt_errors, &e);
-      if (e.has_gt) report->gt_matched++;
-    }
-    if (!gt_errors.empty()) return gt_errors.ToStatus();
+    GtVisitor gt(gt_path, &episodes, options);
+    RETURN_IF_ERROR(StreamJsonFile(gt_path, &gt, so));
+    RETURN_IF_ERROR(gt.Finish(report));
   }
   for (const auto& e : episodes) report->episodes_per_scene[e.scene_id]++;
   for (const auto& w : report->warnings) log::Warn("{}", w);

@@ -29,9 +29,13 @@ struct EpisodeParseOptions {
   double quaternion_tolerance = 1e-3;  // | |q| - 1 | allowed
   double endpoint_tolerance_m = 1e-3;  // reference path vs start/goal
   int max_errors = 20;                 // errors collected before giving up
+  // Decompressed bytes read from one file before it is refused (--max-json-mb):
+  // the files are streamed, never held whole, so memory stays bounded below it.
+  uint64_t max_json_bytes = uint64_t(1024) << 20;
 };
 
-// Parses `episodes_path` (json.gz or plain json) and, if not empty, `gt_path`.
+// Parses `episodes_path` (json.gz or plain json) and, if not empty, `gt_path`,
+// each streamed (base/json_stream.h): only the parsed episodes are kept.
 Result<std::vector<store::Episode>> ParseEpisodeFiles(const std::string& episodes_path,
                                                       const std::string& gt_path,
                                                       const std::string& split,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <filesystem>
+#include <iterator>
 #include <set>
 #include <thread>
 
@@ -212,6 +213,35 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
 
 namespace {
 
+// Refuses a replacement of `split` that would empty it or drop episodes it
+// holds, unless `replace`.
+Status CheckReplacement(store::Dataset* dataset, const std::string& split,
+                        const std::vector<store::Episode>& episodes, const std::string& file,
+                        bool replace) {
+  if (replace) return Status::Ok();
+  if (episodes.empty()) {
+    return Status::InvalidArgument(file + ": lists no episodes; nothing was written (pass "
+                                   "--replace to empty split " + split + ")");
+  }
+  ASSIGN_OR_RETURN(std::vector<store::Episode> held, dataset->LoadEpisodes(split));
+  std::set<int64_t> now, kept;
+  for (const auto& e : held) now.insert(e.episode_id);
+  for (const auto& e : episodes) kept.insert(e.episode_id);
+  std::vector<int64_t> dropped;
+  std::set_difference(now.begin(), now.end(), kept.begin(), kept.end(),
+                      std::back_inserter(dropped));
+  if (dropped.empty()) return Status::Ok();
+  std::string few;
+  for (size_t i = 0; i < dropped.size() && i < 5; ++i) {
+    few += (i ? ", " : "") + std::to_string(dropped[i]);
+  }
+  return Status::InvalidArgument(
+      file + ": would drop " + std::to_string(dropped.size()) + " of the " +
+      std::to_string(now.size()) + " episodes split " + split + " holds (" + few +
+      (dropped.size() > 5 ? ", ..." : "") +
+      "); nothing was written (pass --replace to replace the split)");
+}
+
 // Stores validated episodes and summarises them.
 Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::string& split,
                                           const std::vector<store::Episode>& episodes,
@@ -235,15 +265,46 @@ Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::st
 
 }  // namespace
 
+namespace {
+
+Result<std::vector<store::Episode>> ParseForIngest(const std::string& episodes_path,
+                                                   const std::string& gt_path,
+                                                   const std::string& split,
+                                                   const EpisodeIngestOptions& options,
+                                                   EpisodeFileReport* report) {
+  if (split.empty()) return Status::InvalidArgument("--split must not be empty");
+  EpisodeParseOptions po;
+  po.max_json_bytes = options.max_json_bytes;
+  return ParseEpisodeFiles(episodes_path, gt_path, split, po, report);
+}
+
+}  // namespace
+
 Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
                                            const std::string& episodes_path,
-                                           const std::string& gt_path, const std::string& split) {
+                                           const std::string& gt_path, const std::string& split,
+                                           const EpisodeIngestOptions& options) {
   Stopwatch timer;
-  if (split.empty()) return Status::InvalidArgument("--split must not be empty");
   EpisodeFileReport report;
   ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
-                   ParseEpisodeFiles(episodes_path, gt_path, split, {}, &report));
+                   ParseForIngest(episodes_path, gt_path, split, options, &report));
+  RETURN_IF_ERROR(CheckReplacement(dataset, split, episodes, episodes_path, options.replace));
   return StoreEpisodes(dataset, split, episodes, report, timer);
+}
+
+Result<EpisodeIngestResult> IngestEpisodesInto(const std::string& dataset_dir,
+                                               const std::string& episodes_path,
+                                               const std::string& gt_path,
+                                               const std::string& split,
+                                               const EpisodeIngestOptions& options) {
+  Stopwatch timer;
+  EpisodeFileReport report;
+  ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
+                   ParseForIngest(episodes_path, gt_path, split, options, &report));
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(dataset_dir, /*create=*/true));
+  RETURN_IF_ERROR(
+      CheckReplacement(dataset.get(), split, episodes, episodes_path, options.replace));
+  return StoreEpisodes(dataset.get(), split, episodes, report, timer);
 }
 
 Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestRequest& req) {
@@ -253,7 +314,10 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
   // Episodes first: they are validated completely and say which scenes we need.
   EpisodeFileReport report;
   ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
-                   ParseEpisodeFiles(req.episodes_path, req.gt_path, req.split, {}, &report));
+                   ParseForIngest(req.episodes_path, req.gt_path, req.split, req.episodes,
+                                  &report));
+  RETURN_IF_ERROR(CheckReplacement(dataset, req.split, episodes, req.episodes_path,
+                                   req.episodes.replace));
   std::map<std::string, std::string> scene_files;  // id -> path
   for (const auto& e : episodes) {
     if (scene_files.count(e.scene_id)) continue;

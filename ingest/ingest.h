@@ -59,14 +59,32 @@ struct EpisodeIngestResult {
   Json ToJson() const;
 };
 
-// Validates everything, then replaces the split in one transaction.
+struct EpisodeIngestOptions {
+  // Replacing a split is refused when the new file lists no episodes, or
+  // would drop episodes the split holds (a wrong or cut file), unless set.
+  bool replace = false;
+  uint64_t max_json_bytes = uint64_t(1024) << 20;  // per file, decompressed (--max-json-mb)
+};
+
+// Validates everything (the files are streamed, memory bounded by what is
+// kept), then replaces the split in one transaction; nothing is written
+// when anything is refused.
 Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
                                            const std::string& episodes_path,
-                                           const std::string& gt_path, const std::string& split);
+                                           const std::string& gt_path, const std::string& split,
+                                           const EpisodeIngestOptions& options = {});
+// The same into the dataset directory `dataset_dir`, which is created only
+// once the files are found good.
+Result<EpisodeIngestResult> IngestEpisodesInto(const std::string& dataset_dir,
+                                               const std::string& episodes_path,
+                                               const std::string& gt_path,
+                                               const std::string& split,
+                                               const EpisodeIngestOptions& options = {});
 
 struct Mp3dIngestRequest {
   std::string scenes_root;  // holds mp3d/<id>/<id>.glb
   std::string episodes_path, gt_path, split = "val_unseen";
+  EpisodeIngestOptions episodes;
   int jobs = 1;  // scenes imported in parallel
   bool force = false;
   bool allow_missing_textures = false;

@@ -55,6 +55,9 @@ inline Vec3 RotateY(const Vec3& p, double a) {
 }
 
 inline constexpr int kMaxViews = 36;
+// views x width x height of one observation: 36 views of 1024 x 1024 fit,
+// 36 of 8192 x 8192 (2.4 Gpixel) do not.
+inline constexpr int64_t kMaxRigPixels = int64_t(64) << 20;
 
 struct Rig {
   int views = 4;                  // [1, kMaxViews]

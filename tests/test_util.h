@@ -30,11 +30,15 @@ std::string SourcePath(const std::string& rel);
 
 struct RunResult {
   int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
+  std::string out;        // stdout
+  std::string err;        // stderr
+  double peak_rss_mb = 0;  // RunAgnavArgs only: the process's peak resident memory
+  double seconds = 0;      // RunAgnavArgs only: wall time
 };
 // Runs the agnav binary with `args` (a shell-quoted string).
 RunResult RunAgnav(const std::string& args);
+// Runs it with `args` as they are (no shell), measuring its peak memory.
+RunResult RunAgnavArgs(const std::vector<std::string>& args);
 // Starts it in the background (output to /dev/null); returns its pid, to be
 // killed or waited for by the caller.
 int SpawnAgnav(const std::vector<std::string>& args);
