@@ -35,6 +35,8 @@ const char* Status::CodeName(Code code) {
       return "resource exhausted";
     case Code::kRefused:
       return "refused";
+    case Code::kDataLoss:
+      return "damaged store";
   }
   return "unknown";
 }

@@ -38,6 +38,7 @@ class [[nodiscard]] Status {
                          // not retry
     kRefused,  // a server refuses every request as configured (401/403/404, a 400 naming a
                // parameter): fix the config or the key; retrying cannot help
+    kDataLoss,  // a store file is damaged (SQLITE_CORRUPT/NOTADB): stop writing to it
   };
 
   Status() = default;
@@ -63,6 +64,7 @@ class [[nodiscard]] Status {
     return Status(Code::kResourceExhausted, std::move(msg));
   }
   static Status Refused(std::string msg) { return Status(Code::kRefused, std::move(msg)); }
+  static Status DataLoss(std::string msg) { return Status(Code::kDataLoss, std::move(msg)); }
   static Status FromCode(Code code, std::string msg) {
     return code == Code::kOk ? Status() : Status(code, std::move(msg));
   }

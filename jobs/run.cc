@@ -579,9 +579,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
         return false;  // left running: it restarts, replayed from the cache
       }
       if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
-          st.code() == Status::Code::kRefused) {
-        // The store, the quota or a refusal of every request: stop now; the
-        // episode is not charged and restarts on the next start.
+          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss) {
+        // The store, the quota, a refusal of every request or a damaged file
+        // (the cache, the dataset): stop now; the episode is not charged and
+        // restarts on the next start.
         stopping = true;
         return st;
       }
@@ -645,7 +646,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     for (auto& t : threads) t.join();
   }
   progress.Finish();
-  if (cache) RETURN_IF_ERROR(FlushCache(cache.get()));
+  if (cache && fatal.code() != Status::Code::kDataLoss) RETURN_IF_ERROR(FlushCache(cache.get()));
   RETURN_IF_ERROR(fatal);
   if (StopSignal() != 0) {
     summary.stopped_by = StopSignalName(StopSignal());

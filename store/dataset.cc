@@ -91,6 +91,7 @@ Result<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir, bool crea
   }
   Db::Options options;
   options.create = create;
+  options.damaged_hint = "; ingest the dataset again (agnav ingest ...) into a fresh directory";
   ASSIGN_OR_RETURN(std::unique_ptr<Db> db, Db::Open(path, options));
   RETURN_IF_ERROR(db->Migrate(Migrations(), "dataset"));
   return std::unique_ptr<Dataset>(new Dataset(dir, std::move(db)));

@@ -47,9 +47,36 @@ struct CacheStats {
   Json ToJson() const;
 };
 
+// `agnav cache verify`: what SQLite's integrity check and a read of every
+// entry find.
+struct CacheVerifyReport {
+  std::vector<std::string> problems;  // integrity_check's, then unreadable or mismatched rows
+  int64_t entries = 0, images = 0;    // rows read back whole and consistent
+  bool ok() const { return problems.empty(); }
+  Json ToJson() const;
+};
+
+// `agnav cache salvage`: every entry and image that could be read whole
+// and whose key is the SHA-256 of its content (envelope, image bytes),
+// copied into a fresh cache.
+struct CacheSalvageReport {
+  int64_t entries = 0, images = 0;                  // copied
+  int64_t entries_lost = 0, images_lost = 0;        // unreadable or inconsistent
+  Json ToJson() const;
+};
+
 class ResponseCache {
  public:
+  // Checks the file (PRAGMA quick_check): a damaged one is DataLoss, with
+  // what to do (DamagedHint); so is any later operation that meets damage,
+  // after which nothing more is written to it.
   static Result<std::unique_ptr<ResponseCache>> Open(const std::string& path, bool create);
+  static std::string DamagedHint(const std::string& path);
+  // Integrity check plus a read of every row (read-only; works on a damaged file).
+  static Result<CacheVerifyReport> Verify(const std::string& path);
+  // Copies what can be read of `damaged` into a new cache file `out` (which
+  // must not exist), row by row, so one damaged page costs only its rows.
+  static Result<CacheSalvageReport> Salvage(const std::string& damaged, const std::string& out);
   ~ResponseCache();
 
   // The entry for `key`, counting a hit unless `peek`; nullopt on a miss.
@@ -84,6 +111,7 @@ class ResponseCache {
   std::string path_;
   mutable std::mutex mu_;
   std::map<std::string, CachedResponse> pending_;  // paid for, not yet written
+  Status damaged_;                                 // DataLoss once met: no more writes
   std::unique_ptr<Db> db_;
 };
 

@@ -79,6 +79,10 @@ RunStore::~RunStore() = default;
 Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool create) {
   Db::Options o;
   o.create = create;
+  o.check = true;  // a damaged store is refused before a run writes into it
+  o.damaged_hint = "; agnav stopped using it: restore it from a copy, or `agnav run CONFIG "
+                   "--force-new` starts the run over (its response cache is kept: no answer "
+                   "is paid for twice)";
   ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
   RETURN_IF_ERROR(db->Migrate(Migrations(), "run_store"));
   return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));

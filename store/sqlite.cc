@@ -18,14 +18,40 @@ Result<std::unique_ptr<Db>> Db::Open(const std::string& path, const Options& opt
     sqlite3_close(raw);
     return Status::FromCode(CodeFor(rc), path + ": cannot open database: " + msg);
   }
-  std::unique_ptr<Db> db(new Db(raw, path));
+  std::unique_ptr<Db> db(new Db(raw, path, options.damaged_hint));
   sqlite3_busy_timeout(raw, options.busy_timeout_ms);
   sqlite3_extended_result_codes(raw, 1);
   if (!options.read_only) {
     if (options.wal) RETURN_IF_ERROR(db->ExecScript("PRAGMA journal_mode=WAL;"));
     RETURN_IF_ERROR(db->ExecScript("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;"));
   }
+  if (options.check) {
+    ASSIGN_OR_RETURN(std::vector<std::string> problems, db->Check(/*full=*/false, 5));
+    if (!problems.empty()) {
+      std::string detail = problems.front();
+      if (problems.size() > 1) detail += "; and more";
+      return db->Damaged("quick_check: " + detail);
+    }
+  }
   return db;
+}
+
+Result<std::vector<std::string>> Db::Check(bool full, int max_problems) {
+  ASSIGN_OR_RETURN(Statement q, Prepare(std::string(full ? "PRAGMA integrity_check(" :
+                                                           "PRAGMA quick_check(") +
+                                        std::to_string(max_problems) + ")"));
+  std::vector<std::string> problems;
+  while (true) {
+    ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    const std::string line = q.ColumnText(0);
+    if (line != "ok") problems.push_back(line);
+  }
+  return problems;
+}
+
+Status Db::Damaged(const std::string& detail) const {
+  return Status::DataLoss(path_ + " is damaged (" + detail + ")" + hint_);
 }
 
 Db::~Db() { sqlite3_close_v2(db_); }
@@ -41,10 +67,10 @@ Status::Code Db::CodeFor(int rc) {
       return Status::Code::kUnavailable;
     case SQLITE_CORRUPT:
     case SQLITE_NOTADB:
-      return Status::Code::kCorruption;
-    case SQLITE_FULL:
+      return Status::Code::kDataLoss;
+    case SQLITE_FULL:  // a full disk is not a quota: exit 1, "free space and rerun"
     case SQLITE_NOMEM:
-      return Status::Code::kResourceExhausted;
+      return Status::Code::kIoError;
     case SQLITE_CONSTRAINT:
       return Status::Code::kAlreadyExists;
     case SQLITE_INTERRUPT:
@@ -60,8 +86,15 @@ Status::Code Db::CodeFor(int rc) {
 }
 
 Status Db::Error(const std::string& what) const {
-  return Status::FromCode(CodeFor(sqlite3_extended_errcode(db_)),
-                          path_ + ": " + what + ": " + sqlite3_errmsg(db_));
+  const int rc = sqlite3_extended_errcode(db_);
+  if ((rc & 0xff) == SQLITE_CORRUPT || (rc & 0xff) == SQLITE_NOTADB) {
+    return Damaged(std::string(sqlite3_errmsg(db_)) + ", in " + what);
+  }
+  if ((rc & 0xff) == SQLITE_FULL) {
+    return Status::IoError("disk full: free space and rerun to resume (" + path_ + ": " + what +
+                           ": " + sqlite3_errmsg(db_) + ")");
+  }
+  return Status::FromCode(CodeFor(rc), path_ + ": " + what + ": " + sqlite3_errmsg(db_));
 }
 
 Result<Statement> Db::Prepare(std::string_view sql) {

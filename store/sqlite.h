@@ -29,6 +29,12 @@ class Db {
     bool read_only = false;
     int busy_timeout_ms = 30000;  // wait this long for another writer
     bool wal = true;              // journal_mode=WAL (not on NFS: one file per shard instead)
+    // PRAGMA quick_check when opened: a file whose pages are damaged is
+    // refused as DataLoss before anything reads or writes it (a full pass
+    // over the file: the stores a run writes).
+    bool check = false;
+    // Appended to every DataLoss message: what to do about this file.
+    std::string damaged_hint;
   };
 
   static Result<std::unique_ptr<Db>> Open(const std::string& path, const Options& options);
@@ -50,6 +56,9 @@ class Db {
   // transaction. A database newer than the last migration is refused.
   Status Migrate(const std::vector<Migration>& migrations, const std::string& schema_name);
   Result<int> SchemaVersion(const std::string& schema_name);
+  // PRAGMA integrity_check (full) or quick_check: the problems it reports,
+  // at most `max_problems`; empty when the file is sound.
+  Result<std::vector<std::string>> Check(bool full, int max_problems = 100);
 
   // Changes how long a statement waits for another writer (Options::busy_timeout_ms).
   void SetBusyTimeout(int ms);
@@ -59,15 +68,19 @@ class Db {
 
   // A Status for the connection's last error, "<file>: <what>: <sqlite message>",
   // with SQLite's result code mapped: BUSY/LOCKED -> unavailable, CORRUPT/NOTADB ->
-  // corruption, FULL -> resource exhausted, CONSTRAINT -> already exists,
-  // INTERRUPT -> cancelled, CANTOPEN -> not found, anything else -> I/O error.
+  // data loss ("<file> is damaged ...", with the damaged hint), FULL -> I/O
+  // error "disk full: free space and rerun to resume", CONSTRAINT -> already
+  // exists, INTERRUPT -> cancelled, CANTOPEN -> not found, anything else -> I/O error.
   Status Error(const std::string& what) const;
   static Status::Code CodeFor(int sqlite_result_code);
 
  private:
-  Db(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  Db(sqlite3* db, std::string path, std::string hint)
+      : db_(db), path_(std::move(path)), hint_(std::move(hint)) {}
+  Status Damaged(const std::string& detail) const;
   sqlite3* db_;
   std::string path_;
+  std::string hint_;
 };
 
 // A prepared statement. Bind indices are 1-based, column indices 0-based.

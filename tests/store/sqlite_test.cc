@@ -104,8 +104,10 @@ TEST(SqliteTest, ResultCodesMapToStatusCodes) {
   ASSERT_OK(WriteFileAtomic(junk, std::string(4096, 'x')));
   auto j = Db::Open(junk, {});
   Status s = j.ok() ? (*j)->ExecScript("SELECT * FROM sqlite_master;") : j.status();
-  EXPECT_EQ(s.code(), Status::Code::kCorruption) << s.ToString();
-  EXPECT_EQ(Db::CodeFor(13 /* SQLITE_FULL */), Status::Code::kResourceExhausted);
+  EXPECT_EQ(s.code(), Status::Code::kDataLoss) << s.ToString();
+  EXPECT_NE(s.message().find(junk + " is damaged"), std::string::npos) << s.message();
+  // A full disk is not a quota (exit 4 is the API's): an I/O error, exit 1.
+  EXPECT_EQ(Db::CodeFor(13 /* SQLITE_FULL */), Status::Code::kIoError);
   EXPECT_EQ(Db::CodeFor(9 /* SQLITE_INTERRUPT */), Status::Code::kCancelled);
 }
 
