@@ -51,13 +51,18 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--shard", *shard,
                   "run shard i of n (i/n); default: the array job's environment (Slurm, "
                   "Kubernetes Indexed Job, AWS Batch), else all");
+  auto wait = std::make_shared<bool>(false);
+  cmd->add_flag("--wait", *wait,
+                "when another agnav is writing this run store, wait for it to end (default: "
+                "refuse at once, naming it)");
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
   Bind(cmd, flags, exit_code,
-       [config, sets, force_new, shard, parallel, store_dir, plan, print_config,
+       [config, sets, force_new, shard, parallel, store_dir, plan, print_config, wait,
         &flags]() -> Result<Outcome> {
          ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
          c.force_new = *force_new;
+         c.wait_for_lock = *wait;
          c.shard = *shard;
          if (*parallel > 0) c.parallel = *parallel;
          if (!store_dir->empty()) c.store_dir = *store_dir;

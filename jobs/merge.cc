@@ -7,6 +7,7 @@
 #include "base/file.h"
 #include "base/json.h"
 #include "base/log.h"
+#include "jobs/run_lock.h"
 #include "jobs/shard.h"
 #include "store/response_cache.h"
 
@@ -201,7 +202,9 @@ Result<MergeResult> Merge(const std::string& run_dir) {
     if (!present[assigned[i]]) r.missing.push_back(manifest[i].episode_id);
   }
 
-  // Rebuild beside, then rename into place.
+  // Rebuild beside, then rename into place, holding run.sqlite's lock (a
+  // second merge, or a run into run.sqlite, waits its turn or is refused).
+  ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(r.out, "", /*wait=*/false));
   const std::string tmp = r.out + ".merging";
   RETURN_IF_ERROR(RemoveStoreFiles(tmp));
   {

@@ -15,6 +15,7 @@
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
 #include "jobs/episode_sets.h"
+#include "jobs/run_lock.h"
 #include "jobs/scene_cache.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
@@ -441,6 +442,10 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
   std::shared_ptr<store::ResponseCache> cache;
   RETURN_IF_ERROR(MakeDirs(c.run_dir));
   if (!c.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c.store_dir));
+  // One writer per store: the lock sits in the run directory even when the
+  // store is on node-local disk, so a requeued task and its original meet.
+  ASSIGN_OR_RETURN(RunLock lock,
+                   RunLock::Acquire(plan.store, c.run_dir, c.wait_for_lock, should_stop));
   if (c.policy.type == "openai" && mode != agent::CacheMode::kOff) {
     // A shard's own cache unless one is configured (merge combines them).
     const std::string& path = plan.cache;

@@ -45,6 +45,9 @@ struct RunConfig {
   // response cache: answers already paid for are reused) and start over.
   // Not a config key and not part of the identity.
   bool force_new = false;
+  // `agnav run --wait`: when another process holds the run store's lock
+  // (jobs/run_lock.h), wait for it instead of refusing. Not a config key.
+  bool wait_for_lock = false;
   // Sharding (jobs/shard.h): `--shard i/n`, or the array job's environment;
   // `jobs.shards` gives n where the environment has only an index
   // (Kubernetes). Not part of the identity: every shard is the same run.

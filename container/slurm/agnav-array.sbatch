@@ -50,6 +50,19 @@ fi
 RUN_DIR=${PLAN[run_dir]}
 SCRATCH=${AGNAV_SCRATCH:-${TMPDIR:-/tmp}}/agnav-${SLURM_JOB_ID}-${SLURM_ARRAY_TASK_ID}
 mkdir -p "$SCRATCH" "$RUN_DIR"
+
+# One writer per shard store, for the whole task: copy in, run, copy back.
+# The lock is agnav's own (flock on <store>.lock in the run directory); agnav
+# run uses the descriptor passed in AGNAV_RUN_LOCK_FD. A requeued task that
+# meets its original still copying back waits for it (AGNAV_LOCK_WAIT
+# seconds, default 600), then resumes from what the original copied back.
+LOCK="$RUN_DIR/$(basename "${PLAN[store]}").lock"
+exec 9>>"$LOCK"
+if ! flock -w "${AGNAV_LOCK_WAIT:-600}" 9; then
+  echo "agnav-array: $LOCK is held by another agnav ($(cat "$LOCK")); not starting shard ${PLAN[shard]} twice" >&2
+  exit 1
+fi
+export AGNAV_RUN_LOCK_FD=9
 FILES=("$(basename "${PLAN[store]}")")
 [ -n "${PLAN[cache]}" ] && FILES+=("$(basename "${PLAN[cache]}")")
 echo "agnav-array: task ${SLURM_ARRAY_TASK_ID} of job ${SLURM_ARRAY_JOB_ID} (restart ${SLURM_RESTART_COUNT:-0}) on $(hostname): shard ${PLAN[shard]}, ${PLAN[episodes]} episodes, files in $SCRATCH"
