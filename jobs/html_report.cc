@@ -8,6 +8,7 @@
 
 #include "agent/images.h"
 #include "base/file.h"
+#include "jobs/output_dir.h"
 #include "render/renderer.h"
 #include "report/rescore.h"
 #include "sim/scene_session.h"
@@ -232,9 +233,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
                              const std::vector<report::Baseline>& baselines,
                              const HtmlReportOptions& o) {
   if (o.out_dir.empty()) return Status::InvalidArgument("the HTML report needs --out DIR");
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) return Status::IoError(o.out_dir + ": cannot create: " + ec.message());
+  ASSIGN_OR_RETURN(OutputDir out, OutputDir::Open(o.out_dir));
   Json notes = Json::array();
   int pages = 0, images = 0;
   std::string body = "<h1>agnav report</h1>\n<ul>";
@@ -254,7 +253,6 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     const report::RunReport& run = runs[ri];
     const std::string label = run.Label(report::TableKind::kMain);
     const std::string dir = "run" + std::to_string(ri);
-    std::filesystem::create_directories(o.out_dir + "/" + dir + "/img", ec);
     const std::string store_path = report::RunStorePath(run.run_dir);
     ASSIGN_OR_RETURN(auto store, report::OpenRun(run.run_dir));
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
@@ -414,7 +412,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
             if (!jpeg.ok()) continue;
             const std::string name = "img/ep" + std::to_string(e.episode_id) + "_s" +
                                      std::to_string(s.step) + "_v" + std::to_string(v) + ".jpg";
-            RETURN_IF_ERROR(WriteFileAtomic(o.out_dir + "/" + dir + "/" + name, *jpeg));
+            RETURN_IF_ERROR(out.Write(dir + "/" + name, *jpeg));
             ++images;
             p += "<img src=\"" + name + "\" width=\"192\" alt=\"view " + std::to_string(v) + "\">";
           }
@@ -425,7 +423,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
           if (map.ok()) {
             const std::string name = "img/ep" + std::to_string(e.episode_id) + "_s" +
                                      std::to_string(s.step) + "_map.png";
-            RETURN_IF_ERROR(WriteFileAtomic(o.out_dir + "/" + dir + "/" + name, *map));
+            RETURN_IF_ERROR(out.Write(dir + "/" + name, *map));
             ++images;
             p += "<img src=\"" + name + "\" width=\"192\" alt=\"map image\">";
           }
@@ -461,12 +459,12 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
         }
         p += "</tbody></table></details>";
       }
-      RETURN_IF_ERROR(WriteFileAtomic(o.out_dir + "/" + dir + "/" + page,
-                                      Page("Episode " + std::to_string(e.episode_id), p)));
+      RETURN_IF_ERROR(
+          out.Write(dir + "/" + page, Page("Episode " + std::to_string(e.episode_id), p)));
       ++pages;
     }
     list += "</tbody></table>";
-    RETURN_IF_ERROR(WriteFileAtomic(o.out_dir + "/" + dir + "/index.html", Page(label, list)));
+    RETURN_IF_ERROR(out.Write(dir + "/index.html", Page(label, list)));
     std::sort(costs.begin(), costs.end());
     for (size_t i = 0; i < costs.size(); ++i) s_cost.points.push_back({double(i + 1), costs[i]});
     cost.push_back(s_cost);
@@ -482,8 +480,9 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
   body += LinePlot("Cost per episode (sorted)", "episodes", "USD", cost);
   for (const Json& n : notes)
     body += "<p class=\"note\">" + HtmlEscape(n.get<std::string>()) + "</p>";
-  const std::string index = o.out_dir + "/index.html";
-  RETURN_IF_ERROR(WriteFileAtomic(index, Page("agnav report", body)));
+  const std::string index = out.PathOf("index.html");
+  RETURN_IF_ERROR(out.Write("index.html", Page("agnav report", body)));
+  RETURN_IF_ERROR(out.Finish());
   return Json{{"index", index}, {"pages", pages}, {"images", images}, {"notes", notes}};
 }
 

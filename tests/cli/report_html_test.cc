@@ -110,3 +110,45 @@ TEST(ReportHtmlTest, IndexAndEpisodePagesRenderInChromiumAndMarkupStaysText) {
 
 }  // namespace
 }  // namespace agnav
+
+namespace agnav {
+namespace {
+
+// --out DIR is written only when empty or holding an earlier agnav report:
+// a user's index.html is kept, and an earlier report's stale pages are
+// removed, nothing else.
+TEST(ReportHtmlTest, TheOutputDirectoryKeepsAUsersFilesAndLosesStalePages) {
+  testing::TempDir dir;
+  auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes 2 --seed 5 " +
+                        "--dataset '" + dir / "ds" + "'");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  for (const char* name : {"a", "b"}) {
+    const std::string config = dir / (std::string(name) + ".yaml");
+    ASSERT_OK(WriteFileAtomic(config, "dataset: " + dir / "ds" + "\nsplit: val\nrun_dir: " +
+                                          dir / name +
+                                          "\nsim: {width: 64, height: 64}\npolicy: {type: "
+                                          "oracle}\n"));
+    ASSERT_EQ(RunAgnav("run '" + config + "'").exit_code, 0);
+  }
+  // A user's directory: refused, untouched.
+  ASSERT_OK(MakeDirs(dir / "mine"));
+  ASSERT_OK(WriteFileAtomic(dir / "mine/index.html", "my notes"));
+  auto refused = RunAgnav("report '" + dir / "a" + "' --format html --out '" + dir / "mine" + "'");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("holds files but no earlier agnav report"), std::string::npos)
+      << refused.err;
+  EXPECT_EQ(*ReadFile(dir / "mine/index.html"), "my notes");
+  // Two runs, then one: the second run's pages go, a user's file beside stays.
+  const std::string out = "' --format html --out '" + dir / "html" + "'";
+  ASSERT_EQ(RunAgnav("report '" + dir / "a" + "' '" + dir / "b" + out).exit_code, 0);
+  ASSERT_TRUE(std::filesystem::exists(dir / "html/run1/index.html"));
+  ASSERT_OK(WriteFileAtomic(dir / "html/README.txt", "mine"));
+  auto again = RunAgnav("report '" + dir / "a" + out);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "html/run1"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "html/run0/index.html"));
+  EXPECT_EQ(*ReadFile(dir / "html/README.txt"), "mine");
+}
+
+}  // namespace
+}  // namespace agnav
