@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 
 namespace agnav {
 namespace {
@@ -54,32 +55,103 @@ Result<std::string> ReadFile(const std::string& path) {
   return out;
 }
 
+namespace {
+
+std::mutex g_faults_mu;
+FileFaults g_faults;  // guarded by g_faults_mu
+
+// Whether an armed fault fires now (counts it down).
+bool Fault(int FileFaults::*counter) {
+  std::lock_guard<std::mutex> lock(g_faults_mu);
+  if (g_faults.*counter <= 0) return false;
+  --(g_faults.*counter);
+  return true;
+}
+
+ssize_t Write(int fd, const void* data, size_t n) {
+  {
+    std::lock_guard<std::mutex> lock(g_faults_mu);
+    if (g_faults.writes_before_full == 0) {
+      errno = ENOSPC;
+      return -1;
+    }
+    if (g_faults.writes_before_full > 0) --g_faults.writes_before_full;
+  }
+  return ::write(fd, data, n);
+}
+
+int Fsync(int fd) {
+  if (Fault(&FileFaults::fail_fsyncs)) {
+    errno = EIO;
+    return -1;
+  }
+  return ::fsync(fd);
+}
+
+int Rename(const char* from, const char* to) {
+  if (Fault(&FileFaults::fail_renames)) {
+    errno = EIO;
+    return -1;
+  }
+  return ::rename(from, to);
+}
+
+// An errno as a Status, ENOSPC as "disk full".
+Status ErrnoStatus(const std::string& what) {
+  if (errno == ENOSPC || errno == EDQUOT) {
+    return Status::IoError("disk full: free space and rerun to resume (" + what + ": " +
+                           ErrnoText() + ")");
+  }
+  return Status::IoError(what + ": " + ErrnoText());
+}
+
+}  // namespace
+
+void SetFileFaults(const FileFaults& faults) {
+  std::lock_guard<std::mutex> lock(g_faults_mu);
+  g_faults = faults;
+}
+
+Status SyncDirectory(const std::string& dir) {
+  int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return ErrnoStatus(dir + ": cannot open the directory");
+  const int rc = Fsync(fd);
+  Status s = rc == 0 ? Status::Ok() : ErrnoStatus(dir + ": fsync of the directory failed");
+  ::close(fd);
+  return s;
+}
+
+Status RenameDurably(const std::string& from, const std::string& to) {
+  if (Rename(from.c_str(), to.c_str()) != 0) return ErrnoStatus(to + ": rename failed");
+  return SyncDirectory(std::filesystem::path(to).parent_path().string());
+}
+
 Status WriteFileAtomic(const std::string& path, std::span<const uint8_t> data) {
   std::string tmp = TempName(path);
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Status::IoError(tmp + ": cannot create: " + ErrnoText());
+  if (fd < 0) return ErrnoStatus(tmp + ": cannot create");
+  // On any failure: the descriptor closed, the temp file gone, the old file as it was.
+  auto fail = [&](const std::string& what) {
+    Status s = ErrnoStatus(path + ": " + what);
+    if (fd >= 0) ::close(fd);
+    ::unlink(tmp.c_str());
+    return s;
+  };
   size_t done = 0;
   while (done < data.size()) {
-    ssize_t w = ::write(fd, data.data() + done, data.size() - done);
+    ssize_t w = Write(fd, data.data() + done, data.size() - done);
     if (w < 0) {
       if (errno == EINTR) continue;
-      Status s = Status::IoError(path + ": write failed: " + ErrnoText());
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      return s;
+      return fail("write failed");
     }
     done += static_cast<size_t>(w);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    ::unlink(tmp.c_str());
-    return Status::IoError(path + ": fsync/close failed: " + ErrnoText());
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    Status s = Status::IoError(path + ": rename failed: " + ErrnoText());
-    ::unlink(tmp.c_str());
-    return s;
-  }
-  return Status::Ok();
+  if (Fsync(fd) != 0) return fail("fsync failed");
+  const int closed = ::close(fd);
+  fd = -1;
+  if (closed != 0) return fail("close failed");
+  if (Rename(tmp.c_str(), path.c_str()) != 0) return fail("rename failed");
+  return SyncDirectory(std::filesystem::path(path).parent_path().string());
 }
 
 Status WriteFileAtomic(const std::string& path, const std::string& data) {

@@ -18,6 +18,9 @@
 namespace agnav {
 
 Result<std::string> ReadFile(const std::string& path);
+// WriteFileAtomic and RenameDurably fsync the file, rename it, then fsync
+// the directory, so that once they return the new name survives a power
+// cut. ENOSPC reads "disk full: free space and rerun to resume".
 Status WriteFileAtomic(const std::string& path, std::span<const uint8_t> data);
 Status WriteFileAtomic(const std::string& path, const std::string& data);
 
@@ -28,6 +31,20 @@ Result<std::string> ReadGzipFile(const std::string& path, bool allow_plain = fal
 // Gzip-compresses `data` into `path` atomically. The header's mtime is 0 (none),
 // so output is byte-identical for identical input.
 Status WriteGzipFileAtomic(const std::string& path, const std::string& data, int level = 6);
+
+// rename(2) of `from` over `to`, then an fsync of `to`'s directory.
+Status RenameDurably(const std::string& from, const std::string& to);
+// fsync of a directory (after a rename or an unlink in it).
+Status SyncDirectory(const std::string& dir);
+
+// Fault injection for tests (leveldb's fault-injecting Env): the next file
+// operations of this module fail as armed, process-wide. Not for production.
+struct FileFaults {
+  int fail_fsyncs = 0;         // the next N fsyncs fail with EIO
+  int fail_renames = 0;        // the next N renames fail with EIO
+  int writes_before_full = -1;  // writes that succeed before the next fails with ENOSPC
+};
+void SetFileFaults(const FileFaults& faults);
 
 // Creates the directory and its parents; OK if it exists.
 Status MakeDirs(const std::string& path);

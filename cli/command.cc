@@ -8,6 +8,22 @@
 
 namespace agnav::cli {
 
+// `text` with control bytes (a NUL from a file cuts a C string short)
+// shown as \xNN; newlines and tabs kept.
+std::string Printable(const std::string& text) {
+  std::string out;
+  for (unsigned char c : text) {
+    if (c < 0x20 && c != '\n' && c != '\t') {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out;
+}
+
 int ExitCodeFor(const Status& s) {
   switch (s.code()) {
     case Status::Code::kResourceExhausted:
@@ -34,7 +50,7 @@ void Bind(CLI::App* cmd, const GlobalFlags& flags, int* exit_code, CommandFn fn)
       r = Status::Internal("internal error: an unknown exception");
     }
     if (!r.ok()) {
-      const std::string message = Redact(r.status().message());
+      const std::string message = Printable(Redact(r.status().message()));
       std::fprintf(stderr, "agnav %s: error: %s\n", cmd->get_name().c_str(), message.c_str());
       if (flags.json) {
         Json err = {{"ok", false},

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "base/file.h"
+#include "base/json.h"
 #include "base/json_stream.h"
 #include "base/log.h"
 
@@ -270,6 +271,12 @@ std::string SceneRelativePath(const std::string& scene_path) {
 Result<std::string> SceneIdFromPath(const std::string& scene_path) {
   std::string rel = SceneRelativePath(scene_path);
   if (rel.empty()) return Status::InvalidArgument("empty scene_id");
+  for (unsigned char c : scene_path) {
+    if (c < 0x20 || c == 0x7f) {
+      return Status::InvalidArgument("scene_id '" + Excerpt(scene_path, 200) +
+                                     "' holds a control character (shown as '?')");
+    }
+  }
   std::filesystem::path p(rel);
   if (p.is_absolute() || rel[0] == '/' || rel[0] == '\\') {
     return Status::InvalidArgument("scene_id '" + scene_path + "' is an absolute path");

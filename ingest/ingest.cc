@@ -43,6 +43,10 @@ Result<bool> IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req,
   std::vector<uint32_t> sections;
   auto meta = store::ReadPackMeta(dataset->PackPath(req.scene_id), &sections);
   if (!meta.ok()) return false;  // missing or corrupt pack: rebuild it
+  // The pack's own options, not only the record's: a re-ingest with new
+  // options that crashed between storing the record and publishing the
+  // pack left the old pack under the new record.
+  if (meta->options_key != r.options_key) return false;
   auto sha = SourceSha256(req.files, Dependencies(req, meta->dependency_paths));
   if (!sha.ok() || *sha != r.source_sha256 || meta->source_sha256 != r.source_sha256) return false;
   out->vertices = r.vertices;
@@ -182,11 +186,8 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   rec.pack_bytes = stats->file_bytes;
   rec.ingested_at = UtcNowIso8601();
   if (Status s = dataset->UpsertScene(rec); !s.ok()) return discard(s);
-  std::error_code ec;
-  fs::rename(staged, out.pack_path, ec);
-  if (ec) {
-    return discard(Status::IoError(out.pack_path + ": cannot publish the pack: " + ec.message()));
-  }
+  Status published = RenameDurably(staged, out.pack_path);
+  if (!published.ok()) return discard(published.WithContext("cannot publish the pack"));
 
   out.vertices = rec.vertices;
   out.triangles = rec.triangles;

@@ -82,13 +82,20 @@ class ScriptedModel : public agent::HttpTransport {
   std::atomic<int64_t> requests_{0};
 };
 
-std::map<int64_t, Json> StoredMetrics(const std::string& path) {
+// Episode id -> metrics of a finished run; an error when the store cannot be
+// read or an episode is not done (so an empty comparison never passes).
+Result<std::map<int64_t, Json>> StoredMetrics(const std::string& path) {
   std::map<int64_t, Json> out;
-  auto store = store::RunStore::OpenReadOnly(path);
-  if (!store.ok()) return out;
-  auto eps = (*store)->Episodes();
-  if (!eps.ok()) return out;
-  for (const auto& e : *eps) out[e.episode_id] = e.metrics;
+  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, store->Episodes());
+  for (const auto& e : eps) {
+    if (e.status != store::kEpisodeDone || e.metrics.is_null()) {
+      return Status::Internal(path + ": episode " + std::to_string(e.episode_id) + " is " +
+                              e.status + ", not done");
+    }
+    out[e.episode_id] = e.metrics;
+  }
+  if (out.empty()) return Status::Internal(path + ": no episodes");
   return out;
 }
 
@@ -144,7 +151,7 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
                             std::to_string(recorded.done) + " of " +
                             std::to_string(recorded.episodes) + " episodes");
   }
-  const auto expected = StoredMetrics(record_config.run_dir + "/run.sqlite");
+  ASSIGN_OR_RETURN(const auto expected, StoredMetrics(record_config.run_dir + "/run.sqlite"));
   log::Info("bench replay: recorded {} episodes, {} steps, {} model calls in {:.1f} s",
             recorded.done, recorded.decision_steps, model->requests(), record_s);
 
@@ -169,7 +176,8 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
     const double seconds = t.Seconds();
     const int64_t http = model->requests() - before + s.requests;
     if (k == o.parallel.front()) base_s = seconds;
-    const bool same = StoredMetrics(c.run_dir + "/run.sqlite") == expected;
+    ASSIGN_OR_RETURN(const auto replayed, StoredMetrics(c.run_dir + "/run.sqlite"));
+    const bool same = replayed == expected;
     identical = identical && same && s.done == recorded.done;
     log::Info("bench replay: --parallel {}: {} episodes in {:.1f} s ({:.2f}/s), {} HTTP requests",
               k, s.done, seconds, s.done / seconds, http);

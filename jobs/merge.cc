@@ -245,11 +245,7 @@ Result<MergeResult> Merge(const std::string& run_dir) {
   shards.clear();
   // The old store's WAL must not outlive it: it would be applied to the new file.
   RETURN_IF_ERROR(RemoveStoreFiles(r.out, {"-wal", "-shm"}));
-  {
-    std::error_code ec;
-    fs::rename(tmp, r.out, ec);
-    if (ec) return Status::IoError(tmp + ": cannot rename to " + r.out + ": " + ec.message());
-  }
+  RETURN_IF_ERROR(RenameDurably(tmp, r.out).WithContext(tmp));
 
   // The shards' own response caches, into the run's.
   std::vector<std::string> caches;

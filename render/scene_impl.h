@@ -60,6 +60,10 @@ struct RenderScene::Impl {
   std::vector<int> level_offsets;
   std::vector<uint8_t> texels;  // every level of every texture, RGBA, one after another
 
+  Impl() = default;
+  // It owns the Embree handles: a copy would release them twice.
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
     if (device) rtcReleaseDevice(device);

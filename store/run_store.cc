@@ -47,6 +47,12 @@ const std::vector<Db::Migration>& Migrations() {
   return kMigrations;
 }
 
+}  // namespace
+
+int RunStoreVersion() { return Migrations().back().version; }
+
+namespace {
+
 // Inserts `steps` as steps of `episode_id` (inside the caller's transaction).
 Status InsertSteps(Db* db, int64_t episode_id, std::span<const StepRecord> steps) {
   ASSIGN_OR_RETURN(Statement ins, db->Prepare("INSERT INTO steps(episode_id, step, pose_before, "
@@ -194,7 +200,7 @@ Status RunStore::Initialise(const Json& config, const std::string& sha,
   ASSIGN_OR_RETURN(Statement put, db_->Prepare("INSERT INTO run(key, value) VALUES (?, ?)"));
   const std::pair<std::string, std::string> kv[] = {{"config", config.dump()},
                                                     {"config_sha256", sha},
-                                                    {"version", std::to_string(kRunStoreVersion)},
+                                                    {"version", std::to_string(RunStoreVersion())},
                                                     {"created_at", UtcNowIso8601()}};
   for (const auto& [k, v] : kv) {
     put.Reset();

@@ -23,7 +23,9 @@ namespace agnav::store {
 
 class Db;
 
-inline constexpr int kRunStoreVersion = 2;
+// The schema version this build writes and reads: the last migration's
+// (run_store.cc); RunStoreVersion() reads it from there, the one source.
+int RunStoreVersion();
 
 // Episode status values, stored as text.
 inline constexpr const char* kEpisodePending = "pending";

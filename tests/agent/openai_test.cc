@@ -170,6 +170,27 @@ TEST_F(OpenAiTest, AStalledResponseHitsTheTimeoutAndIsRetried) {
   EXPECT_LT(took, 1.4);  // each attempt was cut at 0.3 s, not left to the 1.5 s stall
 }
 
+// Regression: the last attempt logged "retrying in 1.89 s" and then gave up.
+TEST_F(OpenAiTest, TheLastAttemptDoesNotPromiseARetry) {
+  server_.Script({Respond(500, {{"error", {{"message", "boom"}}}})});
+  OpenAiOptions o = Options();
+  o.max_retries = 2;
+  std::ostringstream log_text;
+  auto previous = spdlog::default_logger();
+  auto capture = std::make_shared<spdlog::logger>(
+      "capture", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+  spdlog::set_default_logger(capture);
+  auto p = NewOpenAiPolicy(o, Hooks());
+  auto r = Ask(p->get());
+  spdlog::set_default_logger(previous);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("gave up after 3 attempts"), std::string::npos);
+  const std::string text = log_text.str();
+  EXPECT_NE(text.find("(attempt 2 of 3); retrying in"), std::string::npos) << text;
+  EXPECT_EQ(text.find("(attempt 3 of 3); retrying"), std::string::npos) << text;
+  EXPECT_EQ(sleeps_.size(), 2u);
+}
+
 TEST_F(OpenAiTest, AMissingKeyIsAClearErrorNamingTheVariable) {
   ::unsetenv("AGNAV_TEST_KEY");
   auto p = NewOpenAiPolicy(Options(), Hooks());

@@ -57,3 +57,45 @@ TEST(FileTest, TruncatedAndCorruptGzipAreRefused) {
 
 }  // namespace
 }  // namespace agnav
+
+namespace agnav {
+namespace {
+
+int OpenDescriptors() {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) n += !e.is_directory();
+  return n;
+}
+
+// Regression: a failed fsync leaked the descriptor (the close was skipped).
+// Each injected fault leaves the old file, no temp file and no descriptor.
+TEST(FileTest, InjectedFaultsLeaveTheOldFileAndNoDescriptor) {
+  testing::TempDir dir;
+  const std::string p = dir / "x.bin";
+  ASSERT_OK(WriteFileAtomic(p, std::string("old")));
+  const int fds = OpenDescriptors();
+  SetFileFaults({.fail_fsyncs = 1});
+  Status s = WriteFileAtomic(p, std::string("new"));
+  EXPECT_NE(s.message().find("fsync failed"), std::string::npos) << s.ToString();
+  SetFileFaults({.fail_renames = 1});
+  s = WriteFileAtomic(p, std::string("new"));
+  EXPECT_NE(s.message().find("rename failed"), std::string::npos) << s.ToString();
+  SetFileFaults({.writes_before_full = 0});
+  s = WriteFileAtomic(p, std::string("new"));
+  EXPECT_NE(s.message().find("disk full: free space and rerun to resume"), std::string::npos)
+      << s.ToString();
+  SetFileFaults({});
+  EXPECT_EQ(*ReadFile(p), "old");
+  EXPECT_EQ(CountFiles(dir.path()), 1);
+  EXPECT_EQ(OpenDescriptors(), fds);
+  // A directory's fsync failing after the rename is reported, not hidden.
+  SetFileFaults({.fail_fsyncs = 2});  // the file's, then the directory's
+  s = WriteFileAtomic(p, std::string("newer"));
+  SetFileFaults({});
+  EXPECT_FALSE(s.ok());
+  ASSERT_OK(RenameDurably(p, dir / "y.bin"));
+  EXPECT_TRUE(FileExists(dir / "y.bin"));
+}
+
+}  // namespace
+}  // namespace agnav

@@ -1,7 +1,10 @@
 #include "base/thread_pool.h"
 
 #include <atomic>
+#include <mutex>
 #include <set>
+#include <thread>
+#include <vector>
 
 #include "tests/test_util.h"
 
@@ -34,13 +37,18 @@ TEST(ThreadPoolTest, ThreadInitRunsOncePerThreadPerPool) {
   }
   EXPECT_EQ(a_inits.load(), 1);
   EXPECT_EQ(b_inits.load(), 1);
-  // With workers: the caller and each worker once.
-  std::atomic<int> c_inits{0};
+  // With workers: the caller and each of the two workers exactly once, each
+  // on its own thread (every worker takes part in every ParallelFor).
+  std::mutex mu;
+  std::vector<std::thread::id> inits;
   ThreadPool c(3);
-  c.SetThreadInit([&] { c_inits++; });
+  c.SetThreadInit([&] {
+    std::lock_guard<std::mutex> lock(mu);
+    inits.push_back(std::this_thread::get_id());
+  });
   for (int k = 0; k < 5; ++k) c.ParallelFor(64, [](int, int) {});
-  EXPECT_LE(c_inits.load(), 3);
-  EXPECT_GE(c_inits.load(), 1);
+  ASSERT_EQ(inits.size(), 3u);
+  EXPECT_EQ(std::set<std::thread::id>(inits.begin(), inits.end()).size(), 3u);
 }
 
 }  // namespace

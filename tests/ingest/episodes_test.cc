@@ -127,6 +127,14 @@ TEST_F(BadEpisodeFileTest, BadQuaternion) {
       "/episodes/3 (episode 40): 'start_rotation' is not a unit quaternion (norm 1.27279)");
 }
 
+// Regression: a NUL in a scene_id cut the error message short.
+TEST_F(BadEpisodeFileTest, AControlCharacterInASceneIdIsNamedWhole) {
+  Json j = RealEpisodes();
+  j["episodes"][1]["scene_id"] = std::string("mp3d/ab\0cd/ab\0cd.glb", 20);
+  ExpectRefused(WriteGz(dir_, "nul.json.gz", j), "",
+                "scene_id 'mp3d/ab?cd/ab?cd.glb' holds a control character");
+}
+
 TEST_F(BadEpisodeFileTest, DuplicateEpisodeId) {
   Json j = RealEpisodes();
   j["episodes"][5]["episode_id"] = 7;

@@ -51,6 +51,27 @@ TEST(IngestSceneTest, UnchangedSourceIsANoOp) {
   ASSERT_OK_R(store::ReadPack(first->pack_path));
 }
 
+// Regression: IsUnchanged compared only the record's options with the
+// request. A re-ingest with new options that crashed between storing the
+// record and publishing the pack left the old pack under the new record,
+// and the next ingest skipped it as unchanged.
+TEST(IngestSceneTest, APackOfOtherOptionsUnderTheRecordIsRebuilt) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  auto zup = IngestScene(ds->get(), SimpleRoom());
+  ASSERT_OK_R(zup);
+  fs::copy_file(zup->pack_path, dir / "z.agscene");
+  SceneIngestRequest yup = SimpleRoom();
+  yup.import.up = "y";
+  ASSERT_OK_R(IngestScene(ds->get(), yup));
+  // The crash: the record says --up y, the pack on disk is still --up z's.
+  fs::copy_file(dir / "z.agscene", zup->pack_path, fs::copy_options::overwrite_existing);
+  auto again = IngestScene(ds->get(), yup);
+  ASSERT_OK_R(again);
+  EXPECT_FALSE(again->skipped);
+  EXPECT_NEAR(again->bounds_max[2], 2.15, 0.01);  // --up y's pack: Z still up
+}
+
 // Makes every write of a scene record fail, from a second connection: the
 // failure comes after the pack is written (the old test only failed before).
 void InjectSceneRecordFailure(const std::string& dataset_dir) {

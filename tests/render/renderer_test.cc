@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <type_traits>
 #include <cstdlib>
 #include <new>
 
@@ -15,6 +16,13 @@
 
 // Counts heap allocations while armed (every thread), for the no-allocation contract.
 namespace {
+
+// Regression: RenderScene::Impl owns Embree handles and was copyable, so a
+// copy released them twice.
+static_assert(!std::is_copy_constructible_v<agnav::render::RenderScene::Impl> &&
+                  !std::is_copy_assignable_v<agnav::render::RenderScene::Impl>,
+              "RenderScene::Impl must not be copied");
+
 std::atomic<bool> g_count_allocations{false};
 std::atomic<int64_t> g_allocations{0};
 }  // namespace

@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "base/sha256.h"
+#include "store/sqlite.h"
 #include "tests/test_util.h"
 
 namespace agnav::store {
@@ -52,6 +53,18 @@ TEST(RunStoreTest, IdentityIsCheckedAndTheRefusalNamesTheDifference) {
 // Concurrent writers: threads that share one store and processes' worth of
 // separate connections commit to one shard file at once, with a reader
 // polling it; no step is lost or torn (row counts and checksums match).
+// Regression: two version numbers, one never updated by migration 2.
+TEST(RunStoreTest, TheStoredVersionIsTheSchemas) {
+  testing::TempDir dir;
+  auto s = RunStore::Open(dir / "run.sqlite", true);
+  ASSERT_OK_R(s);
+  ASSERT_OK((*s)->Initialise(Json::object(), "sha", {}));
+  EXPECT_EQ((*(*s)->RunInfo())["version"], std::to_string(RunStoreVersion()));
+  auto db = Db::Open(dir / "run.sqlite", {});
+  EXPECT_EQ(*(*db)->SchemaVersion("run_store"), RunStoreVersion());
+  EXPECT_EQ(RunStoreVersion(), 2);
+}
+
 TEST(RunStoreTest, ConcurrentWritersLoseNothing) {
   testing::TempDir dir;
   const std::string path = dir / "shard-0-of-1.sqlite";
