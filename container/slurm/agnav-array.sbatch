@@ -104,6 +104,7 @@ while true; do
 done
 copy_back
 rm -rf "$SCRATCH"
+exec 9>&-  # the lock goes before the requeue: the next instance may start at once
 
 if [ "$RC" -eq 5 ] && [ "$STOP" = USR1 ]; then
   echo "agnav-array: stopped before the time limit; requeueing ${SLURM_JOB_ID}"

@@ -89,7 +89,12 @@ done
 [ "${steps:-0}" -ge 3 ] || fail "task 0 committed no steps"
 scancel --signal=USR1 --batch "${JOB}_0" || fail "scancel --signal=USR1"
 for _ in $(seq 1 600); do
-  squeue -h -j "$JOB" 2> /dev/null | grep -q . || break
+  # Done when the requeued task has run to its end and left the queue (the
+  # queue can look empty for a moment between the requeue and the new start).
+  if ! squeue -h -j "$JOB" 2> /dev/null | grep -q . &&
+    grep -q "(restart 1)" "$T/requeue-0.log" && grep -q "agnav exited" "$T/requeue-0.log"; then
+    break
+  fi
   # Slurm holds a requeued job back a while (BeginTime); start it now.
   if squeue -h -j "$JOB" -t PD -o '%i %r' 2> /dev/null | grep -q BeginTime; then
     scontrol update jobid="${JOB}_0" StartTime=now > /dev/null 2>&1 || true
