@@ -15,12 +15,6 @@
 
 namespace agnav::agent {
 
-// The placeholder values of the templates (defined below).
-std::map<std::string, std::string> SystemValues(const HarnessConfig& c);
-std::map<std::string, std::string> StepValues(const HarnessConfig& c,
-                                              const std::string& instruction, int step,
-                                              const std::string& history);
-
 Status HarnessConfig::Validate() const {
   RETURN_IF_ERROR(rig.Validate());
   RETURN_IF_ERROR(tools.Validate());
@@ -61,6 +55,9 @@ Status HarnessConfig::Validate() const {
   if (map_size_px < 64 || map_size_px > 4096) {
     return Status::InvalidArgument("map_size_px must be in [64, 4096]");
   }
+  if (history != "none" && history != "actions") {
+    return Status::InvalidArgument("history must be none or actions, not '" + history + "'");
+  }
   if (!image_detail.empty() && image_detail != "auto" && image_detail != "low" &&
       image_detail != "high") {
     return Status::InvalidArgument("image_detail must be auto, low or high (or unset), not '" +
@@ -94,9 +91,13 @@ Json HarnessConfig::ToJson() const {
     harness["candidate_bin_deg"] = candidates.bin_deg;
     harness["candidate_nms_deg"] = candidates.nms_deg;
   }
-  // The templates' text, not their directory, is what changes the prompts.
-  harness["prompts"] = {
-      {"system", SystemTemplate()}, {"step", prompts.step}, {"reminder", prompts.reminder}};
+  harness["history"] = history;
+  // The prompts' text, not their directory, is what changes the answers.
+  auto system = SystemPrompt();
+  auto reminder = Reminder();
+  harness["prompts"] = {{"system", system.ok() ? *system : ""},
+                        {"step", prompts.texts.count("step") ? prompts.texts.at("step") : ""},
+                        {"reminder", reminder.ok() ? *reminder : ""}};
   return Json{{"sim", sim}, {"harness", harness}};
 }
 
@@ -121,6 +122,7 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
   RETURN_IF_ERROR(harness->Get("max_candidates", &c.candidates.max_candidates));
   RETURN_IF_ERROR(harness->Get("candidate_bin_deg", &c.candidates.bin_deg));
   RETURN_IF_ERROR(harness->Get("candidate_nms_deg", &c.candidates.nms_deg));
+  RETURN_IF_ERROR(harness->Get("history", &c.history));
   if (Status s = c.Validate(); !s.ok()) {
     return Status::InvalidArgument(sim->origin() + ": sim/harness: " + s.message());
   }
@@ -129,32 +131,95 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
     return prompts.status().WithContext(harness->origin() + ": harness.prompt_dir");
   c.prompts = std::move(prompts).value();
   // Every placeholder must be one the harness fills.
-  RETURN_IF_ERROR(FillTemplate(c.SystemTemplate(), SystemValues(c), "system.txt").status());
-  RETURN_IF_ERROR(FillTemplate(c.prompts.step, StepValues(c, "", 0, ""), "step.txt").status());
-  RETURN_IF_ERROR(FillTemplate(c.prompts.reminder, {}, "reminder.txt").status());
+  RETURN_IF_ERROR(c.SystemPrompt().status().WithContext(harness->origin() + ": harness.prompt_dir"));
+  RETURN_IF_ERROR(c.Reminder().status().WithContext(harness->origin() + ": harness.prompt_dir"));
+  RETURN_IF_ERROR(c.StepText("", 0, "").status().WithContext(harness->origin() +
+                                                              ": harness.prompt_dir"));
   return c;
 }
 
-std::map<std::string, std::string> SystemValues(const HarnessConfig& c) {
-  char step_deg[32], step_m[32], rho_max[32], margin[32];
-  std::snprintf(step_deg, sizeof(step_deg), "%g", 360.0 / c.rig.views);
-  std::snprintf(step_m, sizeof(step_m), "%g", c.tools.step_m);
-  std::snprintf(rho_max, sizeof(rho_max), "%g", c.tools.rho_max_m);
-  std::snprintf(margin, sizeof(margin), "%g", c.tools.margin_m);
-  return {{"views", std::to_string(c.rig.views)},
-          {"view_step_deg", step_deg},
-          {"step_m", step_m},
-          {"rho_max_m", rho_max},
-          {"margin_m", margin}};
+namespace {
+
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
 }
 
-std::map<std::string, std::string> StepValues(const HarnessConfig& c,
-                                              const std::string& instruction, int step,
-                                              const std::string& history) {
-  return {{"instruction", instruction},
-          {"step", std::to_string(step)},
-          {"max_decisions", std::to_string(c.max_decisions)},
-          {"history", history.empty() ? "(none yet)" : history}};
+// "a, b or c".
+std::string OrList(const std::vector<std::string>& items) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) {
+    out += (i == 0 ? "" : (i + 1 == items.size() ? " or " : ", ")) + items[i];
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<std::string> HarnessConfig::SystemPrompt() const {
+  const bool with_candidates = action == "candidates";
+  const std::map<std::string, std::string> values = {
+      {"views", std::to_string(rig.views)},
+      {"view_step_deg", Number(360.0 / rig.views)},
+      {"step_m", Number(tools.step_m)},
+      {"rho_max_m", Number(tools.rho_max_m)},
+      {"margin_m", Number(tools.margin_m)},
+      {"max_depth_m", Number(depth_range_m)},
+      {"recall_nodes", map_image ? "the numbers on the map image"
+                                 : "node i is where decision step i began, counting from 0"}};
+  // The inputs this run shows, then the tools it offers, each described once.
+  std::string inputs;
+  for (const auto& [on, name] : {std::pair{with_candidates, "input_candidates"},
+                                 std::pair{depth_images, "input_depth"},
+                                 std::pair{map_image, "input_map"}}) {
+    if (!on) continue;
+    ASSIGN_OR_RETURN(std::string t, prompts.Get(name));
+    ASSIGN_OR_RETURN(std::string filled, FillTemplate(t, values, std::string(name) + ".txt"));
+    inputs += "\n" + filled + "\n";
+  }
+  std::string tool_text;
+  for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
+    if (!HasTool(tool)) continue;
+    std::string name = std::string("tool_") + tool;
+    if (with_candidates && name == "tool_query_depth") name = "tool_query_depth_candidates";
+    if (with_candidates && name == "tool_move_to") name = "tool_move_to_candidate";
+    ASSIGN_OR_RETURN(std::string t, prompts.Get(name));
+    ASSIGN_OR_RETURN(std::string filled, FillTemplate(t, values, name + ".txt"));
+    tool_text += (tool_text.empty() ? "" : "\n") + filled;
+  }
+  std::string step_end = with_candidates ? "a move_to_candidate" : "a move_to that executes";
+  if (HasTool("stop")) step_end += ", or with stop";
+  std::map<std::string, std::string> all = values;
+  all["inputs"] = inputs;
+  all["tools"] = tool_text;
+  all["step_end"] = step_end;
+  ASSIGN_OR_RETURN(std::string system, prompts.Get("system"));
+  return FillTemplate(system, all, "system.txt");
+}
+
+Result<std::string> HarnessConfig::Reminder() const {
+  std::vector<std::string> names;
+  for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
+    if (!HasTool(tool)) continue;
+    names.push_back(std::string(tool) == "move_to" && action == "candidates" ? "move_to_candidate"
+                                                                             : tool);
+  }
+  ASSIGN_OR_RETURN(std::string t, prompts.Get("reminder"));
+  return FillTemplate(t, {{"tool_names", OrList(names)}}, "reminder.txt");
+}
+
+Result<std::string> HarnessConfig::StepText(const std::string& instruction, int step,
+                                            const std::string& history_text) const {
+  ASSIGN_OR_RETURN(std::string t, prompts.Get("step"));
+  const std::string h =
+      history != "actions" ? "" : " History: " + (history_text.empty() ? "(none yet)" : history_text);
+  return FillTemplate(t,
+                      {{"instruction", instruction},
+                       {"step", std::to_string(step)},
+                       {"max_decisions", std::to_string(max_decisions)},
+                       {"history", h}},
+                      "step.txt");
 }
 
 Json StepTimings::ToJson() const {
@@ -332,9 +397,8 @@ class EpisodeRun {
     pose_ = start;
     dense_ = {pose_.position};
     tools_ = ToolSchemas(c_);
-    ASSIGN_OR_RETURN(system_prompt_,
-                     FillTemplate(c_.SystemTemplate(), SystemValues(c_), "system.txt"));
-    ASSIGN_OR_RETURN(reminder_, FillTemplate(c_.prompts.reminder, {}, "reminder.txt"));
+    ASSIGN_OR_RETURN(system_prompt_, c_.SystemPrompt());
+    ASSIGN_OR_RETURN(reminder_, c_.Reminder());
     for (int step = 0; step < c_.max_decisions; ++step) {
       RETURN_IF_ERROR(Step(step));
       out_.decision_steps = step + 1;
@@ -437,9 +501,7 @@ class EpisodeRun {
   Result<Json> StepContent() {
     const int step = now_.step;
     ASSIGN_OR_RETURN(std::string step_text,
-                     FillTemplate(c_.prompts.step,
-                                  StepValues(c_, ep_.instruction_text, step, HistoryText(history_)),
-                                  "step.txt"));
+                     c_.StepText(ep_.instruction_text, step, HistoryText(history_)));
     Json content = Json::array({TextPart(step_text)});
     for (int k = 0; k < c_.rig.views; ++k) {
       char caption[64];
@@ -450,8 +512,11 @@ class EpisodeRun {
         content.push_back(ImagePart("image/jpeg", jpegs_[k], c_.image_detail));
       }
       if (c_.depth_images) {
-        content.push_back(TextPart(std::string("Depth of view ") + std::to_string(k) +
-                                   " (white = near, black = 10 m or more):"));
+        char depth_caption[96];
+        std::snprintf(depth_caption, sizeof(depth_caption),
+                      "Depth of view %d (white = near, black = %g m or more):", k,
+                      renderer_->max_depth_m());
+        content.push_back(TextPart(depth_caption));
         content.push_back(ImagePart("image/png", pngs_[k], c_.image_detail));
       }
       if (c_.HasTool("recall") && c_.RecallCapacity() > 0) {
@@ -565,15 +630,17 @@ class EpisodeRun {
       }
       DepthSample s = QueryDepth(obs_, c_.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
       if (!s.in_range) o.status = "invalid";
-      o.result["points"].push_back({{"view", (*a)[0]},
-                                    {"u", (*a)[1]},
-                                    {"v", (*a)[2]},
-                                    {"depth_m", s.depth_m},
-                                    {"min_m", s.min_m},
-                                    {"mean_m", s.mean_m},
-                                    {"median_m", s.median_m},
-                                    {"valid", s.valid},
-                                    {"preview", PlanJson(s.preview)}});
+      Json point = {{"view", (*a)[0]},   {"u", (*a)[1]},          {"v", (*a)[2]},
+                    {"depth_m", s.depth_m}, {"min_m", s.min_m},   {"mean_m", s.mean_m},
+                    {"median_m", s.median_m}, {"valid", s.valid}};
+      // As Habitat's depth sensor: a surface beyond its range reads the range.
+      if (s.depth_m >= renderer_->max_depth_m() - 1e-4) {
+        point["clipped"] = true;
+        point["note"] = "beyond the depth sensor's range: at least this far";
+      }
+      // With waypoint candidates there are no pixel moves to preview.
+      if (c_.action != "candidates") point["preview"] = PlanJson(s.preview);
+      o.result["points"].push_back(std::move(point));
     }
     return o;
   }

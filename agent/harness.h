@@ -38,7 +38,10 @@ struct HarnessConfig {
   // what the step prompt shows.
   std::vector<std::string> enabled_tools = {"query_depth", "recall", "move_to", "stop"};
   bool images = true;         // the RGB views (JPEG)
-  bool depth_images = false;  // the depth views too (PNG, 0-10 m as 255-0)
+  bool depth_images = false;  // the depth views too (PNG, 0-depth_range_m as 255-0)
+  // The depth sensor's range (render.max_depth_m), for what the prompts say
+  // of depth images; set by the run from its render options.
+  double depth_range_m = 10.0;
   bool map_image = true;      // B_t (PNG)
   int jpeg_quality = 90;      // [1, 100]
   int map_size_px = 384;      // [64, 4096]
@@ -53,13 +56,21 @@ struct HarnessConfig {
   // prompt, instead of move_to ("move_to" in `tools` stands for it).
   std::string action = "pixel";
   CandidateOptions candidates;
+  // What the step text says of earlier steps. none (the paper's: its memory
+  // is the map image and recall, the prompt does not grow with the episode)
+  // or actions (agnav's option: one line per earlier step, "step 3: turned
+  // -20 deg and walked 1.50 m").
+  std::string history = "none";
 
   bool HasTool(const std::string& name) const;
   int RecallCapacity() const { return recall_cache < 0 ? rig.views * max_decisions : recall_cache; }
-  // The system prompt template of `action`.
-  const std::string& SystemTemplate() const {
-    return action == "candidates" ? prompts.system_candidates : prompts.system;
-  }
+  // The prompts of this run, assembled from the templates so that they name
+  // only the tools and inputs it has (agent/prompt.h).
+  Result<std::string> SystemPrompt() const;
+  Result<std::string> Reminder() const;
+  // The step text of `step` ("" instruction and history when checking).
+  Result<std::string> StepText(const std::string& instruction, int step,
+                               const std::string& history) const;
 
   Status Validate() const;
   Json ToJson() const;

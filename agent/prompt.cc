@@ -1,5 +1,8 @@
 #include "agent/prompt.h"
 
+#include <filesystem>
+#include <utility>
+
 #include "base/file.h"
 
 namespace agnav::agent {
@@ -9,18 +12,23 @@ namespace {
 
 Result<PromptTemplates> PromptTemplates::Load(const std::string& dir) {
   PromptTemplates t;
-  if (dir.empty()) {
-    t.system = kPrompt_system;
-    t.system_candidates = kPrompt_system_candidates;
-    t.step = kPrompt_step;
-    t.reminder = kPrompt_reminder;
-    return t;
+  for (const auto& [name, text] : kPrompts) t.texts[name] = text;
+  if (dir.empty()) return t;
+  if (!std::filesystem::is_directory(dir)) {
+    return Status::NotFound(dir + ": no such directory of prompt templates");
   }
-  ASSIGN_OR_RETURN(t.system, ReadFile(dir + "/system.txt"));
-  ASSIGN_OR_RETURN(t.system_candidates, ReadFile(dir + "/system_candidates.txt"));
-  ASSIGN_OR_RETURN(t.step, ReadFile(dir + "/step.txt"));
-  ASSIGN_OR_RETURN(t.reminder, ReadFile(dir + "/reminder.txt"));
+  for (auto& [name, text] : t.texts) {
+    const std::string path = dir + "/" + name + ".txt";
+    if (!FileExists(path)) continue;
+    ASSIGN_OR_RETURN(text, ReadFile(path));
+  }
   return t;
+}
+
+Result<std::string> PromptTemplates::Get(const std::string& name) const {
+  auto it = texts.find(name);
+  if (it == texts.end()) return Status::InvalidArgument("no prompt template " + name + ".txt");
+  return it->second;
 }
 
 Result<std::string> FillTemplate(const std::string& text,

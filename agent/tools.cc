@@ -120,7 +120,11 @@ void BodyPoints::Build(const render::Observation& obs, const render::Rig& rig,
 }
 
 void BodyPoints::Prepare(const render::Observation& obs, const ToolConfig& c) {
-  reach_ = c.rho_max_m + c.agent_radius_m;
+  // Far enough for every corridor tested over these points: move_to's
+  // (rho_max + radius ahead) and the candidate proposer's (rho_max + margin
+  // ahead), each radius wide. One reach for both: the proposer collected to
+  // 3.1 m but tested to 3.5 m, so its margin failed near walls.
+  reach_ = std::hypot(c.rho_max_m + std::max(c.agent_radius_m, c.margin_m), c.agent_radius_m);
   side_ = static_cast<int>(std::ceil(2 * reach_ / kCell));
   grids_.resize(obs.views.size());
 }

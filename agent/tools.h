@@ -65,8 +65,10 @@ struct MovePlan {
 
 // The obstacles of the safety check: the valid depth pixels of every view
 // back-projected, those with a height above the agent base in [body_min_m,
-// body_max_m] and nearer than rho_max_m + agent_radius_m (farther ones cannot
-// be in any corridor), as agent-frame ground-plane points. A pixel column's
+// body_max_m] and within reach of any corridor tested over them (move_to's,
+// rho_max_m + agent_radius_m ahead, and the candidate proposer's, rho_max_m
+// + margin_m ahead, agent_radius_m to either side), as agent-frame
+// ground-plane points. A pixel column's
 // points lie on one ray from the agent, so only each column's nearest point
 // can be a first blocker: that one is kept (tools.cc says why this is exact),
 // in a grid of 0.1 m cells, so a corridor test visits only the cells it

@@ -33,27 +33,38 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
     ASSIGN_OR_RETURN(report::TableKind k, report::ParseTableKind(t));
     kinds.push_back(k);
   }
-  // Re-score only when asked; otherwise each run's stored metrics.
-  std::optional<report::ScoreOptions> rescore;
-  if (!f.protocol.empty() || !f.dtw.empty() || f.success_distance_m != 0) {
-    Json m = Json::object();
-    if (!f.protocol.empty()) m["protocol"] = f.protocol;
-    if (!f.dtw.empty()) m["dtw"] = f.dtw;
-    if (f.success_distance_m != 0) m["success_distance_m"] = f.success_distance_m;
-    ConfigReader reader(m, "report flags", "");
-    ASSIGN_OR_RETURN(rescore, report::ScoreOptions::FromConfig(&reader));
+  // Re-score only when asked; otherwise each run's stored metrics. With
+  // several protocols (--protocol vlnce,opennav), a row per run per protocol.
+  std::vector<std::string> protocols;
+  for (size_t start = 0; start <= f.protocol.size() && !f.protocol.empty();) {
+    const size_t comma = std::min(f.protocol.find(',', start), f.protocol.size());
+    protocols.push_back(f.protocol.substr(start, comma - start));
+    start = comma + 1;
   }
+  if (protocols.empty()) protocols.push_back("");
   std::vector<report::RunReport> runs;
   Json summary_runs = Json::array();
-  for (const std::string& dir : f.run_dirs) {
-    ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(dir, rescore));
-    summary_runs.push_back({{"run_dir", dir},
-                            {"label", r.Label(report::TableKind::kMain)},
-                            {"options", r.options.ToJson()},
-                            {"aggregate", r.aggregate},
-                            {"not_done", r.not_done.size()},
-                            {"failed", r.failed.size()}});
-    runs.push_back(std::move(r));
+  for (const std::string& protocol : protocols) {
+    std::optional<report::ScoreOptions> rescore;
+    if (!protocol.empty() || !f.dtw.empty() || f.success_distance_m != 0) {
+      Json m = Json::object();
+      if (!protocol.empty()) m["protocol"] = protocol;
+      if (!f.dtw.empty()) m["dtw"] = f.dtw;
+      if (f.success_distance_m != 0) m["success_distance_m"] = f.success_distance_m;
+      ConfigReader reader(m, "--protocol/--dtw/--success-distance", "");
+      ASSIGN_OR_RETURN(rescore, report::ScoreOptions::FromConfig(&reader));
+    }
+    for (const std::string& dir : f.run_dirs) {
+      ASSIGN_OR_RETURN(report::RunReport r, report::LoadRunReport(dir, rescore));
+      if (protocols.size() > 1) r.protocol_tag = protocol;
+      summary_runs.push_back({{"run_dir", dir},
+                              {"label", r.Label(report::TableKind::kMain)},
+                              {"options", r.options.ToJson()},
+                              {"aggregate", r.aggregate},
+                              {"not_done", r.not_done.size()},
+                              {"failed", r.failed.size()}});
+      runs.push_back(std::move(r));
+    }
   }
   std::vector<report::Baseline> baselines;
   if (!f.baselines.empty()) {
@@ -105,7 +116,7 @@ void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--out", f->out, "directory for <table>.<md|tex|csv> (default: stdout)");
   cmd->add_option("--baselines", f->baselines,
                   "reference rows: a baselines YAML, or `paper` (the AgenticNav paper's)");
-  cmd->add_option("--protocol", f->protocol, "re-score under vlnce | opennav");
+  cmd->add_option("--protocol", f->protocol, "re-score under vlnce | opennav, or a list (vlnce,opennav): a row per run per protocol");
   cmd->add_option("--success-distance", f->success_distance_m, "re-score with this (m)");
   cmd->add_option("--dtw", f->dtw, "re-score with fast | exact DTW");
   Bind(cmd, flags, exit_code, [f, &flags]() { return Report(*f, flags.json); });

@@ -5,6 +5,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -202,7 +203,7 @@ class Builder {
       return Status::Ok();
     }
     const uint32_t base = static_cast<uint32_t>(out_->vertex_count());
-    const bool z_up = options_.up == "z";
+    const UpRotation up = UpRotationOf(options_.up);
     const float s = static_cast<float>(options_.scale);
     for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
       aiVector3D p = world * mesh->mVertices[v];
@@ -211,10 +212,9 @@ class Builder {
                                        std::to_string(v) + " is NaN or infinite");
       }
       p *= s;
-      if (z_up) {
-        out_->positions.insert(out_->positions.end(), {p.x, p.z, -p.y});
-      } else {
-        out_->positions.insert(out_->positions.end(), {p.x, p.y, p.z});
+      const float src[3] = {p.x, p.y, p.z};
+      for (int r = 0; r < 3; ++r) {
+        out_->positions.push_back(up.m[r][0] * src[0] + up.m[r][1] * src[1] + up.m[r][2] * src[2]);
       }
     }
     if (mesh->HasTextureCoords(0)) {
@@ -294,14 +294,32 @@ unsigned AssimpImportFlags() {
 std::string OptionsKey(const SceneImportOptions& o) {
   std::ostringstream s;
   s.precision(17);
-  s << "up=" << o.up << ";scale=" << o.scale
+  s << "up=" << CanonicalUp(o.up) << ";scale=" << o.scale
     << ";allow_missing_textures=" << (o.allow_missing_textures ? 1 : 0) << ";importer=1";
   return s.str();
 }
 
+UpRotation UpRotationOf(const std::string& up) {
+  // Proper rotations (determinant +1, so windings keep their sense) taking
+  // the named source axis to +Y. +z is MP3D's: (x, y, z) -> (x, z, -y).
+  const std::string a = CanonicalUp(up);
+  if (a == "z") return {{{1, 0, 0}, {0, 0, 1}, {0, -1, 0}}};
+  if (a == "-z") return {{{1, 0, 0}, {0, 0, -1}, {0, 1, 0}}};
+  if (a == "-y") return {{{1, 0, 0}, {0, -1, 0}, {0, 0, -1}}};
+  if (a == "x") return {{{0, -1, 0}, {1, 0, 0}, {0, 0, 1}}};
+  if (a == "-x") return {{{0, 1, 0}, {-1, 0, 0}, {0, 0, 1}}};
+  return {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+}
+
+std::string CanonicalUp(const std::string& up) {
+  return up.size() == 2 && up[0] == '+' ? up.substr(1) : up;
+}
+
 Status SceneImportOptions::Validate() const {
-  if (up != "y" && up != "z") {
-    return Status::InvalidArgument("up must be 'y' or 'z', not '" + up + "'");
+  static const char* kAxes[] = {"x", "y", "z", "+x", "+y", "+z", "-x", "-y", "-z"};
+  if (std::find(std::begin(kAxes), std::end(kAxes), up) == std::end(kAxes)) {
+    return Status::InvalidArgument("up must be one of x, y, z, -x, -y, -z (+ allowed), not '" +
+                                   up + "'");
   }
   if (!(scale > 0) || !std::isfinite(scale)) {
     return Status::InvalidArgument("scale must be a positive number");
@@ -361,7 +379,7 @@ Result<SceneMesh> ImportScene(const std::vector<std::string>& files,
   meta.source_paths = files;
   meta.dependency_paths = builder.dependencies;
   ASSIGN_OR_RETURN(meta.source_sha256, SourceSha256(files, builder.dependencies));
-  meta.up_axis = options.up;
+  meta.up_axis = CanonicalUp(options.up);
   meta.unit_scale = options.scale;
   meta.source_bytes = source_bytes;
   meta.options_key = OptionsKey(options);

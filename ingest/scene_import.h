@@ -19,10 +19,19 @@
 
 namespace agnav::ingest {
 
+// The rotation taking a source up axis ("x", "-z", "+y", ...) to +Y:
+// world = m * source.
+struct UpRotation {
+  float m[3][3];
+};
+UpRotation UpRotationOf(const std::string& up);
+std::string CanonicalUp(const std::string& up);  // "+z" -> "z"
+
 struct SceneImportOptions {
   // Up axis of the source as Assimp delivers it: "y" (glTF by spec, Collada
-  // after Assimp applies its up_axis) or "z" (MP3D .glb): z-up content is
-  // rotated with (x, y, z) -> (x, z, -y).
+  // after Assimp applies its up_axis), "z" (MP3D .glb: rotated with
+  // (x, y, z) -> (x, z, -y)), or any of -x, -y, -z, x (scans come in every
+  // orientation); a leading + is allowed. A proper rotation takes it to +Y.
   std::string up = "y";
   double scale = 1.0;                   // source units -> metres, (0, inf)
   bool allow_missing_textures = false;  // true: a missing texture falls back to the base colour

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 
+#include "agent/harness.h"
 #include "agent/images.h"
 #include "base/file.h"
 #include "jobs/output_dir.h"
@@ -196,6 +197,7 @@ Vec3 Position(const Json& pose) { return pose.value("position", Vec3{}); }
 // episodes (they come grouped by scene): the session, one renderer over it,
 // its floor plan; or why it could not be loaded.
 struct Scenes {
+  render::RenderOptions render;  // the run's own: headlight, depth range
   std::unique_ptr<store::Dataset> dataset;
   std::string dataset_error;
   struct Loaded {
@@ -221,11 +223,28 @@ struct Scenes {
     current.session = std::move(s).value();
     if (current.session->has_navmesh())
       current.floor = current.session->navmesh().PolygonOutlines();
-    current.renderer = std::make_unique<render::Renderer>(current.session->render_scene(),
-                                                          render::RenderOptions{});
+    current.renderer =
+        std::make_unique<render::Renderer>(current.session->render_scene(), render);
     return current;
   }
 };
+
+// What redrawing a run's views needs of its stored config: its harness
+// (rig, tools, image settings) and render options, read by the readers the
+// run itself used, so the report cannot drift from what the model saw.
+struct ViewConfig {
+  agent::HarnessConfig harness;
+  render::RenderOptions render;
+};
+Result<ViewConfig> ReadViewConfig(const Json& config, const std::string& origin) {
+  ViewConfig v;
+  ConfigReader sim(config.value("sim", Json::object()), origin, "sim");
+  ConfigReader harness(config.value("harness", Json::object()), origin, "harness");
+  ASSIGN_OR_RETURN(v.harness, agent::HarnessConfig::FromConfig(&sim, &harness));
+  ConfigReader render(config.value("render", Json::object()), origin, "render");
+  ASSIGN_OR_RETURN(v.render, render::RenderOptions::FromConfig(&render));
+  return v;
+}
 
 }  // namespace
 
@@ -274,21 +293,18 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     agent::ToolConfig tools;
     agent::CandidateOptions candidate_options;
     if (o.images) {
-      const Json sim = run.config.value("sim", Json::object());
-      ConfigReader reader(sim, store_path, "sim");
-      auto parsed = render::Rig::FromConfig(&reader);
-      if (parsed.ok()) rig = *parsed;
-      const Json h = run.config.value("harness", Json::object());
-      jpeg_quality = h.value("jpeg_quality", 90);
-      map_px = h.value("map_size_px", 384);
-      with_candidates = h.value("action", "pixel") == "candidates";
-      if (with_candidates) {
-        ConfigReader hr(h, store_path, "harness");
-        auto t = agent::ToolConfig::FromConfig(&hr);
-        if (t.ok()) tools = *t;
-        candidate_options.max_candidates = h.value("max_candidates", 5);
-        candidate_options.bin_deg = h.value("candidate_bin_deg", 3.0);
-        candidate_options.nms_deg = h.value("candidate_nms_deg", 15.0);
+      // The run's stored config, read by the readers the run used.
+      auto read = ReadViewConfig(run.config, store_path);
+      if (!read.ok()) {
+        notes.push_back(label + ": views not redrawn: " + read.status().message());
+      } else {
+        rig = read->harness.rig;
+        jpeg_quality = read->harness.jpeg_quality;
+        map_px = read->harness.map_size_px;
+        with_candidates = read->harness.action == "candidates";
+        tools = read->harness.tools;
+        candidate_options = read->harness.candidates;
+        scenes.render = read->render;
       }
       auto ds = store::Dataset::Open(run.location.value("dataset", ""), false);
       if (ds.ok()) {

@@ -76,6 +76,7 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   ASSIGN_OR_RETURN(ConfigReader render, r.Child("render"));
   ASSIGN_OR_RETURN(c.render, render::RenderOptions::FromConfig(&render));
   RETURN_IF_ERROR(render.Finish());
+  c.harness.depth_range_m = c.render.max_depth_m;  // what the prompts say of depth images
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
   ASSIGN_OR_RETURN(c.policy, PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());

@@ -7,7 +7,8 @@
 
 namespace agnav::nav {
 
-// Calls fn(tile, poly_index, poly, ref) for every ground polygon of every tile.
+// Calls fn(tile, poly_index, poly, ref) for every walkable ground polygon of
+// every tile (one with the walk flag: polygons habitat-sim disables are not).
 template <typename Fn>
 void ForEachGroundPoly(const dtNavMesh* m, Fn fn) {
   for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
@@ -15,7 +16,7 @@ void ForEachGroundPoly(const dtNavMesh* m, Fn fn) {
     if (!t || !t->header) continue;
     for (int pi = 0; pi < t->header->polyCount; ++pi) {
       const dtPoly& p = t->polys[pi];
-      if (p.getType() != DT_POLYTYPE_GROUND) continue;
+      if (p.getType() != DT_POLYTYPE_GROUND || !(p.flags & 0x01)) continue;
       fn(t, pi, p, m->getPolyRefBase(t) | static_cast<unsigned int>(pi));
     }
   }

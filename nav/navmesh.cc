@@ -16,7 +16,7 @@ namespace {
 
 constexpr int kNavMeshSetMagic = 'M' << 24 | 'S' << 16 | 'E' << 8 | 'T';
 constexpr int kNavMeshSetVersion = 1;
-constexpr unsigned short kPolyFlagWalk = 0x01;
+constexpr unsigned short kPolyFlagDisabled = 0x04;  // habitat-sim's POLYFLAGS_DISABLED
 constexpr unsigned char kPolyAreaGround = 0;
 
 struct NavMeshSetHeader {
@@ -49,7 +49,46 @@ struct RecastArtifacts {
   }
 };
 
+rcConfig RecastConfig(const NavMeshSettings& s) {
+  // habitat-sim's NavMeshSettings are floats and PathFinder::Impl::build
+  // divides them as floats: 0.2f / 0.2f is exactly 1 (one cell of climb),
+  // where 0.2 / 0.2f in double is 0.99999998 and floors to 0, which splits
+  // every ramp and stair into islands. So every derived count is float here.
+  const float cs = static_cast<float>(s.cell_size_m);
+  const float ch = static_cast<float>(s.cell_height_m);
+  const float height = static_cast<float>(s.agent_height_m);
+  const float climb = static_cast<float>(s.agent_max_climb_m);
+  const float radius = static_cast<float>(s.agent_radius_m);
+  const float edge_len = static_cast<float>(s.edge_max_len);
+  const float region_min = static_cast<float>(s.region_min_size);
+  const float region_merge = static_cast<float>(s.region_merge_size);
+  const float sample_dist = static_cast<float>(s.detail_sample_dist);
+  const float sample_error = static_cast<float>(s.detail_sample_max_error);
+  rcConfig cfg{};
+  cfg.cs = cs;
+  cfg.ch = ch;
+  cfg.walkableSlopeAngle = static_cast<float>(s.agent_max_slope_deg);
+  cfg.walkableHeight = static_cast<int>(ceilf(height / ch));
+  cfg.walkableClimb = static_cast<int>(floorf(climb / ch));
+  cfg.walkableRadius = static_cast<int>(ceilf(radius / cs));
+  cfg.maxEdgeLen = static_cast<int>(edge_len / cs);
+  cfg.maxSimplificationError = static_cast<float>(s.edge_max_error);
+  cfg.minRegionArea = static_cast<int>(region_min * region_min);
+  cfg.mergeRegionArea = static_cast<int>(region_merge * region_merge);
+  cfg.maxVertsPerPoly = s.verts_per_poly;
+  cfg.detailSampleDist = sample_dist < 0.9f ? 0 : cs * sample_dist;
+  cfg.detailSampleMaxError = ch * sample_error;
+  return cfg;
+}
+
 }  // namespace
+
+RecastCells DerivedCells(const NavMeshSettings& s) {
+  const rcConfig c = RecastConfig(s);
+  return RecastCells{c.walkableHeight,  c.walkableClimb,    c.walkableRadius,
+                     c.maxEdgeLen,      c.minRegionArea,    c.mergeRegionArea,
+                     c.detailSampleDist, c.detailSampleMaxError};
+}
 
 Status NavMeshSettings::Validate() const {
   auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v > lo && v <= hi; };
@@ -173,21 +212,7 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   const int* tris = reinterpret_cast<const int*>(scene.indices.data());
 
   // Step 1: configuration, as habitat-sim derives it from NavMeshSettings.
-  rcConfig cfg{};
-  cfg.cs = static_cast<float>(s.cell_size_m);
-  cfg.ch = static_cast<float>(s.cell_height_m);
-  cfg.walkableSlopeAngle = static_cast<float>(s.agent_max_slope_deg);
-  cfg.walkableHeight = static_cast<int>(std::ceil(s.agent_height_m / cfg.ch));
-  cfg.walkableClimb = static_cast<int>(std::floor(s.agent_max_climb_m / cfg.ch));
-  cfg.walkableRadius = static_cast<int>(std::ceil(s.agent_radius_m / cfg.cs));
-  cfg.maxEdgeLen = static_cast<int>(s.edge_max_len / s.cell_size_m);
-  cfg.maxSimplificationError = static_cast<float>(s.edge_max_error);
-  cfg.minRegionArea = static_cast<int>(s.region_min_size * s.region_min_size);
-  cfg.mergeRegionArea = static_cast<int>(s.region_merge_size * s.region_merge_size);
-  cfg.maxVertsPerPoly = s.verts_per_poly;
-  cfg.detailSampleDist =
-      s.detail_sample_dist < 0.9 ? 0 : static_cast<float>(s.cell_size_m * s.detail_sample_dist);
-  cfg.detailSampleMaxError = static_cast<float>(s.cell_height_m * s.detail_sample_max_error);
+  rcConfig cfg = RecastConfig(s);
   rcCalcBounds(verts, nverts, cfg.bmin, cfg.bmax);
   rcCalcGridSize(cfg.bmin, cfg.bmax, cfg.cs, &cfg.width, &cfg.height);
   if (static_cast<int64_t>(cfg.width) * cfg.height > 400'000'000) {
@@ -252,7 +277,7 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   }
   for (int i = 0; i < a.pmesh->npolys; ++i) {
     if (a.pmesh->areas[i] == RC_WALKABLE_AREA) a.pmesh->areas[i] = kPolyAreaGround;
-    a.pmesh->flags[i] = kPolyFlagWalk;
+    a.pmesh->flags[i] = kNavPolyFlagWalk;
   }
   // Step 6: Detour tile data.
   dtNavMeshCreateParams p{};
@@ -293,6 +318,7 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
     dtFree(data);
     return Status::Internal("navmesh: Detour rejected the tile");
   }
+  nm->DisableZeroAreaPolys();
   RETURN_IF_ERROR(nm->Index());
   if (stats) {
     stats->seconds = timer.Seconds();
@@ -345,8 +371,46 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
                                 " rejected by Detour");
     }
   }
+  nm->DisableZeroAreaPolys();
   RETURN_IF_ERROR(nm->Index().WithContext(origin));
   return nm;
+}
+
+void NavMesh::DisableZeroAreaPolys() {
+  // As habitat-sim does when it builds or loads a navmesh: a polygon whose
+  // detail triangles have no area (< 1e-5 m^2, by their 3-D area) is flagged
+  // disabled (and loses its walk flag), so no query enters it.
+  dtNavMesh* m = mesh_.get();
+  for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
+    const dtMeshTile* t = static_cast<const dtNavMesh*>(m)->getTile(ti);
+    if (!t || !t->header) continue;
+    for (int pi = 0; pi < t->header->polyCount; ++pi) {
+      const dtPoly& poly = t->polys[pi];
+      const dtPolyDetail& pd = t->detailMeshes[pi];
+      float area = 0;
+      for (int j = 0; j < pd.triCount; ++j) {
+        const unsigned char* tri = &t->detailTris[(pd.triBase + j) * 4];
+        const float* v[3];
+        for (int k = 0; k < 3; ++k) {
+          v[k] = tri[k] < poly.vertCount
+                     ? &t->verts[poly.verts[tri[k]] * 3]
+                     : &t->detailVerts[(pd.vertBase + (tri[k] - poly.vertCount)) * 3];
+        }
+        float w1[3], w2[3], c[3];
+        for (int k = 0; k < 3; ++k) {
+          w1[k] = v[1][k] - v[0][k];
+          w2[k] = v[2][k] - v[1][k];
+        }
+        c[0] = w1[1] * w2[2] - w1[2] * w2[1];
+        c[1] = w1[2] * w2[0] - w1[0] * w2[2];
+        c[2] = w1[0] * w2[1] - w1[1] * w2[0];
+        area += 0.5f * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+      }
+      if (area < 1e-5f) {
+        m->setPolyFlags(m->encodePolyId(t->salt, ti, pi), kPolyFlagDisabled);
+      }
+    }
+  }
 }
 
 std::string NavMesh::ToNavMeshSet() const {

@@ -47,6 +47,25 @@ struct NavMeshSettings {
   static Result<NavMeshSettings> FromConfig(ConfigReader* reader);
 };
 
+// What Recast is given, derived from the settings as habitat-sim's
+// PathFinder::Impl::build derives it: in float arithmetic (0.2f / 0.2f is
+// one cell of climb), so the same settings bake the same navmesh.
+struct RecastCells {
+  int walkable_height;         // cells: ceil(agent_height / cell_height)
+  int walkable_climb;          // cells: floor(agent_max_climb / cell_height)
+  int walkable_radius;         // cells: ceil(agent_radius / cell_size)
+  int max_edge_len;            // cells: edge_max_len / cell_size
+  int min_region_area;         // cells^2: region_min_size^2
+  int merge_region_area;       // cells^2: region_merge_size^2
+  float detail_sample_dist;    // metres: cell_size * detail_sample_dist (0 below 0.9)
+  float detail_sample_max_error;  // metres: cell_height * detail_sample_max_error
+};
+RecastCells DerivedCells(const NavMeshSettings& settings);
+
+// The walk flag of a ground polygon (habitat-sim's POLYFLAGS_WALK); queries
+// pass only polygons that have it.
+inline constexpr unsigned short kNavPolyFlagWalk = 0x01;
+
 struct BakeStats {
   double seconds = 0;
   int polygons = 0;
@@ -91,6 +110,8 @@ class NavMesh {
  private:
   NavMesh() = default;
   Status Index();  // islands, bounds
+  // Flags polygons of no area disabled, as habitat-sim does on build and load.
+  void DisableZeroAreaPolys();
   struct DetourFree {
     void operator()(dtNavMesh* m) const;
   };

@@ -36,7 +36,8 @@ double Uniform(uint64_t* s) {
 
 NavQuery::NavQuery(const NavMesh& mesh, const NavQueryOptions& options)
     : mesh_(mesh), options_(options), filter_(std::make_unique<dtQueryFilter>()) {
-  filter_->setIncludeFlags(0xffff);
+  // habitat-sim's filter: walkable polygons only (disabled ones are not).
+  filter_->setIncludeFlags(kNavPolyFlagWalk);
   filter_->setExcludeFlags(0);
 }
 

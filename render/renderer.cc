@@ -158,7 +158,7 @@ ViewRays MakeViewRays(const Rig& rig, const Pose& pose, int k) {
 }
 
 // Fills a 16-ray packet with the rays of pixels (x0 .. x0+3, y0 .. y0+3).
-inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0, float max_depth,
+inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0, float far,
                        RTCRayHit16* rh, int valid[16]) {
   for (int i = 0; i < 16; ++i) {
     int x = x0 + i % kPacketW, y = y0 + i / kPacketW;
@@ -171,7 +171,7 @@ inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0,
     rh->ray.dir_y[i] = v.base[1] + fx * v.dx[1] + fy * v.dy[1];
     rh->ray.dir_z[i] = v.base[2] + fx * v.dx[2] + fy * v.dy[2];
     rh->ray.tnear[i] = 0.0f;
-    rh->ray.tfar[i] = max_depth;
+    rh->ray.tfar[i] = far;
     rh->ray.time[i] = 0.0f;
     rh->ray.mask[i] = 0xFFFFFFFFu;  // Debian's Embree is built with ray masks on
     rh->ray.id[i] = 0;
@@ -186,7 +186,7 @@ inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0,
 // row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
 template <typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
-               float max_depth, OnPacket on_packet) {
+               float far, OnPacket on_packet) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -197,7 +197,7 @@ void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays,
       for (int px = 0; px < kTile; px += kPacketW) {
         int x0 = tx * kTile + px, y0 = job.ty * kTile + py;
         if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
-        MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, max_depth, &rh, valid);
+        MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, far, &rh, valid);
         rtcIntersect16(valid, s.scene, &ctx, &rh);
         on_packet(x0, y0, rh, valid);
       }
@@ -228,7 +228,8 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
       strip->rgbx[px] = 0;
       continue;
     }
-    strip->depth[px] = rh.ray.tfar[i];  // dir has z = -1 in the camera frame: t is z-depth
+    // dir has z = -1 in the camera frame: t is z-depth; clipped as Habitat clips it.
+    strip->depth[px] = std::min(rh.ray.tfar[i], params.max_depth);
     const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
     const RenderScene::Impl::Mat& mat = s.materials[tri.material];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
@@ -451,9 +452,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     v.depth.resize(size_t(W) * H);
     rays[k] = MakeViewRays(rig, pose, k);
   }
-  const float max_depth = static_cast<float>(options_.max_depth_m);
   ShadeParams params;
   params.headlight = options_.headlight;
+  params.max_depth = static_cast<float>(options_.max_depth_m);
   params.pixel_area =
       static_cast<float>((2 * rig.camera.TanHalfH() / W) * (2 * rig.camera.TanHalfV() / H));
   const bool vector_shading = UsesVectorShading();
@@ -468,7 +469,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     StripBuffer& strip = strips_->buffers[worker];
     const TileJob job = tiles[j];
     const int strip_y0 = job.ty * kStripRows;
-    TraceTile(s, rig, rays[job.view], job, max_depth,
+    TraceTile(s, rig, rays[job.view], job, kRayFar,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
                   ShadePacketAvx2(s, params, x0, y0 - strip_y0, rh, valid, &strip);
@@ -484,7 +485,6 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
 
 int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   const RenderScene::Impl& s = scene_.impl();
-  const float max_depth = static_cast<float>(options_.max_depth_m);
   const TileGrid tiles(rig);
   CHECK(rig.views >= 1 && rig.views <= kMaxViews);
   std::array<ViewRays, kMaxViews> rays;
@@ -493,7 +493,7 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   pool_->ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
-    TraceTile(s, rig, rays[job.view], job, max_depth,
+    TraceTile(s, rig, rays[job.view], job, kRayFar,  // the same rays, the same far limit
               [&](int, int, const RTCRayHit16& rh, const int* valid) {
                 for (int i = 0; i < 16; ++i)
                   local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;

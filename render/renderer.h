@@ -6,8 +6,10 @@
 // the pixel's footprint and weights in 1/256 steps, as GPU texture units
 // filter; repeat wrapping) x vertex colour, unlit by default
 // (scans carry baked light); `headlight` adds simple cosine shading for
-// synthetic scenes. Depth is z-depth in metres; 0 means no
-// hit or beyond max_depth_m. Output is deterministic for a binary and CPU.
+// synthetic scenes. As Habitat's sensors: RGB has no far limit (rays go as
+// far as any house), and depth is z-depth in metres clipped to
+// max_depth_m (a wall 28 m away reads 10 m, valid); 0 means the ray met no
+// surface at all. Output is deterministic for a binary and CPU.
 //
 // Thread safety: RenderScene is immutable and shared; a Renderer owns a
 // thread pool and renders one observation at a time (calls are serialised).
@@ -46,7 +48,7 @@ class RenderScene {
 
 struct RenderOptions {
   int threads = 0;            // [0, 1024]; 0 = all cores
-  double max_depth_m = 10.0;  // (0, 1000]
+  double max_depth_m = 10.0;  // (0, 1000]: depth is clipped here (RGB is not limited)
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
 

@@ -114,7 +114,13 @@ inline int MipLevel256(float a, int levels) {
 struct ShadeParams {
   bool headlight = false;
   float pixel_area = 0;  // a pixel's area on the plane at z-depth 1
+  float max_depth = 10;  // depth is clipped here, as Habitat's depth sensor clips it
 };
+
+// How far a ray is traced: far enough for any house, so every surface the
+// camera sees is drawn (a wall 28 m down a hall included); depth is then
+// clipped to max_depth, and only a ray that meets nothing reads 0.
+inline constexpr float kRayFar = 1.0e4f;
 
 // Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
 // with AVX2 gathers (8 lanes at a time).

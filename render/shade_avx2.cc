@@ -308,8 +308,10 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
                                                                   _mm256_slli_epi32(To8(cb), 16))),
                          hit);
   }
-  // dir has z = -1 in the camera frame: t is z-depth; 0 on a miss.
-  __m256 depth = _mm256_and_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), hitf);
+  // dir has z = -1 in the camera frame: t is z-depth, clipped at max_depth; 0 on a miss.
+  __m256 depth = _mm256_and_ps(
+      _mm256_min_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), _mm256_set1_ps(params.max_depth)),
+      hitf);
   Store8(rgbx, depth, stride, rgbx_out, depth_out);
 }
 

@@ -455,7 +455,8 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     r.text[n_col] =
         std::to_string(run.aggregate.value("episodes", 0)) + "/" + std::to_string(run.manifest);
     t.rows.push_back(r);
-    protocols.insert(std::string(ProtocolName(run.options.protocol)) + " (success within " +
+    protocols.insert((run.protocol_tag.empty() ? std::string() : "[" + run.protocol_tag + "] ") +
+                     std::string(ProtocolName(run.options.protocol)) + " (success within " +
                      Number(run.options.success_distance_m, 1) + " m, " +
                      (run.options.dtw == DtwMethod::kFast ? "FastDTW radius 1" : "exact DTW") +
                      ")");
@@ -628,6 +629,11 @@ const char* TableFormatExtension(TableFormat f) {
 }
 
 std::string RunReport::Label(TableKind kind) const {
+  const std::string base = BaseLabel(kind);
+  return protocol_tag.empty() ? base : base + " [" + protocol_tag + "]";
+}
+
+std::string RunReport::BaseLabel(TableKind kind) const {
   const Json& policy = config.value("policy", Json::object());
   const std::string type = policy.value("type", "");
   const std::string model = type == "openai"   ? policy.value("model", "openai")

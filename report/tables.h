@@ -44,8 +44,14 @@ struct RunReport {
   std::vector<int64_t> not_done;                        // pending or running: not scored
   std::vector<std::pair<int64_t, std::string>> failed;  // episode id, error
   Json tools;                                           // per-tool statistics (ToolStatistics)
-  // The row label of this run in table `kind` (model, ablation switches, views).
+  // When a report shows each run under several protocols (`agnav report
+  // --protocol vlnce,opennav`): the protocol's name, appended to the label
+  // ("AgenticNav-gpt-5.5 [opennav]") and named in the table's caption.
+  std::string protocol_tag;
+  // The row label of this run in table `kind` (model, ablation switches,
+  // views; the protocol tag when there is one).
   std::string Label(TableKind kind) const;
+  std::string BaseLabel(TableKind kind) const;  // without the protocol tag
 };
 
 // Reads RUN_DIR/run.sqlite (or a run store file). With `rescore`, the

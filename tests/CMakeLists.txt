@@ -38,8 +38,10 @@ agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES
-  nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc
-  LIBS agnav::nav agnav::store)
+  nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc nav/climb_test.cc
+  LIBS agnav::nav agnav::store ${RECAST_LIB} ${DETOUR_LIB})
+# climb_test bakes habitat-sim's pipeline against Recast/Detour directly.
+target_include_directories(nav_test PRIVATE /usr/include/recastnavigation)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
 find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc

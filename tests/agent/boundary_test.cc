@@ -183,11 +183,43 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
         {"dataset=" + dir / "ds", "split=val", "episodes=all", "run_dir=" + dir / name,
          "policy.base_url=" + server_.base_url(), "policy.api_key_env=AGNAV_TEST_KEY"});
     ASSERT_OK_R(c);
+    const size_t first = server_.requests().size();
     auto s = jobs::Run(*c, false, Hooks());
     ASSERT_OK_R(s);
     EXPECT_EQ(s->done, 1) << name;
     EXPECT_EQ(s->failed, 0) << name << ": " << (s->failures.empty() ? "" : s->failures[0].second);
     ++runs;
+    // The first request describes exactly this run's tools and images.
+    const Json body = Json::parse(server_.requests()[first]);
+    const std::string system = body["messages"][0]["content"];
+    const agent::HarnessConfig& h = c->harness;
+    const bool candidates = h.action == "candidates";
+    std::set<std::string> sent;
+    for (const Json& t : body["tools"]) sent.insert(t["function"]["name"]);
+    for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
+      const std::string shown =
+          std::string(tool) == "move_to" && candidates ? "move_to_candidate" : tool;
+      EXPECT_EQ(sent.count(shown), h.HasTool(tool) ? 1u : 0u) << name << ": " << shown;
+      EXPECT_EQ(system.find("- " + shown + "(") != std::string::npos, h.HasTool(tool))
+          << name << ": " << shown << " in\n" << system;
+    }
+    if (!h.HasTool("query_depth")) EXPECT_EQ(system.find("query_depth"), std::string::npos);
+    if (!h.HasTool("recall")) EXPECT_EQ(system.find("recall"), std::string::npos) << name;
+    EXPECT_EQ(system.find("map image") != std::string::npos, h.map_image) << name;
+    EXPECT_EQ(system.find("depth image") != std::string::npos, h.depth_images) << name;
+    int maps = 0, depth_images = 0;
+    for (const Json& part : body["messages"][1]["content"]) {
+      if (part["type"] != "text") continue;
+      const std::string t = part["text"];
+      maps += t.rfind("Map image", 0) == 0;
+      depth_images += t.rfind("Depth of view", 0) == 0;
+    }
+    EXPECT_EQ(maps, h.map_image ? 1 : 0) << name;
+    EXPECT_EQ(depth_images, h.depth_images ? h.rig.views : 0) << name;
+    const std::string reminder = *h.Reminder();
+    for (const char* tool : {"query_depth", "recall"}) {
+      EXPECT_EQ(reminder.find(tool) != std::string::npos, h.HasTool(tool)) << name << reminder;
+    }
   }
   EXPECT_GE(runs, 8);
   EXPECT_TRUE(server_.refusals().empty()) << server_.refusals()[0];

@@ -124,8 +124,23 @@ TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
   EXPECT_EQ(ImageBytes(user["content"][1]), view1_at_node0);
   EXPECT_EQ(r->counters["recall_images"], 1);
   EXPECT_EQ(r->counters["invalid_calls"], 1);
-  // The history line of step 0 is in step 1's prompt.
-  EXPECT_NE(policy.requests[1][1]["content"][0]["text"].get<std::string>().find("step 0: turned"),
+  // No textual history by default (the paper's memory is the map image and
+  // recall): step 1's text is step 0's but for the numbers.
+  const std::string text0 = policy.requests[0][1]["content"][0]["text"];
+  const std::string text1 = policy.requests[1][1]["content"][0]["text"];
+  EXPECT_EQ(text1.find("History"), std::string::npos) << text1;
+  std::string renumbered = text0;
+  renumbered.replace(renumbered.find("step 0 of"), 9, "step 1 of");
+  EXPECT_EQ(text1, renumbered);
+  // harness.history: actions adds a line per earlier step (agnav's option).
+  HarnessConfig with_history = Config();
+  with_history.history = "actions";
+  ScriptedPolicy told = policy;
+  told.requests.clear();
+  ASSERT_OK_R(RunEpisode(*session, **query, Walk(), with_history, &told, &renderer,
+                         [](const store::StepRecord&) { return Status::Ok(); }));
+  EXPECT_NE(told.requests[1][1]["content"][0]["text"].get<std::string>().find(
+                "History: step 0: turned"),
             std::string::npos);
 
   // By default C_t holds the whole episode; with a smaller bound, an image

@@ -131,6 +131,30 @@ TEST(ToolsTest, CandidatesAreTheLongestFreeDirectionsFifteenDegreesApart) {
   }
 }
 
+// Regression: the body points were collected out to rho_max + radius (3.1
+// m) but the proposer tests rho_max + margin (3.5 m): an obstacle 3.3 m
+// ahead was not seen, and the move ahead came 0.3 m short of its margin.
+TEST(ToolsTest, ACandidateKeepsItsMarginFromAnObstacleJustBeyondRhoMax) {
+  render::Rig rig;
+  rig.camera.width = rig.camera.height = 128;
+  ToolConfig c;
+  CandidateOptions o;
+  auto obs = See(testing::SceneBuilder()
+                     .Floor(-20, -20, 20, 20)
+                     .Box({-1.0f, 0, -3.6f}, {1.0f, 1.2f, -3.3f})
+                     .Build(),
+                 rig);
+  BodyPoints body;
+  body.Build(obs, rig, c);
+  // The proposer's corridor ahead (rho_max + margin) meets the box's face.
+  EXPECT_NEAR(body.FirstBlocker(0, c.rho_max_m + c.margin_m, c.agent_radius_m), 3.3, 0.06);
+  o.nms_deg = 0;
+  o.max_candidates = 32;
+  for (const Candidate& k : ProposeCandidates(obs, rig, body, c, o)) {
+    if (std::abs(k.theta) < 10 * M_PI / 180) EXPECT_LE(k.rho, 2.75) << k.theta;
+  }
+}
+
 TEST(ToolsTest, DepthStatisticsAtADepthEdge) {
   render::Rig rig = OneView();
   // A wall 2 m ahead covering the left half of the view (x < 0).

@@ -1,4 +1,5 @@
 #include "ingest/ingest.h"
+#include "ingest/scene_import.h"
 
 #include <filesystem>
 
@@ -70,6 +71,49 @@ TEST(IngestSceneTest, APackOfOtherOptionsUnderTheRecordIsRebuilt) {
   ASSERT_OK_R(again);
   EXPECT_FALSE(again->skipped);
   EXPECT_NEAR(again->bounds_max[2], 2.15, 0.01);  // --up y's pack: Z still up
+}
+
+// The Redwood scan fragment has its floor facing -z. Regression: --up could
+// not say -z, and with the climb derived in double (0 cells) the scanned,
+// uneven floor baked to nothing ("no walkable surface"). Turned -z up,
+// habitat-sim's pipeline bakes 2 polygons in 1 island of 1.73 m^2.
+TEST(IngestSceneTest, TheRedwoodFragmentWithItsFloorUpBakesAWalkableIsland) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", true);
+  SceneIngestRequest req;
+  req.files = {testing::SharedData("scenes/redwood_apartment_frag_115/frag_115.ply")};
+  req.scene_id = "frag_115";
+  req.import.up = "-z";
+  auto r = IngestScene(ds->get(), req);
+  ASSERT_OK_R(r);
+  ASSERT_TRUE(r->has_navmesh);
+  EXPECT_EQ(r->navmesh.islands, 1);
+  EXPECT_EQ(r->navmesh.polygons, 2);
+  EXPECT_NEAR(r->navmesh.largest_island_area_m2, 1.73, 0.01);
+  // The floor is now at the bottom of the fragment: -z became +y.
+  EXPECT_NEAR(r->bounds_min[1], -1.61, 0.01);
+  EXPECT_NEAR(r->bounds_max[1], -0.57, 0.01);
+}
+
+TEST(SceneImportOptionsTest, EveryAxisIsAProperRotationToYUp) {
+  for (const char* up : {"x", "y", "z", "+x", "+y", "+z", "-x", "-y", "-z"}) {
+    const UpRotation r = UpRotationOf(up);
+    const std::string a = CanonicalUp(up);
+    float axis[3] = {0, 0, 0};
+    axis[a.back() - 'x'] = a[0] == '-' ? -1.0f : 1.0f;
+    for (int row = 0; row < 3; ++row) {
+      const float v = r.m[row][0] * axis[0] + r.m[row][1] * axis[1] + r.m[row][2] * axis[2];
+      EXPECT_EQ(v, row == 1 ? 1.0f : 0.0f) << up << " row " << row;
+    }
+    const auto& m = r.m;
+    const float det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                      m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                      m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    EXPECT_EQ(det, 1.0f) << up;
+  }
+  SceneImportOptions o;
+  o.up = "w";
+  EXPECT_FALSE(o.Validate().ok());
 }
 
 // Makes every write of a scene record fail, from a second connection: the

@@ -253,14 +253,19 @@ TEST(SceneImportTest, ColladaUpAxisIsAppliedByAssimp) {
 
 TEST(SceneImportTest, OptionsAreValidated) {
   SceneImportOptions o;
-  o.up = "x";
+  o.up = "w";
   EXPECT_FALSE(o.Validate().ok());
+  o.up = "+w";
+  EXPECT_FALSE(o.Validate().ok());
+  o.up = "-z";
+  EXPECT_TRUE(o.Validate().ok());
   o.up = "y";
   o.scale = 0;
   EXPECT_FALSE(o.Validate().ok());
   o.scale = 1;
   EXPECT_TRUE(o.Validate().ok());
   EXPECT_NE(OptionsKey(o), OptionsKey(SceneImportOptions{"z"}));
+  EXPECT_EQ(OptionsKey(SceneImportOptions{"+z"}), OptionsKey(SceneImportOptions{"z"}));
 }
 
 }  // namespace

@@ -67,12 +67,38 @@ TEST(RendererTest, PlaneAtKnownDistanceHasThatDepthEverywhere) {
   rig.camera.hfov_deg = 100;
   Observation obs = r.Render(rig, Pose{{0, 0, 0}, 0});
   for (float z : obs.views[0].depth) ASSERT_NEAR(z, d, 1e-4);
-  // Beyond max depth: no hit, depth 0.
+  // Beyond max depth, as Habitat's depth sensor: clipped to it (valid), and
+  // the surface is still drawn in RGB.
   RenderOptions near;
   near.max_depth_m = 3.0;
   Renderer r2(*scene, near);
   Observation far = r2.Render(rig, Pose{{0, 0, 0}, 0});
-  for (float z : far.views[0].depth) ASSERT_EQ(z, 0.0f);
+  for (float z : far.views[0].depth) ASSERT_EQ(z, 3.0f);
+  EXPECT_EQ(far.views[0].rgb, obs.views[0].rgb);
+}
+
+// Regression: rays stopped at max_depth_m, so a wall 28 m down a hall was
+// black in RGB and read depth 0 (invalid). Habitat draws every surface and
+// clips depth: the red wall is at the image centre and reads 10 m.
+TEST(RendererTest, ARedWallFarDownAHallIsDrawnAndItsDepthClipped) {
+  testing::SceneBuilder b;
+  Material red;
+  red.base_color = {1, 0, 0, 1};
+  b.AddMaterial(red);
+  b.Floor(-1, -30, 1, 1);                                   // the hall's floor
+  b.Quad({-1, 0, -28}, {2, 0, 0}, {0, 2.5f, 0}, /*material=*/1);  // facing +z: the camera
+  auto scene = Build(b.Build());
+  RenderOptions o;
+  o.scalar_shading = true;
+  Renderer r(*scene, o);
+  Rig rig = OneView(64, 64);
+  Observation obs = r.Render(rig, Pose{{0, 0, 0}, 0});  // camera at 1.25 m, looking along -z
+  const View& v = obs.views[0];
+  const size_t centre = size_t(32) * 64 + 32;
+  EXPECT_EQ(v.depth[centre], 10.0f);  // 28 m, clipped: valid
+  EXPECT_GT(v.rgb[3 * centre], 200);  // red, not black
+  EXPECT_LT(v.rgb[3 * centre + 1], 50);
+  EXPECT_EQ(v.depth[0], 0.0f);  // the top-left corner sees no surface at all: 0 (invalid)
 }
 
 TEST(RendererTest, BoxRoomSeenFromItsCentre) {
