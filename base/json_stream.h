@@ -38,7 +38,7 @@ class JsonVisitor {
   virtual Status Value(const std::string& key, Json value) = 0;
   // kEachItem: whether item `item` (an array index or a member key) of
   // `key` is wanted (others are skipped, never built), and each one built.
-  virtual bool WantItem(const std::string& key, const std::string& item) { return true; }
+  virtual bool WantItem(const std::string& /*key*/, const std::string& /*item*/) { return true; }
   virtual Status Item(const std::string& key, const std::string& item, Json value) = 0;
 };
 

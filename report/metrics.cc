@@ -1,6 +1,7 @@
 #include "report/metrics.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 
@@ -79,6 +80,19 @@ Json ScoreOptions::ToJson() const {
   return Json{{"protocol", ProtocolName(protocol)},
               {"success_distance_m", success_distance_m},
               {"dtw", DtwMethodName(dtw)}};
+}
+
+std::string ScoreOptions::Describe() const {
+  char d[16];
+  std::snprintf(d, sizeof(d), "%.1f", success_distance_m);
+  const std::string rule =
+      protocol == Protocol::kVlnce
+          ? std::string("vlnce: success is STOP called within < ") + d +
+                " m of the goal (VLN-CE/Habitat)"
+          : std::string("opennav: success is ending within <= ") + d +
+                " m of the goal, STOP not required, the last move left out of the path "
+                "(Open-Nav's evaluator)";
+  return rule + "; " + (dtw == DtwMethod::kFast ? "FastDTW radius 1" : "exact DTW");
 }
 
 namespace {

@@ -71,6 +71,9 @@ struct ScoreOptions {
   Json ToJson() const;  // {protocol, success_distance_m, dtw}
   // Keys protocol, success_distance_m, dtw; the caller finishes `reader`.
   static Result<ScoreOptions> FromConfig(ConfigReader* reader);
+  // One sentence for a table's note, e.g. "vlnce: success is STOP called
+  // within < 3.0 m of the goal (VLN-CE/Habitat); FastDTW radius 1".
+  std::string Describe() const;
 };
 
 EpisodeMetrics Score(const Trajectory& t, const ScoreOptions& options);

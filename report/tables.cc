@@ -433,11 +433,11 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     t.rows.push_back(r);
     sources.insert(b.source);
   }
-  std::set<std::string> protocols;
+  std::vector<std::string> protocols;  // in the order of the rows
   for (const RunReport& run : runs) {
     Row r;
     r.label = run.Label(kind);
-    r.group = "agnav runs";
+    r.group = run.protocol_tag.empty() ? "agnav runs" : "agnav runs [" + run.protocol_tag + "]";
     r.values.assign(t.columns.size(), kNaN);
     r.text.assign(t.columns.size(), "");
     const Json& h = run.config.value("harness", Json::object());
@@ -455,11 +455,10 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     r.text[n_col] =
         std::to_string(run.aggregate.value("episodes", 0)) + "/" + std::to_string(run.manifest);
     t.rows.push_back(r);
-    protocols.insert((run.protocol_tag.empty() ? std::string() : "[" + run.protocol_tag + "] ") +
-                     std::string(ProtocolName(run.options.protocol)) + " (success within " +
-                     Number(run.options.success_distance_m, 1) + " m, " +
-                     (run.options.dtw == DtwMethod::kFast ? "FastDTW radius 1" : "exact DTW") +
-                     ")");
+    const std::string protocol = run.options.Describe();
+    if (std::find(protocols.begin(), protocols.end(), protocol) == protocols.end()) {
+      protocols.push_back(protocol);
+    }
     if (!run.not_done.empty() || !run.failed.empty()) {
       std::string ids;
       for (size_t i = 0; i < run.not_done.size() && i < 10; ++i) {
@@ -477,7 +476,7 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   for (const std::string& p : protocols) proto += (proto.empty() ? "" : "; ") + p;
   t.caption = "SR, SPL, OSR, nDTW in percent, NE in metres; best in bold, second underlined.";
   if (!runs.empty()) {
-    t.caption += " agnav rows: protocol " + proto + ", means over N episodes (done/in the run).";
+    t.caption += " agnav rows, protocol " + proto + "; means over N episodes (done/in the run).";
   }
   if (!sources.empty()) {
     std::string s;

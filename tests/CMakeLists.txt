@@ -33,7 +33,7 @@ agnav_test(ingest_test SOURCES
   LIBS agnav::ingest)
 agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test.cc
   cli/report_html_test.cc cli/boundary_cli_test.cc cli/bad_files_cli_test.cc
-  cli/run_lock_cli_test.cc
+  cli/run_lock_cli_test.cc cli/protocol_cli_test.cc
   LIBS agnav::base agnav::store agnav_fake_openai)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)

@@ -203,8 +203,12 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
       EXPECT_EQ(system.find("- " + shown + "(") != std::string::npos, h.HasTool(tool))
           << name << ": " << shown << " in\n" << system;
     }
-    if (!h.HasTool("query_depth")) EXPECT_EQ(system.find("query_depth"), std::string::npos);
-    if (!h.HasTool("recall")) EXPECT_EQ(system.find("recall"), std::string::npos) << name;
+    if (!h.HasTool("query_depth")) {
+      EXPECT_EQ(system.find("query_depth"), std::string::npos) << name;
+    }
+    if (!h.HasTool("recall")) {
+      EXPECT_EQ(system.find("recall"), std::string::npos) << name;
+    }
     EXPECT_EQ(system.find("map image") != std::string::npos, h.map_image) << name;
     EXPECT_EQ(system.find("depth image") != std::string::npos, h.depth_images) << name;
     int maps = 0, depth_images = 0;

@@ -1,4 +1,5 @@
 #include "agent/harness.h"
+#include "agent/policy.h"
 
 #include <stb/stb_image.h>
 
@@ -277,6 +278,60 @@ TEST(HarnessTest, CandidateActionExecutesThePickedCandidate) {
   }
   EXPECT_NEAR(walked, offered[0].rho, 1e-6);  // open floor: no sliding
   EXPECT_EQ(r->end_reason, "stop");
+}
+
+// The oracle climbs a staircase (0.17 m risers, 0.3 m treads) through
+// move_to on rendered pixels: the navmesh joins the floors (nav's
+// climb_test) and the motion model steps up it.
+TEST(HarnessTest, TheOracleClimbsAStaircaseThroughMoveTo) {
+  testing::SceneBuilder b;
+  b.Floor(0, 0, 3, 3);
+  const int steps = 6;
+  for (int i = 0; i < steps; ++i) {
+    const float x = 3 + 0.3f * i, y = 0.17f * i;
+    b.Quad({x, y, 3}, {0, 0, -3}, {0, 0.17f, 0});
+    b.Floor(x, 0, x + 0.3f, 3, y + 0.17f);
+  }
+  b.Floor(4.8f, 0, 8.8f, 3, 1.02f);
+  b.Box({-0.2f, 0, -0.2f}, {9, 3.5f, 0});  // walls along the sides, for something to see
+  b.Box({-0.2f, 0, 3}, {9, 3.5f, 3.2f});
+  store::ScenePack pack;
+  pack.mesh = b.Build();
+  nav::SceneNavReport report;
+  ASSERT_OK(nav::AddNavMesh(nav::SceneNavOptions{}, &pack, &report));
+  EXPECT_EQ(report.islands, 1);
+  auto session = sim::SceneSession::FromPack(std::move(pack), "stairs", "stairs.agscene");
+  ASSERT_OK_R(session);
+  auto query = (*session)->NewQuery();
+  ASSERT_OK_R(query);
+  render::Renderer renderer((*session)->render_scene(), render::RenderOptions{});
+  store::Episode e;
+  e.episode_id = 9;
+  e.instruction_text = "Go up the stairs and stop on the landing.";
+  e.start_position = {1, 0, 1.5};
+  e.start_rotation = {0, -std::sin(M_PI / 4), 0, std::cos(M_PI / 4)};  // facing +x
+  e.goals = {{{7.5, 1.02, 1.5}, 3.0}};
+  HarnessConfig c = Config();
+  c.max_decisions = 12;
+  OracleOptions oo;
+  oo.tools = c.tools;
+  auto oracle = NewOraclePolicy(oo);
+  std::vector<store::StepRecord> recorded;
+  auto r = RunEpisode(**session, **query, e, c, oracle.get(), &renderer,
+                      [&](const store::StepRecord& s) {
+                        recorded.push_back(s);
+                        return Status::Ok();
+                      });
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->end_reason, "stop");
+  ASSERT_FALSE(recorded.empty());
+  const Json& last = recorded.back().pose_after["position"];
+  EXPECT_GT(last[1].get<double>(), 0.9) << last.dump();  // up on the landing
+  int moves = 0;
+  for (const auto& s : recorded) {
+    for (const Json& call : s.tool_calls) moves += call["name"] == "move_to" && call["status"] == "ok";
+  }
+  EXPECT_GE(moves, 2);
 }
 
 TEST(MapImageTest, NodesAreWhereTheyWereAndNumberedFromZero) {

@@ -151,7 +151,9 @@ TEST(ToolsTest, ACandidateKeepsItsMarginFromAnObstacleJustBeyondRhoMax) {
   o.nms_deg = 0;
   o.max_candidates = 32;
   for (const Candidate& k : ProposeCandidates(obs, rig, body, c, o)) {
-    if (std::abs(k.theta) < 10 * M_PI / 180) EXPECT_LE(k.rho, 2.75) << k.theta;
+    if (std::abs(k.theta) < 10 * M_PI / 180) {
+      EXPECT_LE(k.rho, 2.75) << k.theta;
+    }
   }
 }
 

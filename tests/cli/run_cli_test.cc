@@ -252,6 +252,68 @@ TEST(RunCliTest, RescoreReproducesTheRunFromItsStoreAlone) {
 }
 
 // The scheduler's commands end to end: --plan, shards, status, merge.
+// `report --protocol vlnce,opennav`: a row per run per protocol, tagged and
+// grouped, in every table format; the note names each group's rule. The
+// oracle's SPL differs between the two (Open-Nav leaves the last move out
+// of the path), so the rows are really re-scored.
+TEST(RunCliTest, ReportGivesARowPerRunPerProtocolInEveryFormat) {
+  testing::TempDir dir;
+  ASSERT_NO_FATAL_FAILURE(Synthesize(dir, 1, 6, 9));
+  std::string random = dir / "random.yaml";
+  ASSERT_TRUE(WriteFileAtomic(random, "dataset: " + dir / "ds" + "\nsplit: val\nrun_dir: " +
+                                          dir / "rand" +
+                                          "\nsim: {width: 128, height: 128}\n"
+                                          "policy: {type: random, seed: 3}\n")
+                  .ok());
+  ASSERT_EQ(RunAgnav("run '" + WriteConfig(dir, "r") + "'").exit_code, 0);
+  ASSERT_EQ(RunAgnav("run '" + random + "'").exit_code, 0);
+  const std::string runs = "'" + dir / "r" + "' '" + dir / "rand" + "'";
+  auto md = RunAgnav("report " + runs + " --protocol vlnce,opennav --table main");
+  ASSERT_EQ(md.exit_code, 0) << md.err;
+  // The rows in order: each protocol's group, each run in it.
+  const std::vector<std::string> order = {"*agnav runs [vlnce]*", "| Oracle [vlnce] |",
+                                          "| Random [vlnce] |",   "*agnav runs [opennav]*",
+                                          "| Oracle [opennav] |", "| Random [opennav] |"};
+  size_t at = 0;
+  for (const std::string& s : order) {
+    const size_t found = md.out.find(s, at);
+    ASSERT_NE(found, std::string::npos) << s << " (in order) in\n" << md.out;
+    at = found;
+  }
+  EXPECT_NE(md.out.find("vlnce: success is STOP called within < 3.0 m of the goal"),
+            std::string::npos);
+  EXPECT_NE(md.out.find("opennav: success is ending within <= 3.0 m of the goal, STOP not "
+                        "required"),
+            std::string::npos);
+  // The SPL columns differ: both rows are scored, not copied.
+  auto json = RunAgnav("--json report " + runs + " --protocol vlnce,opennav --table main --out '" +
+                       dir / "md" + "'");
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  const Json summary = Json::parse(json.out);
+  ASSERT_EQ(summary["runs"].size(), 4u) << json.out;
+  EXPECT_EQ(summary["runs"][0]["options"]["protocol"], "vlnce");
+  EXPECT_EQ(summary["runs"][2]["options"]["protocol"], "opennav");
+  EXPECT_NE(summary["runs"][0]["aggregate"]["spl"], summary["runs"][2]["aggregate"]["spl"]);
+  for (const std::string format : {"csv", "latex"}) {
+    auto out = RunAgnav("report " + runs + " --protocol vlnce,opennav --table main --format " +
+                        format);
+    ASSERT_EQ(out.exit_code, 0) << format << ": " << out.err;
+    for (const std::string row : {"Oracle [vlnce]", "Random [vlnce]", "Oracle [opennav]",
+                                  "Random [opennav]"}) {
+      EXPECT_NE(out.out.find(row), std::string::npos) << format << ": " << row << "\n" << out.out;
+    }
+    EXPECT_NE(out.out.find("agnav runs [opennav]"), std::string::npos) << format;
+  }
+  auto html = RunAgnav("report " + runs + " --protocol vlnce,opennav --format html --no-images "
+                       "--out '" + dir / "html" + "'");
+  ASSERT_EQ(html.exit_code, 0) << html.err;
+  auto index = ReadFile(dir / "html/index.html");
+  ASSERT_TRUE(index.ok());
+  for (const std::string row : {"Oracle [vlnce]", "Random [opennav]", "agnav runs [opennav]"}) {
+    EXPECT_NE(index->find(row), std::string::npos) << "html: " << row;
+  }
+}
+
 TEST(RunCliTest, ShardsStatusAndMergeThroughTheCommands) {
   testing::TempDir dir;
   Synthesize(dir, 2, 6, 4);

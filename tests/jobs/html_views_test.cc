@@ -56,66 +56,106 @@ void CollectImages(const Json& j, std::vector<std::string>* out) {
   }
 }
 
-TEST_F(RunTest, HtmlViewsAreTheImagesTheModelWasSentCandidatesIncluded) {
-  ::setenv("AGNAV_HTML_VIEWS_KEY", "none", 1);
-  Json root = {{"dataset", *dir_ / "ds"},
-               {"split", "val"},
-               {"episodes", {1, 2}},
-               {"run_dir", *dir_ / "cand"},
-               {"sim", {{"width", 128}, {"height", 128}}},
-               {"harness", {{"action", "candidates"}, {"map_image", false}}},
-               {"policy",
-                {{"type", "openai"},
-                 {"base_url", "http://model.invalid/v1"},
-                 {"model", "scripted"},
-                 {"api_key_env", "AGNAV_HTML_VIEWS_KEY"}}}};
+// Runs `root` with the candidate model, writes the HTML report and checks
+// that every view it redrew is the JPEG the model was sent; returns how
+// many were compared.
+int CompareRedrawnViews(const Json& root, const std::string& run_dir, const std::string& out,
+                        int views) {
   auto c = RunConfig::FromJson(root, "test.yaml");
-  ASSERT_OK_R(c);
+  EXPECT_TRUE(c.ok()) << c.status().ToString();
+  if (!c.ok()) return 0;
   agent::OpenAiHooks hooks;
   hooks.transport = std::make_shared<CandidateModel>();
   auto run = jobs::Run(*c, false, hooks);
-  ASSERT_OK_R(run);
-  ASSERT_EQ(run->done, 2);
-  auto report = report::LoadRunReport(*dir_ / "cand", std::nullopt);
-  ASSERT_OK_R(report);
+  EXPECT_TRUE(run.ok()) << run.status().ToString();
+  if (!run.ok()) return 0;
+  EXPECT_EQ(run->done, 2);
+  auto report = report::LoadRunReport(run_dir, std::nullopt);
+  EXPECT_TRUE(report.ok()) << report.status().ToString();
+  if (!report.ok()) return 0;
   HtmlReportOptions o;
-  o.out_dir = *dir_ / "html";
-  ASSERT_OK_R(WriteHtmlReport({*report}, {}, o));
+  o.out_dir = out;
+  auto written_report = WriteHtmlReport({*report}, {}, o);
+  EXPECT_TRUE(written_report.ok()) << written_report.status().ToString();
+  if (!written_report.ok()) return 0;
+  EXPECT_EQ((*written_report)["notes"].size(), 0u) << (*written_report)["notes"].dump();
   // Every JPEG the report wrote, by name.
   std::map<std::string, std::string> written;
   for (const auto& e : std::filesystem::recursive_directory_iterator(o.out_dir)) {
     if (e.path().extension() != ".jpg") continue;
     auto bytes = ReadFile(e.path().string());
-    ASSERT_OK_R(bytes);
-    written[e.path().filename().string()] = Sha256Hex(std::string_view(*bytes));
+    EXPECT_TRUE(bytes.ok());
+    if (bytes.ok()) written[e.path().filename().string()] = Sha256Hex(std::string_view(*bytes));
   }
-  auto store = store::RunStore::OpenReadOnly(*dir_ / "cand/run.sqlite");
-  ASSERT_OK_R(store);
-  auto cache = store::ResponseCache::Open(*dir_ / "cand/responses.sqlite", false);
-  ASSERT_OK_R(cache);
+  auto store = store::RunStore::OpenReadOnly(run_dir + "/run.sqlite");
+  auto cache = store::ResponseCache::Open(run_dir + "/responses.sqlite", false);
+  EXPECT_TRUE(store.ok() && cache.ok());
+  if (!store.ok() || !cache.ok()) return 0;
   int compared = 0;
   for (int64_t id : {1, 2}) {
     auto steps = (*store)->LoadSteps(id);
-    ASSERT_OK_R(steps);
-    ASSERT_GE(steps->size(), 2u);
+    EXPECT_TRUE(steps.ok() && steps->size() >= 2u);
+    if (!steps.ok()) continue;
     for (const auto& s : *steps) {
       const std::string key = s.vlm_calls[0]["cache_key"];
       auto entry = (*cache)->Get(key, /*peek=*/true);
-      ASSERT_OK_R(entry);
-      ASSERT_TRUE(entry->has_value());
+      EXPECT_TRUE(entry.ok() && entry->has_value());
+      if (!entry.ok() || !entry->has_value()) continue;
       std::vector<std::string> sent;
       CollectImages(Json::parse((*entry)->envelope), &sent);
-      ASSERT_EQ(sent.size(), 4u);  // the 4 views (no map image)
-      for (int v = 0; v < 4; ++v) {
+      EXPECT_EQ(int(sent.size()), views);  // the views (no map image)
+      for (int v = 0; v < views && v < int(sent.size()); ++v) {
         const std::string name = "ep" + std::to_string(id) + "_s" + std::to_string(s.step) + "_v" +
                                  std::to_string(v) + ".jpg";
-        ASSERT_TRUE(written.count(name)) << name;
+        EXPECT_TRUE(written.count(name)) << name;
         EXPECT_EQ(written[name], sent[v]) << name << ": not the image the model was sent";
         ++compared;
       }
     }
   }
-  EXPECT_GE(compared, 16);
+  return compared;
+}
+
+Json CandidateRun(const std::string& dataset, const std::string& run_dir) {
+  return {{"dataset", dataset},
+          {"split", "val"},
+          {"episodes", {1, 2}},
+          {"run_dir", run_dir},
+          {"sim", {{"width", 128}, {"height", 128}}},
+          {"harness", {{"action", "candidates"}, {"map_image", false}}},
+          {"policy",
+           {{"type", "openai"},
+            {"base_url", "http://model.invalid/v1"},
+            {"model", "scripted"},
+            {"api_key_env", "AGNAV_HTML_VIEWS_KEY"}}}};
+}
+
+TEST_F(RunTest, HtmlViewsAreTheImagesTheModelWasSentCandidatesIncluded) {
+  ::setenv("AGNAV_HTML_VIEWS_KEY", "none", 1);
+  const std::string run_dir = *dir_ / "cand";
+  EXPECT_GE(CompareRedrawnViews(CandidateRun(*dir_ / "ds", run_dir), run_dir, *dir_ / "html", 4),
+            16);
+}
+
+// The same with every option the views depend on away from its default:
+// the rig (3 views, 112 x 96, 100 degrees, camera at 1.4 m), the renderer
+// (headlight on, depth clipped at 3.5 m), the JPEG quality and the
+// candidate proposer. A report that redrew with default options would
+// differ in every image.
+TEST_F(RunTest, HtmlViewsFollowTheRunsOwnRenderAndHarnessOptions) {
+  ::setenv("AGNAV_HTML_VIEWS_KEY", "none", 1);
+  const std::string run_dir = *dir_ / "cand-options";
+  Json root = CandidateRun(*dir_ / "ds", run_dir);
+  root["sim"] = {{"views", 3},
+                 {"width", 112},
+                 {"height", 96},
+                 {"hfov_deg", 100},
+                 {"camera_height_m", 1.4}};
+  root["render"] = {{"headlight", true}, {"max_depth_m", 3.5}};
+  root["harness"]["jpeg_quality"] = 55;
+  root["harness"]["max_candidates"] = 3;
+  root["harness"]["candidate_bin_deg"] = 45;
+  EXPECT_GE(CompareRedrawnViews(root, run_dir, *dir_ / "html-options", 3), 12);
 }
 
 }  // namespace

@@ -95,7 +95,8 @@ TEST(TablesTest, PaperTablesLabelRunsRankColumnsAndListWhatIsMissing) {
             std::string::npos)
       << md;
   EXPECT_NE(md.find("| w/o Depth Tool | <u>0.00</u> |"), std::string::npos) << md;
-  EXPECT_NE(md.find("protocol vlnce (success within 3.0 m, FastDTW radius 1)"), std::string::npos);
+  EXPECT_NE(md.find("protocol vlnce: success is STOP called within < 3.0 m of the goal "
+                    "(VLN-CE/Habitat); FastDTW radius 1"), std::string::npos);
   EXPECT_NE(md.find("1 not done and 0 failed episodes left out: 3."), std::string::npos) << md;
   // LaTeX: booktabs, ranks, escaped labels.
   std::string tex = RenderTable(TableKind::kMain, {*a, *b}, {}, TableFormat::kLatex);
