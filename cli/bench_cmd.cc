@@ -171,6 +171,11 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                  j["read_s"].get<double>(), j["rescore_s"].get<double>(),
                  j["episodes_per_s"].get<double>(), j["rescore_over_read"].get<double>(),
                  j["rescore_exact_s"].get<double>(), j["rescore_exact_over_read"].get<double>());
+    std::fprintf(stderr,
+                 "  95%% intervals of 7 metrics (%lld resamples): %.3f s (%.2fx rescoring); "
+                 "paired comparison %.3f s\n",
+                 (long long)j["bootstrap_resamples"].get<int64_t>(), j["intervals_s"].get<double>(),
+                 j["intervals_over_rescore"].get<double>(), j["compare_s"].get<double>());
     return Outcome{j};
   });
 

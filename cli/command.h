@@ -59,12 +59,14 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddCacheCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddExportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddCompareCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddMergeCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
-// Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate (stderr).
-void PrintAggregate(const Json& aggregate);
+// Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate
+// (stderr), with each metric's 95% interval where `intervals` has one.
+void PrintAggregate(const Json& aggregate, const Json& intervals = Json());
 
 // Navmesh flags of the ingest commands: --nav-config FILE.yaml, --nav
 // key=value overrides (keys of nav::NavMeshSettings), --navmesh FILE (import

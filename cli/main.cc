@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   cli::AddCacheCommands(&app, flags, &exit_code);
   cli::AddRescoreCommand(&app, flags, &exit_code);
   cli::AddExportCommand(&app, flags, &exit_code);
+  cli::AddCompareCommand(&app, flags, &exit_code);
   cli::AddReportCommand(&app, flags, &exit_code);
   cli::AddImportCommands(&app, flags, &exit_code);
   try {

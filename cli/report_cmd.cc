@@ -16,6 +16,8 @@ struct ReportFlags {
   std::string format = "md", out, baselines, protocol, dtw;
   double success_distance_m = 0;
   bool no_images = false;
+  bool no_ci = false;
+  report::TableOptions table_options;
 };
 
 Result<Outcome> Report(const ReportFlags& f, bool json) {
@@ -66,6 +68,12 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
       runs.push_back(std::move(r));
     }
   }
+  report::TableOptions table_options = f.table_options;
+  table_options.intervals = !f.no_ci;
+  RETURN_IF_ERROR(table_options.bootstrap.Validate());
+  if (!table_options.compare_to.empty()) {
+    RETURN_IF_ERROR(report::FindRun(runs, table_options.compare_to).status().WithContext("--compare-to"));
+  }
   std::vector<report::Baseline> baselines;
   if (!f.baselines.empty()) {
     ASSIGN_OR_RETURN(baselines, report::LoadBaselines(f.baselines));
@@ -74,6 +82,7 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
     jobs::HtmlReportOptions ho;
     ho.out_dir = f.out;
     ho.images = !f.no_images;
+    ho.tables = table_options;
     ASSIGN_OR_RETURN(Json written, jobs::WriteHtmlReport(runs, baselines, ho));
     std::fprintf(stderr, "wrote %s (%lld episode pages, %lld images)\n",
                  written["index"].get<std::string>().c_str(),
@@ -86,7 +95,7 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
   Json files = Json::array();
   std::string all;
   for (report::TableKind k : kinds) {
-    const std::string text = report::RenderTable(k, runs, baselines, format);
+    const std::string text = report::RenderTable(k, runs, baselines, format, table_options);
     if (f.out.empty()) {
       all += (all.empty() ? "" : "\n") + text;
       continue;
@@ -119,6 +128,14 @@ void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--protocol", f->protocol, "re-score under vlnce | opennav, or a list (vlnce,opennav): a row per run per protocol");
   cmd->add_option("--success-distance", f->success_distance_m, "re-score with this (m)");
   cmd->add_option("--dtw", f->dtw, "re-score with fast | exact DTW");
+  cmd->add_flag("--no-ci", f->no_ci, "no 95% intervals beside the agnav rows' means");
+  cmd->add_flag("--latex-ci", f->table_options.latex_intervals, "latex: show the intervals too");
+  cmd->add_option("--compare-to", f->table_options.compare_to,
+                  "a run's label or directory: each row's SR/SPL difference from it, paired p");
+  cmd->add_option("--bootstrap", f->table_options.bootstrap.resamples, "bootstrap resamples")
+      ->capture_default_str();
+  cmd->add_option("--seed", f->table_options.bootstrap.seed, "seed of the resampling")
+      ->capture_default_str();
   Bind(cmd, flags, exit_code, [f, &flags]() { return Report(*f, flags.json); });
 }
 

@@ -7,7 +7,7 @@
 
 namespace agnav::cli {
 
-void PrintAggregate(const Json& aggregate) {
+void PrintAggregate(const Json& aggregate, const Json& intervals) {
   std::fprintf(stderr, "  %-10s", "episodes");
   std::fprintf(stderr, " %lld\n", (long long)aggregate.value("episodes", 0));
   const std::pair<const char*, const char*> kRows[] = {
@@ -17,7 +17,11 @@ void PrintAggregate(const Json& aggregate) {
       {"TL", "path_length"},      {"steps", "steps_taken"}};
   for (const auto& [label, key] : kRows) {
     const Json& v = aggregate.value(key, Json(nullptr));
-    if (v.is_number()) {
+    const Json ci = intervals.is_object() ? intervals.value(key, Json()) : Json();
+    if (v.is_number() && ci.is_array() && ci.size() == 2) {
+      std::fprintf(stderr, "  %-10s %.3f  [%.3f, %.3f]\n", label, v.get<double>(),
+                   ci[0].get<double>(), ci[1].get<double>());
+    } else if (v.is_number()) {
       std::fprintf(stderr, "  %-10s %.3f\n", label, v.get<double>());
     } else {
       std::fprintf(stderr, "  %-10s n/a\n", label);

@@ -488,7 +488,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
   body += "</ul>\n";
   for (report::TableKind k : {report::TableKind::kMain, report::TableKind::kAblation,
                               report::TableKind::kBackbone, report::TableKind::kTools}) {
-    body += report::RenderTable(k, runs, baselines, report::TableFormat::kHtml);
+    body += report::RenderTable(k, runs, baselines, report::TableFormat::kHtml, o.tables);
   }
   body += "<h2>Plots</h2>";
   body += LinePlot("SR and SPL within k decision steps", "decision steps k", "fraction", sr, 1.0);

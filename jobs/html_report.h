@@ -24,6 +24,7 @@ struct HtmlReportOptions {
   std::string out_dir;
   bool images = true;         // re-render the views and maps (needs the dataset's scenes)
   int max_episode_pages = 0;  // per run; 0 = all
+  report::TableOptions tables;  // intervals, --compare-to
 };
 
 // Writes the report of `runs` (as LoadRunReport read them) into out_dir.

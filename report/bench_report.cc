@@ -6,6 +6,7 @@
 
 #include "base/clock.h"
 #include "report/rescore.h"
+#include "report/stats.h"
 #include "store/run_store.h"
 
 namespace agnav::report {
@@ -83,6 +84,17 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
     return Status::Internal("bench report: rescored " + std::to_string(r.episodes.size()) + " of " +
                             std::to_string(o.episodes) + " episodes");
   }
+  // The 95% intervals of every interval metric at the default 10,000
+  // resamples, and a paired comparison of the run with its exact-DTW self.
+  ASSIGN_OR_RETURN(EpisodeMetricsById fast_by_id, EpisodeMetricsOf(r.episodes, path));
+  ASSIGN_OR_RETURN(EpisodeMetricsById exact_by_id, EpisodeMetricsOf(r_exact.episodes, path));
+  BootstrapOptions bootstrap;
+  Stopwatch intervals;
+  const Json ci = AggregateIntervals(fast_by_id, bootstrap);
+  const double intervals_s = intervals.Seconds();
+  Stopwatch compare;
+  ASSIGN_OR_RETURN(Comparison paired, ComparePaired(fast_by_id, exact_by_id, bootstrap));
+  const double compare_s = compare.Seconds();
   return Json{{"benchmark", "report"},
               {"episodes", o.episodes},
               {"points", points},
@@ -93,7 +105,13 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
               {"episodes_per_s", o.episodes / rescore_s},
               {"rescore_over_read", rescore_s / read_s},
               {"rescore_exact_over_read", rescore_exact_s / read_s},
-              {"aggregate", r.aggregate}};
+              {"intervals_s", intervals_s},
+              {"intervals_over_rescore", intervals_s / rescore_s},
+              {"compare_s", compare_s},
+              {"bootstrap_resamples", bootstrap.resamples},
+              {"aggregate", r.aggregate},
+              {"aggregate_ci95", ci},
+              {"ndtw_fast_vs_exact", paired.metrics.at("ndtw").ToJson()}};
 }
 
 }  // namespace agnav::report

@@ -18,7 +18,9 @@ struct BenchReportOptions {
 };
 
 // Keys: episodes, points, write_s, read_s, rescore_s (vlnce, FastDTW),
-// rescore_exact_s, episodes_per_s, rescore_over_read.
+// rescore_exact_s, episodes_per_s, rescore_over_read, intervals_s (the 95%
+// bootstrap intervals of 7 metrics at 10,000 resamples), compare_s (a paired
+// comparison of the run with its exact-DTW self), aggregate_ci95.
 Result<Json> BenchReport(const BenchReportOptions& options);
 
 }  // namespace agnav::report

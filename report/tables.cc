@@ -135,9 +135,12 @@ struct Row {
   std::string label, group;
   std::vector<double> values;     // NaN = missing
   std::vector<std::string> text;  // per column; non-empty wins over the value
+  std::vector<Interval> ci;       // per column, or empty; NaN = none
 };
 struct Table {
   std::string title, caption;
+  bool intervals = false, latex_intervals = false;  // show Row::ci
+  std::string interval_note;  // appended to the caption where intervals show
   std::vector<Column> columns;
   std::vector<Row> rows;
   std::vector<std::string> notes;  // below the table
@@ -231,6 +234,14 @@ std::string Cell(const Row& r, size_t c, const Column& col) {
   return Number(c < r.values.size() ? r.values[c] : kNaN, col.decimals);
 }
 
+// " [lo, hi]" after a mean, one decimal fewer than the mean; empty when
+// the row has no interval there.
+std::string IntervalText(const Row& r, size_t c, const Column& col) {
+  if (c >= r.ci.size() || std::isnan(r.ci[c].lo)) return "";
+  const int d = std::max(0, col.decimals - 1);
+  return " [" + Number(r.ci[c].lo, d) + ", " + Number(r.ci[c].hi, d) + "]";
+}
+
 // Calls group(name) where a new non-empty group of rows starts, and row(i)
 // for every row, in order: the row walk the text formats share.
 template <typename OnGroup, typename OnRow>
@@ -266,6 +277,7 @@ std::string RenderMarkdown(const Table& t) {
           std::string v = MdEscape(Cell(r, c, t.columns[c]));
           if (rank[i][c] == 1) v = "**" + v + "**";
           if (rank[i][c] == 2) v = "<u>" + v + "</u>";
+          if (t.intervals) v += IntervalText(r, c, t.columns[c]);
           out += " " + v + " |";
         }
         out += "\n";
@@ -279,6 +291,20 @@ std::string RenderMarkdown(const Table& t) {
 std::string RenderCsv(const Table& t) {
   std::string out = "row,group";
   for (const Column& c : t.columns) out += "," + CsvQuote(c.name);
+  // The intervals as numbers, after every column: "SR ci95 lo", ...
+  std::vector<size_t> with_ci;
+  for (size_t c = 0; t.intervals && c < t.columns.size(); ++c) {
+    for (const Row& r : t.rows) {
+      if (c < r.ci.size() && !std::isnan(r.ci[c].lo)) {
+        with_ci.push_back(c);
+        break;
+      }
+    }
+  }
+  for (size_t c : with_ci) {
+    out += "," + CsvQuote(t.columns[c].name + " ci95 lo") + "," +
+           CsvQuote(t.columns[c].name + " ci95 hi");
+  }
   out += "\n";
   for (const Row& r : t.rows) {
     out += CsvQuote(r.label) + "," + CsvQuote(r.group);
@@ -289,6 +315,13 @@ std::string RenderCsv(const Table& t) {
       char buf[64] = "";
       if (!text && !std::isnan(v)) std::snprintf(buf, sizeof(buf), "%.10g", v);
       out += "," + CsvQuote(text ? r.text[c] : std::string(buf));
+    }
+    for (size_t c : with_ci) {
+      for (double v : {c < r.ci.size() ? r.ci[c].lo : kNaN, c < r.ci.size() ? r.ci[c].hi : kNaN}) {
+        char buf[64] = "";
+        if (!std::isnan(v)) std::snprintf(buf, sizeof(buf), "%.10g", v);
+        out += std::string(",") + buf;
+      }
     }
     out += "\n";
   }
@@ -320,6 +353,8 @@ std::string RenderLatex(const Table& t) {
           std::string v = LatexEscape(Cell(r, c, t.columns[c]));
           if (rank[i][c] == 1) v = "\\textbf{" + v + "}";
           if (rank[i][c] == 2) v = "\\underline{" + v + "}";
+          const std::string ci = t.latex_intervals ? IntervalText(r, c, t.columns[c]) : "";
+          if (!ci.empty()) v += " {\\scriptsize" + ci + "}";
           out += " & " + v;
         }
         out += " \\\\\n";
@@ -348,6 +383,8 @@ std::string RenderHtml(const Table& t) {
           std::string v = HtmlEscape(Cell(r, c, t.columns[c]));
           if (rank[i][c] == 1) v = "<b>" + v + "</b>";
           if (rank[i][c] == 2) v = "<u>" + v + "</u>";
+          const std::string ci = t.intervals ? IntervalText(r, c, t.columns[c]) : "";
+          if (!ci.empty()) v += " <span class=\"ci\">" + HtmlEscape(ci) + "</span>";
           out += "<td>" + v + "</td>";
         }
         out += "</tr>\n";
@@ -357,7 +394,8 @@ std::string RenderHtml(const Table& t) {
   return out;
 }
 
-std::string Render(const Table& t, TableFormat f) {
+std::string Render(Table t, TableFormat f) {
+  if (f == TableFormat::kLatex ? t.latex_intervals : t.intervals) t.caption += t.interval_note;
   switch (f) {
     case TableFormat::kHtml:
       return RenderHtml(t);
@@ -393,9 +431,47 @@ bool HasTool(const Json& harness, const std::string& name) {
 
 std::string Mark(bool yes) { return yes ? "yes" : "no"; }
 
+// The per-episode values of the table's metrics (percent like the paper,
+// NE in metres), one column per metric, over the run's done episodes.
+std::vector<std::vector<double>> MetricValues(const RunReport& run) {
+  std::vector<std::vector<double>> columns(5);
+  for (const auto& [id, m] : run.episodes.items()) {
+    for (int k = 0; k < 5; ++k) {
+      const Json& v = m.is_object() ? m.value(kMetricKeys[k], Json(nullptr)) : Json(nullptr);
+      columns[k].push_back(v.is_number() ? v.get<double>() * (k < 4 ? 100 : 1) : kNaN);
+    }
+  }
+  return columns;
+}
+
+// "+5.0" / "0.031" cells of a row against the reference run, or empty.
+void AddComparison(const RunReport& run, const RunReport& ref, const TableOptions& o,
+                   size_t first, Row* r) {
+  if (&run == &ref) {
+    for (size_t k = 0; k < 4; ++k) r->text[first + k] = k % 2 == 0 ? "ref" : "";
+    return;
+  }
+  auto a = EpisodeMetricsOf(ref.episodes, ref.run_dir);
+  auto b = EpisodeMetricsOf(run.episodes, run.run_dir);
+  if (!a.ok() || !b.ok()) return;
+  auto c = ComparePaired(*a, *b, o.bootstrap);
+  if (!c.ok()) {
+    r->text[first] = "no common episodes";
+    return;
+  }
+  size_t at = first;
+  for (const char* metric : {"success", "spl"}) {
+    const PairedMetric& m = c->metrics.at(metric);
+    r->text[at++] = std::isnan(m.diff) ? "-" : (m.diff >= 0 ? "+" : "") + Number(100 * m.diff, 1);
+    r->text[at++] = std::isnan(m.p_value) ? "-" : Number(m.p_value, 3);
+  }
+}
+
 Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
-                 const std::vector<Baseline>& baselines) {
+                 const std::vector<Baseline>& baselines, const TableOptions& o) {
   Table t;
+  t.intervals = o.intervals;
+  t.latex_intervals = o.intervals && o.latex_intervals;
   t.title = kind == TableKind::kMain       ? "Method: R2R-CE comparison"
             : kind == TableKind::kAblation ? "Variant: tool ablation"
                                            : "VLM backbone: backbone comparison";
@@ -408,6 +484,19 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   }
   t.columns.push_back({"N", "\\textbf{N}", 0, 0});
   const size_t first_metric = main ? 3 : 0, n_col = t.columns.size() - 1;
+  const RunReport* ref = nullptr;
+  if (!o.compare_to.empty()) {
+    auto found = FindRun(runs, o.compare_to);
+    if (found.ok()) ref = *found;
+  }
+  const size_t first_compare = t.columns.size();
+  if (ref) {
+    const std::string vs = " vs " + ref->Label(kind);
+    t.columns.push_back({"ΔSR" + vs, "$\\Delta$SR", 0, 1});
+    t.columns.push_back({"p (SR)", "$p$", 0, 3});
+    t.columns.push_back({"ΔSPL" + vs, "$\\Delta$SPL", 0, 1});
+    t.columns.push_back({"p (SPL)", "$p$", 0, 3});
+  }
   std::set<std::string> sources;
   for (const Baseline& b : baselines) {
     if (b.table != TableKindName(kind)) continue;
@@ -454,6 +543,12 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     }
     r.text[n_col] =
         std::to_string(run.aggregate.value("episodes", 0)) + "/" + std::to_string(run.manifest);
+    if (o.intervals) {
+      r.ci.assign(t.columns.size(), Interval{kNaN, kNaN});
+      const std::vector<Interval> ci = BootstrapMeanIntervals(MetricValues(run), o.bootstrap);
+      for (int m = 0; m < 5; ++m) r.ci[first_metric + m] = ci[m];
+    }
+    if (ref) AddComparison(run, *ref, o, first_compare, &r);
     t.rows.push_back(r);
     const std::string protocol = run.options.Describe();
     if (std::find(protocols.begin(), protocols.end(), protocol) == protocols.end()) {
@@ -477,11 +572,21 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   t.caption = "SR, SPL, OSR, nDTW in percent, NE in metres; best in bold, second underlined.";
   if (!runs.empty()) {
     t.caption += " agnav rows, protocol " + proto + "; means over N episodes (done/in the run).";
+    if (o.intervals) {
+      t.interval_note = " [lo, hi]: the 95% percentile-bootstrap interval of the mean over episodes (" +
+                   std::to_string(o.bootstrap.resamples) + " resamples, seed " +
+                   std::to_string(o.bootstrap.seed) + ").";
+    }
+    if (ref) {
+      t.caption += " ΔSR, ΔSPL: each row's difference from " + ref->Label(kind) +
+                   " on their common episodes, in points; p: exact McNemar test (SR), paired "
+                   "permutation test (SPL), two-sided.";
+    }
   }
   if (!sources.empty()) {
     std::string s;
     for (const std::string& x : sources) s += (s.empty() ? "" : "; ") + x;
-    t.caption += " Published rows (pub.): " + s + ".";
+    t.caption += " Published rows (pub.): " + s + (o.intervals ? "; they have no intervals." : ".");
   }
   return t;
 }
@@ -672,6 +777,18 @@ std::string RunReport::BaseLabel(TableKind kind) const {
   return variant.empty() ? name : name + " (" + variant + ")";
 }
 
+Result<const RunReport*> FindRun(const std::vector<RunReport>& runs, const std::string& label) {
+  std::string labels;
+  for (const RunReport& r : runs) {
+    for (TableKind k : {TableKind::kMain, TableKind::kAblation, TableKind::kBackbone}) {
+      if (r.Label(k) == label) return &r;
+    }
+    if (r.run_dir == label) return &r;
+    labels += (labels.empty() ? "" : ", ") + r.Label(TableKind::kMain);
+  }
+  return Status::NotFound("no run labelled '" + label + "' (the runs: " + labels + ")");
+}
+
 Result<RunReport> LoadRunReport(const std::string& run_dir,
                                 const std::optional<ScoreOptions>& rescore) {
   const std::string path = RunStorePath(run_dir);
@@ -695,11 +812,14 @@ Result<RunReport> LoadRunReport(const std::string& run_dir,
     ASSIGN_OR_RETURN(RescoredRun rs, Rescore(path, *rescore));
     r.options = *rescore;
     r.aggregate = rs.aggregate;
+    r.episodes = rs.episodes;
   } else {
     ASSIGN_OR_RETURN(r.options, StoredScoreOptions(r.config, path));
     std::vector<EpisodeMetrics> done;
     for (const auto& e : episodes) {
-      if (e.status == store::kEpisodeDone) done.push_back(EpisodeMetrics::FromJson(e.metrics));
+      if (e.status != store::kEpisodeDone) continue;
+      done.push_back(EpisodeMetrics::FromJson(e.metrics));
+      r.episodes[std::to_string(e.episode_id)] = e.metrics;
     }
     r.aggregate = Aggregate(done);
   }
@@ -748,9 +868,10 @@ Result<std::vector<Baseline>> LoadBaselines(const std::string& path) {
 }
 
 std::string RenderTable(TableKind kind, const std::vector<RunReport>& runs,
-                        const std::vector<Baseline>& baselines, TableFormat format) {
+                        const std::vector<Baseline>& baselines, TableFormat format,
+                        const TableOptions& options) {
   if (kind == TableKind::kTools) return Render(ToolsTable(runs), format);
-  return Render(PaperTable(kind, runs, baselines), format);
+  return Render(PaperTable(kind, runs, baselines, options), format);
 }
 
 }  // namespace agnav::report

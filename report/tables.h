@@ -16,6 +16,7 @@
 #include "base/config.h"
 #include "base/status.h"
 #include "report/metrics.h"
+#include "report/stats.h"
 
 namespace agnav::report {
 
@@ -44,6 +45,7 @@ struct RunReport {
   std::vector<int64_t> not_done;                        // pending or running: not scored
   std::vector<std::pair<int64_t, std::string>> failed;  // episode id, error
   Json tools;                                           // per-tool statistics (ToolStatistics)
+  Json episodes = Json::object();  // done episode id (string) -> metrics, as `aggregate`
   // When a report shows each run under several protocols (`agnav report
   // --protocol vlnce,opennav`): the protocol's name, appended to the label
   // ("AgenticNav-gpt-5.5 [opennav]") and named in the table's caption.
@@ -69,8 +71,26 @@ struct Baseline {
 // report/baselines/agenticnav-paper.yaml (the AgenticNav paper's Tables 1, 3, 4).
 Result<std::vector<Baseline>> LoadBaselines(const std::string& path_or_paper);
 
+struct TableOptions {
+  // Each agnav row's 95% percentile-bootstrap interval beside its mean
+  // ("55.00 [45.0, 65.0]") in md, csv (as extra columns) and html; in LaTeX
+  // only with `latex_intervals`. Published rows have none.
+  bool intervals = true;
+  bool latex_intervals = false;
+  BootstrapOptions bootstrap;
+  // With a row label (or run directory) of one of `runs`: columns with each
+  // agnav row's SR and SPL difference from it on their common episodes and
+  // the paired p-values (exact McNemar, paired permutation).
+  std::string compare_to;
+};
+
+// The run of `runs` that `label` names (its label in any table, or its run
+// directory); NotFound listing the labels there are.
+Result<const RunReport*> FindRun(const std::vector<RunReport>& runs, const std::string& label);
+
 // Table `kind` over `runs` (and the baselines of that table) in `format`.
 std::string RenderTable(TableKind kind, const std::vector<RunReport>& runs,
-                        const std::vector<Baseline>& baselines, TableFormat format);
+                        const std::vector<Baseline>& baselines, TableFormat format,
+                        const TableOptions& options = TableOptions());
 
 }  // namespace agnav::report

@@ -33,7 +33,7 @@ agnav_test(ingest_test SOURCES
   LIBS agnav::ingest)
 agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test.cc
   cli/report_html_test.cc cli/boundary_cli_test.cc cli/bad_files_cli_test.cc
-  cli/run_lock_cli_test.cc cli/protocol_cli_test.cc
+  cli/run_lock_cli_test.cc cli/protocol_cli_test.cc cli/stats_cli_test.cc
   LIBS agnav::base agnav::store agnav_fake_openai)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
@@ -46,7 +46,7 @@ agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav:
 find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
-agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc LIBS agnav::report)
+agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc jobs/html_views_test.cc LIBS agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.

@@ -90,10 +90,21 @@ TEST(TablesTest, PaperTablesLabelRunsRankColumnsAndListWhatIsMissing) {
   EXPECT_EQ(a->Label(TableKind::kBackbone), "gpt_test");
   EXPECT_EQ(a->not_done, std::vector<int64_t>{3});
   // SR 50% against 0%: a is best (bold), b second (underlined); NE 2.5 m both.
-  std::string md = RenderTable(TableKind::kAblation, {*a, *b}, {}, TableFormat::kMarkdown);
+  TableOptions no_ci;
+  no_ci.intervals = false;
+  std::string md =
+      RenderTable(TableKind::kAblation, {*a, *b}, {}, TableFormat::kMarkdown, no_ci);
   EXPECT_NE(md.find("| full | **50.00** | **40.00** | **100.00** | **60.00** | **2.50** | 2/3 |"),
             std::string::npos)
       << md;
+  // With intervals (the default): SR over {1, 0} resamples to 0, 50 or 100
+  // (a quarter, a half, a quarter), so its 95% interval is [0, 100]; SPL is
+  // 40 in both episodes.
+  const std::string with_ci =
+      RenderTable(TableKind::kAblation, {*a, *b}, {}, TableFormat::kMarkdown);
+  EXPECT_NE(with_ci.find("| full | **50.00** [0.0, 100.0] | **40.00** [40.0, 40.0] |"),
+            std::string::npos)
+      << with_ci;
   EXPECT_NE(md.find("| w/o Depth Tool | <u>0.00</u> |"), std::string::npos) << md;
   EXPECT_NE(md.find("protocol vlnce: success is STOP called within < 3.0 m of the goal "
                     "(VLN-CE/Habitat); FastDTW radius 1"), std::string::npos);
@@ -105,7 +116,7 @@ TEST(TablesTest, PaperTablesLabelRunsRankColumnsAndListWhatIsMissing) {
     EXPECT_NE(tex.find(want), std::string::npos) << want << "\n" << tex;
   }
   // CSV: full precision, a quoted label.
-  std::string csv = RenderTable(TableKind::kAblation, {*a, *b}, {}, TableFormat::kCsv);
+  std::string csv = RenderTable(TableKind::kAblation, {*a, *b}, {}, TableFormat::kCsv, no_ci);
   EXPECT_EQ(csv.substr(0, csv.find('\n')), "row,group,SR,SPL,OSR,nDTW,NE,N");
   EXPECT_NE(csv.find("full,agnav runs,50,40,100,60,2.5,2/3"), std::string::npos) << csv;
 }
