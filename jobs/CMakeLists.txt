@@ -10,7 +10,7 @@ endforeach()
 string(APPEND sets "};\n")
 file(WRITE ${CMAKE_BINARY_DIR}/generated/jobs/episode_sets_builtin.inc "${sets}")
 
-add_library(agnav_jobs bench_replay.cc bench_step.cc episode_sets.cc html_report.cc import.cc local_workers.cc merge.cc output_dir.cc run.cc run_lock.cc scene_cache.cc shard.cc)
+add_library(agnav_jobs bench_replay.cc bench_step.cc episode_facts.cc episode_sets.cc html_report.cc import.cc local_workers.cc merge.cc output_dir.cc run.cc run_lock.cc scene_cache.cc shard.cc)
 add_library(agnav::jobs ALIAS agnav_jobs)
 target_link_libraries(agnav_jobs PUBLIC agnav::agent agnav::report agnav::store agnav::base PRIVATE agnav::ingest)
 target_include_directories(agnav_jobs PRIVATE ${CMAKE_BINARY_DIR}/generated)

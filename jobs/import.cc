@@ -7,6 +7,7 @@
 
 #include "base/file.h"
 #include "base/sha256.h"
+#include "jobs/episode_facts.h"
 #include "report/rescore.h"
 #include "sim/scene_session.h"
 #include "store/dataset.h"
@@ -84,14 +85,10 @@ Result<Json> ImportTrajectories(const ImportOptions& o) {
         nav::GeodesicPath g = query->Geodesic(p, goals);
         return g.reachable ? g.distance_m : std::numeric_limits<double>::infinity();
       };
-      nav::GeodesicPath d0 = query->Geodesic(ep.start_position, goals);
       Scored s;
-      s.info = {
-          {"start", item->positions[0]},
-          {"start_distance_m", d0.reachable ? d0.distance_m : ep.geodesic_distance.value_or(0)},
-          {"reference", ep.has_gt ? ep.gt_locations : ep.reference_path},
-          {"instruction", ep.instruction_text},
-          {"imported_from", o.file}};
+      s.info = EpisodeFacts(ep, *query, item->positions[0]);
+      s.info["instruction"] = ep.instruction_text;
+      s.info["imported_from"] = o.file;
       // A step per state, so each action is its own move (the format does
       // not group them) in this scoring and in any re-scoring of the run.
       for (size_t i = 1; i < item->positions.size(); ++i) {

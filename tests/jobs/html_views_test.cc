@@ -79,6 +79,9 @@ int CompareRedrawnViews(const Json& root, const std::string& run_dir, const std:
   EXPECT_TRUE(written_report.ok()) << written_report.status().ToString();
   if (!written_report.ok()) return 0;
   EXPECT_EQ((*written_report)["notes"].size(), 0u) << (*written_report)["notes"].dump();
+  // The chosen candidate is marked on the page (over the view, not in it).
+  auto page = ReadFile(out + "/run0/episode-1.html");
+  EXPECT_TRUE(page.ok() && page->find("candidate 0 chosen") != std::string::npos);
   // Every JPEG the report wrote, by name.
   std::map<std::string, std::string> written;
   for (const auto& e : std::filesystem::recursive_directory_iterator(o.out_dir)) {
