@@ -28,6 +28,21 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
 include_directories(${CMAKE_SOURCE_DIR})
 
+# The Python module links the static libraries into a shared object.
+option(AGNAV_PYTHON "Build the Python module (import agnav)" ON)
+if(AGNAV_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  # Debian's interpreter, the one python3-numpy and pybind11-dev are for (a
+  # pyenv or conda python3 first on PATH has neither).
+  if(EXISTS /usr/bin/python3 AND NOT DEFINED Python_EXECUTABLE)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(AGNAV_PYTHON_INTERPRETER "${Python_EXECUTABLE}")
+  if(NOT AGNAV_PYTHON_INTERPRETER)
+    set(AGNAV_PYTHON_INTERPRETER python3)
+  endif()
+endif()
+
 add_subdirectory(base)
 add_subdirectory(store)
 add_subdirectory(nav)
@@ -38,6 +53,9 @@ add_subdirectory(report)
 add_subdirectory(agent)
 add_subdirectory(jobs)
 add_subdirectory(cli)
+if(AGNAV_PYTHON)
+  add_subdirectory(python)
+endif()
 
 option(AGNAV_BUILD_TESTS "Build the GoogleTest suite" ON)
 if(AGNAV_BUILD_TESTS)

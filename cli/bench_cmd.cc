@@ -1,9 +1,12 @@
 // agnav bench ingest | render
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 
 #include "base/clock.h"
+#include "base/file.h"
 #include "cli/command.h"
+#include "ingest/ingest.h"
 #include "ingest/ingest_bench.h"
 #include "jobs/bench_replay.h"
 #include "jobs/bench_step.h"
@@ -35,6 +38,58 @@ void PrintRenderScene(const Json& j) {
                  j["navmesh_bake_s"].get<double>(), j["navmesh_polygons"].get<int>(),
                  j["geodesic_queries_per_s"].get<double>());
   }
+}
+
+struct BenchPythonFlags {
+  std::string dataset, scene, work = "bench-work";
+  int size = 512, views = 4, renders = 20;
+};
+
+// `agnav bench python`: runs the module's own benchmark (agnav.bench) with
+// the interpreter it was built for, on a given scene or a synthetic one.
+Result<Outcome> BenchPython(const BenchPythonFlags& f) {
+#ifndef AGNAV_PYTHON_DIR
+  (void)f;
+  return Status::Unsupported("agnav was built without the Python module (-DAGNAV_PYTHON=OFF)");
+#else
+  std::string dataset = f.dataset, scene = f.scene;
+  if (dataset.empty()) {
+    ingest::SynthOptions o;
+    o.out_dir = f.work + "/python-synth";
+    o.scenes = 1;
+    o.episodes = 2;
+    dataset = f.work + "/python-ds";
+    if (!std::filesystem::exists(dataset + "/dataset.sqlite")) {
+      ASSIGN_OR_RETURN(auto synth, ingest::SynthAndIngest(o, dataset));
+      (void)synth;
+    }
+    scene = "synth_000";
+  }
+  auto quote = [](const std::string& s) {
+    std::string q = "'";
+    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+  };
+  const std::string out = f.work + "/python-bench.json";
+  const std::string cmd = "PYTHONPATH=" + quote(AGNAV_PYTHON_DIR) + " " +
+                          quote(AGNAV_PYTHON_INTERPRETER) + " -m agnav.bench --dataset " +
+                          quote(dataset) + " --scene " + quote(scene) + " --size " +
+                          std::to_string(f.size) + " --views " + std::to_string(f.views) +
+                          " --renders " + std::to_string(f.renders) + " > " + quote(out);
+  std::error_code ec;
+  std::filesystem::create_directories(f.work, ec);
+  if (std::system(cmd.c_str()) != 0) return Status::Internal("bench python failed: " + cmd);
+  ASSIGN_OR_RETURN(std::string text, ReadFile(out));
+  Json j = Json::parse(text, nullptr, false);
+  if (!j.is_object()) return Status::Internal("bench python: no result in " + out);
+  std::fprintf(stderr,
+               "%s, %d views %dx%d: Python get_observations() %.1f Hz, C++ render %.1f Hz "
+               "(%.2fx); two Simulators on two threads %.2fx one\n",
+               scene.c_str(), f.views, f.size, f.size, j["python_rate_hz"].get<double>(),
+               j["cpp_rate_hz"].get<double>(), j["python_over_cpp"].get<double>(),
+               j["two_threads_over_one"].get<double>());
+  return Outcome{j};
+#endif
 }
 
 }  // namespace
@@ -155,6 +210,17 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     if (!j["identical_results"].get<bool>()) o.exit_code = kExitError;
     return o;
   });
+
+  auto pyf = std::make_shared<BenchPythonFlags>();
+  CLI::App* pyb = bench->add_subcommand(
+      "python", "the Python module's get_observations() vs the C++ render of the same rig");
+  pyb->add_option("--dataset", pyf->dataset, "dataset (default: a synthetic scene in --work)");
+  pyb->add_option("--scene", pyf->scene, "scene id (with --dataset)");
+  pyb->add_option("--size", pyf->size, "view width and height")->capture_default_str();
+  pyb->add_option("--views", pyf->views, "views")->capture_default_str();
+  pyb->add_option("--renders", pyf->renders, "renders per round")->capture_default_str();
+  pyb->add_option("--work", pyf->work, "scratch directory")->capture_default_str();
+  Bind(pyb, flags, exit_code, [pyf]() { return BenchPython(*pyf); });
 
   auto bf = std::make_shared<report::BenchReportOptions>();
   CLI::App* rep = bench->add_subcommand(

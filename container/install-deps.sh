@@ -27,12 +27,16 @@ PACKAGES=(
   libcurl4-openssl-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   # cli/
   libcli11-dev
+  # python/: the `import agnav` extension (cmake -DAGNAV_PYTHON=OFF skips it)
+  pybind11-dev python3-dev python3-numpy
 )
 TEST_PACKAGES=(
   # tests/
   libgtest-dev libgmock-dev
   # tests/: the loopback OpenAI-compatible fake server
   libcpp-httplib-dev
+  # tests/python: the Python module's tests
+  python3-pytest
   # report/: LaTeX tables are checked to compile (booktabs is in -recommended),
   # and the HTML report to render in a headless browser
   texlive-latex-base texlive-latex-recommended chromium

@@ -65,3 +65,11 @@ add_test(NAME SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:agnav> ${CMAKE_SOURCE_DIR})
 set_tests_properties(SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues PROPERTIES
   SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# The Python module's pytest suite (tests/python), against the agnav binary.
+if(AGNAV_PYTHON)
+  add_test(NAME PythonModule.pytest
+    COMMAND ${AGNAV_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(PythonModule.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AGNAV_BINARY=$<TARGET_FILE:agnav>;AGNAV_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endif()

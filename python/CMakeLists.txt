@@ -1,0 +1,15 @@
+# `import agnav`: the extension _agnav and its package, built into
+# build/python/agnav/ (PYTHONPATH=build/python). -DAGNAV_PYTHON=OFF skips it.
+# The interpreter: Python_EXECUTABLE as the top-level CMakeLists chose it.
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 2.10 REQUIRED CONFIG)
+pybind11_add_module(agnav_python agnav_module.cc)
+set_target_properties(agnav_python PROPERTIES
+  OUTPUT_NAME _agnav
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
+target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::store
+  agnav_warnings)
+foreach(file __init__.py bench.py)
+  configure_file(agnav/${file} ${CMAKE_BINARY_DIR}/python/agnav/${file} COPYONLY)
+endforeach()
+set(AGNAV_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "the module's interpreter")

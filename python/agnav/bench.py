@@ -1,0 +1,70 @@
+"""`agnav bench python`: get_observations() in a Python loop against the C++
+render of the same rig at the same pose, in the same run (a ratio: machines
+are shared and noisy), and two Simulators on two Python threads against one
+(rendering releases the GIL).
+
+    python3 -m agnav.bench --dataset DIR --scene ID [--size 512] [--renders 20]
+"""
+import argparse
+import json
+import threading
+import time
+
+import agnav
+
+
+def main():
+    ap = argparse.ArgumentParser(description="Python get_observations() vs C++ rendering")
+    ap.add_argument("--dataset", required=True)
+    ap.add_argument("--scene", required=True)
+    ap.add_argument("--views", type=int, default=4)
+    ap.add_argument("--size", type=int, default=512)
+    ap.add_argument("--renders", type=int, default=20)
+    args = ap.parse_args()
+    ds = agnav.Dataset(args.dataset)
+    episodes = [e for split in ds.splits() for e in ds.episodes(split) if e["scene_id"] == args.scene]
+    sim = agnav.Simulator(ds, args.scene, views=args.views, width=args.size, height=args.size)
+    if episodes:
+        sim.set_agent_state(sim.pathfinder.snap_point(episodes[0]["start_position"]),
+                            rotation=episodes[0]["start_rotation"])
+    sim.get_observations()  # warm: the render pool and the arrays
+    cpp_s, py_s = [], []
+    for _ in range(3):  # interleaved rounds: both sides see the same machine
+        cpp_s.append(sim._render_seconds(args.renders))
+        t0 = time.perf_counter()
+        for _ in range(args.renders):
+            obs = sim.get_observations()
+        py_s.append(time.perf_counter() - t0)
+    cpp, py = min(cpp_s), min(py_s)
+    # Two single-threaded Simulators on two Python threads, against one
+    # thread running both loops: rendering releases the GIL.
+    sims = [agnav.Simulator(ds, args.scene, views=args.views, width=args.size, height=args.size,
+                            threads=1) for _ in range(2)]
+    for s in sims:
+        s.set_agent_state(*sim.get_agent_state())
+        s.get_observations()  # warm
+    serial_s, parallel_s = [], []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for s in sims:
+            for _ in range(args.renders):
+                s.get_observations()
+        serial_s.append(time.perf_counter() - t0)
+        threads = [threading.Thread(target=lambda s=s: [s.get_observations() for _ in range(args.renders)])
+                   for s in sims]
+        t0 = time.perf_counter()
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        parallel_s.append(time.perf_counter() - t0)
+    serial, parallel = min(serial_s), min(parallel_s)
+    print(json.dumps({
+        "benchmark": "python", "scene": args.scene, "views": args.views, "size": args.size,
+        "renders": args.renders, "cpp_rate_hz": args.renders / cpp, "python_rate_hz": args.renders / py,
+        "python_over_cpp": cpp / py, "two_threads_over_one": serial / parallel,
+        "arrays": {k: [list(v.shape), str(v.dtype)] for k, v in obs.items()}}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,540 @@
+// `import agnav`: the dataset, one scene's simulator (pathfinder, agent
+// state, RGB-D observations, Habitat's discrete actions, move_to), the
+// AgenticNav tools over an observation and the metrics, from Python, with
+// agnav's own code (DESIGN.md: the harness, `agnav render`, `agnav nav` and
+// `agnav rescore` call the same functions).
+//
+// Frames and units, as habitat-sim: metres, +Y up; yaw in radians about +Y,
+// positive to the left (counter-clockwise seen from above); forward is
+// (-sin yaw, 0, -cos yaw). Views are agnav's rig: view k looks 360 k / N
+// degrees to the left of the agent.
+//
+// Thread safety: a Simulator is used by one Python thread at a time (as
+// habitat-sim's); rendering and path queries release the GIL, so a thread
+// pool over several Simulators runs them in parallel.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "agent/images.h"
+#include "agent/tools.h"
+#include "base/status.h"
+#include "nav/motion.h"
+#include "render/renderer.h"
+#include "report/metrics.h"
+#include "sim/scene_session.h"
+#include "store/dataset.h"
+
+namespace py = pybind11;
+
+namespace agnav::python {
+namespace {
+
+// Errors carry agnav's Status message; the kind picks the Python exception.
+[[noreturn]] void Raise(const Status& s) {
+  switch (s.code()) {
+    case Status::Code::kNotFound:
+      throw py::key_error(s.message());
+    case Status::Code::kInvalidArgument:
+      throw py::value_error(s.message());
+    default:
+      throw std::runtime_error(s.message());
+  }
+}
+
+template <typename T>
+T Take(Result<T> r) {
+  if (!r.ok()) Raise(r.status());
+  return std::move(r).value();
+}
+
+Vec3 ToVec3(const py::handle& h, const char* what) {
+  std::vector<double> v;
+  try {
+    v = h.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+    throw py::type_error(std::string(what) + " must be 3 numbers [x, y, z] (metres)");
+  }
+  if (v.size() != 3) throw py::value_error(std::string(what) + " must be 3 numbers [x, y, z]");
+  for (double x : v) {
+    if (!std::isfinite(x)) throw py::value_error(std::string(what) + " must be finite");
+  }
+  return {v[0], v[1], v[2]};
+}
+
+py::list PointList(const std::vector<Vec3>& points) {
+  py::list out;
+  for (const Vec3& p : points) out.append(py::make_tuple(p[0], p[1], p[2]));
+  return out;
+}
+
+// --- Dataset ----------------------------------------------------------------
+
+py::dict EpisodeDict(const store::Episode& e) {
+  py::dict d;
+  d["episode_id"] = e.episode_id;
+  d["trajectory_id"] = e.trajectory_id;
+  d["scene_id"] = e.scene_id;
+  d["scene_path"] = e.scene_path;
+  d["start_position"] = std::vector<double>(e.start_position.begin(), e.start_position.end());
+  d["start_rotation"] = std::vector<double>(e.start_rotation.begin(), e.start_rotation.end());
+  py::list goals;
+  for (const auto& g : e.goals) {
+    py::dict gd;
+    gd["position"] = std::vector<double>(g.position.begin(), g.position.end());
+    gd["radius"] = g.radius;
+    goals.append(gd);
+  }
+  d["goals"] = goals;
+  py::dict instruction;
+  instruction["instruction_text"] = e.instruction_text;
+  instruction["instruction_tokens"] = e.instruction_tokens;
+  d["instruction"] = instruction;
+  py::list reference;
+  for (const auto& p : e.reference_path) reference.append(std::vector<double>(p.begin(), p.end()));
+  d["reference_path"] = reference;
+  py::dict info;
+  info["geodesic_distance"] = e.geodesic_distance ? py::cast(*e.geodesic_distance) : py::none();
+  d["info"] = info;
+  if (e.has_gt) {
+    py::list locations;
+    for (const auto& p : e.gt_locations) locations.append(std::vector<double>(p.begin(), p.end()));
+    py::dict gt;
+    gt["locations"] = locations;
+    gt["actions"] = e.gt_actions;
+    d["gt"] = gt;
+  }
+  return d;
+}
+
+class Dataset {
+ public:
+  explicit Dataset(const std::string& path)
+      : dataset_(Take(store::Dataset::Open(path, /*create=*/false))) {}
+  std::vector<std::string> Scenes() {
+    std::vector<std::string> ids;
+    for (const auto& s : Take(dataset_->ListScenes())) ids.push_back(s.scene_id);
+    return ids;
+  }
+  std::vector<std::string> Splits() { return Take(dataset_->ListSplits()); }
+  py::list Episodes(const std::string& split) {
+    py::list out;
+    for (const auto& e : Take(dataset_->LoadEpisodes(split))) out.append(EpisodeDict(e));
+    return out;
+  }
+  std::string Path() const { return dataset_->dir(); }
+  store::Dataset* get() { return dataset_.get(); }
+
+ private:
+  std::shared_ptr<store::Dataset> dataset_;
+};
+
+// --- Simulator --------------------------------------------------------------
+
+// The loaded scene and everything over it; shared by the Simulator and its
+// PathFinder (which stays valid as long as either lives).
+struct SceneState {
+  std::unique_ptr<sim::SceneSession> session;
+  std::unique_ptr<nav::NavQuery> query;
+  std::unique_ptr<render::Renderer> renderer;
+  render::Rig rig;
+  render::RenderOptions render_options;
+  agent::ToolConfig tools;
+  Pose pose;
+};
+
+class PathFinder {
+ public:
+  explicit PathFinder(std::shared_ptr<SceneState> s) : s_(std::move(s)) {}
+  double GeodesicDistance(const py::handle& a, const py::handle& b) {
+    const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
+    py::gil_scoped_release free;
+    nav::GeodesicPath p = s_->query->Geodesic(from, {to});
+    return p.reachable ? p.distance_m : std::numeric_limits<double>::infinity();
+  }
+  py::list FindPath(const py::handle& a, const py::handle& b) {
+    const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
+    nav::GeodesicPath p;
+    {
+      py::gil_scoped_release free;
+      p = s_->query->Geodesic(from, {to});
+    }
+    return p.reachable ? PointList(p.points) : py::list();
+  }
+  py::object SnapPoint(const py::handle& p) {
+    const nav::Snap s = s_->query->SnapPoint(ToVec3(p, "point"));
+    if (!s.found) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      return py::make_tuple(nan, nan, nan);
+    }
+    return py::make_tuple(s.point[0], s.point[1], s.point[2]);
+  }
+  bool IsNavigable(const py::handle& p) { return s_->query->IsNavigable(ToVec3(p, "point")); }
+  int Island(const py::handle& p) { return s_->query->IslandAt(ToVec3(p, "point")); }
+
+ private:
+  std::shared_ptr<SceneState> s_;
+};
+
+// A view's arrays, handed to numpy without a copy: the vectors move into
+// capsules that numpy frees with the array.
+template <typename T>
+py::array Owned(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
+  auto* held = new std::vector<T>(std::move(data));
+  py::capsule owner(held, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  return py::array_t<T>(shape, held->data(), owner);
+}
+
+py::dict ObservationDict(render::Observation&& obs) {
+  py::dict d;
+  for (size_t k = 0; k < obs.views.size(); ++k) {
+    render::View& v = obs.views[k];
+    const py::ssize_t h = v.height, w = v.width;
+    d[("rgb_" + std::to_string(k)).c_str()] = Owned(std::move(v.rgb), {h, w, 3});
+    d[("depth_" + std::to_string(k)).c_str()] = Owned(std::move(v.depth), {h, w});
+  }
+  return d;
+}
+
+// The C++ observation of an observation dict (a copy: the tools read it).
+render::Observation ObservationOf(const py::dict& d, const render::Rig& rig) {
+  render::Observation obs;
+  obs.views.resize(rig.views);
+  const int W = rig.camera.width, H = rig.camera.height;
+  for (int k = 0; k < rig.views; ++k) {
+    const std::string rgb_key = "rgb_" + std::to_string(k), depth_key = "depth_" + std::to_string(k);
+    if (!d.contains(rgb_key) || !d.contains(depth_key)) {
+      throw py::key_error("the observation has no " + rgb_key + "/" + depth_key +
+                          " (pass what get_observations() returned)");
+    }
+    auto rgb = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(d[rgb_key.c_str()]);
+    auto depth =
+        py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(d[depth_key.c_str()]);
+    if (!rgb || !depth || rgb.ndim() != 3 || rgb.shape(0) != H || rgb.shape(1) != W ||
+        rgb.shape(2) != 3 || depth.ndim() != 2 || depth.shape(0) != H || depth.shape(1) != W) {
+      throw py::value_error("view " + std::to_string(k) + " must be " + std::to_string(H) + "x" +
+                            std::to_string(W) + "x3 uint8 RGB and " + std::to_string(H) + "x" +
+                            std::to_string(W) + " float32 depth, as the simulator's rig");
+    }
+    render::View& v = obs.views[k];
+    v.width = W;
+    v.height = H;
+    v.yaw_offset = rig.ViewYaw(k);
+    v.rgb.assign(rgb.data(), rgb.data() + rgb.size());
+    v.depth.assign(depth.data(), depth.data() + depth.size());
+  }
+  return obs;
+}
+
+py::dict PlanDict(const agent::MovePlan& p) {
+  py::dict d;
+  d["execute"] = p.execute();
+  d["theta"] = p.theta;
+  d["theta_deg"] = p.theta * 180 / M_PI;
+  d["rho"] = p.rho;
+  d["reason"] = p.execute() ? py::none() : py::cast(std::string(agent::ReselectName(p.reselect)));
+  d["target_distance_m"] = p.target_distance_m;
+  return d;
+}
+
+class Simulator {
+ public:
+  Simulator(Dataset& dataset, const std::string& scene_id, int views, int width, int height,
+            double hfov_deg, double camera_height_m, bool headlight, double max_depth_m,
+            int threads)
+      : s_(std::make_shared<SceneState>()) {
+    s_->rig.views = views;
+    s_->rig.camera.width = width;
+    s_->rig.camera.height = height;
+    s_->rig.camera.hfov_deg = hfov_deg;
+    s_->rig.camera_height_m = camera_height_m;
+    if (Status st = s_->rig.Validate(); !st.ok()) Raise(st);
+    s_->render_options.headlight = headlight;
+    s_->render_options.max_depth_m = max_depth_m;
+    s_->render_options.threads = threads;
+    if (Status st = s_->render_options.Validate(); !st.ok()) Raise(st);
+    s_->session = Take(sim::SceneSession::Open(dataset.get(), scene_id));
+    s_->query = Take(s_->session->NewQuery());
+    s_->renderer =
+        std::make_unique<render::Renderer>(s_->session->render_scene(), s_->render_options);
+  }
+
+  PathFinder pathfinder() { return PathFinder(s_); }
+
+  void SetAgentState(const py::handle& position, py::object yaw, py::object rotation) {
+    Pose pose;
+    pose.position = ToVec3(position, "position");
+    if (!rotation.is_none()) {
+      auto q = rotation.cast<std::vector<double>>();
+      if (q.size() != 4) throw py::value_error("rotation must be a quaternion [x, y, z, w]");
+      pose.yaw = nav::YawFromQuaternion({q[0], q[1], q[2], q[3]});
+    } else if (!yaw.is_none()) {
+      pose.yaw = nav::WrapAngle(yaw.cast<double>());
+    } else {
+      throw py::value_error("give yaw (radians) or rotation [x, y, z, w]");
+    }
+    s_->pose = pose;
+  }
+
+  py::tuple GetAgentState() const {
+    return py::make_tuple(py::make_tuple(s_->pose.position[0], s_->pose.position[1],
+                                         s_->pose.position[2]),
+                          s_->pose.yaw);
+  }
+
+  py::dict GetObservations() {
+    render::Observation obs;
+    {
+      py::gil_scoped_release free;
+      obs = s_->renderer->Render(s_->rig, s_->pose);
+    }
+    return ObservationDict(std::move(obs));
+  }
+
+  bool Step(const std::string& action) {
+    nav::Action a;
+    if (action == "move_forward") {
+      a = nav::Action::kForward;
+    } else if (action == "turn_left") {
+      a = nav::Action::kLeft;
+    } else if (action == "turn_right") {
+      a = nav::Action::kRight;
+    } else if (action == "stop") {
+      return false;
+    } else {
+      throw py::value_error("action must be move_forward, turn_left, turn_right or stop, not '" +
+                            action + "'");
+    }
+    std::optional<nav::SubStep> s = nav::Apply(*s_->query, a, &s_->pose);
+    return s && s->collided;
+  }
+
+  py::dict MoveTo(double theta, double rho) {
+    if (!std::isfinite(theta) || !std::isfinite(rho) || rho < 0) {
+      throw py::value_error("theta (radians) must be finite and rho (metres) >= 0");
+    }
+    std::vector<nav::SubStep> steps;
+    {
+      py::gil_scoped_release free;
+      steps = nav::ExecuteMove(*s_->query, theta, rho, &s_->pose);
+    }
+    std::vector<Vec3> path;
+    py::list collided;
+    int collisions = 0;
+    for (const auto& s : steps) {
+      path.push_back(s.position);
+      collided.append(s.collided);
+      collisions += s.collided;
+    }
+    py::dict d;
+    d["path"] = PointList(path);
+    d["collided"] = collided;
+    d["collisions"] = collisions;
+    d["actions"] = static_cast<int>(std::lround(std::abs(theta) * 180 / M_PI / nav::kTurnDeg)) +
+                   static_cast<int>(steps.size());
+    return d;
+  }
+
+  py::dict QueryDepth(const py::dict& obs_dict, int view, double u, double v) {
+    const render::Observation obs = ObservationOf(obs_dict, s_->rig);
+    CheckPixel(view, u, v);
+    agent::DepthSample s;
+    {
+      py::gil_scoped_release free;
+      s = agent::QueryDepth(obs, s_->rig, view, u, v, s_->tools);
+    }
+    py::dict d;
+    d["depth_m"] = s.depth_m;
+    d["min_m"] = s.min_m;
+    d["mean_m"] = s.mean_m;
+    d["median_m"] = s.median_m;
+    d["valid"] = s.valid;
+    d["clipped"] = s.depth_m >= s_->render_options.max_depth_m - 1e-4;
+    d["preview"] = PlanDict(s.preview);
+    return d;
+  }
+
+  py::dict PlanMove(const py::dict& obs_dict, int view, double u, double v) {
+    const render::Observation obs = ObservationOf(obs_dict, s_->rig);
+    CheckPixel(view, u, v);
+    agent::MovePlan p;
+    {
+      py::gil_scoped_release free;
+      p = agent::PlanMove(obs, s_->rig, view, u, v, s_->tools);
+    }
+    return PlanDict(p);
+  }
+
+  // C++ rendering of the same rig `n` times at the current pose, for the
+  // Python/C++ benchmark; returns seconds.
+  double RenderSeconds(int n) {
+    py::gil_scoped_release free;
+    render::Observation obs;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) s_->renderer->RenderInto(s_->rig, s_->pose, &obs);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // Geodesic distance of every point to the episode's goals (+inf when
+  // unreachable): what the metrics need.
+  std::vector<double> GoalDistances(const std::vector<Vec3>& points, const std::vector<Vec3>& goals) {
+    py::gil_scoped_release free;
+    std::vector<double> out;
+    for (const Vec3& p : points) {
+      nav::GeodesicPath g = s_->query->Geodesic(p, goals);
+      out.push_back(g.reachable ? g.distance_m : std::numeric_limits<double>::infinity());
+    }
+    return out;
+  }
+
+  const render::Rig& rig() const { return s_->rig; }
+  agent::ToolConfig& tools() { return s_->tools; }
+  std::string scene_id() const { return s_->session->scene_id(); }
+
+ private:
+  void CheckPixel(int view, double u, double v) const {
+    if (view < 0 || view >= s_->rig.views || !(u >= 0 && u <= 1) || !(v >= 0 && v <= 1)) {
+      throw py::value_error("view must be in [0, " + std::to_string(s_->rig.views - 1) +
+                            "] and u, v in [0, 1]");
+    }
+  }
+  std::shared_ptr<SceneState> s_;
+};
+
+// --- Tools without a simulator, metrics ------------------------------------
+
+py::bytes MapImage(const py::handle& nodes, const py::handle& path, const py::handle& position,
+                   double yaw, int size_px) {
+  agent::MapInput in;
+  for (const py::handle& p : nodes) in.nodes.push_back(ToVec3(p, "node"));
+  for (const py::handle& p : path) in.path.push_back(ToVec3(p, "path point"));
+  in.pose = {ToVec3(position, "position"), yaw};
+  agent::MapImageOptions o;
+  o.size_px = size_px;
+  return py::bytes(Take(agent::DrawMapImage(in, o)));
+}
+
+py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
+               const std::string& protocol, Simulator& sim, double success_distance_m,
+               const std::string& dtw, py::object moves, py::object actions) {
+  report::ScoreOptions o;
+  o.protocol = Take(report::ParseProtocol(protocol));
+  o.success_distance_m = success_distance_m;
+  o.dtw = Take(report::ParseDtwMethod(dtw));
+  if (Status s = o.Validate(); !s.ok()) Raise(s);
+  std::vector<Vec3> points;
+  for (const py::handle& p : path) points.push_back(ToVec3(p, "path point"));
+  if (points.empty()) throw py::value_error("path must hold at least the start position");
+  std::vector<int> move_of;
+  if (!moves.is_none()) {
+    move_of = moves.cast<std::vector<int>>();
+    if (move_of.size() != points.size()) {
+      throw py::value_error("moves must give a move number for every path point (0 for the start)");
+    }
+  } else {
+    for (size_t i = 0; i < points.size(); ++i) move_of.push_back(static_cast<int>(i));
+  }
+  std::vector<Vec3> goals;
+  for (const py::handle& g : episode["goals"]) goals.push_back(ToVec3(g["position"], "goal"));
+  if (goals.empty()) throw py::value_error("the episode has no goals");
+  const std::vector<double> d = sim.GoalDistances(points, goals);
+  report::Trajectory t;
+  for (size_t i = 0; i < points.size(); ++i) {
+    t.path.push_back({points[i], d[i], false, move_of[i]});
+  }
+  const Vec3 start = ToVec3(episode["start_position"], "start_position");
+  t.start_distance_m = sim.GoalDistances({start}, goals)[0];
+  t.called_stop = stopped;
+  t.steps_taken = actions.is_none() ? static_cast<int>(points.size()) - 1 + (stopped ? 1 : 0)
+                                    : actions.cast<int>();
+  const py::handle reference =
+      episode.contains("gt") ? py::handle(episode["gt"]["locations"]) : py::handle(episode["reference_path"]);
+  for (const py::handle& p : reference) t.reference.push_back(ToVec3(p, "reference point"));
+  const report::EpisodeMetrics m = report::Score(t, o);
+  return py::module_::import("json").attr("loads")(m.ToJson().dump());
+}
+
+}  // namespace
+}  // namespace agnav::python
+
+PYBIND11_MODULE(_agnav, m) {
+  using namespace agnav::python;
+  m.doc() =
+      "agnav: the VLN-CE simulator, pathfinder, AgenticNav tools and metrics on the CPU.\n"
+      "Frames as habitat-sim: metres, +Y up, yaw in radians about +Y, positive to the left.";
+  py::class_<Dataset>(m, "Dataset", "An ingested agnav dataset (dataset.sqlite + scenes/).")
+      .def(py::init<const std::string&>(), py::arg("path"))
+      .def("scenes", &Dataset::Scenes, "The ids of the ingested scenes.")
+      .def("splits", &Dataset::Splits, "The episode splits.")
+      .def("episodes", &Dataset::Episodes, py::arg("split"),
+           "The episodes of `split` as dicts in the R2R-CE layout (episode_id, scene_id, "
+           "start_position, start_rotation [x, y, z, w], goals [{position, radius}], "
+           "instruction {instruction_text, instruction_tokens}, reference_path, info), with "
+           "`gt` {locations, actions} when ground truth was ingested. Positions in metres.")
+      .def_property_readonly("path", &Dataset::Path);
+  py::class_<PathFinder>(m, "PathFinder", "The scene's navmesh, as habitat_sim.PathFinder.")
+      .def("geodesic_distance", &PathFinder::GeodesicDistance, py::arg("a"), py::arg("b"),
+           "Shortest walkable distance from a to b in metres; inf across islands.")
+      .def("find_path", &PathFinder::FindPath, py::arg("a"), py::arg("b"),
+           "The shortest path's corner points from a to b ([] when unreachable).")
+      .def("snap_point", &PathFinder::SnapPoint, py::arg("point"),
+           "The nearest navmesh point (NaNs when none is within Habitat's search box).")
+      .def("is_navigable", &PathFinder::IsNavigable, py::arg("point"),
+           "Whether the point is on the navmesh (within 0.5 m of its floor).")
+      .def("island", &PathFinder::Island, py::arg("point"),
+           "The island (connected component) of the point; -1 off the navmesh.");
+  py::class_<Simulator>(m, "Simulator",
+                        "One loaded scene with agnav's rig: views at 360 k / N degrees to the "
+                        "left, a pinhole camera of hfov_deg at camera_height_m above the base.")
+      .def(py::init<Dataset&, const std::string&, int, int, int, double, double, bool, double, int>(),
+           py::arg("dataset"), py::arg("scene_id"), py::arg("views") = 4, py::arg("width") = 512,
+           py::arg("height") = 512, py::arg("hfov_deg") = 90.0, py::arg("camera_height_m") = 1.25,
+           py::arg("headlight") = false, py::arg("max_depth_m") = 10.0, py::arg("threads") = 0,
+           py::keep_alive<1, 2>(),
+           "threads: render threads of this simulator (0: one per core; 1 for a Python thread "
+           "pool of simulators)")
+      .def_property_readonly("pathfinder", &Simulator::pathfinder)
+      .def_property_readonly("scene_id", &Simulator::scene_id)
+      .def("set_agent_state", &Simulator::SetAgentState, py::arg("position"),
+           py::arg("yaw") = py::none(), py::arg("rotation") = py::none(),
+           "Places the agent: position in metres (its base), yaw in radians about +Y "
+           "(positive left), or rotation as a quaternion [x, y, z, w]. Not snapped.")
+      .def("get_agent_state", &Simulator::GetAgentState, "((x, y, z), yaw in radians)")
+      .def("get_observations", &Simulator::GetObservations,
+           "{'rgb_k': HxWx3 uint8, 'depth_k': HxW float32 metres (0: no surface; clipped "
+           "to max_depth_m)} for each view k, rendered at the agent's pose.")
+      .def("step", &Simulator::Step, py::arg("action"),
+           "Habitat's discrete action: move_forward (0.25 m, sliding), turn_left or "
+           "turn_right (15 degrees); returns whether the move collided.")
+      .def("move_to", &Simulator::MoveTo, py::arg("theta"), py::arg("rho"),
+           "move_to as the harness executes it: turn by theta (radians, left positive) in 15 "
+           "degree actions, then floor(rho / 0.25) forward steps. Returns {path, collided, "
+           "collisions, actions}.")
+      .def("query_depth", &Simulator::QueryDepth, py::arg("obs"), py::arg("view"), py::arg("u"),
+           py::arg("v"),
+           "The query_depth tool at (u, v) in [0, 1]^2 of a view: depth_m, min_m, mean_m, "
+           "median_m over the window, valid, clipped, and the move preview.")
+      .def("plan_move", &Simulator::PlanMove, py::arg("obs"), py::arg("view"), py::arg("u"),
+           py::arg("v"),
+           "What move_to would do with that pixel: {execute, theta, theta_deg, rho, reason}.")
+      .def("_render_seconds", &Simulator::RenderSeconds, py::arg("n"),
+           "Benchmark baseline: n renders in C++ at the current pose; seconds.");
+  m.def("map_image", &MapImage, py::arg("nodes"), py::arg("path"), py::arg("position"),
+        py::arg("yaw"), py::arg("size_px") = 384,
+        "The AgenticNav map image B_t as PNG bytes: decision nodes (numbered from 0), the "
+        "dense path, the agent's pose.");
+  m.def("score", &Score, py::arg("episode"), py::arg("path"), py::arg("stopped"),
+        py::arg("protocol") = "vlnce", py::kw_only(), py::arg("simulator"),
+        py::arg("success_distance_m") = 3.0, py::arg("dtw") = "fast", py::arg("moves") = py::none(),
+        py::arg("actions") = py::none(),
+        "The episode's metrics with agnav rescore's code: `path` the dense positions from the "
+        "start, `stopped` whether STOP was called, `simulator` the episode's scene (geodesic "
+        "distances), `moves` the move number of each point (default: each point its own).");
+}

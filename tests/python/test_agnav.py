@@ -1,0 +1,251 @@
+"""`import agnav` against the agnav binary on a hidden (synthetic) scene:
+the same geodesics, the same RGB bytes and millimetre depths as `agnav
+render`, Habitat's motion, the dataset as ingested, the tools and metrics
+with the harness's code, errors as exceptions, threads."""
+import gzip
+import json
+import math
+import os
+import struct
+import subprocess
+import sys
+import threading
+import zlib
+
+import numpy as np
+import pytest
+
+import agnav
+
+AGNAV = os.environ.get("AGNAV_BINARY", "agnav")
+SOURCE = os.environ.get("AGNAV_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def run_agnav(*args):
+    out = subprocess.run([AGNAV, "--json", *args], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def read_png(path):
+    """A PNG decoder for agnav's own files (8-bit RGB, 16-bit grey; no interlace)."""
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, idat, header = 8, b"", None
+    while pos < len(data):
+        (length,) = struct.unpack(">I", data[pos:pos + 4])
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + length]
+        if kind == b"IHDR":
+            header = struct.unpack(">IIBBBBB", body)
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + length
+    width, height, depth, colour = header[:4]
+    channels = {0: 1, 2: 3}[colour]
+    bpp = channels * depth // 8
+    raw = zlib.decompress(idat)
+    stride = width * bpp
+    rows, prev = [], bytearray(stride)
+    for y in range(height):
+        f = raw[y * (stride + 1)]
+        line = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - bpp] if i >= bpp else 0
+            b, c = prev[i], (prev[i - bpp] if i >= bpp else 0)
+            if f == 1:
+                line[i] = (line[i] + a) & 255
+            elif f == 2:
+                line[i] = (line[i] + b) & 255
+            elif f == 3:
+                line[i] = (line[i] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(bytes(line))
+        prev = line
+    buf = b"".join(rows)
+    if depth == 16:
+        return np.frombuffer(buf, dtype=">u2").reshape(height, width).astype(np.uint16)
+    return np.frombuffer(buf, dtype=np.uint8).reshape(height, width, channels)
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    d = tmp_path_factory.mktemp("agnav")
+    run_agnav("synth", "--out", str(d / "synth"), "--scenes", "1", "--episodes", "5", "--seed", "7",
+              "--dataset", str(d / "ds"))
+    ds = agnav.Dataset(str(d / "ds"))
+    episodes = ds.episodes("val")
+    sim = agnav.Simulator(ds, episodes[0]["scene_id"], views=4, width=96, height=72, hfov_deg=90)
+    return {"dir": d, "ds": ds, "episodes": episodes, "sim": sim}
+
+
+def test_dataset_returns_what_was_ingested(world):
+    ds, episodes = world["ds"], world["episodes"]
+    assert ds.scenes() == ["synth_000"]
+    assert ds.splits() == ["val"]
+    source = json.loads(gzip.open(world["dir"] / "synth" / "episodes" / "val.json.gz").read())
+    by_id = {e["episode_id"]: e for e in source["episodes"]}
+    assert sorted(e["episode_id"] for e in episodes) == sorted(by_id)
+    for e in episodes:
+        s = by_id[e["episode_id"]]
+        assert e["instruction"]["instruction_text"] == s["instruction"]["instruction_text"]
+        assert e["start_position"] == pytest.approx(s["start_position"])
+        assert e["start_rotation"] == pytest.approx(s["start_rotation"])
+        assert e["goals"][0]["position"] == pytest.approx(s["goals"][0]["position"])
+        assert e["goals"][0]["radius"] == pytest.approx(s["goals"][0].get("radius", 3.0))
+        assert "gt" in e and len(e["gt"]["locations"]) >= 2
+
+
+def test_geodesic_equals_the_cli(world):
+    sim, e = world["sim"], world["episodes"][1]
+    a, b = e["start_position"], e["goals"][0]["position"]
+    cli = run_agnav("nav", "geodesic", "--dataset", str(world["dir"] / "ds"), "--scene", sim.scene_id,
+                    "--from", ",".join(map(repr, a)), "--to", ",".join(map(repr, b)))
+    assert sim.pathfinder.geodesic_distance(a, b) == pytest.approx(cli["distance_m"], abs=1e-9)
+    path = sim.pathfinder.find_path(a, b)
+    assert len(path) >= 2
+    assert sum(math.dist(p, q) for p, q in zip(path, path[1:])) == pytest.approx(cli["distance_m"], abs=1e-6)
+    snapped = sim.pathfinder.snap_point([a[0], a[1] + 0.3, a[2]])
+    assert snapped[1] == pytest.approx(a[1], abs=0.05)
+    assert sim.pathfinder.is_navigable(a)
+    assert sim.pathfinder.island(a) == sim.pathfinder.island(b)
+    far = [a[0] + 1000, a[1], a[2]]
+    assert math.isinf(sim.pathfinder.geodesic_distance(a, far))
+    assert all(math.isnan(x) for x in sim.pathfinder.snap_point(far))
+    assert sim.pathfinder.island(far) == -1
+
+
+def test_views_equal_agnav_render_byte_for_byte(world):
+    sim, e = world["sim"], world["episodes"][2]
+    out = world["dir"] / "render"
+    x, y, z = e["start_position"]
+    cli = run_agnav("render", "--dataset", str(world["dir"] / "ds"), "--scene", sim.scene_id,
+                    "--pose", f"{x!r},{y!r},{z!r},37.5", "--out", str(out), "--views", "4",
+                    "--width", "96", "--height", "72")
+    px, py_, pz, yaw_deg = cli["pose_used"]
+    sim.set_agent_state([px, py_, pz], yaw=math.radians(yaw_deg))
+    obs = sim.get_observations()
+    assert sorted(obs) == sorted([f"rgb_{k}" for k in range(4)] + [f"depth_{k}" for k in range(4)])
+    for k, view in enumerate(cli["views"]):
+        rgb, depth = obs[f"rgb_{k}"], obs[f"depth_{k}"]
+        assert rgb.dtype == np.uint8 and rgb.shape == (72, 96, 3)
+        assert depth.dtype == np.float32 and depth.shape == (72, 96)
+        assert not rgb.flags["OWNDATA"] and rgb.base is not None  # handed over, not copied
+        assert np.array_equal(read_png(view["rgb"]), rgb), f"view {k} RGB"
+        mm = np.clip(np.rint(depth.astype(np.float64) * 1000), 0, 65535).astype(np.uint16)
+        assert np.array_equal(read_png(view["depth"]), mm), f"view {k} depth"
+    # query_depth reads the same depth at its pixel, as the harness's tool.
+    q = sim.query_depth(obs, 1, 0.5, 0.5)
+    assert q["depth_m"] == pytest.approx(float(obs["depth_1"][36, 48]), abs=1e-6)
+    assert set(q["preview"]) >= {"execute", "theta", "rho", "reason"}
+    plan = sim.plan_move(obs, 1, 0.5, 0.5)
+    assert plan == q["preview"]
+
+
+def test_habitat_motion(world):
+    sim, pf = world["sim"], world["sim"].pathfinder
+    # An open spot: forward 1 m along every heading is free.
+    best = None
+    for e in world["episodes"]:
+        for yaw in [i * math.pi / 8 for i in range(16)]:
+            p = e["start_position"]
+            ahead = [p[0] - 1.2 * math.sin(yaw), p[1], p[2] - 1.2 * math.cos(yaw)]
+            if pf.is_navigable(ahead) and pf.geodesic_distance(p, ahead) == pytest.approx(1.2, abs=0.01):
+                best = (p, yaw)
+                break
+        if best:
+            break
+    assert best, "no open spot"
+    p, yaw = best
+    sim.set_agent_state(p, yaw=yaw)
+    collided = [sim.step("move_forward") for _ in range(4)]
+    (q, yaw_after) = sim.get_agent_state()
+    assert not any(collided)
+    assert math.dist([p[0], p[2]], [q[0], q[2]]) == pytest.approx(1.0, abs=1e-6)
+    assert yaw_after == pytest.approx(yaw)
+    sim.step("turn_left")
+    assert math.remainder(sim.get_agent_state()[1] - yaw - math.radians(15), 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    sim.step("turn_right")
+    sim.set_agent_state(p, rotation=[0, math.sin(yaw / 2), 0, math.cos(yaw / 2)])
+    assert math.remainder(sim.get_agent_state()[1] - yaw, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    moved = sim.move_to(0.0, 1.0)
+    assert len(moved["path"]) == 4 and moved["collisions"] == 0 and moved["actions"] == 4
+    assert math.dist(moved["path"][-1][::2], q[::2]) == pytest.approx(0, abs=1e-6)
+
+
+def test_scoring_matches_rescore(world):
+    """An oracle run's stored trajectory, scored from Python, gives the run's metrics."""
+    d = world["dir"]
+    (d / "run.yaml").write_text(f"dataset: {d / 'ds'}\nsplit: val\nrun_dir: {d / 'run'}\n"
+                                "sim: {width: 96, height: 96}\npolicy: {type: oracle}\n")
+    run_agnav("run", str(d / "run.yaml"))
+    rescored = run_agnav("rescore", str(d / "run"))
+    states = json.loads(subprocess.run([AGNAV, "export", str(d / "run"), "--format", "vlnce"],
+                                       capture_output=True, text=True, check=True).stdout)
+    by_id = {str(e["episode_id"]): e for e in world["episodes"]}
+    for eid, trajectory in states.items():
+        m = agnav.score(by_id[eid], [s["position"] for s in trajectory], trajectory[-1]["stop"],
+                        simulator=world["sim"], actions=len(trajectory) - 1 + trajectory[-1]["stop"])
+        want = rescored["episodes"][eid]
+        for key in ("success", "oracle_success", "path_length", "distance_to_goal"):
+            assert m[key] == pytest.approx(want[key], abs=1e-6), key
+        assert m["ndtw"] == pytest.approx(want["ndtw"], abs=1e-6)
+    with pytest.raises(ValueError, match="vlnce or opennav"):
+        agnav.score(world["episodes"][0], [world["episodes"][0]["start_position"]], True,
+                    protocol="habitat", simulator=world["sim"])
+
+
+def test_errors_carry_agnavs_message(world, tmp_path):
+    with pytest.raises(Exception, match="dataset"):
+        agnav.Dataset(str(tmp_path / "none"))
+    with pytest.raises(Exception, match="no_such_scene"):
+        agnav.Simulator(world["ds"], "no_such_scene")
+    with pytest.raises(ValueError):
+        agnav.Simulator(world["ds"], "synth_000", views=0)
+    with pytest.raises(ValueError, match="move_forward"):
+        world["sim"].step("jump")
+    with pytest.raises(KeyError, match="rgb_0"):
+        world["sim"].query_depth({}, 0, 0.5, 0.5)
+    with pytest.raises(ValueError, match="u, v"):
+        world["sim"].query_depth(world["sim"].get_observations(), 0, 1.5, 0.5)
+
+
+def test_threads_render_in_parallel_and_agree(world):
+    e = world["episodes"][0]
+    sims = [agnav.Simulator(world["ds"], e["scene_id"], width=64, height=64) for _ in range(2)]
+    for s in sims:
+        s.set_agent_state(e["start_position"], rotation=e["start_rotation"])
+    results = [None, None]
+
+    def work(i):
+        results[i] = [sims[i].get_observations() for _ in range(5)]
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(results[0], results[1]):
+        for key in a:
+            assert np.array_equal(a[key], b[key])
+
+
+def test_map_image_is_a_png(world):
+    e = world["episodes"][0]
+    png = agnav.map_image([e["start_position"]], [e["start_position"]], e["start_position"], 0.0, size_px=128)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    path = world["dir"] / "map.png"
+    path.write_bytes(png)
+    assert read_png(str(path)).shape == (128, 128, 3)
+
+
+def test_the_example_agent_plays_an_episode(world):
+    example = os.path.join(SOURCE, "examples", "python_agent.py")
+    out = subprocess.run([sys.executable, example, str(world["dir"] / "ds"), "--split", "val"],
+                         capture_output=True, text=True, env=os.environ)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(result["metrics"]) >= {"success", "spl", "ndtw", "distance_to_goal"}
+    assert result["decisions"] >= 1
