@@ -1,4 +1,4 @@
-// agnav bench ingest | render
+// agnav bench ingest | render | step | replay | report | python: flags here, the work in bench/.
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -7,11 +7,11 @@
 #include "base/file.h"
 #include "cli/command.h"
 #include "ingest/ingest.h"
-#include "ingest/ingest_bench.h"
-#include "jobs/bench_replay.h"
-#include "jobs/bench_step.h"
-#include "report/bench_report.h"
-#include "sim/sim_bench.h"
+#include "bench/ingest_bench.h"
+#include "bench/replay_bench.h"
+#include "bench/step_bench.h"
+#include "bench/report_bench.h"
+#include "bench/scene_bench.h"
 
 namespace agnav::cli {
 namespace {
@@ -110,20 +110,20 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ing->add_option("--work", f->work, "scratch directory")->capture_default_str();
   ing->add_option("--repeats", f->repeats, "timed repetitions (median)")->capture_default_str();
   Bind(ing, flags, exit_code, [f]() -> Result<Outcome> {
-    ingest::BenchIngestOptions opt;
+    bench::BenchIngestOptions opt;
     opt.work_dir = f->work + "/dataset";
     opt.repeats = f->repeats;
     for (const auto& file : f->files) opt.inputs.push_back({file, f->up, ""});
     if (f->files.empty()) {
       std::vector<std::string> skipped;
       ASSIGN_OR_RETURN(opt.inputs,
-                       sim::DefaultBenchIngestInputs(f->shared, f->work, f->synth_tris, &skipped));
+                       bench::DefaultBenchIngestInputs(f->shared, f->work, f->synth_tris, &skipped));
       for (const auto& p : skipped) {
         std::fprintf(stderr, "bench ingest: %s not found, skipped (see --shared)\n", p.c_str());
       }
     }
     if (opt.inputs.empty()) return Status::InvalidArgument("nothing to benchmark");
-    ASSIGN_OR_RETURN(Json j, ingest::BenchIngest(opt));
+    ASSIGN_OR_RETURN(Json j, bench::BenchIngest(opt));
     for (const auto& s : j["scenes"]) {
       std::fprintf(stderr,
                    "%-28s %9lld tris  src %10lld B  pack %10lld B (%.2fx)  ingest %.3f s  "
@@ -138,7 +138,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     return Outcome{j};
   });
 
-  auto rf = std::make_shared<sim::BenchRenderOptions>();
+  auto rf = std::make_shared<bench::BenchRenderOptions>();
   CLI::App* ren =
       bench->add_subcommand("render", "RGB-D rig vs raw Embree packets; navmesh bake and queries");
   ren->add_option("--dataset", rf->dataset, "dataset of the scene to measure");
@@ -153,7 +153,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ren->add_option("--poses", rf->poses, "random navigable poses cycled through")
       ->capture_default_str();
   AddRigSizeFlags(ren, &rf->rig);
-  auto sf = std::make_shared<jobs::BenchStepOptions>();
+  auto sf = std::make_shared<bench::BenchStepOptions>();
   CLI::App* st =
       bench->add_subcommand("step", "a decision step: the harness's own time vs rendering");
   st->add_option("--synth-tris", sf->synth_tris, "triangles of the synthetic apartment")
@@ -163,7 +163,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   st->add_option("--work", sf->work, "scratch directory")->capture_default_str();
   AddRigSizeFlags(st, &sf->rig);
   Bind(st, flags, exit_code, [sf]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(Json j, jobs::BenchStep(*sf));
+    ASSIGN_OR_RETURN(Json j, bench::BenchStep(*sf));
     const Json& m = j["per_step_ms"];
     std::fprintf(
         stderr,
@@ -177,7 +177,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     return Outcome{j};
   });
 
-  auto pf = std::make_shared<jobs::BenchReplayOptions>();
+  auto pf = std::make_shared<bench::BenchReplayOptions>();
   CLI::App* rp = bench->add_subcommand(
       "replay", "a finished run replayed from its cache (no model) at --parallel 1, 2, 4, 8");
   rp->add_option("--episodes", pf->episodes, "synthetic episodes")->capture_default_str();
@@ -189,7 +189,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   rp->add_option("--height", pf->height, "view height")->capture_default_str();
   rp->add_option("--work", pf->work, "scratch directory")->capture_default_str();
   Bind(rp, flags, exit_code, [pf]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(Json j, jobs::BenchReplay(*pf));
+    ASSIGN_OR_RETURN(Json j, bench::BenchReplay(*pf));
     std::fprintf(stderr,
                  "%lld episodes, %lld decision steps, %lld model calls; recording %.1f s "
                  "(%.2f episodes/s)\n",
@@ -222,14 +222,14 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   pyb->add_option("--work", pyf->work, "scratch directory")->capture_default_str();
   Bind(pyb, flags, exit_code, [pyf]() { return BenchPython(*pyf); });
 
-  auto bf = std::make_shared<report::BenchReportOptions>();
+  auto bf = std::make_shared<bench::BenchReportOptions>();
   CLI::App* rep = bench->add_subcommand(
       "report", "re-scoring synthetic trajectories vs reading them from the run store");
   rep->add_option("--episodes", bf->episodes, "synthetic episodes")->capture_default_str();
   rep->add_option("--steps", bf->steps, "moves per episode")->capture_default_str();
   rep->add_option("--work", bf->work, "scratch directory")->capture_default_str();
   Bind(rep, flags, exit_code, [bf]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(Json j, report::BenchReport(*bf));
+    ASSIGN_OR_RETURN(Json j, bench::BenchReport(*bf));
     std::fprintf(stderr,
                  "%lld episodes (%lld points): read %.2f s; rescore %.2f s (%.0f episodes/s, "
                  "%.2fx reading), exact DTW %.2f s (%.2fx)\n",
@@ -246,7 +246,7 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   });
 
   Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(Json out, sim::BenchRender(*rf));
+    ASSIGN_OR_RETURN(Json out, bench::BenchRender(*rf));
     for (const Json& j : out["scenes"]) PrintRenderScene(j);
     return Outcome{out};
   });

@@ -1,6 +1,6 @@
 find_library(RECAST_LIB Recast REQUIRED)
 find_library(DETOUR_LIB Detour REQUIRED)
-add_library(agnav_nav follower.cc motion.cc nav_bench.cc navmesh.cc query.cc scene_nav.cc)
+add_library(agnav_nav follower.cc motion.cc navmesh.cc query.cc scene_nav.cc)
 add_library(agnav::nav ALIAS agnav_nav)
 target_include_directories(agnav_nav PRIVATE /usr/include/recastnavigation)
 target_link_libraries(agnav_nav PUBLIC agnav::base agnav::store PRIVATE ${RECAST_LIB} ${DETOUR_LIB})

@@ -13,7 +13,7 @@
 #include "base/status.h"
 #include "render/camera.h"
 
-namespace agnav::jobs {
+namespace agnav::bench {
 
 struct BenchStepOptions {
   std::string work = "bench-work";  // scratch directory (dataset, run store, cache)
@@ -28,4 +28,4 @@ struct BenchStepOptions {
 // harness_over_render.
 Result<Json> BenchStep(const BenchStepOptions& options);
 
-}  // namespace agnav::jobs
+}  // namespace agnav::bench

@@ -1,10 +1,10 @@
-#include "render/render_bench.h"
+#include "bench/render_bench.h"
 
 #include <algorithm>
 
 #include "base/clock.h"
 
-namespace agnav::render {
+namespace agnav::bench {
 namespace {
 
 struct Timing {
@@ -40,18 +40,18 @@ std::pair<Timing, Timing> MeasureInterleaved(double min_seconds, int64_t rays_pe
 
 }  // namespace
 
-Result<Json> BenchRender(const RenderScene& scene, const RenderBenchOptions& o) {
+Result<Json> BenchRender(const render::RenderScene& scene, const RenderBenchOptions& o) {
   if (o.poses.empty()) return Status::InvalidArgument("bench render: no poses");
   const int64_t rays = int64_t(o.rig.views) * o.rig.camera.width * o.rig.camera.height;
   Json rps = Json::object(), out = Json::object();
   int64_t hits = 0, traced = 0;
   for (int t : o.threads) {
-    RenderOptions ro;
+    render::RenderOptions ro;
     ro.threads = t;
     ro.headlight = o.headlight;
-    Renderer r(scene, ro);
+    render::Renderer r(scene, ro);
     size_t i = 0, j = 0;
-    Observation obs;  // reused, as an episode loop would
+    render::Observation obs;  // reused, as an episode loop would
     auto [full, raw] = MeasureInterleaved(
         o.min_seconds, rays, [&] { r.RenderInto(o.rig, o.poses[i++ % o.poses.size()], &obs); },
         [&] {
@@ -76,4 +76,4 @@ Result<Json> BenchRender(const RenderScene& scene, const RenderBenchOptions& o) 
   return out;
 }
 
-}  // namespace agnav::render
+}  // namespace agnav::bench

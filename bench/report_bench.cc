@@ -1,4 +1,4 @@
-#include "report/bench_report.h"
+#include "bench/report_bench.h"
 
 #include <cmath>
 #include <filesystem>
@@ -9,7 +9,7 @@
 #include "report/stats.h"
 #include "store/run_store.h"
 
-namespace agnav::report {
+namespace agnav::bench {
 
 Result<Json> BenchReport(const BenchReportOptions& o) {
   if (o.episodes < 1 || o.steps < 1 || o.points_per_step < 1) {
@@ -72,13 +72,13 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
     }
   }
   const double read_s = read.Seconds();
-  ScoreOptions fast, exact;
-  exact.dtw = DtwMethod::kExact;
+  report::ScoreOptions fast, exact;
+  exact.dtw = report::DtwMethod::kExact;
   Stopwatch rescore;
-  ASSIGN_OR_RETURN(RescoredRun r, Rescore(path, fast));
+  ASSIGN_OR_RETURN(report::RescoredRun r, report::Rescore(path, fast));
   const double rescore_s = rescore.Seconds();
   Stopwatch rescore_exact;
-  ASSIGN_OR_RETURN(RescoredRun r_exact, Rescore(path, exact));
+  ASSIGN_OR_RETURN(report::RescoredRun r_exact, report::Rescore(path, exact));
   const double rescore_exact_s = rescore_exact.Seconds();
   if (r.episodes.size() != static_cast<size_t>(o.episodes)) {
     return Status::Internal("bench report: rescored " + std::to_string(r.episodes.size()) + " of " +
@@ -86,14 +86,14 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
   }
   // The 95% intervals of every interval metric at the default 10,000
   // resamples, and a paired comparison of the run with its exact-DTW self.
-  ASSIGN_OR_RETURN(EpisodeMetricsById fast_by_id, EpisodeMetricsOf(r.episodes, path));
-  ASSIGN_OR_RETURN(EpisodeMetricsById exact_by_id, EpisodeMetricsOf(r_exact.episodes, path));
-  BootstrapOptions bootstrap;
+  ASSIGN_OR_RETURN(report::EpisodeMetricsById fast_by_id, report::EpisodeMetricsOf(r.episodes, path));
+  ASSIGN_OR_RETURN(report::EpisodeMetricsById exact_by_id, report::EpisodeMetricsOf(r_exact.episodes, path));
+  report::BootstrapOptions bootstrap;
   Stopwatch intervals;
-  const Json ci = AggregateIntervals(fast_by_id, bootstrap);
+  const Json ci = report::AggregateIntervals(fast_by_id, bootstrap);
   const double intervals_s = intervals.Seconds();
   Stopwatch compare;
-  ASSIGN_OR_RETURN(Comparison paired, ComparePaired(fast_by_id, exact_by_id, bootstrap));
+  ASSIGN_OR_RETURN(report::Comparison paired, report::ComparePaired(fast_by_id, exact_by_id, bootstrap));
   const double compare_s = compare.Seconds();
   return Json{{"benchmark", "report"},
               {"episodes", o.episodes},
@@ -114,4 +114,4 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
               {"ndtw_fast_vs_exact", paired.metrics.at("ndtw").ToJson()}};
 }
 
-}  // namespace agnav::report
+}  // namespace agnav::bench

@@ -1,4 +1,4 @@
-#include "sim/sim_bench.h"
+#include "bench/scene_bench.h"
 
 #include <cmath>
 #include <cstdio>
@@ -7,20 +7,20 @@
 #include "base/clock.h"
 #include "ingest/ingest.h"
 #include "ingest/synth_apartment.h"
-#include "nav/nav_bench.h"
-#include "render/render_bench.h"
+#include "bench/nav_bench.h"
+#include "bench/render_bench.h"
 #include "sim/scene_session.h"
 
-namespace agnav::sim {
+namespace agnav::bench {
 namespace {
 
 Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
                            const BenchRenderOptions& f) {
-  SceneSessionOptions so;
+  sim::SceneSessionOptions so;
   so.navmesh = false;  // baked below, to time it
   so.keep_mesh = true;
   Stopwatch build;
-  ASSIGN_OR_RETURN(auto session, SceneSession::Open(dataset, scene_id, so));
+  ASSIGN_OR_RETURN(auto session, sim::SceneSession::Open(dataset, scene_id, so));
   Json j = {{"scene", scene_id}, {"scene_load_s", build.Seconds()}};
   const render::RenderScene& scene = session->render_scene();
   // Navmesh: bake time with Habitat's settings, and geodesic queries/s.
@@ -30,9 +30,9 @@ Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
   if (mesh.ok()) {
     j["navmesh_bake_s"] = bake.seconds;
     j["navmesh_polygons"] = bake.polygons;
-    ASSIGN_OR_RETURN(Json geo, nav::BenchGeodesic(**mesh, 1000, 11));
+    ASSIGN_OR_RETURN(Json geo, BenchGeodesic(**mesh, 1000, 11));
     j.update(geo);
-    ASSIGN_OR_RETURN(auto points, nav::RandomNavigablePoints(**mesh, f.poses, 5));
+    ASSIGN_OR_RETURN(auto points, RandomNavigablePoints(**mesh, f.poses, 5));
     uint64_t k = 0;
     for (const Vec3& p : points) poses.push_back({p, 2 * M_PI * double(k++) / f.poses});
   } else {
@@ -42,11 +42,11 @@ Result<Json> BenchOneScene(store::Dataset* dataset, const std::string& scene_id,
                       (b.bounds_min[2] + b.bounds_max[2]) / 2},
                      0});
   }
-  render::RenderBenchOptions ro;
+  RenderBenchOptions ro;
   ro.rig = f.rig;
   ro.poses = poses;
   ro.min_seconds = f.min_seconds;
-  ASSIGN_OR_RETURN(Json r, render::BenchRender(scene, ro));
+  ASSIGN_OR_RETURN(Json r, BenchRender(scene, ro));
   j.update(r);
   j["triangles"] = scene.triangle_count();
   return j;
@@ -64,10 +64,10 @@ Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris) 
   return written.scenes[0].glb_path;
 }
 
-Result<std::vector<ingest::BenchIngestInput>> DefaultBenchIngestInputs(
+Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(
     const std::string& shared, const std::string& work, int64_t synth_tris,
     std::vector<std::string>* skipped) {
-  std::vector<ingest::BenchIngestInput> inputs;
+  std::vector<BenchIngestInput> inputs;
   if (synth_tris > 0) {
     ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(work, synth_tris));
     inputs.push_back({glb, "y", "synth_" + std::to_string(synth_tris) + "_tris"});
@@ -128,4 +128,4 @@ Result<Json> BenchRender(const BenchRenderOptions& f) {
   return out;
 }
 
-}  // namespace agnav::sim
+}  // namespace agnav::bench

@@ -17,7 +17,7 @@
 #include "base/config.h"
 #include "base/status.h"
 
-namespace agnav::jobs {
+namespace agnav::bench {
 
 struct BenchReplayOptions {
   std::string work = "bench-work";  // scratch directory (dataset, runs, cache)
@@ -34,4 +34,4 @@ struct BenchReplayOptions {
 // identical_results (every replay's metrics equal the recording's).
 Result<Json> BenchReplay(const BenchReplayOptions& options);
 
-}  // namespace agnav::jobs
+}  // namespace agnav::bench

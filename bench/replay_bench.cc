@@ -1,4 +1,4 @@
-#include "jobs/bench_replay.h"
+#include "bench/replay_bench.h"
 
 #include <atomic>
 #include <filesystem>
@@ -13,7 +13,7 @@
 #include "jobs/run.h"
 #include "store/run_store.h"
 
-namespace agnav::jobs {
+namespace agnav::bench {
 namespace {
 
 // The scripted model: a pure function of the request, answered at once.
@@ -115,7 +115,7 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
   }
   const char* kKeyVar = "AGNAV_BENCH_REPLAY_KEY";  // the scripted model checks no key
   ::setenv(kKeyVar, "bench-replay-no-key", 0);
-  auto config = [&](const std::string& name, const std::string& mode) -> Result<RunConfig> {
+  auto config = [&](const std::string& name, const std::string& mode) -> Result<jobs::RunConfig> {
     Json root = {{"dataset", dataset},
                  {"split", "val"},
                  {"run_dir", work + "/runs/" + name},
@@ -126,7 +126,7 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
                    {"model", "scripted"},
                    {"api_key_env", kKeyVar}}},
                  {"cache", {{"path", work + "/responses.sqlite"}, {"mode", mode}}}};
-    return RunConfig::FromJson(root, "bench replay");
+    return jobs::RunConfig::FromJson(root, "bench replay");
   };
   // Every measured run starts from an empty run store.
   auto fresh = [](const std::string& dir) {
@@ -142,9 +142,9 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
     std::filesystem::remove(work + "/responses.sqlite" + suffix, ec);
   }
 
-  ASSIGN_OR_RETURN(RunConfig record_config, config("record", "read-write"));
+  ASSIGN_OR_RETURN(jobs::RunConfig record_config, config("record", "read-write"));
   Stopwatch record_time;
-  ASSIGN_OR_RETURN(RunSummary recorded, Run(record_config, /*progress=*/false, hooks));
+  ASSIGN_OR_RETURN(jobs::RunSummary recorded, jobs::Run(record_config, /*progress=*/false, hooks));
   const double record_s = record_time.Seconds();
   if (recorded.done != recorded.episodes) {
     return Status::Internal("bench replay: the recording finished " +
@@ -167,12 +167,12 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
   bool identical = true;
   double base_s = 0;
   for (int k : o.parallel) {
-    ASSIGN_OR_RETURN(RunConfig c, config("replay-" + std::to_string(k), "replay"));
+    ASSIGN_OR_RETURN(jobs::RunConfig c, config("replay-" + std::to_string(k), "replay"));
     c.parallel = k;
     fresh(c.run_dir);
     const int64_t before = model->requests();
     Stopwatch t;
-    ASSIGN_OR_RETURN(RunSummary s, Run(c, /*progress=*/false, hooks));
+    ASSIGN_OR_RETURN(jobs::RunSummary s, jobs::Run(c, /*progress=*/false, hooks));
     const double seconds = t.Seconds();
     const int64_t http = model->requests() - before + s.requests;
     if (k == o.parallel.front()) base_s = seconds;
@@ -196,4 +196,4 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
   return out;
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::bench

@@ -8,11 +8,11 @@
 
 #include "base/config.h"
 #include "base/status.h"
-#include "ingest/ingest_bench.h"
+#include "bench/ingest_bench.h"
 #include "render/camera.h"
 #include "store/dataset.h"
 
-namespace agnav::sim {
+namespace agnav::bench {
 
 struct BenchRenderOptions {
   std::string dataset, scene;             // a scene to measure; empty: the default scenes
@@ -34,8 +34,8 @@ Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris);
 // The default inputs of `bench ingest`: a synth scene of `synth_tris` (0 =
 // none) and the shared meshes found under `shared` (missing ones are listed
 // in *skipped).
-Result<std::vector<ingest::BenchIngestInput>> DefaultBenchIngestInputs(
+Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(
     const std::string& shared, const std::string& work, int64_t synth_tris,
     std::vector<std::string>* skipped);
 
-}  // namespace agnav::sim
+}  // namespace agnav::bench

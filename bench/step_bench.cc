@@ -1,4 +1,4 @@
-#include "jobs/bench_step.h"
+#include "bench/step_bench.h"
 
 #include <filesystem>
 
@@ -9,7 +9,7 @@
 #include "store/response_cache.h"
 #include "store/run_store.h"
 
-namespace agnav::jobs {
+namespace agnav::bench {
 namespace {
 
 // Times the policy it wraps (the oracle), so the cached policy around it
@@ -114,4 +114,4 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
               {"harness_over_render", harness / total.render_s}};
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::bench

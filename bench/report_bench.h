@@ -8,7 +8,7 @@
 #include "base/config.h"
 #include "base/status.h"
 
-namespace agnav::report {
+namespace agnav::bench {
 
 struct BenchReportOptions {
   int episodes = 10000;     // synthetic episodes written to the run store
@@ -23,4 +23,4 @@ struct BenchReportOptions {
 // comparison of the run with its exact-DTW self), aggregate_ci95.
 Result<Json> BenchReport(const BenchReportOptions& options);
 
-}  // namespace agnav::report
+}  // namespace agnav::bench

@@ -6,12 +6,12 @@
 #include "nav/navmesh.h"
 #include "nav/query.h"
 
-namespace agnav::nav {
+namespace agnav::bench {
 
 // Times `pairs` geodesic queries between random points of the largest island.
-Result<Json> BenchGeodesic(const NavMesh& mesh, int pairs, uint64_t seed);
+Result<Json> BenchGeodesic(const nav::NavMesh& mesh, int pairs, uint64_t seed);
 // Poses for rendering: random points of the largest island (fixed seed).
 // NotFound when the navmesh has no walkable area.
-Result<std::vector<Vec3>> RandomNavigablePoints(const NavMesh& mesh, int n, uint64_t seed);
+Result<std::vector<Vec3>> RandomNavigablePoints(const nav::NavMesh& mesh, int n, uint64_t seed);
 
-}  // namespace agnav::nav
+}  // namespace agnav::bench

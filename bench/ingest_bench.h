@@ -12,7 +12,7 @@
 #include "base/config.h"
 #include "base/status.h"
 
-namespace agnav::ingest {
+namespace agnav::bench {
 
 struct BenchIngestInput {
   std::string path;
@@ -29,4 +29,4 @@ struct BenchIngestOptions {
 
 Result<Json> BenchIngest(const BenchIngestOptions& options);
 
-}  // namespace agnav::ingest
+}  // namespace agnav::bench

@@ -1,4 +1,4 @@
-#include "ingest/ingest_bench.h"
+#include "bench/ingest_bench.h"
 
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
@@ -10,7 +10,7 @@
 #include "ingest/ingest.h"
 #include "store/pack.h"
 
-namespace agnav::ingest {
+namespace agnav::bench {
 namespace {
 
 double Median(std::vector<double> v) {
@@ -41,14 +41,14 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
   Json scenes = Json::array();
   for (size_t i = 0; i < options.inputs.size(); ++i) {
     const BenchIngestInput& in = options.inputs[i];
-    SceneIngestRequest req;
+    ingest::SceneIngestRequest req;
     req.files = {in.path};
     req.scene_id = "bench_" + std::to_string(i);
     req.import.up = in.up;
     req.force = true;
-    SceneIngestResult last;
+    ingest::SceneIngestResult last;
     ASSIGN_OR_RETURN(double ingest_s, TimeMedian(options.repeats, 0.0, [&]() -> Status {
-                       ASSIGN_OR_RETURN(last, IngestScene(dataset.get(), req));
+                       ASSIGN_OR_RETURN(last, ingest::IngestScene(dataset.get(), req));
                        return Status::Ok();
                      }));
     size_t triangles = 0;
@@ -64,7 +64,7 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
                      TimeMedian(options.repeats, options.min_seconds, [&]() -> Status {
                        Assimp::Importer importer;
                        importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
-                       if (importer.ReadFile(in.path, AssimpImportFlags()) == nullptr) {
+                       if (importer.ReadFile(in.path, ingest::AssimpImportFlags()) == nullptr) {
                          return Status::InvalidArgument(in.path + ": Assimp cannot import it");
                        }
                        return Status::Ok();
@@ -91,4 +91,4 @@ Result<Json> BenchIngest(const BenchIngestOptions& options) {
   return Json{{"benchmark", "ingest"}, {"repeats", options.repeats}, {"scenes", scenes}};
 }
 
-}  // namespace agnav::ingest
+}  // namespace agnav::bench
