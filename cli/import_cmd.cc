@@ -2,14 +2,14 @@
 #include <cstdio>
 
 #include "cli/command.h"
-#include "jobs/import.h"
+#include "review/import.h"
 
 namespace agnav::cli {
 
 void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   CLI::App* import = app->add_subcommand("import", "score results produced elsewhere");
   import->require_subcommand(1);
-  auto o = std::make_shared<jobs::ImportOptions>();
+  auto o = std::make_shared<review::ImportOptions>();
   auto protocol = std::make_shared<std::string>("vlnce");
   auto dtw = std::make_shared<std::string>("fast");
   CLI::App* t = import->add_subcommand(
@@ -26,7 +26,7 @@ void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   Bind(t, flags, exit_code, [o, protocol, dtw]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(o->score.protocol, report::ParseProtocol(*protocol));
     ASSIGN_OR_RETURN(o->score.dtw, report::ParseDtwMethod(*dtw));
-    ASSIGN_OR_RETURN(Json j, jobs::ImportTrajectories(*o));
+    ASSIGN_OR_RETURN(Json j, review::ImportTrajectories(*o));
     std::fprintf(stderr, "scored %zu episodes of %s: protocol %s, DTW %s%s\n", j["episodes"].size(),
                  o->file.c_str(), protocol->c_str(), dtw->c_str(),
                  o->run_dir.empty() ? "" : (", stored in " + o->run_dir).c_str());

@@ -5,7 +5,7 @@
 
 #include "base/file.h"
 #include "cli/command.h"
-#include "jobs/html_report.h"
+#include "review/html_report.h"
 #include "report/tables.h"
 
 namespace agnav::cli {
@@ -79,11 +79,11 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
     ASSIGN_OR_RETURN(baselines, report::LoadBaselines(f.baselines));
   }
   if (format == report::TableFormat::kHtml) {
-    jobs::HtmlReportOptions ho;
+    review::HtmlReportOptions ho;
     ho.out_dir = f.out;
     ho.images = !f.no_images;
     ho.tables = table_options;
-    ASSIGN_OR_RETURN(Json written, jobs::WriteHtmlReport(runs, baselines, ho));
+    ASSIGN_OR_RETURN(Json written, review::WriteHtmlReport(runs, baselines, ho));
     std::fprintf(stderr, "wrote %s (%lld episode pages, %lld images)\n",
                  written["index"].get<std::string>().c_str(),
                  (long long)written["pages"].get<int64_t>(),

@@ -14,7 +14,7 @@
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
-#include "jobs/episode_facts.h"
+#include "sim/episode_facts.h"
 #include "jobs/episode_sets.h"
 #include "jobs/run_lock.h"
 #include "jobs/scene_cache.h"
@@ -542,7 +542,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       render::Renderer renderer(session->render_scene(), c.render, render_pool.get());
       // What re-scoring needs: the snapped start, d0 and the reference path.
       nav::Snap start = query->SnapPoint(ep.start_position);
-      rec.info.update(EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
+      rec.info.update(sim::EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
       RETURN_IF_ERROR(stored(store->BeginEpisode(ep.episode_id, rec.info)));
       ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
                        c.policy.Make(c.harness.tools, shared, cache, mode));

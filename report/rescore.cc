@@ -86,7 +86,7 @@ Result<RescoredRun> Rescore(const std::string& run_sqlite, const ScoreOptions& o
   RETURN_IF_ERROR(options.Validate());
   ASSIGN_OR_RETURN(auto store, OpenRun(run_sqlite));
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
-  // Imported trajectories carry no collision flags (jobs/import.h).
+  // Imported trajectories carry no collision flags (review/import.h).
   ASSIGN_OR_RETURN(Json config, store->Config());
   const bool imported = config.value("source", "") == "import";
   RescoredRun out;

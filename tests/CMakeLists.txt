@@ -50,7 +50,8 @@ find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
-agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc jobs/html_views_test.cc LIBS agnav::jobs agnav::ingest)
+agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
+agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
 agnav_test(boundary_test SOURCES agent/boundary_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)

@@ -13,7 +13,7 @@
 
 #include "base/status.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 
 class OutputDir {
  public:
@@ -38,4 +38,4 @@ class OutputDir {
   std::set<std::string> earlier_, written_;
 };
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

@@ -1,4 +1,4 @@
-#include "jobs/html_report.h"
+#include "review/html_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include "agent/harness.h"
 #include "agent/images.h"
 #include "base/file.h"
-#include "jobs/output_dir.h"
+#include "review/output_dir.h"
 #include "render/renderer.h"
 #include "report/rescore.h"
 #include "sim/scene_session.h"
@@ -18,7 +18,7 @@
 #include "store/response_cache.h"
 #include "store/run_store.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 namespace {
 
 using report::HtmlEscape;
@@ -968,4 +968,4 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
   return Json{{"index", index}, {"pages", pages}, {"images", images}, {"notes", notes}};
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

@@ -1,6 +1,6 @@
-#include "jobs/episode_facts.h"
+#include "sim/episode_facts.h"
 
-namespace agnav::jobs {
+namespace agnav::sim {
 
 Json EpisodeFacts(const store::Episode& ep, const nav::NavQuery& query, const Vec3& start) {
   std::vector<Vec3> goals;
@@ -16,4 +16,4 @@ Json EpisodeFacts(const store::Episode& ep, const nav::NavQuery& query, const Ve
               {"goals", goal_list}};
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::sim

@@ -18,7 +18,7 @@
 #include "base/status.h"
 #include "report/tables.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 
 struct HtmlReportOptions {
   std::string out_dir;
@@ -33,4 +33,4 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
                              const std::vector<report::Baseline>& baselines,
                              const HtmlReportOptions& options);
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

@@ -1,4 +1,4 @@
-#include "jobs/import.h"
+#include "review/import.h"
 
 #include <cmath>
 #include <filesystem>
@@ -7,13 +7,13 @@
 
 #include "base/file.h"
 #include "base/sha256.h"
-#include "jobs/episode_facts.h"
+#include "sim/episode_facts.h"
 #include "report/rescore.h"
 #include "sim/scene_session.h"
 #include "store/dataset.h"
 #include "store/run_store.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 
 Result<Json> ImportTrajectories(const ImportOptions& o) {
   RETURN_IF_ERROR(o.score.Validate());
@@ -86,7 +86,7 @@ Result<Json> ImportTrajectories(const ImportOptions& o) {
         return g.reachable ? g.distance_m : std::numeric_limits<double>::infinity();
       };
       Scored s;
-      s.info = EpisodeFacts(ep, *query, item->positions[0]);
+      s.info = sim::EpisodeFacts(ep, *query, item->positions[0]);
       s.info["instruction"] = ep.instruction_text;
       s.info["imported_from"] = o.file;
       // A step per state, so each action is its own move (the format does
@@ -161,4 +161,4 @@ Result<Json> ImportTrajectories(const ImportOptions& o) {
   return out;
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

@@ -19,7 +19,7 @@
 #include "base/status.h"
 #include "report/metrics.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 
 struct ImportOptions {
   std::string file;     // the trajectories (json or json.gz)
@@ -34,4 +34,4 @@ struct ImportOptions {
 // without a position, a scene without a navmesh).
 Result<Json> ImportTrajectories(const ImportOptions& options);
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

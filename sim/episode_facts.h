@@ -12,7 +12,7 @@
 #include "nav/query.h"
 #include "store/dataset.h"
 
-namespace agnav::jobs {
+namespace agnav::sim {
 
 // {start, start_distance_m, reference, goals: [{position, radius}]}; `start`
 // is the position the episode starts from (snapped by the caller's rule).
@@ -20,4 +20,4 @@ namespace agnav::jobs {
 // path.
 Json EpisodeFacts(const store::Episode& ep, const nav::NavQuery& query, const Vec3& start);
 
-}  // namespace agnav::jobs
+}  // namespace agnav::sim

@@ -1,4 +1,4 @@
-#include "jobs/output_dir.h"
+#include "review/output_dir.h"
 
 #include <filesystem>
 
@@ -6,7 +6,7 @@
 #include "base/file.h"
 #include "base/json.h"
 
-namespace agnav::jobs {
+namespace agnav::review {
 
 namespace fs = std::filesystem;
 
@@ -75,4 +75,4 @@ Status OutputDir::Finish() {
   return WriteManifest(written_);
 }
 
-}  // namespace agnav::jobs
+}  // namespace agnav::review

@@ -1,4 +1,4 @@
-// The HTML report redraws each decision step's views at the stored pose; a
+// The HTML report (review/) redraws each decision step's views at the stored pose; a
 // run whose model chose among numbered candidates gets the candidates drawn
 // again, so the pages show exactly the images the model was sent: every
 // redrawn JPEG has the SHA-256 the response cache recorded for the request.
@@ -8,7 +8,7 @@
 #include "agent/http.h"
 #include "base/file.h"
 #include "base/sha256.h"
-#include "jobs/html_report.h"
+#include "review/html_report.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
 #include "tests/jobs/run_fixture.h"
@@ -73,9 +73,9 @@ int CompareRedrawnViews(const Json& root, const std::string& run_dir, const std:
   auto report = report::LoadRunReport(run_dir, std::nullopt);
   EXPECT_TRUE(report.ok()) << report.status().ToString();
   if (!report.ok()) return 0;
-  HtmlReportOptions o;
+  review::HtmlReportOptions o;
   o.out_dir = out;
-  auto written_report = WriteHtmlReport({*report}, {}, o);
+  auto written_report = review::WriteHtmlReport({*report}, {}, o);
   EXPECT_TRUE(written_report.ok()) << written_report.status().ToString();
   if (!written_report.ok()) return 0;
   EXPECT_EQ((*written_report)["notes"].size(), 0u) << (*written_report)["notes"].dump();
