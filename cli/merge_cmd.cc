@@ -3,6 +3,7 @@
 
 #include "cli/command.h"
 #include "jobs/merge.h"
+#include "jobs/status.h"
 
 namespace agnav::cli {
 namespace {

@@ -1,6 +1,6 @@
-// `agnav merge RUN_DIR` and `agnav status RUN_DIR`: the shards of a run
-// (shard-<i>-of-<n>.sqlite, jobs/shard.h) combined into <run_dir>/run.sqlite,
-// which rescore, export and report read; and what each shard has done.
+// `agnav merge RUN_DIR`: the shards of a run (shard-<i>-of-<n>.sqlite,
+// jobs/shard.h) combined into <run_dir>/run.sqlite, which rescore, export
+// and report read. What each shard has done is jobs/status.h.
 //
 // Merging is a rebuild from the shard files, so it is idempotent and may be
 // repeated while shards are still running (each merge reflects what they
@@ -10,7 +10,7 @@
 // gives it. The merged store is written beside and renamed into place: a
 // failed merge leaves the old run.sqlite as it was.
 //
-// Thread safety: one merge at a time per run directory; status only reads.
+// Thread safety: one merge at a time per run directory (it holds the run lock).
 #pragma once
 
 #include <string>
@@ -40,34 +40,5 @@ struct MergeResult {
 };
 
 Result<MergeResult> Merge(const std::string& run_dir);
-
-// One run store file of a run directory.
-struct StoreStatus {
-  std::string file;
-  std::string shard;  // "i/n"; "merged" or "all" for run.sqlite
-  int episodes = 0, pending = 0, running = 0, done = 0, failed = 0;
-  int failed_final = 0;  // failed and out of attempts (jobs.max_attempts)
-  store::RunStore::Usage usage;
-  std::vector<store::RunEpisode> failures;  // with their errors
-  std::vector<int64_t> in_progress;         // running: in flight now, or cut short
-  Json ToJson() const;
-};
-
-struct RunStatus {
-  std::string run_dir;
-  std::string run_id;
-  int manifest_episodes = 0;
-  int shard_count = 0;              // 0: unsharded
-  std::vector<int> missing_shards;  // no file yet (never started)
-  std::vector<StoreStatus> stores;  // the shards, else run.sqlite
-  StoreStatus total;                // over `stores`
-  bool merged = false;              // run.sqlite is a merge of the shards
-  bool merge_stale = false;         // a shard changed after the merge
-  Json ToJson() const;
-};
-
-// Failures are final when out of the attempts the last start allowed
-// (jobs.max_attempts, kept in the store).
-Result<RunStatus> InspectRun(const std::string& run_dir);
 
 }  // namespace agnav::jobs

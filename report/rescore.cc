@@ -35,21 +35,32 @@ std::string RunStorePath(const std::string& run_dir) {
   return std::filesystem::is_directory(run_dir) ? run_dir + "/run.sqlite" : run_dir;
 }
 
+ShardState ShardStateOf(const std::string& run_dir) {
+  ShardState s;
+  if (!std::filesystem::is_directory(run_dir)) return s;
+  std::error_code ec;
+  const auto merged = std::filesystem::last_write_time(run_dir + "/run.sqlite", ec);
+  const bool have_merged = !ec;
+  for (const auto& e : std::filesystem::directory_iterator(run_dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const auto ends = [&](const std::string& suffix) {
+      return name.size() > suffix.size() &&
+             name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+    };
+    if (name.rfind("shard-", 0) != 0 || !(ends(".sqlite") || ends(".sqlite-wal"))) continue;
+    s.shards = true;
+    std::error_code e2;
+    const auto t = std::filesystem::last_write_time(e.path(), e2);
+    if (have_merged && !e2 && t > merged) s.changed_since_merge = true;
+  }
+  return s;
+}
+
 Result<std::unique_ptr<store::RunStore>> OpenRun(const std::string& run_dir) {
   const std::string path = RunStorePath(run_dir);
   // A sharded run is read once merged (jobs/merge.h); say so rather than "no run store".
-  bool shards = false, newer = false;
-  if (std::filesystem::is_directory(run_dir)) {
-    std::error_code ec;
-    const auto merged = std::filesystem::last_write_time(path, ec);
-    for (const auto& e : std::filesystem::directory_iterator(run_dir, ec)) {
-      const std::string name = e.path().filename().string();
-      if (name.rfind("shard-", 0) != 0 || name.find(".sqlite") == std::string::npos) continue;
-      shards = true;
-      std::error_code e2;
-      if (!ec && std::filesystem::last_write_time(e.path(), e2) > merged && !e2) newer = true;
-    }
-  }
+  const ShardState state = ShardStateOf(run_dir);
+  const bool shards = state.shards, newer = state.changed_since_merge;
   if (!std::filesystem::exists(path)) {
     if (shards) {
       return Status::NotFound(run_dir + ": a sharded run not merged yet: agnav merge " + run_dir);

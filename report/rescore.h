@@ -33,6 +33,14 @@ struct RescoredRun {
 
 // RUN_DIR/run.sqlite, or the run store file itself when given one.
 std::string RunStorePath(const std::string& run_dir);
+// Whether RUN_DIR holds shard files (shard-*.sqlite) and whether any of
+// them (or its -wal) changed after RUN_DIR/run.sqlite was written: the one
+// rule `agnav status` and every reader of a merged run use.
+struct ShardState {
+  bool shards = false;
+  bool changed_since_merge = false;
+};
+ShardState ShardStateOf(const std::string& run_dir);
 // That run store, opened read-only; NotFound naming it when there is none.
 Result<std::unique_ptr<store::RunStore>> OpenRun(const std::string& run_dir);
 // The `metrics` section of a run's stored config (runs from before

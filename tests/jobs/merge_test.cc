@@ -1,5 +1,6 @@
 // Runs at scale: episodes in flight, merge, status, retries and stop signals.
 #include "jobs/merge.h"
+#include "jobs/status.h"
 
 #include <csignal>
 #include <filesystem>

@@ -1,0 +1,149 @@
+#include "jobs/status.h"
+
+#include <cstdlib>
+#include <map>
+
+#include "base/file.h"
+#include "jobs/shard.h"
+#include "report/rescore.h"
+
+namespace agnav::jobs {
+
+Json StoreStatus::ToJson() const {
+  Json f = Json::array();
+  for (const auto& e : failures) {
+    f.push_back({{"episode_id", e.episode_id},
+                 {"scene_id", e.scene_id},
+                 {"error", e.error},
+                 {"attempts", e.attempts}});
+  }
+  return Json{{"file", file},
+              {"shard", shard},
+              {"episodes", episodes},
+              {"pending", pending},
+              {"running", running},
+              {"done", done},
+              {"failed", failed},
+              {"failed_final", failed_final},
+              {"steps", usage.steps},
+              {"requests", usage.requests},
+              {"cache_hits", usage.cache_hits},
+              {"prompt_tokens", usage.prompt_tokens},
+              {"completion_tokens", usage.completion_tokens},
+              {"cost_usd", usage.cost_usd},
+              {"cached_cost_usd", usage.cached_cost_usd},
+              {"failures", f},
+              {"in_progress", in_progress}};
+}
+
+Json RunStatus::ToJson() const {
+  Json s = Json::array();
+  for (const auto& x : stores) s.push_back(x.ToJson());
+  return Json{{"run_dir", run_dir},
+              {"run_id", run_id},
+              {"manifest_episodes", manifest_episodes},
+              {"shard_count", shard_count},
+              {"missing_shards", missing_shards},
+              {"stores", s},
+              {"total", total.ToJson()},
+              {"merged", merged},
+              {"merge_stale", merge_stale}};
+}
+
+namespace {
+
+Result<StoreStatus> InspectStore(const std::string& path, const std::string& shard,
+                                 std::map<std::string, std::string>* info) {
+  StoreStatus s;
+  s.file = path;
+  s.shard = shard;
+  ASSIGN_OR_RETURN(auto store, store::RunStore::OpenReadOnly(path));
+  ASSIGN_OR_RETURN(*info, store->RunInfo());
+  int max_attempts = 0;
+  if (info->count("max_attempts")) max_attempts = std::atoi(info->at("max_attempts").c_str());
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, store->Episodes());
+  for (auto& e : eps) {
+    ++s.episodes;
+    if (e.status == store::kEpisodeDone) {
+      ++s.done;
+    } else if (e.status == store::kEpisodeFailed) {
+      ++s.failed;
+      if (max_attempts == 0 || e.failures >= max_attempts) ++s.failed_final;
+      s.failures.push_back(std::move(e));
+    } else if (e.status == store::kEpisodeRunning) {
+      ++s.running;
+      s.in_progress.push_back(e.episode_id);
+    } else {
+      ++s.pending;
+    }
+  }
+  ASSIGN_OR_RETURN(s.usage, store->StepUsage());
+  return s;
+}
+
+void AddTo(const StoreStatus& s, StoreStatus* total) {
+  total->episodes += s.episodes;
+  total->pending += s.pending;
+  total->running += s.running;
+  total->done += s.done;
+  total->failed += s.failed;
+  total->failed_final += s.failed_final;
+  total->usage.steps += s.usage.steps;
+  total->usage.requests += s.usage.requests;
+  total->usage.cache_hits += s.usage.cache_hits;
+  total->usage.prompt_tokens += s.usage.prompt_tokens;
+  total->usage.completion_tokens += s.usage.completion_tokens;
+  total->usage.cost_usd += s.usage.cost_usd;
+  total->usage.cached_cost_usd += s.usage.cached_cost_usd;
+  total->failures.insert(total->failures.end(), s.failures.begin(), s.failures.end());
+  total->in_progress.insert(total->in_progress.end(), s.in_progress.begin(), s.in_progress.end());
+}
+
+}  // namespace
+
+Result<RunStatus> InspectRun(const std::string& run_dir) {
+  RunStatus r;
+  r.run_dir = run_dir;
+  r.total.shard = "total";
+  ASSIGN_OR_RETURN(std::vector<ShardFile> files, ListShardFiles(run_dir));
+  const std::string merged_path = run_dir + "/run.sqlite";
+  std::map<std::string, std::string> info;
+  if (FileExists(merged_path)) {
+    std::map<std::string, std::string> merged_info;
+    ASSIGN_OR_RETURN(StoreStatus s, InspectStore(merged_path, "all", &merged_info));
+    r.merged = merged_info.count("merged_from") > 0;
+    if (r.merged) {
+      s.shard = "merged";
+      r.merge_stale = report::ShardStateOf(run_dir).changed_since_merge;
+    }
+    if (files.empty()) {
+      r.run_id = merged_info["run_id"];
+      r.manifest_episodes = s.episodes;
+      AddTo(s, &r.total);
+      r.stores.push_back(std::move(s));
+      return r;
+    }
+  }
+  if (files.empty()) {
+    return Status::NotFound(run_dir + ": no run.sqlite and no shard files: is it a run directory?");
+  }
+  r.shard_count = files.back().shard.count;
+  std::vector<bool> present(r.shard_count, false);
+  for (const auto& f : files) {
+    ASSIGN_OR_RETURN(StoreStatus s, InspectStore(f.path, f.shard.ToString(), &info));
+    if (f.shard.count == r.shard_count) present[f.shard.index] = true;
+    if (r.run_id.empty()) {
+      r.run_id = info["run_id"];
+      const Json m = Json::parse(info["manifest"], nullptr, false);
+      r.manifest_episodes = m.is_array() ? static_cast<int>(m.size()) : 0;
+    }
+    AddTo(s, &r.total);
+    r.stores.push_back(std::move(s));
+  }
+  for (int i = 0; i < r.shard_count; ++i) {
+    if (!present[i]) r.missing_shards.push_back(i);
+  }
+  return r;
+}
+
+}  // namespace agnav::jobs

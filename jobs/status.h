@@ -1,0 +1,45 @@
+// `agnav status RUN_DIR`: what each run store of a run directory (its
+// shards, else run.sqlite) has done, and whether the merge is stale.
+//
+// Thread safety: only reads; safe while the run's shards are writing.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "base/config.h"
+#include "base/status.h"
+#include "store/run_store.h"
+
+namespace agnav::jobs {
+
+// One run store file of a run directory.
+struct StoreStatus {
+  std::string file;
+  std::string shard;  // "i/n"; "merged" or "all" for run.sqlite
+  int episodes = 0, pending = 0, running = 0, done = 0, failed = 0;
+  int failed_final = 0;  // failed and out of attempts (jobs.max_attempts)
+  store::RunStore::Usage usage;
+  std::vector<store::RunEpisode> failures;  // with their errors
+  std::vector<int64_t> in_progress;         // running: in flight now, or cut short
+  Json ToJson() const;
+};
+
+struct RunStatus {
+  std::string run_dir;
+  std::string run_id;
+  int manifest_episodes = 0;
+  int shard_count = 0;              // 0: unsharded
+  std::vector<int> missing_shards;  // no file yet (never started)
+  std::vector<StoreStatus> stores;  // the shards, else run.sqlite
+  StoreStatus total;                // over `stores`
+  bool merged = false;              // run.sqlite is a merge of the shards
+  bool merge_stale = false;         // a shard changed after the merge
+  Json ToJson() const;
+};
+
+// Failures are final when out of the attempts the last start allowed
+// (jobs.max_attempts, kept in the store).
+Result<RunStatus> InspectRun(const std::string& run_dir);
+
+}  // namespace agnav::jobs
