@@ -35,13 +35,14 @@ class RenderScene {
                                                     const std::string& origin);
   ~RenderScene();
 
-  struct Impl;
-  const Impl& impl() const { return *impl_; }
+  struct Impl;  // opaque: Embree scene, shading records, texels (renderer.cc)
   size_t triangle_count() const;
   // Approximate resident bytes: shading records, texels and Embree's BVH (estimated).
   size_t memory_bytes() const;
 
  private:
+  friend class Renderer;  // the only reader of the scene's insides
+  const Impl& impl() const { return *impl_; }
   RenderScene() = default;
   std::unique_ptr<Impl> impl_;
 };
