@@ -104,34 +104,12 @@ Json MergeResult::ToJson() const {
               {"nothing_to_merge", nothing_to_merge}};
 }
 
-Result<MergeResult> Merge(const std::string& run_dir) {
-  MergeResult r;
-  r.run_dir = run_dir;
-  r.out = run_dir + "/run.sqlite";
-  ASSIGN_OR_RETURN(std::vector<ShardFile> files, ListShardFiles(run_dir));
-  std::unique_ptr<store::RunStore> existing;
-  std::map<std::string, std::string> existing_info;
-  if (FileExists(r.out)) {
-    ASSIGN_OR_RETURN(existing, store::RunStore::OpenReadOnly(r.out));
-    ASSIGN_OR_RETURN(existing_info, existing->RunInfo());
-    existing.reset();
-  }
-  if (files.empty()) {
-    if (!FileExists(r.out)) {
-      return Status::NotFound(run_dir +
-                              ": no shard files (shard-<i>-of-<n>.sqlite) and no "
-                              "run.sqlite: is it a run directory?");
-    }
-    r.nothing_to_merge = true;
-    r.run_id = existing_info["run_id"];
-    return r;
-  }
-  if (!existing_info.empty() && !existing_info.count("merged_from")) {
-    return Status::InvalidArgument(r.out +
-                                   ": holds an unsharded run of its own; move it away to "
-                                   "merge the shard files into its place");
-  }
-  // One split of the run: every file of the same shard count.
+namespace {
+
+// Every shard file of one split of the run, opened; refuses several
+// splits and shards of another run.
+Result<std::vector<ShardRun>> OpenShards(const std::string& run_dir,
+                                         const std::vector<ShardFile>& files) {
   std::set<int> counts;
   for (const auto& f : files) counts.insert(f.shard.count);
   if (counts.size() > 1) {
@@ -140,43 +118,37 @@ Result<MergeResult> Merge(const std::string& run_dir) {
     return Status::InvalidArgument(run_dir + ": shard files of " + list +
                                    " shards; keep one split and remove the others");
   }
-  r.shard_count = files.front().shard.count;
   std::vector<ShardRun> shards;
   for (const auto& f : files) {
     ASSIGN_OR_RETURN(ShardRun s, OpenShard(f));
     if (!shards.empty() && s.info["run_id"] != shards.front().info["run_id"]) {
       ShardRun& a = shards.front();
-      std::string why =
-          s.info["config_sha256"] != a.info["config_sha256"]
-              ? "its config differs: " +
-                    store::ConfigDiff(a.config, s.config)
-              : std::string("the same config over another episode manifest");
+      std::string why = s.info["config_sha256"] != a.info["config_sha256"]
+                            ? "its config differs: " + store::ConfigDiff(a.config, s.config)
+                            : std::string("the same config over another episode manifest");
       return Status::InvalidArgument(f.path + ": a shard of another run (run id " +
                                      s.info["run_id"].substr(0, 12) + ", " + a.file.path + " has " +
                                      a.info["run_id"].substr(0, 12) + "; " + why + ")");
     }
     shards.push_back(std::move(s));
   }
-  r.run_id = shards.front().info["run_id"];
-  if (!existing_info.empty() && existing_info["run_id"] != r.run_id) {
-    return Status::InvalidArgument(r.out + ": a merge of another run (run id " +
-                                   existing_info["run_id"].substr(0, 12) +
-                                   "); move it away to merge these shards");
-  }
-  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> manifest,
-                   ParseManifest(shards.front().info["manifest"], shards.front().file.path));
-  r.episodes = static_cast<int>(manifest.size());
-  const std::vector<int> assigned = AssignShards(manifest, r.shard_count);
+  return shards;
+}
 
-  // Each file must hold exactly the episodes the assignment gives its shard.
-  std::vector<bool> present(r.shard_count, false);
-  for (const auto& s : shards) present[s.file.shard.index] = true;
-  for (int i = 0; i < r.shard_count; ++i) {
-    if (!present[i]) r.missing_shards.push_back(i);
+// Each file must hold exactly the episodes the assignment gives its shard,
+// and no episode may be in two files; fills the missing shards and the
+// episodes they would hold.
+Status CheckAssignment(const std::string& run_dir, const std::vector<store::RunEpisode>& manifest,
+                       std::vector<ShardRun>* shards, MergeResult* r) {
+  const std::vector<int> assigned = AssignShards(manifest, r->shard_count);
+  std::vector<bool> present(r->shard_count, false);
+  for (const auto& s : *shards) present[s.file.shard.index] = true;
+  for (int i = 0; i < r->shard_count; ++i) {
+    if (!present[i]) r->missing_shards.push_back(i);
   }
-  r.shards_found = static_cast<int>(shards.size());
+  r->shards_found = static_cast<int>(shards->size());
   std::map<int64_t, int> seen;  // episode -> files holding it
-  for (auto& s : shards) {
+  for (auto& s : *shards) {
     ASSIGN_OR_RETURN(s.episodes, s.store->Episodes());
     std::set<int64_t> want, have;
     for (size_t i = 0; i < manifest.size(); ++i) {
@@ -199,68 +171,117 @@ Result<MergeResult> Merge(const std::string& run_dir) {
     }
   }
   for (size_t i = 0; i < manifest.size(); ++i) {
-    if (!present[assigned[i]]) r.missing.push_back(manifest[i].episode_id);
+    if (!present[assigned[i]]) r->missing.push_back(manifest[i].episode_id);
   }
+  return Status::Ok();
+}
 
-  // Rebuild beside, then rename into place, holding run.sqlite's lock (a
-  // second merge, or a run into run.sqlite, waits its turn or is refused).
-  ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(r.out, "", /*wait=*/false));
-  const std::string tmp = r.out + ".merging";
-  RETURN_IF_ERROR(RemoveStoreFiles(tmp));
-  {
-    ASSIGN_OR_RETURN(auto out, store::RunStore::Open(tmp, /*create=*/true));
-    ShardRun& first = shards.front();
-    RETURN_IF_ERROR(
-        out->Initialise(first.config, first.info["config_sha256"], manifest));
-    Json sources = Json::array();
-    for (auto& s : shards) {
-      int done = 0;
-      for (const auto& e : s.episodes) {
-        ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, s.store->LoadSteps(e.episode_id));
-        RETURN_IF_ERROR(out->PutEpisode(e, steps).WithContext(tmp));
-        if (e.status == store::kEpisodeDone) ++done;
-      }
-      sources.push_back({{"file", fs::path(s.file.path).filename().string()},
-                         {"shard", s.file.shard.ToString()},
-                         {"episodes", s.episodes.size()},
-                         {"done", done}});
+// The merged store, rebuilt beside run.sqlite as `tmp`; counts what it holds.
+Status WriteMerged(const std::string& tmp, const std::vector<store::RunEpisode>& manifest,
+                   std::vector<ShardRun>* shards, MergeResult* r) {
+  ASSIGN_OR_RETURN(auto out, store::RunStore::Open(tmp, /*create=*/true));
+  ShardRun& first = shards->front();
+  RETURN_IF_ERROR(out->Initialise(first.config, first.info["config_sha256"], manifest));
+  Json sources = Json::array();
+  for (auto& s : *shards) {
+    int done = 0;
+    for (const auto& e : s.episodes) {
+      ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, s.store->LoadSteps(e.episode_id));
+      RETURN_IF_ERROR(out->PutEpisode(e, steps).WithContext(tmp));
+      if (e.status == store::kEpisodeDone) ++done;
     }
-    for (const char* key : {"run_id", "manifest", "created_at", "max_attempts", "location"}) {
-      if (first.info.count(key)) RETURN_IF_ERROR(out->SetRunInfo(key, first.info.at(key)));
+    sources.push_back({{"file", fs::path(s.file.path).filename().string()},
+                       {"shard", s.file.shard.ToString()},
+                       {"episodes", s.episodes.size()},
+                       {"done", done}});
+  }
+  for (const char* key : {"run_id", "manifest", "created_at", "max_attempts", "location"}) {
+    if (first.info.count(key)) RETURN_IF_ERROR(out->SetRunInfo(key, first.info.at(key)));
+  }
+  RETURN_IF_ERROR(out->SetRunInfo("merged_from", sources.dump()));
+  RETURN_IF_ERROR(out->SetRunInfo("shard", "merged/" + std::to_string(r->shard_count)));
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> merged, out->Episodes());
+  for (const auto& e : merged) {
+    if (e.status == store::kEpisodeDone) {
+      ++r->done;
+    } else if (e.status == store::kEpisodeFailed) {
+      ++r->failed;
+      r->failures.push_back(e);
+    } else {
+      ++r->unfinished;
     }
-    RETURN_IF_ERROR(out->SetRunInfo("merged_from", sources.dump()));
-    RETURN_IF_ERROR(out->SetRunInfo("shard", "merged/" + std::to_string(r.shard_count)));
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> merged, out->Episodes());
-    for (const auto& e : merged) {
-      if (e.status == store::kEpisodeDone) {
-        ++r.done;
-      } else if (e.status == store::kEpisodeFailed) {
-        ++r.failed;
-        r.failures.push_back(e);
-      } else {
-        ++r.unfinished;
-      }
-    }
-  }  // closed: its WAL is checkpointed into the file
-  shards.clear();
-  // The old store's WAL must not outlive it: it would be applied to the new file.
-  RETURN_IF_ERROR(RemoveStoreFiles(r.out, {"-wal", "-shm"}));
-  RETURN_IF_ERROR(RenameDurably(tmp, r.out).WithContext(tmp));
+  }
+  return Status::Ok();  // `out` closes here: its WAL is checkpointed into the file
+}
 
-  // The shards' own response caches, into the run's.
+// The shards' own response caches, into the run's.
+Status MergeCaches(const std::string& run_dir, const std::vector<ShardFile>& files,
+                   MergeResult* r) {
   std::vector<std::string> caches;
   for (const auto& f : files) {
     const std::string c = run_dir + "/" + f.shard.CacheFileName();
     if (FileExists(c)) caches.push_back(c);
   }
-  if (!caches.empty()) {
-    r.cache = run_dir + "/responses.sqlite";
-    ASSIGN_OR_RETURN(auto cache, store::ResponseCache::Open(r.cache, /*create=*/true));
-    for (const auto& c : caches) {
-      ASSIGN_OR_RETURN(int64_t added, cache->MergeFrom(c));
-      r.cache_entries_added += added;
-    }
+  if (caches.empty()) return Status::Ok();
+  r->cache = run_dir + "/responses.sqlite";
+  ASSIGN_OR_RETURN(auto cache, store::ResponseCache::Open(r->cache, /*create=*/true));
+  for (const auto& c : caches) {
+    ASSIGN_OR_RETURN(int64_t added, cache->MergeFrom(c));
+    r->cache_entries_added += added;
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<MergeResult> Merge(const std::string& run_dir) {
+  MergeResult r;
+  r.run_dir = run_dir;
+  r.out = run_dir + "/run.sqlite";
+  ASSIGN_OR_RETURN(std::vector<ShardFile> files, ListShardFiles(run_dir));
+  std::map<std::string, std::string> existing_info;
+  if (FileExists(r.out)) {
+    ASSIGN_OR_RETURN(auto existing, store::RunStore::OpenReadOnly(r.out));
+    ASSIGN_OR_RETURN(existing_info, existing->RunInfo());
+  }
+  if (files.empty()) {
+    if (!FileExists(r.out)) {
+      return Status::NotFound(run_dir +
+                              ": no shard files (shard-<i>-of-<n>.sqlite) and no "
+                              "run.sqlite: is it a run directory?");
+    }
+    r.nothing_to_merge = true;
+    r.run_id = existing_info["run_id"];
+    return r;
+  }
+  if (!existing_info.empty() && !existing_info.count("merged_from")) {
+    return Status::InvalidArgument(r.out +
+                                   ": holds an unsharded run of its own; move it away to "
+                                   "merge the shard files into its place");
+  }
+  ASSIGN_OR_RETURN(std::vector<ShardRun> shards, OpenShards(run_dir, files));
+  r.shard_count = files.front().shard.count;
+  r.run_id = shards.front().info["run_id"];
+  if (!existing_info.empty() && existing_info["run_id"] != r.run_id) {
+    return Status::InvalidArgument(r.out + ": a merge of another run (run id " +
+                                   existing_info["run_id"].substr(0, 12) +
+                                   "); move it away to merge these shards");
+  }
+  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> manifest,
+                   ParseManifest(shards.front().info["manifest"], shards.front().file.path));
+  r.episodes = static_cast<int>(manifest.size());
+  RETURN_IF_ERROR(CheckAssignment(run_dir, manifest, &shards, &r));
+  // Rebuild beside, then rename into place, holding run.sqlite's lock (a
+  // second merge, or a run into run.sqlite, waits its turn or is refused).
+  ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(r.out, "", /*wait=*/false));
+  const std::string tmp = r.out + ".merging";
+  RETURN_IF_ERROR(RemoveStoreFiles(tmp));
+  RETURN_IF_ERROR(WriteMerged(tmp, manifest, &shards, &r));
+  shards.clear();
+  // The old store's WAL must not outlive it: it would be applied to the new file.
+  RETURN_IF_ERROR(RemoveStoreFiles(r.out, {"-wal", "-shm"}));
+  RETURN_IF_ERROR(RenameDurably(tmp, r.out).WithContext(tmp));
+  RETURN_IF_ERROR(MergeCaches(run_dir, files, &r));
   return r;
 }
 

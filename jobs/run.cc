@@ -6,6 +6,7 @@
 #include <thread>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "base/file.h"
@@ -14,13 +15,13 @@
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
-#include "sim/episode_facts.h"
 #include "jobs/episode_sets.h"
 #include "jobs/run_lock.h"
 #include "jobs/scene_cache.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
 #include "report/rescore.h"
+#include "sim/episode_facts.h"
 #include "store/run_store.h"
 
 namespace agnav::jobs {
@@ -412,163 +413,184 @@ Result<RunPlan> PlanRun(const RunConfig& c) {
   return s.plan;
 }
 
-Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
-  RunSummary summary;
-  summary.run_dir = c.run_dir;
-  ASSIGN_OR_RETURN(Selection selection, Select(c));
-  std::unique_ptr<store::Dataset> dataset = std::move(selection.dataset);
-  const std::vector<store::Episode>& manifest = selection.manifest;
-  const std::vector<store::Episode>& episodes = selection.mine;
-  const Shard& shard = selection.shard;
-  const RunPlan& plan = selection.plan;
-  if (shard.count > 1) {
-    log::Info("shard {} (from {}): {} of {} episodes", shard.ToString(), shard.source,
-              episodes.size(), manifest.size());
-  }
-  summary.shard = shard.ToString();
-  // One rate limiter for all episodes in flight; a policy that cannot be
-  // made (a missing API key) stops the run before anything is written.
-  agent::OpenAiHooks shared = hooks;
-  if (c.policy.type == "openai") {
-    if (!shared.limiter) shared.limiter = ShardLimiter(c.policy.openai, shard, shared);
-    if (!shared.gate) shared.gate = std::make_shared<agent::RequestGate>();
-  }
-  std::atomic<bool> stopping{false};  // a fatal error or a stop signal: no new work
-  auto should_stop = [&stopping] { return stopping.load() || StopSignal() != 0; };
-  {
-    auto outer = shared.cancelled;
-    shared.cancelled = [outer, should_stop] { return should_stop() || (outer && outer()); };
-    if (!shared.abandon) shared.abandon = [] { return StopSignalCount() >= 2; };
-  }
-  ASSIGN_OR_RETURN(agent::CacheMode mode, agent::ParseCacheMode(c.cache_mode));
-  std::shared_ptr<store::ResponseCache> cache;
-  RETURN_IF_ERROR(MakeDirs(c.run_dir));
-  if (!c.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c.store_dir));
-  // One writer per store: the lock sits in the run directory even when the
-  // store is on node-local disk, so a requeued task and its original meet.
-  ASSIGN_OR_RETURN(RunLock lock,
-                   RunLock::Acquire(plan.store, c.run_dir, c.wait_for_lock, should_stop));
-  if (c.policy.type == "openai" && mode != agent::CacheMode::kOff) {
-    // A shard's own cache unless one is configured (merge combines them).
-    const std::string& path = plan.cache;
-    if (mode == agent::CacheMode::kReplay && !FileExists(path)) {
-      return Status::NotFound(c.origin + ": cache.mode is replay but " + path + " does not exist");
+namespace {
+
+// One `agnav run` process: setup (the selection, the shared hooks, the run
+// lock, the cache, the store), the workers keeping `jobs.parallel` episodes
+// in flight, and the finish (flush, stop reason, aggregate). The workers
+// share one render pool, one scene cache and the rate limiter.
+class RunSession {
+ public:
+  RunSession(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks)
+      : c_(c), show_progress_(show_progress), shared_(hooks) {}
+
+  Result<RunSummary> Execute() {
+    RETURN_IF_ERROR(Setup());
+    PlanTodo();
+    progress_->AddSkipped(summary_.skipped + skipped_failed_);
+    render_pool_ = render::NewRenderPool(c_.render.threads);
+    scenes_ = std::make_unique<SceneCache>(selection_.dataset.get(),
+                                           static_cast<size_t>(c_.scene_cache_mb) << 20);
+    const int k = std::max(1, std::min<int>(c_.parallel, static_cast<int>(todo_.size())));
+    {
+      std::vector<std::thread> threads;
+      for (int i = 1; i < k; ++i) threads.emplace_back([this] { Worker(); });
+      Worker();
+      for (auto& t : threads) t.join();
     }
-    ASSIGN_OR_RETURN(cache, store::ResponseCache::Open(path, /*create=*/true));
+    return Finish();
   }
-  RETURN_IF_ERROR(c.policy.Make(c.harness.tools, shared, cache, mode).status());
-  const std::string& store_path = plan.store;
-  summary.store = store_path;
-  if (c.force_new && FileExists(store_path)) {
-    log::Warn("{}: --force-new: discarding the run store (the response cache is kept)", store_path);
-    RETURN_IF_ERROR(RemoveStore(store_path));
+
+ private:
+  bool ShouldStop() const { return stopping_.load() || StopSignal() != 0; }
+
+  // Everything before the first episode; a policy that cannot be made (a
+  // missing API key) stops the run before anything is written.
+  Status Setup() {
+    summary_.run_dir = c_.run_dir;
+    ASSIGN_OR_RETURN(selection_, Select(c_));
+    const Shard& shard = selection_.shard;
+    if (shard.count > 1) {
+      log::Info("shard {} (from {}): {} of {} episodes", shard.ToString(), shard.source,
+                selection_.mine.size(), selection_.manifest.size());
+    }
+    summary_.shard = shard.ToString();
+    if (c_.policy.type == "openai") {
+      if (!shared_.limiter) shared_.limiter = ShardLimiter(c_.policy.openai, shard, shared_);
+      if (!shared_.gate) shared_.gate = std::make_shared<agent::RequestGate>();
+    }
+    auto outer = shared_.cancelled;
+    shared_.cancelled = [outer, this] { return ShouldStop() || (outer && outer()); };
+    if (!shared_.abandon) shared_.abandon = [] { return StopSignalCount() >= 2; };
+    ASSIGN_OR_RETURN(mode_, agent::ParseCacheMode(c_.cache_mode));
+    RETURN_IF_ERROR(MakeDirs(c_.run_dir));
+    if (!c_.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c_.store_dir));
+    const RunPlan& plan = selection_.plan;
+    // One writer per store: the lock sits in the run directory even when the
+    // store is on node-local disk, so a requeued task and its original meet.
+    ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(plan.store, c_.run_dir, c_.wait_for_lock,
+                                                    [this] { return ShouldStop(); }));
+    lock_.emplace(std::move(lock));
+    if (c_.policy.type == "openai" && mode_ != agent::CacheMode::kOff) {
+      // A shard's own cache unless one is configured (merge combines them).
+      if (mode_ == agent::CacheMode::kReplay && !FileExists(plan.cache)) {
+        return Status::NotFound(c_.origin + ": cache.mode is replay but " + plan.cache +
+                                " does not exist");
+      }
+      ASSIGN_OR_RETURN(cache_, store::ResponseCache::Open(plan.cache, /*create=*/true));
+    }
+    RETURN_IF_ERROR(c_.policy.Make(c_.harness.tools, shared_, cache_, mode_).status());
+    return OpenRunStore();
   }
-  const Json config = c.ToJson();
-  const std::string config_sha = Sha256Hex(std::string_view(config.dump()));
-  ASSIGN_OR_RETURN(auto store, OpenStore(store_path, config_sha));
-  {
+
+  // The store, initialised with this process's episodes and the run's identity.
+  Status OpenRunStore() {
+    store_path_ = selection_.plan.store;
+    summary_.store = store_path_;
+    if (c_.force_new && FileExists(store_path_)) {
+      log::Warn("{}: --force-new: discarding the run store (the response cache is kept)",
+                store_path_);
+      RETURN_IF_ERROR(RemoveStore(store_path_));
+    }
+    const Json config = c_.ToJson();
+    const std::string config_sha = Sha256Hex(std::string_view(config.dump()));
+    ASSIGN_OR_RETURN(store_, OpenStore(store_path_, config_sha));
     std::vector<store::RunEpisode> mine;
-    for (const auto& e : episodes) {
+    for (const auto& e : selection_.mine) {
       store::RunEpisode r;
       r.episode_id = e.episode_id;
       r.scene_id = e.scene_id;
       r.info = {{"instruction", e.instruction_text}};
       mine.push_back(r);
     }
-    RETURN_IF_ERROR(store->Initialise(config, config_sha, mine));
+    RETURN_IF_ERROR(store_->Initialise(config, config_sha, mine));
+    RETURN_IF_ERROR(StoreIdentity(store_.get(), config_sha, selection_.manifest, selection_.shard,
+                                  c_.max_attempts));
+    RETURN_IF_ERROR(store_->SetRunInfo("location", c_.LocationJson().dump()));
+    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store_->Episodes());
+    for (auto& e : state) status_[e.episode_id] = e;
+    return Status::Ok();
   }
-  RETURN_IF_ERROR(StoreIdentity(store.get(), config_sha, manifest, shard, c.max_attempts));
-  RETURN_IF_ERROR(store->SetRunInfo("location", c.LocationJson().dump()));
-  ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store->Episodes());
-  std::map<int64_t, store::RunEpisode> status;
-  for (auto& s : state) status[s.episode_id] = s;
 
   // What to run: not done, and not failed out of its attempts.
-  summary.episodes = static_cast<int>(episodes.size());
-  std::vector<const store::Episode*> todo;
-  int skipped_failed = 0;
-  for (const store::Episode& ep : episodes) {
-    const store::RunEpisode& rec = status[ep.episode_id];
-    if (rec.status == store::kEpisodeDone) {
-      ++summary.skipped;
-      ++summary.done;
-    } else if (rec.status == store::kEpisodeFailed && rec.failures >= c.max_attempts) {
-      ++summary.failed;
-      ++summary.failed_final;
-      ++skipped_failed;
-      summary.failures.emplace_back(ep.episode_id, rec.error);
-    } else {
-      todo.push_back(&ep);
+  void PlanTodo() {
+    summary_.episodes = static_cast<int>(selection_.mine.size());
+    for (const store::Episode& ep : selection_.mine) {
+      const store::RunEpisode& rec = status_[ep.episode_id];
+      if (rec.status == store::kEpisodeDone) {
+        ++summary_.skipped;
+        ++summary_.done;
+      } else if (rec.status == store::kEpisodeFailed && rec.failures >= c_.max_attempts) {
+        ++summary_.failed;
+        ++summary_.failed_final;
+        ++skipped_failed_;
+        summary_.failures.emplace_back(ep.episode_id, rec.error);
+      } else {
+        todo_.push_back(&ep);
+      }
     }
+    if (skipped_failed_ > 0) {
+      log::Warn(
+          "{}: {} episodes failed {} times and are not tried again (agnav status {} lists "
+          "them; --set jobs.max_attempts=N allows more)",
+          store_path_, skipped_failed_, c_.max_attempts, c_.run_dir);
+    }
+    Progress::Options po;
+    po.enabled = show_progress_;
+    progress_ = std::make_unique<Progress>("episodes", selection_.mine.size(), po);
   }
-  if (skipped_failed > 0) {
-    log::Warn(
-        "{}: {} episodes failed {} times and are not tried again (agnav status {} lists "
-        "them; --set jobs.max_attempts=N allows more)",
-        store_path, skipped_failed, c.max_attempts, c.run_dir);
-  }
-  Progress::Options po;
-  po.enabled = show_progress;
-  Progress progress("episodes", episodes.size(), po);
-  progress.AddSkipped(summary.skipped + skipped_failed);
 
-  // The episodes in flight share one render pool and one scene cache.
-  std::unique_ptr<ThreadPool> render_pool = render::NewRenderPool(c.render.threads);
-  SceneCache scenes(dataset.get(), static_cast<size_t>(c.scene_cache_mb) << 20);
-  std::mutex mu;  // guards summary, status, fatal, in_flight
-  Status fatal;
-  int in_flight = 0;
-  std::atomic<size_t> next{0};
+  // The harness over one episode, each step committed as it ends.
+  Result<agent::EpisodeResult> PlayEpisode(const store::Episode& ep, store::RunEpisode* rec,
+                                           std::vector<store::StepRecord>* steps,
+                                           Status* store_error) {
+    auto stored = [store_error](Status s) {
+      if (!s.ok()) *store_error = s;
+      return s;
+    };
+    ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
+                     scenes_->Acquire(ep.scene_id));
+    ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery());
+    render::Renderer renderer(session->render_scene(), c_.render, render_pool_.get());
+    // What re-scoring needs: the snapped start, d0 and the reference path.
+    nav::Snap start = query->SnapPoint(ep.start_position);
+    rec->info.update(sim::EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
+    RETURN_IF_ERROR(stored(store_->BeginEpisode(ep.episode_id, rec->info)));
+    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
+                     c_.policy.Make(c_.harness.tools, shared_, cache_, mode_));
+    return agent::RunEpisode(
+        *session, *query, ep, c_.harness, policy.get(), &renderer,
+        [&](const store::StepRecord& s) -> Status {
+          RETURN_IF_ERROR(stored(store_->CommitStep(s)));
+          steps->push_back(s);
+          {
+            std::lock_guard<std::mutex> lock(mu_);
+            CountCalls(s, &summary_);
+            ++summary_.decision_steps;
+            progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+          }
+          progress_->Refresh();
+          if (ShouldStop()) return Status::Cancelled("stopped after step " + std::to_string(s.step));
+          return Status::Ok();
+        });
+  }
 
   // Runs one episode to its end (true: done or failed) or to a stop
   // (false: left running); only store errors and quota errors are
   // returned, and they stop the run.
-  auto run_one = [&](const store::Episode& ep) -> Result<bool> {
+  Result<bool> RunOne(const store::Episode& ep) {
     store::RunEpisode rec;
     {
-      std::lock_guard<std::mutex> lock(mu);
-      rec = status[ep.episode_id];
+      std::lock_guard<std::mutex> lock(mu_);
+      rec = status_[ep.episode_id];
     }
     std::vector<store::StepRecord> steps;
     Status store_error;  // the run store failing stops the run (the disk is full, say)
-    auto stored = [&store_error](Status s) {
-      if (!s.ok()) store_error = s;
-      return s;
-    };
-    auto episode = [&]() -> Result<agent::EpisodeResult> {
-      ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
-                       scenes.Acquire(ep.scene_id));
-      ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery());
-      render::Renderer renderer(session->render_scene(), c.render, render_pool.get());
-      // What re-scoring needs: the snapped start, d0 and the reference path.
-      nav::Snap start = query->SnapPoint(ep.start_position);
-      rec.info.update(sim::EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
-      RETURN_IF_ERROR(stored(store->BeginEpisode(ep.episode_id, rec.info)));
-      ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
-                       c.policy.Make(c.harness.tools, shared, cache, mode));
-      return agent::RunEpisode(
-          *session, *query, ep, c.harness, policy.get(), &renderer,
-          [&](const store::StepRecord& s) -> Status {
-            RETURN_IF_ERROR(stored(store->CommitStep(s)));
-            steps.push_back(s);
-            {
-              std::lock_guard<std::mutex> lock(mu);
-              CountCalls(s, &summary);
-              ++summary.decision_steps;
-              progress.SetDetail(ProgressDetail(summary, in_flight));
-            }
-            progress.Refresh();
-            if (should_stop()) {
-              return Status::Cancelled("stopped after step " + std::to_string(s.step));
-            }
-            return Status::Ok();
-          });
-    };
     // A bug must not take the process down (the episode would then fail the
     // same way on every resume, never reaching max_attempts).
     Result<agent::EpisodeResult> result = Status::Internal("not run");
     try {
-      result = episode();
+      result = PlayEpisode(ep, &rec, &steps, &store_error);
     } catch (const std::exception& e) {
       result = Status::Internal(std::string("internal error: ") + e.what());
     } catch (...) {
@@ -576,7 +598,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     }
     if (!result.ok()) {
       const Status& st = result.status();
-      if (st.code() == Status::Code::kCancelled && should_stop()) {
+      if (st.code() == Status::Code::kCancelled && ShouldStop()) {
         return false;  // left running: it restarts, replayed from the cache
       }
       if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
@@ -584,7 +606,7 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
         // The store, the quota, a refusal of every request or a damaged file
         // (the cache, the dataset): stop now; the episode is not charged and
         // restarts on the next start.
-        stopping = true;
+        stopping_ = true;
         return st;
       }
       rec.status = store::kEpisodeFailed;
@@ -596,10 +618,9 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
     } else {
       report::Trajectory t =
           report::TrajectoryOf(rec.info, steps, result->called_stop, result->actions);
-      report::EpisodeMetrics m = report::Score(t, c.score);
       rec.status = store::kEpisodeDone;
       rec.end_reason = result->end_reason;
-      rec.metrics = m.ToJson();
+      rec.metrics = report::Score(t, c_.score).ToJson();
       // The trajectory's own facts, so re-scoring under another protocol needs nothing else.
       rec.metrics["actions"] = result->actions;
       rec.metrics["called_stop"] = result->called_stop;
@@ -607,65 +628,93 @@ Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::Open
       rec.metrics["counters"] = result->counters;
     }
     rec.episode_id = ep.episode_id;
-    RETURN_IF_ERROR(store->FinishEpisode(rec));
-    std::lock_guard<std::mutex> lock(mu);
+    RETURN_IF_ERROR(store_->FinishEpisode(rec));
+    std::lock_guard<std::mutex> lock(mu_);
     if (rec.status == store::kEpisodeDone) {
-      ++summary.done;
+      ++summary_.done;
     } else {
-      ++summary.failed;
-      summary.failures.emplace_back(ep.episode_id, rec.error);
-      if (rec.failures >= c.max_attempts) ++summary.failed_final;
+      ++summary_.failed;
+      summary_.failures.emplace_back(ep.episode_id, rec.error);
+      if (rec.failures >= c_.max_attempts) ++summary_.failed_final;
     }
-    status[ep.episode_id] = rec;
+    status_[ep.episode_id] = rec;
     return true;
-  };
+  }
 
-  auto worker = [&] {
-    while (!should_stop()) {
-      const size_t i = next++;
-      if (i >= todo.size()) return;
+  void Worker() {
+    while (!ShouldStop()) {
+      const size_t i = next_++;
+      if (i >= todo_.size()) return;
       {
-        std::lock_guard<std::mutex> lock(mu);
-        ++in_flight;
+        std::lock_guard<std::mutex> lock(mu_);
+        ++in_flight_;
       }
-      Result<bool> finished = run_one(*todo[i]);
-      std::lock_guard<std::mutex> lock(mu);
-      --in_flight;
+      Result<bool> finished = RunOne(*todo_[i]);
+      std::lock_guard<std::mutex> lock(mu_);
+      --in_flight_;
       if (!finished.ok()) {
-        stopping = true;  // no worker starts or pays for anything more
-        if (fatal.ok()) fatal = finished.status();
+        stopping_ = true;  // no worker starts or pays for anything more
+        if (fatal_.ok()) fatal_ = finished.status();
       }
-      progress.SetDetail(ProgressDetail(summary, in_flight));
-      if (finished.ok() && *finished) progress.Add();
+      progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+      if (finished.ok() && *finished) progress_->Add();
     }
-  };
-  const int k = std::max(1, std::min<int>(c.parallel, static_cast<int>(todo.size())));
-  {
-    std::vector<std::thread> threads;
-    for (int i = 1; i < k; ++i) threads.emplace_back(worker);
-    worker();
-    for (auto& t : threads) t.join();
   }
-  progress.Finish();
-  if (cache && fatal.code() != Status::Code::kDataLoss) RETURN_IF_ERROR(FlushCache(cache.get()));
-  RETURN_IF_ERROR(fatal);
-  if (StopSignal() != 0) {
-    summary.stopped_by = StopSignalName(StopSignal());
-    log::Warn("{}: stopped by {}; every committed step is kept, rerun to resume", store_path,
-              summary.stopped_by);
-  }
-  // The aggregate covers every done episode, including those of earlier runs.
-  ASSIGN_OR_RETURN(state, store->Episodes());
-  std::vector<report::EpisodeMetrics> done;
-  for (const auto& e : state) {
-    if (e.status == store::kEpisodePending || e.status == store::kEpisodeRunning) {
-      ++summary.unfinished;
+
+  // The flush, the stop reason and the aggregate over every done episode,
+  // including those of earlier starts.
+  Result<RunSummary> Finish() {
+    progress_->Finish();
+    if (cache_ && fatal_.code() != Status::Code::kDataLoss) {
+      RETURN_IF_ERROR(FlushCache(cache_.get()));
     }
-    if (e.status != store::kEpisodeDone || e.metrics.is_null()) continue;
-    done.push_back(report::EpisodeMetrics::FromJson(e.metrics));
+    RETURN_IF_ERROR(fatal_);
+    if (StopSignal() != 0) {
+      summary_.stopped_by = StopSignalName(StopSignal());
+      log::Warn("{}: stopped by {}; every committed step is kept, rerun to resume", store_path_,
+                summary_.stopped_by);
+    }
+    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store_->Episodes());
+    std::vector<report::EpisodeMetrics> done;
+    for (const auto& e : state) {
+      if (e.status == store::kEpisodePending || e.status == store::kEpisodeRunning) {
+        ++summary_.unfinished;
+      }
+      if (e.status != store::kEpisodeDone || e.metrics.is_null()) continue;
+      done.push_back(report::EpisodeMetrics::FromJson(e.metrics));
+    }
+    summary_.aggregate = report::Aggregate(done);
+    return summary_;
   }
-  summary.aggregate = report::Aggregate(done);
-  return summary;
+
+  const RunConfig& c_;
+  const bool show_progress_;
+  agent::OpenAiHooks shared_;  // the caller's hooks, with the run's limiter, gate and stop
+  RunSummary summary_;
+  Selection selection_;
+  agent::CacheMode mode_ = agent::CacheMode::kOff;
+  std::shared_ptr<store::ResponseCache> cache_;
+  std::optional<RunLock> lock_;
+  std::string store_path_;
+  std::unique_ptr<store::RunStore> store_;
+  std::vector<const store::Episode*> todo_;
+  int skipped_failed_ = 0;
+  std::unique_ptr<Progress> progress_;
+  std::unique_ptr<ThreadPool> render_pool_;
+  std::unique_ptr<SceneCache> scenes_;
+  std::atomic<bool> stopping_{false};  // a fatal error or a stop signal: no new work
+  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_
+  std::map<int64_t, store::RunEpisode> status_;
+  Status fatal_;
+  int in_flight_ = 0;
+  std::atomic<size_t> next_{0};
+};
+
+}  // namespace
+
+Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
+  RunSession session(c, show_progress, hooks);
+  return session.Execute();
 }
 
 }  // namespace agnav::jobs

@@ -467,6 +467,110 @@ void AddComparison(const RunReport& run, const RunReport& ref, const TableOption
   }
 }
 
+// Where a paper table's cells are: the three method columns of the main
+// table, then the five metrics, then N, then the --compare-to columns.
+struct PaperLayout {
+  bool main = false;
+  size_t first_metric = 0, n_col = 0, first_compare = 0;
+};
+
+Row BaselineRow(const Baseline& b, const PaperLayout& at, size_t columns) {
+  Row r;
+  r.label = b.label;
+  r.group = b.group.empty() ? "Published" : b.group;
+  r.values.assign(columns, kNaN);
+  r.text.assign(columns, "");
+  if (at.main) {
+    for (int k = 0; k < 3; ++k) {
+      const char* key = k == 0 ? "depth_input" : (k == 1 ? "trained_modules" : "episodic_zero_shot");
+      r.text[k] =
+          b.row.contains(key) && b.row[key].is_boolean() ? Mark(b.row[key].get<bool>()) : "-";
+    }
+  }
+  for (int m = 0; m < 5; ++m) {
+    if (b.row.contains(kBaselineKeys[m]) && b.row[kBaselineKeys[m]].is_number()) {
+      r.values[at.first_metric + m] = b.row[kBaselineKeys[m]].get<double>();
+    }
+  }
+  r.text[at.n_col] = "pub.";
+  return r;
+}
+
+Row RunRow(const RunReport& run, TableKind kind, const PaperLayout& at, size_t columns,
+           const RunReport* ref, const TableOptions& o) {
+  Row r;
+  r.label = run.Label(kind);
+  r.group = run.protocol_tag.empty() ? "agnav runs" : "agnav runs [" + run.protocol_tag + "]";
+  r.values.assign(columns, kNaN);
+  r.text.assign(columns, "");
+  const Json& h = run.config.value("harness", Json::object());
+  if (at.main) {
+    const std::string type = run.config.value("policy", Json::object()).value("type", "");
+    r.text[0] = Mark(HasTool(h, "query_depth") || h.value("depth_images", false));
+    r.text[1] = Mark(false);
+    r.text[2] = type == "oracle" ? "no (privileged)" : Mark(true);
+  }
+  for (int m = 0; m < 5; ++m) {
+    const Json& v = run.aggregate.value(kMetricKeys[m], Json(nullptr));
+    // Percent like the paper, NE in metres; null (a NaN mean) stays missing.
+    if (v.is_number()) r.values[at.first_metric + m] = v.get<double>() * (m < 4 ? 100 : 1);
+  }
+  r.text[at.n_col] =
+      std::to_string(run.aggregate.value("episodes", 0)) + "/" + std::to_string(run.manifest);
+  if (o.intervals) {
+    r.ci.assign(columns, Interval{kNaN, kNaN});
+    const std::vector<Interval> ci = BootstrapMeanIntervals(MetricValues(run), o.bootstrap);
+    for (int m = 0; m < 5; ++m) r.ci[at.first_metric + m] = ci[m];
+  }
+  if (ref) AddComparison(run, *ref, o, at.first_compare, &r);
+  return r;
+}
+
+// "LABEL: 1 not done and 2 failed episodes left out: 3, 7 (failed), ...",
+// or empty when the run scored all its episodes.
+std::string LeftOutNote(const RunReport& run, const std::string& label) {
+  if (run.not_done.empty() && run.failed.empty()) return "";
+  std::string ids;
+  for (size_t i = 0; i < run.not_done.size() && i < 10; ++i) {
+    ids += (ids.empty() ? "" : ", ") + std::to_string(run.not_done[i]);
+  }
+  for (size_t i = 0; i < run.failed.size() && i < 10; ++i) {
+    ids += (ids.empty() ? "" : ", ") + std::to_string(run.failed[i].first) + " (failed)";
+  }
+  return label + ": " + std::to_string(run.not_done.size()) + " not done and " +
+         std::to_string(run.failed.size()) + " failed episodes left out: " + ids +
+         (run.not_done.size() + run.failed.size() > 20 ? ", ..." : "") + ".";
+}
+
+// The caption: units, ranks, each protocol of the agnav rows, the
+// intervals and comparison (when shown) and the published rows' sources.
+void Caption(const std::vector<std::string>& protocols, const std::set<std::string>& sources,
+             bool any_run, const RunReport* ref, TableKind kind, const TableOptions& o,
+             Table* t) {
+  std::string proto;
+  for (const std::string& p : protocols) proto += (proto.empty() ? "" : "; ") + p;
+  t->caption = "SR, SPL, OSR, nDTW in percent, NE in metres; best in bold, second underlined.";
+  if (any_run) {
+    t->caption += " agnav rows, protocol " + proto + "; means over N episodes (done/in the run).";
+    if (o.intervals) {
+      t->interval_note =
+          " [lo, hi]: the 95% percentile-bootstrap interval of the mean over episodes (" +
+          std::to_string(o.bootstrap.resamples) + " resamples, seed " +
+          std::to_string(o.bootstrap.seed) + ").";
+    }
+    if (ref) {
+      t->caption += " ΔSR, ΔSPL: each row's difference from " + ref->Label(kind) +
+                    " on their common episodes, in points; p: exact McNemar test (SR), paired "
+                    "permutation test (SPL), two-sided.";
+    }
+  }
+  if (!sources.empty()) {
+    std::string s;
+    for (const std::string& x : sources) s += (s.empty() ? "" : "; ") + x;
+    t->caption += " Published rows (pub.): " + s + (o.intervals ? "; they have no intervals." : ".");
+  }
+}
+
 Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
                  const std::vector<Baseline>& baselines, const TableOptions& o) {
   Table t;
@@ -476,20 +580,22 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
             : kind == TableKind::kAblation ? "Variant: tool ablation"
                                            : "VLM backbone: backbone comparison";
   t.columns = MetricColumns();
-  const bool main = kind == TableKind::kMain;
-  if (main) {
+  PaperLayout at;
+  at.main = kind == TableKind::kMain;
+  if (at.main) {
     t.columns.insert(t.columns.begin(), {{"Depth input", "\\textbf{Depth}", 0, 0},
                                          {"Trained modules", "\\textbf{Trained}", 0, 0},
                                          {"Episodic zero-shot", "\\textbf{Zero-shot}", 0, 0}});
   }
   t.columns.push_back({"N", "\\textbf{N}", 0, 0});
-  const size_t first_metric = main ? 3 : 0, n_col = t.columns.size() - 1;
+  at.first_metric = at.main ? 3 : 0;
+  at.n_col = t.columns.size() - 1;
   const RunReport* ref = nullptr;
   if (!o.compare_to.empty()) {
     auto found = FindRun(runs, o.compare_to);
     if (found.ok()) ref = *found;
   }
-  const size_t first_compare = t.columns.size();
+  at.first_compare = t.columns.size();
   if (ref) {
     const std::string vs = " vs " + ref->Label(kind);
     t.columns.push_back({"ΔSR" + vs, "$\\Delta$SR", 0, 1});
@@ -500,94 +606,20 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   std::set<std::string> sources;
   for (const Baseline& b : baselines) {
     if (b.table != TableKindName(kind)) continue;
-    Row r;
-    r.label = b.label;
-    r.group = b.group.empty() ? "Published" : b.group;
-    r.values.assign(t.columns.size(), kNaN);
-    r.text.assign(t.columns.size(), "");
-    if (main) {
-      for (int k = 0; k < 3; ++k) {
-        const char* key =
-            k == 0 ? "depth_input" : (k == 1 ? "trained_modules" : "episodic_zero_shot");
-        r.text[k] =
-            b.row.contains(key) && b.row[key].is_boolean() ? Mark(b.row[key].get<bool>()) : "-";
-      }
-    }
-    for (int m = 0; m < 5; ++m) {
-      if (b.row.contains(kBaselineKeys[m]) && b.row[kBaselineKeys[m]].is_number()) {
-        r.values[first_metric + m] = b.row[kBaselineKeys[m]].get<double>();
-      }
-    }
-    r.text[n_col] = "pub.";
-    t.rows.push_back(r);
+    t.rows.push_back(BaselineRow(b, at, t.columns.size()));
     sources.insert(b.source);
   }
   std::vector<std::string> protocols;  // in the order of the rows
   for (const RunReport& run : runs) {
-    Row r;
-    r.label = run.Label(kind);
-    r.group = run.protocol_tag.empty() ? "agnav runs" : "agnav runs [" + run.protocol_tag + "]";
-    r.values.assign(t.columns.size(), kNaN);
-    r.text.assign(t.columns.size(), "");
-    const Json& h = run.config.value("harness", Json::object());
-    if (main) {
-      const std::string type = run.config.value("policy", Json::object()).value("type", "");
-      r.text[0] = Mark(HasTool(h, "query_depth") || h.value("depth_images", false));
-      r.text[1] = Mark(false);
-      r.text[2] = type == "oracle" ? "no (privileged)" : Mark(true);
-    }
-    for (int m = 0; m < 5; ++m) {
-      const Json& v = run.aggregate.value(kMetricKeys[m], Json(nullptr));
-      // Percent like the paper, NE in metres; null (a NaN mean) stays missing.
-      if (v.is_number()) r.values[first_metric + m] = v.get<double>() * (m < 4 ? 100 : 1);
-    }
-    r.text[n_col] =
-        std::to_string(run.aggregate.value("episodes", 0)) + "/" + std::to_string(run.manifest);
-    if (o.intervals) {
-      r.ci.assign(t.columns.size(), Interval{kNaN, kNaN});
-      const std::vector<Interval> ci = BootstrapMeanIntervals(MetricValues(run), o.bootstrap);
-      for (int m = 0; m < 5; ++m) r.ci[first_metric + m] = ci[m];
-    }
-    if (ref) AddComparison(run, *ref, o, first_compare, &r);
-    t.rows.push_back(r);
+    t.rows.push_back(RunRow(run, kind, at, t.columns.size(), ref, o));
     const std::string protocol = run.options.Describe();
     if (std::find(protocols.begin(), protocols.end(), protocol) == protocols.end()) {
       protocols.push_back(protocol);
     }
-    if (!run.not_done.empty() || !run.failed.empty()) {
-      std::string ids;
-      for (size_t i = 0; i < run.not_done.size() && i < 10; ++i) {
-        ids += (ids.empty() ? "" : ", ") + std::to_string(run.not_done[i]);
-      }
-      for (size_t i = 0; i < run.failed.size() && i < 10; ++i) {
-        ids += (ids.empty() ? "" : ", ") + std::to_string(run.failed[i].first) + " (failed)";
-      }
-      t.notes.push_back(r.label + ": " + std::to_string(run.not_done.size()) + " not done and " +
-                        std::to_string(run.failed.size()) + " failed episodes left out: " + ids +
-                        (run.not_done.size() + run.failed.size() > 20 ? ", ..." : "") + ".");
-    }
+    const std::string note = LeftOutNote(run, t.rows.back().label);
+    if (!note.empty()) t.notes.push_back(note);
   }
-  std::string proto;
-  for (const std::string& p : protocols) proto += (proto.empty() ? "" : "; ") + p;
-  t.caption = "SR, SPL, OSR, nDTW in percent, NE in metres; best in bold, second underlined.";
-  if (!runs.empty()) {
-    t.caption += " agnav rows, protocol " + proto + "; means over N episodes (done/in the run).";
-    if (o.intervals) {
-      t.interval_note = " [lo, hi]: the 95% percentile-bootstrap interval of the mean over episodes (" +
-                   std::to_string(o.bootstrap.resamples) + " resamples, seed " +
-                   std::to_string(o.bootstrap.seed) + ").";
-    }
-    if (ref) {
-      t.caption += " ΔSR, ΔSPL: each row's difference from " + ref->Label(kind) +
-                   " on their common episodes, in points; p: exact McNemar test (SR), paired "
-                   "permutation test (SPL), two-sided.";
-    }
-  }
-  if (!sources.empty()) {
-    std::string s;
-    for (const std::string& x : sources) s += (s.empty() ? "" : "; ") + x;
-    t.caption += " Published rows (pub.): " + s + (o.intervals ? "; they have no intervals." : ".");
-  }
+  Caption(protocols, sources, !runs.empty(), ref, kind, o, &t);
   return t;
 }
 

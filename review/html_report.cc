@@ -785,6 +785,151 @@ Result<std::string> ComparePage(const std::vector<report::RunReport>& runs, int6
          "<table class=\"side-by-side\"><tbody><tr>" + cols + "</tr></tbody></table>";
 }
 
+// Episodes done by two or more of the runs: each gets a side-by-side page.
+Result<std::set<int64_t>> SharedEpisodes(const std::vector<report::RunReport>& runs) {
+  std::map<int64_t, int> runs_of;
+  for (const auto& r : runs) {
+    ASSIGN_OR_RETURN(auto store, report::OpenRun(r.run_dir));
+    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
+    for (const auto& e : episodes) {
+      if (e.status == store::kEpisodeDone) ++runs_of[e.episode_id];
+    }
+  }
+  std::set<int64_t> ids;
+  for (const auto& [id, n] : runs_of) {
+    if (n >= 2) ids.insert(id);
+  }
+  return ids;
+}
+
+// How a run's views are redrawn, from its stored config (read by the
+// readers the run used) and its dataset; what cannot be read becomes a note.
+// A run whose model chose among numbered candidates saw them on its views:
+// they are proposed again from the redrawn observation (the proposer is
+// deterministic) and drawn the same way.
+struct RunViews {
+  render::Rig rig;
+  int jpeg_quality = 90, map_px = 384;
+  bool with_candidates = false;
+  agent::ToolConfig tools;
+  agent::CandidateOptions candidate_options;
+};
+
+RunViews ReadRunViews(const report::RunReport& run, const std::string& store_path,
+                      const std::string& label, Scenes* scenes, Json* notes) {
+  RunViews v;
+  auto read = ReadViewConfig(run.config, store_path);
+  if (!read.ok()) {
+    notes->push_back(label + ": views not redrawn: " + read.status().message());
+  } else {
+    v.rig = read->harness.rig;
+    v.jpeg_quality = read->harness.jpeg_quality;
+    v.map_px = read->harness.map_size_px;
+    v.with_candidates = read->harness.action == "candidates";
+    v.tools = read->harness.tools;
+    v.candidate_options = read->harness.candidates;
+    scenes->render = read->render;
+  }
+  auto ds = store::Dataset::Open(run.location.value("dataset", ""), false);
+  if (ds.ok()) {
+    scenes->dataset = std::move(ds).value();
+  } else {
+    scenes->dataset_error = ds.status().message();
+    notes->push_back(label + ": views not redrawn: " + scenes->dataset_error);
+  }
+  return v;
+}
+
+// SR and SPL of the episodes finished within k decision steps, k = 1 ..;
+// returns how many are done.
+size_t StepSeries(const std::vector<store::RunEpisode>& episodes, const std::string& label,
+                  std::vector<Series>* sr) {
+  std::vector<std::pair<int, Json>> done;
+  for (const auto& e : episodes) {
+    if (e.status == store::kEpisodeDone && e.metrics.is_object()) {
+      done.emplace_back(e.metrics.value("decision_steps", 0), e.metrics);
+    }
+  }
+  int k_max = 1;
+  for (const auto& [k, _] : done) k_max = std::max(k_max, k);
+  Series s_sr{label + " SR", {}}, s_spl{label + " SPL", {}};
+  for (int k = 1; k <= k_max; ++k) {
+    double ok = 0, weighted = 0;
+    for (const auto& [steps, m] : done) {
+      if (steps <= k && m.value("success", 0.0) > 0) {
+        ok += 1;
+        weighted += m.value("spl", 0.0);
+      }
+    }
+    const double n = std::max<size_t>(1, done.size());
+    s_sr.points.push_back({double(k), ok / n});
+    s_spl.points.push_back({double(k), weighted / n});
+  }
+  sr->push_back(s_sr);
+  sr->push_back(s_spl);
+  return done.size();
+}
+
+// A run's episode pages and its index grouped by outcome; returns each
+// episode's cost, sorted.
+Result<std::vector<double>> WriteRunPages(PageContext* ctx, store::RunStore* store,
+                                          const std::vector<store::RunEpisode>& episodes,
+                                          int* pages) {
+  std::vector<double> costs;
+  std::vector<IndexEntry> entries;
+  int written = 0;
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const store::RunEpisode& e = episodes[i];
+    ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, store->LoadSteps(e.episode_id));
+    double episode_cost = 0;
+    for (const auto& s : steps) {
+      for (const Json& v : s.vlm_calls)
+        episode_cost += v.value("usage", Json::object()).value("cost_usd", 0.0);
+    }
+    costs.push_back(episode_cost);
+    entries.push_back({e, static_cast<int>(steps.size())});
+    if (ctx->o.max_episode_pages > 0 && written >= ctx->o.max_episode_pages) continue;
+    ++written;
+    const int64_t prev = i > 0 ? episodes[i - 1].episode_id : -1;
+    const int64_t next = i + 1 < episodes.size() ? episodes[i + 1].episode_id : -1;
+    ASSIGN_OR_RETURN(std::string p, EpisodePage(ctx, e, steps, prev, next));
+    RETURN_IF_ERROR(ctx->out.Write(ctx->dir + "/" + EpisodePageName(e.episode_id),
+                                   Page("Episode " + std::to_string(e.episode_id), p)));
+    ++*pages;
+  }
+  const std::string list = "<p><a href=\"../index.html\">all runs</a></p><h1>" +
+                           HtmlEscape(ctx->label) + "</h1>" + IndexByOutcome(entries);
+  RETURN_IF_ERROR(ctx->out.Write(ctx->dir + "/index.html", Page(ctx->label, list)));
+  std::sort(costs.begin(), costs.end());
+  return costs;
+}
+
+// The side-by-side pages; returns the index's section linking them.
+Result<std::string> WriteComparePages(const std::vector<report::RunReport>& runs,
+                                      const std::set<int64_t>& ids, const HtmlReportOptions& o,
+                                      OutputDir* out, int* pages) {
+  if (ids.empty()) return std::string();
+  Scenes scenes;
+  if (o.images) {
+    auto ds = store::Dataset::Open(runs[0].location.value("dataset", ""), false);
+    if (ds.ok()) {
+      scenes.dataset = std::move(ds).value();
+    } else {
+      scenes.dataset_error = ds.status().message();
+    }
+  }
+  std::string links;
+  for (int64_t id : ids) {
+    ASSIGN_OR_RETURN(std::string p, ComparePage(runs, id, &scenes, o.images));
+    RETURN_IF_ERROR(out->Write("compare/" + EpisodePageName(id),
+                               Page("Episode " + std::to_string(id) + ", side by side", p)));
+    ++*pages;
+    links += " <a href=\"compare/" + EpisodePageName(id) + "\">" + std::to_string(id) + "</a>";
+  }
+  return "<h2>Episodes side by side</h2><p>" + std::to_string(ids.size()) +
+         " episodes ran in more than one run:" + links + "</p>\n";
+}
+
 }  // namespace
 
 Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
@@ -795,8 +940,6 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
   Json notes = Json::array();
   int pages = 0, images = 0;
   std::string body = "<h1>agnav report</h1>\n<ul>";
-  // Per run: its episodes for the plots and its pages.
-  std::vector<Series> sr, spl, cost;
   std::vector<std::string> tool_names;
   for (const auto& r : runs) {
     const Json per_tool = r.tools.value("tools", Json::object());  // (a copy: keep it alive)
@@ -806,20 +949,8 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       }
     }
   }
-  // Episodes that two or more runs ran get a side-by-side page.
-  std::map<int64_t, int> runs_of;
-  for (const auto& r : runs) {
-    ASSIGN_OR_RETURN(auto store, report::OpenRun(r.run_dir));
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
-    for (const auto& e : episodes) {
-      if (e.status == store::kEpisodeDone) ++runs_of[e.episode_id];
-    }
-  }
-  std::set<int64_t> compare_ids;
-  for (const auto& [id, n] : runs_of) {
-    if (n >= 2) compare_ids.insert(id);
-  }
-  std::vector<Series> tools_per_step;
+  ASSIGN_OR_RETURN(const std::set<int64_t> compare_ids, SharedEpisodes(runs));
+  std::vector<Series> sr, cost, tools_per_step;
   for (size_t ri = 0; ri < runs.size(); ++ri) {
     const report::RunReport& run = runs[ri];
     const std::string label = run.Label(report::TableKind::kMain);
@@ -836,122 +967,31 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       if (c.ok()) cache = std::move(c).value();
     }
     Scenes scenes;
-    render::Rig rig;
-    int jpeg_quality = 90, map_px = 384;
-    // A run whose model chose among numbered candidates saw them on its
-    // views: they are proposed again from the redrawn observation (the
-    // proposer is deterministic) and drawn the same way.
-    bool with_candidates = false;
-    agent::ToolConfig tools;
-    agent::CandidateOptions candidate_options;
-    if (o.images) {
-      // The run's stored config, read by the readers the run used.
-      auto read = ReadViewConfig(run.config, store_path);
-      if (!read.ok()) {
-        notes.push_back(label + ": views not redrawn: " + read.status().message());
-      } else {
-        rig = read->harness.rig;
-        jpeg_quality = read->harness.jpeg_quality;
-        map_px = read->harness.map_size_px;
-        with_candidates = read->harness.action == "candidates";
-        tools = read->harness.tools;
-        candidate_options = read->harness.candidates;
-        scenes.render = read->render;
-      }
-      auto ds = store::Dataset::Open(run.location.value("dataset", ""), false);
-      if (ds.ok()) {
-        scenes.dataset = std::move(ds).value();
-      } else {
-        scenes.dataset_error = ds.status().message();
-        notes.push_back(label + ": views not redrawn: " + scenes.dataset_error);
-      }
-    }
-    // Plots: SR and SPL of episodes finished within k decision steps.
-    std::vector<std::pair<int, Json>> done;
-    for (const auto& e : episodes) {
-      if (e.status == store::kEpisodeDone && e.metrics.is_object()) {
-        done.emplace_back(e.metrics.value("decision_steps", 0), e.metrics);
-      }
-    }
-    int k_max = 1;
-    for (const auto& [k, _] : done) k_max = std::max(k_max, k);
-    Series s_sr{label + " SR", {}}, s_spl{label + " SPL", {}}, s_cost{label, {}};
-    for (int k = 1; k <= k_max; ++k) {
-      double ok = 0, weighted = 0;
-      for (const auto& [steps, m] : done) {
-        if (steps <= k && m.value("success", 0.0) > 0) {
-          ok += 1;
-          weighted += m.value("spl", 0.0);
-        }
-      }
-      const double n = std::max<size_t>(1, done.size());
-      s_sr.points.push_back({double(k), ok / n});
-      s_spl.points.push_back({double(k), weighted / n});
-    }
-    sr.push_back(s_sr);
-    sr.push_back(s_spl);
+    const RunViews v =
+        o.images ? ReadRunViews(run, store_path, label, &scenes, &notes) : RunViews();
+    const size_t done = StepSeries(episodes, label, &sr);
     Series tps{label, {}};
+    const Json per = run.tools.value("tools", Json::object());
     for (size_t t = 0; t < tool_names.size(); ++t) {
-      const Json per = run.tools.value("tools", Json::object());
-      tps.points.push_back({double(t), per.contains(tool_names[t])
-                                           ? per[tool_names[t]].value("per_step", 0.0)
-                                           : 0.0});
+      tps.points.push_back(
+          {double(t), per.contains(tool_names[t]) ? per[tool_names[t]].value("per_step", 0.0) : 0.0});
     }
     tools_per_step.push_back(tps);
     body += "<li>" + HtmlEscape(label) + " (" + HtmlEscape(run.run_dir) +
-            "): " + std::to_string(done.size()) + " of " + std::to_string(run.manifest) +
+            "): " + std::to_string(done) + " of " + std::to_string(run.manifest) +
             " episodes done; <a href=\"" + dir + "/index.html\">episodes</a></li>";
-    // Episode pages, and the run's index grouped by outcome.
-    PageContext ctx{o, out, dir, label, rig, jpeg_quality, map_px, with_candidates, tools,
-                    candidate_options, cache.get(), scenes, compare_ids, &images};
-    std::vector<double> costs;
-    std::vector<IndexEntry> entries;
-    int written = 0;
-    for (size_t i = 0; i < episodes.size(); ++i) {
-      const store::RunEpisode& e = episodes[i];
-      ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, store->LoadSteps(e.episode_id));
-      double episode_cost = 0;
-      for (const auto& s : steps) {
-        for (const Json& v : s.vlm_calls)
-          episode_cost += v.value("usage", Json::object()).value("cost_usd", 0.0);
-      }
-      costs.push_back(episode_cost);
-      entries.push_back({e, static_cast<int>(steps.size())});
-      if (o.max_episode_pages > 0 && written >= o.max_episode_pages) continue;
-      ++written;
-      const int64_t prev = i > 0 ? episodes[i - 1].episode_id : -1;
-      const int64_t next = i + 1 < episodes.size() ? episodes[i + 1].episode_id : -1;
-      ASSIGN_OR_RETURN(std::string p, EpisodePage(&ctx, e, steps, prev, next));
-      RETURN_IF_ERROR(out.Write(dir + "/" + EpisodePageName(e.episode_id),
-                                Page("Episode " + std::to_string(e.episode_id), p)));
-      ++pages;
-    }
-    const std::string list = "<p><a href=\"../index.html\">all runs</a></p><h1>" +
-                             HtmlEscape(label) + "</h1>" + IndexByOutcome(entries);
-    RETURN_IF_ERROR(out.Write(dir + "/index.html", Page(label, list)));
-    std::sort(costs.begin(), costs.end());
+    PageContext ctx{o,         out,     dir,         label,       v.rig,
+                    v.jpeg_quality, v.map_px, v.with_candidates, v.tools, v.candidate_options,
+                    cache.get(), scenes,  compare_ids, &images};
+    ASSIGN_OR_RETURN(std::vector<double> costs, WriteRunPages(&ctx, store.get(), episodes, &pages));
+    Series s_cost{label, {}};
     for (size_t i = 0; i < costs.size(); ++i) s_cost.points.push_back({double(i + 1), costs[i]});
     cost.push_back(s_cost);
   }
   body += "</ul>\n";
-  if (!compare_ids.empty()) {
-    Scenes scenes;
-    if (o.images) {
-      auto ds = store::Dataset::Open(runs[0].location.value("dataset", ""), false);
-      if (ds.ok()) scenes.dataset = std::move(ds).value();
-      else scenes.dataset_error = ds.status().message();
-    }
-    std::string links;
-    for (int64_t id : compare_ids) {
-      ASSIGN_OR_RETURN(std::string p, ComparePage(runs, id, &scenes, o.images));
-      RETURN_IF_ERROR(out.Write("compare/" + EpisodePageName(id),
-                                Page("Episode " + std::to_string(id) + ", side by side", p)));
-      ++pages;
-      links += " <a href=\"compare/" + EpisodePageName(id) + "\">" + std::to_string(id) + "</a>";
-    }
-    body += "<h2>Episodes side by side</h2><p>" + std::to_string(compare_ids.size()) +
-            " episodes ran in more than one run:" + links + "</p>\n";
-  }
+  ASSIGN_OR_RETURN(std::string side_by_side,
+                   WriteComparePages(runs, compare_ids, o, &out, &pages));
+  body += side_by_side;
   for (report::TableKind k : {report::TableKind::kMain, report::TableKind::kAblation,
                               report::TableKind::kBackbone, report::TableKind::kTools}) {
     body += report::RenderTable(k, runs, baselines, report::TableFormat::kHtml, o.tables);
