@@ -92,17 +92,12 @@ Result<Outcome> BenchPython(const BenchPythonFlags& f) {
 #endif
 }
 
-}  // namespace
-
-void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
-  CLI::App* bench =
-      app->add_subcommand("bench", "benchmarks (figures as ratios against a baseline)");
-  bench->require_subcommand(1);
+void AddBenchIngest(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto f = std::make_shared<BenchIngestFlags>();
   CLI::App* ing = bench->add_subcommand("ingest", "pack size and load time vs Assimp import");
   ing->add_option("files", f->files, "mesh files (default: a synth scene and the shared meshes)")
       ->check(CLI::ExistingFile);
-  ing->add_option("--up", f->up, "up axis of the given files")->check(CLI::IsMember({"y", "z"}));
+  ing->add_option("--up", f->up, "up axis of the given files")->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}));
   ing->add_option("--shared", f->shared, "shared data directory for the default inputs")
       ->capture_default_str();
   ing->add_option("--synth-tris", f->synth_tris, "triangles of the default synth scene (0 = none)")
@@ -137,7 +132,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     }
     return Outcome{j};
   });
+}
 
+void AddBenchRender(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto rf = std::make_shared<bench::BenchRenderOptions>();
   CLI::App* ren =
       bench->add_subcommand("render", "RGB-D rig vs raw Embree packets; navmesh bake and queries");
@@ -153,6 +150,14 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ren->add_option("--poses", rf->poses, "random navigable poses cycled through")
       ->capture_default_str();
   AddRigSizeFlags(ren, &rf->rig);
+  Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
+    ASSIGN_OR_RETURN(Json out, bench::BenchRender(*rf));
+    for (const Json& j : out["scenes"]) PrintRenderScene(j);
+    return Outcome{out};
+  });
+}
+
+void AddBenchStep(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto sf = std::make_shared<bench::BenchStepOptions>();
   CLI::App* st =
       bench->add_subcommand("step", "a decision step: the harness's own time vs rendering");
@@ -176,7 +181,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
         j["harness_over_render"].get<double>(), m["oracle_policy"].get<double>());
     return Outcome{j};
   });
+}
 
+void AddBenchReplay(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto pf = std::make_shared<bench::BenchReplayOptions>();
   CLI::App* rp = bench->add_subcommand(
       "replay", "a finished run replayed from its cache (no model) at --parallel 1, 2, 4, 8");
@@ -210,7 +217,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     if (!j["identical_results"].get<bool>()) o.exit_code = kExitError;
     return o;
   });
+}
 
+void AddBenchPython(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto pyf = std::make_shared<BenchPythonFlags>();
   CLI::App* pyb = bench->add_subcommand(
       "python", "the Python module's get_observations() vs the C++ render of the same rig");
@@ -221,7 +230,9 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   pyb->add_option("--renders", pyf->renders, "renders per round")->capture_default_str();
   pyb->add_option("--work", pyf->work, "scratch directory")->capture_default_str();
   Bind(pyb, flags, exit_code, [pyf]() { return BenchPython(*pyf); });
+}
 
+void AddBenchReport(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   auto bf = std::make_shared<bench::BenchReportOptions>();
   CLI::App* rep = bench->add_subcommand(
       "report", "re-scoring synthetic trajectories vs reading them from the run store");
@@ -244,12 +255,20 @@ void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                  j["intervals_over_rescore"].get<double>(), j["compare_s"].get<double>());
     return Outcome{j};
   });
+}
 
-  Bind(ren, flags, exit_code, [rf]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(Json out, bench::BenchRender(*rf));
-    for (const Json& j : out["scenes"]) PrintRenderScene(j);
-    return Outcome{out};
-  });
+}  // namespace
+
+void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
+  CLI::App* bench =
+      app->add_subcommand("bench", "benchmarks (figures as ratios against a baseline)");
+  bench->require_subcommand(1);
+  AddBenchIngest(bench, flags, exit_code);
+  AddBenchRender(bench, flags, exit_code);
+  AddBenchStep(bench, flags, exit_code);
+  AddBenchReplay(bench, flags, exit_code);
+  AddBenchPython(bench, flags, exit_code);
+  AddBenchReport(bench, flags, exit_code);
 }
 
 }  // namespace agnav::cli
