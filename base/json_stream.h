@@ -21,11 +21,11 @@
 namespace agnav {
 
 struct JsonStreamOptions {
-  uint64_t max_bytes = uint64_t(1024) << 20;  // decompressed bytes read before refusing
-  int max_depth = 64;                         // nesting of arrays and objects
+  uint64_t max_bytes = uint64_t(1024) << 20;      // decompressed bytes read before refusing
+  int max_depth = 64;                             // nesting of arrays and objects
   uint64_t max_token_bytes = uint64_t(16) << 20;  // one string, number or literal
-  bool allow_plain = true;                    // a file that is not gzip is read as it is
-  std::string max_bytes_flag = "--max-json-mb";  // named when the cap is hit
+  bool allow_plain = true;                        // a file that is not gzip is read as it is
+  std::string max_bytes_flag = "--max-json-mb";   // named when the cap is hit
 };
 
 class JsonVisitor {

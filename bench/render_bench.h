@@ -11,7 +11,7 @@
 namespace agnav::bench {
 
 struct RenderBenchOptions {
-  render::Rig rig;                  // default: 4 views of 512 x 512, HFOV 90
+  render::Rig rig;          // default: 4 views of 512 x 512, HFOV 90
   std::vector<Pose> poses;  // cycled through; at least one
   std::vector<int> threads = {1, 2};
   double min_seconds = 1.0;  // per measurement; RGB-D and raw observations alternate

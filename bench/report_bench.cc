@@ -86,14 +86,17 @@ Result<Json> BenchReport(const BenchReportOptions& o) {
   }
   // The 95% intervals of every interval metric at the default 10,000
   // resamples, and a paired comparison of the run with its exact-DTW self.
-  ASSIGN_OR_RETURN(report::EpisodeMetricsById fast_by_id, report::EpisodeMetricsOf(r.episodes, path));
-  ASSIGN_OR_RETURN(report::EpisodeMetricsById exact_by_id, report::EpisodeMetricsOf(r_exact.episodes, path));
+  ASSIGN_OR_RETURN(report::EpisodeMetricsById fast_by_id,
+                   report::EpisodeMetricsOf(r.episodes, path));
+  ASSIGN_OR_RETURN(report::EpisodeMetricsById exact_by_id,
+                   report::EpisodeMetricsOf(r_exact.episodes, path));
   report::BootstrapOptions bootstrap;
   Stopwatch intervals;
   const Json ci = report::AggregateIntervals(fast_by_id, bootstrap);
   const double intervals_s = intervals.Seconds();
   Stopwatch compare;
-  ASSIGN_OR_RETURN(report::Comparison paired, report::ComparePaired(fast_by_id, exact_by_id, bootstrap));
+  ASSIGN_OR_RETURN(report::Comparison paired,
+                   report::ComparePaired(fast_by_id, exact_by_id, bootstrap));
   const double compare_s = compare.Seconds();
   return Json{{"benchmark", "report"},
               {"episodes", o.episodes},

@@ -64,9 +64,10 @@ Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris) 
   return written.scenes[0].glb_path;
 }
 
-Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(
-    const std::string& shared, const std::string& work, int64_t synth_tris,
-    std::vector<std::string>* skipped) {
+Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(const std::string& shared,
+                                                               const std::string& work,
+                                                               int64_t synth_tris,
+                                                               std::vector<std::string>* skipped) {
   std::vector<BenchIngestInput> inputs;
   if (synth_tris > 0) {
     ASSIGN_OR_RETURN(std::string glb, WriteBenchSynthScene(work, synth_tris));

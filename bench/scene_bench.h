@@ -34,8 +34,9 @@ Result<std::string> WriteBenchSynthScene(const std::string& work, int64_t tris);
 // The default inputs of `bench ingest`: a synth scene of `synth_tris` (0 =
 // none) and the shared meshes found under `shared` (missing ones are listed
 // in *skipped).
-Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(
-    const std::string& shared, const std::string& work, int64_t synth_tris,
-    std::vector<std::string>* skipped);
+Result<std::vector<BenchIngestInput>> DefaultBenchIngestInputs(const std::string& shared,
+                                                               const std::string& work,
+                                                               int64_t synth_tris,
+                                                               std::vector<std::string>* skipped);
 
 }  // namespace agnav::bench

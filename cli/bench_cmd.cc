@@ -97,7 +97,8 @@ void AddBenchIngest(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   CLI::App* ing = bench->add_subcommand("ingest", "pack size and load time vs Assimp import");
   ing->add_option("files", f->files, "mesh files (default: a synth scene and the shared meshes)")
       ->check(CLI::ExistingFile);
-  ing->add_option("--up", f->up, "up axis of the given files")->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}));
+  ing->add_option("--up", f->up, "up axis of the given files")
+      ->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}));
   ing->add_option("--shared", f->shared, "shared data directory for the default inputs")
       ->capture_default_str();
   ing->add_option("--synth-tris", f->synth_tris, "triangles of the default synth scene (0 = none)")
@@ -111,8 +112,8 @@ void AddBenchIngest(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
     for (const auto& file : f->files) opt.inputs.push_back({file, f->up, ""});
     if (f->files.empty()) {
       std::vector<std::string> skipped;
-      ASSIGN_OR_RETURN(opt.inputs,
-                       bench::DefaultBenchIngestInputs(f->shared, f->work, f->synth_tris, &skipped));
+      ASSIGN_OR_RETURN(
+          opt.inputs, bench::DefaultBenchIngestInputs(f->shared, f->work, f->synth_tris, &skipped));
       for (const auto& p : skipped) {
         std::fprintf(stderr, "bench ingest: %s not found, skipped (see --shared)\n", p.c_str());
       }

@@ -82,7 +82,8 @@ void AddRenderCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       ->capture_default_str();
   c->add_option("--camera-height", f->rig.camera_height_m, "metres above the agent base")
       ->capture_default_str();
-  c->add_option("--max-depth", f->options.max_depth_m, "metres: depth reads at most this (as Habitat's sensor clips)")
+  c->add_option("--max-depth", f->options.max_depth_m,
+                "metres: depth reads at most this (as Habitat's sensor clips)")
       ->capture_default_str();
   c->add_option("--threads", f->options.threads, "render threads (0 = all cores)")
       ->capture_default_str();

@@ -72,7 +72,8 @@ Result<Outcome> Report(const ReportFlags& f, bool json) {
   table_options.intervals = !f.no_ci;
   RETURN_IF_ERROR(table_options.bootstrap.Validate());
   if (!table_options.compare_to.empty()) {
-    RETURN_IF_ERROR(report::FindRun(runs, table_options.compare_to).status().WithContext("--compare-to"));
+    RETURN_IF_ERROR(
+        report::FindRun(runs, table_options.compare_to).status().WithContext("--compare-to"));
   }
   std::vector<report::Baseline> baselines;
   if (!f.baselines.empty()) {
@@ -125,7 +126,9 @@ void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_option("--out", f->out, "directory for <table>.<md|tex|csv> (default: stdout)");
   cmd->add_option("--baselines", f->baselines,
                   "reference rows: a baselines YAML, or `paper` (the AgenticNav paper's)");
-  cmd->add_option("--protocol", f->protocol, "re-score under vlnce | opennav, or a list (vlnce,opennav): a row per run per protocol");
+  cmd->add_option(
+      "--protocol", f->protocol,
+      "re-score under vlnce | opennav, or a list (vlnce,opennav): a row per run per protocol");
   cmd->add_option("--success-distance", f->success_distance_m, "re-score with this (m)");
   cmd->add_option("--dtw", f->dtw, "re-score with fast | exact DTW");
   cmd->add_flag("--no-ci", f->no_ci, "no 95% intervals beside the agnav rows' means");

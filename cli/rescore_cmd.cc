@@ -142,8 +142,9 @@ void AddRescoreCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
 void AddCompareCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   auto f = std::make_shared<CompareFlags>();
   CLI::App* cmd = app->add_subcommand(
-      "compare", "paired comparison of two runs on their common episodes: differences, paired "
-                 "95% intervals and p-values (exact McNemar for SR/OSR, permutation otherwise)");
+      "compare",
+      "paired comparison of two runs on their common episodes: differences, paired "
+      "95% intervals and p-values (exact McNemar for SR/OSR, permutation otherwise)");
   cmd->add_option("run_a", f->run_a, "run directory (or its run.sqlite): the reference")
       ->required();
   cmd->add_option("run_b", f->run_b, "run directory: diff = b - a")->required();

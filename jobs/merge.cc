@@ -39,9 +39,10 @@ Result<ShardRun> OpenShard(const ShardFile& f) {
   }
   auto config = ParseJsonBounded(s.info["config"], f.path + ": its stored config");
   if (!config.ok() || !config->is_object()) {
-    return Status::Corruption(
-        (config.ok() ? f.path + ": its stored config is not an object" : config.status().message()) +
-        "; the file is damaged: rerun its shard (agnav run --shard " + f.shard.ToString() + ")");
+    return Status::Corruption((config.ok() ? f.path + ": its stored config is not an object"
+                                           : config.status().message()) +
+                              "; the file is damaged: rerun its shard (agnav run --shard " +
+                              f.shard.ToString() + ")");
   }
   s.config = std::move(*config);
   if (s.info.count("shard") && s.info["shard"] != f.shard.ToString()) {
