@@ -10,15 +10,6 @@
 
 namespace agnav::agent {
 
-Result<CacheMode> ParseCacheMode(const std::string& name) {
-  if (name == "read-write") return CacheMode::kReadWrite;
-  if (name == "replay") return CacheMode::kReplay;
-  if (name == "refresh") return CacheMode::kRefresh;
-  if (name == "off") return CacheMode::kOff;
-  return Status::InvalidArgument("mode must be read-write, replay, refresh or off, not '" + name +
-                                 "'");
-}
-
 namespace {
 
 // Replaces data-URL images in user content parts by their hashes, keeping

@@ -26,7 +26,10 @@
 namespace agnav::agent {
 
 enum class CacheMode { kReadWrite, kReplay, kRefresh, kOff };
-Result<CacheMode> ParseCacheMode(const std::string& name);  // read-write | replay | refresh | off
+inline constexpr EnumName<CacheMode> kCacheModes[] = {{CacheMode::kReadWrite, "read-write"},
+                                                      {CacheMode::kReplay, "replay"},
+                                                      {CacheMode::kRefresh, "refresh"},
+                                                      {CacheMode::kOff, "off"}};
 
 inline constexpr int kCacheKeyVersion = 2;
 

@@ -16,14 +16,8 @@
 namespace agnav::agent {
 
 Status HarnessConfig::Validate() const {
-  RETURN_IF_ERROR(rig.Validate());
+  RETURN_IF_ERROR(sim.Validate());
   RETURN_IF_ERROR(tools.Validate());
-  if (max_decisions < 1 || max_decisions > 500) {
-    return Status::InvalidArgument("max_decisions must be in [1, 500]");
-  }
-  if (max_actions < 1 || max_actions > 5000) {
-    return Status::InvalidArgument("max_actions must be in [1, 5000]");
-  }
   if (max_turns_per_step < 1 || max_turns_per_step > 64) {
     return Status::InvalidArgument("max_turns_per_step must be in [1, 64]");
   }
@@ -37,9 +31,6 @@ Status HarnessConfig::Validate() const {
     }
   }
   if (!HasTool("move_to")) return Status::InvalidArgument("tools must include move_to");
-  if (action != "pixel" && action != "candidates") {
-    return Status::InvalidArgument("action must be pixel or candidates, not '" + action + "'");
-  }
   if (candidates.max_candidates < 1 || candidates.max_candidates > 32) {
     return Status::InvalidArgument("max_candidates must be in [1, 32]");
   }
@@ -55,14 +46,6 @@ Status HarnessConfig::Validate() const {
   if (map_size_px < 64 || map_size_px > 4096) {
     return Status::InvalidArgument("map_size_px must be in [64, 4096]");
   }
-  if (history != "none" && history != "actions") {
-    return Status::InvalidArgument("history must be none or actions, not '" + history + "'");
-  }
-  if (!image_detail.empty() && image_detail != "auto" && image_detail != "low" &&
-      image_detail != "high") {
-    return Status::InvalidArgument("image_detail must be auto, low or high (or unset), not '" +
-                                   image_detail + "'");
-  }
   return Status::Ok();
 }
 
@@ -71,10 +54,6 @@ bool HarnessConfig::HasTool(const std::string& name) const {
 }
 
 Json HarnessConfig::ToJson() const {
-  Json sim = rig.ToJson();
-  sim["max_decisions"] = max_decisions;
-  sim["max_actions"] = max_actions;
-  sim["max_snap_m"] = max_snap_m;
   Json harness = tools.ToJson();
   harness["max_turns_per_step"] = max_turns_per_step;
   harness["recall_cache"] = RecallCapacity();
@@ -84,29 +63,27 @@ Json HarnessConfig::ToJson() const {
   harness["map_image"] = map_image;
   harness["jpeg_quality"] = jpeg_quality;
   harness["map_size_px"] = map_size_px;
-  if (!image_detail.empty()) harness["image_detail"] = image_detail;
-  harness["action"] = action;
-  if (action == "candidates") {
+  if (image_detail != ImageDetail::kUnset) harness["image_detail"] = image_detail_name();
+  harness["action"] = NameOf<ActionMode>(kActionModes, action);
+  if (with_candidates()) {
     harness["max_candidates"] = candidates.max_candidates;
     harness["candidate_bin_deg"] = candidates.bin_deg;
     harness["candidate_nms_deg"] = candidates.nms_deg;
   }
-  harness["history"] = history;
+  harness["history"] = NameOf<HistoryMode>(kHistoryModes, history);
   // The prompts' text, not their directory, is what changes the answers.
   auto system = SystemPrompt();
   auto reminder = Reminder();
   harness["prompts"] = {{"system", system.ok() ? *system : ""},
                         {"step", prompts.texts.count("step") ? prompts.texts.at("step") : ""},
                         {"reminder", reminder.ok() ? *reminder : ""}};
-  return Json{{"sim", sim}, {"harness", harness}};
+  return Json{{"sim", sim.ToJson()}, {"harness", harness}};
 }
 
-Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader* harness) {
+Result<HarnessConfig> HarnessConfig::FromConfig(const sim::SimOptions& sim,
+                                                ConfigReader* harness) {
   HarnessConfig c;
-  ASSIGN_OR_RETURN(c.rig, render::Rig::FromConfig(sim));
-  RETURN_IF_ERROR(sim->Get("max_decisions", &c.max_decisions));
-  RETURN_IF_ERROR(sim->Get("max_actions", &c.max_actions));
-  RETURN_IF_ERROR(sim->Get("max_snap_m", &c.max_snap_m));
+  c.sim = sim;
   ASSIGN_OR_RETURN(c.tools, ToolConfig::FromConfig(harness));
   RETURN_IF_ERROR(harness->Get("max_turns_per_step", &c.max_turns_per_step));
   RETURN_IF_ERROR(harness->Get("recall_cache", &c.recall_cache));
@@ -116,16 +93,14 @@ Result<HarnessConfig> HarnessConfig::FromConfig(ConfigReader* sim, ConfigReader*
   RETURN_IF_ERROR(harness->Get("map_image", &c.map_image));
   RETURN_IF_ERROR(harness->Get("jpeg_quality", &c.jpeg_quality));
   RETURN_IF_ERROR(harness->Get("map_size_px", &c.map_size_px));
-  RETURN_IF_ERROR(harness->Get("image_detail", &c.image_detail));
+  RETURN_IF_ERROR(harness->GetEnum<ImageDetail>("image_detail", kImageDetails, &c.image_detail));
   RETURN_IF_ERROR(harness->Get("prompt_dir", &c.prompt_dir));
-  RETURN_IF_ERROR(harness->Get("action", &c.action));
+  RETURN_IF_ERROR(harness->GetEnum<ActionMode>("action", kActionModes, &c.action));
   RETURN_IF_ERROR(harness->Get("max_candidates", &c.candidates.max_candidates));
   RETURN_IF_ERROR(harness->Get("candidate_bin_deg", &c.candidates.bin_deg));
   RETURN_IF_ERROR(harness->Get("candidate_nms_deg", &c.candidates.nms_deg));
-  RETURN_IF_ERROR(harness->Get("history", &c.history));
-  if (Status s = c.Validate(); !s.ok()) {
-    return Status::InvalidArgument(sim->origin() + ": sim/harness: " + s.message());
-  }
+  RETURN_IF_ERROR(harness->GetEnum<HistoryMode>("history", kHistoryModes, &c.history));
+  RETURN_IF_ERROR(harness->InContext(c.Validate()));
   auto prompts = PromptTemplates::Load(c.prompt_dir);
   if (!prompts.ok())
     return prompts.status().WithContext(harness->origin() + ": harness.prompt_dir");
@@ -158,10 +133,10 @@ std::string OrList(const std::vector<std::string>& items) {
 }  // namespace
 
 Result<std::string> HarnessConfig::SystemPrompt() const {
-  const bool with_candidates = action == "candidates";
+  const bool candidates = with_candidates();
   const std::map<std::string, std::string> values = {
-      {"views", std::to_string(rig.views)},
-      {"view_step_deg", Number(360.0 / rig.views)},
+      {"views", std::to_string(sim.rig.views)},
+      {"view_step_deg", Number(360.0 / sim.rig.views)},
       {"step_m", Number(tools.step_m)},
       {"rho_max_m", Number(tools.rho_max_m)},
       {"margin_m", Number(tools.margin_m)},
@@ -170,7 +145,7 @@ Result<std::string> HarnessConfig::SystemPrompt() const {
                                  : "node i is where decision step i began, counting from 0"}};
   // The inputs this run shows, then the tools it offers, each described once.
   std::string inputs;
-  for (const auto& [on, name] : {std::pair{with_candidates, "input_candidates"},
+  for (const auto& [on, name] : {std::pair{candidates, "input_candidates"},
                                  std::pair{depth_images, "input_depth"},
                                  std::pair{map_image, "input_map"}}) {
     if (!on) continue;
@@ -182,13 +157,13 @@ Result<std::string> HarnessConfig::SystemPrompt() const {
   for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
     if (!HasTool(tool)) continue;
     std::string name = std::string("tool_") + tool;
-    if (with_candidates && name == "tool_query_depth") name = "tool_query_depth_candidates";
-    if (with_candidates && name == "tool_move_to") name = "tool_move_to_candidate";
+    if (candidates && name == "tool_query_depth") name = "tool_query_depth_candidates";
+    if (candidates && name == "tool_move_to") name = "tool_move_to_candidate";
     ASSIGN_OR_RETURN(std::string t, prompts.Get(name));
     ASSIGN_OR_RETURN(std::string filled, FillTemplate(t, values, name + ".txt"));
     tool_text += (tool_text.empty() ? "" : "\n") + filled;
   }
-  std::string step_end = with_candidates ? "a move_to_candidate" : "a move_to that executes";
+  std::string step_end = candidates ? "a move_to_candidate" : "a move_to that executes";
   if (HasTool("stop")) step_end += ", or with stop";
   std::map<std::string, std::string> all = values;
   all["inputs"] = inputs;
@@ -202,7 +177,7 @@ Result<std::string> HarnessConfig::Reminder() const {
   std::vector<std::string> names;
   for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
     if (!HasTool(tool)) continue;
-    names.push_back(std::string(tool) == "move_to" && action == "candidates" ? "move_to_candidate"
+    names.push_back(std::string(tool) == "move_to" && with_candidates() ? "move_to_candidate"
                                                                              : tool);
   }
   ASSIGN_OR_RETURN(std::string t, prompts.Get("reminder"));
@@ -213,11 +188,11 @@ Result<std::string> HarnessConfig::StepText(const std::string& instruction, int 
                                             const std::string& history_text) const {
   ASSIGN_OR_RETURN(std::string t, prompts.Get("step"));
   const std::string h =
-      history != "actions" ? "" : " History: " + (history_text.empty() ? "(none yet)" : history_text);
+      history != HistoryMode::kActions ? "" : " History: " + (history_text.empty() ? "(none yet)" : history_text);
   return FillTemplate(t,
                       {{"instruction", instruction},
                        {"step", std::to_string(step)},
-                       {"max_decisions", std::to_string(max_decisions)},
+                       {"max_decisions", std::to_string(sim.max_decisions)},
                        {"history", h}},
                       "step.txt");
 }
@@ -228,7 +203,7 @@ Json StepTimings::ToJson() const {
 }
 
 Json ToolSchemas(const HarnessConfig& c) {
-  const int last = c.rig.views - 1;
+  const int last = c.sim.rig.views - 1;
   auto view = Json{{"type", "integer"},
                    {"minimum", 0},
                    {"maximum", last},
@@ -259,7 +234,7 @@ Json ToolSchemas(const HarnessConfig& c) {
            {"properties", {{"node", {{"type", "integer"}, {"minimum", 0}}}, {"view", view}}},
            {"required", {"node", "view"}},
            {"additionalProperties", false}}),
-       c.action == "candidates"
+       c.with_candidates()
            ? fn("move_to_candidate", "Turn and walk to the numbered candidate move `candidate`.",
                 {{"type", "object"},
                  {"properties",
@@ -399,14 +374,14 @@ class EpisodeRun {
     tools_ = ToolSchemas(c_);
     ASSIGN_OR_RETURN(system_prompt_, c_.SystemPrompt());
     ASSIGN_OR_RETURN(reminder_, c_.Reminder());
-    for (int step = 0; step < c_.max_decisions; ++step) {
+    for (int step = 0; step < c_.sim.max_decisions; ++step) {
       RETURN_IF_ERROR(Step(step));
       out_.decision_steps = step + 1;
       if (now_.stopped) {
         out_.end_reason = "stop";
         return out_;
       }
-      if (out_.actions >= c_.max_actions) {
+      if (out_.actions >= c_.sim.max_actions) {
         out_.end_reason = "max_actions";
         return out_;
       }
@@ -454,11 +429,11 @@ class EpisodeRun {
   Status PrepareViews() {
     {
       Timed t(&out_.timings.render_s);
-      renderer_->RenderInto(c_.rig, pose_, &obs_);
+      renderer_->RenderInto(c_.sim.rig, pose_, &obs_);
     }
-    const int views = c_.rig.views;
+    const int views = c_.sim.rig.views;
     const bool jpeg = c_.images || c_.HasTool("recall");
-    const bool with_candidates = c_.action == "candidates";
+    const bool with_candidates = c_.with_candidates();
     std::vector<Result<std::string>> jpegs(views, std::string()), pngs(views, std::string());
     std::vector<std::vector<Marker>> markers(views);
     candidates_.clear();
@@ -468,7 +443,7 @@ class EpisodeRun {
       const int k = j % views;
       switch (j / views) {
         case 0:
-          body_.CollectView(obs_, k, c_.rig, c_.tools);
+          body_.CollectView(obs_, k, c_.sim.rig, c_.tools);
           break;
         case 1:
           if (jpeg) jpegs[k] = EncodeJpeg(obs_.views[k], c_.jpeg_quality, markers[k]);
@@ -479,7 +454,7 @@ class EpisodeRun {
     };
     if (with_candidates) {
       renderer_->pool()->ParallelFor(views, task);
-      candidates_ = ProposeCandidates(obs_, c_.rig, body_, c_.tools, c_.candidates);
+      candidates_ = ProposeCandidates(obs_, c_.sim.rig, body_, c_.tools, c_.candidates);
       markers = CandidateMarkers(candidates_, views);
       renderer_->pool()->ParallelFor(2 * views, [&](int j, int w) { task(j + views, w); });
     } else {
@@ -503,13 +478,13 @@ class EpisodeRun {
     ASSIGN_OR_RETURN(std::string step_text,
                      c_.StepText(ep_.instruction_text, step, HistoryText(history_)));
     Json content = Json::array({TextPart(step_text)});
-    for (int k = 0; k < c_.rig.views; ++k) {
+    for (int k = 0; k < c_.sim.rig.views; ++k) {
       char caption[64];
       std::snprintf(caption, sizeof(caption), "View %d (%+.0f deg):", k,
-                    c_.rig.ViewYaw(k) * 180 / M_PI);
+                    c_.sim.rig.ViewYaw(k) * 180 / M_PI);
       if (c_.images) {
         content.push_back(TextPart(caption));
-        content.push_back(ImagePart("image/jpeg", jpegs_[k], c_.image_detail));
+        content.push_back(ImagePart("image/jpeg", jpegs_[k], c_.image_detail_name()));
       }
       if (c_.depth_images) {
         char depth_caption[96];
@@ -517,7 +492,7 @@ class EpisodeRun {
                       "Depth of view %d (white = near, black = %g m or more):", k,
                       renderer_->max_depth_m());
         content.push_back(TextPart(depth_caption));
-        content.push_back(ImagePart("image/png", pngs_[k], c_.image_detail));
+        content.push_back(ImagePart("image/png", pngs_[k], c_.image_detail_name()));
       }
       if (c_.HasTool("recall") && c_.RecallCapacity() > 0) {
         recall_cache_.emplace_back(std::make_pair(step, k), std::move(jpegs_[k]));
@@ -526,7 +501,7 @@ class EpisodeRun {
         }
       }
     }
-    if (c_.action == "candidates") content.push_back(TextPart(CandidateText(candidates_)));
+    if (c_.with_candidates()) content.push_back(TextPart(CandidateText(candidates_)));
     nodes_.push_back(pose_.position);
     if (c_.map_image) {
       MapImageOptions mo;
@@ -534,14 +509,14 @@ class EpisodeRun {
       Timed t(&out_.timings.map_s);
       ASSIGN_OR_RETURN(std::string png, DrawMapImage({nodes_, dense_, pose_}, mo));
       content.push_back(TextPart("Map image (your path so far; the numbers are recall nodes):"));
-      content.push_back(ImagePart("image/png", png, c_.image_detail));
+      content.push_back(ImagePart("image/png", png, c_.image_detail_name()));
     }
     return content;
   }
 
   // One policy turn: its answer, and every tool call of it answered.
   Status Turn(ChatRequest* req, store::StepRecord* rec) {
-    EpisodeView view{&ep_, &query_, &pose_, &obs_, &c_.rig, now_.step, now_.turn, &candidates_};
+    EpisodeView view{&ep_, &query_, &pose_, &obs_, &c_.sim.rig, now_.step, now_.turn, &candidates_};
     Stopwatch policy_time;
     ASSIGN_OR_RETURN(PolicyReply reply, policy_->Respond(*req, view));
     out_.timings.policy_s += policy_time.Seconds();
@@ -605,7 +580,7 @@ class EpisodeRun {
     }
     if (!call.error.empty()) return Invalid(call.error);
     const std::string& name = call.name;
-    const bool candidates = c_.action == "candidates";
+    const bool candidates = c_.with_candidates();
     auto handler = kHandlers.find(name);
     if (handler == kHandlers.end()) return Invalid("unknown tool '" + Excerpt(name, 64) + "'");
     if ((name == "move_to" && candidates) || (name == "move_to_candidate" && !candidates) ||
@@ -628,7 +603,7 @@ class EpisodeRun {
         o.status = "invalid";
         continue;
       }
-      DepthSample s = QueryDepth(obs_, c_.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
+      DepthSample s = QueryDepth(obs_, c_.sim.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
       if (!s.in_range) o.status = "invalid";
       Json point = {{"view", (*a)[0]},   {"u", (*a)[1]},          {"v", (*a)[2]},
                     {"depth_m", s.depth_m}, {"min_m", s.min_m},   {"mean_m", s.mean_m},
@@ -639,7 +614,7 @@ class EpisodeRun {
         point["note"] = "beyond the depth sensor's range: at least this far";
       }
       // With waypoint candidates there are no pixel moves to preview.
-      if (c_.action != "candidates") point["preview"] = PlanJson(s.preview);
+      if (!c_.with_candidates()) point["preview"] = PlanJson(s.preview);
       o.result["points"].push_back(std::move(point));
     }
     return o;
@@ -648,7 +623,7 @@ class EpisodeRun {
   ToolOutcome MoveToTool(const Json& args) {
     auto a = PointArgs(args);
     if (!a.ok()) return Invalid(a.status().message());
-    MovePlan plan = PlanMove(obs_, c_.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
+    MovePlan plan = PlanMove(obs_, c_.sim.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
     ToolOutcome o{PlanJson(plan), plan.reselect == Reselect::kOutOfRange ? "invalid" : "ok"};
     if (plan.execute()) {
       Move(plan);
@@ -694,18 +669,18 @@ class EpisodeRun {
     }
     if (image == nullptr) {
       const bool exists = key.first >= 0 && key.first <= now_.step && key.second >= 0 &&
-                          key.second < c_.rig.views;
+                          key.second < c_.sim.rig.views;
       if (exists) {
         return Invalid("node " + node + " view " + view +
                        " has left the recall cache (it keeps the last " +
                        std::to_string(c_.RecallCapacity()) + " images: harness.recall_cache)");
       }
       return Invalid("no node " + node + " view " + view + " (nodes 0.." +
-                     std::to_string(now_.step) + ", views 0.." + std::to_string(c_.rig.views - 1) +
+                     std::to_string(now_.step) + ", views 0.." + std::to_string(c_.sim.rig.views - 1) +
                      ")");
     }
     now_.recalled.push_back(TextPart("Recalled node " + node + ", view " + view + ":"));
-    now_.recalled.push_back(ImagePart("image/jpeg", *image, c_.image_detail));
+    now_.recalled.push_back(ImagePart("image/jpeg", *image, c_.image_detail_name()));
     Count(&out_.counters, "recall_images");
     return ToolOutcome{{{"result", "node " + node + " view " + view +
                                        ": the image follows in the next user message"}},
@@ -766,7 +741,7 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
                                  const store::Episode& ep, const HarnessConfig& c, Policy* policy,
                                  render::Renderer* renderer, const StepSink& sink) {
   Pose start{ep.start_position, nav::YawFromQuaternion(ep.start_rotation)};
-  auto snapped = session.Snap(query, start, c.max_snap_m);
+  auto snapped = session.Snap(query, start, c.sim.max_snap_m);
   if (!snapped.ok()) return snapped.status().WithContext("episode " + std::to_string(ep.episode_id));
   EpisodeRun run(query, ep, c, policy, renderer, sink);
   return run.Run(snapped->pose);

@@ -18,22 +18,43 @@
 #include "base/config.h"
 #include "base/status.h"
 #include "render/renderer.h"
+#include "sim/options.h"
 #include "sim/scene_session.h"
 #include "store/dataset.h"
 #include "store/run_store.h"
 
 namespace agnav::agent {
 
+// harness.action: how the model moves. kPixel: move_to(view, u, v), the
+// paper's action tool. kCandidates: Table 3's waypoint-predictor row; the
+// model has move_to_candidate(candidate) over ProposeCandidates' moves,
+// numbered on the views and listed in the prompt, instead of move_to
+// ("move_to" in `tools` stands for it).
+enum class ActionMode { kPixel, kCandidates };
+inline constexpr EnumName<ActionMode> kActionModes[] = {{ActionMode::kPixel, "pixel"},
+                                                        {ActionMode::kCandidates, "candidates"}};
+// harness.history: what the step text says of earlier steps. kNone (the
+// paper's: its memory is the map image and recall, the prompt does not grow
+// with the episode) or kActions (agnav's option: one line per earlier step,
+// "step 3: turned -20 deg and walked 1.50 m").
+enum class HistoryMode { kNone, kActions };
+inline constexpr EnumName<HistoryMode> kHistoryModes[] = {{HistoryMode::kNone, "none"},
+                                                          {HistoryMode::kActions, "actions"}};
+// harness.image_detail: image_url.detail of every image sent; kUnset sends
+// none. At OpenAI a 512x512 image costs 85 tokens at low and about 765 at high.
+enum class ImageDetail { kUnset, kAuto, kLow, kHigh };
+inline constexpr EnumName<ImageDetail> kImageDetails[] = {
+    {ImageDetail::kAuto, "auto"}, {ImageDetail::kLow, "low"}, {ImageDetail::kHigh, "high"}};
+
+// The `harness:` section (and the `sim:` one it runs on). Everything in it
+// changes what the model is sent: all of it is part of the run's identity.
 struct HarnessConfig {
-  render::Rig rig;
+  sim::SimOptions sim;  // `sim:`, read by sim/ (the rig and episode limits)
   ToolConfig tools;
-  int max_decisions = 25;      // decision steps per episode, [1, 500]
-  int max_actions = 500;       // low-level actions per episode (VLN-CE), [1, 5000]
   int max_turns_per_step = 8;  // policy turns per decision step, [1, 64]
   // Images C_t keeps for recall, [0, 100000]; -1 = views x max_decisions,
   // the whole episode (RecallCapacity).
   int recall_cache = -1;
-  double max_snap_m = 0.5;     // start poses farther from the navmesh are refused
   // Ablation switches (the paper's Table 3): which tools the model has, and
   // what the step prompt shows.
   std::vector<std::string> enabled_tools = {"query_depth", "recall", "move_to", "stop"};
@@ -45,25 +66,20 @@ struct HarnessConfig {
   bool map_image = true;      // B_t (PNG)
   int jpeg_quality = 90;      // [1, 100]
   int map_size_px = 384;      // [64, 4096]
-  // image_url.detail of every image sent (auto | low | high; "" = not sent).
-  // At OpenAI a 512x512 image costs 85 tokens at low and about 765 at high.
-  std::string image_detail;
+  ImageDetail image_detail = ImageDetail::kUnset;
   std::string prompt_dir;     // edited templates; empty = the built-in agent/prompts
   PromptTemplates prompts;    // loaded by FromConfig (built-in by default)
-  // pixel: move_to(view, u, v), the paper's action tool. candidates: Table
-  // 3's waypoint-predictor row; the model has move_to_candidate(candidate)
-  // over ProposeCandidates' moves, numbered on the views and listed in the
-  // prompt, instead of move_to ("move_to" in `tools` stands for it).
-  std::string action = "pixel";
-  CandidateOptions candidates;
-  // What the step text says of earlier steps. none (the paper's: its memory
-  // is the map image and recall, the prompt does not grow with the episode)
-  // or actions (agnav's option: one line per earlier step, "step 3: turned
-  // -20 deg and walked 1.50 m").
-  std::string history = "none";
+  ActionMode action = ActionMode::kPixel;
+  CandidateOptions candidates;  // kCandidates only
+  HistoryMode history = HistoryMode::kNone;
 
+  const render::Rig& rig() const { return sim.rig; }
   bool HasTool(const std::string& name) const;
-  int RecallCapacity() const { return recall_cache < 0 ? rig.views * max_decisions : recall_cache; }
+  bool with_candidates() const { return action == ActionMode::kCandidates; }
+  const char* image_detail_name() const { return NameOf<ImageDetail>(kImageDetails, image_detail); }
+  int RecallCapacity() const {
+    return recall_cache < 0 ? sim.rig.views * sim.max_decisions : recall_cache;
+  }
   // The prompts of this run, assembled from the templates so that they name
   // only the tools and inputs it has (agent/prompt.h).
   Result<std::string> SystemPrompt() const;
@@ -73,9 +89,12 @@ struct HarnessConfig {
                                const std::string& history) const;
 
   Status Validate() const;
+  // {sim, harness}: the two sections the harness runs on.
   Json ToJson() const;
-  // `sim` holds the rig and episode limits, `harness` the tool constants and turn limit.
-  static Result<HarnessConfig> FromConfig(ConfigReader* sim, ConfigReader* harness);
+  // Reads `harness` (the tool constants, turn limit, ablation switches and
+  // prompts) over the run's `sim` options and validates; the caller
+  // finishes `harness`.
+  static Result<HarnessConfig> FromConfig(const sim::SimOptions& sim, ConfigReader* harness);
 };
 
 // Where a step's time goes (seconds, summed over the episode): the

@@ -257,6 +257,12 @@ Status ConfigReader::TypeError(const std::string& key, const char* expected) con
                                  expected);
 }
 
+Status ConfigReader::EnumError(const std::string& key, const std::string& choices,
+                               const std::string& text) const {
+  return Status::InvalidArgument(OriginOf(key) + ": " + KeyPath(key) + " must be " + choices +
+                                 ", not '" + text + "'");
+}
+
 Status ConfigReader::Get(const std::string& key, double* out) {
   const Json* j = Find(key);
   if (j == nullptr) return Status::Ok();

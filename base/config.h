@@ -15,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,41 @@ void MergeConfig(Json* base, const Json& over);
 // Applies "a.b.c=value"; value is parsed as a YAML scalar/flow value.
 Status ApplyOverride(Json* root, const std::string& assignment);
 
+// The spelling of each value of an options enum, parsed once where the
+// config is read; the run compares enums, never strings. The first entry is
+// listed first in errors.
+template <typename E>
+struct EnumName {
+  E value;
+  const char* name;
+};
+// The spelling of `value` in `names` ("" when it has none).
+template <typename E>
+const char* NameOf(std::span<const EnumName<E>> names, E value) {
+  for (const auto& n : names) {
+    if (n.value == value) return n.name;
+  }
+  return "";
+}
+// The value spelled `text`; nullopt when none is.
+template <typename E>
+std::optional<E> ParseEnum(std::span<const EnumName<E>> names, const std::string& text) {
+  for (const auto& n : names) {
+    if (text == n.name) return n.value;
+  }
+  return std::nullopt;
+}
+// "a, b or c": the spellings, for error messages.
+template <typename E>
+std::string EnumChoices(std::span<const EnumName<E>> names) {
+  std::string s;
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (i > 0) s += i + 1 == names.size() ? " or " : ", ";
+    s += names[i].name;
+  }
+  return s;
+}
+
 // Reads typed values out of one JSON object, tracking consumed keys.
 class ConfigReader {
  public:
@@ -73,6 +109,18 @@ class ConfigReader {
   // A number that may be unset: absent leaves *out as it is, null unsets it
   // (so `--set policy.temperature=null` removes an inherited value).
   Status GetOptional(const std::string& key, std::optional<double>* out);
+  // A string that must spell one of `names`: "run.yaml: harness.action must
+  // be pixel or candidates, not 'pixl'".
+  template <typename E>
+  Status GetEnum(const std::string& key, std::span<const EnumName<E>> names, E* out) {
+    std::string text;
+    if (!Has(key)) return Status::Ok();
+    RETURN_IF_ERROR(Get(key, &text));
+    std::optional<E> value = ParseEnum(names, text);
+    if (!value) return EnumError(key, EnumChoices(names), text);
+    *out = *value;
+    return Status::Ok();
+  }
   // A nested object; absent -> reader over an empty object.
   Result<ConfigReader> Child(const std::string& key);
   bool Has(const std::string& key) const;
@@ -91,6 +139,8 @@ class ConfigReader {
  private:
   const Json* Find(const std::string& key);
   Status TypeError(const std::string& key, const char* expected) const;
+  Status EnumError(const std::string& key, const std::string& choices,
+                   const std::string& text) const;
   // The file that set `key` (a leaf or a mapping below this reader).
   std::string OriginOf(const std::string& key) const;
 

@@ -60,7 +60,7 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
   ASSIGN_OR_RETURN(std::shared_ptr<store::ResponseCache> cache,
                    store::ResponseCache::Open(o.work + "/step/cache.sqlite", true));
   agent::HarnessConfig hc;
-  hc.rig = o.rig;
+  hc.sim.rig = o.rig;
   ASSIGN_OR_RETURN(hc.prompts, agent::PromptTemplates::Load(""));
   agent::StepTimings total;
   double cache_s = 0, oracle_total_s = 0;

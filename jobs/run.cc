@@ -39,7 +39,7 @@ Json RunConfig::ToJson() const {
 
 Json RunConfig::LocationJson() const {
   Json j = {{"dataset", dataset}, {"run_dir", run_dir}};
-  if (policy.type == "openai") j["policy"] = policy.openai.TransportJson();
+  if (policy.type == agent::PolicyType::kOpenAi) j["policy"] = policy.openai.TransportJson();
   return j;
 }
 
@@ -70,17 +70,18 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   }
   if (c.dataset.empty()) return Status::InvalidArgument(origin + ": key 'dataset' is required");
   if (c.run_dir.empty()) return Status::InvalidArgument(origin + ": key 'run_dir' is required");
-  ASSIGN_OR_RETURN(ConfigReader sim, r.Child("sim"));
+  ASSIGN_OR_RETURN(ConfigReader sim_section, r.Child("sim"));
+  ASSIGN_OR_RETURN(sim::SimOptions sim_options, sim::SimOptions::FromConfig(&sim_section));
+  RETURN_IF_ERROR(sim_section.Finish());
   ASSIGN_OR_RETURN(ConfigReader harness, r.Child("harness"));
-  ASSIGN_OR_RETURN(c.harness, agent::HarnessConfig::FromConfig(&sim, &harness));
-  RETURN_IF_ERROR(sim.Finish());
+  ASSIGN_OR_RETURN(c.harness, agent::HarnessConfig::FromConfig(sim_options, &harness));
   RETURN_IF_ERROR(harness.Finish());
   ASSIGN_OR_RETURN(ConfigReader render, r.Child("render"));
   ASSIGN_OR_RETURN(c.render, render::RenderOptions::FromConfig(&render));
   RETURN_IF_ERROR(render.Finish());
   c.harness.depth_range_m = c.render.max_depth_m;  // what the prompts say of depth images
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
-  ASSIGN_OR_RETURN(c.policy, PolicyConfig::FromConfig(&policy));
+  ASSIGN_OR_RETURN(c.policy, agent::PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());
   ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
   RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
@@ -102,9 +103,8 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   }
   ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
-  RETURN_IF_ERROR(cache.Get("mode", &c.cache_mode));
+  RETURN_IF_ERROR(cache.GetEnum<agent::CacheMode>("mode", agent::kCacheModes, &c.cache_mode));
   RETURN_IF_ERROR(cache.Finish());
-  RETURN_IF_ERROR(cache.InContext(agent::ParseCacheMode(c.cache_mode).status()));
   ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
   ASSIGN_OR_RETURN(c.score, report::ScoreOptions::FromConfig(&metrics));
   RETURN_IF_ERROR(metrics.Finish());
@@ -134,54 +134,6 @@ Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::
   auto sources = std::make_shared<ConfigSources>();
   ASSIGN_OR_RETURN(Json root, LoadRunConfigJson(path, sets, sources.get()));
   return RunConfig::FromJson(root, path, sources);
-}
-
-Json PolicyConfig::ToJson() const {
-  if (type == "openai") {
-    Json j = openai.ToJson();
-    j["type"] = type;
-    return j;
-  }
-  if (type == "random")
-    return Json{{"type", type}, {"seed", seed}, {"stop_probability", stop_probability}};
-  return Json{{"type", type}, {"oracle_stop_m", oracle_stop_m}};
-}
-
-Result<PolicyConfig> PolicyConfig::FromConfig(ConfigReader* r) {
-  PolicyConfig p;
-  RETURN_IF_ERROR(r->Get("type", &p.type));
-  if (p.type == "random") {
-    int64_t seed = 0;
-    RETURN_IF_ERROR(r->Get("seed", &seed));
-    p.seed = static_cast<uint64_t>(seed);
-    RETURN_IF_ERROR(r->Get("stop_probability", &p.stop_probability));
-  } else if (p.type == "oracle") {
-    RETURN_IF_ERROR(r->Get("oracle_stop_m", &p.oracle_stop_m));
-  } else if (p.type == "openai") {
-    ASSIGN_OR_RETURN(p.openai, agent::OpenAiOptions::FromConfig(r));
-  } else {
-    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("type") +
-                                   " must be oracle, random or openai, not '" + p.type + "'");
-  }
-  return p;
-}
-
-Result<std::unique_ptr<agent::Policy>> PolicyConfig::Make(
-    const agent::ToolConfig& tools, const agent::OpenAiHooks& hooks,
-    std::shared_ptr<store::ResponseCache> cache, agent::CacheMode mode) const {
-  if (type == "random") return agent::NewRandomPolicy(seed, stop_probability);
-  if (type == "openai") {
-    std::unique_ptr<agent::Policy> inner;
-    if (mode != agent::CacheMode::kReplay) {
-      ASSIGN_OR_RETURN(inner, agent::NewOpenAiPolicy(openai, hooks));
-    }
-    if (mode == agent::CacheMode::kOff) return inner;
-    return agent::NewCachedPolicy(std::move(inner), openai, std::move(cache), mode);
-  }
-  agent::OracleOptions o;
-  o.stop_m = oracle_stop_m;
-  o.tools = tools;
-  return agent::NewOraclePolicy(o);
 }
 
 Json RunSummary::ToJson() const {
@@ -359,7 +311,7 @@ void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   plan->run_dir = c.run_dir;
   plan->shard = shard;
   plan->store = dir + "/" + shard.StoreFileName();
-  const bool cached = c.policy.type == "openai" && c.cache_mode != "off";
+  const bool cached = c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
   plan->cache =
       !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
 }
@@ -455,14 +407,14 @@ class RunSession {
                 selection_.mine.size(), selection_.manifest.size());
     }
     summary_.shard = shard.ToString();
-    if (c_.policy.type == "openai") {
+    if (c_.policy.type == agent::PolicyType::kOpenAi) {
       if (!shared_.limiter) shared_.limiter = ShardLimiter(c_.policy.openai, shard, shared_);
       if (!shared_.gate) shared_.gate = std::make_shared<agent::RequestGate>();
     }
     auto outer = shared_.cancelled;
     shared_.cancelled = [outer, this] { return ShouldStop() || (outer && outer()); };
     if (!shared_.abandon) shared_.abandon = [] { return StopSignalCount() >= 2; };
-    ASSIGN_OR_RETURN(mode_, agent::ParseCacheMode(c_.cache_mode));
+    mode_ = c_.cache_mode;
     RETURN_IF_ERROR(MakeDirs(c_.run_dir));
     if (!c_.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c_.store_dir));
     const RunPlan& plan = selection_.plan;
@@ -471,7 +423,7 @@ class RunSession {
     ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(plan.store, c_.run_dir, c_.wait_for_lock,
                                                     [this] { return ShouldStop(); }));
     lock_.emplace(std::move(lock));
-    if (c_.policy.type == "openai" && mode_ != agent::CacheMode::kOff) {
+    if (c_.policy.type == agent::PolicyType::kOpenAi && mode_ != agent::CacheMode::kOff) {
       // A shard's own cache unless one is configured (merge combines them).
       if (mode_ == agent::CacheMode::kReplay && !FileExists(plan.cache)) {
         return Status::NotFound(c_.origin + ": cache.mode is replay but " + plan.cache +

@@ -10,71 +10,59 @@
 
 #include "agent/harness.h"
 #include "report/metrics.h"
-#include "agent/cached_policy.h"
-#include "agent/openai_policy.h"
+#include "agent/policy_factory.h"
 #include "base/config.h"
 #include "base/status.h"
 #include "jobs/shard.h"
 
 namespace agnav::jobs {
 
-struct PolicyConfig {
-  std::string type = "oracle";    // oracle | random | openai
-  uint64_t seed = 0;              // random
-  double stop_probability = 0.1;  // random: per decision step
-  double oracle_stop_m = 1.5;     // oracle
-  agent::OpenAiOptions openai;    // openai: the other keys of `policy`
-
-  Json ToJson() const;  // the keys of `type` only
-  static Result<PolicyConfig> FromConfig(ConfigReader* reader);
-  // A fresh policy for one episode. openai policies share hooks.limiter and,
-  // unless `mode` is off, go through `cache` (replay needs no API key).
-  Result<std::unique_ptr<agent::Policy>> Make(const agent::ToolConfig& tools,
-                                              const agent::OpenAiHooks& hooks,
-                                              std::shared_ptr<store::ResponseCache> cache,
-                                              agent::CacheMode mode) const;
-};
-
+// A run config (DESIGN.md section 8). Each section is read by the module
+// that owns it: `sim` by sim/, `harness` by agent/ (HarnessConfig, which
+// holds the sim options it runs on), `render` by render/, `policy` by the
+// policy factory (agent/policy_factory.h), `metrics` by report/; `jobs` and
+// `cache` by jobs/.
 struct RunConfig {
-  std::string origin;   // the config file, for messages
-  std::string dataset;  // dataset directory
+  // --- What changes results: the run's identity (ToJson). ---
   std::string split = "val_unseen";
   std::vector<int64_t> episodes;  // empty = all of the split
+  agent::HarnessConfig harness;   // `sim` and `harness`
+  render::RenderOptions render;   // its identity keys (not render.threads)
+  agent::PolicyConfig policy;     // its identity keys (not an openai policy's transport)
+  report::ScoreOptions score;     // `metrics`: protocol, success distance, DTW
+
+  // --- Where things are and how fast they go: not the identity. ---
+  std::string origin;   // the config file, for messages
+  std::string dataset;  // dataset directory
   std::string run_dir;
   // `agnav run --force-new`: discard the run directory's run store (not its
   // response cache: answers already paid for are reused) and start over.
-  // Not a config key and not part of the identity.
+  // Not a config key.
   bool force_new = false;
   // `agnav run --wait`: when another process holds the run store's lock
   // (jobs/run_lock.h), wait for it instead of refusing. Not a config key.
   bool wait_for_lock = false;
   // Sharding (jobs/shard.h): `--shard i/n`, or the array job's environment;
   // `jobs.shards` gives n where the environment has only an index
-  // (Kubernetes). Not part of the identity: every shard is the same run.
+  // (Kubernetes). Every shard is the same run.
   std::string shard;
   int shards = 0;
   // `jobs`: episodes in flight in this process (VLM calls take seconds,
   // rendering milliseconds), the memory the shared scene cache may keep, and
   // how many times an episode that failed (the API refused it, its scene
   // would not load) is tried in all before it is reported failed for good.
-  // Not part of the identity.
   int parallel = 1;
   int max_attempts = 3;
   int64_t scene_cache_mb = 4096;
   // `jobs.store_dir` / `--store-dir`: where this process writes its run
   // store and default cache file instead of run_dir (an array task's
   // node-local disk; container/slurm/agnav-array.sbatch copies them back).
-  // Not part of the identity.
   std::string store_dir;
-  agent::HarnessConfig harness;
-  render::RenderOptions render;
-  PolicyConfig policy;
-  report::ScoreOptions score;  // `metrics`: protocol, success distance, DTW
   // `cache`: the response cache of openai policies (default
-  // <run_dir>/responses.sqlite). Not part of the identity: a run may be
-  // resumed or replayed from the cache without becoming another run.
+  // <run_dir>/responses.sqlite). A run may be resumed or replayed from the
+  // cache without becoming another run.
   std::string cache_path;
-  std::string cache_mode = "read-write";
+  agent::CacheMode cache_mode = agent::CacheMode::kReadWrite;
 
   // The run's identity, canonical: what changes results (split, episodes,
   // sim, harness, render, the policy's model and sampling, metrics). Its

@@ -47,14 +47,18 @@ class RenderScene {
   std::unique_ptr<Impl> impl_;
 };
 
+// The `render:` section.
 struct RenderOptions {
-  int threads = 0;            // [0, 1024]; 0 = all cores
+  // --- What changes the image: part of the run's identity (ToJson). ---
   double max_depth_m = 10.0;  // (0, 1000]: depth is clipped here (RGB is not limited)
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
 
+  // --- How fast: not the identity. ---
+  int threads = 0;  // [0, 1024]; 0 = all cores
+
   Status Validate() const;  // messages name the keys below
-  Json ToJson() const;      // threads is left out: it does not change the image
+  Json ToJson() const;      // the identity keys
   // Keys threads, max_depth_m, headlight, scalar_shading; the caller finishes `reader`.
   static Result<RenderOptions> FromConfig(ConfigReader* reader);
 };

@@ -316,9 +316,10 @@ struct ViewConfig {
 };
 Result<ViewConfig> ReadViewConfig(const Json& config, const std::string& origin) {
   ViewConfig v;
-  ConfigReader sim(config.value("sim", Json::object()), origin, "sim");
+  ConfigReader sim_section(config.value("sim", Json::object()), origin, "sim");
+  ASSIGN_OR_RETURN(sim::SimOptions sim_options, sim::SimOptions::FromConfig(&sim_section));
   ConfigReader harness(config.value("harness", Json::object()), origin, "harness");
-  ASSIGN_OR_RETURN(v.harness, agent::HarnessConfig::FromConfig(&sim, &harness));
+  ASSIGN_OR_RETURN(v.harness, agent::HarnessConfig::FromConfig(sim_options, &harness));
   ConfigReader render(config.value("render", Json::object()), origin, "render");
   ASSIGN_OR_RETURN(v.render, render::RenderOptions::FromConfig(&render));
   return v;
@@ -822,10 +823,10 @@ RunViews ReadRunViews(const report::RunReport& run, const std::string& store_pat
   if (!read.ok()) {
     notes->push_back(label + ": views not redrawn: " + read.status().message());
   } else {
-    v.rig = read->harness.rig;
+    v.rig = read->harness.sim.rig;
     v.jpeg_quality = read->harness.jpeg_quality;
     v.map_px = read->harness.map_size_px;
-    v.with_candidates = read->harness.action == "candidates";
+    v.with_candidates = read->harness.with_candidates();
     v.tools = read->harness.tools;
     v.candidate_options = read->harness.candidates;
     scenes->render = read->render;

@@ -138,7 +138,7 @@ TEST_F(BoundaryTest, ShippedConfigsSendWhatTheirProvidersAccept) {
     if (f.path().extension() != ".yaml") continue;
     auto c = jobs::LoadRunConfig(f.path().string(), {});
     ASSERT_OK_R(c);
-    if (c->policy.type != "openai") continue;
+    if (c->policy.type != PolicyType::kOpenAi) continue;
     ChatRequest req;
     req.tools = ToolSchemas(c->harness);
     req.messages = Json::array(
@@ -174,7 +174,7 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
     if (f.path().extension() != ".yaml") continue;
     auto probe = jobs::LoadRunConfig(f.path().string(), {});
     ASSERT_OK_R(probe);
-    if (probe->policy.type != "openai" || probe->policy.openai.model.rfind("gpt-5", 0) != 0) {
+    if (probe->policy.type != PolicyType::kOpenAi || probe->policy.openai.model.rfind("gpt-5", 0) != 0) {
       continue;
     }
     const std::string name = f.path().stem().string();
@@ -193,7 +193,7 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
     const Json body = Json::parse(server_.requests()[first]);
     const std::string system = body["messages"][0]["content"];
     const agent::HarnessConfig& h = c->harness;
-    const bool candidates = h.action == "candidates";
+    const bool candidates = h.with_candidates();
     std::set<std::string> sent;
     for (const Json& t : body["tools"]) sent.insert(t["function"]["name"]);
     for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
@@ -219,7 +219,7 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
       depth_images += t.rfind("Depth of view", 0) == 0;
     }
     EXPECT_EQ(maps, h.map_image ? 1 : 0) << name;
-    EXPECT_EQ(depth_images, h.depth_images ? h.rig.views : 0) << name;
+    EXPECT_EQ(depth_images, h.depth_images ? h.sim.rig.views : 0) << name;
     const std::string reminder = *h.Reminder();
     for (const char* tool : {"query_depth", "recall"}) {
       EXPECT_EQ(reminder.find(tool) != std::string::npos, h.HasTool(tool)) << name << reminder;

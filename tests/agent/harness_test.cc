@@ -68,9 +68,9 @@ store::Episode Walk() {
 
 HarnessConfig Config() {
   HarnessConfig c;
-  c.rig.camera.width = c.rig.camera.height = 96;
+  c.sim.rig.camera.width = c.sim.rig.camera.height = 96;
   c.prompts = *PromptTemplates::Load("");
-  c.max_decisions = 4;
+  c.sim.max_decisions = 4;
   return c;
 }
 
@@ -135,7 +135,7 @@ TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
   EXPECT_EQ(text1, renumbered);
   // harness.history: actions adds a line per earlier step (agnav's option).
   HarnessConfig with_history = Config();
-  with_history.history = "actions";
+  with_history.history = agent::HistoryMode::kActions;
   ScriptedPolicy told = policy;
   told.requests.clear();
   ASSERT_OK_R(RunEpisode(*session, **query, Walk(), with_history, &told, &renderer,
@@ -192,7 +192,7 @@ TEST(HarnessTest, TheTurnLimitEndsAStepWithoutMoving) {
   render::Renderer renderer(session->render_scene(), render::RenderOptions{});
   HarnessConfig c = Config();
   c.max_turns_per_step = 3;
-  c.max_decisions = 2;
+  c.sim.max_decisions = 2;
   ScriptedPolicy policy([](int, int) { return Json{{"content", "thinking..."}}; });
   std::vector<store::StepRecord> steps;
   auto r =
@@ -216,7 +216,7 @@ TEST(HarnessTest, CandidateActionExecutesThePickedCandidate) {
   auto query = session->NewQuery();
   render::Renderer renderer(session->render_scene(), render::RenderOptions{});
   HarnessConfig c = Config();
-  c.action = "candidates";
+  c.action = agent::ActionMode::kCandidates;
   c.prompts = *PromptTemplates::Load("");
   ASSERT_OK(c.Validate());
   std::vector<Candidate> offered;
@@ -312,7 +312,7 @@ TEST(HarnessTest, TheOracleClimbsAStaircaseThroughMoveTo) {
   e.start_rotation = {0, -std::sin(M_PI / 4), 0, std::cos(M_PI / 4)};  // facing +x
   e.goals = {{{7.5, 1.02, 1.5}, 3.0}};
   HarnessConfig c = Config();
-  c.max_decisions = 12;
+  c.sim.max_decisions = 12;
   OracleOptions oo;
   oo.tools = c.tools;
   auto oracle = NewOraclePolicy(oo);

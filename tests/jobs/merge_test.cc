@@ -160,7 +160,7 @@ TEST_F(RunTest, MergeRefusesAShardOfAnotherRun) {
   ASSERT_OK_R(a);
   auto b = Config("random", "x-b");
   ASSERT_OK_R(b);
-  b->harness.max_decisions = 5;
+  b->harness.sim.max_decisions = 5;
   for (const char* shard : {"0/2", "1/2"}) {
     a->shard = shard;
     b->shard = shard;

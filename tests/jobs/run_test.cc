@@ -42,7 +42,7 @@ TEST_F(RunTest, SecondRunSkipsFinishedEpisodesAndAnotherConfigIsRefused) {
   EXPECT_EQ(second->decision_steps, 0);
   EXPECT_EQ(second->aggregate, first->aggregate);
   RunConfig other = *c;
-  other.harness.max_decisions = 5;
+  other.harness.sim.max_decisions = 5;
   auto refused = jobs::Run(other, false);
   ASSERT_FALSE(refused.ok());
   // The refusal names the differing key, old and new value.
@@ -183,9 +183,9 @@ TEST(ShippedConfigsTest, EveryConfigLoads) {
   auto waypoints =
       LoadRunConfig(testing::SourcePath("configs/ablation-waypoint-candidates.yaml"), {});
   ASSERT_OK_R(waypoints);
-  EXPECT_EQ(waypoints->harness.action, "candidates");
+  EXPECT_EQ(waypoints->harness.action, agent::ActionMode::kCandidates);
   EXPECT_EQ(waypoints->harness.candidates.max_candidates, 5);
-  EXPECT_EQ(main->harness.action, "pixel");
+  EXPECT_EQ(main->harness.action, agent::ActionMode::kPixel);
   // The action is part of the run's identity (it changes every prompt).
   EXPECT_NE(waypoints->harness.ToJson()["harness"].value("action", ""),
             main->harness.ToJson()["harness"].value("action", ""));
