@@ -102,8 +102,7 @@ Result<std::string> DrawMapImage(const MapInput& in, const MapImageOptions& o) {
   // The agent and its heading: forward = (-sin yaw, -cos yaw) in (x, z).
   cv::Point a = to_px(in.pose.position);
   const double arrow_m = 0.12 * extent;
-  Vec3 tip = {in.pose.position[0] - std::sin(in.pose.yaw) * arrow_m, 0,
-              in.pose.position[2] - std::cos(in.pose.yaw) * arrow_m};
+  const Vec3 tip = in.pose.position + arrow_m * Forward(in.pose.yaw);
   cv::circle(img, a, r, kAgent, 2, cv::LINE_AA);
   cv::arrowedLine(img, a, to_px(tip), kAgent, 2, cv::LINE_AA, 0, 0.3);
   // Scale bar: the largest of 1, 2, 5 m that fits a quarter of the width.

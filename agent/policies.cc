@@ -167,7 +167,7 @@ class OraclePolicy : public Policy {
     for (int b = 0; b < 72; ++b) {
       const double bearing = 2 * M_PI * b / 72;
       for (double r = 1.5; r <= o_.lookahead_m + 1e-9; r += 0.5) {
-        Vec3 q = {at[0] - std::sin(bearing) * r, at[1], at[2] - std::cos(bearing) * r};
+        const Vec3 q = at + r * Forward(bearing);
         if (!v.query->IsNavigable(q)) continue;
         // Where move_to would leave the agent: simulated, sliding included.
         const ToolConfig& t = o_.tools;
@@ -238,9 +238,8 @@ class OraclePolicy : public Policy {
 
   // The view and pixel where world floor point p appears, with its z-depth.
   static std::optional<Candidate> Project(const render::Rig& rig, const Pose& pose, const Vec3& p) {
-    Vec3 d = {p[0] - pose.position[0], p[1] - pose.position[1] - rig.camera_height_m,
-              p[2] - pose.position[2]};
-    Vec3 agent = render::RotateY(d, -pose.yaw);
+    const Vec3 d = (p - pose.position) - rig.camera_height_m * Vec3::UnitY();  // from the camera
+    const Vec3 agent = render::RotateY(d, -pose.yaw);
     for (int k = 0; k < rig.views; ++k) {
       Vec3 cam = render::RotateY(agent, -rig.ViewYaw(k));
       auto uv = rig.camera.Project(cam);

@@ -143,7 +143,11 @@ void BodyPoints::CollectView(const render::Observation& obs, int k, const render
   g->cell.clear();
   const double reach2 = reach_ * reach_;
   const double tx = rig.camera.TanHalfH(), ty = rig.camera.TanHalfV();
+  // The view's yaw on the ground plane (x, z): YawRotation's x and z rows.
   const double yaw = rig.ViewYaw(k), cs = std::cos(yaw), sn = std::sin(yaw);
+  Eigen::Matrix2d turn;
+  turn << cs, sn,  //
+      -sn, cs;
   // All pixels of a column share one azimuth on the ground plane (the rig
   // has no pitch or roll): their points lie on one ray from the agent, at
   // ground distance depth * sqrt(1 + rx^2). A corridor from the agent that
@@ -188,12 +192,11 @@ void BodyPoints::CollectView(const render::Observation& obs, int k, const render
     const double d = g->col_min[x];
     if (!(d < INFINITY)) continue;
     // Camera point (rx d, ry d, -d) turned by the view's yaw into the agent frame.
-    const double cx = (2 * (x + 0.5) / view.width - 1) * tx * d, cz = -d;
-    const double ax = cs * cx + sn * cz, az = -sn * cx + cs * cz;
-    if (ax * ax + az * az >= reach2) continue;  // beyond every corridor
-    g->raw.push_back(ax);
-    g->raw.push_back(az);
-    g->cell.push_back(static_cast<uint32_t>(CellOf(az) * side_ + CellOf(ax)));
+    const Eigen::Vector2d a = turn * Eigen::Vector2d((2 * (x + 0.5) / view.width - 1) * tx * d, -d);
+    if (a.squaredNorm() >= reach2) continue;  // beyond every corridor
+    g->raw.push_back(a.x());
+    g->raw.push_back(a.y());
+    g->cell.push_back(static_cast<uint32_t>(CellOf(a.y()) * side_ + CellOf(a.x())));
   }
   // Counting sort by cell; `cell` then serves as each cell's write cursor.
   g->start.assign(size_t(side_) * side_ + 1, 0);
@@ -211,19 +214,20 @@ void BodyPoints::CollectView(const render::Observation& obs, int k, const render
 }
 
 double BodyPoints::FirstBlocker(double theta, double length, double radius) const {
-  const double bx = -std::sin(theta), bz = -std::cos(theta);  // forward on the ground plane
-  const double lx = std::cos(theta), lz = -std::sin(theta);   // to the right
+  // The corridor's frame on the ground plane (x, z): forward and to the right.
+  const Eigen::Vector2d forward(-std::sin(theta), -std::cos(theta));
+  const Eigen::Vector2d right(std::cos(theta), -std::sin(theta));
   double nearest = INFINITY;
   if (side_ == 0) return nearest;
   // The cells under the corridor's bounding box.
   double x0 = INFINITY, x1 = -INFINITY, z0 = INFINITY, z1 = -INFINITY;
   for (double s : {0.0, length}) {
     for (double t : {-radius, radius}) {
-      const double x = s * bx + t * lx, z = s * bz + t * lz;
-      x0 = std::min(x0, x);
-      x1 = std::max(x1, x);
-      z0 = std::min(z0, z);
-      z1 = std::max(z1, z);
+      const Eigen::Vector2d q = s * forward + t * right;
+      x0 = std::min(x0, q.x());
+      x1 = std::max(x1, q.x());
+      z0 = std::min(z0, q.y());
+      z1 = std::max(z1, q.y());
     }
   }
   auto cell = [&](double v) { return CellOf(v); };
@@ -232,10 +236,10 @@ double BodyPoints::FirstBlocker(double theta, double length, double radius) cons
       for (int gx = cell(x0); gx <= cell(x1); ++gx) {
         const size_t c = size_t(gz) * side_ + gx;
         for (uint32_t i = g.start[c]; i < g.start[c + 1]; ++i) {
-          const double ax = g.xz[2 * i], az = g.xz[2 * i + 1];
-          const double along = ax * bx + az * bz;
+          const Eigen::Map<const Eigen::Vector2d> a(&g.xz[2 * i]);
+          const double along = a.dot(forward);
           if (along <= 0 || along >= length) continue;
-          if (std::abs(ax * lx + az * lz) >= radius) continue;
+          if (std::abs(a.dot(right)) >= radius) continue;
           nearest = std::min(nearest, along);
         }
       }
@@ -268,8 +272,8 @@ MovePlan PlanMove(const render::Observation& obs, const render::Rig& rig, const 
   const double cu = (px.x + 0.5) / rig.camera.width, cv = (px.y + 0.5) / rig.camera.height;
   plan.target_agent = rig.ToAgent(view, rig.camera.BackProject(cu, cv, d));
   const Vec3& p = plan.target_agent;
-  plan.theta = std::atan2(-p[0], -p[2]);
-  plan.target_distance_m = std::hypot(p[0], p[2]);
+  plan.theta = std::atan2(-p.x(), -p.z());  // Forward(theta) points at it
+  plan.target_distance_m = std::hypot(p.x(), p.z());
   const double reach = std::min(c.rho_max_m, std::max(0.0, plan.target_distance_m - c.margin_m));
   // A small epsilon so 1.75 / 0.25 does not floor to 6 through rounding.
   plan.rho = c.step_m * std::floor(reach / c.step_m + 1e-9);
@@ -342,7 +346,7 @@ std::vector<Candidate> ProposeCandidates(const render::Observation& obs, const r
          rho -= c.step_m) {
       // The floor point rho ahead along theta, in the camera's frame (agent
       // frame shifted down by the camera height), and the view that sees it.
-      const Vec3 ground = {-std::sin(theta) * rho, -rig.camera_height_m, -std::cos(theta) * rho};
+      const Vec3 ground = rho * Forward(theta) - rig.camera_height_m * Vec3::UnitY();
       std::optional<std::array<double, 2>> uv;
       int view = -1;
       for (int k = 0; k < rig.views && !uv; ++k) {

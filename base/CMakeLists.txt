@@ -2,5 +2,5 @@ add_library(agnav_base
   base64.cc clock.cc config.cc crc32.cc json.cc json_stream.cc file.cc log.cc png.cc progress.cc redact.cc sha256.cc status.cc stop_signal.cc thread_pool.cc)
 add_library(agnav::base ALIAS agnav_base)
 target_link_libraries(agnav_base
-  PUBLIC nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads agnav_warnings
+  PUBLIC nlohmann_json::nlohmann_json Eigen3::Eigen spdlog::spdlog Threads::Threads agnav_warnings
   PRIVATE yaml-cpp OpenSSL::Crypto ZLIB::ZLIB)

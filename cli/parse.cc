@@ -27,9 +27,9 @@ Result<std::vector<double>> ParseNumbers(const std::string& text, size_t n,
   return out;
 }
 
-Result<std::array<double, 3>> ParseVec3(const std::string& text, const std::string& flag) {
+Result<Vec3> ParseVec3(const std::string& text, const std::string& flag) {
   ASSIGN_OR_RETURN(std::vector<double> v, ParseNumbers(text, 3, flag));
-  return std::array<double, 3>{v[0], v[1], v[2]};
+  return Vec3(v[0], v[1], v[2]);
 }
 
 }  // namespace agnav::cli

@@ -13,8 +13,8 @@ if [ "${1:-}" = "--no-tests" ]; then WITH_TESTS=0; fi
 PACKAGES=(
   # toolchain
   g++ cmake ninja-build pkg-config git
-  # base/: JSON, YAML, logging, SHA-256, gzip
-  nlohmann-json3-dev libyaml-cpp-dev libspdlog-dev libssl-dev zlib1g-dev
+  # base/: JSON, YAML, logging, SHA-256, gzip; Eigen for geometry (base/geometry.h)
+  nlohmann-json3-dev libyaml-cpp-dev libspdlog-dev libssl-dev zlib1g-dev libeigen3-dev
   # store/: SQLite, zstd
   libsqlite3-dev libzstd-dev
   # nav/: navmesh bake and queries

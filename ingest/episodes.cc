@@ -45,10 +45,12 @@ class Errors {
   std::vector<std::string> lines_;
 };
 
-template <size_t N>
-bool ReadVec(const Json& j, std::array<double, N>* out) {
-  if (!j.is_array() || j.size() != N) return false;
-  for (size_t i = 0; i < N; ++i) {
+// A fixed-size vector (Vec3, a quaternion's std::array<double, 4>) of finite numbers.
+template <typename V>
+bool ReadVec(const Json& j, V* out) {
+  const size_t n = out->size();
+  if (!j.is_array() || j.size() != n) return false;
+  for (size_t i = 0; i < n; ++i) {
     if (!j[i].is_number()) return false;
     (*out)[i] = j[i].get<double>();
     if (!std::isfinite((*out)[i])) return false;
@@ -80,10 +82,7 @@ bool ReadId(const Json& j, int64_t* out) {
   return false;
 }
 
-double Dist(const std::array<double, 3>& a, const std::array<double, 3>& b) {
-  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-                   (a[2] - b[2]) * (a[2] - b[2]));
-}
+double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
 
 void ParseEpisode(const Json& j, const std::string& where, const EpisodeParseOptions& opt,
                   Errors* errors, std::set<std::string>* unknown_keys, store::Episode* e) {
@@ -172,7 +171,7 @@ void ParseEpisode(const Json& j, const std::string& where, const EpisodeParseOpt
     const Json& rp = j["reference_path"];
     bool ok = rp.is_array();
     for (size_t i = 0; ok && i < rp.size(); ++i) {
-      std::array<double, 3> p;
+      Vec3 p = Vec3::Zero();
       ok = ReadVec(rp[i], &p);
       e->reference_path.push_back(p);
     }
@@ -221,10 +220,10 @@ void ApplyGt(const Json& g, const std::string& at, Errors* errors, store::Episod
   if (!g.is_object() || !g.contains("locations") || !g.contains("actions")) {
     return errors->Add(at, "gt entry must have 'locations' and 'actions'");
   }
-  std::vector<std::array<double, 3>> locs;
+  std::vector<Vec3> locs;
   if (!g["locations"].is_array()) return errors->Add(at, "gt locations is not a list");
   for (const Json& p : g["locations"]) {
-    std::array<double, 3> v;
+    Vec3 v = Vec3::Zero();
     if (!ReadVec(p, &v)) return errors->Add(at, "gt locations must be 3-vectors");
     locs.push_back(v);
   }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "base/config.h"
+#include "base/geometry.h"
 #include "base/status.h"
 #include "ingest/episodes.h"
 #include "ingest/scene_import.h"
@@ -35,7 +36,7 @@ struct SceneIngestResult {
   bool skipped = false;  // unchanged source: nothing was done
   uint64_t vertices = 0, triangles = 0, textures = 0, materials = 0, degenerate_dropped = 0;
   bool vertex_colors = false, uvs = false;
-  std::array<double, 3> bounds_min = {0, 0, 0}, bounds_max = {0, 0, 0};
+  Vec3 bounds_min = Vec3::Zero(), bounds_max = Vec3::Zero();
   uint64_t source_bytes = 0, pack_bytes = 0;
   double seconds = 0;
   std::string pack_path;

@@ -5,8 +5,8 @@
 namespace agnav::nav {
 
 double HeadingTowards(const Vec3& from, const Vec3& to) {
-  // forward = (-sin yaw, 0, -cos yaw)
-  return std::atan2(-(to[0] - from[0]), -(to[2] - from[2]));
+  const Vec3 d = to - from;  // along Forward(yaw) = (-sin yaw, 0, -cos yaw)
+  return std::atan2(-d.x(), -d.z());
 }
 
 Result<Action> NextShortestPathAction(const NavQuery& q, const AgentState& s, const Vec3& goal,
@@ -20,7 +20,7 @@ Result<Action> NextShortestPathAction(const NavQuery& q, const AgentState& s, co
   // Aim at the first path corner at least 0.1 m away.
   Vec3 target = p.points.back();
   for (size_t i = 1; i < p.points.size(); ++i) {
-    if (std::hypot(p.points[i][0] - s.position[0], p.points[i][2] - s.position[2]) > 0.1) {
+    if (PlanarDistance(p.points[i], s.position) > 0.1) {
       target = p.points[i];
       break;
     }

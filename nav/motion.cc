@@ -15,8 +15,6 @@ double YawFromQuaternion(const std::array<double, 4>& q) {
   return WrapAngle(2 * std::atan2(q[1], q[3]));
 }
 
-Vec3 Forward(double yaw) { return {-std::sin(yaw), 0, -std::cos(yaw)}; }
-
 std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s) {
   switch (a) {
     case Action::kStop:
@@ -28,8 +26,7 @@ std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s) {
       s->yaw = WrapAngle(s->yaw - kTurnDeg * M_PI / 180);
       return std::nullopt;
     case Action::kForward: {
-      Vec3 f = Forward(s->yaw), to;
-      for (int k = 0; k < 3; ++k) to[k] = s->position[k] + kForwardStepM * f[k];
+      const Vec3 to = s->position + kForwardStepM * Forward(s->yaw);
       StepResult r = q.TryStep(s->position, to);
       s->position = r.position;
       return SubStep{r.position, r.collided};

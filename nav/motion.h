@@ -23,10 +23,10 @@ using AgentState = Pose;
 // yaw = 2 atan2(q_y, q_w) of a pure-yaw [x, y, z, w] quaternion, wrapped.
 double YawFromQuaternion(const std::array<double, 4>& xyzw);
 double WrapAngle(double a);
-Vec3 Forward(double yaw);
+using agnav::Forward;  // base/geometry.h
 
 struct SubStep {
-  Vec3 position{};
+  Vec3 position = Vec3::Zero();
   bool collided = false;
 };
 

@@ -18,10 +18,7 @@ void ToF(const Vec3& v, float out[3]) {
   for (int k = 0; k < 3; ++k) out[k] = static_cast<float>(v[k]);
 }
 Vec3 ToD(const float v[3]) { return {v[0], v[1], v[2]}; }
-double Dist(const Vec3& a, const Vec3& b) {
-  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-                   (a[2] - b[2]) * (a[2] - b[2]));
-}
+double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
 
 // splitmix64 in [0, 1).
 double Uniform(uint64_t* s) {
@@ -84,7 +81,7 @@ bool NavQuery::IsNavigable(const Vec3& p, double max_y_delta_m) const {
   Snap s = SnapPoint(p);
   if (!s.found || !s.over_poly) return false;
   return std::abs(s.point[1] - p[1]) <= max_y_delta_m &&
-         std::hypot(s.point[0] - p[0], s.point[2] - p[2]) < 1e-4;
+         PlanarDistance(s.point, p) < 1e-4;
 }
 
 int NavQuery::IslandAt(const Vec3& p) const {
@@ -172,11 +169,7 @@ StepResult NavQuery::TryStep(const Vec3& from, const Vec3& to) const {
   float h = 0;
   if (dtStatusSucceed(query_->getPolyHeight(visited[nvisited - 1], result, &h))) result[1] = h;
   r.position = ToD(result);
-  auto sq = [](const Vec3& a, const Vec3& b) {
-    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-           (a[2] - b[2]) * (a[2] - b[2]);
-  };
-  r.collided = sq(r.position, from) + 1e-5 < sq(to, from);
+  r.collided = (r.position - from).squaredNorm() + 1e-5 < (to - from).squaredNorm();
   return r;
 }
 

@@ -22,7 +22,7 @@ using agnav::Vec3;  // metres, agnav/Habitat frame (+Y up)
 
 struct Snap {
   bool found = false;
-  Vec3 point{};  // nearest point on the navmesh
+  Vec3 point = Vec3::Zero();  // nearest point on the navmesh
   unsigned int poly = 0;
   double distance_m = 0;   // from the query point
   bool over_poly = false;  // the query point's (x, z) lies inside the polygon
@@ -47,7 +47,7 @@ struct NavQueryOptions {
 };
 
 struct StepResult {
-  Vec3 position{};        // where the agent ends up (on the navmesh)
+  Vec3 position = Vec3::Zero();        // where the agent ends up (on the navmesh)
   bool collided = false;  // the filtered move is shorter than the requested one
 };
 

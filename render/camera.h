@@ -36,10 +36,7 @@ struct PinholeCamera {
     return {(2 * u - 1) * TanHalfH(), (1 - 2 * v) * TanHalfV(), -1.0};
   }
   // The camera-frame point seen at (u, v) with z-depth `depth_m`.
-  Vec3 BackProject(double u, double v, double depth_m) const {
-    Vec3 r = Ray(u, v);
-    return {r[0] * depth_m, r[1] * depth_m, -depth_m};
-  }
+  Vec3 BackProject(double u, double v, double depth_m) const { return Ray(u, v) * depth_m; }
   // (u, v) of a camera-frame point in front of the camera; nullopt behind it.
   std::optional<std::array<double, 2>> Project(const Vec3& p) const {
     if (p[2] >= 0) return std::nullopt;
@@ -48,11 +45,8 @@ struct PinholeCamera {
   }
 };
 
-// Rotation about +y by `a` radians (positive = to the left).
-inline Vec3 RotateY(const Vec3& p, double a) {
-  double c = std::cos(a), s = std::sin(a);
-  return {c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]};
-}
+// `p` turned about +y by `a` radians (positive = to the left).
+inline Vec3 RotateY(const Vec3& p, double a) { return YawRotation(a) * p; }
 
 inline constexpr int kMaxViews = 36;
 // views x width x height of one observation: 36 views of 1024 x 1024 fit,
@@ -76,16 +70,13 @@ struct Rig {
   double ViewYaw(int k) const { return 2 * M_PI * k / views; }
   // Camera-frame point of view k -> agent frame (origin at the agent base).
   Vec3 ToAgent(int k, const Vec3& cam) const {
-    Vec3 p = RotateY(cam, ViewYaw(k));
-    p[1] += camera_height_m;
-    return p;
+    return YawRotation(ViewYaw(k)) * cam + camera_height_m * Vec3::UnitY();
   }
   Vec3 ToWorld(const Pose& pose, int k, const Vec3& cam) const {
-    Vec3 a = RotateY(ToAgent(k, cam), pose.yaw);
-    return {a[0] + pose.position[0], a[1] + pose.position[1], a[2] + pose.position[2]};
+    return pose.position + YawRotation(pose.yaw) * ToAgent(k, cam);
   }
   Vec3 CameraWorld(const Pose& pose) const {
-    return {pose.position[0], pose.position[1] + camera_height_m, pose.position[2]};
+    return pose.position + camera_height_m * Vec3::UnitY();
   }
   // World direction of the ray through (u, v) of view k (z-depth scaled).
   Vec3 WorldRay(const Pose& pose, int k, double u, double v) const {

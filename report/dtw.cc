@@ -11,16 +11,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double Dist(const Vec3& a, const Vec3& b) {
-  const double x = a[0] - b[0], y = a[1] - b[1], z = a[2] - b[2];
-  return std::sqrt(x * x + y * y + z * z);
-}
+double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
 
 // The package's __reduce_by_half: means of pairs, an odd last point dropped.
 std::vector<Vec3> Halve(const std::vector<Vec3>& x) {
   std::vector<Vec3> out(x.size() / 2);
   for (size_t i = 0; i < out.size(); ++i) {
-    for (int c = 0; c < 3; ++c) out[i][c] = (x[2 * i][c] + x[2 * i + 1][c]) / 2;
+    out[i] = (x[2 * i] + x[2 * i + 1]) / 2;
   }
   return out;
 }

@@ -51,7 +51,7 @@ Result<std::string> ExportRun(const std::string& run_sqlite, ExportFormat format
     // move's turns (15 degrees each, in place), then its forward sub-steps,
     // and STOP last.
     Json states = Json::array();
-    Vec3 at = e.info.value("start", Vec3{});
+    Vec3 at = e.info.value("start", Vec3(Vec3::Zero()));
     double yaw = steps.empty() ? 0.0 : steps[0].pose_before.value("yaw", 0.0);
     auto state = [&](const Vec3& p, double heading) {
       states.push_back({{"position", p}, {"heading", Heading(heading)}, {"stop", false}});

@@ -8,10 +8,7 @@
 namespace agnav::report {
 namespace {
 
-double Dist(const Vec3& a, const Vec3& b) {
-  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-                   (a[2] - b[2]) * (a[2] - b[2]));
-}
+double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
 
 }  // namespace
 

@@ -30,7 +30,7 @@ namespace agnav::report {
 
 // One point of the dense path (start, then every 0.25 m sub-step).
 struct PathPoint {
-  Vec3 position{};
+  Vec3 position = Vec3::Zero();
   double distance_to_goal_m = 0;  // geodesic, from nav/ at run time (+inf when unreachable)
   bool collided = false;          // the sub-step that reached it collided (false for the start)
   int move = 0;                   // the move (1, 2, ...) it belongs to; 0 for the start

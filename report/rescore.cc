@@ -12,7 +12,7 @@ Trajectory TrajectoryOf(const Json& info, const std::vector<store::StepRecord>& 
                         bool called_stop, int actions) {
   Trajectory t;
   t.start_distance_m = info.value("start_distance_m", 0.0);
-  t.path.push_back({info.value("start", Vec3{}), t.start_distance_m, false, 0});
+  t.path.push_back({info.value("start", Vec3(Vec3::Zero())), t.start_distance_m, false, 0});
   int move = 0;
   for (const auto& s : steps) {
     if (!s.path.empty()) ++move;

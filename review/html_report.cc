@@ -269,7 +269,7 @@ std::string TrajectorySvg(const std::vector<std::vector<Vec3>>& floor, const std
   return out + legend + "</svg>\n";
 }
 
-Vec3 Position(const Json& pose) { return pose.value("position", Vec3{}); }
+Vec3 Position(const Json& pose) { return pose.value("position", Vec3(Vec3::Zero())); }
 
 // The scene of the episode pages being written, loaded once for all its
 // episodes (they come grouped by scene): the session, one renderer over it,
@@ -619,7 +619,7 @@ std::vector<std::pair<Vec3, double>> GoalsOf(const Json& info, const std::vector
 
 TrajectoryLayer LayerOf(const store::RunEpisode& e, const std::vector<store::StepRecord>& steps,
                         const std::string& name, const std::string& colour) {
-  TrajectoryLayer l{name, colour, {e.info.value("start", Vec3{})}, {}, false};
+  TrajectoryLayer l{name, colour, {e.info.value("start", Vec3(Vec3::Zero()))}, {}, false};
   for (const auto& s : steps) {
     l.nodes.push_back(Position(s.pose_before));
     for (const Json& q : s.path) l.path.push_back({q[0].get<double>(), q[1].get<double>(), q[2].get<double>()});

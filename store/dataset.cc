@@ -62,8 +62,8 @@ SceneRecord SceneFromRow(const Statement& q) {
   r.materials = q.ColumnInt(8);
   r.degenerate_dropped = q.ColumnInt(9);
   Json b = Json::parse(q.ColumnText(10));
-  r.bounds_min = b.at(0).get<std::array<double, 3>>();
-  r.bounds_max = b.at(1).get<std::array<double, 3>>();
+  r.bounds_min = b.at(0).get<Vec3>();
+  r.bounds_max = b.at(1).get<Vec3>();
   r.source_bytes = q.ColumnInt(11);
   r.pack_bytes = q.ColumnInt(12);
   r.ingested_at = q.ColumnText(13);
@@ -216,16 +216,16 @@ Result<std::vector<Episode>> Dataset::LoadEpisodes(const std::string& split) {
     e.instruction_text = q.ColumnText(4);
     try {
       e.instruction_tokens = Json::parse(q.ColumnText(5)).get<std::vector<int64_t>>();
-      e.start_position = Json::parse(q.ColumnText(6)).get<std::array<double, 3>>();
+      e.start_position = Json::parse(q.ColumnText(6)).get<Vec3>();
       e.start_rotation = Json::parse(q.ColumnText(7)).get<std::array<double, 4>>();
       for (const auto& g : Json::parse(q.ColumnText(8))) {
         e.goals.push_back(
-            {g.at("position").get<std::array<double, 3>>(), g.at("radius").get<double>()});
+            {g.at("position").get<Vec3>(), g.at("radius").get<double>()});
       }
       if (!q.IsNull(9)) e.geodesic_distance = q.ColumnDouble(9);
-      e.reference_path = Json::parse(q.ColumnText(10)).get<std::vector<std::array<double, 3>>>();
+      e.reference_path = Json::parse(q.ColumnText(10)).get<std::vector<Vec3>>();
       e.has_gt = q.ColumnInt(11) != 0;
-      e.gt_locations = Json::parse(q.ColumnText(12)).get<std::vector<std::array<double, 3>>>();
+      e.gt_locations = Json::parse(q.ColumnText(12)).get<std::vector<Vec3>>();
       e.gt_actions = Json::parse(q.ColumnText(13)).get<std::vector<int>>();
     } catch (const Json::exception& ex) {
       return Status::Corruption(db_->path() + ": split " + split + " episode " +

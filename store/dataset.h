@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "base/geometry.h"
 #include "base/status.h"
 #include "store/pack.h"
 
@@ -26,13 +27,13 @@ struct SceneRecord {
   std::string source_sha256;
   std::string options_key;  // canonical ingest options
   uint64_t vertices = 0, triangles = 0, textures = 0, materials = 0, degenerate_dropped = 0;
-  std::array<double, 3> bounds_min = {0, 0, 0}, bounds_max = {0, 0, 0};
+  Vec3 bounds_min = Vec3::Zero(), bounds_max = Vec3::Zero();
   uint64_t source_bytes = 0, pack_bytes = 0;
   std::string ingested_at;  // ISO-8601 UTC
 };
 
 struct Goal {
-  std::array<double, 3> position = {0, 0, 0};
+  Vec3 position = Vec3::Zero();
   double radius = 3.0;
 };
 
@@ -45,13 +46,13 @@ struct Episode {
   std::string scene_path;      // as in the source file, e.g. mp3d/X/X.glb
   std::string instruction_text;
   std::vector<int64_t> instruction_tokens;  // may be empty
-  std::array<double, 3> start_position = {0, 0, 0};
+  Vec3 start_position = Vec3::Zero();
   std::array<double, 4> start_rotation = {0, 0, 0, 1};  // [x, y, z, w]
   std::vector<Goal> goals;
   std::optional<double> geodesic_distance;  // info.geodesic_distance, metres
-  std::vector<std::array<double, 3>> reference_path;
+  std::vector<Vec3> reference_path;
   bool has_gt = false;
-  std::vector<std::array<double, 3>> gt_locations;
+  std::vector<Vec3> gt_locations;
   std::vector<int> gt_actions;    // 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT
   std::string extra_json = "{}";  // source keys agnav does not interpret, kept verbatim
 };

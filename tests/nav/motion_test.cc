@@ -73,7 +73,7 @@ TEST(MotionTest, GtActionReplayReproducesR2rCeLocations) {
       z0 = std::min<float>(z0, p[2]);
       z1 = std::max<float>(z1, p[2]);
     }
-    Vec3 start = e["start_position"].get<std::array<double, 3>>();
+    Vec3 start = e["start_position"].get<Vec3>();
     auto scene =
         testing::SceneBuilder().Floor(x0 - 3, z0 - 3, x1 + 3, z1 + 3, float(start[1])).Build();
     auto nm = NavMesh::Bake(scene, NavMeshSettings{});
