@@ -27,12 +27,12 @@ find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
-include_directories(${CMAKE_SOURCE_DIR})
-
-# The Python module links the static libraries into a shared object.
+# The Python module links the static libraries into a shared object, so
+# they are position-independent. Always: turning the module on later
+# (container/build.sh after build.sh --demo) then rebuilds nothing.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(AGNAV_PYTHON "Build the Python module (import agnav)" ON)
 if(AGNAV_PYTHON)
-  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
   # Debian's interpreter, the one python3-numpy and pybind11-dev are for (a
   # pyenv or conda python3 first on PATH has neither).
   if(EXISTS /usr/bin/python3 AND NOT DEFINED Python_EXECUTABLE)

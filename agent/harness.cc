@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <map>
-#include <cstdio>
 
 #include "agent/answer.h"
 #include "agent/images.h"

@@ -7,8 +7,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
-#include <span>
 #include <cmath>
+#include <span>
 
 namespace agnav::agent {
 

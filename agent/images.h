@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "agent/tools.h"
 #include "base/geometry.h"
 #include "base/status.h"
-#include "agent/tools.h"
 #include "render/renderer.h"
 
 namespace agnav::agent {

@@ -4,8 +4,8 @@
 
 #include "agent/policy.h"
 #include "agent/tools.h"
-#include "nav/motion.h"
 #include "base/sha256.h"
+#include "nav/motion.h"
 
 namespace agnav::agent {
 namespace {

@@ -3,9 +3,9 @@
 #include <zlib.h>
 
 #include <cstdio>
+#include <istream>
 #include <memory>
 #include <streambuf>
-#include <istream>
 #include <vector>
 
 namespace agnav {

@@ -1,7 +1,7 @@
 #include "bench/ingest_bench.h"
 
-#include <assimp/Importer.hpp>
 #include <assimp/scene.h>
+#include <assimp/Importer.hpp>
 
 #include <algorithm>
 

@@ -5,10 +5,10 @@
 #include <filesystem>
 
 #include "base/clock.h"
-#include "ingest/ingest.h"
-#include "ingest/synth_apartment.h"
 #include "bench/nav_bench.h"
 #include "bench/render_bench.h"
+#include "ingest/ingest.h"
+#include "ingest/synth_apartment.h"
 #include "sim/scene_session.h"
 
 namespace agnav::bench {

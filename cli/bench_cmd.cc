@@ -5,13 +5,13 @@
 
 #include "base/clock.h"
 #include "base/file.h"
-#include "cli/command.h"
-#include "ingest/ingest.h"
 #include "bench/ingest_bench.h"
 #include "bench/replay_bench.h"
-#include "bench/step_bench.h"
 #include "bench/report_bench.h"
 #include "bench/scene_bench.h"
+#include "bench/step_bench.h"
+#include "cli/command.h"
+#include "ingest/ingest.h"
 
 namespace agnav::cli {
 namespace {

@@ -9,23 +9,13 @@
 #include <string>
 
 #include "base/config.h"
+#include "base/exit_codes.h"
 #include "base/status.h"
 #include "ingest/synth_apartment.h"
 #include "nav/scene_nav.h"
 #include "render/camera.h"
 
 namespace agnav::cli {
-
-// Exit codes: documented in README.md.
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitError = 1;
-inline constexpr int kExitUsage = 2;
-inline constexpr int kExitPartial = 3;  // some work done, some inputs missing/failed
-inline constexpr int kExitQuota = 4;    // a quota ran out (API credit, disk): add and rerun
-inline constexpr int kExitStopped = 5;  // a stop signal (SIGTERM/SIGUSR1/SIGINT): rerun to resume
-// The provider refuses every request as configured (a bad key, an unknown
-// model, a refused parameter): fix the config key named and rerun.
-inline constexpr int kExitRefused = 6;
 
 // The exit code of a failed command's Status.
 int ExitCodeFor(const Status& status);

@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
     if (!level.ok()) throw CLI::ValidationError("--log-level", level.status().message());
     log::Init(*level);
   });
-  int exit_code = cli::kExitOk;
+  int exit_code = agnav::kExitOk;
   cli::AddSynthCommand(&app, flags, &exit_code);
   cli::AddIngestCommands(&app, flags, &exit_code);
   cli::AddBenchCommands(&app, flags, &exit_code);
@@ -52,14 +52,14 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     int rc = app.exit(e);
-    return rc == 0 ? 0 : cli::kExitUsage;
+    return rc == 0 ? 0 : agnav::kExitUsage;
   } catch (const std::exception& e) {
     // Commands catch their own (cli/command.cc); this is the last net.
     std::fprintf(stderr, "agnav: internal error: %s\n", Redact(e.what()).c_str());
-    return cli::kExitError;
+    return agnav::kExitError;
   } catch (...) {
     std::fprintf(stderr, "agnav: internal error: an unknown exception\n");
-    return cli::kExitError;
+    return agnav::kExitError;
   }
   return exit_code;
 }

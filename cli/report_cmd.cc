@@ -5,8 +5,8 @@
 
 #include "base/file.h"
 #include "cli/command.h"
-#include "review/html_report.h"
 #include "report/tables.h"
+#include "review/html_report.h"
 
 namespace agnav::cli {
 namespace {

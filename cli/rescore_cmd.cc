@@ -1,8 +1,8 @@
 // agnav rescore RUN_DIR [--protocol P] [--success-distance D] [--dtw M]
 #include <cstdio>
 
-#include "cli/command.h"
 #include "base/file.h"
+#include "cli/command.h"
 #include "report/export.h"
 #include "report/rescore.h"
 #include "report/stats.h"

@@ -1,8 +1,8 @@
 // agnav run CONFIG.yaml [--set key=value ...] [--shard i/n] [--parallel K] [--force-new]
 #include <cstdio>
 
-#include "cli/command.h"
 #include "base/stop_signal.h"
+#include "cli/command.h"
 #include "jobs/run.h"
 
 namespace agnav::cli {

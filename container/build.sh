@@ -1,12 +1,21 @@
 #!/usr/bin/env bash
 # Installs missing Debian packages, then configures and builds agnav into
-# ./build (Release with debug info, Ninja). Safe to rerun: builds incrementally.
+# ./build (Release with debug info, Ninja). Safe to rerun: builds incrementally,
+# and each mode adds to what the one before built.
 #
-#   container/build.sh [--no-tests]   # --no-tests: agnav only (container images)
+#   container/build.sh            # everything: agnav, the Python module, the tests
+#   container/build.sh --demo     # agnav only, with only its packages (`agnav demo`)
+#   container/build.sh --no-tests # agnav and the Python module (container images)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-tests=ON
-if [ "${1:-}" = "--no-tests" ]; then tests=OFF; fi
-if [ "$tests" = ON ]; then bash container/install-deps.sh; else bash container/install-deps.sh --no-tests; fi
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGNAV_BUILD_TESTS=$tests >/dev/null
+tests=ON python=ON
+case "${1:-}" in
+  --demo) tests=OFF python=OFF ;;
+  --no-tests) tests=OFF ;;
+  "") ;;
+  *) echo "build.sh: unknown option '$1' (--demo or --no-tests)" >&2; exit 2 ;;
+esac
+bash container/install-deps.sh ${1:-}
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DAGNAV_BUILD_TESTS=$tests \
+  -DAGNAV_PYTHON=$python >/dev/null
 cmake --build build --parallel "$(nproc)"

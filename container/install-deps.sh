@@ -1,14 +1,21 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package agnav's build, tests and CI need.
-# The one list of dependencies: the Dockerfile and Apptainer definition reuse it
-# with --no-tests (what building and running agnav needs, not its tests).
-# Idempotent and non-interactive; run as root (or with sudo available).
+# The one list of dependencies, in three parts: what building and running
+# the agnav binary needs (--demo: the README's first command), the Python
+# module's (--no-tests adds them: the Dockerfile and Apptainer definition),
+# and the tests' (the default adds them too: the README's second command
+# and CI). Idempotent and non-interactive; run as root (or with sudo available).
 #
-#   container/install-deps.sh [--no-tests]
+#   container/install-deps.sh [--demo | --no-tests]
 set -euo pipefail
 
-WITH_TESTS=1
-if [ "${1:-}" = "--no-tests" ]; then WITH_TESTS=0; fi
+WITH_TESTS=1 WITH_PYTHON=1
+case "${1:-}" in
+  --demo) WITH_TESTS=0 WITH_PYTHON=0 ;;
+  --no-tests) WITH_TESTS=0 ;;
+  "") ;;
+  *) echo "install-deps: unknown option '$1' (--demo or --no-tests)" >&2; exit 2 ;;
+esac
 
 PACKAGES=(
   # toolchain
@@ -27,6 +34,8 @@ PACKAGES=(
   libcurl4-openssl-dev libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   # cli/
   libcli11-dev
+)
+PYTHON_PACKAGES=(
   # python/: the `import agnav` extension (cmake -DAGNAV_PYTHON=OFF skips it)
   pybind11-dev python3-dev python3-numpy
 )
@@ -44,6 +53,7 @@ TEST_PACKAGES=(
   # (container/slurm/local-cluster.sh)
   slurmctld slurmd slurm-client munge procps
 )
+if [ "$WITH_PYTHON" = 1 ]; then PACKAGES+=("${PYTHON_PACKAGES[@]}"); fi
 if [ "$WITH_TESTS" = 1 ]; then PACKAGES+=("${TEST_PACKAGES[@]}"); fi
 
 missing=()

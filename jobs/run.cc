@@ -3,11 +3,11 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <thread>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <set>
+#include <thread>
 
 #include "base/file.h"
 #include "base/log.h"
@@ -110,14 +110,6 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(metrics.Finish());
   RETURN_IF_ERROR(r.Finish());
   return c;
-}
-
-std::string DemoRunConfigYaml(const std::string& dataset, const std::string& split,
-                              const std::string& run_dir, const std::string& policy) {
-  const Json q = Json::array({dataset, split, run_dir});  // JSON strings are YAML strings
-  return "# agnav demo: policy " + policy + " with every default (DESIGN.md section 8)\n" +
-         "dataset: " + q[0].dump() + "\nsplit: " + q[1].dump() + "\nrun_dir: " + q[2].dump() +
-         "\npolicy: {type: " + policy + (policy == "random" ? ", seed: 1" : "") + "}\n";
 }
 
 Result<Json> LoadRunConfigJson(const std::string& path, const std::vector<std::string>& sets,

@@ -9,11 +9,11 @@
 #include <vector>
 
 #include "agent/harness.h"
-#include "report/metrics.h"
 #include "agent/policy_factory.h"
 #include "base/config.h"
 #include "base/status.h"
 #include "jobs/shard.h"
+#include "report/metrics.h"
 
 namespace agnav::jobs {
 
@@ -80,12 +80,6 @@ struct RunConfig {
   static Result<RunConfig> FromJson(const Json& root, const std::string& origin,
                                     std::shared_ptr<const ConfigSources> sources = nullptr);
 };
-
-// The built-in config of `agnav demo` as a YAML file's text: every default,
-// `policy` (oracle or random) on `split` of `dataset`, into `run_dir` (the
-// demo writes it for its workers).
-std::string DemoRunConfigYaml(const std::string& dataset, const std::string& split,
-                              const std::string& run_dir, const std::string& policy);
 
 // Loads CONFIG.yaml (with its bases, base/config.h) and applies `--set
 // key=value` overrides: the merged tree (`agnav run --print-config`), and

@@ -8,13 +8,12 @@
 #pragma once
 
 #include <array>
-#include <vector>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "base/geometry.h"
 #include "base/config.h"
+#include "base/geometry.h"
 #include "base/status.h"
 #include "store/scene_mesh.h"
 

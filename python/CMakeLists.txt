@@ -7,8 +7,8 @@ pybind11_add_module(agnav_python agnav_module.cc)
 set_target_properties(agnav_python PROPERTIES
   OUTPUT_NAME _agnav
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
-target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::store
-  agnav_warnings)
+target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::render
+  agnav::nav agnav::store agnav::base agnav_warnings)
 foreach(file __init__.py bench.py)
   configure_file(agnav/${file} ${CMAKE_BINARY_DIR}/python/agnav/${file} COPYONLY)
 endforeach()

@@ -9,9 +9,9 @@
 
 #include <algorithm>
 #include <array>
-#include <functional>
 #include <cmath>
 #include <cstring>
+#include <functional>
 
 namespace agnav::render {
 

@@ -1,8 +1,8 @@
 #include "report/metrics.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace agnav::report {

@@ -3,5 +3,5 @@
 # and report/; report/ itself stays simulator-free.
 add_library(agnav_review html_report.cc import.cc output_dir.cc)
 add_library(agnav::review ALIAS agnav_review)
-target_link_libraries(agnav_review PUBLIC agnav::agent agnav::report agnav::sim agnav::store
+target_link_libraries(agnav_review PUBLIC agnav::agent agnav::report agnav::sim agnav::render agnav::store
   agnav::base PRIVATE agnav_warnings)

@@ -1,8 +1,8 @@
 #include "store/pack.h"
 
 #include <cstring>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "base/crc32.h"
 #include "base/file.h"

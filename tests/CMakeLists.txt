@@ -74,3 +74,9 @@ if(AGNAV_PYTHON)
   set_tests_properties(PythonModule.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AGNAV_BINARY=$<TARGET_FILE:agnav>;AGNAV_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endif()
+
+# The house's rules: every #include "module/..." is of a module the file's
+# target links, the module graph has no cycle, and includes are sorted.
+find_program(AGNAV_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME Layering.IncludesFollowTheLinks
+  COMMAND ${AGNAV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.py ${CMAKE_SOURCE_DIR})

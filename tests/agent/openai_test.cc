@@ -11,9 +11,9 @@
 #include <cstdlib>
 #include <deque>
 #include <filesystem>
-#include <sstream>
 #include <functional>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "base/base64.h"

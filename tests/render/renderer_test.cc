@@ -6,9 +6,9 @@
 
 #include <atomic>
 #include <cmath>
-#include <type_traits>
 #include <cstdlib>
 #include <new>
+#include <type_traits>
 
 #include "base/png.h"
 #include "tests/scene_builder.h"
