@@ -1,17 +1,11 @@
 // agnav bench ingest | render | step | replay | report | python: flags here, the work in bench/.
-#include <cmath>
-#include <cstdlib>
-#include <filesystem>
-
-#include "base/clock.h"
-#include "base/file.h"
 #include "bench/ingest_bench.h"
+#include "bench/python_bench.h"
 #include "bench/replay_bench.h"
 #include "bench/report_bench.h"
 #include "bench/scene_bench.h"
 #include "bench/step_bench.h"
 #include "cli/command.h"
-#include "ingest/ingest.h"
 
 namespace agnav::cli {
 namespace {
@@ -40,54 +34,23 @@ void PrintRenderScene(const Json& j) {
   }
 }
 
-struct BenchPythonFlags {
-  std::string dataset, scene, work = "bench-work";
-  int size = 512, views = 4, renders = 20;
-};
-
 // `agnav bench python`: runs the module's own benchmark (agnav.bench) with
-// the interpreter it was built for, on a given scene or a synthetic one.
-Result<Outcome> BenchPython(const BenchPythonFlags& f) {
+// the interpreter it was built for.
+Result<Outcome> RunBenchPython(const bench::BenchPythonOptions& options) {
 #ifndef AGNAV_PYTHON_DIR
-  (void)f;
+  (void)options;
   return Status::Unsupported("agnav was built without the Python module (-DAGNAV_PYTHON=OFF)");
 #else
-  std::string dataset = f.dataset, scene = f.scene;
-  if (dataset.empty()) {
-    ingest::SynthOptions o;
-    o.out_dir = f.work + "/python-synth";
-    o.scenes = 1;
-    o.episodes = 2;
-    dataset = f.work + "/python-ds";
-    if (!std::filesystem::exists(dataset + "/dataset.sqlite")) {
-      ASSIGN_OR_RETURN(auto synth, ingest::SynthAndIngest(o, dataset));
-      (void)synth;
-    }
-    scene = "synth_000";
-  }
-  auto quote = [](const std::string& s) {
-    std::string q = "'";
-    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-  };
-  const std::string out = f.work + "/python-bench.json";
-  const std::string cmd = "PYTHONPATH=" + quote(AGNAV_PYTHON_DIR) + " " +
-                          quote(AGNAV_PYTHON_INTERPRETER) + " -m agnav.bench --dataset " +
-                          quote(dataset) + " --scene " + quote(scene) + " --size " +
-                          std::to_string(f.size) + " --views " + std::to_string(f.views) +
-                          " --renders " + std::to_string(f.renders) + " > " + quote(out);
-  std::error_code ec;
-  std::filesystem::create_directories(f.work, ec);
-  if (std::system(cmd.c_str()) != 0) return Status::Internal("bench python failed: " + cmd);
-  ASSIGN_OR_RETURN(std::string text, ReadFile(out));
-  Json j = Json::parse(text, nullptr, false);
-  if (!j.is_object()) return Status::Internal("bench python: no result in " + out);
+  bench::BenchPythonOptions o = options;
+  o.python_dir = AGNAV_PYTHON_DIR;
+  o.interpreter = AGNAV_PYTHON_INTERPRETER;
+  ASSIGN_OR_RETURN(Json j, bench::BenchPython(o));
   std::fprintf(stderr,
                "%s, %d views %dx%d: Python get_observations() %.1f Hz, C++ render %.1f Hz "
                "(%.2fx); two Simulators on two threads %.2fx one\n",
-               scene.c_str(), f.views, f.size, f.size, j["python_rate_hz"].get<double>(),
-               j["cpp_rate_hz"].get<double>(), j["python_over_cpp"].get<double>(),
-               j["two_threads_over_one"].get<double>());
+               j.value("scene", std::string()).c_str(), o.views, o.size, o.size,
+               j["python_rate_hz"].get<double>(), j["cpp_rate_hz"].get<double>(),
+               j["python_over_cpp"].get<double>(), j["two_threads_over_one"].get<double>());
   return Outcome{j};
 #endif
 }
@@ -221,7 +184,7 @@ void AddBenchReplay(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
 }
 
 void AddBenchPython(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
-  auto pyf = std::make_shared<BenchPythonFlags>();
+  auto pyf = std::make_shared<bench::BenchPythonOptions>();
   CLI::App* pyb = bench->add_subcommand(
       "python", "the Python module's get_observations() vs the C++ render of the same rig");
   pyb->add_option("--dataset", pyf->dataset, "dataset (default: a synthetic scene in --work)");
@@ -230,7 +193,7 @@ void AddBenchPython(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {
   pyb->add_option("--views", pyf->views, "views")->capture_default_str();
   pyb->add_option("--renders", pyf->renders, "renders per round")->capture_default_str();
   pyb->add_option("--work", pyf->work, "scratch directory")->capture_default_str();
-  Bind(pyb, flags, exit_code, [pyf]() { return BenchPython(*pyf); });
+  Bind(pyb, flags, exit_code, [pyf]() { return RunBenchPython(*pyf); });
 }
 
 void AddBenchReport(CLI::App* bench, const GlobalFlags& flags, int* exit_code) {

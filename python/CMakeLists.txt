@@ -9,7 +9,8 @@ set_target_properties(agnav_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
 target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::render
   agnav::nav agnav::store agnav::base agnav_warnings)
-foreach(file __init__.py bench.py)
-  configure_file(agnav/${file} ${CMAKE_BINARY_DIR}/python/agnav/${file} COPYONLY)
-endforeach()
+configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py COPYONLY)
+# agnav.bench (`agnav bench python`) lives with the other benchmarks.
+configure_file(${PROJECT_SOURCE_DIR}/bench/python_bench.py ${CMAKE_BINARY_DIR}/python/agnav/bench.py
+  COPYONLY)
 set(AGNAV_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "the module's interpreter")

@@ -4,9 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <random>
 
 #include "base/file.h"
 
@@ -87,6 +89,25 @@ int SpawnAgnav(const std::vector<std::string>& args) {
     ::_exit(127);
   }
   return static_cast<int>(pid);
+}
+
+std::pair<double, double> IndependentBootstrap(const std::vector<double>& x, int resamples,
+                                               unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<size_t> pick(0, x.size() - 1);
+  std::vector<double> means;
+  for (int r = 0; r < resamples; ++r) {
+    double s = 0;
+    for (size_t i = 0; i < x.size(); ++i) s += x[pick(rng)];
+    means.push_back(s / x.size());
+  }
+  std::sort(means.begin(), means.end());
+  auto q = [&](double p) {
+    const double h = (means.size() - 1) * p;
+    const size_t lo = static_cast<size_t>(h);
+    return means[lo] + (h - lo) * (means[std::min(lo + 1, means.size() - 1)] - means[lo]);
+  };
+  return {q(0.025), q(0.975)};
 }
 
 }  // namespace agnav::testing

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "base/status.h"
@@ -42,6 +43,12 @@ RunResult RunAgnavArgs(const std::vector<std::string>& args);
 // Starts it in the background (output to /dev/null); returns its pid, to be
 // killed or waited for by the caller.
 int SpawnAgnav(const std::vector<std::string>& args);
+
+// An independent 95% percentile bootstrap of the mean of `x`, to check
+// agnav's against: 32-bit Mersenne Twister through the standard library's
+// sampler (agnav uses neither), numpy's interpolation of the percentiles.
+std::pair<double, double> IndependentBootstrap(const std::vector<double>& x, int resamples,
+                                               unsigned seed);
 
 }  // namespace agnav::testing
 

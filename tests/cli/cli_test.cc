@@ -118,6 +118,25 @@ TEST(CliTest, BenchIngestReportsSpeedupAgainstAssimp) {
   EXPECT_GT(s["assimp_import_s"].get<double>(), 0.0);
 }
 
+TEST(CliTest, BenchPythonRunsTheModulesBenchmarkAgainstCpp) {
+  testing::TempDir dir;
+  auto r =
+      RunAgnav("--json bench python --size 32 --views 1 --renders 2 --work '" + dir / "w" + "'");
+  if (r.err.find("without the Python module") != std::string::npos) {
+    GTEST_SKIP() << "agnav built with -DAGNAV_PYTHON=OFF";
+  }
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Json j = Json::parse(r.out);
+  EXPECT_EQ(j["benchmark"], "python");
+  EXPECT_EQ(j["scene"], "synth_000");
+  EXPECT_EQ(j["views"], 1);
+  EXPECT_EQ(j["size"], 32);
+  EXPECT_GT(j["python_rate_hz"].get<double>(), 0.0);
+  EXPECT_GT(j["cpp_rate_hz"].get<double>(), 0.0);
+  EXPECT_GT(j["two_threads_over_one"].get<double>(), 0.0);
+  EXPECT_FALSE(j["arrays"].empty());
+}
+
 TEST(CliTest, BenchReportRescoresEveryEpisodeItWrote) {
   testing::TempDir dir;
   auto r = RunAgnav("--json bench report --episodes 30 --steps 3 --work '" + dir / "w" + "'");

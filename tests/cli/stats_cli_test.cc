@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "base/file.h"
 #include "tests/test_util.h"
@@ -19,26 +18,6 @@ using Json = nlohmann::json;
 using testing::RunAgnav;
 
 constexpr int kEpisodes = 40;
-
-// numpy-style percentile bootstrap of the mean with another generator and
-// sampler than agnav's.
-std::pair<double, double> Bootstrap(const std::vector<double>& x, int resamples) {
-  std::mt19937 rng(12345);
-  std::uniform_int_distribution<size_t> pick(0, x.size() - 1);
-  std::vector<double> means;
-  for (int r = 0; r < resamples; ++r) {
-    double s = 0;
-    for (size_t i = 0; i < x.size(); ++i) s += x[pick(rng)];
-    means.push_back(s / x.size());
-  }
-  std::sort(means.begin(), means.end());
-  auto q = [&](double p) {
-    const double h = (means.size() - 1) * p;
-    const size_t lo = static_cast<size_t>(h);
-    return means[lo] + (h - lo) * (means[std::min(lo + 1, means.size() - 1)] - means[lo]);
-  };
-  return {q(0.025), q(0.975)};
-}
 
 double Binomial(int n, int k) {
   double c = 1;
@@ -111,7 +90,7 @@ TEST_F(StatsCliTest, RescoreIntervalsAgreeWithAnIndependentBootstrap) {
   EXPECT_GE(mean, 0.6);
   EXPECT_LE(mean, 0.7);
   for (const char* metric : {"success", "spl", "ndtw", "distance_to_goal"}) {
-    const auto [lo, hi] = Bootstrap(Column(r["episodes"], metric), 40000);
+    const auto [lo, hi] = testing::IndependentBootstrap(Column(r["episodes"], metric), 40000, 12345);
     const Json& ci = r["aggregate_ci95"][metric];
     ASSERT_TRUE(ci.is_array()) << metric << ": " << ci;
     // Monte-Carlo noise of a 2.5% quantile over 40000 resamples, plus one
@@ -156,7 +135,7 @@ TEST_F(StatsCliTest, CompareGivesTheExactMcNemarPAndAPairedInterval) {
   EXPECT_NEAR(sr["diff"].get<double>(), double(only_b - only_a) / kEpisodes, 1e-12);
   const Json& spl = j["metrics"]["spl"];
   EXPECT_EQ(spl["test"], "paired_permutation");
-  const auto [lo, hi] = Bootstrap(spl_diff, 40000);
+  const auto [lo, hi] = testing::IndependentBootstrap(spl_diff, 40000, 12345);
   EXPECT_NEAR(spl["ci95"][0].get<double>(), lo, 0.02);
   EXPECT_NEAR(spl["ci95"][1].get<double>(), hi, 0.02);
   for (const char* key : {"a", "b", "diff", "ci95", "p_value", "test"}) {

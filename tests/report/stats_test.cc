@@ -5,33 +5,14 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
-#include <random>
+
+#include "tests/test_util.h"
 
 namespace agnav::report {
 namespace {
 
-// An independent percentile bootstrap: 32-bit Mersenne Twister through the
-// standard library's sampler, numpy's interpolation.
-std::pair<double, double> IndependentBootstrap(const std::vector<double>& x, int resamples,
-                                               unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<size_t> pick(0, x.size() - 1);
-  std::vector<double> means;
-  for (int r = 0; r < resamples; ++r) {
-    double s = 0;
-    for (size_t i = 0; i < x.size(); ++i) s += x[pick(rng)];
-    means.push_back(s / x.size());
-  }
-  std::sort(means.begin(), means.end());
-  auto q = [&](double p) {
-    const double h = (means.size() - 1) * p;
-    const size_t lo = static_cast<size_t>(h);
-    return means[lo] + (h - lo) * (means[std::min(lo + 1, means.size() - 1)] - means[lo]);
-  };
-  return {q(0.025), q(0.975)};
-}
+using testing::IndependentBootstrap;
 
 TEST(StatsTest, McNemarExactPIsTheTwoSidedBinomialTail) {
   // b = 1, c = 9: 2 * (C(10,0) + C(10,1)) / 2^10.

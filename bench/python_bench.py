@@ -1,7 +1,7 @@
-"""`agnav bench python`: get_observations() in a Python loop against the C++
-render of the same rig at the same pose, in the same run (a ratio: machines
-are shared and noisy), and two Simulators on two Python threads against one
-(rendering releases the GIL).
+"""`agnav bench python` (installed beside the extension as agnav.bench):
+get_observations() in a Python loop against the C++ render of the same rig at
+the same pose, in the same run (a ratio: machines are shared and noisy), and
+two Simulators on two Python threads against one (rendering releases the GIL).
 
     python3 -m agnav.bench --dataset DIR --scene ID [--size 512] [--renders 20]
 """
