@@ -35,7 +35,9 @@ class Model {
  public:
   Model() {
     server_.Script({[this](const httplib::Request& q, httplib::Response& r) {
+      const int slow = slow_ms_;
       ++in_flight_;
+      if (slow > 0) ++slow_in_flight_;
       const std::string id = Sha256Hex(std::string_view(q.body)).substr(0, 16);
       {
         std::lock_guard<std::mutex> lock(mu_);
@@ -55,10 +57,10 @@ class Model {
       }
       // 20-50 ms: the run's time is mostly waiting, as with a real model, so
       // the kills land the same way on fast and slow machines.
-      const int slow = slow_ms_;
       std::this_thread::sleep_for(
           std::chrono::milliseconds(slow > 0 ? slow : 20 + (id[0] % 4) * 10));
       r.set_content(Completion(message).dump(), "application/json");
+      if (slow > 0) --slow_in_flight_;
       --in_flight_;
     }});
   }
@@ -68,7 +70,9 @@ class Model {
     return bodies_;
   }
   int in_flight() const { return in_flight_; }
-  // Every answer takes `ms` (0: the usual 20-50 ms).
+  // Calls under way that began after SetSlow(ms > 0): ones that take `ms`.
+  int slow_in_flight() const { return slow_in_flight_; }
+  // Every answer to a request received from now on takes `ms` (0: the usual 20-50 ms).
   void SetSlow(int ms) { slow_ms_ = ms; }
 
  private:
@@ -76,6 +80,7 @@ class Model {
   std::mutex mu_;
   std::vector<std::string> bodies_;
   std::atomic<int> in_flight_{0};
+  std::atomic<int> slow_in_flight_{0};
   std::atomic<int> slow_ms_{0};
 };
 
@@ -269,11 +274,13 @@ TEST_F(CrashTest, ASecondStopSignalAbandonsTheModelCallUnderWay) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   model_.SetSlow(4000);
-  for (int i = 0; i < 2000 && model_.in_flight() == 0; ++i) {
+  // A slow call under way (not a usual one that began before SetSlow and
+  // may end before the signal lands).
+  for (int i = 0; i < 2000 && model_.slow_in_flight() == 0; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the slow call under way
-  ASSERT_GT(model_.in_flight(), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_GT(model_.slow_in_flight(), 0);
   ::kill(pid, SIGUSR1);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   int status = 0;
