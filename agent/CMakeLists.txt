@@ -20,4 +20,5 @@ add_library(agnav_agent answer.cc cached_policy.cc endpoint.cc harness.cc http_c
 add_library(agnav::agent ALIAS agnav_agent)
 target_link_libraries(agnav_agent PUBLIC agnav::sim agnav::render agnav::nav agnav::store agnav::base
   PRIVATE CURL::libcurl ${OPENCV_IMGCODECS} ${OPENCV_IMGPROC} ${OPENCV_CORE})
-target_include_directories(agnav_agent PRIVATE /usr/include/opencv4 ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(agnav_agent SYSTEM PRIVATE /usr/include/opencv4)
+target_include_directories(agnav_agent PRIVATE ${CMAKE_BINARY_DIR}/generated)

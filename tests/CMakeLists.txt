@@ -37,7 +37,7 @@ agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test
   cli/report_viewer_test.cc
   LIBS agnav::base agnav::store agnav_fake_openai ${OPENCV_CORE} ${OPENCV_IMGCODECS})
 # The viewer test decodes Chromium's screenshots with OpenCV.
-target_include_directories(cli_test PRIVATE /usr/include/opencv4)
+target_include_directories(cli_test SYSTEM PRIVATE /usr/include/opencv4)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES

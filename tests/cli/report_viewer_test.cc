@@ -185,7 +185,7 @@ TEST_F(ReportViewerTest, PagesShowToolTablesTrajectoryNavigationAndRunsSideBySid
   const std::string second = std::to_string((*list)[1].episode_id);
   const std::string page =
       Dom(*dir_, *dir_ / "html/run0/episode-" + first + ".html", "episode");
-  for (const std::string want : std::vector<std::string>{
+  for (const std::string& want : std::vector<std::string>{
            "class=\"depth\"", "class=\"moves\"", "raw tool calls (JSON)", "class=\"view\"",
         "class=\"mark\"", "preview", "executed: turn", "rel=\"next\" href=\"episode-" + second,
         "../compare/episode-" + first + ".html", "class=\"goal-radius\"", "class=\"start\"",

@@ -83,7 +83,9 @@ TEST_F(RunLockTest, ASecondRunRefusesAtOnceNamingTheHolderOrWaitsForIt) {
   for (const auto& [body, n] : Sent()) EXPECT_EQ(n, 1) << "a request was sent " << n << " times";
   auto store = store::RunStore::OpenReadOnly(dir_ / "run/run.sqlite");
   ASSERT_OK_R(store);
-  for (const auto& e : *(*store)->Episodes()) EXPECT_EQ(e.status, store::kEpisodeDone);
+  auto episodes = (*store)->Episodes();  // held: a range-for over *temporary would dangle
+  ASSERT_OK_R(episodes);
+  for (const auto& e : *episodes) EXPECT_EQ(e.status, store::kEpisodeDone);
 }
 
 TEST_F(RunLockTest, TheLockOfAKilledRunIsTakenOver) {
