@@ -738,24 +738,78 @@ Result<std::string> EpisodePage(PageContext* ctx, const store::RunEpisode& e,
   return p + nav;
 }
 
+// A run's store, opened once for all its pages, and its episodes (in the
+// store's order, and by id).
+struct StoredRun {
+  std::unique_ptr<store::RunStore> store;
+  std::vector<store::RunEpisode> episodes;
+  std::map<int64_t, size_t> by_id;
+  const store::RunEpisode* Find(int64_t id) const {
+    auto it = by_id.find(id);
+    return it == by_id.end() ? nullptr : &episodes[it->second];
+  }
+};
+
+Result<std::vector<StoredRun>> OpenRuns(const std::vector<report::RunReport>& runs) {
+  std::vector<StoredRun> out;
+  for (const auto& r : runs) {
+    StoredRun s;
+    ASSIGN_OR_RETURN(s.store, report::OpenRun(r.run_dir));
+    ASSIGN_OR_RETURN(s.episodes, s.store->Episodes());
+    for (size_t i = 0; i < s.episodes.size(); ++i) s.by_id[s.episodes[i].episode_id] = i;
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// Episodes done by two or more of the runs: each gets a side-by-side page.
+std::set<int64_t> SharedEpisodes(const std::vector<StoredRun>& runs) {
+  std::map<int64_t, int> runs_of;
+  for (const auto& r : runs) {
+    for (const auto& e : r.episodes) {
+      if (e.status == store::kEpisodeDone) ++runs_of[e.episode_id];
+    }
+  }
+  std::set<int64_t> ids;
+  for (const auto& [id, n] : runs_of) {
+    if (n >= 2) ids.insert(id);
+  }
+  return ids;
+}
+
+// One run's column of a side-by-side page.
+std::string CompareColumn(const store::RunEpisode& e, const std::vector<store::StepRecord>& steps,
+                          const std::string& label, const std::string& colour, size_t ri) {
+  std::string step_list;
+  for (const auto& s : steps) {
+    std::string calls;
+    for (const Json& c : s.tool_calls) {
+      calls += (calls.empty() ? "" : ", ") + c.value("name", std::string("?"));
+    }
+    step_list += "<li>" + HtmlEscape(calls) + "</li>";
+  }
+  return "<td style=\"vertical-align:top;text-align:left\"><h2 style=\"color:" + colour + "\">" +
+         HtmlEscape(label) + "</h2><p>" + HtmlEscape(e.status) + ", " + HtmlEscape(e.end_reason) +
+         "; SR " + Fmt(MetricOf(e, "success"), 0) + ", SPL " + Fmt(MetricOf(e, "spl")) + ", NE " +
+         Fmt(MetricOf(e, "distance_to_goal")) + " m, " + std::to_string(steps.size()) +
+         " steps</p><p><a href=\"../run" + std::to_string(ri) + "/" + EpisodePageName(e.episode_id) +
+         "\">its episode page</a></p><ol start=\"0\">" + step_list + "</ol></td>";
+}
+
 // An episode run by several of the runs: each run's outcome side by side,
 // their trajectories overlaid on one map.
-Result<std::string> ComparePage(const std::vector<report::RunReport>& runs, int64_t id,
-                                Scenes* scenes, bool images) {
+Result<std::string> ComparePage(const std::vector<report::RunReport>& runs,
+                                const std::vector<StoredRun>& stored, int64_t id, Scenes* scenes,
+                                bool images) {
   std::string cols, instruction;
   std::vector<TrajectoryLayer> layers;
   std::vector<Vec3> gt;
   Json info;
   std::string scene_id;
   for (size_t ri = 0; ri < runs.size(); ++ri) {
-    ASSIGN_OR_RETURN(auto store, report::OpenRun(runs[ri].run_dir));
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
-    const store::RunEpisode* e = nullptr;
-    for (const auto& x : episodes) {
-      if (x.episode_id == id) e = &x;
-    }
+    const store::RunEpisode* e = stored[ri].Find(id);
     if (!e) continue;
-    ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, store->LoadSteps(id));
+    ASSIGN_OR_RETURN(std::vector<store::StepRecord> steps, stored[ri].store->LoadSteps(id));
     const std::string label = runs[ri].Label(report::TableKind::kMain);
     const std::string colour = kColours[ri % 8];
     layers.push_back(LayerOf(*e, steps, label, colour));
@@ -765,18 +819,7 @@ Result<std::string> ComparePage(const std::vector<report::RunReport>& runs, int6
       instruction = e->info.value("instruction", "");
       for (const Json& q : e->info.value("reference", Json::array())) gt.push_back(q.get<Vec3>());
     }
-    std::string step_list;
-    for (const auto& s : steps) {
-      std::string calls;
-      for (const Json& c : s.tool_calls) calls += (calls.empty() ? "" : ", ") + c.value("name", std::string("?"));
-      step_list += "<li>" + HtmlEscape(calls) + "</li>";
-    }
-    cols += "<td style=\"vertical-align:top;text-align:left\"><h2 style=\"color:" + colour + "\">" +
-            HtmlEscape(label) + "</h2><p>" + HtmlEscape(e->status) + ", " + HtmlEscape(e->end_reason) +
-            "; SR " + Fmt(MetricOf(*e, "success"), 0) + ", SPL " + Fmt(MetricOf(*e, "spl")) + ", NE " +
-            Fmt(MetricOf(*e, "distance_to_goal")) + " m, " + std::to_string(steps.size()) +
-            " steps</p><p><a href=\"../run" + std::to_string(ri) + "/" + EpisodePageName(id) +
-            "\">its episode page</a></p><ol start=\"0\">" + step_list + "</ol></td>";
+    cols += CompareColumn(*e, steps, label, colour, ri);
   }
   static const Scenes::Loaded kNone;
   const Scenes::Loaded& scene = images ? scenes->Get(scene_id) : kNone;
@@ -784,23 +827,6 @@ Result<std::string> ComparePage(const std::vector<report::RunReport>& runs, int6
          ", side by side</h1><p class=\"instruction\">" + HtmlEscape(instruction) + "</p>" +
          TrajectorySvg(scene.floor, gt, GoalsOf(info, gt), layers) +
          "<table class=\"side-by-side\"><tbody><tr>" + cols + "</tr></tbody></table>";
-}
-
-// Episodes done by two or more of the runs: each gets a side-by-side page.
-Result<std::set<int64_t>> SharedEpisodes(const std::vector<report::RunReport>& runs) {
-  std::map<int64_t, int> runs_of;
-  for (const auto& r : runs) {
-    ASSIGN_OR_RETURN(auto store, report::OpenRun(r.run_dir));
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
-    for (const auto& e : episodes) {
-      if (e.status == store::kEpisodeDone) ++runs_of[e.episode_id];
-    }
-  }
-  std::set<int64_t> ids;
-  for (const auto& [id, n] : runs_of) {
-    if (n >= 2) ids.insert(id);
-  }
-  return ids;
 }
 
 // How a run's views are redrawn, from its stored config (read by the
@@ -907,6 +933,7 @@ Result<std::vector<double>> WriteRunPages(PageContext* ctx, store::RunStore* sto
 
 // The side-by-side pages; returns the index's section linking them.
 Result<std::string> WriteComparePages(const std::vector<report::RunReport>& runs,
+                                      const std::vector<StoredRun>& stored,
                                       const std::set<int64_t>& ids, const HtmlReportOptions& o,
                                       OutputDir* out, int* pages) {
   if (ids.empty()) return std::string();
@@ -921,7 +948,7 @@ Result<std::string> WriteComparePages(const std::vector<report::RunReport>& runs
   }
   std::string links;
   for (int64_t id : ids) {
-    ASSIGN_OR_RETURN(std::string p, ComparePage(runs, id, &scenes, o.images));
+    ASSIGN_OR_RETURN(std::string p, ComparePage(runs, stored, id, &scenes, o.images));
     RETURN_IF_ERROR(out->Write("compare/" + EpisodePageName(id),
                                Page("Episode " + std::to_string(id) + ", side by side", p)));
     ++*pages;
@@ -950,15 +977,15 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       }
     }
   }
-  ASSIGN_OR_RETURN(const std::set<int64_t> compare_ids, SharedEpisodes(runs));
+  ASSIGN_OR_RETURN(const std::vector<StoredRun> stored, OpenRuns(runs));
+  const std::set<int64_t> compare_ids = SharedEpisodes(stored);
   std::vector<Series> sr, cost, tools_per_step;
   for (size_t ri = 0; ri < runs.size(); ++ri) {
     const report::RunReport& run = runs[ri];
     const std::string label = run.Label(report::TableKind::kMain);
     const std::string dir = "run" + std::to_string(ri);
     const std::string store_path = report::RunStorePath(run.run_dir);
-    ASSIGN_OR_RETURN(auto store, report::OpenRun(run.run_dir));
-    ASSIGN_OR_RETURN(std::vector<store::RunEpisode> episodes, store->Episodes());
+    const std::vector<store::RunEpisode>& episodes = stored[ri].episodes;
     // The response cache, for the model's text.
     std::unique_ptr<store::ResponseCache> cache;
     const std::string cache_path =
@@ -984,14 +1011,15 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     PageContext ctx{o,         out,     dir,         label,       v.rig,
                     v.jpeg_quality, v.map_px, v.with_candidates, v.tools, v.candidate_options,
                     cache.get(), scenes,  compare_ids, &images};
-    ASSIGN_OR_RETURN(std::vector<double> costs, WriteRunPages(&ctx, store.get(), episodes, &pages));
+    ASSIGN_OR_RETURN(std::vector<double> costs,
+                     WriteRunPages(&ctx, stored[ri].store.get(), episodes, &pages));
     Series s_cost{label, {}};
     for (size_t i = 0; i < costs.size(); ++i) s_cost.points.push_back({double(i + 1), costs[i]});
     cost.push_back(s_cost);
   }
   body += "</ul>\n";
   ASSIGN_OR_RETURN(std::string side_by_side,
-                   WriteComparePages(runs, compare_ids, o, &out, &pages));
+                   WriteComparePages(runs, stored, compare_ids, o, &out, &pages));
   body += side_by_side;
   for (report::TableKind k : {report::TableKind::kMain, report::TableKind::kAblation,
                               report::TableKind::kBackbone, report::TableKind::kTools}) {
