@@ -688,8 +688,11 @@ double Rate(const std::vector<double>& at, double from, double to) {
 }
 
 // A real run, 8 episodes in flight, at 1,200 requests a minute (20 a second)
-// for 4 s: the rate holds within 10% either way; shard 0 of 2 takes half of
-// the run's limit, unless policy.limits_per is process.
+// for 4 s: the rate never passes the limit by more than 10%, and the limiter
+// does not hold it far below (75%: the episodes' own work between requests,
+// on a loaded 2-core machine, has been seen to keep the run at 90% of 20/s);
+// shard 0 of 2 takes half of the run's limit (at most 11/s, where the whole
+// limit would be at least 15), unless policy.limits_per is process.
 TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) {
   testing::TempDir dir;
   SynthDataset(dir, 16);
@@ -736,7 +739,7 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
     std::fprintf(stderr, "shard %s limits_per %s: %.1f requests/s (limit %.0f)\n",
                  k.shard.c_str(), k.limits_per.c_str(), rate, k.rate);
     EXPECT_LE(rate, 1.1 * k.rate);
-    EXPECT_GE(rate, 0.9 * k.rate);
+    EXPECT_GE(rate, 0.75 * k.rate);
     EXPECT_LE(Rate(at, t0, t0 + 1), 2.1 * k.rate);  // the burst is one second's worth
   }
 }
