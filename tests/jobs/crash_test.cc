@@ -190,7 +190,15 @@ TEST_F(CrashTest, KilledRunsFinishWithTheUninterruptedResultsAndNeverPayTwice) {
     const size_t before = model_.bodies().size();
     // Alternating 1 and 2 episodes in flight (not part of the run's identity).
     const int pid = testing::SpawnAgnav({"run", config, "--parallel", round % 2 ? "2" : "1"});
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    if (round % 3 == 2) {
+      // Every third kill waits for a model call under way: at random delays
+      // alone, a loaded machine may spend them all before the first call.
+      for (int i = 0; i < 1500 && model_.in_flight() == 0; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    }
     const bool in_call = model_.in_flight() > 0;
     ::kill(pid, SIGKILL);
     const int rc = Wait(pid);
