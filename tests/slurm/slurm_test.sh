@@ -95,9 +95,13 @@ for _ in $(seq 1 600); do
     grep -q "(restart 1)" "$T/requeue-0.log" && grep -q "agnav exited" "$T/requeue-0.log"; then
     break
   fi
-  # Slurm holds a requeued job back a while (BeginTime); start it now.
-  if squeue -h -j "$JOB" -t PD -o '%i %r' 2> /dev/null | grep -q BeginTime; then
-    scontrol update jobid="${JOB}_0" StartTime=now > /dev/null 2>&1 || true
+  # Slurm holds a requeued job back a while (BeginTime); bring it forward,
+  # once, to 3 s from now. Not to now: a launch in the same second as the
+  # kill meets the old instance's revoked credential on the node ("Job
+  # credential revoked"), and Slurm then kills the job instead of running it.
+  if [ -z "${hastened:-}" ] &&
+    squeue -h -j "$JOB" -t PD -o '%i %r' 2> /dev/null | grep -q BeginTime; then
+    scontrol update jobid="${JOB}_0" StartTime=now+3 > /dev/null 2>&1 && hastened=1
   fi
   sleep 0.5
 done
