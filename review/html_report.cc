@@ -332,11 +332,7 @@ struct PageContext {
   const HtmlReportOptions& o;
   OutputDir& out;
   std::string dir, label;
-  render::Rig rig;
-  int jpeg_quality, map_px;
-  bool with_candidates;
-  agent::ToolConfig tools;
-  agent::CandidateOptions candidate_options;
+  const agent::HarnessConfig& views;  // the rig, tools, candidates and image settings
   store::ResponseCache* cache;  // may be null
   Scenes& scenes;
   const std::set<int64_t>& compare_ids;  // episodes with a side-by-side page
@@ -641,19 +637,21 @@ Result<std::string> StepSection(PageContext* ctx, const store::RunEpisode& e,
   const Scenes::Loaded& scene = ctx->o.images ? ctx->scenes.Get(e.scene_id) : kNone;
   if (render::Renderer* renderer = scene.renderer.get()) {
     Pose pose{Position(s.pose_before), s.pose_before.value("yaw", 0.0)};
-    render::Observation obs = renderer->Render(ctx->rig, pose);
+    const render::Rig& rig = ctx->views.rig();
+    render::Observation obs = renderer->Render(rig, pose);
     std::vector<std::vector<agent::Marker>> markers(obs.views.size());
     std::vector<agent::Candidate> candidates;
-    if (ctx->with_candidates) {
+    if (ctx->views.with_candidates()) {
       agent::BodyPoints body;
-      body.Build(obs, ctx->rig, ctx->tools);
-      candidates = agent::ProposeCandidates(obs, ctx->rig, body, ctx->tools, ctx->candidate_options);
+      body.Build(obs, rig, ctx->views.tools);
+      candidates =
+          agent::ProposeCandidates(obs, rig, body, ctx->views.tools, ctx->views.candidates);
       markers = agent::CandidateMarkers(candidates, static_cast<int>(obs.views.size()));
     }
-    const auto marks = MarksOfStep(s, ctx->rig, candidates);
+    const auto marks = MarksOfStep(s, rig, candidates);
     p += "<div class=\"views\">";
     for (size_t v = 0; v < obs.views.size(); ++v) {
-      auto jpeg = agent::EncodeJpeg(obs.views[v], ctx->jpeg_quality, markers[v]);
+      auto jpeg = agent::EncodeJpeg(obs.views[v], ctx->views.jpeg_quality, markers[v]);
       if (!jpeg.ok()) continue;
       const std::string base = "ep" + std::to_string(e.episode_id) + "_s" + std::to_string(s.step) +
                                "_v" + std::to_string(v);
@@ -668,14 +666,14 @@ Result<std::string> StepSection(PageContext* ctx, const store::RunEpisode& e,
           "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" +
               HtmlEscape(alt) + "</title><style>html,body{margin:0;padding:0;overflow:hidden}"
               "svg{display:block}</style></head><body>" +
-              ViewSvg(base + ".jpg", ctx->rig, ctx->rig.camera.width, marks[v], alt, true) +
+              ViewSvg(base + ".jpg", rig, rig.camera.width, marks[v], alt, true) +
               "</body></html>\n"));
       p += "<a href=\"img/" + base + ".html\">" +
-           ViewSvg("img/" + base + ".jpg", ctx->rig, 192, marks[v], alt, false) + "</a>";
+           ViewSvg("img/" + base + ".jpg", rig, 192, marks[v], alt, false) + "</a>";
     }
     std::vector<Vec3> step_nodes(nodes.begin(), nodes.begin() + k + 1);
     agent::MapImageOptions mo;
-    mo.size_px = ctx->map_px;
+    mo.size_px = ctx->views.map_size_px;
     auto map = agent::DrawMapImage({step_nodes, dense, pose}, mo);
     if (map.ok()) {
       const std::string name = "img/ep" + std::to_string(e.episode_id) + "_s" +
@@ -834,27 +832,15 @@ Result<std::string> ComparePage(const std::vector<report::RunReport>& runs,
 // A run whose model chose among numbered candidates saw them on its views:
 // they are proposed again from the redrawn observation (the proposer is
 // deterministic) and drawn the same way.
-struct RunViews {
-  render::Rig rig;
-  int jpeg_quality = 90, map_px = 384;
-  bool with_candidates = false;
-  agent::ToolConfig tools;
-  agent::CandidateOptions candidate_options;
-};
-
-RunViews ReadRunViews(const report::RunReport& run, const std::string& store_path,
-                      const std::string& label, Scenes* scenes, Json* notes) {
-  RunViews v;
+// Returns the run's harness settings (the defaults where they cannot be read).
+agent::HarnessConfig ReadRunViews(const report::RunReport& run, const std::string& store_path,
+                                  const std::string& label, Scenes* scenes, Json* notes) {
+  agent::HarnessConfig v;
   auto read = ReadViewConfig(run.config, store_path);
   if (!read.ok()) {
     notes->push_back(label + ": views not redrawn: " + read.status().message());
   } else {
-    v.rig = read->harness.sim.rig;
-    v.jpeg_quality = read->harness.jpeg_quality;
-    v.map_px = read->harness.map_size_px;
-    v.with_candidates = read->harness.with_candidates();
-    v.tools = read->harness.tools;
-    v.candidate_options = read->harness.candidates;
+    v = std::move(read->harness);
     scenes->render = read->render;
   }
   auto ds = store::Dataset::Open(run.location.value("dataset", ""), false);
@@ -995,8 +981,8 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
       if (c.ok()) cache = std::move(c).value();
     }
     Scenes scenes;
-    const RunViews v =
-        o.images ? ReadRunViews(run, store_path, label, &scenes, &notes) : RunViews();
+    const agent::HarnessConfig views =
+        o.images ? ReadRunViews(run, store_path, label, &scenes, &notes) : agent::HarnessConfig();
     const size_t done = StepSeries(episodes, label, &sr);
     Series tps{label, {}};
     const Json per = run.tools.value("tools", Json::object());
@@ -1008,9 +994,7 @@ Result<Json> WriteHtmlReport(const std::vector<report::RunReport>& runs,
     body += "<li>" + HtmlEscape(label) + " (" + HtmlEscape(run.run_dir) +
             "): " + std::to_string(done) + " of " + std::to_string(run.manifest) +
             " episodes done; <a href=\"" + dir + "/index.html\">episodes</a></li>";
-    PageContext ctx{o,         out,     dir,         label,       v.rig,
-                    v.jpeg_quality, v.map_px, v.with_candidates, v.tools, v.candidate_options,
-                    cache.get(), scenes,  compare_ids, &images};
+    PageContext ctx{o, out, dir, label, views, cache.get(), scenes, compare_ids, &images};
     ASSIGN_OR_RETURN(std::vector<double> costs,
                      WriteRunPages(&ctx, stored[ri].store.get(), episodes, &pages));
     Series s_cost{label, {}};
