@@ -61,8 +61,7 @@ class CachedPolicy : public Policy {
         if (shape.ok()) return Hit(std::move(*message), *hit, env.key);
         const std::string what = cache_->path() + ": entry " + env.key + " (episode " +
                                  std::to_string(view.episode->episode_id) + " step " +
-                                 std::to_string(view.step) + " turn " +
-                                 std::to_string(view.turn) +
+                                 std::to_string(view.step) + " turn " + std::to_string(view.turn) +
                                  "): the cached answer is malformed: " + shape.message();
         if (mode_ == CacheMode::kReplay) {
           return Status::InvalidArgument(what + "; replay cannot ask the model again");

@@ -80,8 +80,7 @@ Json HarnessConfig::ToJson() const {
   return Json{{"sim", sim.ToJson()}, {"harness", harness}};
 }
 
-Result<HarnessConfig> HarnessConfig::FromConfig(const sim::SimOptions& sim,
-                                                ConfigReader* harness) {
+Result<HarnessConfig> HarnessConfig::FromConfig(const sim::SimOptions& sim, ConfigReader* harness) {
   HarnessConfig c;
   c.sim = sim;
   ASSIGN_OR_RETURN(c.tools, ToolConfig::FromConfig(harness));
@@ -106,10 +105,11 @@ Result<HarnessConfig> HarnessConfig::FromConfig(const sim::SimOptions& sim,
     return prompts.status().WithContext(harness->origin() + ": harness.prompt_dir");
   c.prompts = std::move(prompts).value();
   // Every placeholder must be one the harness fills.
-  RETURN_IF_ERROR(c.SystemPrompt().status().WithContext(harness->origin() + ": harness.prompt_dir"));
+  RETURN_IF_ERROR(
+      c.SystemPrompt().status().WithContext(harness->origin() + ": harness.prompt_dir"));
   RETURN_IF_ERROR(c.Reminder().status().WithContext(harness->origin() + ": harness.prompt_dir"));
-  RETURN_IF_ERROR(c.StepText("", 0, "").status().WithContext(harness->origin() +
-                                                              ": harness.prompt_dir"));
+  RETURN_IF_ERROR(
+      c.StepText("", 0, "").status().WithContext(harness->origin() + ": harness.prompt_dir"));
   return c;
 }
 
@@ -145,9 +145,9 @@ Result<std::string> HarnessConfig::SystemPrompt() const {
                                  : "node i is where decision step i began, counting from 0"}};
   // The inputs this run shows, then the tools it offers, each described once.
   std::string inputs;
-  for (const auto& [on, name] : {std::pair{candidates, "input_candidates"},
-                                 std::pair{depth_images, "input_depth"},
-                                 std::pair{map_image, "input_map"}}) {
+  for (const auto& [on, name] :
+       {std::pair{candidates, "input_candidates"}, std::pair{depth_images, "input_depth"},
+        std::pair{map_image, "input_map"}}) {
     if (!on) continue;
     ASSIGN_OR_RETURN(std::string t, prompts.Get(name));
     ASSIGN_OR_RETURN(std::string filled, FillTemplate(t, values, std::string(name) + ".txt"));
@@ -178,7 +178,7 @@ Result<std::string> HarnessConfig::Reminder() const {
   for (const char* tool : {"query_depth", "recall", "move_to", "stop"}) {
     if (!HasTool(tool)) continue;
     names.push_back(std::string(tool) == "move_to" && with_candidates() ? "move_to_candidate"
-                                                                             : tool);
+                                                                        : tool);
   }
   ASSIGN_OR_RETURN(std::string t, prompts.Get("reminder"));
   return FillTemplate(t, {{"tool_names", OrList(names)}}, "reminder.txt");
@@ -187,8 +187,9 @@ Result<std::string> HarnessConfig::Reminder() const {
 Result<std::string> HarnessConfig::StepText(const std::string& instruction, int step,
                                             const std::string& history_text) const {
   ASSIGN_OR_RETURN(std::string t, prompts.Get("step"));
-  const std::string h =
-      history != HistoryMode::kActions ? "" : " History: " + (history_text.empty() ? "(none yet)" : history_text);
+  const std::string h = history != HistoryMode::kActions
+                            ? ""
+                            : " History: " + (history_text.empty() ? "(none yet)" : history_text);
   return FillTemplate(t,
                       {{"instruction", instruction},
                        {"step", std::to_string(step)},
@@ -354,9 +355,7 @@ struct ToolOutcome {
   std::string status = "ok";
 };
 
-ToolOutcome Invalid(const std::string& error) {
-  return ToolOutcome{{{"error", error}}, "invalid"};
-}
+ToolOutcome Invalid(const std::string& error) { return ToolOutcome{{{"error", error}}, "invalid"}; }
 
 // One episode in flight (RunEpisode's state): the step loop, one handler
 // per tool, and the action accounting in one place (Move).
@@ -605,8 +604,8 @@ class EpisodeRun {
       }
       DepthSample s = QueryDepth(obs_, c_.sim.rig, body_, int((*a)[0]), (*a)[1], (*a)[2], c_.tools);
       if (!s.in_range) o.status = "invalid";
-      Json point = {{"view", (*a)[0]},   {"u", (*a)[1]},          {"v", (*a)[2]},
-                    {"depth_m", s.depth_m}, {"min_m", s.min_m},   {"mean_m", s.mean_m},
+      Json point = {{"view", (*a)[0]},        {"u", (*a)[1]},     {"v", (*a)[2]},
+                    {"depth_m", s.depth_m},   {"min_m", s.min_m}, {"mean_m", s.mean_m},
                     {"median_m", s.median_m}, {"valid", s.valid}};
       // As Habitat's depth sensor: a surface beyond its range reads the range.
       if (s.depth_m >= renderer_->max_depth_m() - 1e-4) {
@@ -676,8 +675,8 @@ class EpisodeRun {
                        std::to_string(c_.RecallCapacity()) + " images: harness.recall_cache)");
       }
       return Invalid("no node " + node + " view " + view + " (nodes 0.." +
-                     std::to_string(now_.step) + ", views 0.." + std::to_string(c_.sim.rig.views - 1) +
-                     ")");
+                     std::to_string(now_.step) + ", views 0.." +
+                     std::to_string(c_.sim.rig.views - 1) + ")");
     }
     now_.recalled.push_back(TextPart("Recalled node " + node + ", view " + view + ":"));
     now_.recalled.push_back(ImagePart("image/jpeg", *image, c_.image_detail_name()));
@@ -693,8 +692,9 @@ class EpisodeRun {
     now_.plan = plan;
     now_.substeps = nav::ExecuteMove(query_, plan.theta, plan.rho, &pose_);
     now_.moved = true;
-    out_.actions += static_cast<int>(std::lround(std::abs(plan.theta) * 180 / M_PI / nav::kTurnDeg)) +
-                    static_cast<int>(now_.substeps.size());
+    out_.actions +=
+        static_cast<int>(std::lround(std::abs(plan.theta) * 180 / M_PI / nav::kTurnDeg)) +
+        static_cast<int>(now_.substeps.size());
   }
 
   // The dense path with its distances, the pose after, the sink.
@@ -728,9 +728,9 @@ class EpisodeRun {
   BodyPoints body_;  // the step's body-height points, shared by all its plans
   std::vector<std::string> jpegs_, pngs_;
   std::vector<Candidate> candidates_;
-  std::vector<std::string> history_;          // one line per past step (harness.history)
-  std::vector<Vec3> nodes_;                   // pose of each decision node (B_t)
-  std::vector<Vec3> dense_;                   // the dense path so far (B_t)
+  std::vector<std::string> history_;  // one line per past step (harness.history)
+  std::vector<Vec3> nodes_;           // pose of each decision node (B_t)
+  std::vector<Vec3> dense_;           // the dense path so far (B_t)
   std::deque<std::pair<std::pair<int64_t, int64_t>, std::string>> recall_cache_;  // C_t
   StepState now_;
 };
@@ -742,7 +742,8 @@ Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::Na
                                  render::Renderer* renderer, const StepSink& sink) {
   Pose start{ep.start_position, nav::YawFromQuaternion(ep.start_rotation)};
   auto snapped = session.Snap(query, start, c.sim.max_snap_m);
-  if (!snapped.ok()) return snapped.status().WithContext("episode " + std::to_string(ep.episode_id));
+  if (!snapped.ok())
+    return snapped.status().WithContext("episode " + std::to_string(ep.episode_id));
   EpisodeRun run(query, ep, c, policy, renderer, sink);
   return run.Run(snapped->pose);
 }

@@ -63,12 +63,12 @@ struct HarnessConfig {
   // The depth sensor's range (render.max_depth_m), for what the prompts say
   // of depth images; set by the run from its render options.
   double depth_range_m = 10.0;
-  bool map_image = true;      // B_t (PNG)
-  int jpeg_quality = 90;      // [1, 100]
-  int map_size_px = 384;      // [64, 4096]
+  bool map_image = true;  // B_t (PNG)
+  int jpeg_quality = 90;  // [1, 100]
+  int map_size_px = 384;  // [64, 4096]
   ImageDetail image_detail = ImageDetail::kUnset;
-  std::string prompt_dir;     // edited templates; empty = the built-in agent/prompts
-  PromptTemplates prompts;    // loaded by FromConfig (built-in by default)
+  std::string prompt_dir;   // edited templates; empty = the built-in agent/prompts
+  PromptTemplates prompts;  // loaded by FromConfig (built-in by default)
   ActionMode action = ActionMode::kPixel;
   CandidateOptions candidates;  // kCandidates only
   HistoryMode history = HistoryMode::kNone;

@@ -35,9 +35,10 @@ Result<PolicyConfig> PolicyConfig::FromConfig(ConfigReader* r) {
   return p;
 }
 
-Result<std::unique_ptr<Policy>> PolicyConfig::Make(
-    const ToolConfig& tools, const OpenAiHooks& hooks,
-    std::shared_ptr<store::ResponseCache> cache, CacheMode mode) const {
+Result<std::unique_ptr<Policy>> PolicyConfig::Make(const ToolConfig& tools,
+                                                   const OpenAiHooks& hooks,
+                                                   std::shared_ptr<store::ResponseCache> cache,
+                                                   CacheMode mode) const {
   if (type == PolicyType::kRandom) return NewRandomPolicy(seed, stop_probability);
   if (type == PolicyType::kOpenAi) {
     std::unique_ptr<Policy> inner;

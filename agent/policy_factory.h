@@ -17,8 +17,9 @@
 namespace agnav::agent {
 
 enum class PolicyType { kOracle, kRandom, kOpenAi };
-inline constexpr EnumName<PolicyType> kPolicyTypes[] = {
-    {PolicyType::kOracle, "oracle"}, {PolicyType::kRandom, "random"}, {PolicyType::kOpenAi, "openai"}};
+inline constexpr EnumName<PolicyType> kPolicyTypes[] = {{PolicyType::kOracle, "oracle"},
+                                                        {PolicyType::kRandom, "random"},
+                                                        {PolicyType::kOpenAi, "openai"}};
 
 // The `policy:` section. Its identity (ToJson) is the type's keys; an openai
 // policy's transport is not in it (OpenAiOptions).
@@ -27,16 +28,15 @@ struct PolicyConfig {
   uint64_t seed = 0;              // random
   double stop_probability = 0.1;  // random: per decision step
   double oracle_stop_m = 1.5;     // oracle
-  OpenAiOptions openai;    // openai: the other keys of `policy`
+  OpenAiOptions openai;           // openai: the other keys of `policy`
 
   Json ToJson() const;  // the keys of `type` only
   static Result<PolicyConfig> FromConfig(ConfigReader* reader);
   // A fresh policy for one episode. openai policies share hooks.limiter and,
   // unless `mode` is off, go through `cache` (replay needs no API key).
-  Result<std::unique_ptr<Policy>> Make(const ToolConfig& tools,
-                                              const OpenAiHooks& hooks,
-                                              std::shared_ptr<store::ResponseCache> cache,
-                                              CacheMode mode) const;
+  Result<std::unique_ptr<Policy>> Make(const ToolConfig& tools, const OpenAiHooks& hooks,
+                                       std::shared_ptr<store::ResponseCache> cache,
+                                       CacheMode mode) const;
 };
 
 }  // namespace agnav::agent

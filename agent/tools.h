@@ -58,7 +58,7 @@ struct MovePlan {
   double rho = 0;                       // metres, a multiple of step_m in [0, rho_max_m]
   double target_distance_m = 0;         // ground-plane distance of the back-projected target
   double blocked_at_m = 0;              // kBlocked: distance of the nearest blocking point along b
-  Vec3 target_agent = Vec3::Zero();                  // back-projected target, agent frame
+  Vec3 target_agent = Vec3::Zero();     // back-projected target, agent frame
   bool execute() const { return reselect == Reselect::kNone; }
   std::string Describe() const;  // "Execute(theta=12.3 deg, rho=1.75 m)" or the Reselect reason
 };

@@ -233,8 +233,7 @@ std::string ConfigReader::OriginOf(const std::string& key) const {
   if (sources_ == nullptr) return origin_;
   const std::string full = KeyPath(key);
   auto it = sources_->lower_bound(full);  // the key itself, or the first leaf below it
-  if (it != sources_->end() &&
-      (it->first == full || it->first.rfind(full + ".", 0) == 0)) {
+  if (it != sources_->end() && (it->first == full || it->first.rfind(full + ".", 0) == 0)) {
     return it->second;
   }
   return origin_;

@@ -36,8 +36,7 @@ class InflateBuf : public std::streambuf {
         over_ = !gzeof(f_) || gzread(f_, raw_.data(), 1) > 0;
         return traits_type::eof();
       }
-      const unsigned want =
-          static_cast<unsigned>(std::min<uint64_t>(raw_.size(), max_ - served_));
+      const unsigned want = static_cast<unsigned>(std::min<uint64_t>(raw_.size(), max_ - served_));
       const int n = gzread(f_, raw_.data(), want);
       if (n < 0) {
         error_ = true;
@@ -224,8 +223,8 @@ class Sax {
     }
   }
   bool Deliver(Json j) {
-    Status s = depth_ == 1 ? v_->Value(top_key_, std::move(j))
-                           : v_->Item(top_key_, item_, std::move(j));
+    Status s =
+        depth_ == 1 ? v_->Value(top_key_, std::move(j)) : v_->Item(top_key_, item_, std::move(j));
     if (!s.ok()) {
       status_ = s;
       return false;
@@ -255,8 +254,7 @@ struct GzCloser {
 
 }  // namespace
 
-Status StreamJsonFile(const std::string& path, JsonVisitor* visitor,
-                      const JsonStreamOptions& o) {
+Status StreamJsonFile(const std::string& path, JsonVisitor* visitor, const JsonStreamOptions& o) {
   FILE* probe = std::fopen(path.c_str(), "rb");
   if (probe == nullptr) return Status::NotFound(path + ": cannot open");
   unsigned char magic[2] = {0, 0};
@@ -293,8 +291,8 @@ Status StreamJsonFile(const std::string& path, JsonVisitor* visitor,
       return Status::Corruption(path + ": truncated gzip stream (unexpected end of file after " +
                                 std::to_string(buf.served()) + " decompressed bytes)");
     }
-    return Status::Corruption(path + ": damaged gzip stream after " +
-                              std::to_string(buf.served()) + " decompressed bytes (" + what + ")");
+    return Status::Corruption(path + ": damaged gzip stream after " + std::to_string(buf.served()) +
+                              " decompressed bytes (" + what + ")");
   }
   if (!ok || !sax.status().ok()) {
     if (!sax.status().ok() && sax.status().code() != Status::Code::kInvalidArgument) {

@@ -307,7 +307,10 @@ class EpisodesVisitor : public JsonVisitor {
  public:
   EpisodesVisitor(const std::string& path, const std::string& split,
                   const EpisodeParseOptions& options, EpisodeFileReport* report)
-      : path_(path), split_(split), options_(options), report_(report),
+      : path_(path),
+        split_(split),
+        options_(options),
+        report_(report),
         errors_(path, options.max_errors) {}
 
   Action TopKey(const std::string& key) override {

@@ -78,8 +78,7 @@ Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
 // once the files are found good.
 Result<EpisodeIngestResult> IngestEpisodesInto(const std::string& dataset_dir,
                                                const std::string& episodes_path,
-                                               const std::string& gt_path,
-                                               const std::string& split,
+                                               const std::string& gt_path, const std::string& split,
                                                const EpisodeIngestOptions& options = {});
 
 struct Mp3dIngestRequest {
