@@ -8,7 +8,9 @@
 
 namespace agnav::bench {
 
-// Times `pairs` geodesic queries between random points of the largest island.
+// Times `pairs` geodesic queries between random points of the largest
+// island, in habitat mode (geodesic_queries_per_s) against large mode on
+// the same pairs (geodesic_queries_per_s_large, habitat_vs_large).
 Result<Json> BenchGeodesic(const nav::NavMesh& mesh, int pairs, uint64_t seed);
 // Poses for rendering: random points of the largest island (fixed seed).
 // NotFound when the navmesh has no walkable area.

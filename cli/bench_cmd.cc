@@ -28,9 +28,14 @@ void PrintRenderScene(const Json& j) {
                r["raw_2t"].get<double>() / 1e6, j["rgbd_over_raw_2t"].get<double>(),
                j["observation_ms_2t"].get<double>());
   if (j.contains("navmesh_bake_s")) {
-    std::fprintf(stderr, "  navmesh bake %.3f s (%d polygons); %.0f geodesic queries/s\n",
+    std::fprintf(stderr,
+                 "  navmesh bake %.3f s (%d polygons); geodesic queries/s: %.0f habitat, %.0f "
+                 "large (x%.2f; %d/%d pairs equal)\n",
                  j["navmesh_bake_s"].get<double>(), j["navmesh_polygons"].get<int>(),
-                 j["geodesic_queries_per_s"].get<double>());
+                 j["geodesic_queries_per_s"].get<double>(),
+                 j["geodesic_queries_per_s_large"].get<double>(),
+                 j["habitat_vs_large"].get<double>(), j["pairs_equal_in_both_modes"].get<int>(),
+                 j["pairs"].get<int>());
   }
 }
 

@@ -78,8 +78,10 @@ void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
   cmd->add_option("--nav", overrides,
                   "navmesh setting override key=value, e.g. agent_radius_m=0.18");
   if (allow_import) {
-    cmd->add_option("--navmesh", import_file, "use this Habitat .navmesh instead of baking one")
-        ->check(CLI::ExistingFile);
+    cmd->add_option("--navmesh", import_file,
+                    "use this Habitat .navmesh instead of baking one; 'auto': <stem>.navmesh "
+                    "beside the first mesh file when it is there (else bake)")
+        ->check(CLI::ExistingFile | CLI::IsMember({"auto"}));
   }
   cmd->add_flag("--no-navmesh", none, "do not bake a navmesh (rendering only)");
 }
@@ -102,7 +104,7 @@ Status NavMeshFlags::Fill(nav::SceneNavOptions* options, bool* bake) const {
   for (const std::string& o : overrides) RETURN_IF_ERROR(ApplyOverride(&root, o));
   ConfigReader reader(root, origin);
   ASSIGN_OR_RETURN(options->settings, nav::NavMeshSettings::FromConfig(&reader));
-  options->import_file = import_file;
+  options->import_file = import_beside() ? "" : import_file;
   return Status::Ok();
 }
 

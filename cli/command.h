@@ -41,6 +41,7 @@ void AddSynthCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 // `agnav synth`'s work and printing, also the demo's first stage.
 Result<Json> RunSynth(const ingest::SynthOptions& options, const std::string& dataset_dir);
 void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddBenchCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddDemoCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
@@ -66,6 +67,8 @@ struct NavMeshFlags {
   std::vector<std::string> overrides;
   std::string import_file;
   bool none = false;
+  // --navmesh auto: the .navmesh beside the mesh (ingest/ingest.h NavMeshBeside).
+  bool import_beside() const { return import_file == "auto"; }
   void Add(CLI::App* cmd, bool allow_import);
   Status Fill(nav::SceneNavOptions* options, bool* bake) const;
 };

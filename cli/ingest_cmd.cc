@@ -39,6 +39,21 @@ void PrintScene(const ingest::SceneIngestResult& r) {
                (unsigned long long)r.pack_bytes);
 }
 
+void PrintNavMesh(const ingest::SceneIngestResult& r) {
+  if (r.has_navmesh) {
+    std::fprintf(stderr, "  navmesh %s%s%s: %d polygons, %d islands", r.navmesh.source.c_str(),
+                 r.navmesh.file.empty() ? "" : " from ", r.navmesh.file.c_str(), r.navmesh.polygons,
+                 r.navmesh.islands);
+    if (r.navmesh.largest_island_area_m2 > 0) {
+      std::fprintf(stderr, ", largest %.1f m^2", r.navmesh.largest_island_area_m2);
+    }
+    std::fprintf(stderr, "\n");
+  } else {
+    std::fprintf(stderr, "  no navmesh\n");
+  }
+  if (!r.navmesh_note.empty()) std::fprintf(stderr, "  %s\n", r.navmesh_note.c_str());
+}
+
 void PrintEpisodes(const ingest::EpisodeIngestResult& r) {
   std::fprintf(stderr, "split %s: %lld episodes, %lld with ground truth, %zu scenes\n",
                r.split.c_str(), (long long)r.episodes, (long long)r.gt_matched, r.scenes.size());
@@ -46,6 +61,11 @@ void PrintEpisodes(const ingest::EpisodeIngestResult& r) {
     std::fprintf(stderr, "  %-16s %lld\n", scene.c_str(), (long long)n);
   if (!r.scenes_not_ingested.empty()) {
     std::fprintf(stderr, "  %zu scene(s) not ingested yet\n", r.scenes_not_ingested.size());
+  }
+  const ingest::GeodesicCheck& g = r.geodesic_check;
+  const bool mismatch = g.checked > 0 && g.within < g.checked;
+  for (const std::string& line : g.Lines()) {
+    std::fprintf(stderr, "%s%s\n", mismatch ? "warning: " : "", line.c_str());
   }
 }
 
@@ -80,13 +100,10 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
     req.import.allow_missing_textures = sf->allow_missing_textures;
     req.force = sf->force;
     RETURN_IF_ERROR(sf->nav.Fill(&req.navmesh, &req.bake_navmesh));
+    req.navmesh_beside = sf->nav.import_beside();
     ASSIGN_OR_RETURN(auto r, ingest::IngestScene(dataset.get(), req));
     PrintScene(r);
-    if (r.has_navmesh) {
-      std::fprintf(stderr, "  navmesh (%s): %d polygons, %d islands, largest %.1f m^2\n",
-                   r.navmesh.source.c_str(), r.navmesh.polygons, r.navmesh.islands,
-                   r.navmesh.largest_island_area_m2);
-    }
+    PrintNavMesh(r);
     return Outcome{r.ToJson()};
   });
 
@@ -123,17 +140,33 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
   AddEpisodeIngestFlags(mp3d, &mf->episodes);
   mp3d->add_flag("--allow-missing-textures", mf->allow_missing_textures,
                  "use base colours where textures are missing");
+  mp3d->add_flag("--bake", mf->bake,
+                 "bake every scene's navmesh with Habitat's settings instead of importing "
+                 "mp3d/<id>/<id>.navmesh (the navmesh every published number used)");
+  mp3d->add_flag("--bake-missing", mf->bake_missing,
+                 "bake only the scenes that have no .navmesh beside their .glb");
   mnav->Add(mp3d, /*allow_import=*/false);
   Bind(mp3d, flags, exit_code, [mf, mdataset, mnav]() -> Result<Outcome> {
     RETURN_IF_ERROR(mnav->Fill(&mf->navmesh, &mf->bake_navmesh));
     ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(*mdataset, /*create=*/true));
     ASSIGN_OR_RETURN(auto r, ingest::IngestMp3d(dataset.get(), *mf));
-    for (const auto& s : r.scenes) PrintScene(s);
+    for (const auto& s : r.scenes) {
+      PrintScene(s);
+      PrintNavMesh(s);
+    }
     PrintEpisodes(r.episodes);
     for (const auto& m : r.missing) std::fprintf(stderr, "missing scene: %s\n", m.c_str());
     for (const auto& f : r.failed) std::fprintf(stderr, "failed: %s\n", f.c_str());
+    for (const auto& s : r.without_navmesh) {
+      std::fprintf(stderr,
+                   "no navmesh: scene %s (no .navmesh beside its .glb: --bake-missing "
+                   "bakes one)\n",
+                   s.c_str());
+    }
     Outcome o{r.ToJson()};
-    if (!r.missing.empty() || !r.failed.empty()) o.exit_code = kExitPartial;
+    if (!r.missing.empty() || !r.failed.empty() || !r.without_navmesh.empty()) {
+      o.exit_code = kExitPartial;
+    }
     return o;
   });
 }

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   int exit_code = agnav::kExitOk;
   cli::AddSynthCommand(&app, flags, &exit_code);
   cli::AddIngestCommands(&app, flags, &exit_code);
+  cli::AddDatasetCommands(&app, flags, &exit_code);
   cli::AddBenchCommands(&app, flags, &exit_code);
   cli::AddDemoCommand(&app, flags, &exit_code);
   cli::AddNavCommands(&app, flags, &exit_code);

@@ -4,6 +4,7 @@
 #include "cli/command.h"
 #include "jobs/merge.h"
 #include "jobs/status.h"
+#include "nav/query.h"
 
 namespace agnav::cli {
 namespace {
@@ -92,6 +93,14 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     if (r.total.usage.cached_cost_usd > 0) {
       std::fprintf(stderr, "  answered from the cache: calls that cost $%.4f when sent\n",
                    r.total.usage.cached_cost_usd);
+    }
+    if (r.total.nav_limit_hits > 0) {
+      std::fprintf(stderr,
+                   "  %lld geodesic queries in %d episodes ran past their search budget "
+                   "(nav.query habitat: %d nodes, %d polygons, answered \"no path\" as "
+                   "habitat-sim answers them; large: partial paths)\n",
+                   (long long)r.total.nav_limit_hits, r.total.nav_limit_episodes,
+                   nav::kHabitatMaxNodes, nav::kHabitatMaxPolys);
     }
     if (!r.total.in_progress.empty()) {
       std::fprintf(stderr,

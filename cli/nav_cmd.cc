@@ -1,16 +1,19 @@
 // agnav nav geodesic | path | export
 #include <cstdio>
+#include <map>
 
 #include "base/file.h"
 #include "cli/command.h"
 #include "cli/parse.h"
 #include "sim/scene_session.h"
+#include "store/pack.h"
 
 namespace agnav::cli {
 namespace {
 
 struct NavFlags {
   std::string dataset, scene, from, to, out;
+  nav::QueryMode query = nav::QueryMode::kHabitat;
 };
 
 struct LoadedNav {
@@ -25,7 +28,9 @@ Result<LoadedNav> Load(const NavFlags& f) {
   so.render = false;
   LoadedNav n;
   ASSIGN_OR_RETURN(n.session, sim::SceneSession::Open(dataset.get(), f.scene, so));
-  ASSIGN_OR_RETURN(n.query, n.session->NewQuery());
+  nav::NavQueryOptions qo;
+  qo.mode = f.query;
+  ASSIGN_OR_RETURN(n.query, n.session->NewQuery(qo));
   n.mesh = &n.session->navmesh();
   return n;
 }
@@ -41,6 +46,8 @@ Result<Outcome> Geodesic(const NavFlags& f, bool with_path) {
   Json j = {{"scene", f.scene},
             {"reachable", p.reachable},
             {"partial", p.partial},
+            {"hit_limit", p.hit_limit},
+            {"query", NameOf<nav::QueryMode>(nav::kQueryModes, f.query)},
             {"distance_m", p.reachable || p.partial ? Json(p.distance_m) : Json(nullptr)},
             {"path", path},
             {"from_snapped", a.found ? Json(a.point) : Json(nullptr)},
@@ -59,6 +66,11 @@ Result<Outcome> Geodesic(const NavFlags& f, bool with_path) {
   } else if (p.partial) {
     std::fprintf(stderr, "partial: the path search ran out of budget %.4f m along the way\n",
                  p.distance_m);
+  } else if (p.hit_limit) {
+    std::fprintf(stderr,
+                 "no path: the search ran past habitat-sim's budget (%d nodes, %d polygons), "
+                 "which answers no path (--query large searches further)\n",
+                 nav::kHabitatMaxNodes, nav::kHabitatMaxPolys);
   } else {
     std::fprintf(stderr, "unreachable: %s\n",
                  !a.found || !b.found ? "a point is off the navmesh"
@@ -81,6 +93,11 @@ void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     c->add_option("--scene", f->scene, "scene id")->required();
     c->add_option("--from", f->from, "start x,y,z (metres)")->required();
     c->add_option("--to", f->to, "goal x,y,z (metres)")->required();
+    c->add_option("--query", f->query,
+                  "habitat (habitat-sim's PathFinder: 2048 nodes, 256 polygons) or large")
+        ->transform(CLI::CheckedTransformer(std::map<std::string, nav::QueryMode>{
+            {"habitat", nav::QueryMode::kHabitat}, {"large", nav::QueryMode::kLarge}}))
+        ->capture_default_str();
     Bind(c, flags, exit_code, [f, with_path]() { return Geodesic(*f, with_path); });
   }
   auto e = std::make_shared<NavFlags>();
@@ -89,16 +106,24 @@ void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ex->add_option("--scene", e->scene, "scene id")->required();
   ex->add_option("--out", e->out, "output .navmesh file")->required();
   Bind(ex, flags, exit_code, [e]() -> Result<Outcome> {
-    ASSIGN_OR_RETURN(LoadedNav n, Load(*e));
-    std::string bytes = n.mesh->ToNavMeshSet();
-    RETURN_IF_ERROR(WriteFileAtomic(e->out, bytes));
+    // The stored section as it is: an imported .navmesh comes back byte for byte.
+    ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(e->dataset, /*create=*/false));
+    ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(e->scene));
+    if (!rec) return Status::NotFound(e->dataset + ": no scene " + e->scene);
+    const std::string pack = dataset->PackPath(e->scene);
+    ASSIGN_OR_RETURN(
+        std::optional<std::string> bytes,
+        store::ReadPackSection(pack, static_cast<uint32_t>(store::SectionType::kNavmesh)));
+    if (!bytes) return Status::NotFound(pack + ": scene " + e->scene + " has no navmesh");
+    ASSIGN_OR_RETURN(auto mesh, nav::NavMesh::FromNavMeshSet(*bytes, pack + ": section 'navmesh'"));
+    RETURN_IF_ERROR(WriteFileAtomic(e->out, *bytes));
     std::fprintf(stderr, "wrote %s (%zu bytes, %d polygons, %d islands)\n", e->out.c_str(),
-                 bytes.size(), n.mesh->polygon_count(), n.mesh->island_count());
+                 bytes->size(), mesh->polygon_count(), mesh->island_count());
     return Outcome{Json{{"scene", e->scene},
                         {"out", e->out},
-                        {"bytes", bytes.size()},
-                        {"polygons", n.mesh->polygon_count()},
-                        {"islands", n.mesh->island_count()}}};
+                        {"bytes", bytes->size()},
+                        {"polygons", mesh->polygon_count()},
+                        {"islands", mesh->island_count()}}};
   });
 }
 

@@ -70,6 +70,10 @@ cache:
   # path: cache/responses.sqlite  # default: <run_dir>/responses.sqlite
   mode: read-write                # read-write | replay | refresh | off
 
+nav:
+  query: habitat                  # habitat-sim's PathFinder, query for query | large (bigger budgets)
+  allow_sliding: true             # R2R-CE slides along walls (RxR-CE: false)
+
 metrics:
   protocol: vlnce
   success_distance_m: 3.0

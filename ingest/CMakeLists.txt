@@ -1,5 +1,5 @@
 add_library(agnav_ingest
-  episodes.cc glb_writer.cc ingest.cc mesh_precheck.cc scene_import.cc synth_apartment.cc synth_episodes.cc synth_textures.cc)
+  dataset_info.cc episodes.cc geodesic_check.cc glb_writer.cc ingest.cc mesh_precheck.cc scene_import.cc synth_apartment.cc synth_episodes.cc synth_textures.cc)
 add_library(agnav::ingest ALIAS agnav_ingest)
 target_link_libraries(agnav_ingest
   PUBLIC agnav::base agnav::store agnav::nav

@@ -61,6 +61,35 @@ Result<bool> IsUnchanged(store::Dataset* dataset, const SceneIngestRequest& req,
   return true;
 }
 
+// The request with its navmesh source decided: a .navmesh beside the mesh
+// imported when asked for and there; *note says what was decided instead.
+SceneIngestRequest ResolveNavMeshSource(const SceneIngestRequest& request, std::string* note) {
+  SceneIngestRequest req = request;
+  if (!req.bake_navmesh || !req.navmesh_beside) return req;
+  const std::string beside = NavMeshBeside(req.files[0]);
+  if (FileExists(beside)) {
+    req.navmesh.import_file = beside;
+  } else if (req.bake_missing) {
+    *note = "no " + beside + ": baked with Habitat's settings";
+  } else {
+    req.bake_navmesh = false;
+    *note = "no " + beside + ": no navmesh (--bake-missing bakes one)";
+  }
+  return req;
+}
+
+// What the stored pack's navmesh is (a skipped scene's summary).
+Status DescribeStoredNavMesh(const std::string& pack_path, SceneIngestResult* out) {
+  ASSIGN_OR_RETURN(Json info, nav::ReadPackNavMeshInfo(pack_path));
+  if (info.is_null()) return Status::Ok();
+  out->has_navmesh = true;
+  out->navmesh.source = info.value("source", "");
+  out->navmesh.file = info.value("file", "");
+  out->navmesh.polygons = info.value("polygons", 0);
+  out->navmesh.islands = info.value("islands", 0);
+  return Status::Ok();
+}
+
 }  // namespace
 
 Json SceneIngestResult::ToJson() const {
@@ -81,18 +110,30 @@ Json SceneIngestResult::ToJson() const {
       {"pack_path", pack_path},
       {"seconds", seconds},
       {"warnings", warnings},
-      {"navmesh", has_navmesh ? Json{{"source", navmesh.source},
-                                     {"polygons", navmesh.polygons},
-                                     {"islands", navmesh.islands},
-                                     {"largest_island_area_m2", navmesh.largest_island_area_m2},
-                                     {"seconds", navmesh.seconds}}
-                              : Json(nullptr)}};
+      {"navmesh", has_navmesh
+                      ? Json{{"source", navmesh.source},
+                             {"file", navmesh.file.empty() ? Json(nullptr) : Json(navmesh.file)},
+                             {"polygons", navmesh.polygons},
+                             {"islands", navmesh.islands},
+                             {"largest_island_area_m2", navmesh.largest_island_area_m2},
+                             {"seconds", navmesh.seconds}}
+                      : Json(nullptr)},
+      {"navmesh_source", has_navmesh ? navmesh.source : "none"},
+      {"navmesh_note", navmesh_note.empty() ? Json(nullptr) : Json(navmesh_note)}};
+}
+
+std::string NavMeshBeside(const std::string& mesh_file) {
+  return fs::path(mesh_file).replace_extension(".navmesh").string();
 }
 
 Json EpisodeIngestResult::ToJson() const {
-  return Json{{"split", split},       {"episodes", episodes},
-              {"scenes", scenes},     {"gt_matched", gt_matched},
-              {"warnings", warnings}, {"scenes_not_ingested", scenes_not_ingested},
+  return Json{{"split", split},
+              {"episodes", episodes},
+              {"scenes", scenes},
+              {"gt_matched", gt_matched},
+              {"warnings", warnings},
+              {"scenes_not_ingested", scenes_not_ingested},
+              {"geodesic_check", geodesic_check.ToJson()},
               {"seconds", seconds}};
 }
 
@@ -103,6 +144,7 @@ Json Mp3dIngestResult::ToJson() const {
               {"scenes", scene_list},
               {"missing", missing},
               {"failed", failed},
+              {"without_navmesh", without_navmesh},
               {"seconds", seconds}};
 }
 
@@ -118,11 +160,14 @@ Status ValidateSceneId(const std::string& id) {
   return Status::Ok();
 }
 
-Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngestRequest& req) {
+Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngestRequest& request) {
   Stopwatch timer;
-  RETURN_IF_ERROR(ValidateSceneId(req.scene_id));
-  RETURN_IF_ERROR(req.import.Validate());
+  RETURN_IF_ERROR(ValidateSceneId(request.scene_id));
+  RETURN_IF_ERROR(request.import.Validate());
+  if (request.files.empty())
+    return Status::InvalidArgument("scene " + request.scene_id + ": no mesh file");
   SceneIngestResult out;
+  SceneIngestRequest req = ResolveNavMeshSource(request, &out.navmesh_note);
   out.scene_id = req.scene_id;
   out.pack_path = dataset->PackPath(req.scene_id);
   bool unchanged = false;
@@ -131,6 +176,7 @@ Result<SceneIngestResult> IngestScene(store::Dataset* dataset, const SceneIngest
   }
   if (unchanged) {
     out.skipped = true;
+    RETURN_IF_ERROR(DescribeStoredNavMesh(out.pack_path, &out));
     out.seconds = timer.Seconds();
     log::Info("scene {}: unchanged source, nothing to do", req.scene_id);
     return out;
@@ -258,6 +304,7 @@ Result<EpisodeIngestResult> StoreEpisodes(store::Dataset* dataset, const std::st
     ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(scene));
     if (!rec.has_value()) out.scenes_not_ingested.push_back(scene);
   }
+  ASSIGN_OR_RETURN(out.geodesic_check, CheckGeodesics(dataset, split, episodes));
   out.seconds = timer.Seconds();
   log::Info("split {}: {} episodes over {} scenes, {} with ground truth", split, out.episodes,
             out.scenes.size(), out.gt_matched);
@@ -351,6 +398,8 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
       sreq.force = req.force;
       sreq.navmesh.settings = req.navmesh.settings;
       sreq.bake_navmesh = req.bake_navmesh;
+      sreq.navmesh_beside = !req.bake;
+      sreq.bake_missing = req.bake || req.bake_missing;
       results[i] = IngestScene(dataset, sreq);
       progress.Add();
     }
@@ -363,6 +412,7 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
   progress.Finish();
   for (auto& r : results) {
     if (r.ok()) {
+      if (req.bake_navmesh && !r->has_navmesh) out.without_navmesh.push_back(r->scene_id);
       out.scenes.push_back(std::move(r).value());
     } else {
       out.failed.push_back(r.status().message());

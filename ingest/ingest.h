@@ -15,6 +15,7 @@
 #include "base/geometry.h"
 #include "base/status.h"
 #include "ingest/episodes.h"
+#include "ingest/geodesic_check.h"
 #include "ingest/scene_import.h"
 #include "ingest/synth_apartment.h"
 #include "nav/scene_nav.h"
@@ -28,8 +29,16 @@ struct SceneIngestRequest {
   SceneImportOptions import;
   nav::SceneNavOptions navmesh;  // bake with these settings, or import a .navmesh
   bool bake_navmesh = true;      // false: no navmesh (rendering only)
-  bool force = false;            // re-ingest even if the source is unchanged
+  // `--navmesh auto` and `ingest mp3d`: import <stem>.navmesh beside
+  // files[0] when it is there (as habitat-sim loads MP3D's); without one,
+  // bake when `bake_missing`, else leave the scene without a navmesh.
+  bool navmesh_beside = false;
+  bool bake_missing = true;
+  bool force = false;  // re-ingest even if the source is unchanged
 };
+
+// <dir>/<stem>.navmesh for a mesh file <dir>/<stem>.<ext>.
+std::string NavMeshBeside(const std::string& mesh_file);
 
 struct SceneIngestResult {
   std::string scene_id;
@@ -42,7 +51,8 @@ struct SceneIngestResult {
   std::string pack_path;
   std::vector<std::string> warnings;
   bool has_navmesh = false;
-  nav::SceneNavReport navmesh;
+  nav::SceneNavReport navmesh;  // also for a skipped scene: what its pack holds
+  std::string navmesh_note;     // e.g. why a scene has none, or was baked
   Json ToJson() const;
 };
 
@@ -56,6 +66,8 @@ struct EpisodeIngestResult {
   int64_t gt_matched = 0;
   std::vector<std::string> warnings;
   std::vector<std::string> scenes_not_ingested;  // referenced but not (yet) in the dataset
+  // info.geodesic_distance recomputed on the scenes' navmeshes (stored with the split).
+  GeodesicCheck geodesic_check;
   double seconds = 0;
   Json ToJson() const;
 };
@@ -88,15 +100,22 @@ struct Mp3dIngestRequest {
   int jobs = 1;  // scenes imported in parallel
   bool force = false;
   bool allow_missing_textures = false;
-  nav::SceneNavOptions navmesh;  // settings for every scene (import_file is not used here)
-  bool bake_navmesh = true;
+  // Each scene's navmesh is mp3d/<id>/<id>.navmesh, as shipped and as
+  // habitat-sim loads it; `bake` bakes every scene with `navmesh.settings`
+  // instead, `bake_missing` only those without a .navmesh (the others are
+  // left without one, and named).
+  nav::SceneNavOptions navmesh;  // settings for baking (import_file is not used here)
+  bool bake = false;
+  bool bake_missing = false;
+  bool bake_navmesh = true;  // false: no navmesh at all (--no-navmesh)
 };
 
 struct Mp3dIngestResult {
   EpisodeIngestResult episodes;
-  std::vector<SceneIngestResult> scenes;  // ingested or skipped
-  std::vector<std::string> missing;       // scene files not found under the root
-  std::vector<std::string> failed;        // error messages of scenes that failed
+  std::vector<SceneIngestResult> scenes;     // ingested or skipped
+  std::vector<std::string> missing;          // scene files not found under the root
+  std::vector<std::string> failed;           // error messages of scenes that failed
+  std::vector<std::string> without_navmesh;  // ingested, but no .navmesh beside and none baked
   double seconds = 0;
   Json ToJson() const;
 };

@@ -34,7 +34,8 @@ Json RunConfig::ToJson() const {
               {"harness", h["harness"]},
               {"render", render.ToJson()},
               {"policy", policy.ToJson()},
-              {"metrics", score.ToJson()}};
+              {"metrics", score.ToJson()},
+              {"nav", nav.ToJson()}};
 }
 
 Json RunConfig::LocationJson() const {
@@ -105,6 +106,9 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
   RETURN_IF_ERROR(cache.GetEnum<agent::CacheMode>("mode", agent::kCacheModes, &c.cache_mode));
   RETURN_IF_ERROR(cache.Finish());
+  ASSIGN_OR_RETURN(ConfigReader nav_section, r.Child("nav"));
+  ASSIGN_OR_RETURN(c.nav, nav::NavQueryOptions::FromConfig(&nav_section));
+  RETURN_IF_ERROR(nav_section.Finish());
   ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
   ASSIGN_OR_RETURN(c.score, report::ScoreOptions::FromConfig(&metrics));
   RETURN_IF_ERROR(metrics.Finish());
@@ -485,16 +489,18 @@ class RunSession {
   }
 
   // The harness over one episode, each step committed as it ends.
+  // *nav_limit_hits: the geodesic queries whose search ran past its budget
+  // (nav/query.h).
   Result<agent::EpisodeResult> PlayEpisode(const store::Episode& ep, store::RunEpisode* rec,
                                            std::vector<store::StepRecord>* steps,
-                                           Status* store_error) {
+                                           Status* store_error, int64_t* nav_limit_hits) {
     auto stored = [store_error](Status s) {
       if (!s.ok()) *store_error = s;
       return s;
     };
     ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
                      scenes_->Acquire(ep.scene_id));
-    ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery());
+    ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery(c_.nav));
     render::Renderer renderer(session->render_scene(), c_.render, render_pool_.get());
     // What re-scoring needs: the snapped start, d0 and the reference path.
     nav::Snap start = query->SnapPoint(ep.start_position);
@@ -502,7 +508,7 @@ class RunSession {
     RETURN_IF_ERROR(stored(store_->BeginEpisode(ep.episode_id, rec->info)));
     ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
                      c_.policy.Make(c_.harness.tools, shared_, cache_, mode_));
-    return agent::RunEpisode(
+    Result<agent::EpisodeResult> result = agent::RunEpisode(
         *session, *query, ep, c_.harness, policy.get(), &renderer,
         [&](const store::StepRecord& s) -> Status {
           RETURN_IF_ERROR(stored(store_->CommitStep(s)));
@@ -517,6 +523,8 @@ class RunSession {
           if (ShouldStop()) return Status::Cancelled("stopped after step " + std::to_string(s.step));
           return Status::Ok();
         });
+    *nav_limit_hits = query->limit_hits();
+    return result;
   }
 
   // Runs one episode to its end (true: done or failed) or to a stop
@@ -533,8 +541,9 @@ class RunSession {
     // A bug must not take the process down (the episode would then fail the
     // same way on every resume, never reaching max_attempts).
     Result<agent::EpisodeResult> result = Status::Internal("not run");
+    int64_t nav_limit_hits = 0;
     try {
-      result = PlayEpisode(ep, &rec, &steps, &store_error);
+      result = PlayEpisode(ep, &rec, &steps, &store_error, &nav_limit_hits);
     } catch (const std::exception& e) {
       result = Status::Internal(std::string("internal error: ") + e.what());
     } catch (...) {
@@ -570,6 +579,9 @@ class RunSession {
       rec.metrics["called_stop"] = result->called_stop;
       rec.metrics["decision_steps"] = result->decision_steps;
       rec.metrics["counters"] = result->counters;
+      // Queries habitat-sim would have answered "no path" for its search
+      // budget (agnav status and the report's notes count them).
+      if (nav_limit_hits > 0) rec.metrics["nav_limit_hits"] = nav_limit_hits;
     }
     rec.episode_id = ep.episode_id;
     RETURN_IF_ERROR(store_->FinishEpisode(rec));

@@ -13,6 +13,7 @@
 #include "base/config.h"
 #include "base/status.h"
 #include "jobs/shard.h"
+#include "nav/query.h"
 #include "report/metrics.h"
 
 namespace agnav::jobs {
@@ -20,8 +21,8 @@ namespace agnav::jobs {
 // A run config (DESIGN.md section 8). Each section is read by the module
 // that owns it: `sim` by sim/, `harness` by agent/ (HarnessConfig, which
 // holds the sim options it runs on), `render` by render/, `policy` by the
-// policy factory (agent/policy_factory.h), `metrics` by report/; `jobs` and
-// `cache` by jobs/.
+// policy factory (agent/policy_factory.h), `metrics` by report/, `nav` by
+// nav/ (nav/query.h); `jobs` and `cache` by jobs/.
 struct RunConfig {
   // --- What changes results: the run's identity (ToJson). ---
   std::string split = "val_unseen";
@@ -30,6 +31,7 @@ struct RunConfig {
   render::RenderOptions render;   // its identity keys (not render.threads)
   agent::PolicyConfig policy;     // its identity keys (not an openai policy's transport)
   report::ScoreOptions score;     // `metrics`: protocol, success distance, DTW
+  nav::NavQueryOptions nav;       // `nav`: query (habitat | large), allow_sliding
 
   // --- Where things are and how fast they go: not the identity. ---
   std::string origin;   // the config file, for messages

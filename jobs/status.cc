@@ -32,6 +32,8 @@ Json StoreStatus::ToJson() const {
               {"completion_tokens", usage.completion_tokens},
               {"cost_usd", usage.cost_usd},
               {"cached_cost_usd", usage.cached_cost_usd},
+              {"nav_limit_hits", nav_limit_hits},
+              {"nav_limit_episodes", nav_limit_episodes},
               {"failures", f},
               {"in_progress", in_progress}};
 }
@@ -66,6 +68,12 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
     ++s.episodes;
     if (e.status == store::kEpisodeDone) {
       ++s.done;
+      const int64_t hits =
+          e.metrics.is_object() ? e.metrics.value("nav_limit_hits", int64_t(0)) : 0;
+      if (hits > 0) {
+        s.nav_limit_hits += hits;
+        ++s.nav_limit_episodes;
+      }
     } else if (e.status == store::kEpisodeFailed) {
       ++s.failed;
       if (max_attempts == 0 || e.failures >= max_attempts) ++s.failed_final;
@@ -95,6 +103,8 @@ void AddTo(const StoreStatus& s, StoreStatus* total) {
   total->usage.completion_tokens += s.usage.completion_tokens;
   total->usage.cost_usd += s.usage.cost_usd;
   total->usage.cached_cost_usd += s.usage.cached_cost_usd;
+  total->nav_limit_hits += s.nav_limit_hits;
+  total->nav_limit_episodes += s.nav_limit_episodes;
   total->failures.insert(total->failures.end(), s.failures.begin(), s.failures.end());
   total->in_progress.insert(total->in_progress.end(), s.in_progress.begin(), s.in_progress.end());
 }

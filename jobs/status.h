@@ -20,6 +20,11 @@ struct StoreStatus {
   int episodes = 0, pending = 0, running = 0, done = 0, failed = 0;
   int failed_final = 0;  // failed and out of attempts (jobs.max_attempts)
   store::RunStore::Usage usage;
+  // Geodesic queries whose search ran past habitat-sim's budget (answered
+  // "no path", as habitat-sim answers them; nav/query.h), and in how many
+  // finished episodes.
+  int64_t nav_limit_hits = 0;
+  int nav_limit_episodes = 0;
   std::vector<store::RunEpisode> failures;  // with their errors
   std::vector<int64_t> in_progress;         // running: in flight now, or cut short
   Json ToJson() const;

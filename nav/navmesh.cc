@@ -4,6 +4,8 @@
 #include <DetourNavMeshBuilder.h>
 #include <Recast.h>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -454,12 +456,13 @@ Status NavMesh::Index() {
            std::numeric_limits<float>::max()};
   bmax_ = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(),
            std::numeric_limits<float>::lowest()};
-  struct PolyInfo {
-    double area;
-    float cx, cz;
-  };
-  std::vector<std::vector<PolyInfo>> members;
+  // Islands as habitat-sim's IslandSystem: a flood from each walkable
+  // polygon not yet reached, over links to polygons that pass the walk
+  // filter (a disabled polygon joins nothing); an island's radius is the
+  // largest distance of its polygons' vertices (each polygon's, repeated
+  // where polygons share one) from their mean, in float.
   std::vector<unsigned int> stack;
+  std::vector<Eigen::Vector3f> verts;
   ForEachGroundPoly(m, [&](const dtMeshTile* tile, int pi, const dtPoly& poly, unsigned int first) {
     for (int v = 0; v < poly.vertCount; ++v) {
       const float* p = &tile->verts[poly.verts[v] * 3];
@@ -472,10 +475,10 @@ Status NavMesh::Index() {
     m->decodePolyId(first, salt, ti, ip);
     size_t key = size_t(ti) * max_polys_per_tile_ + pi;
     if (poly_island_[key] >= 0) return;
-    // Flood fill the polygon graph from here: one island.
-    int island = static_cast<int>(members.size());
-    members.emplace_back();
+    const int island = static_cast<int>(island_area_.size());
     poly_island_[key] = island;
+    double area = 0;
+    verts.clear();
     stack.assign(1, first);
     while (!stack.empty()) {
       unsigned int ref = stack.back();
@@ -483,18 +486,21 @@ Status NavMesh::Index() {
       const dtMeshTile* t = nullptr;
       const dtPoly* pl = nullptr;
       m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
-      double area = 0, cx = 0, cz = 0;
       const float* v0 = &t->verts[pl->verts[0] * 3];
       for (int v = 0; v < pl->vertCount; ++v) {
         const float* p = &t->verts[pl->verts[v] * 3];
-        cx += p[0] / pl->vertCount;
-        cz += p[2] / pl->vertCount;
+        verts.emplace_back(p[0], p[1], p[2]);
         if (v >= 2) area += GroundArea(v0, &t->verts[pl->verts[v - 1] * 3], p);
       }
-      members[island].push_back({area, float(cx), float(cz)});
       for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
         unsigned int nref = t->links[l].ref;
         if (!nref) continue;
+        const dtMeshTile* nt = nullptr;
+        const dtPoly* np = nullptr;
+        if (dtStatusFailed(m->getTileAndPolyByRef(nref, &nt, &np)) ||
+            !(np->flags & kNavPolyFlagWalk)) {
+          continue;
+        }
         unsigned int nsalt, it, nip;
         m->decodePolyId(nref, nsalt, it, nip);
         size_t nk = size_t(it) * max_polys_per_tile_ + nip;
@@ -504,23 +510,14 @@ Status NavMesh::Index() {
         }
       }
     }
-  });
-  for (const auto& polys : members) {
-    double area = 0, cx = 0, cz = 0;
-    for (const auto& p : polys) {
-      area += p.area;
-      cx += p.cx * p.area;
-      cz += p.cz * p.area;
-    }
-    if (area > 0) {
-      cx /= area;
-      cz /= area;
-    }
-    double radius = 0;
-    for (const auto& p : polys) radius = std::max(radius, std::hypot(p.cx - cx, p.cz - cz));
+    Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+    for (const auto& v : verts) centroid += v;
+    centroid /= static_cast<float>(verts.size());
+    float radius = 0;
+    for (const auto& v : verts) radius = std::max(radius, (v - centroid).norm());
     island_area_.push_back(area);
     island_radius_.push_back(radius);
-  }
+  });
   return Status::Ok();
 }
 

@@ -93,9 +93,11 @@ class NavMesh {
   int polygon_count() const;
   // Every walkable polygon's vertices (metres), for drawing floor plans.
   std::vector<std::vector<Vec3>> PolygonOutlines() const;
-  // Connected components of the polygon graph: island id per polygon index
-  // (tile-major), and each island's walkable area (m^2) and radius (m:
-  // the largest distance of a polygon centre from the island's centroid).
+  // Connected components of the walkable polygons, as habitat-sim's
+  // IslandSystem floods them (over links to polygons with the walk flag):
+  // island id per polygon, each island's walkable area (m^2, on the ground
+  // plane) and radius (m, habitat's island_radius: the largest distance of
+  // its polygons' vertices from their mean).
   int island_count() const { return static_cast<int>(island_area_.size()); }
   int IslandOfPoly(unsigned int poly_ref) const;
   double IslandArea(int island) const { return island_area_[island]; }

@@ -15,13 +15,15 @@ Status AddNavMesh(const SceneNavOptions& o, store::ScenePack* pack, SceneNavRepo
   Stopwatch timer;
   std::unique_ptr<NavMesh> mesh;
   Json info;
+  std::string imported_bytes;
   if (!o.import_file.empty()) {
-    ASSIGN_OR_RETURN(std::string bytes, ReadFile(o.import_file));
-    ASSIGN_OR_RETURN(mesh, NavMesh::FromNavMeshSet(bytes, o.import_file));
+    ASSIGN_OR_RETURN(imported_bytes, ReadFile(o.import_file));
+    ASSIGN_OR_RETURN(mesh, NavMesh::FromNavMeshSet(imported_bytes, o.import_file));
     info = {{"source", "imported"},
             {"file", o.import_file},
-            {"sha256", Sha256Hex(std::string_view(bytes))}};
+            {"sha256", Sha256Hex(std::string_view(imported_bytes))}};
     report->source = "imported";
+    report->file = o.import_file;
   } else {
     BakeStats stats;
     ASSIGN_OR_RETURN(mesh, NavMesh::Bake(pack->mesh, o.settings, &stats));
@@ -37,7 +39,11 @@ Status AddNavMesh(const SceneNavOptions& o, store::ScenePack* pack, SceneNavRepo
   }
   info["polygons"] = report->polygons;
   info["islands"] = report->islands;
-  pack->extra_sections[static_cast<uint32_t>(store::SectionType::kNavmesh)] = mesh->ToNavMeshSet();
+  // An imported file is kept as it is (re-exported byte for byte, as
+  // habitat-sim would load it); the polygons habitat disables are disabled
+  // again at every load.
+  pack->extra_sections[static_cast<uint32_t>(store::SectionType::kNavmesh)] =
+      imported_bytes.empty() ? mesh->ToNavMeshSet() : std::move(imported_bytes);
   pack->extra_sections[static_cast<uint32_t>(store::SectionType::kNavmeshInfo)] = info.dump();
   report->seconds = timer.Seconds();
   return Status::Ok();
@@ -51,6 +57,26 @@ Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
                             ": the scene has no navmesh (re-ingest it, or give --navmesh FILE)");
   }
   return NavMesh::FromNavMeshSet(it->second, origin + ": section 'navmesh'");
+}
+
+Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path) {
+  ASSIGN_OR_RETURN(
+      std::optional<std::string> bytes,
+      store::ReadPackSection(pack_path, static_cast<uint32_t>(store::SectionType::kNavmesh)));
+  if (!bytes) return std::unique_ptr<NavMesh>();
+  return NavMesh::FromNavMeshSet(*bytes, pack_path + ": section 'navmesh'");
+}
+
+Result<Json> ReadPackNavMeshInfo(const std::string& pack_path) {
+  ASSIGN_OR_RETURN(
+      std::optional<std::string> bytes,
+      store::ReadPackSection(pack_path, static_cast<uint32_t>(store::SectionType::kNavmeshInfo)));
+  if (!bytes) return Json(nullptr);
+  Json info = Json::parse(*bytes, nullptr, /*allow_exceptions=*/false);
+  if (!info.is_object()) {
+    return Status::Corruption(pack_path + ": section 'navmesh_info' is not a JSON object");
+  }
+  return info;
 }
 
 }  // namespace agnav::nav

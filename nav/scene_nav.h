@@ -17,6 +17,7 @@ struct SceneNavOptions {
 
 struct SceneNavReport {
   std::string source;  // "baked" or "imported"
+  std::string file;    // the imported .navmesh
   int polygons = 0, islands = 0;
   double largest_island_area_m2 = 0;
   double seconds = 0;
@@ -27,6 +28,12 @@ Status AddNavMesh(const SceneNavOptions& options, store::ScenePack* pack, SceneN
 // Loads the stored navmesh; `origin` (the pack path) names it in errors.
 Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
                                              const std::string& origin);
+// The stored navmesh of the pack file at `pack_path`, read without the
+// scene's geometry; nullptr when the scene has none.
+Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path);
+// What AddNavMesh recorded of it ({source, file, sha256, polygons, islands,
+// ...}); null when the scene has no navmesh.
+Result<Json> ReadPackNavMeshInfo(const std::string& pack_path);
 // The canonical text of the options, part of a scene's re-ingest identity.
 std::string NavOptionsKey(const SceneNavOptions& options);
 

@@ -618,6 +618,12 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     }
     const std::string note = LeftOutNote(run, t.rows.back().label);
     if (!note.empty()) t.notes.push_back(note);
+    if (run.nav_limit_hits > 0) {
+      t.notes.push_back(run.Label(kind) + ": " + std::to_string(run.nav_limit_hits) +
+                        " geodesic queries in " + std::to_string(run.nav_limit_episodes) +
+                        " episodes ran past their search budget (nav.query habitat: answered "
+                        "\"no path\", as habitat-sim answers them).");
+    }
   }
   Caption(protocols, sources, !runs.empty(), ref, kind, o, &t);
   return t;
@@ -838,6 +844,9 @@ Result<RunReport> LoadRunReport(const std::string& run_dir,
       r.failed.emplace_back(e.episode_id, e.error);
     } else if (e.status != store::kEpisodeDone) {
       r.not_done.push_back(e.episode_id);
+    } else if (e.metrics.is_object() && e.metrics.value("nav_limit_hits", int64_t(0)) > 0) {
+      ++r.nav_limit_episodes;
+      r.nav_limit_hits += e.metrics.value("nav_limit_hits", int64_t(0));
     }
   }
   if (rescore) {

@@ -45,6 +45,10 @@ struct RunReport {
   std::vector<int64_t> not_done;                        // pending or running: not scored
   std::vector<std::pair<int64_t, std::string>> failed;  // episode id, error
   Json tools;                                           // per-tool statistics (ToolStatistics)
+  // Done episodes with geodesic queries that ran past their search budget
+  // (habitat's: answered "no path"), and those queries (nav/query.h).
+  int nav_limit_episodes = 0;
+  int64_t nav_limit_hits = 0;
   Json episodes = Json::object();  // done episode id (string) -> metrics, as `aggregate`
   // When a report shows each run under several protocols (`agnav report
   // --protocol vlnce,opennav`): the protocol's name, appended to the label

@@ -45,6 +45,11 @@ const std::vector<Db::Migration>& Migrations() {
           PRIMARY KEY (split, episode_id));
         CREATE INDEX episodes_by_scene ON episodes(split, scene_id);
       )sql"},
+      {2, R"sql(
+        CREATE TABLE split_checks (
+          split TEXT PRIMARY KEY,
+          check_json TEXT NOT NULL);      -- ingest/geodesic_check.h, as JSON
+      )sql"},
   };
   return kMigrations;
 }
@@ -95,6 +100,24 @@ Result<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir, bool crea
   ASSIGN_OR_RETURN(std::unique_ptr<Db> db, Db::Open(path, options));
   RETURN_IF_ERROR(db->Migrate(Migrations(), "dataset"));
   return std::unique_ptr<Dataset>(new Dataset(dir, std::move(db)));
+}
+
+Status Dataset::PutSplitCheck(const std::string& split, const std::string& check_json) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("INSERT OR REPLACE INTO split_checks(split, "
+                                             "check_json) VALUES (?, ?)"));
+  q.Bind(1, split).Bind(2, check_json);
+  return q.Run();
+}
+
+Result<std::optional<std::string>> Dataset::SplitCheck(const std::string& split) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q,
+                   db_->Prepare("SELECT check_json FROM split_checks WHERE split = ?"));
+  q.Bind(1, split);
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  if (!row) return std::optional<std::string>();
+  return std::optional<std::string>(q.ColumnText(0));
 }
 
 std::string Dataset::ScenesDir() const { return dir_ + "/scenes"; }
@@ -164,6 +187,10 @@ Status Dataset::ReplaceSplit(const std::string& split, const std::vector<Episode
   ASSIGN_OR_RETURN(Statement del, db_->Prepare("DELETE FROM episodes WHERE split = ?"));
   del.Bind(1, split);
   RETURN_IF_ERROR(del.Run());
+  // The split's check was of the episodes it held.
+  ASSIGN_OR_RETURN(Statement del_check, db_->Prepare("DELETE FROM split_checks WHERE split = ?"));
+  del_check.Bind(1, split);
+  RETURN_IF_ERROR(del_check.Run());
   ASSIGN_OR_RETURN(
       Statement ins,
       db_->Prepare("INSERT INTO episodes(split, episode_id, trajectory_id, scene_id, scene_path, "

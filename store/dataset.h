@@ -80,6 +80,11 @@ class Dataset {
   Result<std::vector<std::string>> ListSplits();
   // Episode counts by split.
   Result<std::map<std::string, int64_t>> CountEpisodes();
+  // A split's check of its episodes against the scenes' navmeshes
+  // (ingest/geodesic_check.h), as JSON text; nullopt when none is stored.
+  // ReplaceSplit drops it with the episodes it was of.
+  Status PutSplitCheck(const std::string& split, const std::string& check_json);
+  Result<std::optional<std::string>> SplitCheck(const std::string& split);
 
  private:
   Dataset(std::string dir, std::unique_ptr<Db> db);

@@ -513,4 +513,16 @@ Result<SceneMeta> ReadPackMeta(const std::string& path, std::vector<uint32_t>* s
   return *meta;
 }
 
+Result<std::optional<std::string>> ReadPackSection(const std::string& path, uint32_t type) {
+  ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  std::vector<Entry> entries;
+  RETURN_IF_ERROR(ParseTable(bytes, path, &entries));
+  for (const Entry& e : entries) {
+    if (e.type != type) continue;
+    ASSIGN_OR_RETURN(std::string raw, SectionBytes(bytes, e, path));
+    return std::optional<std::string>(std::move(raw));
+  }
+  return std::optional<std::string>();
+}
+
 }  // namespace agnav::store

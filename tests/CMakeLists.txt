@@ -34,14 +34,14 @@ agnav_test(ingest_test SOURCES
 agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test.cc
   cli/report_html_test.cc cli/boundary_cli_test.cc cli/bad_files_cli_test.cc
   cli/run_lock_cli_test.cc cli/protocol_cli_test.cc cli/stats_cli_test.cc
-  cli/report_viewer_test.cc
+  cli/report_viewer_test.cc cli/habitat_parity_cli_test.cc
   LIBS agnav::base agnav::store agnav_fake_openai ${OPENCV_CORE} ${OPENCV_IMGCODECS})
 # The viewer test decodes Chromium's screenshots with OpenCV.
 target_include_directories(cli_test SYSTEM PRIVATE /usr/include/opencv4)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
 agnav_test(sim_test SOURCES sim/scene_session_test.cc LIBS agnav::sim agnav::ingest)
 agnav_test(nav_test SOURCES
-  nav/navmesh_test.cc nav/query_test.cc nav/motion_test.cc nav/climb_test.cc
+  nav/navmesh_test.cc nav/query_test.cc nav/habitat_query_test.cc nav/motion_test.cc nav/climb_test.cc
   LIBS agnav::nav agnav::store ${RECAST_LIB} ${DETOUR_LIB})
 # climb_test bakes habitat-sim's pipeline against Recast/Detour directly.
 target_include_directories(nav_test PRIVATE /usr/include/recastnavigation)

@@ -57,4 +57,18 @@ SceneMesh SceneBuilder::Build() const {
   return m;
 }
 
+SceneMesh PillarHall(int pillars) {
+  SceneBuilder b;
+  b.Floor(0, 0, 0.5f * pillars + 1, 1.6f);
+  for (int k = 0; k < pillars; ++k) {
+    const float x = 0.5f + 0.5f * k;
+    if (k % 2 == 0) {
+      b.Box({x, 0, -0.1f}, {x + 0.2f, 2, 0.55f});
+    } else {
+      b.Box({x, 0, 1.05f}, {x + 0.2f, 2, 1.7f});
+    }
+  }
+  return b.Build();
+}
+
 }  // namespace agnav::testing

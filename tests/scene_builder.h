@@ -26,4 +26,10 @@ class SceneBuilder {
   SceneMesh mesh_;
 };
 
+// A hall 1.6 m wide and 0.5 * pillars + 1 m long along +x from the origin,
+// cut into many navmesh polygons by pillars on alternate sides (one every
+// 0.5 m from x = 0.5): its corridor crosses more than habitat-sim's 256
+// polygons from end to end (at 300 pillars).
+SceneMesh PillarHall(int pillars);
+
 }  // namespace agnav::testing

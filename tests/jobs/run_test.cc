@@ -6,8 +6,13 @@
 
 #include "base/file.h"
 #include "ingest/ingest.h"
+#include "jobs/status.h"
+#include "nav/scene_nav.h"
+#include "report/tables.h"
+#include "store/pack.h"
 #include "store/run_store.h"
 #include "tests/jobs/run_fixture.h"
+#include "tests/scene_builder.h"
 #include "tests/test_util.h"
 
 namespace agnav::jobs {
@@ -160,6 +165,90 @@ TEST_F(RunTest, BadConfigsNameTheKey) {
   auto r = jobs::Run(*missing, false);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("episode 999999"), std::string::npos);
+}
+
+// nav.query decides how geodesics are searched, so it is part of the
+// run's identity; habitat-sim's semantics unless a config says otherwise.
+TEST(RunConfigTest, NavQueryIsReadByNavAndInTheIdentity) {
+  Json root = {{"dataset", "x"}, {"run_dir", "y"}};
+  auto plain = RunConfig::FromJson(root, "run.yaml");
+  ASSERT_OK_R(plain);
+  EXPECT_EQ(plain->nav.mode, nav::QueryMode::kHabitat);
+  EXPECT_EQ(plain->ToJson()["nav"], Json({{"query", "habitat"}, {"allow_sliding", true}}));
+  root["nav"] = {{"query", "large"}, {"allow_sliding", false}};
+  auto large = RunConfig::FromJson(root, "run.yaml");
+  ASSERT_OK_R(large);
+  EXPECT_EQ(large->nav.mode, nav::QueryMode::kLarge);
+  EXPECT_FALSE(large->nav.allow_sliding);
+  EXPECT_NE(large->ToJson().dump(), plain->ToJson().dump());
+  root["nav"] = {{"query", "exact"}};
+  auto bad = RunConfig::FromJson(root, "run.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("nav.query"), std::string::npos) << bad.status().message();
+  EXPECT_NE(bad.status().message().find("habitat"), std::string::npos) << bad.status().message();
+  root["nav"] = {{"qurey", "large"}};
+  bad = RunConfig::FromJson(root, "run.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("nav.qurey"), std::string::npos) << bad.status().message();
+}
+
+// A run over a hall whose corridor is longer than habitat-sim's search
+// budget: every such geodesic is "no path", counted per episode, and shown
+// by agnav status and the report's notes; nav.query: large finds the paths.
+TEST(NavLimitTest, QueriesPastHabitatsBudgetAreCountedInStatusAndTheReport) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", /*create=*/true);
+  ASSERT_OK_R(ds);
+  store::ScenePack pack;
+  pack.mesh = testing::PillarHall(300);
+  nav::SceneNavReport nav_report;
+  ASSERT_OK(nav::AddNavMesh({}, &pack, &nav_report));
+  auto written = store::WritePack((*ds)->PackPath("hall"), pack);
+  ASSERT_OK_R(written);
+  store::SceneRecord rec;
+  rec.scene_id = "hall";
+  rec.pack_file = "scenes/hall.agscene";
+  rec.pack_bytes = written->file_bytes;
+  rec.ingested_at = "2026-12-18T00:00:00Z";
+  ASSERT_OK((*ds)->UpsertScene(rec));
+  store::Episode e;
+  e.split = "val";
+  e.episode_id = 7;
+  e.scene_id = "hall";
+  e.scene_path = "hall.glb";
+  e.instruction_text = "Walk to the far end of the hall.";
+  e.start_position = {0.3, 0.0, 0.8};
+  e.goals = {{{150.7, 0.0, 0.8}, 3.0}};
+  ASSERT_OK((*ds)->ReplaceSplit("val", {e}));
+  auto run = [&](const std::string& name, const std::string& query) {
+    Json root = {
+        {"dataset", dir / "ds"},     {"split", "val"},
+        {"run_dir", dir / name},     {"sim", {{"width", 32}, {"height", 32}, {"max_decisions", 2}}},
+        {"nav", {{"query", query}}}, {"policy", {{"type", "random"}, {"seed", 3}}}};
+    auto c = RunConfig::FromJson(root, "test.yaml");
+    EXPECT_TRUE(c.ok()) << c.status().ToString();
+    auto s = jobs::Run(*c, false);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    auto st = InspectRun(dir / name);
+    EXPECT_TRUE(st.ok()) << st.status().ToString();
+    return st.ok() ? *st : RunStatus{};
+  };
+  RunStatus habitat = run("habitat", "habitat");
+  EXPECT_EQ(habitat.total.done, 1);
+  EXPECT_EQ(habitat.total.nav_limit_episodes, 1);
+  EXPECT_GE(habitat.total.nav_limit_hits, 1);  // d0 at least, and every step's distance
+  auto report = report::LoadRunReport(dir / "habitat", std::nullopt);
+  ASSERT_OK_R(report);
+  EXPECT_EQ(report->nav_limit_hits, habitat.total.nav_limit_hits);
+  const std::string table =
+      report::RenderTable(report::TableKind::kMain, {*report}, {}, report::TableFormat::kMarkdown);
+  EXPECT_NE(table.find(std::to_string(habitat.total.nav_limit_hits) +
+                       " geodesic queries in 1 episodes ran past their search budget"),
+            std::string::npos)
+      << table;
+  RunStatus large = run("large", "large");
+  EXPECT_EQ(large.total.done, 1);
+  EXPECT_EQ(large.total.nav_limit_hits, 0);
 }
 
 // Every shipped config parses, with the keys this build knows.

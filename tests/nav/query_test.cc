@@ -54,23 +54,25 @@ TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
 }
 
 // Regression: IslandRadius was tested with EXPECT_NEAR(r, 0, 3.0), which
-// accepts almost anything. A rectangular platform is one convex polygon whose
-// centre is the island's centroid: radius 0. An L-shaped floor is several
-// polygons; its radius is bounded by the farthest eroded corner.
+// accepts almost anything. A rectangular platform is one convex polygon; an
+// L-shaped floor is several (habitat_query_test.cc checks the radius
+// against an independent computation).
 TEST(QueryTest, IslandRadiusOfKnownShapes) {
   World rect = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
   ASSERT_EQ(rect.mesh->island_count(), 1);
   ASSERT_EQ(rect.mesh->polygon_count(), 1);
-  EXPECT_NEAR(rect.mesh->IslandRadius(0), 0.0, 1e-3);
+  // habitat-sim's radius: the vertices' largest distance from their mean,
+  // here the half diagonal of the rectangle eroded by the radius and a cell.
+  EXPECT_NEAR(rect.mesh->IslandRadius(0), 0.5 * std::hypot(3.7, 5.7), 0.02);
   EXPECT_NEAR(rect.mesh->IslandArea(0), 3.8 * 5.8, 0.05 * (3.8 + 5.8) * 2);
   World ell = Make(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
   ASSERT_EQ(ell.mesh->island_count(), 1);
   ASSERT_GT(ell.mesh->polygon_count(), 1);
   double r = ell.mesh->IslandRadius(0);
-  // The centroid of the L (area 12 + 8) is at (2.2, 2.2); polygon centres lie
-  // inside the L, so no farther than its farthest corner (6, 0): 4.33 m.
+  // The vertices' mean lies inside the L's bounding box [0, 6]^2, so no
+  // vertex is farther from it than the box's diagonal.
   EXPECT_GT(r, 1.0);
-  EXPECT_LT(r, std::hypot(6 - 2.2, 0 - 2.2));
+  EXPECT_LT(r, std::hypot(6.0, 6.0));
 }
 
 // Regression: a path that ran out of Detour's corridor budget was reported
@@ -80,7 +82,8 @@ TEST(QueryTest, PartialPathIsReportedAsPartial) {
       testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f}).Build(),
       NavMeshSettings{});
   ASSERT_OK_R(mesh);
-  NavQueryOptions tight;
+  NavQueryOptions tight;  // large mode's budgets (habitat mode always has habitat's)
+  tight.mode = QueryMode::kLarge;
   tight.max_path_polys = 1;
   auto q = NavQuery::Create(**mesh, tight);
   ASSERT_OK_R(q);
