@@ -29,9 +29,10 @@ Result<Json> BenchGeodesic(const nav::NavMesh& mesh, int pairs, uint64_t seed) {
     int reachable = 0;
     std::vector<double> d;
   } modes[2] = {{habitat_q.get()}, {large_q.get()}};
-  constexpr int kRounds = 3;
-  for (int round = 0; round < kRounds; ++round) {
-    for (Mode& m : modes) {
+  constexpr int kRounds = 2;  // x2: each order
+  for (int round = 0; round < 2 * kRounds; ++round) {
+    for (int k = 0; k < 2; ++k) {
+      Mode& m = modes[(round + k) % 2];  // each mode first in every other round
       m.d.assign(pairs, 0);
       Stopwatch t;
       for (int i = 0; i < pairs; ++i)
@@ -49,7 +50,7 @@ Result<Json> BenchGeodesic(const nav::NavMesh& mesh, int pairs, uint64_t seed) {
     }
   }
   for (int i = 0; i < pairs; ++i) agree += modes[0].d[i] == modes[1].d[i];
-  auto qps = [&](const Mode& m) { return kRounds * pairs / std::max(m.seconds, 1e-9); };
+  auto qps = [&](const Mode& m) { return 2 * kRounds * pairs / std::max(m.seconds, 1e-9); };
   return Json{{"geodesic_queries_per_s", qps(modes[0])},
               {"geodesic_queries_per_s_large", qps(modes[1])},
               {"habitat_vs_large", qps(modes[0]) / qps(modes[1])},
