@@ -176,7 +176,13 @@ class PathFinder {
     }
     return py::make_tuple(s.point[0], s.point[1], s.point[2]);
   }
-  bool IsNavigable(const py::handle& p) { return s_->query->IsNavigable(ToVec3(p, "point")); }
+  bool IsNavigable(const py::handle& p, double max_y_delta) {
+    return s_->query->IsNavigable(ToVec3(p, "point"), max_y_delta);
+  }
+  double IslandRadius(const py::handle& p) { return s_->query->IslandRadius(ToVec3(p, "point")); }
+  double DistanceToClosestObstacle(const py::handle& p, double max_search_radius) {
+    return s_->query->DistanceToClosestObstacle(ToVec3(p, "point"), max_search_radius);
+  }
   int Island(const py::handle& p) { return s_->query->IslandAt(ToVec3(p, "point")); }
 
  private:
@@ -487,7 +493,15 @@ PYBIND11_MODULE(_agnav, m) {
       .def("snap_point", &PathFinder::SnapPoint, py::arg("point"),
            "The nearest navmesh point (NaNs when none is within Habitat's search box).")
       .def("is_navigable", &PathFinder::IsNavigable, py::arg("point"),
-           "Whether the point is on the navmesh (within 0.5 m of its floor).")
+           py::arg("max_y_delta") = 0.5,
+           "Whether the point is on the navmesh, as habitat-sim says it: within 1 cm of it "
+           "across and max_y_delta metres of its floor.")
+      .def("island_radius", &PathFinder::IslandRadius, py::arg("point"),
+           "The radius (m) of the point's island, as habitat-sim's; 0 off the navmesh.")
+      .def("distance_to_closest_obstacle", &PathFinder::DistanceToClosestObstacle,
+           py::arg("point"), py::arg("max_search_radius") = 2.0,
+           "Metres from the point's snapped position to the navmesh boundary, searched within "
+           "max_search_radius (returned when none is nearer); inf off the navmesh.")
       .def("island", &PathFinder::Island, py::arg("point"),
            "The island (connected component) of the point; -1 off the navmesh.");
   py::class_<Simulator>(m, "Simulator",

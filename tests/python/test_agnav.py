@@ -115,6 +115,15 @@ def test_geodesic_equals_the_cli(world):
     assert math.isinf(sim.pathfinder.geodesic_distance(a, far))
     assert all(math.isnan(x) for x in sim.pathfinder.snap_point(far))
     assert sim.pathfinder.island(far) == -1
+    # habitat-sim's extras: an island's radius, the nearest boundary within the search radius.
+    assert sim.pathfinder.island_radius(a) > 0.5
+    assert sim.pathfinder.island_radius(far) == 0.0
+    near = sim.pathfinder.distance_to_closest_obstacle(a)
+    assert 0 < near <= 2.0
+    assert sim.pathfinder.distance_to_closest_obstacle(a, max_search_radius=near / 2) == pytest.approx(near / 2)
+    assert math.isinf(sim.pathfinder.distance_to_closest_obstacle(far))
+    assert not sim.pathfinder.is_navigable([a[0], a[1] + 0.8, a[2]])
+    assert sim.pathfinder.is_navigable([a[0], a[1] + 0.8, a[2]], max_y_delta=1.0)
 
 
 def test_views_equal_agnav_render_byte_for_byte(world):
