@@ -86,6 +86,13 @@ void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
   cmd->add_flag("--no-navmesh", none, "do not bake a navmesh (rendering only)");
 }
 
+void PrintGeodesicCheck(const ingest::GeodesicCheck& check) {
+  const bool mismatch = check.checked > 0 && check.within < check.checked;
+  for (const std::string& line : check.Lines()) {
+    std::fprintf(stderr, "%s%s\n", mismatch ? "warning: " : "", line.c_str());
+  }
+}
+
 void AddRigSizeFlags(CLI::App* cmd, render::Rig* rig) {
   cmd->add_option("--views", rig->views, "views at yaw offsets 360k/N degrees")
       ->capture_default_str();

@@ -11,6 +11,7 @@
 #include "base/config.h"
 #include "base/exit_codes.h"
 #include "base/status.h"
+#include "ingest/geodesic_check.h"
 #include "ingest/synth_apartment.h"
 #include "nav/scene_nav.h"
 #include "render/camera.h"
@@ -55,6 +56,9 @@ void AddReportCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddMergeCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
+// Prints a split's check against info.geodesic_distance (stderr), each
+// line a warning when some episodes differ.
+void PrintGeodesicCheck(const ingest::GeodesicCheck& check);
 // Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate
 // (stderr), with each metric's 95% interval where `intervals` has one.
 void PrintAggregate(const Json& aggregate, const Json& intervals = Json());

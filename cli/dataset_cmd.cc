@@ -5,17 +5,6 @@
 #include "ingest/dataset_info.h"
 
 namespace agnav::cli {
-namespace {
-
-void PrintCheck(const ingest::GeodesicCheck& c) {
-  const bool mismatch = c.checked > 0 && c.within < c.checked;
-  for (const std::string& line : c.Lines()) {
-    std::fprintf(stderr, "%s%s\n", mismatch ? "warning: " : "", line.c_str());
-  }
-}
-
-}  // namespace
-
 void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   CLI::App* dataset = app->add_subcommand("dataset", "what a dataset holds, and its checks");
   dataset->require_subcommand(1);
@@ -45,7 +34,7 @@ void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code)
     for (const auto& s : d.splits) {
       std::fprintf(stderr, "  split %s: %lld episodes\n", s.split.c_str(), (long long)s.episodes);
       if (s.check) {
-        PrintCheck(*s.check);
+        PrintGeodesicCheck(*s.check);
       } else {
         std::fprintf(stderr, "    not checked (agnav dataset check --split %s)\n", s.split.c_str());
       }
@@ -66,7 +55,7 @@ void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code)
   Bind(check, flags, exit_code, [cdir, split]() -> Result<Outcome> {
     ASSIGN_OR_RETURN(auto ds, store::Dataset::Open(*cdir, /*create=*/false));
     ASSIGN_OR_RETURN(ingest::GeodesicCheck c, ingest::RecheckSplit(ds.get(), *split));
-    PrintCheck(c);
+    PrintGeodesicCheck(c);
     return Outcome{c.ToJson()};
   });
 }

@@ -62,11 +62,7 @@ void PrintEpisodes(const ingest::EpisodeIngestResult& r) {
   if (!r.scenes_not_ingested.empty()) {
     std::fprintf(stderr, "  %zu scene(s) not ingested yet\n", r.scenes_not_ingested.size());
   }
-  const ingest::GeodesicCheck& g = r.geodesic_check;
-  const bool mismatch = g.checked > 0 && g.within < g.checked;
-  for (const std::string& line : g.Lines()) {
-    std::fprintf(stderr, "%s%s\n", mismatch ? "warning: " : "", line.c_str());
-  }
+  PrintGeodesicCheck(r.geodesic_check);
 }
 
 }  // namespace
