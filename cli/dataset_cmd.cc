@@ -26,7 +26,9 @@ void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code)
       std::fprintf(stderr, "  scene %-16s %9llu triangles, navmesh %s%s%s", s.scene_id.c_str(),
                    (unsigned long long)s.triangles, s.navmesh_source.c_str(),
                    s.navmesh_file.empty() ? "" : " from ", s.navmesh_file.c_str());
-      if (s.navmesh_source != "none") {
+      if (!s.error.empty()) {
+        std::fprintf(stderr, ": %s", s.error.c_str());
+      } else if (s.navmesh_source != "none") {
         std::fprintf(stderr, " (%d polygons, %d islands)", s.polygons, s.islands);
       }
       std::fprintf(stderr, "\n");
@@ -35,6 +37,8 @@ void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code)
       std::fprintf(stderr, "  split %s: %lld episodes\n", s.split.c_str(), (long long)s.episodes);
       if (s.check) {
         PrintGeodesicCheck(*s.check);
+      } else if (!s.error.empty()) {
+        std::fprintf(stderr, "    check damaged: %s\n", s.error.c_str());
       } else {
         std::fprintf(stderr, "    not checked (agnav dataset check --split %s)\n", s.split.c_str());
       }

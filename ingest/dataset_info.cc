@@ -20,7 +20,8 @@ Json DatasetInfo::ToJson() const {
   for (const Split& s : splits) {
     split_list.push_back({{"split", s.split},
                           {"episodes", s.episodes},
-                          {"geodesic_check", s.check ? s.check->ToJson() : Json(nullptr)}});
+                          {"geodesic_check", s.check ? s.check->ToJson() : Json(nullptr)},
+                          {"error", s.error.empty() ? Json(nullptr) : Json(s.error)}});
   }
   return Json{{"dataset", dir}, {"scenes", scene_list}, {"splits", split_list}};
 }
@@ -35,12 +36,17 @@ Result<DatasetInfo> DescribeDataset(store::Dataset* dataset) {
     s.triangles = r.triangles;
     s.textures = r.textures;
     s.pack_bytes = r.pack_bytes;
-    ASSIGN_OR_RETURN(Json info, nav::ReadPackNavMeshInfo(dataset->PackPath(r.scene_id)));
-    if (info.is_object()) {
-      s.navmesh_source = info.value("source", "unknown");
-      s.navmesh_file = info.value("file", "");
-      s.polygons = info.value("polygons", 0);
-      s.islands = info.value("islands", 0);
+    // A damaged pack is said for its scene; the rest is still listed.
+    Result<std::optional<nav::NavMeshInfo>> info =
+        nav::ReadPackNavMeshInfo(dataset->PackPath(r.scene_id));
+    if (!info.ok()) {
+      s.navmesh_source = "unreadable";
+      s.error = info.status().message();
+    } else if (*info) {
+      s.navmesh_source = (*info)->source;
+      s.navmesh_file = (*info)->file;
+      s.polygons = (*info)->polygons;
+      s.islands = (*info)->islands;
     }
     out.scenes.push_back(std::move(s));
   }
@@ -53,8 +59,12 @@ Result<DatasetInfo> DescribeDataset(store::Dataset* dataset) {
     if (check) {
       const std::string origin = dataset->dir() + ": split " + split;
       Json j = Json::parse(*check, nullptr, /*allow_exceptions=*/false);
-      ASSIGN_OR_RETURN(GeodesicCheck c, GeodesicCheck::FromJson(j, origin));
-      s.check = std::move(c);
+      Result<GeodesicCheck> c = GeodesicCheck::FromJson(j, origin);
+      if (c.ok()) {
+        s.check = std::move(c).value();
+      } else {
+        s.error = c.status().message() + " (agnav dataset check computes it again)";
+      }
     }
     out.splits.push_back(std::move(s));
   }

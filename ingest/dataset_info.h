@@ -20,14 +20,16 @@ struct DatasetInfo {
   struct Scene {
     std::string scene_id;
     uint64_t triangles = 0, textures = 0, pack_bytes = 0;
-    std::string navmesh_source = "none";  // imported | baked | none
+    std::string navmesh_source = "none";  // imported | baked | none | unreadable
     std::string navmesh_file;             // the imported .navmesh
     int polygons = 0, islands = 0;
+    std::string error;  // why the pack's navmesh could not be described
   };
   struct Split {
     std::string split;
     int64_t episodes = 0;
-    std::optional<GeodesicCheck> check;  // none stored (an older dataset)
+    std::optional<GeodesicCheck> check;  // none stored (an older dataset), or damaged
+    std::string error;                   // why the stored check could not be read
   };
   std::string dir;
   std::vector<Scene> scenes;

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "base/clock.h"
+#include "base/log.h"
 #include "nav/query.h"
 #include "nav/scene_nav.h"
 
@@ -39,6 +40,10 @@ void CheckScene(const nav::NavQuery& q, const std::vector<const store::Episode*>
   for (const store::Episode* e : episodes) {
     std::vector<Vec3> goals;
     for (const store::Goal& g : e->goals) goals.push_back(g.position);
+    if (goals.empty()) {  // nothing to measure (ingest refuses such episodes)
+      ++out->episodes_not_checked;
+      continue;
+    }
     if (!q.IsNavigable(e->start_position)) {
       Note(e->episode_id, &out->start_not_navigable, &out->start_not_navigable_ids);
     }
@@ -110,6 +115,7 @@ std::vector<std::string> GeodesicCheck::Lines() const {
     for (const auto& s : scenes_without_navmesh) scenes += (scenes.empty() ? "" : ", ") + s;
     lines.push_back("  not checked, no navmesh: " + scenes);
   }
+  for (const auto& e : scene_errors) lines.push_back("  not checked, navmesh unreadable: " + e);
   return lines;
 }
 
@@ -137,6 +143,7 @@ Json GeodesicCheck::ToJson() const {
               {"different_islands", different_islands},
               {"different_islands_ids", different_islands_ids},
               {"scenes_without_navmesh", scenes_without_navmesh},
+              {"scene_errors", scene_errors},
               {"episodes_not_checked", episodes_not_checked},
               {"checked_at", checked_at},
               {"headline", Headline()}};
@@ -166,6 +173,7 @@ Result<GeodesicCheck> GeodesicCheck::FromJson(const Json& j, const std::string& 
     c.different_islands = j.at("different_islands").get<int64_t>();
     c.different_islands_ids = j.at("different_islands_ids").get<std::vector<int64_t>>();
     c.scenes_without_navmesh = j.at("scenes_without_navmesh").get<std::vector<std::string>>();
+    c.scene_errors = j.at("scene_errors").get<std::vector<std::string>>();
     c.episodes_not_checked = j.at("episodes_not_checked").get<int64_t>();
     c.checked_at = j.at("checked_at").get<std::string>();
   } catch (const Json::exception& e) {
@@ -187,29 +195,39 @@ Result<GeodesicCheck> CheckGeodesics(store::Dataset* dataset, const std::string&
   std::vector<GeodesicMismatch> mismatches;
   for (const auto& [scene, eps] : by_scene) {
     ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(scene));
-    std::unique_ptr<nav::NavMesh> mesh;
-    if (rec) {
-      ASSIGN_OR_RETURN(mesh, nav::ReadPackNavMesh(dataset->PackPath(scene)));
-    }
-    if (!mesh) {
-      out.scenes_without_navmesh.push_back(scene);
+    Result<std::unique_ptr<nav::NavMesh>> mesh = std::unique_ptr<nav::NavMesh>();
+    if (rec) mesh = nav::ReadPackNavMesh(dataset->PackPath(scene));
+    Result<std::unique_ptr<nav::NavQuery>> q = Status::NotFound("no navmesh");
+    if (mesh.ok() && *mesh) q = nav::NavQuery::Create(**mesh);
+    if (!q.ok()) {
+      if (mesh.ok() && !*mesh) {
+        out.scenes_without_navmesh.push_back(scene);
+      } else {
+        out.scene_errors.push_back(scene + ": " +
+                                   (mesh.ok() ? q.status() : mesh.status()).message());
+      }
       out.episodes_not_checked += static_cast<int64_t>(eps.size());
       continue;
     }
-    ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> q, nav::NavQuery::Create(*mesh));
-    CheckScene(*q, eps, &out, &mismatches);
+    CheckScene(**q, eps, &out, &mismatches);
   }
   // The largest differences first (no path first of all), then by id.
-  std::sort(mismatches.begin(), mismatches.end(),
-            [](const GeodesicMismatch& a, const GeodesicMismatch& b) {
-              const double da = std::abs(a.agnav_m - a.file_m), db = std::abs(b.agnav_m - b.file_m);
-              if (da != db) return da > db;
-              return a.episode_id < b.episode_id;
-            });
-  if (mismatches.size() > GeodesicCheck::kMaxListed) mismatches.resize(GeodesicCheck::kMaxListed);
+  const size_t listed = std::min(mismatches.size(), GeodesicCheck::kMaxListed);
+  std::partial_sort(mismatches.begin(), mismatches.begin() + listed, mismatches.end(),
+                    [](const GeodesicMismatch& a, const GeodesicMismatch& b) {
+                      const double da = std::abs(a.agnav_m - a.file_m),
+                                   db = std::abs(b.agnav_m - b.file_m);
+                      if (da != db) return da > db;
+                      return a.episode_id < b.episode_id;
+                    });
+  mismatches.resize(listed);
   out.worst = std::move(mismatches);
   out.checked_at = UtcNowIso8601();
-  RETURN_IF_ERROR(dataset->PutSplitCheck(split, out.ToJson().dump()));
+  // The episodes are stored already; a check that cannot be stored is
+  // said, not a failure of the ingest.
+  if (Status stored = dataset->PutSplitCheck(split, out.ToJson().dump()); !stored.ok()) {
+    log::Warn("split {}: the geodesic check was not stored: {}", split, stored.message());
+  }
   return out;
 }
 

@@ -41,7 +41,9 @@ struct GeodesicCheck {
   int64_t start_not_navigable = 0, goal_not_navigable = 0, different_islands = 0;
   std::vector<int64_t> start_not_navigable_ids, goal_not_navigable_ids, different_islands_ids;
   std::vector<std::string> scenes_without_navmesh;  // not ingested, or ingested without one
-  int64_t episodes_not_checked = 0;                 // in those scenes
+  // Scenes whose navmesh could not be read ("<scene>: <why>"): not checked either.
+  std::vector<std::string> scene_errors;
+  int64_t episodes_not_checked = 0;  // in those scenes, or with no goal
   std::string checked_at;                           // ISO-8601 UTC
 
   static constexpr size_t kMaxListed = 10;
@@ -58,7 +60,9 @@ struct GeodesicCheck {
 
 // Checks every episode of `episodes` (the split `split` as stored) against
 // the navmeshes of their scenes in `dataset`, and stores the result with the
-// split. Episodes of scenes without a navmesh are counted, not checked.
+// split. Episodes of scenes without a navmesh, or whose navmesh cannot be
+// read, are counted, not checked: the check never refuses a split. Errors
+// only when the dataset itself cannot be read.
 Result<GeodesicCheck> CheckGeodesics(store::Dataset* dataset, const std::string& split,
                                      const std::vector<store::Episode>& episodes);
 

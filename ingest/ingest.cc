@@ -80,13 +80,13 @@ SceneIngestRequest ResolveNavMeshSource(const SceneIngestRequest& request, std::
 
 // What the stored pack's navmesh is (a skipped scene's summary).
 Status DescribeStoredNavMesh(const std::string& pack_path, SceneIngestResult* out) {
-  ASSIGN_OR_RETURN(Json info, nav::ReadPackNavMeshInfo(pack_path));
-  if (info.is_null()) return Status::Ok();
+  ASSIGN_OR_RETURN(std::optional<nav::NavMeshInfo> info, nav::ReadPackNavMeshInfo(pack_path));
+  if (!info) return Status::Ok();
   out->has_navmesh = true;
-  out->navmesh.source = info.value("source", "");
-  out->navmesh.file = info.value("file", "");
-  out->navmesh.polygons = info.value("polygons", 0);
-  out->navmesh.islands = info.value("islands", 0);
+  out->navmesh.source = info->source;
+  out->navmesh.file = info->file;
+  out->navmesh.polygons = info->polygons;
+  out->navmesh.islands = info->islands;
   return Status::Ok();
 }
 

@@ -5,6 +5,7 @@
 
 #include "base/file.h"
 #include "jobs/shard.h"
+#include "report/metrics.h"
 #include "report/rescore.h"
 
 namespace agnav::jobs {
@@ -68,8 +69,7 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
     ++s.episodes;
     if (e.status == store::kEpisodeDone) {
       ++s.done;
-      const int64_t hits =
-          e.metrics.is_object() ? e.metrics.value("nav_limit_hits", int64_t(0)) : 0;
+      const int64_t hits = report::NavLimitHits(e.metrics);
       if (hits > 0) {
         s.nav_limit_hits += hits;
         ++s.nav_limit_episodes;

@@ -38,7 +38,9 @@ std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s) {
 std::vector<SubStep> ExecuteMove(const NavQuery& q, double theta, double rho, AgentState* s) {
   s->yaw = WrapAngle(s->yaw + theta);
   std::vector<SubStep> steps;
-  int n = rho > 0 ? static_cast<int>(std::floor(rho / kForwardStepM + 1e-9)) : 0;
+  // At most kMaxMoveSteps: a huge (or infinite) rho must not overflow the count.
+  const double whole = rho > 0 ? std::floor(rho / kForwardStepM + 1e-9) : 0;
+  const int n = whole >= kMaxMoveSteps ? kMaxMoveSteps : static_cast<int>(whole);
   for (int i = 0; i < n; ++i) steps.push_back(*Apply(q, Action::kForward, s));
   return steps;
 }

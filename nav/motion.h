@@ -13,6 +13,9 @@ namespace agnav::nav {
 
 inline constexpr double kForwardStepM = 0.25;
 inline constexpr double kTurnDeg = 15.0;
+// The most forward steps one move_to takes (VLN-CE's episode has 500
+// actions; agnav's max_actions is at most 5000).
+inline constexpr int kMaxMoveSteps = 5000;
 
 // Habitat v0 action ids, as in the gt files.
 enum class Action { kStop = 0, kForward = 1, kLeft = 2, kRight = 3 };
@@ -34,8 +37,8 @@ struct SubStep {
 std::optional<SubStep> Apply(const NavQuery& q, Action a, AgentState* s);
 
 // `move_to` execution: turn in place by theta (radians, left positive), then
-// floor(rho / 0.25) forward steps through the step filter. Returns every
-// sub-step (the dense path).
+// min(floor(rho / 0.25), kMaxMoveSteps) forward steps through the step
+// filter (none for rho <= 0 or NaN). Returns every sub-step (the dense path).
 std::vector<SubStep> ExecuteMove(const NavQuery& q, double theta, double rho, AgentState* s);
 
 }  // namespace agnav::nav

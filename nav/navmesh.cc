@@ -332,6 +332,78 @@ Result<std::unique_ptr<NavMesh>> NavMesh::Bake(const SceneMesh& scene, const Nav
   return nm;
 }
 
+namespace {
+
+size_t Align4(size_t n) { return (n + 3) & ~size_t(3); }
+
+// Detour's addTile trusts a tile's counts and indices; a .navmesh from
+// outside (MP3D's, beside a scan) must prove them first: the sections its
+// header counts fit in its bytes (dtCreateNavMeshData's layout), and every
+// index a query follows (polygon vertices and neighbours, detail meshes and
+// triangles, BV-tree leaves, off-mesh polygons) points inside them. A
+// description of what is wrong, or empty.
+std::string TileProblem(const unsigned char* data, size_t size) {
+  if (size < sizeof(dtMeshHeader)) return "shorter than its header";
+  dtMeshHeader h;
+  std::memcpy(&h, data, sizeof(h));
+  if (h.magic != DT_NAVMESH_MAGIC || h.version != DT_NAVMESH_VERSION) return "";  // Detour says
+  for (int c : {h.vertCount, h.polyCount, h.maxLinkCount, h.detailMeshCount, h.detailVertCount,
+                h.detailTriCount, h.bvNodeCount, h.offMeshConCount, h.offMeshBase}) {
+    if (c < 0 || c > (1 << 24)) return "implausible counts";
+  }
+  const size_t header = Align4(sizeof(dtMeshHeader)), verts = Align4(12 * size_t(h.vertCount)),
+               polys = Align4(sizeof(dtPoly) * size_t(h.polyCount)),
+               links = Align4(sizeof(dtLink) * size_t(h.maxLinkCount)),
+               dmeshes = Align4(sizeof(dtPolyDetail) * size_t(h.detailMeshCount)),
+               dverts = Align4(12 * size_t(h.detailVertCount)),
+               dtris = Align4(4 * size_t(h.detailTriCount)),
+               bv = Align4(sizeof(dtBVNode) * size_t(h.bvNodeCount)),
+               off = Align4(sizeof(dtOffMeshConnection) * size_t(h.offMeshConCount));
+  if (header + verts + polys + links + dmeshes + dverts + dtris + bv + off > size) {
+    return "its counts need more bytes than it has";
+  }
+  if (h.detailMeshCount < h.offMeshBase || h.offMeshBase + h.offMeshConCount > h.polyCount) {
+    return "polygon and detail counts disagree";
+  }
+  dtPoly poly;
+  dtPolyDetail pd;
+  for (int i = 0; i < h.polyCount; ++i) {
+    std::memcpy(&poly, data + header + verts + sizeof(dtPoly) * i, sizeof(poly));
+    if (poly.vertCount > DT_VERTS_PER_POLYGON) return "a polygon has too many vertices";
+    for (int j = 0; j < poly.vertCount; ++j) {
+      if (poly.verts[j] >= h.vertCount) return "a polygon vertex is out of range";
+      const unsigned short n = poly.neis[j];
+      if (n != 0 && !(n & DT_EXT_LINK) && n > h.polyCount) return "a neighbour is out of range";
+    }
+    if (i >= h.offMeshBase) continue;  // off-mesh connections have no detail mesh
+    std::memcpy(&pd, data + header + verts + polys + links + sizeof(dtPolyDetail) * i, sizeof(pd));
+    if (size_t(pd.vertBase) + pd.vertCount > size_t(h.detailVertCount) ||
+        size_t(pd.triBase) + pd.triCount > size_t(h.detailTriCount)) {
+      return "a detail mesh is out of range";
+    }
+    const unsigned char* tris = data + header + verts + polys + links + dmeshes + dverts;
+    for (unsigned t = 0; t < pd.triCount; ++t) {
+      for (int k = 0; k < 3; ++k) {
+        if (tris[(pd.triBase + t) * 4 + k] >= poly.vertCount + pd.vertCount) {
+          return "a detail triangle is out of range";
+        }
+      }
+    }
+  }
+  dtBVNode node;
+  for (int i = 0; i < h.bvNodeCount; ++i) {
+    std::memcpy(&node, data + header + verts + polys + links + dmeshes + dverts + dtris +
+                           sizeof(dtBVNode) * i,
+                sizeof(node));
+    // Leaves name polygons; an inner node's escape only skips ahead (Detour
+    // stops at the end of the tree).
+    if (node.i >= h.polyCount) return "a BV-tree leaf is out of range";
+  }
+  return "";
+}
+
+}  // namespace
+
 Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
                                                          const std::string& origin) {
   if (b.size() < sizeof(NavMeshSetHeader))
@@ -363,7 +435,13 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
     if (pos + static_cast<size_t>(th.data_size) > b.size()) {
       return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + " truncated");
     }
+    const std::string problem = TileProblem(
+        reinterpret_cast<const unsigned char*>(b.data()) + pos, static_cast<size_t>(th.data_size));
+    if (!problem.empty()) {
+      return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + ": " + problem);
+    }
     unsigned char* data = static_cast<unsigned char*>(dtAlloc(th.data_size, DT_ALLOC_PERM));
+    if (!data) return Status::ResourceExhausted(origin + ": navmesh: out of memory");
     std::memcpy(data, b.data() + pos, th.data_size);
     pos += th.data_size;
     if (dtStatusFailed(
@@ -406,9 +484,11 @@ void NavMesh::DisableZeroAreaPolys() {
         c[0] = w1[1] * w2[2] - w1[2] * w2[1];
         c[1] = w1[2] * w2[0] - w1[0] * w2[2];
         c[2] = w1[0] * w2[1] - w1[1] * w2[0];
-        area += 0.5f * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+        // As habitat's polyArea: a float sum of 0.5 (double) x the float norm,
+        // compared with 1e-5 in double.
+        area += 0.5 * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
       }
-      if (area < 1e-5f) {
+      if (area < 1e-5) {
         m->setPolyFlags(m->encodePolyId(t->salt, ti, pi), kPolyFlagDisabled);
       }
     }
@@ -456,14 +536,7 @@ Status NavMesh::Index() {
            std::numeric_limits<float>::max()};
   bmax_ = {std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest(),
            std::numeric_limits<float>::lowest()};
-  // Islands as habitat-sim's IslandSystem: a flood from each walkable
-  // polygon not yet reached, over links to polygons that pass the walk
-  // filter (a disabled polygon joins nothing); an island's radius is the
-  // largest distance of its polygons' vertices (each polygon's, repeated
-  // where polygons share one) from their mean, in float.
-  std::vector<unsigned int> stack;
-  std::vector<Eigen::Vector3f> verts;
-  ForEachGroundPoly(m, [&](const dtMeshTile* tile, int pi, const dtPoly& poly, unsigned int first) {
+  ForEachGroundPoly(m, [&](const dtMeshTile* tile, int, const dtPoly& poly, unsigned int) {
     for (int v = 0; v < poly.vertCount; ++v) {
       const float* p = &tile->verts[poly.verts[v] * 3];
       for (int k = 0; k < 3; ++k) {
@@ -471,54 +544,73 @@ Status NavMesh::Index() {
         bmax_[k] = std::max(bmax_[k], p[k]);
       }
     }
-    unsigned int salt, ti, ip;
-    m->decodePolyId(first, salt, ti, ip);
-    size_t key = size_t(ti) * max_polys_per_tile_ + pi;
-    if (poly_island_[key] >= 0) return;
-    const int island = static_cast<int>(island_area_.size());
-    poly_island_[key] = island;
-    double area = 0;
-    verts.clear();
-    stack.assign(1, first);
-    while (!stack.empty()) {
-      unsigned int ref = stack.back();
-      stack.pop_back();
-      const dtMeshTile* t = nullptr;
-      const dtPoly* pl = nullptr;
-      m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
-      const float* v0 = &t->verts[pl->verts[0] * 3];
-      for (int v = 0; v < pl->vertCount; ++v) {
-        const float* p = &t->verts[pl->verts[v] * 3];
-        verts.emplace_back(p[0], p[1], p[2]);
-        if (v >= 2) area += GroundArea(v0, &t->verts[pl->verts[v - 1] * 3], p);
-      }
-      for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
-        unsigned int nref = t->links[l].ref;
-        if (!nref) continue;
-        const dtMeshTile* nt = nullptr;
-        const dtPoly* np = nullptr;
-        if (dtStatusFailed(m->getTileAndPolyByRef(nref, &nt, &np)) ||
-            !(np->flags & kNavPolyFlagWalk)) {
-          continue;
-        }
-        unsigned int nsalt, it, nip;
-        m->decodePolyId(nref, nsalt, it, nip);
-        size_t nk = size_t(it) * max_polys_per_tile_ + nip;
-        if (nk < poly_island_.size() && poly_island_[nk] < 0) {
-          poly_island_[nk] = island;
-          stack.push_back(nref);
-        }
+  });
+  // Islands as habitat-sim's IslandSystem: a flood from every polygon not
+  // yet reached, in tile and polygon order (a disabled one too: it may join
+  // walkable neighbours that touch only through it), over links to
+  // polygons that pass the walk filter.
+  for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
+    const dtMeshTile* t = m->getTile(ti);
+    if (!t || !t->header) continue;
+    for (int pi = 0; pi < t->header->polyCount; ++pi) {
+      if (poly_island_[size_t(ti) * max_polys_per_tile_ + pi] < 0) {
+        FloodIsland(m->getPolyRefBase(t) | static_cast<unsigned int>(pi));
       }
     }
-    Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
-    for (const auto& v : verts) centroid += v;
-    centroid /= static_cast<float>(verts.size());
-    float radius = 0;
-    for (const auto& v : verts) radius = std::max(radius, (v - centroid).norm());
-    island_area_.push_back(area);
-    island_radius_.push_back(radius);
-  });
+  }
   return Status::Ok();
+}
+
+size_t NavMesh::PolyKey(unsigned int ref) const {
+  unsigned int salt, it, ip;
+  mesh_->decodePolyId(ref, salt, it, ip);
+  return size_t(it) * max_polys_per_tile_ + ip;
+}
+
+void NavMesh::FloodIsland(unsigned int first) {
+  const dtNavMesh* m = mesh_.get();
+  const int island = static_cast<int>(island_area_.size());
+  poly_island_[PolyKey(first)] = island;
+  double area = 0;
+  std::vector<Eigen::Vector3f> verts;
+  std::vector<unsigned int> stack(1, first);
+  while (!stack.empty()) {
+    const unsigned int ref = stack.back();
+    stack.pop_back();
+    const dtMeshTile* t = nullptr;
+    const dtPoly* pl = nullptr;
+    m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
+    const float* v0 = &t->verts[pl->verts[0] * 3];
+    for (int v = 0; v < pl->vertCount; ++v) {
+      const float* p = &t->verts[pl->verts[v] * 3];
+      verts.emplace_back(p[0], p[1], p[2]);
+      const bool walkable = pl->getType() == DT_POLYTYPE_GROUND && (pl->flags & kNavPolyFlagWalk);
+      if (v >= 2 && walkable) area += GroundArea(v0, &t->verts[pl->verts[v - 1] * 3], p);
+    }
+    for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
+      const unsigned int nref = t->links[l].ref;
+      const dtMeshTile* nt = nullptr;
+      const dtPoly* np = nullptr;
+      if (!nref || dtStatusFailed(m->getTileAndPolyByRef(nref, &nt, &np)) ||
+          !(np->flags & kNavPolyFlagWalk) || poly_island_[PolyKey(nref)] >= 0) {
+        continue;
+      }
+      poly_island_[PolyKey(nref)] = island;
+      stack.push_back(nref);
+    }
+  }
+  island_area_.push_back(area);
+  island_radius_.push_back(IslandRadiusOf(verts));
+}
+
+float NavMesh::IslandRadiusOf(const std::vector<Eigen::Vector3f>& verts) {
+  // habitat's: the largest distance of the vertices from their mean, in float.
+  Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+  for (const auto& v : verts) centroid += v;
+  centroid /= static_cast<float>(verts.size());
+  float radius = 0;
+  for (const auto& v : verts) radius = std::max(radius, (v - centroid).norm());
+  return radius;
 }
 
 }  // namespace agnav::nav

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "base/config.h"
 #include "base/geometry.h"
 #include "base/status.h"
@@ -111,6 +113,10 @@ class NavMesh {
  private:
   NavMesh() = default;
   Status Index();  // islands, bounds
+  size_t PolyKey(unsigned int poly_ref) const;  // index into poly_island_
+  // One island: every polygon reachable from `first`, and its area and radius.
+  void FloodIsland(unsigned int first);
+  static float IslandRadiusOf(const std::vector<Eigen::Vector3f>& verts);
   // Flags polygons of no area disabled, as habitat-sim does on build and load.
   void DisableZeroAreaPolys();
   struct DetourFree {

@@ -163,15 +163,18 @@ GeodesicPath NavQuery::Geodesic(const Vec3& from, const std::vector<Vec3>& goals
   const Snap start = SnapPoint(from);
   if (!start.found) return best;
   // habitat-sim's findPathSetup: a goal off the navmesh makes the whole query fail.
-  std::vector<Snap> ends(goals.size());
+  std::vector<Snap>& ends = ends_;  // scratch (the query is per thread)
+  ends.resize(goals.size());
   for (size_t g = 0; g < goals.size(); ++g) {
     ends[g] = SnapPoint(goals[g]);
     if (!ends[g].found) return best;
   }
   // MultiGoalShortestPath: goals in order of their straight-line distance,
   // a goal skipped once that bound exceeds the best path found.
-  std::vector<size_t> order(goals.size());
-  std::vector<float> bound(goals.size(), 0.0f);
+  std::vector<size_t>& order = order_;
+  std::vector<float>& bound = bound_;
+  order.resize(goals.size());
+  bound.assign(goals.size(), 0.0f);
   for (size_t g = 0; g < goals.size(); ++g) {
     order[g] = g;
     if (goals.size() > 1) bound[g] = (ToF(goals[g]) - ToF(from)).norm();
@@ -250,6 +253,10 @@ NavQuery::GoalPath NavQuery::PathTo(const Vec3& from, const Snap& start, const V
   if (options_.mode == QueryMode::kHabitat && !PlainSuccess(st)) {
     out.hit_limit = RanOutOfBudget(st);
     return out;
+  }
+  if (RanOutOfBudget(st)) {  // large mode: more corners than max_path_polys, cut short
+    out.hit_limit = true;
+    out.partial = true;
   }
   out.found = true;
   out.npoints = nstraight;

@@ -64,7 +64,8 @@ inline constexpr int kHabitatMaxPolys = 256;
 struct GeodesicPath {
   bool reachable = false;
   bool partial = false;
-  bool hit_limit = false;    // a search ran past its budget (habitat: answered +inf)
+  bool hit_limit = false;    // a search for some goal ran past its budget (habitat: that goal
+                             // had no path; large: a partial path to it)
   double distance_m = 0;     // +inf unless reachable or partial
   std::vector<Vec3> points;  // straight path, (clamped) requested start .. end
   int goal_index = -1;       // which goal the path leads to
@@ -122,11 +123,13 @@ class NavQuery {
   double DistanceToClosestObstacle(const Vec3& p, double max_search_radius_m = 2.0) const;
   // Height of the navmesh under (x, z) nearest to y; nullopt when off the mesh.
   std::optional<double> FloorHeight(const Vec3& p) const;
-  // habitat-sim's try_step (`sliding`) and try_step_no_sliding: from the
-  // snapped `from` towards `to` along the navmesh surface, sliding along
-  // walls (Detour moveAlongSurface) or stopping where the move first meets
-  // one (Detour raycast: Debian's Detour has no no-sliding
-  // moveAlongSurface); the end put on the floor, and nudged 0.1 mm into its
+  // habitat-sim's try_step (`sliding`), and an approximation of its
+  // try_step_no_sliding: from the snapped `from` towards `to` along the
+  // navmesh surface, sliding along walls (Detour moveAlongSurface, exactly
+  // habitat's) or, without sliding, stopping where the move first meets a
+  // wall (Detour raycast: habitat's own Detour fork adds allowSliding to
+  // moveAlongSurface, which Debian's Detour 1.5.1 lacks, so the end point
+  // can differ from habitat's); the end put on the floor, and nudged 0.1 mm into its
   // polygon when it landed on an edge another island shares (an infinitely
   // thin wall). `from` is returned unmoved when either point is off the
   // navmesh or they lie on different islands. Collided, as habitat-sim's
@@ -142,8 +145,8 @@ class NavQuery {
 
   const NavMesh& mesh() const { return mesh_; }
   const NavQueryOptions& options() const { return options_; }
-  // Geodesic calls so far in which a search ran past its budget (habitat
-  // mode answered them +inf; large mode reported a partial path).
+  // Geodesic calls so far in which a search for some goal ran past its
+  // budget (habitat mode: that goal had no path; large mode: a partial one).
   int64_t limit_hits() const { return limit_hits_; }
 
  private:
@@ -162,6 +165,10 @@ class NavQuery {
   mutable std::vector<unsigned int> path_polys_;
   mutable std::vector<float> straight_;
   mutable int64_t limit_hits_ = 0;
+  // Geodesic's per-goal scratch: snapped goals, their order and bounds.
+  mutable std::vector<Snap> ends_;
+  mutable std::vector<size_t> order_;
+  mutable std::vector<float> bound_;
   std::unique_ptr<dtQueryFilter> filter_;
   // RandomPoint's area table of the last island asked for (the query is per thread).
   struct AreaTri {

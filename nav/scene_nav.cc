@@ -67,16 +67,24 @@ Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path) {
   return NavMesh::FromNavMeshSet(*bytes, pack_path + ": section 'navmesh'");
 }
 
-Result<Json> ReadPackNavMeshInfo(const std::string& pack_path) {
-  ASSIGN_OR_RETURN(
-      std::optional<std::string> bytes,
-      store::ReadPackSection(pack_path, static_cast<uint32_t>(store::SectionType::kNavmeshInfo)));
-  if (!bytes) return Json(nullptr);
-  Json info = Json::parse(*bytes, nullptr, /*allow_exceptions=*/false);
-  if (!info.is_object()) {
-    return Status::Corruption(pack_path + ": section 'navmesh_info' is not a JSON object");
+Result<std::optional<NavMeshInfo>> ReadPackNavMeshInfo(const std::string& pack_path) {
+  ASSIGN_OR_RETURN(std::optional<std::string> bytes,
+                   store::ReadPackSection(
+                       pack_path, static_cast<uint32_t>(store::SectionType::kNavmeshInfo)));
+  if (!bytes) return std::optional<NavMeshInfo>();
+  const Json j = Json::parse(*bytes, nullptr, /*allow_exceptions=*/false);
+  auto text = [&](const char* key) {
+    return j.is_object() && j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : "";
+  };
+  auto count = [&](const char* key) {
+    return j.is_object() && j.contains(key) && j[key].is_number_integer() ? j[key].get<int>() : -1;
+  };
+  NavMeshInfo info{text("source"), text("file"), count("polygons"), count("islands")};
+  if ((info.source != "baked" && info.source != "imported") || info.polygons < 0 ||
+      info.islands < 0) {
+    return Status::Corruption(pack_path + ": section 'navmesh_info' is not what ingest writes");
   }
-  return info;
+  return std::optional<NavMeshInfo>(std::move(info));
 }
 
 }  // namespace agnav::nav

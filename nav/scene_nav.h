@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "nav/navmesh.h"
@@ -31,9 +32,15 @@ Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
 // The stored navmesh of the pack file at `pack_path`, read without the
 // scene's geometry; nullptr when the scene has none.
 Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path);
-// What AddNavMesh recorded of it ({source, file, sha256, polygons, islands,
-// ...}); null when the scene has no navmesh.
-Result<Json> ReadPackNavMeshInfo(const std::string& pack_path);
+// What AddNavMesh recorded of a stored navmesh (section 'navmesh_info').
+struct NavMeshInfo {
+  std::string source;  // "baked" or "imported"
+  std::string file;    // the imported .navmesh ("" when baked)
+  int polygons = 0, islands = 0;
+};
+// nullopt when the scene has no navmesh; Corruption naming the pack when the
+// section is not what AddNavMesh writes.
+Result<std::optional<NavMeshInfo>> ReadPackNavMeshInfo(const std::string& pack_path);
 // The canonical text of the options, part of a scene's re-ingest identity.
 std::string NavOptionsKey(const SceneNavOptions& options);
 

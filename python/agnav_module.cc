@@ -9,9 +9,11 @@
 // (-sin yaw, 0, -cos yaw). Views are agnav's rig: view k looks 360 k / N
 // degrees to the left of the agent.
 //
-// Thread safety: a Simulator is used by one Python thread at a time (as
-// habitat-sim's); rendering and path queries release the GIL, so a thread
-// pool over several Simulators runs them in parallel.
+// Thread safety: a Simulator (and its PathFinder) may be called from several
+// Python threads: its calls are serialised by a lock of its own (taken with
+// the GIL released, so one thread rendering never blocks the interpreter).
+// Rendering and path queries release the GIL, so a thread pool over several
+// Simulators runs them in parallel.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -20,6 +22,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -68,6 +71,19 @@ Vec3 ToVec3(const py::handle& h, const char* what) {
   }
   return {v[0], v[1], v[2]};
 }
+
+// Holds a SceneState's lock; taken with the GIL released (a thread waiting
+// for the lock must not hold the interpreter that the holder may need).
+class SceneLock {
+ public:
+  explicit SceneLock(std::mutex& mu) {
+    py::gil_scoped_release free;
+    lock_ = std::unique_lock<std::mutex>(mu);
+  }
+
+ private:
+  std::unique_lock<std::mutex> lock_;
+};
 
 py::list PointList(const std::vector<Vec3>& points) {
   py::list out;
@@ -148,6 +164,9 @@ struct SceneState {
   render::RenderOptions render_options;
   agent::ToolConfig tools;
   Pose pose;
+  // Serialises every call that reads or moves the query, the renderer or
+  // the pose (NavQuery and Renderer are one-thread objects).
+  std::mutex mu;
 };
 
 class PathFinder {
@@ -155,6 +174,7 @@ class PathFinder {
   explicit PathFinder(std::shared_ptr<SceneState> s) : s_(std::move(s)) {}
   double GeodesicDistance(const py::handle& a, const py::handle& b) {
     const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
+    SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     nav::GeodesicPath p = s_->query->Geodesic(from, {to});
     return p.reachable ? p.distance_m : std::numeric_limits<double>::infinity();
@@ -163,13 +183,16 @@ class PathFinder {
     const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
     nav::GeodesicPath p;
     {
+      SceneLock lock(s_->mu);
       py::gil_scoped_release free;
       p = s_->query->Geodesic(from, {to});
     }
     return p.reachable ? PointList(p.points) : py::list();
   }
   py::object SnapPoint(const py::handle& p) {
-    const nav::Snap s = s_->query->SnapPoint(ToVec3(p, "point"));
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    const nav::Snap s = s_->query->SnapPoint(point);
     if (!s.found) {
       const double nan = std::numeric_limits<double>::quiet_NaN();
       return py::make_tuple(nan, nan, nan);
@@ -177,13 +200,25 @@ class PathFinder {
     return py::make_tuple(s.point[0], s.point[1], s.point[2]);
   }
   bool IsNavigable(const py::handle& p, double max_y_delta) {
-    return s_->query->IsNavigable(ToVec3(p, "point"), max_y_delta);
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    return s_->query->IsNavigable(point, max_y_delta);
   }
-  double IslandRadius(const py::handle& p) { return s_->query->IslandRadius(ToVec3(p, "point")); }
+  double IslandRadius(const py::handle& p) {
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    return s_->query->IslandRadius(point);
+  }
   double DistanceToClosestObstacle(const py::handle& p, double max_search_radius) {
-    return s_->query->DistanceToClosestObstacle(ToVec3(p, "point"), max_search_radius);
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    return s_->query->DistanceToClosestObstacle(point, max_search_radius);
   }
-  int Island(const py::handle& p) { return s_->query->IslandAt(ToVec3(p, "point")); }
+  int Island(const py::handle& p) {
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    return s_->query->IslandAt(point);
+  }
 
  private:
   std::shared_ptr<SceneState> s_;
@@ -209,6 +244,12 @@ py::dict ObservationDict(render::Observation&& obs) {
   return d;
 }
 
+// An array's dtype, or another object's type name, for messages.
+std::string KindOf(const py::handle& h) {
+  if (py::hasattr(h, "dtype")) return py::str(h.attr("dtype")).cast<std::string>();
+  return py::str(py::type::of(h).attr("__name__")).cast<std::string>();
+}
+
 // The C++ observation of an observation dict (a copy: the tools read it).
 render::Observation ObservationOf(const py::dict& d, const render::Rig& rig) {
   render::Observation obs;
@@ -220,9 +261,16 @@ render::Observation ObservationOf(const py::dict& d, const render::Rig& rig) {
       throw py::key_error("the observation has no " + rgb_key + "/" + depth_key +
                           " (pass what get_observations() returned)");
     }
-    auto rgb = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(d[rgb_key.c_str()]);
-    auto depth =
-        py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(d[depth_key.c_str()]);
+    // No casts: uint16 millimetres read as float metres would be 1000 times too far.
+    const py::handle rgb_in = d[rgb_key.c_str()], depth_in = d[depth_key.c_str()];
+    if (!py::isinstance<py::array_t<uint8_t>>(rgb_in) ||
+        !py::isinstance<py::array_t<float>>(depth_in)) {
+      throw py::type_error("view " + std::to_string(k) + ": " + rgb_key + " must be a uint8 array and " +
+                           depth_key + " a float32 array of metres (got " +
+                           KindOf(rgb_in) + " and " + KindOf(depth_in) + ")");
+    }
+    auto rgb = py::array_t<uint8_t, py::array::c_style>::ensure(rgb_in);
+    auto depth = py::array_t<float, py::array::c_style>::ensure(depth_in);
     if (!rgb || !depth || rgb.ndim() != 3 || rgb.shape(0) != H || rgb.shape(1) != W ||
         rgb.shape(2) != 3 || depth.ndim() != 2 || depth.shape(0) != H || depth.shape(1) != W) {
       throw py::value_error("view " + std::to_string(k) + " must be " + std::to_string(H) + "x" +
@@ -277,19 +325,37 @@ class Simulator {
   void SetAgentState(const py::handle& position, py::object yaw, py::object rotation) {
     Pose pose;
     pose.position = ToVec3(position, "position");
+    if (!rotation.is_none() && !yaw.is_none()) {
+      throw py::value_error("give yaw or rotation, not both");
+    }
     if (!rotation.is_none()) {
-      auto q = rotation.cast<std::vector<double>>();
+      std::vector<double> q;
+      try {
+        q = rotation.cast<std::vector<double>>();
+      } catch (const py::cast_error&) {
+        throw py::type_error("rotation must be a quaternion [x, y, z, w] of 4 numbers");
+      }
       if (q.size() != 4) throw py::value_error("rotation must be a quaternion [x, y, z, w]");
+      const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      // Episode files store unit quaternions to ~1e-7; anything else is not a rotation.
+      if (!std::isfinite(norm) || std::abs(norm - 1) > 1e-3) {
+        throw py::value_error("rotation [x, y, z, w] must be a unit quaternion (its norm is " +
+                              std::to_string(norm) + ")");
+      }
       pose.yaw = nav::YawFromQuaternion({q[0], q[1], q[2], q[3]});
     } else if (!yaw.is_none()) {
-      pose.yaw = nav::WrapAngle(yaw.cast<double>());
+      const double y = yaw.cast<double>();
+      if (!std::isfinite(y)) throw py::value_error("yaw must be a finite number of radians");
+      pose.yaw = nav::WrapAngle(y);
     } else {
       throw py::value_error("give yaw (radians) or rotation [x, y, z, w]");
     }
+    SceneLock lock(s_->mu);
     s_->pose = pose;
   }
 
   py::tuple GetAgentState() const {
+    SceneLock lock(s_->mu);
     return py::make_tuple(py::make_tuple(s_->pose.position[0], s_->pose.position[1],
                                          s_->pose.position[2]),
                           s_->pose.yaw);
@@ -298,6 +364,7 @@ class Simulator {
   py::dict GetObservations() {
     render::Observation obs;
     {
+      SceneLock lock(s_->mu);
       py::gil_scoped_release free;
       obs = s_->renderer->Render(s_->rig, s_->pose);
     }
@@ -318,6 +385,7 @@ class Simulator {
       throw py::value_error("action must be move_forward, turn_left, turn_right or stop, not '" +
                             action + "'");
     }
+    SceneLock lock(s_->mu);
     std::optional<nav::SubStep> s = nav::Apply(*s_->query, a, &s_->pose);
     return s && s->collided;
   }
@@ -328,6 +396,7 @@ class Simulator {
     }
     std::vector<nav::SubStep> steps;
     {
+      SceneLock lock(s_->mu);
       py::gil_scoped_release free;
       steps = nav::ExecuteMove(*s_->query, theta, rho, &s_->pose);
     }
@@ -381,6 +450,7 @@ class Simulator {
   // C++ rendering of the same rig `n` times at the current pose, for the
   // Python/C++ benchmark; returns seconds.
   double RenderSeconds(int n) {
+    SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     render::Observation obs;
     const auto t0 = std::chrono::steady_clock::now();
@@ -391,6 +461,7 @@ class Simulator {
   // Geodesic distance of every point to the episode's goals (+inf when
   // unreachable): what the metrics need.
   std::vector<double> GoalDistances(const std::vector<Vec3>& points, const std::vector<Vec3>& goals) {
+    SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     std::vector<double> out;
     for (const Vec3& p : points) {
@@ -398,6 +469,13 @@ class Simulator {
       out.push_back(g.reachable ? g.distance_m : std::numeric_limits<double>::infinity());
     }
     return out;
+  }
+
+  // `p` snapped onto the navmesh (itself when nothing is near).
+  Vec3 Snapped(const Vec3& p) {
+    SceneLock lock(s_->mu);
+    const nav::Snap s = s_->query->SnapPoint(p);
+    return s.found ? s.point : p;
   }
 
   const render::Rig& rig() const { return s_->rig; }
@@ -427,9 +505,52 @@ py::bytes MapImage(const py::handle& nodes, const py::handle& path, const py::ha
   return py::bytes(Take(agent::DrawMapImage(in, o)));
 }
 
+// A metric as Python has it: NaN and inf stay floats (JSON would make them None).
+py::dict MetricsDict(const report::EpisodeMetrics& m) {
+  py::dict d;
+  d["distance_to_goal"] = m.distance_to_goal;
+  d["success"] = m.success;
+  d["oracle_success"] = m.oracle_success;
+  d["spl"] = m.spl;
+  d["ndtw"] = m.ndtw;
+  d["sdtw"] = m.sdtw;
+  d["path_length"] = m.path_length;
+  d["steps_taken"] = m.steps_taken;
+  d["collisions"] = m.collisions;
+  return d;
+}
+
+// The reference nDTW is measured against: the gt locations, or the
+// episode's sparse reference_path, as `reference` says ("auto": gt when the
+// episode has it, else reference_path with a warning).
+std::vector<Vec3> ReferenceOf(const py::dict& episode, const std::string& reference) {
+  const bool has_gt = episode.contains("gt");
+  std::string use = reference;
+  if (reference == "auto") {
+    use = has_gt ? "gt" : "reference_path";
+    if (!has_gt) {
+      PyErr_WarnEx(PyExc_UserWarning,
+                   "the episode has no gt (ingest its *_gt.json.gz): nDTW and SDTW are measured "
+                   "against the sparse reference_path (pass reference='reference_path' to say so)",
+                   1);
+    }
+  } else if (reference == "gt" && !has_gt) {
+    throw py::value_error("reference='gt' but the episode has no gt (ingest its *_gt.json.gz)");
+  } else if (reference != "gt" && reference != "reference_path") {
+    throw py::value_error("reference must be 'auto', 'gt' or 'reference_path', not '" + reference +
+                          "'");
+  }
+  const py::handle points =
+      use == "gt" ? py::handle(episode["gt"]["locations"]) : py::handle(episode["reference_path"]);
+  std::vector<Vec3> out;
+  for (const py::handle& p : points) out.push_back(ToVec3(p, "reference point"));
+  return out;
+}
+
 py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
                const std::string& protocol, Simulator& sim, double success_distance_m,
-               const std::string& dtw, py::object moves, py::object actions) {
+               const std::string& dtw, py::object moves, py::object actions, py::object collided,
+               const std::string& reference) {
   report::ScoreOptions o;
   o.protocol = Take(report::ParseProtocol(protocol));
   o.success_distance_m = success_distance_m;
@@ -447,24 +568,29 @@ py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
   } else {
     for (size_t i = 0; i < points.size(); ++i) move_of.push_back(static_cast<int>(i));
   }
+  std::vector<bool> hit(points.size(), false);
+  if (!collided.is_none()) {
+    hit = collided.cast<std::vector<bool>>();
+    if (hit.size() != points.size()) {
+      throw py::value_error("collided must give a flag for every path point (False for the start)");
+    }
+  }
   std::vector<Vec3> goals;
   for (const py::handle& g : episode["goals"]) goals.push_back(ToVec3(g["position"], "goal"));
   if (goals.empty()) throw py::value_error("the episode has no goals");
   const std::vector<double> d = sim.GoalDistances(points, goals);
   report::Trajectory t;
   for (size_t i = 0; i < points.size(); ++i) {
-    t.path.push_back({points[i], d[i], false, move_of[i]});
+    t.path.push_back({points[i], d[i], hit[i], move_of[i]});
   }
-  const Vec3 start = ToVec3(episode["start_position"], "start_position");
+  // d0 from the start as the run snaps it (sim/episode_facts.h).
+  const Vec3 start = sim.Snapped(ToVec3(episode["start_position"], "start_position"));
   t.start_distance_m = sim.GoalDistances({start}, goals)[0];
   t.called_stop = stopped;
   t.steps_taken = actions.is_none() ? static_cast<int>(points.size()) - 1 + (stopped ? 1 : 0)
                                     : actions.cast<int>();
-  const py::handle reference =
-      episode.contains("gt") ? py::handle(episode["gt"]["locations"]) : py::handle(episode["reference_path"]);
-  for (const py::handle& p : reference) t.reference.push_back(ToVec3(p, "reference point"));
-  const report::EpisodeMetrics m = report::Score(t, o);
-  return py::module_::import("json").attr("loads")(m.ToJson().dump());
+  t.reference = ReferenceOf(episode, reference);
+  return MetricsDict(report::Score(t, o));
 }
 
 }  // namespace
@@ -547,8 +673,13 @@ PYBIND11_MODULE(_agnav, m) {
   m.def("score", &Score, py::arg("episode"), py::arg("path"), py::arg("stopped"),
         py::arg("protocol") = "vlnce", py::kw_only(), py::arg("simulator"),
         py::arg("success_distance_m") = 3.0, py::arg("dtw") = "fast", py::arg("moves") = py::none(),
-        py::arg("actions") = py::none(),
+        py::arg("actions") = py::none(), py::arg("collided") = py::none(),
+        py::arg("reference") = "auto",
         "The episode's metrics with agnav rescore's code: `path` the dense positions from the "
         "start, `stopped` whether STOP was called, `simulator` the episode's scene (geodesic "
-        "distances), `moves` the move number of each point (default: each point its own).");
+        "distances; d0 from the start snapped as a run snaps it), `moves` the move number of "
+        "each point (default: each point its own), `collided` each point's collision flag "
+        "(move_to's 'collided'; False for the start), `reference` what nDTW is measured "
+        "against: 'gt' (the episode's gt locations), 'reference_path', or 'auto' (gt when "
+        "there, else reference_path with a warning). NaN and inf stay floats.");
 }

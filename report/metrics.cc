@@ -42,6 +42,12 @@ EpisodeMetrics EpisodeMetrics::FromJson(const Json& j) {
   return m;
 }
 
+int64_t NavLimitHits(const Json& metrics) {
+  if (!metrics.is_object()) return 0;
+  auto it = metrics.find("nav_limit_hits");
+  return it != metrics.end() && it->is_number_integer() ? it->get<int64_t>() : 0;
+}
+
 Result<Protocol> ParseProtocol(const std::string& name) {
   if (name == "vlnce") return Protocol::kVlnce;
   if (name == "opennav") return Protocol::kOpenNav;

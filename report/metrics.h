@@ -59,6 +59,10 @@ struct EpisodeMetrics {
   static EpisodeMetrics FromJson(const Json& j);
 };
 
+// The geodesic queries of a stored episode that ran past their search
+// budget (its metrics' `nav_limit_hits`; 0 when absent or not a count).
+int64_t NavLimitHits(const Json& metrics);
+
 enum class Protocol { kVlnce, kOpenNav };
 Result<Protocol> ParseProtocol(const std::string& name);  // vlnce | opennav
 const char* ProtocolName(Protocol p);

@@ -542,6 +542,17 @@ std::string LeftOutNote(const RunReport& run, const std::string& label) {
          (run.not_done.size() + run.failed.size() > 20 ? ", ..." : "") + ".";
 }
 
+// How often the run's geodesic searches ran past their budget, as its
+// nav.query answered them.
+std::string NavLimitNote(const RunReport& run, TableKind kind) {
+  const Json nav = run.config.is_object() ? run.config.value("nav", Json::object()) : Json();
+  const bool large = nav.is_object() && nav.value("query", Json()) == Json("large");
+  return run.Label(kind) + ": " + std::to_string(run.nav_limit_hits) + " geodesic queries in " +
+         std::to_string(run.nav_limit_episodes) + " episodes ran past their search budget (" +
+         (large ? "nav.query large: answered with partial paths)."
+                : "nav.query habitat: answered \"no path\", as habitat-sim answers them).");
+}
+
 // The caption: units, ranks, each protocol of the agnav rows, the
 // intervals and comparison (when shown) and the published rows' sources.
 void Caption(const std::vector<std::string>& protocols, const std::set<std::string>& sources,
@@ -618,12 +629,7 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
     }
     const std::string note = LeftOutNote(run, t.rows.back().label);
     if (!note.empty()) t.notes.push_back(note);
-    if (run.nav_limit_hits > 0) {
-      t.notes.push_back(run.Label(kind) + ": " + std::to_string(run.nav_limit_hits) +
-                        " geodesic queries in " + std::to_string(run.nav_limit_episodes) +
-                        " episodes ran past their search budget (nav.query habitat: answered "
-                        "\"no path\", as habitat-sim answers them).");
-    }
+    if (run.nav_limit_hits > 0) t.notes.push_back(NavLimitNote(run, kind));
   }
   Caption(protocols, sources, !runs.empty(), ref, kind, o, &t);
   return t;
@@ -844,9 +850,9 @@ Result<RunReport> LoadRunReport(const std::string& run_dir,
       r.failed.emplace_back(e.episode_id, e.error);
     } else if (e.status != store::kEpisodeDone) {
       r.not_done.push_back(e.episode_id);
-    } else if (e.metrics.is_object() && e.metrics.value("nav_limit_hits", int64_t(0)) > 0) {
+    } else if (const int64_t hits = NavLimitHits(e.metrics); hits > 0) {
       ++r.nav_limit_episodes;
-      r.nav_limit_hits += e.metrics.value("nav_limit_hits", int64_t(0));
+      r.nav_limit_hits += hits;
     }
   }
   if (rescore) {

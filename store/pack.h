@@ -68,8 +68,9 @@ Result<ScenePack> ParsePack(const std::string& bytes, const std::string& origin,
 // `section_types` (optional) receives the type ids of all sections present.
 Result<SceneMeta> ReadPackMeta(const std::string& path,
                                std::vector<uint32_t>* section_types = nullptr);
-// One section's bytes (checksum verified, decompressed), without reading
-// the others' (a navmesh without the geometry); nullopt when the pack has none.
+// One section's bytes (checksum verified, decompressed), without
+// decompressing the others (a navmesh without the geometry; the file itself
+// is read whole); nullopt when the pack has none.
 Result<std::optional<std::string>> ReadPackSection(const std::string& path, uint32_t type);
 
 }  // namespace agnav::store

@@ -1,3 +1,4 @@
+#include "ingest/dataset_info.h"
 #include "ingest/ingest.h"
 #include "ingest/scene_import.h"
 
@@ -207,6 +208,68 @@ TEST(IngestMp3dTest, IngestsPresentScenesInParallelAndReportsMissingOnes) {
   auto again = IngestMp3d(ds->get(), req);
   ASSERT_OK_R(again);
   for (const auto& s : again->scenes) EXPECT_TRUE(s.skipped) << s.scene_id;
+}
+
+}  // namespace
+}  // namespace agnav::ingest
+
+namespace agnav::ingest {
+namespace {
+
+store::Episode OneEpisode(const std::string& scene) {
+  store::Episode e;
+  e.split = "val";
+  e.episode_id = 3;
+  e.scene_id = scene;
+  e.scene_path = scene + ".glb";
+  e.instruction_text = "Go.";
+  e.goals = {{{1, 0, 1}, 3.0}};
+  e.geodesic_distance = 1.5;
+  return e;
+}
+
+// The check never refuses a split: a scene whose pack cannot be read is
+// named and its episodes counted as not checked; a damaged stored check is
+// said for its split while the rest of the dataset is still described.
+TEST(GeodesicCheckTest, AnUnreadableNavmeshOrCheckIsSaidNotFatal) {
+  testing::TempDir dir;
+  auto ds = store::Dataset::Open(dir / "ds", /*create=*/true);
+  ASSERT_OK_R(ds);
+  store::SceneRecord rec;
+  rec.scene_id = "gone";
+  rec.pack_file = "scenes/gone.agscene";  // never written
+  rec.ingested_at = "2026-12-18T00:00:00Z";
+  ASSERT_OK((*ds)->UpsertScene(rec));
+  const std::vector<store::Episode> eps = {OneEpisode("gone")};
+  ASSERT_OK((*ds)->ReplaceSplit("val", eps));
+  auto c = CheckGeodesics(ds->get(), "val", eps);
+  ASSERT_OK_R(c);
+  EXPECT_EQ(c->checked, 0);
+  EXPECT_EQ(c->episodes_not_checked, 1);
+  ASSERT_EQ(c->scene_errors.size(), 1u);
+  EXPECT_NE(c->scene_errors[0].find("gone"), std::string::npos) << c->scene_errors[0];
+  auto info = DescribeDataset(ds->get());
+  ASSERT_OK_R(info);
+  ASSERT_EQ(info->splits.size(), 1u);
+  ASSERT_TRUE(info->splits[0].check.has_value());
+  EXPECT_EQ(info->splits[0].check->scene_errors, c->scene_errors);  // stored and read back
+  EXPECT_EQ(info->scenes[0].navmesh_source, "unreadable");
+  // A damaged stored check: that split says so, the dataset is still listed.
+  ASSERT_OK((*ds)->PutSplitCheck("val", "{\"split\": 7}"));
+  info = DescribeDataset(ds->get());
+  ASSERT_OK_R(info);
+  EXPECT_FALSE(info->splits[0].check.has_value());
+  EXPECT_NE(info->splits[0].error.find("damaged"), std::string::npos) << info->splits[0].error;
+  // Checking again replaces it.
+  ASSERT_OK_R(RecheckSplit(ds->get(), "val"));
+  info = DescribeDataset(ds->get());
+  ASSERT_OK_R(info);
+  EXPECT_TRUE(info->splits[0].check.has_value());
+  // Replacing the split drops the check that was of its old episodes.
+  ASSERT_OK((*ds)->ReplaceSplit("val", eps));
+  auto stored = (*ds)->SplitCheck("val");
+  ASSERT_OK_R(stored);
+  EXPECT_FALSE(stored->has_value());
 }
 
 }  // namespace

@@ -53,6 +53,20 @@ TEST(MotionTest, MoveToTurnsThenTakesWholeSteps) {
   EXPECT_NEAR(into.back().position[2], -4.875, 0.03);
 }
 
+// Regression: floor(rho / 0.25) was cast to int unchecked, so an infinite or
+// huge rho (from Python, say) was undefined behaviour.
+TEST(MotionTest, AHugeRhoIsCappedAndANanRhoIsNoMove) {
+  auto nm = NavMesh::Bake(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build(), NavMeshSettings{});
+  auto q = NavQuery::Create(**nm);
+  for (double rho : {1e300, double(INFINITY)}) {
+    AgentState s{{0, 0, 0}, 0};
+    EXPECT_EQ(ExecuteMove(**q, 0, rho, &s).size(), size_t(kMaxMoveSteps));
+  }
+  AgentState s{{0, 0, 0}, 0};
+  EXPECT_TRUE(ExecuteMove(**q, 0, NAN, &s).empty());
+  EXPECT_TRUE(ExecuteMove(**q, 0, -3, &s).empty());
+}
+
 // The convention test on real data: replaying the ground-truth actions of
 // the 100 R2R-CE episodes on an open flat floor reproduces the gt (x, z)
 // locations up to each episode's first sliding step. This pins the yaw

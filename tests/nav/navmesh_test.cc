@@ -1,5 +1,9 @@
 #include "nav/navmesh.h"
 
+#include <DetourNavMesh.h>
+
+#include <cstring>
+
 #include "nav/query.h"
 #include "tests/scene_builder.h"
 #include "tests/test_util.h"
@@ -72,6 +76,44 @@ TEST(NavMeshTest, CorruptNavMeshSetIsRefused) {
   std::string bad_tile = bytes;
   bad_tile[40 + 8] ^= 0x7f;  // the tile data's own magic
   EXPECT_FALSE(NavMesh::FromNavMeshSet(bad_tile, "d").ok());
+}
+
+// Regression: Detour's addTile trusts a tile's counts and indices, so a
+// .navmesh shipped beside a scan (imported by default) whose counts or
+// indices lie read out of bounds. Each lie is refused by name.
+TEST(NavMeshTest, ATileWhoseCountsOrIndicesLieIsRefused) {
+  auto nm = NavMesh::Bake(TwoRooms(), NavMeshSettings{});
+  ASSERT_OK_R(nm);
+  const std::string bytes = (*nm)->ToNavMeshSet();
+  const size_t tile = 12 + sizeof(dtNavMeshParams) + 8;  // the first tile's data
+  dtMeshHeader h;
+  std::memcpy(&h, bytes.data() + tile, sizeof(h));
+  ASSERT_GT(h.polyCount, 1);
+  auto with_header = [&](auto edit) {
+    dtMeshHeader changed = h;
+    edit(&changed);
+    std::string b = bytes;
+    std::memcpy(b.data() + tile, &changed, sizeof(changed));
+    return NavMesh::FromNavMeshSet(b, "lie.navmesh").status().message();
+  };
+  EXPECT_NE(with_header([](dtMeshHeader* x) { x->polyCount += 1000; }).find("more bytes"),
+            std::string::npos);
+  EXPECT_NE(with_header([](dtMeshHeader* x) { x->detailTriCount = -5; }).find("implausible"),
+            std::string::npos);
+  // A polygon vertex index past the vertices.
+  std::string b = bytes;
+  const size_t polys = tile + ((sizeof(dtMeshHeader) + 3) & ~size_t(3)) +
+                       ((12 * size_t(h.vertCount) + 3) & ~size_t(3));
+  dtPoly p;
+  std::memcpy(&p, b.data() + polys, sizeof(p));
+  p.verts[0] = static_cast<unsigned short>(h.vertCount + 7);
+  std::memcpy(b.data() + polys, &p, sizeof(p));
+  const std::string why = NavMesh::FromNavMeshSet(b, "lie.navmesh").status().message();
+  EXPECT_NE(why.find("lie.navmesh: navmesh: tile 0: a polygon vertex is out of range"),
+            std::string::npos)
+      << why;
+  // The honest file still loads.
+  EXPECT_TRUE(NavMesh::FromNavMeshSet(bytes, "honest").ok());
 }
 
 TEST(NavMeshTest, SettingsFromConfigRejectUnknownKeys) {

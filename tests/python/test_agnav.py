@@ -258,3 +258,116 @@ def test_the_example_agent_plays_an_episode(world):
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert set(result["metrics"]) >= {"success", "spl", "ndtw", "distance_to_goal"}
     assert result["decisions"] >= 1
+
+
+# --- Regressions of the binding's defects (each failed before its fix). ---
+
+def test_score_counts_collisions_and_keeps_nan_and_inf(world):
+    sim, e = world["sim"], world["episodes"][0]
+    start = e["start_position"]
+    # Walk into a wall from the start: find a heading whose 6 m move collides.
+    for k in range(16):
+        sim.set_agent_state(start, yaw=k * math.pi / 8)
+        moved = sim.move_to(0.0, 6.0)
+        if moved["collisions"] > 0:
+            break
+    assert moved["collisions"] > 0
+    path = [start] + moved["path"]
+    flags = [False] + moved["collided"]
+    m = agnav.score(e, path, True, simulator=sim, collided=flags)
+    assert m["collisions"] == moved["collisions"]
+    assert agnav.score(e, path, True, simulator=sim)["collisions"] == 0  # none given: none counted
+    with pytest.raises(ValueError, match="collided"):
+        agnav.score(e, path, True, simulator=sim, collided=flags[:-1])
+    # A path that leaves the navmesh: its distance to the goal is inf, a float, not None.
+    far = [start, [start[0] + 1000, start[1], start[2]]]
+    m = agnav.score(e, far, True, simulator=sim)
+    assert isinstance(m["distance_to_goal"], float) and math.isinf(m["distance_to_goal"])
+
+
+def test_score_says_which_reference_ndtw_uses(world):
+    sim, e = world["sim"], dict(world["episodes"][1])
+    path = [e["start_position"]]
+    with_gt = agnav.score(e, path, True, simulator=sim, reference="gt")
+    assert with_gt["ndtw"] == agnav.score(e, path, True, simulator=sim)["ndtw"]
+    sparse = agnav.score(e, path, True, simulator=sim, reference="reference_path")
+    del e["gt"]
+    with pytest.raises(ValueError, match="no gt"):
+        agnav.score(e, path, True, simulator=sim, reference="gt")
+    with pytest.warns(UserWarning, match="reference_path"):
+        m = agnav.score(e, path, True, simulator=sim)
+    assert m["ndtw"] == sparse["ndtw"]
+
+
+def test_score_measures_d0_from_the_snapped_start(world):
+    sim, e = world["sim"], dict(world["episodes"][2])
+    run_d0 = agnav.score(e, [e["start_position"]], False, simulator=sim)
+    # The same start 0.3 m above the floor: the run snaps it, so d0 (and SPL) must not move.
+    lifted = dict(e, start_position=[e["start_position"][0], e["start_position"][1] + 0.3,
+                                     e["start_position"][2]])
+    goal = e["goals"][0]["position"]
+    path = [e["start_position"], goal]
+    a = agnav.score(e, path, True, simulator=sim)
+    b = agnav.score(lifted, path, True, simulator=sim)
+    assert b["spl"] == pytest.approx(a["spl"], abs=1e-9)
+    assert run_d0["distance_to_goal"] > 0
+
+
+def test_agent_state_refuses_what_is_not_a_pose(world):
+    sim, p = world["sim"], world["episodes"][0]["start_position"]
+    for bad in (dict(yaw=float("nan")), dict(rotation=[0, 0, 0, 0]), dict(rotation=[0, 2, 0, 2]),
+                dict(yaw=0.5, rotation=[0, 0, 0, 1])):
+        with pytest.raises(ValueError):
+            sim.set_agent_state(p, **bad)
+    sim.set_agent_state(p, rotation=[0, math.sin(0.25), 0, math.cos(0.25)])
+    assert sim.get_agent_state()[1] == pytest.approx(0.5)
+
+
+def test_observations_of_another_dtype_are_refused_not_cast(world):
+    sim = world["sim"]
+    obs = sim.get_observations()
+    mm = dict(obs, depth_0=(obs["depth_0"] * 1000).astype(np.uint16))
+    with pytest.raises(TypeError, match="float32"):
+        sim.query_depth(mm, 0, 0.5, 0.5)
+    with pytest.raises(TypeError, match="uint8"):
+        sim.query_depth(dict(obs, rgb_0=obs["rgb_0"].astype(np.float64)), 0, 0.5, 0.5)
+    assert isinstance(sim.query_depth(obs, 0, 0.5, 0.5)["depth_m"], float)
+
+
+def test_a_huge_rho_is_capped(world):
+    sim, e = world["sim"], world["episodes"][0]
+    sim.set_agent_state(e["start_position"], yaw=0.0)
+    moved = sim.move_to(0.0, 1e300)
+    assert len(moved["path"]) == 5000
+
+
+def test_one_simulator_is_safe_from_two_threads(world):
+    """Calls on one Simulator are serialised: two threads moving and rendering it
+    never see a torn state (each observation equals a render at some pose it was
+    set to)."""
+    e = world["episodes"][0]
+    sim = agnav.Simulator(world["ds"], e["scene_id"], width=48, height=48, threads=1)
+    poses = [(e["start_position"], k * math.pi / 2) for k in range(4)]
+    expected = []
+    for p, yaw in poses:
+        sim.set_agent_state(p, yaw=yaw)
+        expected.append(sim.get_observations()["rgb_0"])
+    errors = []
+
+    def work(i):
+        try:
+            for r in range(20):
+                p, yaw = poses[(i + r) % 4]
+                sim.set_agent_state(p, yaw=yaw)
+                sim.pathfinder.geodesic_distance(p, e["goals"][0]["position"])
+                rgb = sim.get_observations()["rgb_0"]
+                assert any(np.array_equal(rgb, x) for x in expected)
+        except Exception as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
