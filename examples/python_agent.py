@@ -35,9 +35,10 @@ def main():
     goal = ep["goals"][0]["position"]
     distance = lambda p: sim.pathfinder.geodesic_distance(p, goal)
 
-    path, moves, actions, stopped, decisions = [list(start)], [0], 0, False, 0
+    path, moves, actions, stopped, decisions = [start.tolist()], [0], 0, False, 0
     for decisions in range(1, args.max_decisions + 1):
-        here, yaw = sim.get_agent_state()
+        state = sim.get_agent_state()  # habitat-lab's AgentState
+        here, yaw = state.position.tolist(), state.yaw
         if distance(here) < 1.5:
             stopped = True
             break

@@ -456,40 +456,45 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
   return nm;
 }
 
+namespace {
+
+// habitat-sim's polyArea: the 3-D area of a polygon's detail triangles, a
+// float sum of 0.5 (double) x each cross product's float norm.
+float PolyArea(const dtMeshTile* t, int pi) {
+  const dtPoly& poly = t->polys[pi];
+  const dtPolyDetail& pd = t->detailMeshes[pi];
+  float area = 0;
+  for (int j = 0; j < pd.triCount; ++j) {
+    const unsigned char* tri = &t->detailTris[(pd.triBase + j) * 4];
+    Eigen::Vector3f v[3];
+    for (int k = 0; k < 3; ++k) {
+      v[k] = Eigen::Map<const Eigen::Vector3f>(
+          tri[k] < poly.vertCount ? &t->verts[poly.verts[tri[k]] * 3]
+                                  : &t->detailVerts[(pd.vertBase + (tri[k] - poly.vertCount)) * 3]);
+    }
+    area += 0.5 * (v[1] - v[0]).cross(v[2] - v[1]).norm();
+  }
+  return area;
+}
+
+}  // namespace
+
 void NavMesh::DisableZeroAreaPolys() {
   // As habitat-sim does when it builds or loads a navmesh: a polygon whose
-  // detail triangles have no area (< 1e-5 m^2, by their 3-D area) is flagged
-  // disabled (and loses its walk flag), so no query enters it.
+  // detail triangles have no area (< 1e-5 m^2, compared in double) is
+  // flagged disabled (and loses its walk flag), so no query enters it; the
+  // walkable ones' areas sum to the navigable area.
   dtNavMesh* m = mesh_.get();
+  navigable_area_ = 0;
   for (int ti = 0; ti < m->getMaxTiles(); ++ti) {
     const dtMeshTile* t = static_cast<const dtNavMesh*>(m)->getTile(ti);
     if (!t || !t->header) continue;
     for (int pi = 0; pi < t->header->polyCount; ++pi) {
-      const dtPoly& poly = t->polys[pi];
-      const dtPolyDetail& pd = t->detailMeshes[pi];
-      float area = 0;
-      for (int j = 0; j < pd.triCount; ++j) {
-        const unsigned char* tri = &t->detailTris[(pd.triBase + j) * 4];
-        const float* v[3];
-        for (int k = 0; k < 3; ++k) {
-          v[k] = tri[k] < poly.vertCount
-                     ? &t->verts[poly.verts[tri[k]] * 3]
-                     : &t->detailVerts[(pd.vertBase + (tri[k] - poly.vertCount)) * 3];
-        }
-        float w1[3], w2[3], c[3];
-        for (int k = 0; k < 3; ++k) {
-          w1[k] = v[1][k] - v[0][k];
-          w2[k] = v[2][k] - v[1][k];
-        }
-        c[0] = w1[1] * w2[2] - w1[2] * w2[1];
-        c[1] = w1[2] * w2[0] - w1[0] * w2[2];
-        c[2] = w1[0] * w2[1] - w1[1] * w2[0];
-        // As habitat's polyArea: a float sum of 0.5 (double) x the float norm,
-        // compared with 1e-5 in double.
-        area += 0.5 * std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-      }
+      const float area = PolyArea(t, pi);
       if (area < 1e-5) {
         m->setPolyFlags(m->encodePolyId(t->salt, ti, pi), kPolyFlagDisabled);
+      } else if (t->polys[pi].flags & kNavPolyFlagWalk) {
+        navigable_area_ += area;
       }
     }
   }
@@ -572,6 +577,7 @@ void NavMesh::FloodIsland(unsigned int first) {
   const int island = static_cast<int>(island_area_.size());
   poly_island_[PolyKey(first)] = island;
   double area = 0;
+  float surface = 0;
   std::vector<Eigen::Vector3f> verts;
   std::vector<unsigned int> stack(1, first);
   while (!stack.empty()) {
@@ -581,10 +587,11 @@ void NavMesh::FloodIsland(unsigned int first) {
     const dtPoly* pl = nullptr;
     m->getTileAndPolyByRefUnsafe(ref, &t, &pl);
     const float* v0 = &t->verts[pl->verts[0] * 3];
+    const bool walkable = pl->getType() == DT_POLYTYPE_GROUND && (pl->flags & kNavPolyFlagWalk);
+    if (walkable) surface += PolyArea(t, static_cast<int>(pl - t->polys));
     for (int v = 0; v < pl->vertCount; ++v) {
       const float* p = &t->verts[pl->verts[v] * 3];
       verts.emplace_back(p[0], p[1], p[2]);
-      const bool walkable = pl->getType() == DT_POLYTYPE_GROUND && (pl->flags & kNavPolyFlagWalk);
       if (v >= 2 && walkable) area += GroundArea(v0, &t->verts[pl->verts[v - 1] * 3], p);
     }
     for (unsigned int l = pl->firstLink; l != DT_NULL_LINK; l = t->links[l].next) {
@@ -600,6 +607,7 @@ void NavMesh::FloodIsland(unsigned int first) {
     }
   }
   island_area_.push_back(area);
+  island_surface_area_.push_back(surface);
   island_radius_.push_back(IslandRadiusOf(verts));
 }
 

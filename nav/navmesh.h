@@ -104,6 +104,10 @@ class NavMesh {
   int IslandOfPoly(unsigned int poly_ref) const;
   double IslandArea(int island) const { return island_area_[island]; }
   double IslandRadius(int island) const { return island_radius_[island]; }
+  // habitat-sim's island_area and navigable_area: the 3-D area (m^2) of the
+  // walkable polygons' detail triangles, of one island and of them all.
+  double IslandSurfaceArea(int island) const { return island_surface_area_[island]; }
+  double NavigableArea() const { return navigable_area_; }
   // The island of largest walkable area (where episodes and bench poses are drawn); -1 if none.
   int LargestIsland() const;
   // Bounds of all polygons (metres).
@@ -125,7 +129,8 @@ class NavMesh {
   std::unique_ptr<dtNavMesh, DetourFree> mesh_;
   std::vector<int> poly_island_;  // by tile index * max polys + poly index
   int max_polys_per_tile_ = 0;
-  std::vector<double> island_area_, island_radius_;
+  std::vector<double> island_area_, island_radius_, island_surface_area_;
+  double navigable_area_ = 0;
   std::array<float, 3> bmin_{}, bmax_{};
 };
 

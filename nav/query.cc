@@ -135,13 +135,62 @@ double NavQuery::IslandRadius(const Vec3& p) const {
 }
 
 double NavQuery::DistanceToClosestObstacle(const Vec3& p, double max_search_radius_m) const {
+  return ClosestObstacle(p, max_search_radius_m).distance_m;
+}
+
+ObstacleHit NavQuery::ClosestObstacle(const Vec3& p, double max_search_radius_m) const {
+  ObstacleHit hit;
   Snap s = SnapPoint(p);
-  if (!s.found) return std::numeric_limits<double>::infinity();
-  float c[3], hit_pos[3], hit_normal[3], hit_dist = NAN;
+  if (!s.found) return hit;
+  float c[3], pos[3] = {0, 0, 0}, normal[3] = {0, 0, 0}, dist = NAN;
   ToF(s.point, c);
   query_->findDistanceToWall(s.poly, c, static_cast<float>(max_search_radius_m), filter_.get(),
-                             &hit_dist, hit_pos, hit_normal);
-  return hit_dist;
+                             &dist, pos, normal);
+  hit.position = ToD(pos);
+  hit.normal = ToD(normal);
+  hit.distance_m = dist;
+  return hit;
+}
+
+Snap NavQuery::SnapPointOnIsland(const Vec3& p, int island) const {
+  if (island < 0) return SnapPoint(p);
+  Snap best;
+  float c[3];
+  ToF(p, c);
+  dtPolyRef polys[512];
+  int n = 0;
+  if (dtStatusFailed(query_->queryPolygons(c, kPickExtents, filter_.get(), polys, &n, 512))) {
+    return best;
+  }
+  float best_d = std::numeric_limits<float>::max();
+  for (int i = 0; i < n; ++i) {
+    if (mesh_.IslandOfPoly(polys[i]) != island) continue;
+    float closest[3];
+    bool over = false;
+    if (dtStatusFailed(query_->closestPointOnPoly(polys[i], c, closest, &over))) continue;
+    const dtMeshTile* tile = nullptr;
+    const dtPoly* poly = nullptr;
+    mesh_.detour()->getTileAndPolyByRefUnsafe(polys[i], &tile, &poly);
+    const float climb = tile->header->walkableClimb;
+    const float dy = c[1] - closest[1];
+    float d = 0;
+    if (over) {
+      d = std::abs(dy) - climb;
+      d = d > 0 ? d * d : 0;
+    } else {
+      const float dx = c[0] - closest[0], dz = c[2] - closest[2];
+      d = dx * dx + dy * dy + dz * dz;
+    }
+    if (d < best_d) {
+      best_d = d;
+      best.found = true;
+      best.poly = polys[i];
+      best.point = ToD(closest);
+      best.over_poly = over;
+    }
+  }
+  if (best.found) best.distance_m = Dist(best.point, p);
+  return best;
 }
 
 std::optional<double> NavQuery::FloorHeight(const Vec3& p) const {

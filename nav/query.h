@@ -6,6 +6,7 @@
 
 #include <array>
 #include <memory>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -86,6 +87,13 @@ struct NavQueryOptions {
   static Result<NavQueryOptions> FromConfig(ConfigReader* reader);
 };
 
+// The navmesh boundary nearest a point (habitat-sim's HitRecord).
+struct ObstacleHit {
+  Vec3 position = Vec3::Zero();  // on the boundary
+  Vec3 normal = Vec3::Zero();    // of the boundary edge, towards the point
+  double distance_m = std::numeric_limits<double>::infinity();
+};
+
 struct StepResult {
   Vec3 position = Vec3::Zero();        // where the agent ends up (on the navmesh)
   bool collided = false;  // the filtered move is shorter than the requested one
@@ -121,6 +129,15 @@ class NavQuery {
   // within `max_search_radius_m` (which it returns when no wall is nearer);
   // +inf when p is off the navmesh.
   double DistanceToClosestObstacle(const Vec3& p, double max_search_radius_m = 2.0) const;
+  // habitat-sim's closest_obstacle_surface_point: where that boundary is
+  // (zeros and +inf off the navmesh; the search radius and no position when
+  // no wall is nearer, as Detour answers).
+  ObstacleHit ClosestObstacle(const Vec3& p, double max_search_radius_m = 2.0) const;
+  // The nearest point of island `island` within the (2, 4, 2) m box, by
+  // Detour's findNearestPoly measure (over a polygon: height above it past
+  // the climb; else the distance); not found when none of it is there.
+  // island < 0: SnapPoint.
+  Snap SnapPointOnIsland(const Vec3& p, int island) const;
   // Height of the navmesh under (x, z) nearest to y; nullopt when off the mesh.
   std::optional<double> FloorHeight(const Vec3& p) const;
   // habitat-sim's try_step (`sliding`), and an approximation of its

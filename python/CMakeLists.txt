@@ -9,7 +9,8 @@ set_target_properties(agnav_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
 target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::render
   agnav::nav agnav::store agnav::base agnav_warnings)
-configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py COPYONLY)
+configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py @ONLY)
+configure_file(agnav/habitat.py ${CMAKE_BINARY_DIR}/python/agnav/habitat.py COPYONLY)
 # agnav.bench (`agnav bench python`) lives with the other benchmarks.
 configure_file(${PROJECT_SOURCE_DIR}/bench/python_bench.py ${CMAKE_BINARY_DIR}/python/agnav/bench.py
   COPYONLY)

@@ -167,6 +167,7 @@ struct SceneState {
   // Serialises every call that reads or moves the query, the renderer or
   // the pose (NavQuery and Renderer are one-thread objects).
   std::mutex mu;
+  uint64_t rng = 0;  // get_random_navigable_point's stream (PathFinder.seed)
 };
 
 class PathFinder {
@@ -218,6 +219,104 @@ class PathFinder {
     const Vec3 point = ToVec3(p, "point");
     SceneLock lock(s_->mu);
     return s_->query->IslandAt(point);
+  }
+
+  // --- habitat-sim's PathFinder (agnav.habitat wraps these) ---------------
+
+  // The multi-goal shortest path: (geodesic distance, its points); (inf, [])
+  // when there is none.
+  py::tuple FindPathTo(const py::handle& start, const py::handle& ends) {
+    const Vec3 from = ToVec3(start, "requested_start");
+    std::vector<Vec3> goals;
+    for (const py::handle& e : ends) goals.push_back(ToVec3(e, "requested end"));
+    nav::GeodesicPath p;
+    {
+      SceneLock lock(s_->mu);
+      py::gil_scoped_release free;
+      p = s_->query->Geodesic(from, goals);
+    }
+    if (!p.reachable) return py::make_tuple(std::numeric_limits<double>::infinity(), py::list());
+    return py::make_tuple(p.distance_m, PointList(p.points));
+  }
+  py::tuple TryStep(const py::handle& start, const py::handle& end, bool sliding) {
+    const Vec3 from = ToVec3(start, "start"), to = ToVec3(end, "end");
+    SceneLock lock(s_->mu);
+    const Vec3 r = s_->query->TryStep(from, to, sliding).position;
+    return py::make_tuple(r[0], r[1], r[2]);
+  }
+  py::tuple SnapPointOnIsland(const py::handle& p, int island) {
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    const nav::Snap s = s_->query->SnapPointOnIsland(point, island);
+    if (!s.found) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      return py::make_tuple(nan, nan, nan);
+    }
+    return py::make_tuple(s.point[0], s.point[1], s.point[2]);
+  }
+  // A uniform point of the navmesh (island >= 0: of that island), drawn from
+  // the stream seed() set; NaNs when none can be drawn.
+  py::tuple RandomNavigablePoint(int max_tries, int island) {
+    SceneLock lock(s_->mu);
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (int i = 0; i < std::max(1, max_tries); ++i) {
+      Result<Vec3> p = s_->query->RandomPoint(&s_->rng, island);
+      if (p.ok()) return py::make_tuple((*p)[0], (*p)[1], (*p)[2]);
+      if (p.status().code() == Status::Code::kNotFound) break;
+    }
+    return py::make_tuple(nan, nan, nan);
+  }
+  void Seed(uint64_t seed) {
+    SceneLock lock(s_->mu);
+    s_->rng = seed;
+  }
+  py::tuple ClosestObstacle(const py::handle& p, double max_search_radius) {
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    const nav::ObstacleHit h = s_->query->ClosestObstacle(point, max_search_radius);
+    return py::make_tuple(py::make_tuple(h.position[0], h.position[1], h.position[2]),
+                          py::make_tuple(h.normal[0], h.normal[1], h.normal[2]), h.distance_m);
+  }
+  int NumIslands() const { return s_->query->mesh().island_count(); }
+  double IslandArea(int island) const {
+    const nav::NavMesh& m = s_->query->mesh();
+    if (island < 0) return m.NavigableArea();
+    if (island >= m.island_count()) {
+      throw py::value_error("island_index " + std::to_string(island) + " is not one of the " +
+                            std::to_string(m.island_count()) + " islands");
+    }
+    return m.IslandSurfaceArea(island);
+  }
+  py::tuple Bounds() const {
+    const auto lo = s_->query->mesh().bounds_min(), hi = s_->query->mesh().bounds_max();
+    return py::make_tuple(py::make_tuple(lo[0], lo[1], lo[2]), py::make_tuple(hi[0], hi[1], hi[2]));
+  }
+  // habitat-sim's get_topdown_view: is_navigable(x, height, z, 0.5) on a
+  // grid over the bounds, rows along z, columns along x, both stepped in float.
+  py::array TopDownView(float meters_per_pixel, float height) {
+    if (!(meters_per_pixel > 0)) throw py::value_error("meters_per_pixel must be > 0");
+    const auto lo = s_->query->mesh().bounds_min(), hi = s_->query->mesh().bounds_max();
+    const int cols = static_cast<int>(std::abs(lo[0] - hi[0]) / meters_per_pixel);
+    const int rows = static_cast<int>(std::abs(lo[2] - hi[2]) / meters_per_pixel);
+    if (double(rows) * cols > 1e8) throw py::value_error("the top-down view would be too large");
+    std::vector<bool> cells(size_t(rows) * cols);
+    {
+      SceneLock lock(s_->mu);
+      py::gil_scoped_release free;
+      float z = std::min(lo[2], hi[2]);
+      for (int r = 0; r < rows; ++r, z += meters_per_pixel) {
+        float x = std::min(lo[0], hi[0]);
+        for (int c = 0; c < cols; ++c, x += meters_per_pixel) {
+          cells[size_t(r) * cols + c] = s_->query->IsNavigable({x, height, z}, 0.5);
+        }
+      }
+    }
+    py::array_t<bool> out({rows, cols});
+    auto view = out.mutable_unchecked<2>();
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) view(r, c) = cells[size_t(r) * cols + c];
+    }
+    return out;
   }
 
  private:
@@ -629,7 +728,23 @@ PYBIND11_MODULE(_agnav, m) {
            "Metres from the point's snapped position to the navmesh boundary, searched within "
            "max_search_radius (returned when none is nearer); inf off the navmesh.")
       .def("island", &PathFinder::Island, py::arg("point"),
-           "The island (connected component) of the point; -1 off the navmesh.");
+           "The island (connected component) of the point; -1 off the navmesh.")
+      .def("_find_path", &PathFinder::FindPathTo, py::arg("requested_start"),
+           py::arg("requested_ends"), "(geodesic distance, points) to the nearest end")
+      .def("_try_step", &PathFinder::TryStep, py::arg("start"), py::arg("end"),
+           py::arg("sliding"))
+      .def("_snap_point", &PathFinder::SnapPointOnIsland, py::arg("point"),
+           py::arg("island_index"))
+      .def("_random_navigable_point", &PathFinder::RandomNavigablePoint, py::arg("max_tries"),
+           py::arg("island_index"))
+      .def("_seed", &PathFinder::Seed, py::arg("seed"))
+      .def("_closest_obstacle", &PathFinder::ClosestObstacle, py::arg("point"),
+           py::arg("max_search_radius"))
+      .def("_num_islands", &PathFinder::NumIslands)
+      .def("_island_area", &PathFinder::IslandArea, py::arg("island_index"))
+      .def("_bounds", &PathFinder::Bounds)
+      .def("_topdown_view", &PathFinder::TopDownView, py::arg("meters_per_pixel"),
+           py::arg("height"));
   py::class_<Simulator>(m, "Simulator",
                         "One loaded scene with agnav's rig: views at 360 k / N degrees to the "
                         "left, a pinhole camera of hfov_deg at camera_height_m above the base.")

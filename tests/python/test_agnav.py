@@ -170,18 +170,19 @@ def test_habitat_motion(world):
     p, yaw = best
     sim.set_agent_state(p, yaw=yaw)
     collided = [sim.step("move_forward") for _ in range(4)]
-    (q, yaw_after) = sim.get_agent_state()
+    state = sim.get_agent_state()
+    q, yaw_after = state.position.tolist(), state.yaw
     assert not any(collided)
-    assert math.dist([p[0], p[2]], [q[0], q[2]]) == pytest.approx(1.0, abs=1e-6)
+    assert math.dist([p[0], p[2]], [q[0], q[2]]) == pytest.approx(1.0, abs=1e-5)  # float32 state
     assert yaw_after == pytest.approx(yaw)
     sim.step("turn_left")
-    assert math.remainder(sim.get_agent_state()[1] - yaw - math.radians(15), 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    assert math.remainder(sim.get_agent_state().yaw - yaw - math.radians(15), 2 * math.pi) == pytest.approx(0, abs=1e-6)
     sim.step("turn_right")
     sim.set_agent_state(p, rotation=[0, math.sin(yaw / 2), 0, math.cos(yaw / 2)])
-    assert math.remainder(sim.get_agent_state()[1] - yaw, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+    assert math.remainder(sim.get_agent_state().yaw - yaw, 2 * math.pi) == pytest.approx(0, abs=1e-6)
     moved = sim.move_to(0.0, 1.0)
     assert len(moved["path"]) == 4 and moved["collisions"] == 0 and moved["actions"] == 4
-    assert math.dist(moved["path"][-1][::2], q[::2]) == pytest.approx(0, abs=1e-6)
+    assert math.dist(moved["path"][-1][::2], q[::2]) == pytest.approx(0, abs=1e-5)
 
 
 def test_scoring_matches_rescore(world):
@@ -320,7 +321,7 @@ def test_agent_state_refuses_what_is_not_a_pose(world):
         with pytest.raises(ValueError):
             sim.set_agent_state(p, **bad)
     sim.set_agent_state(p, rotation=[0, math.sin(0.25), 0, math.cos(0.25)])
-    assert sim.get_agent_state()[1] == pytest.approx(0.5)
+    assert sim.get_agent_state().yaw == pytest.approx(0.5, abs=1e-6)
 
 
 def test_observations_of_another_dtype_are_refused_not_cast(world):
@@ -371,3 +372,118 @@ def test_one_simulator_is_safe_from_two_threads(world):
     for t in threads:
         t.join()
     assert not errors, errors
+
+
+# --- agnav.habitat: habitat-sim's navigation names ---
+
+def test_habitat_names_exist_with_habitats_arguments():
+    import inspect
+    pf = agnav.habitat.PathFinder
+    want = {
+        "find_path": ["path"], "snap_point": ["point", "island_index"],
+        "is_navigable": ["pt", "max_y_delta"], "island_radius": ["pt"],
+        "distance_to_closest_obstacle": ["pt", "max_search_radius"],
+        "closest_obstacle_surface_point": ["pt", "max_search_radius"],
+        "try_step": ["start", "end"], "try_step_no_sliding": ["start", "end"],
+        "get_random_navigable_point": ["max_tries", "island_index"], "seed": ["new_seed"],
+        "island_area": ["island_index"], "get_bounds": [], "get_topdown_view": ["meters_per_pixel", "height"],
+    }
+    for name, args in want.items():
+        params = list(inspect.signature(getattr(pf, name)).parameters)[1:]
+        assert params[:len(args)] == args, (name, params)
+    for prop in ("is_loaded", "num_islands", "navigable_area"):
+        assert isinstance(getattr(pf, prop), property), prop
+    assert agnav.__version__.count(".") == 2
+    s = agnav.ShortestPath()
+    assert math.isinf(s.geodesic_distance) and s.points == []
+    assert agnav.MultiGoalShortestPath().requested_ends == []
+
+
+def test_find_path_equals_the_cli_and_multi_goal_takes_the_minimum(world):
+    sim, e = world["sim"], world["episodes"][1]
+    pf = sim.pathfinder
+    a, b = e["start_position"], e["goals"][0]["position"]
+    cli = run_agnav("nav", "path", "--dataset", str(world["dir"] / "ds"), "--scene", sim.scene_id,
+                    "--from", ",".join(map(repr, a)), "--to", ",".join(map(repr, b)))
+    path = agnav.ShortestPath()
+    path.requested_start, path.requested_end = np.array(a, np.float32), np.array(b, np.float32)
+    assert pf.find_path(path)
+    assert path.geodesic_distance == pytest.approx(cli["distance_m"], abs=1e-5)
+    assert len(path.points) == len(cli["path"])
+    assert all(p.dtype == np.float32 and p.shape == (3,) for p in path.points)
+    assert np.allclose(np.array(path.points), np.array(cli["path"]), atol=1e-5)
+    # Several goals: the nearest one's distance.
+    others = [w["goals"][0]["position"] for w in world["episodes"]]
+    multi = agnav.MultiGoalShortestPath()
+    multi.requested_start = np.array(a, np.float32)
+    multi.requested_ends = [np.array(g, np.float32) for g in others]
+    assert pf.find_path(multi)
+    singles = [pf.geodesic_distance(a, g) for g in others]
+    assert multi.geodesic_distance == pytest.approx(min(singles), abs=1e-5)
+    assert pf.geodesic_distance(a, others) == pytest.approx(min(singles), abs=1e-5)
+    # No path: False and inf, as habitat-sim.
+    far = agnav.ShortestPath()
+    far.requested_start, far.requested_end = np.array(a, np.float32), np.array([a[0] + 1000, a[1], a[2]], np.float32)
+    assert not pf.find_path(far) and math.isinf(far.geodesic_distance) and far.points == []
+
+
+def test_random_points_are_navigable_and_reproducible_under_seed(world):
+    pf = world["sim"].pathfinder
+    pf.seed(42)
+    first = [pf.get_random_navigable_point() for _ in range(5)]
+    pf.seed(42)
+    again = [pf.get_random_navigable_point() for _ in range(5)]
+    assert all(np.array_equal(x, y) for x, y in zip(first, again))
+    assert all(pf.is_navigable(p) for p in first)
+    assert len({tuple(p) for p in first}) == 5
+    island = pf.get_island(first[0])
+    on = pf.get_random_navigable_point(island_index=island)
+    assert pf.get_island(on) == island
+    assert np.isnan(pf.get_random_navigable_point(island_index=pf.num_islands + 3)).all()
+    assert pf.is_loaded and pf.num_islands >= 1
+    assert 0 < pf.island_area(island) <= pf.navigable_area
+    lo, hi = pf.get_bounds()
+    assert lo.dtype == np.float32 and (lo < hi).all()
+    view = pf.get_topdown_view(0.25, float(first[0][1]))
+    assert view.dtype == np.bool_ and view.any() and not view.all()
+    assert np.array_equal(pf.snap_point(first[0], island_index=island), pf.snap_point(first[0]))
+
+
+def test_try_step_into_a_wall_slides_as_habitats(world):
+    """try_step is the agent's own step filter (the C++ motion's, checked in closed
+    form by the nav tests); without sliding a step stays on its own line."""
+    sim, pf = world["sim"], world["sim"].pathfinder
+    e = world["episodes"][0]
+    start = pf.snap_point(e["start_position"])
+    hit = pf.closest_obstacle_surface_point(start, 5.0)
+    assert hit.hit_dist == pytest.approx(pf.distance_to_closest_obstacle(start, 5.0))
+    collided = 0
+    for k in range(16):
+        yaw = k * math.pi / 8
+        forward = np.array([-math.sin(yaw), 0, -math.cos(yaw)], np.float32)
+        here = start.copy()
+        sim.set_agent_state(here, yaw=yaw)
+        for _ in range(int(hit.hit_dist / 0.25) + 3):  # far enough to reach the wall
+            step = sim.move_to(0.0, 0.25)
+            want = np.array(step["path"][0], np.float32)
+            end = here + 0.25 * forward
+            assert np.allclose(pf.try_step(here, end), want, atol=1e-5), (k, here, end)
+            flat = pf.try_step_no_sliding(here, end)
+            # On the step's line in the ground plane: the cross product's y part.
+            assert abs(float(np.cross(flat - here, forward)[1])) < 1e-3
+            assert np.dot(flat - here, forward) <= 0.25 + 1e-5
+            collided += step["collisions"]
+            here = want
+    assert collided > 0
+
+def test_agent_state_is_habitat_labs(world):
+    sim = world["sim"]
+    sim.set_agent_state(world["episodes"][0]["start_position"], yaw=0.2)
+    state = sim.get_agent_state()
+    assert isinstance(state, agnav.AgentState) and state.position.dtype == np.float32
+    sim.set_agent_state(state.position, state.rotation)
+    sim.set_agent_state(*state)
+    class Quat:
+        x, y, z, w = 0.0, math.sin(0.3), 0.0, math.cos(0.3)
+    sim.set_agent_state(state.position, Quat())
+    assert sim.get_agent_state().yaw == pytest.approx(0.6, abs=1e-6)
