@@ -11,6 +11,7 @@ target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report
   agnav::nav agnav::store agnav::base agnav_warnings)
 configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py @ONLY)
 configure_file(agnav/habitat.py ${CMAKE_BINARY_DIR}/python/agnav/habitat.py COPYONLY)
+configure_file(agnav/vlnce.py ${CMAKE_BINARY_DIR}/python/agnav/vlnce.py COPYONLY)
 # agnav.bench (`agnav bench python`) lives with the other benchmarks.
 configure_file(${PROJECT_SOURCE_DIR}/bench/python_bench.py ${CMAKE_BINARY_DIR}/python/agnav/bench.py
   COPYONLY)

@@ -19,7 +19,7 @@ left of the agent.
 """
 import numbers as _numbers
 
-from . import habitat
+from . import habitat, vlnce  # noqa: F401
 from ._agnav import Dataset, map_image, score  # noqa: F401
 from ._agnav import PathFinder as _NativePathFinder  # noqa: F401
 from ._agnav import Simulator as _NativeSimulator
@@ -56,4 +56,4 @@ class Simulator(_NativeSimulator):
 
 __version__ = "@PROJECT_VERSION@"  # the CMake project version, filled in by the build
 __all__ = ["AgentState", "Dataset", "MultiGoalShortestPath", "PathFinder", "ShortestPath",
-           "Simulator", "habitat", "map_image", "score", "__version__"]
+           "Simulator", "habitat", "map_image", "score", "vlnce", "__version__"]

@@ -487,3 +487,60 @@ def test_agent_state_is_habitat_labs(world):
         x, y, z, w = 0.0, math.sin(0.3), 0.0, math.cos(0.3)
     sim.set_agent_state(state.position, Quat())
     assert sim.get_agent_state().yaw == pytest.approx(0.6, abs=1e-6)
+
+
+# --- agnav.vlnce.Env: VLN-CE's task as habitat-lab runs it ---
+
+def test_env_replays_gt_actions_with_rescores_metrics(world, tmp_path):
+    env = agnav.vlnce.Env(str(world["dir"] / "ds"), "val")
+    assert len(env.episodes) == len(world["episodes"])
+    predictions, mine = {}, {}
+    by_id = {str(e["episode_id"]): e for e in world["episodes"]}
+    for _ in env.episodes:
+        obs = env.reset()
+        ep = env.current_episode
+        assert isinstance(ep.episode_id, str) and ep.instruction.instruction_text
+        assert obs["rgb"].shape == (224, 224, 3) and obs["depth"].shape == (256, 256, 1)
+        assert obs["depth"].dtype == np.float32 and 0 <= obs["depth"].min() and obs["depth"].max() <= 1
+        for action in by_id[ep.episode_id]["gt"]["actions"]:
+            if env.episode_over:
+                break
+            obs = env.step(action)
+        if not env.episode_over:
+            env.step("STOP")
+        assert env.episode_over
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(1)
+        mine[ep.episode_id] = env.get_metrics()
+        predictions[ep.episode_id] = env.trajectory()
+        assert mine[ep.episode_id]["success"] == 1.0  # the gt actions reach the goal
+    (tmp_path / "pred.json").write_text(json.dumps(predictions))
+    run_agnav("import", "trajectories", str(tmp_path / "pred.json"), "--dataset",
+              str(world["dir"] / "ds"), "--episodes", "val", "--run-dir", str(tmp_path / "run"))
+    rescored = run_agnav("rescore", str(tmp_path / "run"))["episodes"]
+    for eid, m in mine.items():
+        for key in ("distance_to_goal", "success", "spl", "ndtw", "sdtw", "path_length",
+                    "oracle_success", "steps_taken"):
+            assert m[key] == pytest.approx(rescored[eid][key], abs=1e-6), (eid, key)
+
+
+def test_env_actions_limits_and_waypoints(world):
+    env = agnav.vlnce.Env(world["ds"], "val", config={"max_episode_steps": 5,
+                                                      "depth": {"normalize_depth": False}})
+    obs = env.reset()
+    assert obs["depth"].max() > 1.0  # metres when not normalised
+    for a in ("TURN_LEFT", 3, {"action": "TURN_LEFT"}, agnav.vlnce.MOVE_FORWARD):
+        env.step(a)
+    assert not env.episode_over
+    env.step("TURN_RIGHT")
+    assert env.episode_over and env.get_metrics()["steps_taken"] == 5  # VLN-CE's step limit
+    env = agnav.vlnce.Env(world["ds"], "val")
+    env.reset()
+    env.step({"action": "move_to", "theta": math.radians(30), "rho": 0.75})
+    m = env.get_metrics()
+    assert m["steps_taken"] == 2 + 3  # two 15 degree turns, three steps
+    assert len(env.trajectory()) == 1 + 5
+    with pytest.raises(ValueError, match="action"):
+        env.step(7)
+    with pytest.raises(ValueError, match="unknown config key"):
+        agnav.vlnce.Env(world["ds"], "val", config={"max_steps": 3})
