@@ -544,3 +544,22 @@ def test_env_actions_limits_and_waypoints(world):
         env.step(7)
     with pytest.raises(ValueError, match="unknown config key"):
         agnav.vlnce.Env(world["ds"], "val", config={"max_steps": 3})
+
+
+def test_the_vlnce_eval_example_prints_rescores_aggregate(world, tmp_path):
+    example = os.path.join(SOURCE, "examples", "vlnce_eval.py")
+    results = {}
+    for agent in ("gt", "random"):
+        out = subprocess.run([sys.executable, example, str(world["dir"] / "ds"), "--split", "val",
+                              "--agent", agent, "--out", str(tmp_path / f"{agent}.json")],
+                             capture_output=True, text=True, env=os.environ)
+        assert out.returncode == 0, out.stderr
+        results[agent] = json.loads(out.stdout.strip().splitlines()[-1])
+        assert "  SR " in out.stdout
+    assert results["gt"]["aggregate"]["success"] == 1.0
+    # The follower's aggregate is agnav rescore's of the same trajectories.
+    run_agnav("import", "trajectories", str(tmp_path / "gt.json"), "--dataset",
+              str(world["dir"] / "ds"), "--episodes", "val", "--run-dir", str(tmp_path / "run"))
+    rescored = run_agnav("rescore", str(tmp_path / "run"))["aggregate"]
+    for key in ("success", "spl", "ndtw", "distance_to_goal", "path_length"):
+        assert results["gt"]["aggregate"][key] == pytest.approx(rescored[key], abs=1e-6), key
