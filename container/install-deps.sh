@@ -36,8 +36,10 @@ PACKAGES=(
   libcli11-dev
 )
 PYTHON_PACKAGES=(
-  # python/: the `import agnav` extension (cmake -DAGNAV_PYTHON=OFF skips it)
-  pybind11-dev python3-dev python3-numpy
+  # python/: the `import agnav` extension (cmake -DAGNAV_PYTHON=OFF skips it),
+  # and `pip install ./python` offline into a venv (setup.py drives the CMake build)
+  pybind11-dev python3-dev python3-numpy python3-setuptools python3-wheel python3-venv
+  python3-pip
 )
 TEST_PACKAGES=(
   # tests/

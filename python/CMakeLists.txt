@@ -12,6 +12,8 @@ target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report
 configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py @ONLY)
 configure_file(agnav/habitat.py ${CMAKE_BINARY_DIR}/python/agnav/habitat.py COPYONLY)
 configure_file(agnav/vlnce.py ${CMAKE_BINARY_DIR}/python/agnav/vlnce.py COPYONLY)
+configure_file(agnav/_agnav.pyi ${CMAKE_BINARY_DIR}/python/agnav/_agnav.pyi COPYONLY)
+configure_file(agnav/py.typed ${CMAKE_BINARY_DIR}/python/agnav/py.typed COPYONLY)
 # agnav.bench (`agnav bench python`) lives with the other benchmarks.
 configure_file(${PROJECT_SOURCE_DIR}/bench/python_bench.py ${CMAKE_BINARY_DIR}/python/agnav/bench.py
   COPYONLY)

@@ -73,6 +73,11 @@ if(AGNAV_PYTHON)
     COMMAND ${AGNAV_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
   set_tests_properties(PythonModule.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AGNAV_BINARY=$<TARGET_FILE:agnav>;AGNAV_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  # pip install ./python into a fresh venv (offline, Debian's setuptools and wheel).
+  add_test(NAME PythonPackage.PipInstallsIntoAVenv
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/pip_install_test.sh ${AGNAV_PYTHON_EXECUTABLE}
+            ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+  set_tests_properties(PythonPackage.PipInstallsIntoAVenv PROPERTIES TIMEOUT 600)
 endif()
 
 # The house's rules: every #include "module/..." is of a module the file's
