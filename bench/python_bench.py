@@ -1,7 +1,9 @@
 """`agnav bench python` (installed beside the extension as agnav.bench):
 get_observations() in a Python loop against the C++ render of the same rig at
-the same pose, in the same run (a ratio: machines are shared and noisy), and
-two Simulators on two Python threads against one (rendering releases the GIL).
+the same pose, in the same run (a ratio: machines are shared and noisy), two
+Simulators on two Python threads against one (rendering releases the GIL),
+and agnav.vlnce.Env.step (a turn, then VLN-CE's RGB 224 and depth 256
+observations) against the C++ render of those two rigs.
 
     python3 -m agnav.bench --dataset DIR --scene ID [--size 512] [--renders 20]
 """
@@ -11,6 +13,30 @@ import threading
 import time
 
 import agnav
+
+
+def bench_env(ds, scene, n):
+    """Env.step observations/s against the C++ render of its RGB and depth rigs."""
+    split = next((s for s in ds.splits() if any(e["scene_id"] == scene for e in ds.episodes(s))), None)
+    if split is None:
+        return {}
+    env = agnav.vlnce.Env(ds, split)
+    while True:
+        env.reset()
+        if env.current_episode.scene_id == scene:
+            break
+    env.step(agnav.vlnce.TURN_LEFT)  # warm
+    cpp_s, env_s = [], []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            if env.episode_over:
+                env.reset()
+            env.step(agnav.vlnce.TURN_LEFT)
+        env_s.append(time.perf_counter() - t0)
+        cpp_s.append(env._rgb._render_seconds(n) + env._depth._render_seconds(n))
+    cpp, py = min(cpp_s), min(env_s)
+    return {"env_step_rate_hz": n / py, "env_cpp_rate_hz": n / cpp, "env_step_over_cpp": cpp / py}
 
 
 def main():
@@ -59,7 +85,9 @@ def main():
             t.join()
         parallel_s.append(time.perf_counter() - t0)
     serial, parallel = min(serial_s), min(parallel_s)
+    env = bench_env(ds, args.scene, args.renders)
     print(json.dumps({
+        **env,
         "benchmark": "python", "scene": args.scene, "views": args.views, "size": args.size,
         "renders": args.renders, "cpp_rate_hz": args.renders / cpp, "python_rate_hz": args.renders / py,
         "python_over_cpp": cpp / py, "two_threads_over_one": serial / parallel,

@@ -56,6 +56,13 @@ Result<Outcome> RunBenchPython(const bench::BenchPythonOptions& options) {
                j.value("scene", std::string()).c_str(), o.views, o.size, o.size,
                j["python_rate_hz"].get<double>(), j["cpp_rate_hz"].get<double>(),
                j["python_over_cpp"].get<double>(), j["two_threads_over_one"].get<double>());
+  if (j.contains("env_step_over_cpp")) {
+    std::fprintf(stderr,
+                 "  agnav.vlnce.Env.step (RGB 224, depth 256) %.1f Hz, C++ render of both %.1f Hz "
+                 "(%.2fx)\n",
+                 j["env_step_rate_hz"].get<double>(), j["env_cpp_rate_hz"].get<double>(),
+                 j["env_step_over_cpp"].get<double>());
+  }
   return Outcome{j};
 #endif
 }
