@@ -86,10 +86,10 @@ void NavMeshFlags::Add(CLI::App* cmd, bool allow_import) {
   cmd->add_flag("--no-navmesh", none, "do not bake a navmesh (rendering only)");
 }
 
-void PrintGeodesicCheck(const ingest::GeodesicCheck& check) {
+void PrintGeodesicCheck(const ingest::GeodesicCheck& check, const char* indent) {
   const bool mismatch = check.checked > 0 && check.within < check.checked;
   for (const std::string& line : check.Lines()) {
-    std::fprintf(stderr, "%s%s\n", mismatch ? "warning: " : "", line.c_str());
+    std::fprintf(stderr, "%s%s%s\n", indent, mismatch ? "warning: " : "", line.c_str());
   }
 }
 

@@ -58,7 +58,7 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 void AddImportCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code);
 // Prints a split's check against info.geodesic_distance (stderr), each
 // line a warning when some episodes differ.
-void PrintGeodesicCheck(const ingest::GeodesicCheck& check);
+void PrintGeodesicCheck(const ingest::GeodesicCheck& check, const char* indent = "");
 // Prints NE, SR, OSR, SPL, nDTW, SDTW, TL and steps of an aggregate
 // (stderr), with each metric's 95% interval where `intervals` has one.
 void PrintAggregate(const Json& aggregate, const Json& intervals = Json());

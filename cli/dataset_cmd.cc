@@ -36,7 +36,7 @@ void AddDatasetCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code)
     for (const auto& s : d.splits) {
       std::fprintf(stderr, "  split %s: %lld episodes\n", s.split.c_str(), (long long)s.episodes);
       if (s.check) {
-        PrintGeodesicCheck(*s.check);
+        PrintGeodesicCheck(*s.check, "    ");
       } else if (!s.error.empty()) {
         std::fprintf(stderr, "    check damaged: %s\n", s.error.c_str());
       } else {
