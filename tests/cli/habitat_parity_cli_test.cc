@@ -121,6 +121,36 @@ TEST(HabitatParityCliTest, IngestMp3dUsesTheShippedNavmeshByteForByte) {
   EXPECT_NE(baked, shipped);
 }
 
+// A shipped .navmesh is outside bytes: a damaged one fails its scene by
+// name (the others and the episodes are still ingested), never the process.
+TEST(HabitatParityCliTest, ADamagedShippedNavmeshFailsItsSceneByName) {
+  testing::TempDir dir;
+  Synth s = MakeSynth(dir / "synth", 2, 4);
+  ASSERT_EQ(s.ids.size(), 2u);
+  auto other = RunAgnav("ingest scene " + Q(s.glbs[1]) + " --id " + s.ids[1] +
+                        " --up z --dataset " + Q(dir / "other"));
+  ASSERT_EQ(other.exit_code, 0) << other.err;
+  std::string bytes = Export(dir / "other", s.ids[1], dir / "good.navmesh");
+  ASSERT_GT(bytes.size(), 200u);
+  // The tile's polygon count inflated past its bytes.
+  const size_t poly_count = 12 + 28 + 8 + 6 * 4;  // set header, tile header, dtMeshHeader.polyCount
+  bytes[poly_count + 1] = '\x7f';
+  const std::string root = dir / "root";
+  PlaceMp3d(root, s.ids[0], s.glbs[0], bytes);
+  PlaceMp3d(root, s.ids[1], s.glbs[1], *ReadFile(dir / "good.navmesh"));
+  auto r = RunAgnav("--json ingest mp3d --scenes-root " + Q(root) + " --episodes " +
+                    Q(s.episodes) + " --split val --dataset " + Q(dir / "ds"));
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  Json j = Json::parse(r.out);
+  ASSERT_EQ(j["failed"].size(), 1u);
+  const std::string why = j["failed"][0];
+  EXPECT_NE(why.find(s.ids[0] + ".navmesh"), std::string::npos) << why;
+  EXPECT_NE(why.find("tile 0"), std::string::npos) << why;
+  ASSERT_EQ(j["scenes"].size(), 1u);
+  EXPECT_EQ(j["scenes"][0]["navmesh_source"], "imported");
+  EXPECT_EQ(j["episodes"]["episodes"], 4);
+}
+
 TEST(HabitatParityCliTest, IngestSceneNavmeshAutoPicksUpTheFileBeside) {
   testing::TempDir dir;
   Synth s = MakeSynth(dir / "synth", 1, 0);
