@@ -1,6 +1,10 @@
 #include "base/json.h"
 
 #include <algorithm>
+#include <vector>
+
+#include "base/redact.h"
+#include "base/utf8.h"
 
 namespace agnav {
 
@@ -37,13 +41,14 @@ Result<Json> ParseJsonBounded(std::string_view text, const std::string& what, in
   try {
     return Json::parse(text.begin(), text.end());
   } catch (const Json::exception& e) {
-    std::string m = e.what();
+    // The message quotes the bytes it read, cut anywhere: made valid UTF-8.
+    std::string m = ValidUtf8(e.what());
     // "[json.exception.parse_error.101] parse error at line 1, column 7: ..." -> from "parse error".
     size_t at = m.find("] ");
     return Status::InvalidArgument(what + " is not valid JSON (" +
                                    (at == std::string::npos ? m : m.substr(at + 2)) + ")");
   } catch (const std::exception& e) {
-    return Status::InvalidArgument(what + ": " + e.what());
+    return Status::InvalidArgument(what + ": " + ValidUtf8(e.what()));
   }
 }
 
@@ -55,6 +60,33 @@ std::string Excerpt(std::string_view text, size_t max_bytes) {
   }
   if (text.size() > max_bytes) out += "...";
   return out;
+}
+
+std::string DumpJson(const Json& j) {
+  return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
+void RedactStrings(Json* j) {
+  if (j->is_string()) {
+    std::string& s = j->get_ref<std::string&>();
+    if (HoldsSecret(s)) s = Redact(s);
+    return;
+  }
+  if (j->is_array()) {
+    for (Json& item : *j) RedactStrings(&item);
+    return;
+  }
+  if (!j->is_object()) return;
+  std::vector<std::string> renamed;
+  for (auto it = j->begin(); it != j->end(); ++it) {
+    RedactStrings(&it.value());
+    if (HoldsSecret(it.key())) renamed.push_back(it.key());
+  }
+  for (const std::string& key : renamed) {
+    Json value = std::move((*j)[key]);
+    j->erase(key);
+    (*j)[Redact(key)] = std::move(value);
+  }
 }
 
 }  // namespace agnav

@@ -31,4 +31,14 @@ Result<Json> ParseJsonBounded(std::string_view text, const std::string& what,
 // bytes that are not printable ASCII shown as '?'.
 std::string Excerpt(std::string_view text, size_t max_bytes = 120);
 
+// j.dump() that never throws: a string that is not valid UTF-8 (agnav
+// makes every string from outside valid, base/utf8.h, so only a row an
+// older build stored can hold one) is written with U+FFFD in its place.
+// For valid text, the same bytes as dump().
+std::string DumpJson(const Json& j);
+
+// Redact (base/redact.h) applied to every string of `j`, keys included:
+// what a server sent, once decoded, may spell a key its raw bytes hid.
+void RedactStrings(Json* j);
+
 }  // namespace agnav

@@ -9,8 +9,16 @@
 //   - "Bearer <token>"                            -> "Bearer [redacted]"
 //   - sk-... (OpenAI-style, 16+ key characters)   -> "sk-[redacted]"
 //   - AIza... (Google API keys, 30+ characters)   -> "AIza[redacted]"
-// Servers (proxies, gateways) sometimes echo the Authorization header in an
-// error body, so every byte from a server passes through here first.
+//   - URL user information (https://user:pw@host) -> "://[redacted]@host"
+//   - a credential query value (?key=, &token=, access_token, api_key,
+//     password, secret, sig, signature)            -> "?key=[redacted]"
+// Each is found in the text as written and with its JSON string escapes
+// decoded ("\u0073k-...", "\/"), so a proxy that echoes the key escaped
+// does not get it past; the escapes around what is kept are left as they
+// were. Servers (proxies, gateways) sometimes echo the Authorization header
+// in an error body, so every byte from a server passes through here first,
+// and every string decoded from a server's JSON again (RedactStrings,
+// base/json.h).
 //
 // Thread safety: safe from any thread.
 #pragma once

@@ -22,7 +22,7 @@ add_library(agnav_fake_openai STATIC fake_openai.cc)
 target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
-  base/progress_test.cc base/png_test.cc base/thread_pool_test.cc
+  base/progress_test.cc base/png_test.cc base/thread_pool_test.cc base/redact_test.cc base/utf8_test.cc
   LIBS agnav::base)
 agnav_test(store_test SOURCES
   store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc store/run_store_test.cc
