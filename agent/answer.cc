@@ -1,6 +1,9 @@
 #include "agent/answer.h"
 
+#include <set>
+
 #include "base/json.h"
+#include "base/utf8.h"
 
 namespace agnav::agent {
 
@@ -20,11 +23,6 @@ Status CheckAssistantMessage(const Json& m) {
     if (!t.is_null() && !t.is_array()) {
       return Status::InvalidArgument("message.tool_calls is not a list");
     }
-    if (t.is_array() && t.size() > kMaxToolCallsPerAnswer) {
-      return Status::InvalidArgument("message.tool_calls holds " + std::to_string(t.size()) +
-                                " calls (at most " + std::to_string(kMaxToolCallsPerAnswer) +
-                                ")");
-    }
   }
   return Status::Ok();
 }
@@ -36,8 +34,8 @@ Json NormalizeUsage(const Json& usage) {
   auto count = [&](const Json& from, const char* key, Json* into) {
     if (!from.is_object() || !from.contains(key) || from[key].is_null()) return;
     const Json& v = from[key];
-    const bool ok = (v.is_number_integer() || v.is_number_unsigned()) &&
-                    v.get<double>() >= 0 && v.get<double>() <= 1e9;
+    const bool ok = (v.is_number_integer() || v.is_number_unsigned()) && v.get<double>() >= 0 &&
+                    v.get<double>() <= 1e9;
     if (ok) {
       (*into)[key] = v.get<int64_t>();
     } else {
@@ -66,7 +64,7 @@ Result<Answer> ParseChatCompletion(const std::string& body) {
   auto parsed = ParseJsonBounded(body, "the body");
   if (!parsed.ok()) {
     return Status::InvalidArgument(parsed.status().message() + "; it begins '" + Excerpt(body, 80) +
-                              "'");
+                                   "'");
   }
   const Json& j = *parsed;
   if (!j.is_object()) return Status::InvalidArgument("the body is not a JSON object");
@@ -102,6 +100,7 @@ std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& 
     return out;
   }
   const Json& calls = message["tool_calls"];
+  std::set<std::string> seen;
   for (size_t i = 0; i < calls.size() && i < kMaxToolCallsPerAnswer; ++i) {
     const Json& c = calls[i];
     ToolCallItem item;
@@ -111,22 +110,29 @@ std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& 
     const std::string made_up = fallback_id + "_" + std::to_string(i);
     if (!c.is_object()) {
       item.id = made_up;
+      seen.insert(item.id);
       item.error = "tool call " + std::to_string(i) + " is not an object";
       out.push_back(std::move(item));
       continue;
     }
-    const bool has_id = c.contains("id") && c["id"].is_string() && !c["id"].empty();
+    // (Json::empty() is false for every string: the text is what counts.)
+    const bool has_id =
+        c.contains("id") && c["id"].is_string() && !c["id"].get_ref<const std::string&>().empty();
     item.id = has_id ? c["id"].get<std::string>() : made_up;
-    if (item.id.size() > 256) item.id = made_up;
+    const bool own_id = has_id && item.id.size() <= 256;
+    if (!own_id) item.id = made_up;
+    // Each tool message answers one call: an id seen before gets a new one.
+    while (seen.count(item.id)) item.id += "_" + std::to_string(i);
+    seen.insert(item.id);
     const Json* fn = c.contains("function") && c["function"].is_object() ? &c["function"] : nullptr;
     if (fn != nullptr && fn->contains("name") && (*fn)["name"].is_string()) {
       item.name = (*fn)["name"].get<std::string>();
-      if (item.name.size() > 128) item.name = item.name.substr(0, 128);
+      if (item.name.size() > 128) item.name = Utf8Prefix(item.name, 128);  // whole characters
     }
     const bool args_text =
         fn != nullptr && fn->contains("arguments") && (*fn)["arguments"].is_string();
-    item.well_formed_item = has_id && item.id != made_up && fn != nullptr &&
-                            fn->contains("name") && (*fn)["name"].is_string() && args_text &&
+    item.well_formed_item = own_id && fn != nullptr && fn->contains("name") &&
+                            (*fn)["name"].is_string() && args_text &&
                             (!c.contains("type") || c["type"].is_string());
     if (fn == nullptr) {
       item.error = "tool call '" + Shown(item.id) + "' has no function object";
@@ -149,21 +155,53 @@ std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& 
   return out;
 }
 
+size_t RefusedToolCalls(const Json& message) {
+  if (!message.is_object() || !message.contains("tool_calls")) return 0;
+  const Json& t = message["tool_calls"];
+  return t.is_array() && t.size() > kMaxToolCallsPerAnswer ? t.size() - kMaxToolCallsPerAnswer : 0;
+}
+
+bool IsEmptyAnswer(const Json& message) {
+  if (!message.is_object()) return true;
+  const Json& t = message.value("tool_calls", Json());
+  if (t.is_array() && !t.empty()) return false;
+  const Json& c = message.value("content", Json());
+  return c.is_null() || (c.is_string() && c.get_ref<const std::string&>().empty()) ||
+         (c.is_array() && c.empty());
+}
+
 Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls) {
-  bool verbatim = true;
-  for (const ToolCallItem& c : calls) verbatim &= c.well_formed_item;
+  if (!message.is_object()) return Json{{"role", "assistant"}, {"content", ""}};
+  const Json& t = message.value("tool_calls", Json());
+  const bool has_calls = t.is_array() && !t.empty();
+  if (!has_calls) {
+    const bool content_ok = message.contains("content") && !message["content"].is_null();
+    if (content_ok && !message.contains("tool_calls")) return message;
+    Json out = message;
+    out.erase("tool_calls");  // [] or null: refused as an empty list
+    if (!content_ok) {
+      const Json& refusal = message.value("refusal", Json());
+      out["content"] = refusal.is_string() ? refusal : Json("");
+    }
+    return out;
+  }
+  bool verbatim = RefusedToolCalls(message) == 0;
+  for (const ToolCallItem& c : calls) {
+    verbatim &= c.well_formed_item && t[c.index]["id"] == c.id;
+  }
   if (verbatim) return message;
   Json out = message;
   Json rewritten = Json::array();
   for (const ToolCallItem& c : calls) {
     if (c.well_formed_item) {
-      rewritten.push_back(message["tool_calls"][c.index]);
+      rewritten.push_back(t[c.index]);
+      rewritten.back()["id"] = c.id;  // unique (an empty or repeated one was replaced)
       continue;
     }
-    rewritten.push_back({{"id", c.id},
-                         {"type", "function"},
-                         {"function", {{"name", c.name.empty() ? "invalid" : c.name},
-                                       {"arguments", "{}"}}}});
+    rewritten.push_back(
+        {{"id", c.id},
+         {"type", "function"},
+         {"function", {{"name", c.name.empty() ? "invalid" : c.name}, {"arguments", "{}"}}}});
   }
   out["tool_calls"] = rewritten;
   return out;

@@ -14,13 +14,14 @@
 
 namespace agnav::agent {
 
+// The calls of one answer that are executed; the rest are answered as
+// refused (too many calls in one turn), not asked for again.
 inline constexpr int kMaxToolCallsPerAnswer = 64;
 
 // Checks what the harness relies on in an assistant message: an object;
 // `content` absent, null, a string or an array; `tool_calls` absent, null
-// or an array of at most kMaxToolCallsPerAnswer items (each item is judged
-// by ReadToolCalls); `role` absent or a string. Corruption naming the
-// problem otherwise.
+// or an array (each item is judged by ReadToolCalls); `role` absent or a
+// string. InvalidArgument naming the problem otherwise.
 Status CheckAssistantMessage(const Json& message);
 
 // One chat completion body (HTTP 200) read into the message of its first
@@ -43,22 +44,37 @@ Json NormalizeUsage(const Json& usage);
 
 // One item of `tool_calls`, read without trusting its shape.
 struct ToolCallItem {
-  std::string id;         // the item's id; a made-up one when it had none
+  std::string id;         // the item's id; a made-up one when it had none, or one
+                          // an earlier item of the answer already had
   std::string name;       // "" when missing or not a string
   Json arguments;         // the parsed arguments object (null when `error` is set)
   std::string error;      // why the call is invalid; "" when well-formed
   bool well_formed_item;  // an object with a string id, type and function{name, arguments}
   size_t index = 0;       // in message.tool_calls
 };
-// Reads every item of message.tool_calls. `fallback_id` prefixes made-up
-// ids ("<prefix>_<i>"). Arguments are parsed with the depth bound.
+// Reads the first kMaxToolCallsPerAnswer items of message.tool_calls.
+// `fallback_id` prefixes made-up ids ("<prefix>_<i>"): the ids that come
+// back are unique and non-empty. Arguments are parsed with the depth bound.
 std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& fallback_id);
 
-// The assistant message to put back into the conversation: `message`
-// verbatim (provider fields such as thought signatures go back as
-// received) when all its tool call items are well formed; otherwise a copy
-// whose malformed items are rewritten as {id, type, function: {name,
-// arguments: "{}"}} so that each can be answered by a tool message.
+// The number of items of message.tool_calls past kMaxToolCallsPerAnswer.
+size_t RefusedToolCalls(const Json& message);
+
+// The assistant message to put back into the conversation, in a shape the
+// provider takes back: `message` verbatim (provider fields such as thought
+// signatures go back as received) when it is one already; otherwise a copy
+// in which
+//   - a malformed call item is rewritten as {id, type, function: {name,
+//     arguments: "{}"}}, and a well-formed one whose id was empty or
+//     repeated gets its new id, so each is answered by one tool message;
+//   - the calls past kMaxToolCallsPerAnswer are left out;
+//   - an empty or null tool_calls is left out, and a content that is null
+//     or absent without calls becomes the refusal text or "" (OpenAI
+//     refuses an assistant message with neither on the next turn).
 Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls);
+
+// True when an answer has neither a tool call nor any text: a refusal
+// (message.refusal), or an empty or null content.
+bool IsEmptyAnswer(const Json& message);
 
 }  // namespace agnav::agent

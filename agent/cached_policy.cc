@@ -52,17 +52,26 @@ class CachedPolicy : public Policy {
     if (mode_ == CacheMode::kOff) return inner_->Respond(request, view);
     ASSIGN_OR_RETURN(CacheEnvelope env, MakeCacheEnvelope(o_, request, sample_));
     if (mode_ != CacheMode::kRefresh) {
-      ASSIGN_OR_RETURN(auto hit, cache_->Get(env.key));
-      if (hit) {
+      auto hit = cache_->Get(env.key);
+      // A damaged file stops the run (nothing more is written to it); an
+      // entry that cannot be read now (a damaged column, a busy shared
+      // cache) is asked again, as a malformed one is.
+      if (!hit.ok() && hit.status().code() == Status::Code::kDataLoss) return hit.status();
+      if (!hit.ok() || *hit) {
         // A cached answer is input from disk like any other: the same checks
         // as a fresh one, and a bad one is asked again (replay cannot).
-        auto message = ParseJsonBounded(hit->response, "the cached answer");
-        Status shape = message.ok() ? CheckAssistantMessage(*message) : message.status();
-        if (shape.ok()) return Hit(std::move(*message), *hit, env.key);
-        const std::string what = cache_->path() + ": entry " + env.key + " (episode " +
-                                 std::to_string(view.episode->episode_id) + " step " +
-                                 std::to_string(view.step) + " turn " + std::to_string(view.turn) +
-                                 "): the cached answer is malformed: " + shape.message();
+        Status shape = hit.status();
+        Result<Json> message = Json();
+        if (shape.ok()) {
+          message = ParseJsonBounded((*hit)->response, "the cached answer");
+          shape = message.ok() ? CheckAssistantMessage(*message) : message.status();
+          if (shape.ok()) return Hit(std::move(*message), **hit, env.key);
+        }
+        const std::string what =
+            cache_->path() + ": entry " + env.key + " (episode " +
+            std::to_string(view.episode->episode_id) + " step " + std::to_string(view.step) +
+            " turn " + std::to_string(view.turn) + "): the cached answer " +
+            (hit.ok() ? "is malformed: " : "cannot be read: ") + shape.message();
         if (mode_ == CacheMode::kReplay) {
           return Status::InvalidArgument(what + "; replay cannot ask the model again");
         }
@@ -78,7 +87,7 @@ class CachedPolicy : public Policy {
     store::CachedResponse e;
     e.key = env.key;
     e.envelope = env.json;
-    e.response = reply.message.dump();
+    e.response = DumpJson(reply.message);
     e.usage = reply.usage;
     e.latency_s = reply.latency_s;
     e.attempts = reply.attempts;
@@ -93,6 +102,7 @@ class CachedPolicy : public Policy {
                                  const std::string& key) {
     PolicyReply r;
     r.message = std::move(message);
+    RedactStrings(&r.message);  // a cache written before a key was known to be one
     // Counts as a fresh answer's are, plus what the call cost and how it ended.
     r.usage = NormalizeUsage(hit.usage);
     if (hit.usage.is_object()) {

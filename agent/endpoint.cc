@@ -2,15 +2,19 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <thread>
+
+#include "base/clock.h"
+#include "base/log.h"
 
 namespace agnav::agent {
 namespace {
 
 double SteadySeconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 void RealSleep(double s) {
@@ -74,18 +78,75 @@ void RateLimiter::HoldOff(double seconds) {
   hold_until_ = std::max(hold_until_, clock_() + seconds);
 }
 
+RequestGate::RequestGate(OutageOptions outage, Sleep sleep, Clock clock)
+    : outage_options_(outage),
+      sleep_(sleep ? std::move(sleep) : Sleep(RealSleep)),
+      clock_(clock ? std::move(clock) : Clock(SteadySeconds)) {}
+
+Status RequestGate::UnreachableLocked() const {
+  char wait[32];
+  std::snprintf(wait, sizeof(wait), "%g", outage_options_.wait_s);
+  return Status::Unreachable("the provider has been unavailable since " + outage_since_utc_ + " (" +
+                             std::to_string(probes_) +
+                             " probes), longer than policy.outage_wait_s (" + wait +
+                             " s): rerun to resume (nothing was marked failed)");
+}
+
 Status RequestGate::Enter(const std::function<bool()>& cancelled) {
   std::unique_lock<std::mutex> lock(mu_);
   while (true) {
+    if (state_ == State::kLatched) return refusal_;
+    if (outage_) {
+      if (clock_() - outage_since_ >= outage_options_.wait_s) return UnreachableLocked();
+      if (cancelled && cancelled()) {
+        return Status::Cancelled("stopping (signal); the request was not sent");
+      }
+      if (probe_out_) {
+        cv_.wait_for(lock, std::chrono::milliseconds(50));
+        continue;
+      }
+      // This caller is the probe: it waits the probe's delay, then sends.
+      probe_out_ = true;
+      thread_local std::mt19937_64 rng(std::random_device{}());
+      const double jitter = std::uniform_real_distribution<double>(0.75, 1.0)(rng);
+      double delay =
+          std::min(outage_options_.probe_max_s,
+                   outage_options_.probe_initial_s * std::pow(2.0, std::min(probes_, 30))) *
+          jitter;
+      lock.unlock();
+      bool stop = false;
+      while (delay > 0 && !stop) {
+        const double slice = std::min(delay, 0.5);
+        sleep_(slice);
+        delay -= slice;
+        stop = cancelled && cancelled();
+      }
+      lock.lock();
+      if (stop) {
+        probe_out_ = false;
+        cv_.notify_all();
+        return Status::Cancelled("stopping (signal); the request was not sent");
+      }
+      if (state_ == State::kLatched) return refusal_;
+      if (!outage_) {
+        probe_out_ = false;
+        continue;  // another request's answer ended it meanwhile
+      }
+      if (clock_() - outage_since_ >= outage_options_.wait_s) {
+        probe_out_ = false;
+        cv_.notify_all();
+        return UnreachableLocked();
+      }
+      ++probes_;
+      return Status::Ok();
+    }
     switch (state_) {
-      case State::kLatched:
-        return refusal_;
       case State::kOpen:
         return Status::Ok();
       case State::kFirst:
         state_ = State::kProbing;  // this caller sends the first request
         return Status::Ok();
-      case State::kProbing:
+      default:  // kProbing
         if (cancelled && cancelled()) {
           return Status::Cancelled("stopping (signal); the request was not sent");
         }
@@ -96,8 +157,41 @@ Status RequestGate::Enter(const std::function<bool()>& cancelled) {
 
 void RequestGate::Open() {
   std::lock_guard<std::mutex> lock(mu_);
+  failures_in_a_row_ = 0;
+  failing_.clear();
+  if (outage_) {
+    log::Warn("the provider answered again ({} probes since {}); the run goes on", probes_,
+              outage_since_utc_);
+    outage_ = false;
+    probe_out_ = false;
+  }
   if (state_ != State::kLatched) state_ = State::kOpen;
   cv_.notify_all();
+}
+
+bool RequestGate::Unavailable(uint64_t request, bool exhausted) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (state_ == State::kProbing) state_ = State::kOpen;  // not a refusal: others may send
+  cv_.notify_all();
+  if (outage_) {
+    probe_out_ = false;  // the probe (or a request sent before the outage) failed
+    return true;
+  }
+  ++failures_in_a_row_;
+  failing_.insert(request);
+  const bool streak = failures_in_a_row_ >= kOutageFailures && failing_.size() > 1;
+  if (!streak && !exhausted) return false;
+  outage_ = true;
+  probe_out_ = false;
+  failing_.clear();
+  outage_since_ = clock_();
+  outage_since_utc_ = UtcNowIso8601();
+  probes_ = 0;
+  log::Warn(
+      "the provider is unavailable ({} failures in a row): every request waits, one probe "
+      "at a time, for up to {:g} s (policy.outage_wait_s); nothing is charged to an episode",
+      failures_in_a_row_, outage_options_.wait_s);
+  return true;
 }
 
 void RequestGate::Latch(const Status& refusal) {
@@ -112,7 +206,23 @@ void RequestGate::Latch(const Status& refusal) {
 void RequestGate::Abandon() {
   std::lock_guard<std::mutex> lock(mu_);
   if (state_ == State::kProbing) state_ = State::kFirst;
+  if (outage_) probe_out_ = false;
   cv_.notify_all();
+}
+
+Status RequestGate::HoldWhileOutage(const std::function<bool()>& cancelled) {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (outage_ && state_ != State::kLatched) {
+    if (clock_() - outage_since_ >= outage_options_.wait_s) return UnreachableLocked();
+    if (cancelled && cancelled()) return Status::Cancelled("stopping (signal)");
+    cv_.wait_for(lock, std::chrono::milliseconds(100));
+  }
+  return Status::Ok();
+}
+
+RequestGate::OutageState RequestGate::outage() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return OutageState{outage_, outage_since_utc_, probes_};
 }
 
 std::optional<double> ParseResetDuration(const std::string& text) {

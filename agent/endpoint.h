@@ -11,6 +11,8 @@
 #include <functional>
 #include <mutex>
 #include <optional>
+#include <random>
+#include <set>
 #include <string>
 
 #include "base/status.h"
@@ -54,35 +56,90 @@ class RateLimiter {
   Sleep sleep_;
   Clock clock_;
   std::mutex mu_;
-  double last_ = -1;          // clock of the last refill (-1: not yet)
-  double requests_ = 0;       // bucket levels
+  double last_ = -1;     // clock of the last refill (-1: not yet)
+  double requests_ = 0;  // bucket levels
   double tokens_ = 0;
-  double hold_until_ = 0;     // clock before which nothing is sent
+  double hold_until_ = 0;  // clock before which nothing is sent
 };
+
+// How long a run waits out a provider's outage, and how it probes.
+struct OutageOptions {
+  double wait_s = 1800;          // policy.outage_wait_s: then the run stops (Unreachable)
+  double probe_initial_s = 0.5;  // the first probe's delay, doubled per failed probe ...
+  double probe_max_s = 8;        // ... up to this
+};
+
+// Availability failures in a row, across requests, that begin an outage.
+inline constexpr int kOutageFailures = 3;
 
 // Until one answer has come back, a process sends one request at a time;
 // once an answer that is not a refusal arrives, every policy may send. A
 // refusal that dooms every request (Status::Refused, or quota) is latched:
 // from then on no request is sent, and every caller gets that status.
+//
+// An outage is the provider's state, not the episodes': after
+// kOutageFailures availability failures in a row from more than one
+// request (connection refused or reset, DNS, TLS, timeouts, 5xx, a 429
+// without a quota code), or one request out of its retries, the gate holds
+// every request. One probe at a
+// time goes out, after a delay doubling from probe_initial_s to
+// probe_max_s (with jitter); the first answer of any kind ends the outage
+// and everyone goes on where they were. Requests held past wait_s since
+// the outage began get Status::Unreachable, and nothing is charged.
 class RequestGate {
  public:
-  // OK: send. Otherwise the latched refusal, or Cancelled when `cancelled`
-  // said so while waiting for the first answer.
+  using Sleep = std::function<void(double seconds)>;
+  using Clock = std::function<double()>;  // seconds, monotonic
+  // `sleep` and `clock` default to the real ones.
+  explicit RequestGate(OutageOptions outage = {}, Sleep sleep = nullptr, Clock clock = nullptr);
+
+  // OK: send. Otherwise the latched refusal, Unreachable (an outage past
+  // wait_s), or Cancelled when `cancelled` said so while waiting (it is
+  // asked at least every half second).
   Status Enter(const std::function<bool()>& cancelled = nullptr);
   // The request of an Enter came back with something other than a
-  // refusal (an answer, a per-request error, a timeout): open the gate.
+  // refusal or an availability failure (an answer, a per-request error):
+  // open the gate, and end an outage.
   void Open();
+  // It failed for the provider's availability. True when an outage is on
+  // (the caller goes back to Enter, which holds it, and charges nothing to
+  // its own retries); false: the caller retries on its own backoff.
+  // `request` tells the requests apart (one request's own retries alone do
+  // not make an outage); `exhausted`: it is out of its retries, so the
+  // outage begins now.
+  bool Unavailable(uint64_t request, bool exhausted);
   // It was refused for good: latch `refusal`.
   void Latch(const Status& refusal);
   // A request was entered but not sent (cancelled before sending).
   void Abandon();
+  // Blocks while an outage is on (no new episode starts), without probing:
+  // OK when it ends (or none is on), Unreachable past wait_s, Cancelled.
+  Status HoldWhileOutage(const std::function<bool()>& cancelled = nullptr);
+
+  struct OutageState {
+    bool on = false;
+    std::string since_utc;  // when it began ("2026-12-18T18:40:00Z")
+    int probes = 0;         // probes sent since
+  };
+  OutageState outage() const;
 
  private:
+  Status UnreachableLocked() const;  // REQUIRES: mu_ held, an outage on
+
   enum class State { kFirst, kProbing, kOpen, kLatched };
-  std::mutex mu_;
+  const OutageOptions outage_options_;
+  Sleep sleep_;
+  Clock clock_;
+  mutable std::mutex mu_;
   std::condition_variable cv_;
   State state_ = State::kFirst;
   Status refusal_;
+  int failures_in_a_row_ = 0;
+  std::set<uint64_t> failing_;  // the requests of the streak
+  bool outage_ = false, probe_out_ = false;
+  double outage_since_ = 0;  // clock_
+  std::string outage_since_utc_;
+  int probes_ = 0;
 };
 
 // Parses a rate-limit reset duration as OpenAI sends it ("1s", "6m0s",

@@ -533,12 +533,15 @@ class EpisodeRun {
     }
     const std::vector<ToolCallItem> calls = ReadToolCalls(
         reply.message, "call_" + std::to_string(now_.step) + "_" + std::to_string(now_.turn));
+    // In a shape the provider takes back (a null content without calls is
+    // refused on the next turn, and a cached answer would make it stick).
     req->messages.push_back(EchoedMessage(reply.message, calls));
     if (calls.empty()) {
       // Reasoning models that spend the completion budget end with "length".
       if (reply.usage.is_object() && reply.usage.value("finish_reason", Json()) == "length") {
         Count(&out_.counters, "truncated_answers");
       }
+      if (IsEmptyAnswer(reply.message)) Count(&out_.counters, "empty_answers");
       Count(&out_.counters, "reminders");
       req->messages.push_back({{"role", "user"}, {"content", reminder_}});
       return Status::Ok();
@@ -557,7 +560,16 @@ class EpisodeRun {
                                  {"result", o.result},
                                  {"status", o.status}});
       req->messages.push_back(
-          {{"role", "tool"}, {"tool_call_id", call.id}, {"content", o.result.dump()}});
+          {{"role", "tool"}, {"tool_call_id", call.id}, {"content", DumpJson(o.result)}});
+    }
+    // Calls past the cap are answered as refused, not asked for again (and paid for again).
+    if (const size_t refused = RefusedToolCalls(reply.message); refused > 0) {
+      Count(&out_.counters, "refused_calls", static_cast<int>(refused));
+      now_.recalled.push_back(
+          TextPart(std::to_string(refused) +
+                   " more tool calls of your last answer were not run: too many "
+                   "calls in one turn (at most " +
+                   std::to_string(kMaxToolCallsPerAnswer) + ")."));
     }
     if (!now_.recalled.empty()) {
       req->messages.push_back({{"role", "user"}, {"content", now_.recalled}});

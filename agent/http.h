@@ -46,7 +46,9 @@ class HttpTransport {
   virtual ~HttpTransport() = default;
   // An HTTP response of any status is OK; a timeout is DeadlineExceeded, a
   // connection that fails or drops is Unavailable, a body past
-  // max_response_bytes is Corruption. Messages name the URL, never a header.
+  // max_response_bytes is Corruption, a malformed URL or a certificate that
+  // fails verification is Refused. Messages name the URL (its credentials
+  // redacted), never a header.
   virtual Result<HttpResponse> Post(const HttpRequest& request) = 0;
 };
 

@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "agent/http.h"
+#include "base/redact.h"
 
 namespace agnav::agent {
 namespace {
@@ -56,6 +57,25 @@ size_t OnHeader(char* data, size_t size, size_t n, void* out) {
   return size * n;
 }
 
+// Failures no retry can get past: the URL or the server's certificate is
+// wrong. (DNS, refused connections, resets and handshakes that time out
+// are the provider's passing state.)
+bool Refusal(CURLcode rc) {
+  switch (rc) {
+    case CURLE_UNSUPPORTED_PROTOCOL:
+    case CURLE_URL_MALFORMAT:
+    case CURLE_PEER_FAILED_VERIFICATION:
+    case CURLE_SSL_CERTPROBLEM:
+    case CURLE_SSL_CACERT_BADFILE:
+    case CURLE_SSL_ISSUER_ERROR:
+    case CURLE_SSL_PINNEDPUBKEYNOTMATCH:
+    case CURLE_SSL_CRL_BADFILE:
+      return true;
+    default:
+      return false;
+  }
+}
+
 int OnProgress(void* abandon, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
   const auto& f = *static_cast<const std::function<bool()>*>(abandon);
   return f && f() ? 1 : 0;  // non-zero aborts the transfer
@@ -94,8 +114,7 @@ class CurlTransport : public HttpTransport {
     Body body{&out.body, r.max_response_bytes};
     curl_easy_setopt(c, CURLOPT_WRITEDATA, &body);
     if (r.max_response_bytes > 0) {
-      curl_easy_setopt(c, CURLOPT_MAXFILESIZE_LARGE,
-                       static_cast<curl_off_t>(r.max_response_bytes));
+      curl_easy_setopt(c, CURLOPT_MAXFILESIZE_LARGE, static_cast<curl_off_t>(r.max_response_bytes));
     }
     curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
     curl_easy_setopt(c, CURLOPT_HEADERDATA, &out.headers);
@@ -105,11 +124,12 @@ class CurlTransport : public HttpTransport {
       curl_easy_setopt(c, CURLOPT_XFERINFOFUNCTION, OnProgress);
       curl_easy_setopt(c, CURLOPT_XFERINFODATA, &r.abandon);
     }
+    const std::string shown = Redact(r.url);  // for messages
     auto start = std::chrono::steady_clock::now();
     CURLcode rc = curl_easy_perform(c);
     out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (rc == CURLE_OPERATION_TIMEDOUT) {
-      return Status::DeadlineExceeded("POST " + r.url + ": no complete answer within " +
+      return Status::DeadlineExceeded("POST " + shown + ": no complete answer within " +
                                       std::to_string(r.timeout_s) + " s");
     }
     if (body.over || rc == CURLE_FILESIZE_EXCEEDED) {
@@ -117,14 +137,18 @@ class CurlTransport : public HttpTransport {
       out.body.shrink_to_fit();
       char mb[32];
       std::snprintf(mb, sizeof(mb), "%g", double(r.max_response_bytes) / (1 << 20));
-      return Status::Corruption("POST " + r.url + ": the answer is larger than " + mb +
+      return Status::Corruption("POST " + shown + ": the answer is larger than " + mb +
                                 " MB (policy.max_response_mb); it was not read further");
     }
     if (rc == CURLE_ABORTED_BY_CALLBACK) {
-      return Status::Cancelled("POST " + r.url + ": abandoned (stop signal)");
+      return Status::Cancelled("POST " + shown + ": abandoned (stop signal)");
+    }
+    if (Refusal(rc)) {
+      return Status::Refused("POST " + shown + ": " + curl_easy_strerror(rc) + " (" +
+                             std::to_string(static_cast<int>(rc)) + ")");
     }
     if (rc != CURLE_OK) {
-      return Status::Unavailable("POST " + r.url + ": " + curl_easy_strerror(rc));
+      return Status::Unavailable("POST " + shown + ": " + curl_easy_strerror(rc));
     }
     long status = 0;
     curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
@@ -139,7 +163,7 @@ class CurlTransport : public HttpTransport {
 }  // namespace
 
 std::string DescribeRequest(const HttpRequest& r) {
-  std::string out = "POST " + r.url + " (" + std::to_string(r.body.size()) + " bytes";
+  std::string out = "POST " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
   for (size_t i = 0; i < r.headers.size(); ++i) {
     std::string name = r.headers[i].first;
     std::string lower = name;

@@ -1,10 +1,13 @@
 #include "agent/openai_policy.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <random>
 #include <thread>
+#include <vector>
 
 #include "agent/answer.h"
 #include "base/json.h"
@@ -62,6 +65,9 @@ Status OpenAiOptions::Validate() const {
   if (!(backoff_initial_s >= 0 && backoff_max_s >= backoff_initial_s && max_retry_after_s >= 0)) {
     return Status::InvalidArgument("backoff_initial_s <= backoff_max_s, both >= 0");
   }
+  if (!(outage_wait_s >= 0 && outage_wait_s <= 604800)) {
+    return Status::InvalidArgument("outage_wait_s must be in [0, 604800] (a week)");
+  }
   if (!(requests_per_minute >= 0) || !(tokens_per_minute >= 0)) {
     return Status::InvalidArgument("requests_per_minute and tokens_per_minute must be >= 0");
   }
@@ -71,13 +77,18 @@ Status OpenAiOptions::Validate() const {
   return Status::Ok();
 }
 
+OutageOptions OpenAiOptions::Outage() const {
+  OutageOptions out;
+  out.wait_s = outage_wait_s;
+  out.probe_initial_s = std::max(0.05, backoff_initial_s);
+  out.probe_max_s = std::max(out.probe_initial_s, backoff_max_s);
+  return out;
+}
+
 Json OpenAiOptions::ToJson() const {
-  Json j = {{"model", model},
-            {"max_tokens", max_tokens},
-            {"max_tokens_field", max_tokens_field},
-            {"seed", seed},
-            {"tool_choice", tool_choice},
-            {"parallel_tool_calls", parallel_tool_calls}};
+  Json j = {
+      {"model", model}, {"max_tokens", max_tokens},   {"max_tokens_field", max_tokens_field},
+      {"seed", seed},   {"tool_choice", tool_choice}, {"parallel_tool_calls", parallel_tool_calls}};
   if (temperature) j["temperature"] = *temperature;
   if (top_p) j["top_p"] = *top_p;
   if (!reasoning_effort.empty()) j["reasoning_effort"] = reasoning_effort;
@@ -85,13 +96,14 @@ Json OpenAiOptions::ToJson() const {
 }
 
 Json OpenAiOptions::TransportJson() const {
-  return Json{{"base_url", base_url},
+  return Json{{"base_url", Redact(base_url)},  // user:password@ and ?key= are secrets
               {"api_key_env", api_key_env},
               {"timeout_s", timeout_s},
               {"max_retries", max_retries},
               {"backoff_initial_s", backoff_initial_s},
               {"backoff_max_s", backoff_max_s},
               {"max_retry_after_s", max_retry_after_s},
+              {"outage_wait_s", outage_wait_s},
               {"requests_per_minute", requests_per_minute},
               {"tokens_per_minute", tokens_per_minute},
               {"limits_per", LimitsPerName(limits_per)},
@@ -120,6 +132,7 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("backoff_initial_s", &o.backoff_initial_s));
   RETURN_IF_ERROR(r->Get("backoff_max_s", &o.backoff_max_s));
   RETURN_IF_ERROR(r->Get("max_retry_after_s", &o.max_retry_after_s));
+  RETURN_IF_ERROR(r->Get("outage_wait_s", &o.outage_wait_s));
   RETURN_IF_ERROR(r->Get("requests_per_minute", &o.requests_per_minute));
   RETURN_IF_ERROR(r->Get("tokens_per_minute", &o.tokens_per_minute));
   std::string limits_per = LimitsPerName(o.limits_per);
@@ -156,14 +169,52 @@ Json ChatCompletionBody(const OpenAiOptions& o, const ChatRequest& request) {
 
 namespace {
 
+// The credentials a base URL may carry (https://user:password@host/...,
+// ?key=...): registered, so they are redacted wherever they turn up.
+void RegisterUrlSecrets(const std::string& url) {
+  const size_t scheme = url.find("://");
+  if (scheme != std::string::npos) {
+    const size_t host = scheme + 3;
+    const size_t end = url.find_first_of("/?#", host);
+    const size_t at = url.rfind('@', end == std::string::npos ? std::string::npos : end);
+    if (at != std::string::npos && at > host) {
+      const std::string info = url.substr(host, at - host);
+      const size_t colon = info.find(':');
+      RegisterSecret(info);
+      if (colon != std::string::npos) RegisterSecret(info.substr(colon + 1));
+    }
+  }
+  const size_t q = url.find('?');
+  if (q == std::string::npos) return;
+  size_t i = q + 1;
+  while (i < url.size()) {
+    size_t amp = url.find('&', i);
+    if (amp == std::string::npos) amp = url.size();
+    const size_t eq = url.find('=', i);
+    if (eq != std::string::npos && eq < amp) {
+      // Only a credential's value: ?api-version=2024-02-01 is no secret.
+      const std::string value = url.substr(eq + 1, amp - eq - 1);
+      if (HoldsSecret("?" + url.substr(i, eq - i) + "=" + value)) RegisterSecret(value);
+    }
+    i = amp + 1;
+  }
+}
+
 void RealSleep(double s) {
   if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
 }
 
-// What an error body says: OpenAI's {"error": {message, type, param, code}},
-// Gemini's [{"error": {code: 400, message, status, details}}], or raw text.
+// What an error body says, in every shape providers send
+// (docs/providers.md): OpenAI's {"error": {message, type, param, code}};
+// Gemini's {"error": {code: 400, message, status, details}}, often as a
+// one-element array, and sometimes nested again by a proxy as a JSON text
+// in {"error": {"message": "<that JSON>"}}; vLLM's {"object": "error",
+// message, type, code}; or raw text.
 struct ErrorInfo {
   std::string code, type, param, message;
+  std::string status;                   // Google's canonical code (INVALID_ARGUMENT)
+  std::string reason;                   // google.rpc.ErrorInfo.reason (API_KEY_INVALID)
+  std::vector<std::string> quota_ids;   // google.rpc.QuotaFailure violations' quotaId/quotaMetric
   std::optional<double> retry_delay_s;  // Gemini's RetryInfo.retryDelay ("37s")
 };
 
@@ -171,35 +222,79 @@ std::string StringField(const Json& e, const char* key) {
   return e.contains(key) && e[key].is_string() ? e[key].get<std::string>() : "";
 }
 
-ErrorInfo ErrorOf(const std::string& body) {
-  ErrorInfo info;
-  auto parsed = ParseJsonBounded(body, "the error body");
-  const Json* e = nullptr;
-  if (parsed.ok()) {
-    const Json& j = *parsed;
-    const Json* top = j.is_array() && !j.empty() ? &j[0] : &j;
-    if (top->is_object() && top->contains("error")) {
-      e = &(*top)["error"];
-      if (e->is_array() && !e->empty()) e = &(*e)[0];
+// The error object of a parsed error body, or null.
+const Json* ErrorObject(const Json& j) {
+  const Json* top = j.is_array() && !j.empty() ? &j[0] : &j;
+  if (!top->is_object()) return nullptr;
+  if (top->contains("error")) {
+    const Json* e = &(*top)["error"];
+    if (e->is_array() && !e->empty()) e = &(*e)[0];
+    return e->is_object() ? e : nullptr;
+  }
+  if (StringField(*top, "object") == "error") return top;  // vLLM, SGLang
+  return nullptr;
+}
+
+void ReadError(const Json& e, int depth, ErrorInfo* info) {
+  const std::string message = StringField(e, "message");
+  // A proxy's wrapper around the provider's own error body: the inner one says more.
+  if (depth == 0 && !message.empty() && (message[0] == '{' || message[0] == '[')) {
+    auto inner = ParseJsonBounded(message, "the nested error body");
+    if (inner.ok()) {
+      if (const Json* ie = ErrorObject(*inner)) return ReadError(*ie, depth + 1, info);
     }
   }
-  if (e == nullptr || !e->is_object()) {
-    info.message = Excerpt(body, 300);
-    return info;
-  }
-  info.code = StringField(*e, "code");
-  if (info.code.empty()) info.code = StringField(*e, "status");
-  info.type = StringField(*e, "type");
-  info.param = StringField(*e, "param");
-  info.message = Excerpt(StringField(*e, "message"), 500);
-  if (e->contains("details") && (*e)["details"].is_array()) {
-    for (const Json& d : (*e)["details"]) {
-      if (d.is_object() && d.contains("retryDelay") && d["retryDelay"].is_string()) {
-        info.retry_delay_s = ParseResetDuration(d["retryDelay"].get<std::string>());
+  info->code = StringField(e, "code");
+  info->status = StringField(e, "status");
+  if (info->code.empty()) info->code = info->status;
+  info->type = StringField(e, "type");
+  info->param = StringField(e, "param");
+  info->message = Excerpt(message, 500);
+  if (!e.contains("details") || !e["details"].is_array()) return;
+  for (const Json& d : e["details"]) {
+    if (!d.is_object()) continue;
+    if (d.contains("retryDelay") && d["retryDelay"].is_string()) {
+      info->retry_delay_s = ParseResetDuration(d["retryDelay"].get<std::string>());
+    }
+    if (info->reason.empty()) info->reason = Excerpt(StringField(d, "reason"), 64);
+    if (d.contains("violations") && d["violations"].is_array()) {
+      for (const Json& v : d["violations"]) {
+        if (!v.is_object()) continue;
+        for (const char* k : {"quotaId", "quotaMetric"}) {
+          if (std::string q = StringField(v, k); !q.empty()) {
+            info->quota_ids.push_back(Excerpt(q, 120));
+          }
+        }
       }
     }
   }
+}
+
+ErrorInfo ErrorOf(const std::string& body) {
+  ErrorInfo info;
+  auto parsed = ParseJsonBounded(body, "the error body");
+  const Json* e = parsed.ok() ? ErrorObject(*parsed) : nullptr;
+  if (e == nullptr) {
+    info.message = Excerpt(body, 300);
+    return info;
+  }
+  ReadError(*e, 0, &info);
   return info;
+}
+
+// Lower-case, without '_', '-' and spaces: "PerDay", "per_day" and "per
+// day" read alike.
+std::string Folded(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '_' || c == '-' || c == ' ') continue;
+    out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  }
+  return out;
+}
+
+bool Mentions(const std::string& text, const char* what) {
+  return Folded(text).find(Folded(what)) != std::string::npos;
 }
 
 std::optional<double> NumberHeader(const HttpResponse& r, const char* name) {
@@ -235,14 +330,20 @@ bool Retryable(int status) {
   return status == 408 || status == 409 || status == 429 || status >= 500;
 }
 
-// The config key that sets a request parameter the provider named.
-std::string KeyForParam(const std::string& param) {
+// The config key that sets a request parameter the provider named, with
+// the error's code: an unsupported field is fixed by sending the other
+// field, a value the model refuses by changing the value.
+std::string KeyForParam(const std::string& param, const std::string& code) {
+  const bool field = code == "unsupported_parameter" || code == "unknown_parameter";
   if (param == "temperature") {
     return "policy.temperature (leave it unset: this model takes only its default)";
   }
   if (param == "top_p") return "policy.top_p (leave it unset)";
-  if (param == "max_tokens") return "policy.max_tokens_field (max_completion_tokens)";
-  if (param == "max_completion_tokens") return "policy.max_tokens_field (max_tokens)";
+  if (param == "max_tokens" || param == "max_completion_tokens") {
+    if (!field) return "policy.max_tokens (a completion budget this model allows)";
+    return param == "max_tokens" ? "policy.max_tokens_field (max_completion_tokens)"
+                                 : "policy.max_tokens_field (max_tokens)";
+  }
   if (param == "reasoning_effort") {
     return "policy.reasoning_effort (a level this model supports, or unset)";
   }
@@ -250,6 +351,7 @@ std::string KeyForParam(const std::string& param) {
     return "harness.image_detail (auto, low, high, or unset)";
   }
   if (param.rfind("tools", 0) == 0) return "harness.tools";
+  if (param == "tool_choice") return "policy.tool_choice";
   if (param == "model") return "policy.model";
   if (param.empty()) return "the policy section";
   return "policy." + param;
@@ -260,11 +362,27 @@ std::string KeyForParam(const std::string& param) {
 ClientError ClassifyClientError(int status, const std::string& body) {
   const ErrorInfo e = ErrorOf(body);
   ClientError out;
-  if (!e.code.empty() || !e.param.empty()) {
-    out.detail = "(" + e.code + (e.code.empty() || e.param.empty() ? "" : ", ") +
-                 (e.param.empty() ? "" : "param " + e.param) + ")";
+  std::string shown;
+  for (const std::string& part : {e.code, e.reason, e.param.empty() ? "" : "param " + e.param}) {
+    if (!part.empty()) shown += (shown.empty() ? "" : ", ") + part;
   }
-  if (status == 401) {
+  if (!shown.empty()) out.detail = "(" + shown + ")";
+  const std::string lower = Folded(e.message);
+  // Spent for good (credit, a daily quota): waiting minutes will not help.
+  bool daily = false;
+  for (const std::string& q : e.quota_ids) daily |= Mentions(q, "perday");
+  if ((status == 429 && (e.code == "insufficient_quota" || daily)) || status == 402 ||
+      e.code == "billing_hard_limit_reached") {
+    out.quota = true;
+    out.fix = daily ? "a daily quota is spent (" + e.quota_ids.front() +
+                          "); rerun when it resets, or raise it (finished steps are kept)"
+                    : "the account is out of quota or credit; add credit and rerun (finished "
+                      "steps are kept)";
+    return out;
+  }
+  if (status == 401 || e.reason.rfind("API_KEY_", 0) == 0 ||
+      lower.find("apikeynotvalid") != std::string::npos) {
+    // Gemini answers a wrong key with 400 INVALID_ARGUMENT, reason API_KEY_INVALID.
     out.dooms_run = true;
     out.config_key = "the API key (the variable policy.api_key_env names)";
   } else if (status == 403) {
@@ -275,10 +393,10 @@ ClientError ClassifyClientError(int status, const std::string& body) {
     out.config_key = "policy.model or policy.base_url";
   } else if (status == 400 || status == 422) {
     // A message's own problem (too long, an unreadable image) is this request's.
-    static const char* kPerRequest[] = {"context_length_exceeded", "string_above_max_length",
-                                        "invalid_image",           "invalid_image_format",
-                                        "image_parse_error",       "invalid_image_url",
-                                        "image_too_large",         "content_policy_violation"};
+    static const char* kPerRequest[] = {
+        "context_length_exceeded", "string_above_max_length",  "invalid_image",
+        "invalid_image_format",    "image_parse_error",        "invalid_image_url",
+        "image_too_large",         "content_policy_violation", "content_filter"};
     bool per_request = false;
     for (const char* c : kPerRequest) per_request |= e.code == c;
     const bool names_message =
@@ -289,7 +407,28 @@ ClientError ClassifyClientError(int status, const std::string& body) {
                                 e.code == "model_not_found";
     if (!per_request && !names_message && (!e.param.empty() || parameter_code)) {
       out.dooms_run = true;
-      out.config_key = KeyForParam(e.code == "model_not_found" ? "model" : e.param);
+      out.config_key = KeyForParam(e.code == "model_not_found" ? "model" : e.param, e.code);
+    } else if (e.param.empty() && !per_request) {
+      // Refusals of the config that name no parameter, as their servers word them.
+      if (lower.find("thinkingmode") != std::string::npos ||
+          lower.find("thinkingbudget") != std::string::npos ||
+          (lower.find("budget") != std::string::npos &&
+           lower.find("isinvalid") != std::string::npos)) {
+        out.dooms_run = true;  // Gemini 2.5 Pro: "Budget 0 is invalid ... thinking mode"
+        out.config_key =
+            "policy.reasoning_effort (this model always thinks: low or higher, or unset)";
+      } else if (lower.find("enableautotoolchoice") != std::string::npos) {
+        out.dooms_run = true;  // vLLM started without a tool parser
+        out.config_key =
+            "policy.tool_choice, or the server (vLLM: --enable-auto-tool-choice "
+            "--tool-call-parser)";
+      } else if (lower.find("limitmmperprompt") != std::string::npos ||
+                 lower.find("image(s)maybeprovided") != std::string::npos) {
+        out.dooms_run = true;  // vLLM's per-prompt image limit
+        out.config_key =
+            "the images per request (sim.views, harness.map_image, "
+            "harness.depth_images) or the server (vLLM: --limit-mm-per-prompt)";
+      }
     }
   }
   return out;
@@ -301,9 +440,15 @@ class OpenAiPolicy : public Policy {
  public:
   OpenAiPolicy(OpenAiOptions o, std::string key, OpenAiHooks h)
       : o_(std::move(o)), key_(std::move(key)), hooks_(std::move(h)) {
-    std::string base = o_.base_url;
+    // A query (Google's ?key=) stays after the path.
+    std::string base = o_.base_url, query;
+    if (size_t q = base.find('?'); q != std::string::npos) {
+      query = base.substr(q);
+      base.resize(q);
+    }
     while (!base.empty() && base.back() == '/') base.pop_back();
-    url_ = base + "/chat/completions";
+    url_ = base + "/chat/completions" + query;
+    shown_url_ = Redact(url_);  // credentials in the URL are secrets too
   }
   std::string name() const override { return "openai"; }
 
@@ -323,47 +468,81 @@ class OpenAiPolicy : public Policy {
     const double estimate = double(http.body.size()) / 4 + o_.max_tokens;
     PolicyReply reply;
     Status last;
-    for (int attempt = 0; attempt <= o_.max_retries; ++attempt) {
-      reply.attempts = attempt + 1;
+    reply.attempts = 0;
+    // `retries` counts what this request's own retries cover (a malformed
+    // answer, availability failures before an outage begins); the probes
+    // of an outage are the provider's, not charged to it.
+    int retries = 0;
+    static std::atomic<uint64_t> next_request{0};
+    const uint64_t request_id = ++next_request;
+    while (true) {
       if (hooks_.cancelled && hooks_.cancelled()) {
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
-      if (Status entered = hooks_.gate->Enter(hooks_.cancelled); !entered.ok()) return entered;
+      if (Status entered = hooks_.gate->Enter(hooks_.cancelled); !entered.ok()) {
+        if (entered.code() == Status::Code::kUnreachable && !last.ok()) {
+          return Status::Unreachable(entered.message() + "; the last answer, " + last.message());
+        }
+        return entered.code() == Status::Code::kCancelled ? entered.WithContext(where) : entered;
+      }
       if (!hooks_.limiter->Acquire(estimate, hooks_.cancelled)) {
         hooks_.gate->Abandon();
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
+      ++reply.attempts;
       auto response = hooks_.transport->Post(http);
-      double delay = Backoff(attempt);
+      double delay = Backoff(retries);
+      bool availability = false;  // the provider's state, not this request's
+      if (!response.ok() && response.status().code() == Status::Code::kRefused) {
+        // A URL or certificate that no request can get past: the run's, not this request's.
+        Status s = Status::Refused(where + ": " + Redact(response.status().message()) +
+                                   " -- every request of this config would fail the same way: "
+                                   "fix policy.base_url and rerun (finished steps are kept)");
+        hooks_.gate->Latch(s);
+        return s;
+      }
       if (!response.ok()) {
-        hooks_.gate->Open();
         // An answer too large to read is retried like a malformed one; it is
         // this request's failure (InvalidArgument), not a damaged file's.
         const bool malformed = response.status().code() == Status::Code::kCorruption;
-        last = Status::FromCode(malformed ? Status::Code::kInvalidArgument : response.status().code(),
-                                where + ": " + Redact(response.status().message()));
-        if (!response.status().IsTransient() && !malformed) return last;
+        last =
+            Status::FromCode(malformed ? Status::Code::kInvalidArgument : response.status().code(),
+                             where + ": " + Redact(response.status().message()));
+        availability = response.status().IsTransient();
+        if (!availability) hooks_.gate->Open();
+        if (!availability && !malformed) return last;
       } else {
         reply.latency_s += response->latency_s;
         response->body = Redact(response->body);
         if (response->status == 200) {
           hooks_.gate->Open();
           auto answer = ParseChatCompletion(response->body);
-          if (answer.ok()) return Finish(std::move(*answer), estimate, std::move(reply));
-          last = Status::InvalidArgument(where + ": " + url_ +
-                                         " answered 200 with a malformed answer: " +
-                                         answer.status().message());
+          if (answer.ok()) {
+            // A key the raw bytes hid behind JSON escapes is plain once decoded.
+            RedactStrings(&answer->message);
+            return Finish(std::move(*answer), estimate, std::move(reply));
+          }
+          last = Status::InvalidArgument(
+              where + ": " + shown_url_ +
+              " answered 200 with a malformed answer: " + answer.status().message());
         } else {
           Result<bool> retry = Refused(*response, where, &last, &delay);
           if (!retry.ok()) return retry.status();
           if (!*retry) return last;
+          availability = true;
         }
       }
-      if (attempt < o_.max_retries) {
-        log::Warn("{} (attempt {} of {}); retrying in {:.2f} s", last.message(), attempt + 1,
-                  o_.max_retries + 1, delay);
-        hooks_.sleep(delay);
+      if (availability && hooks_.gate->Unavailable(request_id, retries >= o_.max_retries)) {
+        // An outage: Enter holds this request with everyone else's, and one
+        // probe at a time tests the provider.
+        log::Info("{}; waiting for the provider", last.message());
+        continue;
       }
+      if (retries >= o_.max_retries) break;
+      log::Warn("{} (attempt {} of {}); retrying in {:.2f} s", last.message(), retries + 1,
+                o_.max_retries + 1, delay);
+      hooks_.sleep(delay);
+      ++retries;
     }
     return last.WithContext("gave up after " + std::to_string(o_.max_retries + 1) + " attempts");
   }
@@ -376,17 +555,19 @@ class OpenAiPolicy : public Policy {
   }
 
   // A non-200 answer: an error Status for a refusal of the whole run (and
-  // latched), or *last set and true to retry it (with *delay), false to
+  // latched), or *last set and true to retry it (with *delay: an
+  // availability failure, which the caller reports to the gate), false to
   // give up on this request.
   Result<bool> Refused(const HttpResponse& r, const std::string& where, Status* last,
                        double* delay) {
     const ErrorInfo e = ErrorOf(r.body);
     const ClientError ce = ClassifyClientError(r.status, r.body);
-    const std::string what = where + ": HTTP " + std::to_string(r.status) + " from " + url_ +
-                             (ce.detail.empty() ? "" : " " + ce.detail) + ": " + e.message;
-    if (r.status == 429 && e.code == "insufficient_quota") {
-      Status s = Status::ResourceExhausted(
-          what + " -- the account is out of quota; add credit and rerun (finished steps are kept)");
+    // Decoded from the body's JSON, so redacted again (an escaped key is now plain).
+    const std::string what =
+        Redact(where + ": HTTP " + std::to_string(r.status) + " from " + shown_url_ +
+               (ce.detail.empty() ? "" : " " + ce.detail) + ": " + e.message);
+    if (ce.quota) {
+      Status s = Status::ResourceExhausted(what + " -- " + ce.fix);
       hooks_.gate->Latch(s);
       return s;
     }
@@ -399,16 +580,19 @@ class OpenAiPolicy : public Policy {
       hooks_.gate->Latch(s);
       return s;
     }
-    hooks_.gate->Open();
     if (!retry) {
+      hooks_.gate->Open();  // the provider answered: this request's own failure
       *last = Status::InvalidArgument(what);
       return false;
     }
     *last = r.status == 429 ? Status::RateLimited(what) : Status::Unavailable(what);
     if (auto after = RetryAfter(r, e)) {
-      *delay = std::min(*after, o_.max_retry_after_s);
-      // Everyone waits, not just this request: the limit is the process's.
-      if (r.status == 429) hooks_.limiter->HoldOff(*delay);
+      // The server's delay, but never less than the exponential floor: a
+      // retry-after of 0 (or a few ms) does not turn retries into a burst.
+      *delay = std::max(*delay, std::min(*after, o_.max_retry_after_s));
+      // Everyone waits, not just this request: the limit (or the overload)
+      // is the process's.
+      if (r.status == 429 || r.status == 503) hooks_.limiter->HoldOff(*delay);
     }
     return true;
   }
@@ -424,7 +608,8 @@ class OpenAiPolicy : public Policy {
     }
     reply.usage = std::move(answer.usage);
     if (reply.usage.value("malformed", false)) {
-      log::Warn("{} answered with malformed usage counts; they are left out of the cost", url_);
+      log::Warn("{} answered with malformed usage counts; they are left out of the cost",
+                shown_url_);
     }
     const int64_t prompt = reply.usage.value("prompt_tokens", int64_t{0});
     const int64_t completion = reply.usage.value("completion_tokens", int64_t{0});
@@ -442,6 +627,7 @@ class OpenAiPolicy : public Policy {
   std::string key_;
   OpenAiHooks hooks_;
   std::string url_;
+  std::string shown_url_;  // url_ for messages: its credentials redacted
 };
 
 }  // namespace
@@ -459,16 +645,22 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
     key = v;
     RegisterSecret(key);
   }
+  RegisterUrlSecrets(options.base_url);
   if (!hooks.transport) hooks.transport = NewCurlTransport();
   if (!hooks.sleep) hooks.sleep = RealSleep;
   if (!hooks.limiter) {
     hooks.limiter = std::make_shared<RateLimiter>(
         options.requests_per_minute, options.tokens_per_minute, hooks.sleep, hooks.clock);
   }
-  if (!hooks.gate) hooks.gate = std::make_shared<RequestGate>();
+  if (!hooks.gate) {
+    hooks.gate = std::make_shared<RequestGate>(options.Outage(), hooks.sleep, hooks.clock);
+  }
   if (!hooks.jitter) {
-    auto rng = std::make_shared<std::mt19937_64>(0x5eed);
-    hooks.jitter = [rng] { return std::uniform_real_distribution<double>(0, 1)(*rng); };
+    // Per request and independent: concurrent episodes never retry in step.
+    hooks.jitter = [] {
+      thread_local std::mt19937_64 rng(std::random_device{}());
+      return std::uniform_real_distribution<double>(0, 1)(rng);
+    };
   }
   return std::unique_ptr<Policy>(new OpenAiPolicy(options, std::move(key), std::move(hooks)));
 }

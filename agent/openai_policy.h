@@ -65,11 +65,15 @@ struct OpenAiOptions {
   // changing these resumes the run (TransportJson). ---
   std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
   std::string api_key_env = "OPENAI_API_KEY";          // empty: no Authorization header (local)
-  double timeout_s = 120;          // per request, (0, 3600]
-  int max_retries = 6;             // [0, 100]
-  double backoff_initial_s = 0.5;  // then doubled, capped at backoff_max_s
+  double timeout_s = 120;                              // per request, (0, 3600]
+  int max_retries = 6;                                 // [0, 100]
+  double backoff_initial_s = 0.5;                      // then doubled, capped at backoff_max_s
   double backoff_max_s = 8;
   double max_retry_after_s = 120;  // server-requested delays beyond are capped
+  // An outage (agent/endpoint.h RequestGate) is waited out this long, every
+  // request held and one probe at a time; then the run stops with exit 7
+  // and resumes when rerun. Nothing is charged to an episode meanwhile.
+  double outage_wait_s = 1800;     // [0, 604800]
   double requests_per_minute = 0;  // 0 = no limit
   double tokens_per_minute = 0;    // 0 = no limit (prompt estimate + max_tokens)
   LimitsPer limits_per = LimitsPer::kRun;
@@ -77,6 +81,7 @@ struct OpenAiOptions {
   PriceTable price;             // applies to calls made under it (the store keeps tokens)
 
   Status Validate() const;
+  OutageOptions Outage() const;  // outage_wait_s, probes on the backoff schedule
   Json ToJson() const;           // the identity keys
   Json TransportJson() const;    // the transport keys; no secret: api_key_env is a name
   static Result<OpenAiOptions> FromConfig(ConfigReader* reader);  // the caller finishes it
@@ -112,13 +117,20 @@ Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request
 // How a 4xx answer is to be taken.
 struct ClientError {
   bool dooms_run = false;  // every request of this config would get it
+  bool quota = false;      // the account's credit or a daily quota is spent: stop (exit 4)
   std::string config_key;  // what to fix ("policy.temperature"), when dooms_run
+  std::string fix;         // what to do, when quota
   std::string detail;      // "(unsupported_value, param temperature)"
 };
-// Classifies `status` with the error body's code, type and param: 401, 403
-// and 404 doom the run; a 400/422 doom it when they name a request
-// parameter (not a message: context length, an unreadable image stay this
-// request's).
+// Classifies an error answer in the shapes of docs/providers.md with its
+// code, status, reason, param and quota details:
+// - quota: 429 insufficient_quota (OpenAI), 429 RESOURCE_EXHAUSTED whose
+//   QuotaFailure names a per-day quota (Gemini), 402 (OpenRouter credits);
+// - dooms the run: 401, 403, 404; a wrong key however sent (Gemini's 400
+//   API_KEY_INVALID); a 400/422 that names a request parameter (not a
+//   message: context length, an unreadable image stay this request's); a
+//   400 that names none but refuses the config as its server words it
+//   (Gemini's thinking budget, vLLM's tool parser and image limit).
 ClientError ClassifyClientError(int status, const std::string& body);
 
 }  // namespace agnav::agent

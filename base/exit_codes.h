@@ -13,5 +13,9 @@ inline constexpr int kExitStopped = 5;  // a stop signal (SIGTERM/SIGUSR1/SIGINT
 // The provider refuses every request as configured (a bad key, an unknown
 // model, a refused parameter): fix the config key named and rerun.
 inline constexpr int kExitRefused = 6;
+// The provider has been unavailable (an outage: connections refused, 5xx,
+// 429 storms) for longer than policy.outage_wait_s: nothing was marked
+// failed; rerun to resume.
+inline constexpr int kExitUnavailable = 7;
 
 }  // namespace agnav

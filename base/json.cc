@@ -43,7 +43,8 @@ Result<Json> ParseJsonBounded(std::string_view text, const std::string& what, in
   } catch (const Json::exception& e) {
     // The message quotes the bytes it read, cut anywhere: made valid UTF-8.
     std::string m = ValidUtf8(e.what());
-    // "[json.exception.parse_error.101] parse error at line 1, column 7: ..." -> from "parse error".
+    // "[json.exception.parse_error.101] parse error at line 1, column 7: ..." -> from "parse
+    // error".
     size_t at = m.find("] ");
     return Status::InvalidArgument(what + " is not valid JSON (" +
                                    (at == std::string::npos ? m : m.substr(at + 2)) + ")");

@@ -49,9 +49,9 @@ bool EndsUrlPart(char c) {
 }
 
 // Query parameters whose value is a credential (Google's ?key=, signed URLs).
-constexpr std::string_view kSecretParams[] = {"key",    "api_key", "apikey", "api-key",
-                                              "access_token", "token", "password",
-                                              "secret", "sig",     "signature"};
+constexpr std::string_view kSecretParams[] = {"key",          "api_key",  "apikey",   "api-key",
+                                              "access_token", "token",    "password", "secret",
+                                              "sig",          "signature"};
 
 // The credential-shaped token at text[i...]: its prefix to keep and total
 // length, or 0.

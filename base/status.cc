@@ -29,6 +29,8 @@ const char* Status::CodeName(Code code) {
       return "rate limited";
     case Code::kDeadlineExceeded:
       return "deadline exceeded";
+    case Code::kUnreachable:
+      return "provider unavailable";
     case Code::kCancelled:
       return "cancelled";
     case Code::kResourceExhausted:

@@ -36,9 +36,11 @@ class [[nodiscard]] Status {
     kCancelled,         // stopped on request (SIGTERM, SIGUSR1, an interrupt)
     kResourceExhausted,  // a quota or a disk is used up (429 insufficient_quota, SQLITE_FULL): do
                          // not retry
-    kRefused,  // a server refuses every request as configured (401/403/404, a 400 naming a
-               // parameter): fix the config or the key; retrying cannot help
-    kDataLoss,  // a store file is damaged (SQLITE_CORRUPT/NOTADB): stop writing to it
+    kRefused,      // a server refuses every request as configured (401/403/404, a 400 naming a
+                   // parameter): fix the config or the key; retrying cannot help
+    kDataLoss,     // a store file is damaged (SQLITE_CORRUPT/NOTADB): stop writing to it
+    kUnreachable,  // a provider answered only availability failures for longer than the run
+                   // waits (policy.outage_wait_s): rerun to resume
   };
 
   Status() = default;
@@ -65,6 +67,7 @@ class [[nodiscard]] Status {
   }
   static Status Refused(std::string msg) { return Status(Code::kRefused, std::move(msg)); }
   static Status DataLoss(std::string msg) { return Status(Code::kDataLoss, std::move(msg)); }
+  static Status Unreachable(std::string msg) { return Status(Code::kUnreachable, std::move(msg)); }
   static Status FromCode(Code code, std::string msg) {
     return code == Code::kOk ? Status() : Status(code, std::move(msg));
   }

@@ -37,13 +37,14 @@ size_t SequenceAt(std::string_view text, size_t i) {
 size_t IllFormedAt(std::string_view text, size_t i) {
   size_t n = 1;
   const unsigned char c = static_cast<unsigned char>(text[i]);
-  const size_t want = c >= 0xF0 && c <= 0xF4 ? 4 : (c >= 0xE0 && c <= 0xEF ? 3 : (c >= 0xC2 && c <= 0xDF ? 2 : 1));
+  const size_t want =
+      c >= 0xF0 && c <= 0xF4 ? 4 : (c >= 0xE0 && c <= 0xEF ? 3 : (c >= 0xC2 && c <= 0xDF ? 2 : 1));
   while (n < want && i + n < text.size()) {
     const unsigned char d = static_cast<unsigned char>(text[i + n]);
     if (d < 0x80 || d > 0xBF) break;
     // A prefix that no valid sequence has ends here.
-    if (n == 1 && ((c == 0xE0 && d < 0xA0) || (c == 0xED && d > 0x9F) ||
-                   (c == 0xF0 && d < 0x90) || (c == 0xF4 && d > 0x8F))) {
+    if (n == 1 && ((c == 0xE0 && d < 0xA0) || (c == 0xED && d > 0x9F) || (c == 0xF0 && d < 0x90) ||
+                   (c == 0xF4 && d > 0x8F))) {
       break;
     }
     ++n;

@@ -5,12 +5,14 @@
 
 #include "base/log.h"
 #include "base/redact.h"
+#include "base/utf8.h"
 
 namespace agnav::cli {
 
 // `text` with control bytes (a NUL from a file cuts a C string short)
 // shown as \xNN; newlines and tabs kept.
-std::string Printable(const std::string& text) {
+std::string Printable(const std::string& raw) {
+  const std::string text = ValidUtf8(raw);  // a terminal never gets half a character
   std::string out;
   for (unsigned char c : text) {
     if (c < 0x20 && c != '\n' && c != '\t') {
@@ -30,6 +32,8 @@ int ExitCodeFor(const Status& s) {
       return kExitQuota;
     case Status::Code::kRefused:
       return kExitRefused;
+    case Status::Code::kUnreachable:
+      return kExitUnavailable;
     case Status::Code::kCancelled:
       return kExitStopped;
     default:

@@ -98,6 +98,11 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                    "  running (in flight, or cut short and resumed on the next start): %s\n",
                    Ids(r.total.in_progress).c_str());
     }
+    for (const auto& s : r.stores) {
+      if (!s.provider_wait.empty()) {
+        std::fprintf(stderr, "  %s: %s\n", s.shard.c_str(), s.provider_wait.c_str());
+      }
+    }
     PrintFailures(r.total.failures, 20);
     if (r.total.failed_final > 0) {
       std::fprintf(stderr, "  %d failed for good (out of attempts: --set jobs.max_attempts=N)\n",

@@ -1,6 +1,7 @@
 // agnav run CONFIG.yaml [--set key=value ...] [--shard i/n] [--parallel K] [--force-new]
 #include <cstdio>
 
+#include "base/redact.h"
 #include "base/stop_signal.h"
 #include "cli/command.h"
 #include "jobs/run.h"
@@ -77,7 +78,8 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
              ASSIGN_OR_RETURN(Json merged, jobs::LoadRunConfigJson(*config, *sets));
              o.summary["config"] = merged;
              o.summary["identity"] = c.ToJson();
-             if (!flags.json) std::printf("%s\n", merged.dump(2).c_str());
+             // A base_url's credentials are secrets too.
+             if (!flags.json) std::printf("%s\n", Redact(merged.dump(2)).c_str());
              return o;
            }
            if (!flags.json) {
@@ -96,7 +98,8 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
              s.store.c_str(), s.shard.c_str(), s.episodes, s.done, s.skipped, s.failed,
              report::ProtocolName(c.score.protocol), report::DtwMethodName(c.score.dtw));
          for (const auto& [id, error] : s.failures) {
-           std::fprintf(stderr, "  failed: episode %lld: %s\n", (long long)id, error.c_str());
+           std::fprintf(stderr, "  failed: episode %lld: %s\n", (long long)id,
+                        Redact(error).c_str());
          }
          if (s.requests + s.cache_hits > 0) {
            std::fprintf(

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -12,9 +13,11 @@
 #include "base/file.h"
 #include "base/log.h"
 #include "base/progress.h"
+#include "base/redact.h"
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
+#include "base/utf8.h"
 #include "jobs/episode_sets.h"
 #include "jobs/run_lock.h"
 #include "jobs/scene_cache.h"
@@ -56,13 +59,18 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   if (r.Has("episodes") && root["episodes"].is_string()) {
     std::string value;
     RETURN_IF_ERROR(r.Get("episodes", &value));
-    const std::string file = sources && sources->count("episodes") ? sources->at("episodes")
-                                                                   : origin;
+    const std::string file =
+        sources && sources->count("episodes") ? sources->at("episodes") : origin;
     const std::string dir =
         file == "--set" ? std::string() : std::filesystem::path(file).parent_path().string();
     ASSIGN_OR_RETURN(c.episodes, ResolveEpisodeSet(value, dir, file));
   } else {
     RETURN_IF_ERROR(r.Get("episodes", &c.episodes));
+    // An explicit empty selection is not "all" (empty means all inside).
+    if (r.Has("episodes") && root["episodes"].is_array() && c.episodes.empty()) {
+      return Status::InvalidArgument(origin + ": key 'episodes' is an empty list: list episode " +
+                                     "ids, or write 'all' for the whole split");
+    }
     std::set<int64_t> unique(c.episodes.begin(), c.episodes.end());
     if (unique.size() != c.episodes.size()) {
       return Status::InvalidArgument(origin + ": key 'episodes' lists an episode twice");
@@ -248,10 +256,10 @@ std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, 
                                                  const agent::OpenAiHooks& hooks) {
   const double share = o.limits_per == agent::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
   if (share < 1 && (o.requests_per_minute > 0 || o.tokens_per_minute > 0)) {
-    log::Info("shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
-              "(policy.limits_per: run)",
-              shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share,
-              shard.count);
+    log::Info(
+        "shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
+        "(policy.limits_per: run)",
+        shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share, shard.count);
   }
   return std::make_shared<agent::RateLimiter>(
       o.requests_per_minute * share, o.tokens_per_minute * share, hooks.sleep, hooks.clock);
@@ -303,7 +311,8 @@ void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   plan->run_dir = c.run_dir;
   plan->shard = shard;
   plan->store = dir + "/" + shard.StoreFileName();
-  const bool cached = c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
+  const bool cached =
+      c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
   plan->cache =
       !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
 }
@@ -378,11 +387,57 @@ class RunSession {
     const int k = std::max(1, std::min<int>(c_.parallel, static_cast<int>(todo_.size())));
     {
       std::vector<std::thread> threads;
+      std::thread monitor([this] { WatchProvider(); });
       for (int i = 1; i < k; ++i) threads.emplace_back([this] { Worker(); });
       Worker();
       for (auto& t : threads) t.join();
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        workers_done_ = true;
+      }
+      watch_cv_.notify_all();
+      monitor.join();
     }
     return Finish();
+  }
+
+  // While the workers run: an outage of the provider (agent/endpoint.h) on
+  // the progress line and in the store (`agnav status` shows it), cleared
+  // when the provider answers again. Left in the store when the run ends
+  // waiting (exit 7), so status says since when.
+  void WatchProvider() {
+    if (!shared_.gate) return;
+    agent::RequestGate::OutageState shown;
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!workers_done_) {
+      lock.unlock();
+      const agent::RequestGate::OutageState now = shared_.gate->outage();
+      if (now.on != shown.on || now.probes != shown.probes) {
+        const std::string text = now.on ? "waiting for the provider since " + now.since_utc + " (" +
+                                              std::to_string(now.probes) + " probes)"
+                                        : "";
+        Status s = store_->SetRunInfo(
+            "provider_outage",
+            now.on ? Json{{"since", now.since_utc}, {"probes", now.probes}}.dump() : "");
+        if (!s.ok()) log::Warn("{}: {}", store_path_, s.message());
+        {
+          std::lock_guard<std::mutex> g(mu_);
+          provider_wait_ = text;
+          progress_->SetDetail(Detail());
+        }
+        progress_->Refresh();
+        shown = now;
+      }
+      lock.lock();
+      watch_cv_.wait_for(lock, std::chrono::milliseconds(250));
+    }
+  }
+
+  // The progress line's detail. REQUIRES: mu_ held.
+  std::string Detail() const {
+    std::string d = ProgressDetail(summary_, in_flight_);
+    if (!provider_wait_.empty()) d += ", " + provider_wait_;
+    return d;
   }
 
  private:
@@ -401,7 +456,10 @@ class RunSession {
     summary_.shard = shard.ToString();
     if (c_.policy.type == agent::PolicyType::kOpenAi) {
       if (!shared_.limiter) shared_.limiter = ShardLimiter(c_.policy.openai, shard, shared_);
-      if (!shared_.gate) shared_.gate = std::make_shared<agent::RequestGate>();
+      if (!shared_.gate) {
+        shared_.gate = std::make_shared<agent::RequestGate>(c_.policy.openai.Outage(),
+                                                            shared_.sleep, shared_.clock);
+      }
     }
     auto outer = shared_.cancelled;
     shared_.cancelled = [outer, this] { return ShouldStop() || (outer && outer()); };
@@ -451,6 +509,7 @@ class RunSession {
     RETURN_IF_ERROR(StoreIdentity(store_.get(), config_sha, selection_.manifest, selection_.shard,
                                   c_.max_attempts));
     RETURN_IF_ERROR(store_->SetRunInfo("location", c_.LocationJson().dump()));
+    RETURN_IF_ERROR(store_->SetRunInfo("provider_outage", ""));  // an earlier start's
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store_->Episodes());
     for (auto& e : state) status_[e.episode_id] = e;
     return Status::Ok();
@@ -511,10 +570,11 @@ class RunSession {
             std::lock_guard<std::mutex> lock(mu_);
             CountCalls(s, &summary_);
             ++summary_.decision_steps;
-            progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+            progress_->SetDetail(Detail());
           }
           progress_->Refresh();
-          if (ShouldStop()) return Status::Cancelled("stopped after step " + std::to_string(s.step));
+          if (ShouldStop())
+            return Status::Cancelled("stopped after step " + std::to_string(s.step));
           return Status::Ok();
         });
   }
@@ -546,16 +606,17 @@ class RunSession {
         return false;  // left running: it restarts, replayed from the cache
       }
       if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
-          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss) {
-        // The store, the quota, a refusal of every request or a damaged file
-        // (the cache, the dataset): stop now; the episode is not charged and
-        // restarts on the next start.
+          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss ||
+          st.code() == Status::Code::kUnreachable) {
+        // The store, the quota, a refusal of every request, an outage past
+        // policy.outage_wait_s or a damaged file (the cache, the dataset):
+        // stop now; the episode is not charged and restarts on the next start.
         stopping_ = true;
         return st;
       }
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";
-      rec.error = st.message();
+      rec.error = ValidUtf8(Redact(st.message()));
       rec.metrics = nullptr;
       ++rec.failures;  // as FinishEpisode counts it
       log::Error("episode {}: {}", ep.episode_id, rec.error);
@@ -587,6 +648,17 @@ class RunSession {
 
   void Worker() {
     while (!ShouldStop()) {
+      // No new episode starts while the provider is out.
+      if (shared_.gate) {
+        Status held = shared_.gate->HoldWhileOutage([this] { return ShouldStop(); });
+        if (held.code() == Status::Code::kUnreachable) {
+          std::lock_guard<std::mutex> lock(mu_);
+          stopping_ = true;
+          if (fatal_.ok()) fatal_ = held;
+          return;
+        }
+        if (!held.ok()) return;
+      }
       const size_t i = next_++;
       if (i >= todo_.size()) return;
       {
@@ -600,7 +672,7 @@ class RunSession {
         stopping_ = true;  // no worker starts or pays for anything more
         if (fatal_.ok()) fatal_ = finished.status();
       }
-      progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+      progress_->SetDetail(Detail());
       if (finished.ok() && *finished) progress_->Add();
     }
   }
@@ -647,10 +719,13 @@ class RunSession {
   std::unique_ptr<ThreadPool> render_pool_;
   std::unique_ptr<SceneCache> scenes_;
   std::atomic<bool> stopping_{false};  // a fatal error or a stop signal: no new work
-  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_
+  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_, provider_wait_, workers_done_
+  std::condition_variable watch_cv_;
   std::map<int64_t, store::RunEpisode> status_;
   Status fatal_;
   int in_flight_ = 0;
+  std::string provider_wait_;  // "waiting for the provider since T (N probes)", or ""
+  bool workers_done_ = false;
   std::atomic<size_t> next_{0};
 };
 

@@ -33,7 +33,8 @@ Json StoreStatus::ToJson() const {
               {"cost_usd", usage.cost_usd},
               {"cached_cost_usd", usage.cached_cost_usd},
               {"failures", f},
-              {"in_progress", in_progress}};
+              {"in_progress", in_progress},
+              {"provider_wait", provider_wait}};
 }
 
 Json RunStatus::ToJson() const {
@@ -61,6 +62,14 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
   ASSIGN_OR_RETURN(*info, store->RunInfo());
   int max_attempts = 0;
   if (info->count("max_attempts")) max_attempts = std::atoi(info->at("max_attempts").c_str());
+  if (auto it = info->find("provider_outage"); it != info->end() && !it->second.empty()) {
+    const Json o = Json::parse(it->second, nullptr, false);
+    if (o.is_object() && o.value("since", Json()).is_string() &&
+        o.value("probes", Json()).is_number_integer()) {
+      s.provider_wait = "waiting for the provider since " + o["since"].get<std::string>() + " (" +
+                        std::to_string(o["probes"].get<int64_t>()) + " probes)";
+    }
+  }
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, store->Episodes());
   for (auto& e : eps) {
     ++s.episodes;
@@ -97,6 +106,7 @@ void AddTo(const StoreStatus& s, StoreStatus* total) {
   total->usage.cached_cost_usd += s.usage.cached_cost_usd;
   total->failures.insert(total->failures.end(), s.failures.begin(), s.failures.end());
   total->in_progress.insert(total->in_progress.end(), s.in_progress.begin(), s.in_progress.end());
+  if (total->provider_wait.empty()) total->provider_wait = s.provider_wait;
 }
 
 }  // namespace

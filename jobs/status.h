@@ -22,6 +22,9 @@ struct StoreStatus {
   store::RunStore::Usage usage;
   std::vector<store::RunEpisode> failures;  // with their errors
   std::vector<int64_t> in_progress;         // running: in flight now, or cut short
+  // "waiting for the provider since T (N probes)" while the process writing
+  // the store waits out an outage (or ended waiting: exit 7); "" otherwise.
+  std::string provider_wait;
   Json ToJson() const;
 };
 

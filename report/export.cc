@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "base/geometry.h"
+#include "base/json.h"
 #include "report/rescore.h"
 #include "store/run_store.h"
 
@@ -36,7 +37,7 @@ Result<std::string> ExportRun(const std::string& run_sqlite, ExportFormat format
                    {"end_reason", e.end_reason},
                    {"metrics", e.metrics}};
       if (!e.error.empty()) line["error"] = e.error;
-      out += line.dump() + "\n";
+      out += DumpJson(line) + "\n";  // a stored error from an older build may hold any byte
     }
     return out;
   }
@@ -81,7 +82,7 @@ Result<std::string> ExportRun(const std::string& run_sqlite, ExportFormat format
     }
     all[std::to_string(e.episode_id)] = states;
   }
-  return all.dump() + "\n";
+  return DumpJson(all) + "\n";
 }
 
 }  // namespace agnav::report

@@ -7,7 +7,9 @@
 #include <span>
 
 #include "base/clock.h"
+#include "base/json.h"
 #include "base/redact.h"
+#include "base/utf8.h"
 #include "store/sqlite.h"
 
 namespace agnav::store {
@@ -60,9 +62,9 @@ Status InsertSteps(Db* db, int64_t episode_id, std::span<const StepRecord> steps
                                               "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"));
   for (const StepRecord& s : steps) {
     ins.Reset();
-    ins.Bind(1, episode_id).Bind(2, s.step).Bind(3, s.pose_before.dump());
-    ins.Bind(4, s.pose_after.dump()).Bind(5, s.vlm_calls.dump()).Bind(6, s.tool_calls.dump());
-    ins.Bind(7, s.path.dump()).Bind(8, s.actions);
+    ins.Bind(1, episode_id).Bind(2, s.step).Bind(3, DumpJson(s.pose_before));
+    ins.Bind(4, DumpJson(s.pose_after)).Bind(5, DumpJson(s.vlm_calls));
+    ins.Bind(6, DumpJson(s.tool_calls)).Bind(7, DumpJson(s.path)).Bind(8, s.actions);
     RETURN_IF_ERROR(ins.Run());
   }
   return Status::Ok();
@@ -86,9 +88,10 @@ Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool c
   Db::Options o;
   o.create = create;
   o.check = true;  // a damaged store is refused before a run writes into it
-  o.damaged_hint = "; agnav stopped using it: restore it from a copy, or `agnav run CONFIG "
-                   "--force-new` starts the run over (its response cache is kept: no answer "
-                   "is paid for twice)";
+  o.damaged_hint =
+      "; agnav stopped using it: restore it from a copy, or `agnav run CONFIG "
+      "--force-new` starts the run over (its response cache is kept: no answer "
+      "is paid for twice)";
   ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
   RETURN_IF_ERROR(db->Migrate(Migrations(), "run_store"));
   return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
@@ -291,7 +294,7 @@ Status RunStore::FinishEpisode(const RunEpisode& e) {
                    db_->Prepare("UPDATE episodes SET status = ?, end_reason = ?, error = ?, "
                                 "metrics = ?, failures = failures + ? WHERE episode_id = ?"));
   // Errors quote servers: no key is ever stored (base/redact.h).
-  up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, Redact(e.error));
+  up.Bind(1, e.status).Bind(2, e.end_reason).Bind(3, ValidUtf8(Redact(e.error)));
   if (e.metrics.is_null()) {
     up.BindNull(4);
   } else {

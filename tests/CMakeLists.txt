@@ -54,7 +54,7 @@ agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
-agnav_test(boundary_test SOURCES agent/boundary_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(boundary_test SOURCES agent/boundary_test.cc agent/outage_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Damaged stores, a full disk, an unwritable cache, against the fake server.
 agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Runs killed with -9 and stopped with signals, against the fake server.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <memory>
 
 namespace agnav::testing {
@@ -48,7 +49,8 @@ Json MessageRules(const Json& messages) {
       return Refusal("invalid_value", "messages",
                      "An assistant message with 'tool_calls' must be followed by tool messages "
                      "responding to each 'tool_call_id'. The following tool_call_ids did not "
-                     "have response messages: " + open.front());
+                     "have response messages: " +
+                         open.front());
     }
     if (m.contains("content") && m["content"].is_array()) {
       for (const Json& part : m["content"]) {
@@ -60,19 +62,39 @@ Json MessageRules(const Json& messages) {
         const std::string detail = part["image_url"].value("detail", "auto");
         if (detail != "auto" && detail != "low" && detail != "high") {
           return Refusal("invalid_value", where + ".content.image_url.detail",
-                         "Invalid value: '" + detail + "'. Supported values are: 'auto', "
-                         "'low', and 'high'.");
+                         "Invalid value: '" + detail +
+                             "'. Supported values are: 'auto', "
+                             "'low', and 'high'.");
         }
       }
     }
-    if (role == "assistant" && m.contains("tool_calls") && m["tool_calls"].is_array()) {
+    const bool calls = m.contains("tool_calls") && !m["tool_calls"].is_null();
+    if (role == "assistant" && calls && m["tool_calls"].is_array() && m["tool_calls"].empty()) {
+      return Refusal("empty_array", where + ".tool_calls",
+                     "Invalid '" + where +
+                         ".tool_calls': empty array. Expected an array with "
+                         "minimum length 1, but got an empty array instead.");
+    }
+    if (role == "assistant" && !calls && (!m.contains("content") || m["content"].is_null())) {
+      return Refusal("invalid_value", "messages.[" + std::to_string(i) + "].content",
+                     "Invalid value for 'content': expected a string, got null.");
+    }
+    if (role == "assistant" && calls && m["tool_calls"].is_array()) {
       for (const Json& c : m["tool_calls"]) {
         if (!c.is_object() || !c.contains("id") || !c["id"].is_string() ||
             !c.contains("function") || !c["function"].is_object() ||
             !c["function"].value("arguments", Json()).is_string()) {
           return Refusal("invalid_type", where + ".tool_calls", "a tool call is malformed");
         }
-        open.push_back(c["id"]);
+        const std::string id = c["id"];
+        if (id.empty() || std::find(open.begin(), open.end(), id) != open.end()) {
+          return Refusal("invalid_value", where + ".tool_calls",
+                         "Invalid '" + where +
+                             ".tool_calls': tool call ids must be unique and "
+                             "non-empty ('" +
+                             id + "').");
+        }
+        open.push_back(id);
       }
     }
   }
@@ -92,7 +114,8 @@ Json ProviderRules(const Json& body) {
       if (body.contains(p) && body[p] != 1) {
         return Refusal("unsupported_value", p,
                        std::string("Unsupported value: '") + p + "' does not support " +
-                           body[p].dump() + " with this model. Only the default (1) value is "
+                           body[p].dump() +
+                           " with this model. Only the default (1) value is "
                            "supported.");
       }
     }
@@ -100,6 +123,13 @@ Json ProviderRules(const Json& body) {
       return Refusal("unsupported_parameter", "max_tokens",
                      "Unsupported parameter: 'max_tokens' is not supported with this model. "
                      "Use 'max_completion_tokens' instead.");
+    }
+    if (body.value("max_completion_tokens", 0) > 128000) {
+      return Refusal("invalid_value", "max_completion_tokens",
+                     "max_tokens is too large: " + body["max_completion_tokens"].dump() +
+                         ". This model supports at most 128000 completion tokens, whereas you "
+                         "provided " +
+                         body["max_completion_tokens"].dump() + ".");
     }
     const std::string effort = body.value("reasoning_effort", "medium");
     if (effort != "none" && effort != "minimal" && effort != "low" && effort != "medium" &&
@@ -113,8 +143,9 @@ Json ProviderRules(const Json& body) {
     if (effort == "none" || effort == "minimal") {
       return Json::array({{{"error",
                             {{"code", 400},
-                             {"message", "Budget 0 is invalid. This model only works in "
-                                         "thinking mode."},
+                             {"message",
+                              "Budget 0 is invalid. This model only works in "
+                              "thinking mode."},
                              {"status", "INVALID_ARGUMENT"}}}}});
     }
   }
@@ -123,8 +154,7 @@ Json ProviderRules(const Json& body) {
 
 FakeServer::FakeServer() {
   const auto t0 = std::chrono::steady_clock::now();
-  server_.Post("/v1/chat/completions", [this, t0](const httplib::Request& q,
-                                                  httplib::Response& r) {
+  server_.Post("/v1/chat/completions", [this, t0](const httplib::Request& q, httplib::Response& r) {
     Handler h;
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -194,6 +224,37 @@ FakeServer::Handler EchoAuthorization(int code) {
   };
 }
 
+FakeServer::Handler EchoAuthorizationEscaped(int code) {
+  return [code](const httplib::Request& q, httplib::Response& r) {
+    std::string escaped;
+    for (unsigned char c : q.get_header_value("Authorization")) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+      escaped += buf;
+    }
+    r.status = code;
+    if (code == 200) {
+      // A depth query on a step's first turn (so the echo goes back in the
+      // next request), then stop.
+      const Json request = Json::parse(q.body, nullptr, false);
+      bool first = true;
+      for (const Json& m : request.value("messages", Json::array())) {
+        first &= m.value("role", "") != "assistant";
+      }
+      Json call = first ? Call("q", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.7}]})")
+                        : Call("s", "stop", "{}");
+      Json c = Completion({{"content", "@ECHO@"}, {"tool_calls", {call}}});
+      std::string body = c.dump();
+      body.replace(body.find("@ECHO@"), 6, "the proxy saw Authorization: " + escaped);
+      r.set_content(body, "application/json");
+      return;
+    }
+    r.set_content(R"({"error":{"message":"request with Authorization: )" + escaped +
+                      R"( failed","type":"proxy_error","code":"echo"}})",
+                  "application/json");
+  };
+}
+
 FakeServer::Handler HugeAnswer(size_t bytes) {
   return [bytes](const httplib::Request&, httplib::Response& r) {
     r.status = 200;
@@ -217,6 +278,71 @@ FakeServer::Handler HugeAnswer(size_t bytes) {
           return true;
         });
   };
+}
+
+FakeServer::Handler GeminiBadKey(bool nested) {
+  Json body =
+      Json::array({{{"error",
+                     {{"code", 400},
+                      {"message", "API key not valid. Please pass a valid API key."},
+                      {"status", "INVALID_ARGUMENT"},
+                      {"details",
+                       {{{"@type", "type.googleapis.com/google.rpc.ErrorInfo"},
+                         {"reason", "API_KEY_INVALID"},
+                         {"domain", "googleapis.com"},
+                         {"metadata", {{"service", "generativelanguage.googleapis.com"}}}},
+                        {{"@type", "type.googleapis.com/google.rpc.LocalizedMessage"},
+                         {"locale", "en-US"},
+                         {"message", "API key not valid. Please pass a valid API key."}}}}}}}});
+  if (nested) body = Json{{"error", {{"message", body.dump()}, {"code", 400}}}};
+  return Respond(400, body);
+}
+
+FakeServer::Handler GeminiQuota(bool per_day) {
+  const std::string id = per_day ? "GenerateRequestsPerDayPerProjectPerModel-FreeTier"
+                                 : "GenerateRequestsPerMinutePerProjectPerModel-FreeTier";
+  const std::string metric =
+      "generativelanguage.googleapis.com/generate_content_free_tier_requests";
+  return Respond(
+      429, Json::array(
+               {{{"error",
+                  {{"code", 429},
+                   {"message",
+                    "You exceeded your current quota, please check your plan "
+                    "and billing details. For more information on this error, "
+                    "head to: https://ai.google.dev/gemini-api/docs/rate-limits."},
+                   {"status", "RESOURCE_EXHAUSTED"},
+                   {"details",
+                    {{{"@type", "type.googleapis.com/google.rpc.QuotaFailure"},
+                      {"violations",
+                       {{{"quotaMetric", metric},
+                         {"quotaId", id},
+                         {"quotaDimensions", {{"location", "global"}, {"model", "gemini-2.5-pro"}}},
+                         {"quotaValue", "50"}}}}},
+                     {{"@type", "type.googleapis.com/google.rpc.Help"},
+                      {"links",
+                       {{{"description", "Learn more about Gemini API quotas"},
+                         {"url", "https://ai.google.dev/gemini-api/docs/rate-limits"}}}}},
+                     {{"@type", "type.googleapis.com/google.rpc.RetryInfo"},
+                      {"retryDelay", "2s"}}}}}}}}));
+}
+
+FakeServer::Handler VllmNoToolParser() {
+  return Respond(400, {{"object", "error"},
+                       {"message",
+                        "\"auto\" tool choice requires --enable-auto-tool-choice and "
+                        "--tool-call-parser to be set"},
+                       {"type", "BadRequestError"},
+                       {"param", nullptr},
+                       {"code", 400}});
+}
+
+FakeServer::Handler OpenRouterNoCredits() {
+  return Respond(402, {{"error",
+                        {{"message",
+                          "Insufficient credits. Add more using "
+                          "https://openrouter.ai/settings/credits"},
+                         {"code", 402}}}});
 }
 
 FakeServer::Handler Respond(int code, Json body, std::map<std::string, std::string> headers) {

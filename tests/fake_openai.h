@@ -50,22 +50,48 @@ class FakeServer {
 
 // The provider's refusal of a request body, or null when it would accept it:
 // - every model: a tool_call_id of an assistant turn is answered by a tool
-//   message before the next other message; tool messages carry text only;
+//   message before the next other message; its ids are unique and not
+//   empty; an assistant message without calls has a content that is not
+//   null, and tool_calls is never an empty list; tool messages carry text only;
 //   images appear only in user messages; image_url.detail is auto|low|high;
 // - OpenAI's reasoning models (gpt-5*, o1*, o3*, o4*): temperature and
 //   top_p other than 1 are 400 unsupported_value; max_tokens is 400
 //   unsupported_parameter ("Use 'max_completion_tokens' instead");
 //   reasoning_effort must be a level they know;
-// - gemini-2.5-pro: reasoning_effort none/minimal is refused (it always thinks).
+//   max_completion_tokens above 128000 is 400 invalid_value;
+// - gemini-2.5-pro: reasoning_effort none/minimal is refused (it always
+//   thinks), with a 400 that names no param.
 Json ProviderRules(const Json& body);
 
 // A handler that echoes the request's Authorization header in a `code`
 // error body and in a header (what some proxies do).
 FakeServer::Handler EchoAuthorization(int code);
 
+// As EchoAuthorization, but the header is echoed JSON-escaped, every
+// character as \u00XX (what a proxy that escapes non-alphanumerics
+// sends): `code` 200 answers with a content that quotes it and a depth
+// query (a step's first turn) or a stop; any other code is an error body
+// quoting it.
+FakeServer::Handler EchoAuthorizationEscaped(int code);
+
 // A 200 whose body streams `bytes` of a JSON string in chunks: nothing that
 // large is ever held by the server.
 FakeServer::Handler HugeAnswer(size_t bytes);
+
+// Providers' refusals in the shapes they send (shared/reference
+// vlm_api_and_cluster.md section 3.6, docs/providers.md):
+// Gemini's wrong key: 400 INVALID_ARGUMENT, reason API_KEY_INVALID, as a
+// one-element array; `nested`: as a proxy wraps it, the same body as a JSON
+// text in {"error": {"message": ..., "code": 400}}.
+FakeServer::Handler GeminiBadKey(bool nested = false);
+// Gemini's spent quota: 429 RESOURCE_EXHAUSTED with a QuotaFailure naming
+// the window (`per_day`: GenerateRequestsPerDayPerProjectPerModel-FreeTier;
+// otherwise the per-minute one) and a RetryInfo of 2 s.
+FakeServer::Handler GeminiQuota(bool per_day);
+// vLLM started without --enable-auto-tool-choice: its 400 {"object": "error"}.
+FakeServer::Handler VllmNoToolParser();
+// OpenRouter out of credits: 402.
+FakeServer::Handler OpenRouterNoCredits();
 
 // A handler answering `code` with `body` (and headers).
 FakeServer::Handler Respond(int code, Json body, std::map<std::string, std::string> headers = {});

@@ -19,8 +19,10 @@
 #include "agent/openai_policy.h"
 #include "base/file.h"
 #include "base/json.h"
+#include "base/utf8.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
+#include "report/export.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
 #include "store/sqlite.h"
@@ -53,7 +55,8 @@ void SynthDataset(const testing::TempDir& dir, int episodes) {
 int AssistantTurns(const httplib::Request& q) {
   Json body = Json::parse(q.body, nullptr, false);
   int n = 0;
-  for (const auto& m : body.value("messages", Json::array())) n += m.value("role", "") == "assistant";
+  for (const auto& m : body.value("messages", Json::array()))
+    n += m.value("role", "") == "assistant";
   return n;
 }
 
@@ -80,8 +83,8 @@ FakeServer::Handler Walker() {
     Json body = Json::parse(q.body);
     const std::string text = body["messages"][1]["content"][0]["text"];
     const bool late = text.find("step 2 ") != std::string::npos;
-    Json call = late ? Call("s", "stop", "{}")
-                     : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
+    Json call =
+        late ? Call("s", "stop", "{}") : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
     r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
                   "application/json");
   };
@@ -174,7 +177,8 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
     if (f.path().extension() != ".yaml") continue;
     auto probe = jobs::LoadRunConfig(f.path().string(), {});
     ASSERT_OK_R(probe);
-    if (probe->policy.type != PolicyType::kOpenAi || probe->policy.openai.model.rfind("gpt-5", 0) != 0) {
+    if (probe->policy.type != PolicyType::kOpenAi ||
+        probe->policy.openai.model.rfind("gpt-5", 0) != 0) {
       continue;
     }
     const std::string name = f.path().stem().string();
@@ -201,7 +205,8 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
           std::string(tool) == "move_to" && candidates ? "move_to_candidate" : tool;
       EXPECT_EQ(sent.count(shown), h.HasTool(tool) ? 1u : 0u) << name << ": " << shown;
       EXPECT_EQ(system.find("- " + shown + "(") != std::string::npos, h.HasTool(tool))
-          << name << ": " << shown << " in\n" << system;
+          << name << ": " << shown << " in\n"
+          << system;
     }
     if (!h.HasTool("query_depth")) {
       EXPECT_EQ(system.find("query_depth"), std::string::npos) << name;
@@ -309,6 +314,120 @@ TEST_F(BoundaryTest, PerRequestRefusalsStayEpisodeFailures) {
   EXPECT_EQ(server_.requests().size(), 4u);
 }
 
+// Every provider's refusal of the whole run, in the shape it really sends
+// (tests/fake_openai.h, docs/providers.md): 8 episodes, 4 in flight; one
+// request in the whole run, the config key or the fix named, no episode
+// failed or charged. Figures (status, requests) are printed for the notes.
+TEST_F(BoundaryTest, EveryProvidersRefusalStopsTheRunOnce) {
+  testing::TempDir dir;
+  SynthDataset(dir, 8);
+  struct Shape {
+    std::string name;
+    FakeServer::Handler handler;  // null: ProviderRules refuse the config
+    Json policy;                  // merged into the policy section
+    Status::Code code;
+    std::string names;  // in the message
+  };
+  const std::vector<Shape> shapes = {
+      {"gemini wrong key (400 array)",
+       testing::GeminiBadKey(),
+       {},
+       Status::Code::kRefused,
+       "policy.api_key_env"},
+      {"gemini wrong key nested by a proxy",
+       testing::GeminiBadKey(true),
+       {},
+       Status::Code::kRefused,
+       "policy.api_key_env"},
+      {"gemini daily quota (429 per day)",
+       testing::GeminiQuota(true),
+       {},
+       Status::Code::kResourceExhausted,
+       "GenerateRequestsPerDayPerProjectPerModel"},
+      {"gemini-2.5-pro thinking budget (400, no param)",
+       nullptr,
+       {{"model", "gemini-2.5-pro"}, {"reasoning_effort", "minimal"}},
+       Status::Code::kRefused,
+       "policy.reasoning_effort"},
+      {"openai max_completion_tokens too large",
+       nullptr,
+       {{"model", "gpt-5.5"}, {"max_tokens", 200000}},
+       Status::Code::kRefused,
+       "fix policy.max_tokens (a completion budget"},
+      {"openai 401 invalid_api_key",
+       Respond(401, {{"error",
+                      {{"message", "Incorrect API key provided: sk-test-***cdef."},
+                       {"type", "invalid_request_error"},
+                       {"code", "invalid_api_key"}}}}),
+       {},
+       Status::Code::kRefused,
+       "policy.api_key_env"},
+      {"openai 429 insufficient_quota",
+       Respond(429, {{"error",
+                      {{"message",
+                        "You exceeded your current quota, please check your plan "
+                        "and billing details."},
+                       {"type", "insufficient_quota"},
+                       {"code", "insufficient_quota"}}}}),
+       {},
+       Status::Code::kResourceExhausted,
+       "add credit"},
+      {"vllm without a tool parser",
+       testing::VllmNoToolParser(),
+       {},
+       Status::Code::kRefused,
+       "--enable-auto-tool-choice"},
+      {"openrouter 402 credits",
+       testing::OpenRouterNoCredits(),
+       {},
+       Status::Code::kResourceExhausted,
+       "add credit"},
+      {"malformed base_url",
+       nullptr,
+       {{"base_url", "http://[::1/v1"}},
+       Status::Code::kRefused,
+       "fix policy.base_url"},
+  };
+  for (const Shape& k : shapes) {
+    SCOPED_TRACE(k.name);
+    const std::string run = "run-" + std::to_string(&k - &shapes[0]);
+    server_.Script({k.handler ? k.handler : QueryThenStop()});
+    const size_t before = server_.requests().size();
+    Json root = Root(dir, run);
+    if (k.policy.is_object()) root["policy"].update(k.policy);
+    root["jobs"] = {{"parallel", 4}};
+    auto s = RunRoot(root);
+    ASSERT_FALSE(s.ok());
+    EXPECT_EQ(s.status().code(), k.code) << s.status().ToString();
+    EXPECT_NE(s.status().message().find(k.names), std::string::npos) << s.status().message();
+    const size_t sent = server_.requests().size() - before;
+    EXPECT_LE(sent, 1u);
+    for (const auto& e : Episodes(dir / run)) {
+      EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
+      EXPECT_EQ(e.failures, 0);
+    }
+    std::fprintf(stderr, "%-48s -> %s, %zu requests\n", k.name.c_str(),
+                 Status::CodeName(s.status().code()), sent);
+  }
+}
+
+// Gemini's per-minute quota is a rate limit: waited for (its RetryInfo
+// delay, for every policy of the process) and the run goes on.
+TEST_F(BoundaryTest, GeminisPerMinuteQuotaIsWaitedFor) {
+  testing::TempDir dir;
+  SynthDataset(dir, 1);
+  auto then = QueryThenStop();
+  std::atomic<int> n{0};
+  server_.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    if (n++ == 0) return testing::GeminiQuota(false)(q, r);
+    then(q, r);
+  }});
+  auto s = RunRoot(Root(dir, "run"));
+  ASSERT_OK_R(s);
+  EXPECT_EQ(s->done, 1);
+  EXPECT_GE(virtual_s_.load(), 2.0);  // the RetryInfo delay, not the 0.5 s backoff
+}
+
 TEST(ClassifyClientErrorTest, NamesTheConfigKeyOfEachParameter) {
   auto body = [](const char* code, const char* param) {
     return Json{{"error", {{"code", code}, {"param", param}, {"message", "m"}}}}.dump();
@@ -323,10 +442,19 @@ TEST(ClassifyClientErrorTest, NamesTheConfigKeyOfEachParameter) {
   EXPECT_TRUE(
       ClassifyClientError(400, body("invalid_value", "messages[1].content[2].image_url.detail"))
           .dooms_run);
-  EXPECT_FALSE(ClassifyClientError(400, R"({"error":{"message":"Invalid 'messages[3]'"}})")
-                   .dooms_run);
+  EXPECT_FALSE(
+      ClassifyClientError(400, R"({"error":{"message":"Invalid 'messages[3]'"}})").dooms_run);
   EXPECT_TRUE(ClassifyClientError(403, "forbidden").dooms_run);
   EXPECT_FALSE(ClassifyClientError(429, body("rate_limit_exceeded", "")).dooms_run);
+  EXPECT_NE(ClassifyClientError(400, body("invalid_value", "max_completion_tokens"))
+                .config_key.find("policy.max_tokens ("),
+            std::string::npos);
+  // Azure's content filter and vLLM's context overflow are the request's own.
+  EXPECT_FALSE(ClassifyClientError(400, body("content_filter", "prompt")).dooms_run);
+  EXPECT_FALSE(ClassifyClientError(400, R"({"object":"error","message":"This model's maximum )"
+                                        R"(context length is 32768 tokens.","type":)"
+                                        R"("BadRequestError","param":null,"code":400})")
+                   .dooms_run);
 }
 
 // Every shape a 200 answer can take ends as a usable answer, an invalid
@@ -336,7 +464,8 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
   testing::TempDir dir;
   SynthDataset(dir, 1);
   auto choice = [](Json message) {
-    return Json{{"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}}}
+    return Json{
+        {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}}}
         .dump();
   };
   auto calls = [&](Json tool_calls) {
@@ -370,11 +499,11 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
       {"usage huge", Json{{"choices", {{{"message", {{"content", "hi"}}}}}},
                           {"usage", {{"prompt_tokens", 1e30}, {"prompt_tokens_details", 4}}}}
                          .dump()},
-      {"usage null", Json{{"choices", {{{"message", {{"content", "hi"}}}}}}, {"usage", nullptr}}
-                         .dump()},
+      {"usage null",
+       Json{{"choices", {{{"message", {{"content", "hi"}}}}}}, {"usage", nullptr}}.dump()},
       {"truncated JSON", R"({"choices":[{"message":{"content":"hi")"},
-      {"invalid UTF-8", std::string(R"({"choices":[{"message":{"content":")") + "\xff\xfe" +
-                            R"("}}]})"},
+      {"invalid UTF-8",
+       std::string(R"({"choices":[{"message":{"content":")") + "\xff\xfe" + R"("}}]})"},
       {"not JSON", "<html><body>Bad gateway</body></html>"},
       {"body 100k deep", deep_body},
   };
@@ -394,8 +523,7 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
     auto second = RunRoot(root);  // resume: the cache and the store as the first left them
     ASSERT_OK_R(second);
     for (const auto& e : Episodes(dir / run)) {
-      EXPECT_TRUE(e.status == store::kEpisodeDone || e.status == store::kEpisodeFailed)
-          << e.status;
+      EXPECT_TRUE(e.status == store::kEpisodeDone || e.status == store::kEpisodeFailed) << e.status;
       if (e.status == store::kEpisodeFailed) {
         EXPECT_NE(e.error.find("malformed answer"), std::string::npos) << e.error;
       } else {
@@ -404,6 +532,165 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
     }
     EXPECT_GE(server_.requests().size(), sent);
   }
+}
+
+// What Qwen-style models send that is not JSON and not ASCII (a full-width
+// colon, a trailing full stop, a tool name cut at 128 bytes mid-character):
+// each is answered as an invalid call and the episode goes on to its stop;
+// the resume sends nothing, and the export of the run (with a stored error
+// an older build wrote with bytes that are not UTF-8) works.
+TEST_F(BoundaryTest, NonAsciiToolCallsAreInvalidCallsAndTheRunGoesOn) {
+  testing::TempDir dir;
+  SynthDataset(dir, 1);
+  std::string long_name;
+  for (int i = 0; i < 50; ++i) long_name += "\xE7\xA7\xBB";  // 150 bytes of U+79FB
+  const std::vector<std::pair<std::string, Json>> shapes = {
+      {"full-width colon", Call("a", "move_to",
+                                "{\"view\"\xEF\xBC\x9A"
+                                "0,\"u\":0.5,\"v\":0.8}")},
+      {"trailing full stop", Call("a", "move_to", "{\"view\":0,\"u\":0.5,\"v\":0.8}\xE3\x80\x82")},
+      {"name cut mid-character", Call("a", long_name, "{}")},
+  };
+  for (const auto& [name, bad] : shapes) {
+    SCOPED_TRACE(name);
+    const std::string run = "run-" + std::to_string(&name - &shapes[0].first);
+    server_.Script({[bad = bad](const httplib::Request& q, httplib::Response& r) {
+      Json call = AssistantTurns(q) == 0 ? bad : Call("s", "stop", "{}");
+      r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
+                    "application/json");
+    }});
+    auto first = RunRoot(Root(dir, run));
+    ASSERT_OK_R(first);
+    EXPECT_EQ(first->done, 1);
+    EXPECT_EQ(first->failed, 0) << (first->failures.empty() ? "" : first->failures[0].second);
+    const store::RunEpisode e = Episodes(dir / run)[0];
+    EXPECT_EQ(e.end_reason, "stop");
+    EXPECT_EQ(e.metrics["counters"]["invalid_calls"], 1);
+    // The model was told, in valid UTF-8, what was wrong.
+    const Json second = Json::parse(server_.requests().back());
+    const Json& told = second["messages"][3];
+    ASSERT_EQ(told["role"], "tool");
+    EXPECT_NE(told["content"].get<std::string>().find("error"), std::string::npos) << told;
+    auto again = RunRoot(Root(dir, run));
+    ASSERT_OK_R(again);
+    EXPECT_EQ(again->requests, 0);
+    EXPECT_EQ(again->skipped, 1);
+  }
+  {
+    store::Db::Options o;
+    auto db = store::Db::Open(dir / "run-0/run.sqlite", o);
+    ASSERT_OK_R(db);
+    ASSERT_OK(
+        (*db)->ExecScript("UPDATE episodes SET status = 'failed', error = 'bad ' || "
+                          "CAST(X'FFFE' AS TEXT)"));
+  }
+  auto exported = report::ExportRun(dir / "run-0/run.sqlite", report::ExportFormat::kJsonl);
+  ASSERT_OK_R(exported);
+  EXPECT_TRUE(IsValidUtf8(*exported));
+  EXPECT_NE(exported->find("bad \xEF\xBF\xBD"), std::string::npos) << *exported;
+}
+
+// Answers that would be refused if echoed as they came: a refusal (content
+// null, no calls), an empty list of calls, empty and repeated call ids, and
+// 1000 calls in one answer. Each goes back in a shape the provider takes,
+// is counted, and the episode goes on to its stop; 1000 calls are not asked
+// for again.
+TEST_F(BoundaryTest, AnswersGoBackInAShapeTheProviderTakes) {
+  testing::TempDir dir;
+  SynthDataset(dir, 1);
+  const Json q = Call("", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.7}]})");
+  auto query = [&](const std::string& id) {
+    Json c = q;
+    c["id"] = id;
+    return c;
+  };
+  Json many = Json::array();
+  for (int i = 0; i < 1000; ++i) many.push_back(query("c" + std::to_string(i)));
+  struct Shape {
+    std::string name;
+    Json first;  // the first turn's message
+    std::string counter;
+    int count;
+  };
+  const std::vector<Shape> shapes = {
+      {"refusal",
+       {{"content", nullptr}, {"refusal", "I cannot help with that."}},
+       "empty_answers",
+       1},
+      {"content null", {{"content", nullptr}}, "empty_answers", 1},
+      {"empty calls", {{"content", nullptr}, {"tool_calls", Json::array()}}, "empty_answers", 1},
+      {"ids empty and repeated",
+       {{"content", nullptr},
+        {"tool_calls", {query("dup"), query("dup"), query(""), query("dup_1")}}},
+       "calls_query_depth",
+       4},
+      {"1000 calls", {{"content", nullptr}, {"tool_calls", many}}, "refused_calls", 936},
+  };
+  for (const Shape& k : shapes) {
+    SCOPED_TRACE(k.name);
+    const std::string run = "run-" + std::to_string(&k - &shapes[0]);
+    server_.Script({[first = k.first](const httplib::Request& q, httplib::Response& r) {
+      Json m = AssistantTurns(q) == 0
+                   ? first
+                   : Json{{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}};
+      r.set_content(Completion(m).dump(), "application/json");
+    }});
+    const size_t before = server_.requests().size();
+    auto s = RunRoot(Root(dir, run));
+    ASSERT_OK_R(s);
+    EXPECT_EQ(s->done, 1) << (s->failures.empty() ? "" : s->failures[0].second);
+    EXPECT_TRUE(server_.refusals().empty()) << server_.refusals()[0];
+    EXPECT_EQ(server_.requests().size() - before, 2u);  // nothing asked twice
+    const store::RunEpisode e = Episodes(dir / run)[0];
+    EXPECT_EQ(e.end_reason, "stop");
+    EXPECT_EQ(e.metrics["counters"][k.counter], k.count) << e.metrics["counters"];
+    const Json echoed = Json::parse(server_.requests().back())["messages"][2];
+    EXPECT_EQ(echoed["role"], "assistant");
+    if (k.counter == "empty_answers") {
+      EXPECT_TRUE(echoed["content"].is_string()) << echoed;
+      EXPECT_FALSE(echoed.contains("tool_calls")) << echoed;
+    }
+    if (k.name == "refusal") {
+      EXPECT_EQ(echoed["content"], "I cannot help with that.");
+    }
+    if (k.name == "1000 calls") {
+      EXPECT_EQ(echoed["tool_calls"].size(), size_t(kMaxToolCallsPerAnswer));
+      EXPECT_EQ(e.metrics["counters"]["calls_query_depth"], kMaxToolCallsPerAnswer);
+      const std::string sent = server_.requests().back();
+      EXPECT_NE(sent.find("936 more tool calls of your last answer were not run"),
+                std::string::npos);
+    }
+  }
+}
+
+// A cache entry that cannot be read (its usage column damaged) is asked
+// again, as a malformed one is: the episode does not fail.
+TEST_F(BoundaryTest, AnUnreadableCacheEntryIsAskedAgain) {
+  testing::TempDir dir;
+  SynthDataset(dir, 1);
+  server_.Script({QueryThenStop()});
+  ASSERT_OK_R(RunRoot(Root(dir, "a")));
+  const size_t sent = server_.requests().size();
+  {
+    store::Db::Options o;
+    auto db = store::Db::Open(dir / "a/responses.sqlite", o);
+    ASSERT_OK_R(db);
+    ASSERT_OK((*db)->ExecScript("UPDATE responses SET usage = 'not JSON {'"));
+  }
+  Json again = Root(dir, "b");
+  again["cache"] = {{"path", dir / "a/responses.sqlite"}};
+  auto asked = RunRoot(again);
+  ASSERT_OK_R(asked);
+  EXPECT_EQ(asked->done, 1);
+  EXPECT_EQ(asked->failed, 0);
+  EXPECT_EQ(server_.requests().size(), 2 * sent);
+  // The answers asked again replaced the damaged entries: a third run is all hits.
+  Json third = Root(dir, "c");
+  third["cache"] = {{"path", dir / "a/responses.sqlite"}};
+  auto hits = RunRoot(third);
+  ASSERT_OK_R(hits);
+  EXPECT_EQ(hits->requests, 0);
+  EXPECT_EQ(server_.requests().size(), 2 * sent);
 }
 
 // An entry that is damaged in the cache replays through the same checks:
@@ -418,8 +705,9 @@ TEST_F(BoundaryTest, ACachedAnswerInABadShapeIsNeverTrusted) {
     store::Db::Options o;
     auto db = store::Db::Open(dir / "a/responses.sqlite", o);
     ASSERT_OK_R(db);
-    ASSERT_OK((*db)->ExecScript("UPDATE responses SET response = '{\"tool_calls\": {\"x\": ["
-                                "1]}}', usage = '{\"prompt_tokens\": \"many\"}'"));
+    ASSERT_OK(
+        (*db)->ExecScript("UPDATE responses SET response = '{\"tool_calls\": {\"x\": ["
+                          "1]}}', usage = '{\"prompt_tokens\": \"many\"}'"));
   }
   Json replay = Root(dir, "b");
   replay["cache"] = {{"path", dir / "a/responses.sqlite"}, {"mode", "replay"}};
@@ -571,7 +859,8 @@ TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
 // as a burst, hold the rate, and a hold-off stops everyone.
 TEST(RateLimiterTest, PacesRequestsAsATokenBucket) {
   double now = 0;
-  RateLimiter limiter(120, 0, [&](double s) { now += s; }, [&] { return now; });
+  RateLimiter limiter(
+      120, 0, [&](double s) { now += s; }, [&] { return now; });
   std::vector<double> at;
   for (int i = 0; i < 600; ++i) {
     ASSERT_TRUE(limiter.Acquire(100));
@@ -595,7 +884,8 @@ TEST(RateLimiterTest, PacesRequestsAsATokenBucket) {
 
 TEST(RateLimiterTest, TokensPerMinuteTakeRequestsLargerThanTheBucketIntoDebt) {
   double now = 0;
-  RateLimiter limiter(0, 6000, [&](double s) { now += s; }, [&] { return now; });  // 100 tok/s
+  RateLimiter limiter(
+      0, 6000, [&](double s) { now += s; }, [&] { return now; });   // 100 tok/s
   for (int i = 0; i < 50; ++i) ASSERT_TRUE(limiter.Acquire(1000));  // 10x the bucket each
   EXPECT_NEAR(now, 49 * 10.0, 11.0);  // the long-run rate holds: 1000 tokens per 10 s
   bool stop = true;
@@ -615,10 +905,10 @@ TEST(RateLimiterTest, ResetDurationsAsOpenAiSendsThem) {
 // A 429 with x-ratelimit-reset-requests slows the shared bucket: a second
 // policy on the same limiter waits too.
 TEST_F(BoundaryTest, A429ResetHeaderHoldsOffEveryPolicyOfTheProcess) {
-  server_.Script({Respond(429, {{"error", {{"message", "slow down"}}}},
-                          {{"x-ratelimit-remaining-requests", "0"},
-                           {"x-ratelimit-reset-requests", "7s"}}),
-                  Respond(200, Completion({{"content", "ok"}}))});
+  server_.Script(
+      {Respond(429, {{"error", {{"message", "slow down"}}}},
+               {{"x-ratelimit-remaining-requests", "0"}, {"x-ratelimit-reset-requests", "7s"}}),
+       Respond(200, Completion({{"content", "ok"}}))});
   OpenAiHooks h = Hooks();
   h.limiter = std::make_shared<RateLimiter>(0, 0, h.sleep, h.clock);
   OpenAiOptions o;
@@ -700,7 +990,8 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
     std::string shard, limits_per;
     double rate;
   };
-  for (const Case& k : {Case{"0/1", "run", 20}, Case{"0/2", "run", 10}, Case{"0/2", "process", 20}}) {
+  for (const Case& k :
+       {Case{"0/1", "run", 20}, Case{"0/2", "run", 10}, Case{"0/2", "process", 20}}) {
     SCOPED_TRACE(k.shard + " " + k.limits_per);
     FakeServer server;
     const auto start = std::chrono::steady_clock::now();
@@ -736,8 +1027,8 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
     // After the first second's burst, over the next 3 s.
     const double t0 = at.front();
     const double rate = Rate(at, t0 + 1, t0 + 3.9);
-    std::fprintf(stderr, "shard %s limits_per %s: %.1f requests/s (limit %.0f)\n",
-                 k.shard.c_str(), k.limits_per.c_str(), rate, k.rate);
+    std::fprintf(stderr, "shard %s limits_per %s: %.1f requests/s (limit %.0f)\n", k.shard.c_str(),
+                 k.limits_per.c_str(), rate, k.rate);
     EXPECT_LE(rate, 1.1 * k.rate);
     EXPECT_GE(rate, 0.75 * k.rate);
     EXPECT_LE(Rate(at, t0, t0 + 1), 2.1 * k.rate);  // the burst is one second's worth

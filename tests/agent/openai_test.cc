@@ -107,11 +107,12 @@ TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
   ASSERT_OK_R(r);
   EXPECT_EQ(r->attempts, 4);
   EXPECT_EQ(r->message["tool_calls"][0]["id"], "c1");
-  // retry-after (s), then the backoff 0.5 s x 2^1, then retry-after-ms.
+  // retry-after (s), then the backoff 0.5 s x 2^1, then retry-after-ms of
+  // 250, below the exponential floor 0.5 s x 2^2: the floor.
   ASSERT_EQ(sleeps_.size(), 3u);
   EXPECT_DOUBLE_EQ(sleeps_[0], 2.0);
   EXPECT_DOUBLE_EQ(sleeps_[1], 1.0);
-  EXPECT_DOUBLE_EQ(sleeps_[2], 0.25);
+  EXPECT_DOUBLE_EQ(sleeps_[2], 2.0);
   // (1000 - 400) x 2 + 400 x 0.5 + 50 x 8 per million.
   EXPECT_NEAR(r->usage["cost_usd"].get<double>(), (600 * 2.0 + 400 * 0.5 + 50 * 8.0) / 1e6, 1e-15);
   auto requests = server_.requests();
@@ -159,13 +160,15 @@ TEST_F(OpenAiTest, AStalledResponseHitsTheTimeoutAndIsRetried) {
   OpenAiOptions o = Options();
   o.timeout_s = 0.3;
   o.max_retries = 1;
+  o.outage_wait_s = 0;  // out of its retries, the provider is out: the run stops at once
   auto p = NewOpenAiPolicy(o, Hooks());
   auto start = std::chrono::steady_clock::now();
   auto r = Ask(p->get());
   double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), Status::Code::kDeadlineExceeded) << r.status().ToString();
-  EXPECT_NE(r.status().message().find("gave up after 2 attempts"), std::string::npos);
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("no complete answer within"), std::string::npos)
+      << r.status().message();
   EXPECT_EQ(server_.requests().size(), 2u);
   EXPECT_LT(took, 1.4);  // each attempt was cut at 0.3 s, not left to the 1.5 s stall
 }
@@ -175,6 +178,7 @@ TEST_F(OpenAiTest, TheLastAttemptDoesNotPromiseARetry) {
   server_.Script({Respond(500, {{"error", {{"message", "boom"}}}})});
   OpenAiOptions o = Options();
   o.max_retries = 2;
+  o.outage_wait_s = 0;
   std::ostringstream log_text;
   auto previous = spdlog::default_logger();
   auto capture = std::make_shared<spdlog::logger>(
@@ -184,7 +188,8 @@ TEST_F(OpenAiTest, TheLastAttemptDoesNotPromiseARetry) {
   auto r = Ask(p->get());
   spdlog::set_default_logger(previous);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("gave up after 3 attempts"), std::string::npos);
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("HTTP 500"), std::string::npos) << r.status().message();
   const std::string text = log_text.str();
   EXPECT_NE(text.find("(attempt 2 of 3); retrying in"), std::string::npos) << text;
   EXPECT_EQ(text.find("(attempt 3 of 3); retrying"), std::string::npos) << text;

@@ -24,7 +24,8 @@ TEST(RedactTest, CredentialShapesAreFoundEscapedToo) {
   const std::string tail = "ABCDEFGHIJKLMNOPQRSTUVWX";
   EXPECT_EQ(Redact("key sk-" + tail), "key sk-[redacted]");
   EXPECT_EQ(Redact(R"(key \u0073k-)" + tail), R"(key \u0073k-[redacted])");
-  EXPECT_EQ(Redact(R"(Authorization: \u0042earer abc.def)"), R"(Authorization: \u0042earer [redacted])");
+  EXPECT_EQ(Redact(R"(Authorization: \u0042earer abc.def)"),
+            R"(Authorization: \u0042earer [redacted])");
 }
 
 TEST(RedactTest, UrlCredentialsAreSecrets) {

@@ -13,9 +13,11 @@ TEST(Utf8Test, ValidTextIsKeptAndIllFormedBytesBecomeReplacementCharacters) {
   EXPECT_TRUE(IsValidUtf8("{\"view\"" + colon + "0}"));
   EXPECT_EQ(ValidUtf8("a" + colon + "b"), "a" + colon + "b");
   const std::string fffd = "\xEF\xBF\xBD";
-  EXPECT_EQ(ValidUtf8("a\xFF" "b"), "a" + fffd + "b");
-  EXPECT_EQ(ValidUtf8("a\xEF\xBC"), "a" + fffd);  // a character cut short: one U+FFFD
-  EXPECT_EQ(ValidUtf8("\xC0\xAF"), fffd + fffd);  // an overlong '/'
+  EXPECT_EQ(ValidUtf8("a\xFF"
+                      "b"),
+            "a" + fffd + "b");
+  EXPECT_EQ(ValidUtf8("a\xEF\xBC"), "a" + fffd);             // a character cut short: one U+FFFD
+  EXPECT_EQ(ValidUtf8("\xC0\xAF"), fffd + fffd);             // an overlong '/'
   EXPECT_EQ(ValidUtf8("\xED\xA0\x80"), fffd + fffd + fffd);  // a surrogate
   EXPECT_EQ(ValidUtf8("\xF4\x90\x80\x80"), fffd + fffd + fffd + fffd);  // above U+10FFFF
   EXPECT_TRUE(IsValidUtf8(ValidUtf8("\x80\xBF\xF0\x9F\x98")));
@@ -33,7 +35,9 @@ TEST(Utf8Test, APrefixNeverSplitsACharacter) {
 
 TEST(Utf8Test, AParseErrorQuotesWholeCharacters) {
   // nlohmann's message quotes the bytes it read, up to the bad one.
-  for (const std::string text : {"{\"view\"\xEF\xBC\x9A" "0}", "{\"view\":0}\xE3\x80\x82"}) {
+  for (const std::string text : {"{\"view\"\xEF\xBC\x9A"
+                                 "0}",
+                                 "{\"view\":0}\xE3\x80\x82"}) {
     auto parsed = ParseJsonBounded(text, "arguments");
     ASSERT_FALSE(parsed.ok());
     EXPECT_TRUE(IsValidUtf8(parsed.status().message())) << parsed.status().message();

@@ -152,6 +152,10 @@ TEST_F(RunTest, BadConfigsNameTheKey) {
   root = {{"dataset", "x"}, {"run_dir", "y"}, {"episodes", {1, "two"}}};
   EXPECT_NE(RunConfig::FromJson(root, "run.yaml").status().message().find("episodes"),
             std::string::npos);
+  // An explicit empty selection is an error, not the whole split.
+  root = {{"dataset", "x"}, {"run_dir", "y"}, {"episodes", Json::array()}};
+  EXPECT_NE(RunConfig::FromJson(root, "run.yaml").status().message().find("empty list"),
+            std::string::npos);
   root = {{"dataset", "x"}, {"run_dir", "y"}, {"policy", {{"type", "gpt"}}}};
   EXPECT_FALSE(RunConfig::FromJson(root, "run.yaml").ok());
   auto missing = Config("oracle", "m");

@@ -1,0 +1,276 @@
+// Outages are the provider's state, not the episodes' (issue 25, item 1):
+// a run against a server that answers 503 for a while pauses, one probe at
+// a time, and goes on where it was; past policy.outage_wait_s it stops with
+// Status::Unreachable (exit 7) and a rerun resumes. On a virtual clock, so
+// a 45 s outage takes a fraction of a second.
+#include <httplib.h>
+
+#include <atomic>
+#include <cstdio>
+#include <deque>
+#include <mutex>
+#include <set>
+
+#include "agent/openai_policy.h"
+#include "base/json.h"
+#include "ingest/ingest.h"
+#include "jobs/run.h"
+#include "store/run_store.h"
+#include "tests/fake_openai.h"
+#include "tests/test_util.h"
+
+namespace agnav::agent {
+namespace {
+
+using testing::Call;
+using testing::Completion;
+using testing::FakeServer;
+using testing::Respond;
+
+// A model that walks: move_to straight ahead on the floor, stop at step 2.
+void Walk(const httplib::Request& q, httplib::Response& r) {
+  Json body = Json::parse(q.body);
+  const std::string text = body["messages"][1]["content"][0]["text"];
+  const bool late = text.find("step 2 ") != std::string::npos;
+  Json call =
+      late ? Call("s", "stop", "{}") : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
+  r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
+                "application/json");
+}
+
+class OutageTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ::setenv("AGNAV_TEST_KEY", "sk-test-OUTAGE-0123456789abcdef", 1);
+    ingest::SynthOptions so;
+    so.out_dir = dir_ / "synth";
+    so.scenes = 1;
+    so.episodes = 8;
+    so.seed = 5;
+    auto r = ingest::SynthAndIngest(so, dir_ / "ds");
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+  }
+
+  Json Root(const std::string& run_dir, const FakeServer& server) {
+    return Json{{"dataset", dir_ / "ds"},
+                {"split", "val"},
+                {"run_dir", dir_ / run_dir},
+                {"sim", {{"width", 64}, {"height", 64}}},
+                {"jobs", {{"parallel", 4}}},
+                {"policy",
+                 {{"type", "openai"},
+                  {"base_url", server.base_url()},
+                  {"model", "fake-vlm"},
+                  {"api_key_env", "AGNAV_TEST_KEY"},
+                  {"max_retries", 1}}}};
+  }
+  // A virtual clock: sleeps advance it. The jitter is the default one.
+  OpenAiHooks Hooks() {
+    OpenAiHooks h;
+    h.sleep = [this](double s) { virtual_s_ += s; };
+    h.clock = [this] { return virtual_s_.load(); };
+    return h;
+  }
+  Result<jobs::RunSummary> RunRoot(const Json& root) {
+    auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+    if (!c.ok()) return c.status();
+    return jobs::Run(*c, false, Hooks());
+  }
+  std::vector<store::RunEpisode> Episodes(const std::string& run_dir) {
+    auto store = store::RunStore::OpenReadOnly(dir_ / (run_dir + "/run.sqlite"));
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    auto eps = (*store)->Episodes();
+    EXPECT_TRUE(eps.ok());
+    return *eps;
+  }
+  // The metrics of an undisturbed run of the same episodes.
+  std::vector<store::RunEpisode> Undisturbed() {
+    FakeServer clean;
+    clean.Script({Walk});
+    EXPECT_TRUE(RunRoot(Root("clean", clean)).ok());
+    return Episodes("clean");
+  }
+
+  testing::TempDir dir_;
+  std::atomic<double> virtual_s_{0};
+};
+
+// 45 s of 503s (virtual), 8 episodes, 4 in flight: no episode fails or is
+// charged, only one probe at a time goes out, no new episode starts, and
+// the results are an undisturbed run's.
+TEST_F(OutageTest, AnOutagePausesTheRunAndItGoesOnWhereItWas) {
+  FakeServer server;
+  std::atomic<int> unavailable{0};
+  std::atomic<int> in_flight{0}, most_in_flight{0};
+  std::mutex mu;
+  std::set<std::string> episodes_seen;  // instructions of the requests answered 503
+  server.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    if (virtual_s_.load() < 45) {
+      const int now = ++in_flight;
+      int most = most_in_flight.load();
+      while (now > most && !most_in_flight.compare_exchange_weak(most, now)) {
+      }
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        const Json body = Json::parse(q.body);
+        episodes_seen.insert(
+            body["messages"][1]["content"][0]["text"].get<std::string>().substr(0, 200));
+      }
+      ++unavailable;
+      r.status = 503;
+      r.set_content(R"({"error":{"message":"The model is overloaded. Please try again later.",)"
+                    R"("type":"server_error","code":null}})",
+                    "application/json");
+      --in_flight;
+      return;
+    }
+    Walk(q, r);
+  }});
+  auto s = RunRoot(Root("run", server));
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->done, 8);
+  EXPECT_EQ(s->failed, 0);
+  std::fprintf(stderr,
+               "45 s outage, 4 in flight: %d requests answered 503, %zu episodes met it, at most "
+               "%d at once; %lld requests in all\n",
+               unavailable.load(), episodes_seen.size(), most_in_flight.load(),
+               (long long)server.requests().size());
+  EXPECT_LE(unavailable.load(), 20);    // 4 before the outage began, then one probe at a time
+  EXPECT_LE(episodes_seen.size(), 4u);  // no new episode started during it
+  const auto run = Episodes("run");
+  const auto clean = Undisturbed();
+  ASSERT_EQ(run.size(), clean.size());
+  for (size_t i = 0; i < run.size(); ++i) {
+    EXPECT_EQ(run[i].failures, 0) << run[i].episode_id;
+    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
+  }
+}
+
+// Past policy.outage_wait_s (10 s, virtual) the run stops with
+// Unreachable, naming since when; nothing is marked failed, and the rerun
+// with the provider back resumes to an undisturbed run's results.
+TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
+  FakeServer server;
+  server.Script({Respond(503, {{"error", {{"message", "Service Unavailable"}}}})});
+  Json root = Root("run", server);
+  root["policy"]["outage_wait_s"] = 10;
+  auto stopped = RunRoot(root);
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.status().code(), Status::Code::kUnreachable) << stopped.status().ToString();
+  EXPECT_NE(stopped.status().message().find("unavailable since"), std::string::npos);
+  EXPECT_NE(stopped.status().message().find("policy.outage_wait_s"), std::string::npos);
+  EXPECT_LE(server.requests().size(), 12u);
+  for (const auto& e : Episodes("run")) {
+    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
+    EXPECT_EQ(e.failures, 0);
+  }
+  server.Script({Walk});
+  auto resumed = RunRoot(root);
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  EXPECT_EQ(resumed->done, 8);
+  EXPECT_EQ(resumed->failed, 0);
+  const auto run = Episodes("run");
+  const auto clean = Undisturbed();
+  ASSERT_EQ(run.size(), clean.size());
+  for (size_t i = 0; i < run.size(); ++i) {
+    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
+  }
+}
+
+// One policy against the fake server, on the virtual clock, with its own
+// limiter and gate (unless given).
+Result<std::unique_ptr<Policy>> NewPolicy(const FakeServer& server, OpenAiHooks h) {
+  OpenAiOptions o;
+  o.base_url = server.base_url();
+  o.model = "fake-vlm";
+  o.api_key_env = "AGNAV_TEST_KEY";
+  return NewOpenAiPolicy(o, h);
+}
+
+Status Ask(Policy* p) {
+  store::Episode ep;
+  EpisodeView view;
+  view.episode = &ep;
+  ChatRequest req;
+  req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
+  return p->Respond(req, view).status();
+}
+
+// A 503's retry-after is waited for; a retry-after of 0 still leaves the
+// exponential floor between attempts.
+TEST_F(OutageTest, A503RetryAfterIsWaitedForAndZeroKeepsTheFloor) {
+  FakeServer server;
+  server.Script({Respond(503, {{"error", {{"message", "overloaded"}}}}, {{"retry-after", "7"}}),
+                 Respond(200, Completion({{"content", "ok"}})),
+                 Respond(503, {{"error", {{"message", "overloaded"}}}}, {{"retry-after", "0"}}),
+                 Respond(200, Completion({{"content", "ok"}}))});
+  OpenAiHooks h = Hooks();
+  h.jitter = [] { return 0.0; };
+  auto p = NewPolicy(server, h);
+  ASSERT_TRUE(p.ok());
+  ASSERT_TRUE(Ask(p->get()).ok());
+  EXPECT_DOUBLE_EQ(virtual_s_.load(), 7.0);
+  const double t = virtual_s_.load();
+  ASSERT_TRUE(Ask(p->get()).ok());
+  EXPECT_DOUBLE_EQ(virtual_s_.load() - t, 0.5);  // backoff_initial_s, not 0
+}
+
+// ... and it holds every request of the process, as a 429's does: in a run
+// with 4 episodes in flight (real clock), nothing is sent for the 1 s it
+// asks, but the requests already on their way.
+TEST_F(OutageTest, A503RetryAfterHoldsEveryRequestOfTheProcess) {
+  FakeServer server;
+  std::atomic<int> n{0};
+  server.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    if (++n == 6) {
+      r.status = 503;
+      r.set_header("retry-after", "1");
+      r.set_content(R"({"error":{"message":"overloaded"}})", "application/json");
+      return;
+    }
+    Walk(q, r);
+  }});
+  auto c = jobs::RunConfig::FromJson(Root("run", server), "test.yaml");
+  ASSERT_TRUE(c.ok());
+  auto s = jobs::Run(*c, false, OpenAiHooks{});
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->done, 8);
+  const std::vector<double> at = server.arrivals();
+  ASSERT_GT(at.size(), 10u);
+  const double t0 = at[5];
+  int held_back = 0, early = 0;
+  for (size_t i = 6; i < at.size(); ++i) {
+    if (at[i] >= t0 + 0.2 && at[i] < t0 + 0.95) ++early;
+    held_back += at[i] >= t0 + 0.95;
+  }
+  EXPECT_EQ(early, 0) << "requests sent within the 503's retry-after";
+  EXPECT_GT(held_back, 0);
+}
+
+// Each request draws its own jitter: 8 policies retrying a 503 wait 8
+// different delays (each used to seed the same generator: 8 equal ones).
+TEST_F(OutageTest, JitterIsPerRequestAndIndependent) {
+  FakeServer server;
+  std::deque<FakeServer::Handler> script;
+  for (int i = 0; i < 8; ++i) {
+    script.push_back(Respond(503, {{"error", {{"message", "overloaded"}}}}));
+    script.push_back(Respond(200, Completion({{"content", "ok"}})));
+  }
+  server.Script(script);
+  std::set<double> delays;
+  for (int i = 0; i < 8; ++i) {
+    OpenAiHooks h;
+    h.sleep = [&](double s) { delays.insert(s); };
+    auto p = NewPolicy(server, h);
+    ASSERT_TRUE(p.ok());
+    ASSERT_TRUE(Ask(p->get()).ok());
+  }
+  EXPECT_EQ(delays.size(), 8u);
+  for (double d : delays) {
+    EXPECT_GE(d, 0.375);
+    EXPECT_LE(d, 0.5);
+  }
+}
+
+}  // namespace
+}  // namespace agnav::agent
