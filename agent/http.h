@@ -20,7 +20,8 @@ struct HttpRequest {
   std::string url;
   std::vector<std::pair<std::string, std::string>> headers;  // logged only redacted
   std::string body;
-  double timeout_s = 120;  // whole request, connect included
+  double timeout_s = 600;         // whole request, connect included
+  double connect_timeout_s = 10;  // the TCP and TLS handshakes alone (0: libcurl's own, 300 s)
   // The body may not grow past this while it streams in (0 = no bound):
   // a larger answer is refused as Corruption without being held in full.
   size_t max_response_bytes = 0;

@@ -109,6 +109,12 @@ class CurlTransport : public HttpTransport {
     curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
     curl_easy_setopt(c, CURLOPT_HTTPHEADER, headers.get());
     curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
+    // A server that accepts the connection and never finishes the handshake
+    // is an outage to probe, not a request to wait 600 s for.
+    if (r.connect_timeout_s > 0) {
+      curl_easy_setopt(c, CURLOPT_CONNECTTIMEOUT_MS,
+                       static_cast<long>(std::min(r.connect_timeout_s, r.timeout_s) * 1000));
+    }
     curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
     curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, OnBody);
     Body body{&out.body, r.max_response_bytes};
@@ -129,8 +135,11 @@ class CurlTransport : public HttpTransport {
     CURLcode rc = curl_easy_perform(c);
     out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (rc == CURLE_OPERATION_TIMEDOUT) {
-      return Status::DeadlineExceeded("POST " + shown + ": no complete answer within " +
-                                      std::to_string(r.timeout_s) + " s");
+      char buf[160];
+      std::snprintf(buf, sizeof(buf),
+                    ": no complete answer within %.1f s (timeout_s %g, connect_timeout_s %g)",
+                    out.latency_s, r.timeout_s, r.connect_timeout_s);
+      return Status::DeadlineExceeded("POST " + shown + buf);
     }
     if (body.over || rc == CURLE_FILESIZE_EXCEEDED) {
       out.body.clear();

@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "agent/answer.h"
+#include "agent/tokens.h"
+#include "base/clock.h"
 #include "base/json.h"
 #include "base/log.h"
 #include "base/redact.h"
@@ -59,6 +61,12 @@ Status OpenAiOptions::Validate() const {
   if (!(timeout_s > 0 && timeout_s <= 3600)) {
     return Status::InvalidArgument("timeout_s must be in (0, 3600]");
   }
+  if (!(connect_timeout_s > 0 && connect_timeout_s <= 600)) {
+    return Status::InvalidArgument("connect_timeout_s must be in (0, 600]");
+  }
+  if (!(request_deadline_s >= 0 && request_deadline_s <= 86400)) {
+    return Status::InvalidArgument("request_deadline_s must be in [0, 86400] (0: none)");
+  }
   if (max_retries < 0 || max_retries > 100) {
     return Status::InvalidArgument("max_retries must be in [0, 100]");
   }
@@ -99,6 +107,8 @@ Json OpenAiOptions::TransportJson() const {
   return Json{{"base_url", Redact(base_url)},  // user:password@ and ?key= are secrets
               {"api_key_env", api_key_env},
               {"timeout_s", timeout_s},
+              {"connect_timeout_s", connect_timeout_s},
+              {"request_deadline_s", request_deadline_s},
               {"max_retries", max_retries},
               {"backoff_initial_s", backoff_initial_s},
               {"backoff_max_s", backoff_max_s},
@@ -128,6 +138,8 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("base_url", &o.base_url));
   RETURN_IF_ERROR(r->Get("api_key_env", &o.api_key_env));
   RETURN_IF_ERROR(r->Get("timeout_s", &o.timeout_s));
+  RETURN_IF_ERROR(r->Get("connect_timeout_s", &o.connect_timeout_s));
+  RETURN_IF_ERROR(r->Get("request_deadline_s", &o.request_deadline_s));
   RETURN_IF_ERROR(r->Get("max_retries", &o.max_retries));
   RETURN_IF_ERROR(r->Get("backoff_initial_s", &o.backoff_initial_s));
   RETURN_IF_ERROR(r->Get("backoff_max_s", &o.backoff_max_s));
@@ -455,8 +467,10 @@ class OpenAiPolicy : public Policy {
   Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
     HttpRequest http;
     http.url = url_;
-    http.body = ChatCompletionBody(o_, request).dump();
+    const Json body = ChatCompletionBody(o_, request);
+    http.body = body.dump();
     http.timeout_s = o_.timeout_s;
+    http.connect_timeout_s = o_.connect_timeout_s;
     http.abandon = hooks_.abandon;
     http.max_response_bytes = static_cast<size_t>(o_.max_response_mb * (1 << 20));
     http.headers.emplace_back("Content-Type", "application/json");
@@ -464,8 +478,13 @@ class OpenAiPolicy : public Policy {
     log::Debug("{}", DescribeRequest(http));
     const std::string where = "episode " + std::to_string(view.episode->episode_id) + " step " +
                               std::to_string(view.step) + " turn " + std::to_string(view.turn);
-    // Prompt tokens are estimated at 4 bytes a token for the limiter.
-    const double estimate = double(http.body.size()) / 4 + o_.max_tokens;
+    // For the limiter, the prompt as the provider counts it: text at 4 bytes
+    // a token, images by their tiles (not their base64 bytes). The answer's
+    // usage settles it, its completion included (taken then, into debt if
+    // need be, so the long-run rate holds), and a failed attempt gives it
+    // back. Admitting on the completion budget too (16384 by default, mostly
+    // unspent) would keep a run to about one request in flight.
+    const double estimate = EstimateRequestTokens(body, http.body.size(), 0);
     PolicyReply reply;
     Status last;
     reply.attempts = 0;
@@ -475,6 +494,8 @@ class OpenAiPolicy : public Policy {
     int retries = 0;
     static std::atomic<uint64_t> next_request{0};
     const uint64_t request_id = ++next_request;
+    double own_s = 0;  // this request's own time: its attempts and retry waits
+    const double deadline = o_.request_deadline_s;
     while (true) {
       if (hooks_.cancelled && hooks_.cancelled()) {
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
@@ -490,7 +511,11 @@ class OpenAiPolicy : public Policy {
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
       ++reply.attempts;
+      if (deadline > 0) http.timeout_s = std::max(0.1, std::min(o_.timeout_s, deadline - own_s));
+      Stopwatch attempt_time;
       auto response = hooks_.transport->Post(http);
+      own_s += attempt_time.Seconds();
+      if (!response.ok() || response->status != 200) hooks_.limiter->Settle(estimate, 0);
       double delay = Backoff(retries);
       bool availability = false;  // the provider's state, not this request's
       if (!response.ok() && response.status().code() == Status::Code::kRefused) {
@@ -500,6 +525,16 @@ class OpenAiPolicy : public Policy {
                                    "fix policy.base_url and rerun (finished steps are kept)");
         hooks_.gate->Latch(s);
         return s;
+      }
+      if (!response.ok() && response.status().code() == Status::Code::kDeadlineExceeded &&
+          http.timeout_s < o_.timeout_s) {
+        // Cut short by the request's own deadline, not the provider's slowness:
+        // no evidence either way (the next request goes as this one would have).
+        hooks_.gate->Abandon();
+        char s[32];
+        std::snprintf(s, sizeof(s), "%g", deadline);
+        return Status::DeadlineExceeded(where + ": " + Redact(response.status().message()) +
+                                        "; gave up at policy.request_deadline_s (" + s + " s)");
       }
       if (!response.ok()) {
         // An answer too large to read is retried like a malformed one; it is
@@ -532,22 +567,50 @@ class OpenAiPolicy : public Policy {
           availability = true;
         }
       }
-      if (availability && hooks_.gate->Unavailable(request_id, retries >= o_.max_retries)) {
+      const bool out_of_time = deadline > 0 && own_s + delay > deadline;
+      const bool exhausted = retries >= o_.max_retries || out_of_time;
+      if (availability && hooks_.gate->Unavailable(request_id, exhausted)) {
         // An outage: Enter holds this request with everyone else's, and one
         // probe at a time tests the provider.
         log::Info("{}; waiting for the provider", last.message());
         continue;
       }
-      if (retries >= o_.max_retries) break;
+      if (exhausted) break;
       log::Warn("{} (attempt {} of {}); retrying in {:.2f} s", last.message(), retries + 1,
                 o_.max_retries + 1, delay);
-      hooks_.sleep(delay);
+      if (!SleepUnlessStopped(delay)) {
+        return Status::Cancelled(where + ": stopping (signal) while waiting to retry");
+      }
+      own_s += delay;
       ++retries;
+    }
+    if (retries < o_.max_retries) {
+      char s[32];
+      std::snprintf(s, sizeof(s), "%g", deadline);
+      return last.WithContext(std::string("gave up at policy.request_deadline_s (") + s + " s)");
     }
     return last.WithContext("gave up after " + std::to_string(o_.max_retries + 1) + " attempts");
   }
 
  private:
+  // Sleeps `s`, in slices of at most a quarter second when a stop can come
+  // (the hooks' cancelled), so a stop signal is obeyed within one: a 120 s
+  // retry-after is the whole grace period of a Kubernetes pod. False when
+  // stopped.
+  bool SleepUnlessStopped(double s) {
+    if (!hooks_.cancelled) {
+      hooks_.sleep(s);
+      return true;
+    }
+    while (s > 0) {
+      if (hooks_.cancelled()) return false;
+      const double slice = std::min(s, 0.25);
+      hooks_.sleep(slice);
+      s -= slice;
+    }
+    return !hooks_.cancelled();
+  }
+
   // 0.5 s x 2^n capped, with up to 25% downward jitter (the OpenAI SDK's policy).
   double Backoff(int attempt) {
     double d = std::min(o_.backoff_max_s, o_.backoff_initial_s * std::pow(2.0, attempt));

@@ -65,9 +65,13 @@ struct OpenAiOptions {
   // changing these resumes the run (TransportJson). ---
   std::string base_url = "https://api.openai.com/v1";  // ".../chat/completions" is appended
   std::string api_key_env = "OPENAI_API_KEY";          // empty: no Authorization header (local)
-  double timeout_s = 120;                              // per request, (0, 3600]
-  int max_retries = 6;                                 // [0, 100]
-  double backoff_initial_s = 0.5;                      // then doubled, capped at backoff_max_s
+  double timeout_s = 600;         // per attempt, (0, 3600]: reasoning models think for minutes
+  double connect_timeout_s = 10;  // per attempt's TCP and TLS handshakes, (0, 600]
+  // A request's own tries (its attempts and retry waits, not an outage's
+  // hold) end after this long; 0 = only max_retries bounds them.
+  double request_deadline_s = 0;   // [0, 86400]
+  int max_retries = 6;             // [0, 100]
+  double backoff_initial_s = 0.5;  // then doubled, capped at backoff_max_s
   double backoff_max_s = 8;
   double max_retry_after_s = 120;  // server-requested delays beyond are capped
   // An outage (agent/endpoint.h RequestGate) is waited out this long, every
@@ -75,7 +79,7 @@ struct OpenAiOptions {
   // and resumes when rerun. Nothing is charged to an episode meanwhile.
   double outage_wait_s = 1800;     // [0, 604800]
   double requests_per_minute = 0;  // 0 = no limit
-  double tokens_per_minute = 0;    // 0 = no limit (prompt estimate + max_tokens)
+  double tokens_per_minute = 0;    // 0 = no limit (the prompt estimate, settled on usage)
   LimitsPer limits_per = LimitsPer::kRun;
   double max_response_mb = 16;  // (0, 4096]: a larger answer is refused as it streams in
   PriceTable price;             // applies to calls made under it (the store keeps tokens)

@@ -57,8 +57,10 @@ policy:
   # Transport: changing these resumes the run (they are not its identity).
   base_url: https://api.openai.com/v1
   api_key_env: OPENAI_API_KEY
-  timeout_s: 120
+  timeout_s: 600                  # per attempt: a reasoning model may think for minutes
+  connect_timeout_s: 10           # the TCP and TLS handshakes alone
   max_retries: 6
+  outage_wait_s: 1800             # an outage is waited out this long, then exit 7 (rerun to resume)
   requests_per_minute: 60         # the whole run's: n shards take 1/n each (limits_per: run)
   tokens_per_minute: 0            # 0 = no limit
   price:                          # USD per million tokens (check your provider's page)

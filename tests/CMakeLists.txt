@@ -48,6 +48,7 @@ target_include_directories(nav_test PRIVATE /usr/include/recastnavigation)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
 find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
+  agent/tokens_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)

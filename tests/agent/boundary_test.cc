@@ -12,11 +12,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <set>
+#include <thread>
 
 #include "agent/answer.h"
 #include "agent/harness.h"
 #include "agent/openai_policy.h"
+#include "agent/tokens.h"
 #include "base/file.h"
 #include "base/json.h"
 #include "base/utf8.h"
@@ -1033,6 +1036,71 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
     EXPECT_GE(rate, 0.75 * k.rate);
     EXPECT_LE(Rate(at, t0, t0 + 1), 2.1 * k.rate);  // the burst is one second's worth
   }
+}
+
+// tokens_per_minute with images, 8 episodes in flight (real clock, 5 s, 1 s
+// a request): the tokens the answers report reach at least 90% of the
+// limit, and not more than 110%. The fake bills each prompt as OpenAI
+// counts it (its text at 4 bytes a token, each 64 x 64 image 255 tokens),
+// plus 200 completion tokens; agnav's estimate admits requests on that
+// prompt, not on the images' base64 bytes nor on the completion budget, and
+// settles on the answer's usage.
+TEST_F(BoundaryTest, TokensPerMinuteWithImagesUseTheLimit) {
+  testing::TempDir dir;
+  SynthDataset(dir, 16);
+  FakeServer server;
+  const auto start = std::chrono::steady_clock::now();
+  std::mutex mu;
+  std::vector<std::pair<double, double>> billed;  // (arrival, tokens)
+  server.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    const double arrival =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    // The model's latency: one request at a time could not use the limit.
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    if (arrival > 5) {
+      r.status = 429;
+      r.set_content(R"({"error":{"message":"quota","code":"insufficient_quota"}})",
+                    "application/json");
+      return;
+    }
+    const int64_t prompt =
+        std::llround(EstimateRequestTokens(Json::parse(q.body), q.body.size(), 0));
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      billed.emplace_back(arrival, double(prompt + 200));
+    }
+    r.set_content(
+        Completion({{"content", nullptr},
+                    {"tool_calls",
+                     {Call("q", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.7}]})")}}},
+                   {{"prompt_tokens", prompt}, {"completion_tokens", 200}})
+            .dump(),
+        "application/json");
+  }});
+  Json root = Root(dir, "run");
+  root["policy"]["base_url"] = server.base_url();
+  root["policy"]["tokens_per_minute"] = 600000;  // 10,000 a second
+  root["jobs"] = {{"parallel", 8}};
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_OK_R(c);
+  auto s = jobs::Run(*c, false, OpenAiHooks{});
+  ASSERT_FALSE(s.ok());
+  ASSERT_EQ(s.status().code(), Status::Code::kResourceExhausted) << s.status().ToString();
+  std::lock_guard<std::mutex> lock(mu);
+  ASSERT_GE(billed.size(), 8u);
+  const double t0 = billed.front().first;
+  double tokens = 0, bytes_estimate = 0;
+  // After the first answer (the first request goes alone) and the bucket's
+  // one second's burst: [1.5 s, 4.5 s).
+  for (const auto& [t, n] : billed) tokens += (t >= t0 + 1.5 && t < t0 + 4.5) ? n : 0;
+  bytes_estimate = double(server.requests().front().size()) / 4;
+  const double used_per_s = tokens / 3;
+  std::fprintf(stderr,
+               "tokens_per_minute 600000, images, 8 in flight: %.0f tokens/s billed (%.0f%% of "
+               "the limit); a request bills %.0f, its bytes / 4 would be %.0f\n",
+               used_per_s, 100 * used_per_s / 10000, billed.front().second, bytes_estimate);
+  EXPECT_GE(used_per_s, 0.9 * 10000);
+  EXPECT_LE(used_per_s, 1.1 * 10000);
 }
 
 }  // namespace

@@ -2,9 +2,13 @@
 // (cpp-httplib, started by the test), over real HTTP through libcurl.
 #include "agent/openai_policy.h"
 
+#include <arpa/inet.h>
 #include <httplib.h>
+#include <netinet/in.h>
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +21,7 @@
 #include <thread>
 
 #include "base/base64.h"
+#include "base/clock.h"
 #include "base/file.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
@@ -374,6 +379,67 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   ASSERT_OK_R(resumed);
   EXPECT_EQ(resumed->done, 2);
   EXPECT_EQ(resumed->failed, 0);
+}
+
+}  // namespace
+}  // namespace agnav::agent
+
+namespace agnav::agent {
+namespace {
+
+// policy.request_deadline_s ends a request's own retries (here, of a
+// malformed answer) however many max_retries would allow.
+TEST_F(OpenAiTest, ADeadlineEndsARequestsOwnRetries) {
+  server_.Script({[](const httplib::Request&, httplib::Response& r) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    r.set_content("<html>not JSON</html>", "application/json");
+  }});
+  OpenAiOptions o = Options();
+  o.max_retries = 50;
+  o.request_deadline_s = 1;
+  o.backoff_initial_s = 0.1;
+  o.backoff_max_s = 0.1;
+  OpenAiHooks h;  // real sleeps: the deadline is the request's own time
+  h.cancelled = [] { return false; };
+  auto p = NewOpenAiPolicy(o, h);
+  ASSERT_OK_R(p);
+  Stopwatch took;
+  auto r = Ask(p->get());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("policy.request_deadline_s (1 s)"), std::string::npos)
+      << r.status().message();
+  EXPECT_LT(took.Seconds(), 2.0);
+  EXPECT_LE(server_.requests().size(), 5u);
+}
+
+// A server that takes the connection and never finishes the TLS handshake
+// is cut at connect_timeout_s, not left to timeout_s.
+TEST_F(OpenAiTest, AHandshakeThatNeverFinishesIsCutAtTheConnectTimeout) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  ASSERT_EQ(::listen(fd, 8), 0);  // the kernel completes TCP; nobody ever speaks TLS
+  socklen_t len = sizeof(addr);
+  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  OpenAiOptions o = Options();
+  o.base_url = "https://127.0.0.1:" + std::to_string(ntohs(addr.sin_port)) + "/v1";
+  o.timeout_s = 60;
+  o.connect_timeout_s = 0.5;
+  o.max_retries = 0;
+  o.outage_wait_s = 0;
+  auto p = NewOpenAiPolicy(o, Hooks());
+  ASSERT_OK_R(p);
+  Stopwatch took;
+  auto r = Ask(p->get());
+  ::close(fd);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("connect_timeout_s 0.5"), std::string::npos)
+      << r.status().message();
+  EXPECT_LT(took.Seconds(), 3.0);
 }
 
 }  // namespace

@@ -5,7 +5,10 @@
 #include <sys/resource.h>
 #include <sys/wait.h>
 
+#include <chrono>
+#include <csignal>
 #include <filesystem>
+#include <thread>
 
 #include "base/file.h"
 #include "tests/fake_openai.h"
@@ -243,6 +246,44 @@ TEST(BoundaryCliTest, AnOutagePastTheWaitExits7AndTheRerunResumes) {
   EXPECT_EQ(k["total"]["provider_wait"], "");
   std::fprintf(stderr, "outage past a 3 s wait: exit %d after %zu requests\n", stopped.exit_code,
                sent);
+}
+
+}  // namespace
+}  // namespace agnav
+
+namespace agnav {
+namespace {
+
+// A stop signal while agnav waits out a 120 s retry-after (a 429 rate
+// limit) is obeyed within 2 s: exit 5, the episode left to resume, so a
+// pod's grace period is enough to commit.
+TEST(BoundaryCliTest, AStopDuringA120sRetryAfterExitsWithin2s) {
+  ::setenv("AGNAV_ECHO_KEY", kKey, 1);
+  testing::TempDir dir;
+  Synth(dir, 1);
+  testing::FakeServer server;
+  server.Script({testing::Respond(
+      429, {{"error", {{"message", "Rate limit reached"}, {"code", "rate_limit_exceeded"}}}},
+      {{"retry-after", "120"}})});
+  const std::string config = Config(dir, server, "run");
+  const int pid = testing::SpawnAgnav({"run", config});
+  for (int i = 0; i < 300 && server.requests().empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(server.requests().empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // into the 120 s wait
+  const auto signalled = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - signalled).count();
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 5);
+  EXPECT_LT(took, 2.0);
+  std::fprintf(stderr, "stop during a 120 s retry-after: exit %d after %.2f s\n",
+               WEXITSTATUS(status), took);
+  EXPECT_EQ(server.requests().size(), 1u);
 }
 
 }  // namespace
