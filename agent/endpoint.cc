@@ -92,7 +92,7 @@ Status RequestGate::UnreachableLocked() const {
                              " s): rerun to resume (nothing was marked failed)");
 }
 
-Status RequestGate::Enter(const std::function<bool()>& cancelled) {
+Status RequestGate::Enter(const std::function<bool()>& cancelled, uint64_t request) {
   std::unique_lock<std::mutex> lock(mu_);
   while (true) {
     if (state_ == State::kLatched) return refusal_;
@@ -107,6 +107,7 @@ Status RequestGate::Enter(const std::function<bool()>& cancelled) {
       }
       // This caller is the probe: it waits the probe's delay, then sends.
       probe_out_ = true;
+      probe_request_ = request;
       thread_local std::mt19937_64 rng(std::random_device{}());
       const double jitter = std::uniform_real_distribution<double>(0.75, 1.0)(rng);
       double delay =
@@ -174,7 +175,9 @@ bool RequestGate::Unavailable(uint64_t request, bool exhausted) {
   if (state_ == State::kProbing) state_ = State::kOpen;  // not a refusal: others may send
   cv_.notify_all();
   if (outage_) {
-    probe_out_ = false;  // the probe (or a request sent before the outage) failed
+    // The probe failed: the next one may go. (A request sent before the
+    // outage began, failing now, is not the probe: one probe at a time.)
+    if (probe_out_ && probe_request_ == request) probe_out_ = false;
     return true;
   }
   ++failures_in_a_row_;
@@ -203,10 +206,10 @@ void RequestGate::Latch(const Status& refusal) {
   cv_.notify_all();
 }
 
-void RequestGate::Abandon() {
+void RequestGate::Abandon(uint64_t request) {
   std::lock_guard<std::mutex> lock(mu_);
   if (state_ == State::kProbing) state_ = State::kFirst;
-  if (outage_) probe_out_ = false;
+  if (outage_ && probe_request_ == request) probe_out_ = false;
   cv_.notify_all();
 }
 

@@ -96,7 +96,8 @@ class RequestGate {
   // OK: send. Otherwise the latched refusal, Unreachable (an outage past
   // wait_s), or Cancelled when `cancelled` said so while waiting (it is
   // asked at least every half second).
-  Status Enter(const std::function<bool()>& cancelled = nullptr);
+  // `request` tells the requests apart (the outage's probe is one of them).
+  Status Enter(const std::function<bool()>& cancelled = nullptr, uint64_t request = 0);
   // The request of an Enter came back with something other than a
   // refusal or an availability failure (an answer, a per-request error):
   // open the gate, and end an outage.
@@ -110,8 +111,9 @@ class RequestGate {
   bool Unavailable(uint64_t request, bool exhausted);
   // It was refused for good: latch `refusal`.
   void Latch(const Status& refusal);
-  // A request was entered but not sent (cancelled before sending).
-  void Abandon();
+  // A request was entered but not sent (cancelled before sending), or came
+  // back with no evidence either way.
+  void Abandon(uint64_t request = 0);
   // Blocks while an outage is on (no new episode starts), without probing:
   // OK when it ends (or none is on), Unreachable past wait_s, Cancelled.
   Status HoldWhileOutage(const std::function<bool()>& cancelled = nullptr);
@@ -137,7 +139,8 @@ class RequestGate {
   int failures_in_a_row_ = 0;
   std::set<uint64_t> failing_;  // the requests of the streak
   bool outage_ = false, probe_out_ = false;
-  double outage_since_ = 0;  // clock_
+  uint64_t probe_request_ = 0;  // the probe's request, when probe_out_
+  double outage_since_ = 0;     // clock_
   std::string outage_since_utc_;
   int probes_ = 0;
 };

@@ -500,14 +500,14 @@ class OpenAiPolicy : public Policy {
       if (hooks_.cancelled && hooks_.cancelled()) {
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
-      if (Status entered = hooks_.gate->Enter(hooks_.cancelled); !entered.ok()) {
+      if (Status entered = hooks_.gate->Enter(hooks_.cancelled, request_id); !entered.ok()) {
         if (entered.code() == Status::Code::kUnreachable && !last.ok()) {
           return Status::Unreachable(entered.message() + "; the last answer, " + last.message());
         }
         return entered.code() == Status::Code::kCancelled ? entered.WithContext(where) : entered;
       }
       if (!hooks_.limiter->Acquire(estimate, hooks_.cancelled)) {
-        hooks_.gate->Abandon();
+        hooks_.gate->Abandon(request_id);
         return Status::Cancelled(where + ": stopping (signal); the request was not sent");
       }
       ++reply.attempts;
@@ -530,7 +530,7 @@ class OpenAiPolicy : public Policy {
           http.timeout_s < o_.timeout_s) {
         // Cut short by the request's own deadline, not the provider's slowness:
         // no evidence either way (the next request goes as this one would have).
-        hooks_.gate->Abandon();
+        hooks_.gate->Abandon(request_id);
         char s[32];
         std::snprintf(s, sizeof(s), "%g", deadline);
         return Status::DeadlineExceeded(where + ": " + Redact(response.status().message()) +

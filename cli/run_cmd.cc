@@ -50,7 +50,7 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_flag("--print-config", *print_config,
                 "with --plan: print the config as read (its bases merged, --set applied)");
   cmd->add_option("--parallel", *parallel,
-                  "episodes in flight in this process (default: jobs.parallel, 1)")
+                  "episodes in flight in this process (default: jobs.parallel: 1, or auto)")
       ->check(CLI::Range(1, 1024));
   auto shard = std::make_shared<std::string>();
   cmd->add_option("--shard", *shard,

@@ -68,6 +68,13 @@ policy:
     cached_input_per_mtok: 0.125
     output_per_mtok: 10.0
 
+jobs:
+  # auto: as many episodes in flight as the rate limits above can use, from
+  # the latency measured (about 10 s a request: ~12 at 60 a minute), at most
+  # max_parallel; an integer fixes it (--parallel K overrides).
+  parallel: auto
+  max_parallel: 32
+
 cache:
   # path: cache/responses.sqlite  # default: <run_dir>/responses.sqlite
   mode: read-write                # read-write | replay | refresh | off

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
 #include "base/progress.h"
@@ -93,16 +95,30 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(policy.Finish());
   ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
   RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
-  RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
+  if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
+    std::string text;
+    RETURN_IF_ERROR(jobs.Get("parallel", &text));
+    if (text != "auto") {
+      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024] " +
+                                     "or auto, not '" + text + "'");
+    }
+    c.parallel = kAutoParallel;
+  } else {
+    RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
+    if (c.parallel < 1 || c.parallel > 1024) {
+      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024] or auto");
+    }
+  }
+  RETURN_IF_ERROR(jobs.Get("max_parallel", &c.max_parallel));
+  if (c.max_parallel < 1 || c.max_parallel > 1024) {
+    return Status::InvalidArgument(origin + ": jobs.max_parallel must be in [1, 1024]");
+  }
   RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
   RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
   RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
   RETURN_IF_ERROR(jobs.Finish());
   if (c.shards < 0 || c.shards > 100000) {
     return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
-  }
-  if (c.parallel < 1 || c.parallel > 1024) {
-    return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024]");
   }
   if (c.max_attempts < 1)
     return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
@@ -384,7 +400,10 @@ class RunSession {
     render_pool_ = render::NewRenderPool(c_.render.threads);
     scenes_ = std::make_unique<SceneCache>(selection_.dataset.get(),
                                            static_cast<size_t>(c_.scene_cache_mb) << 20);
-    const int k = std::max(1, std::min<int>(c_.parallel, static_cast<int>(todo_.size())));
+    auto_parallel_ = c_.parallel == kAutoParallel;
+    const int k = std::max(
+        1, std::min<int>(auto_parallel_ ? c_.max_parallel : c_.parallel, int(todo_.size())));
+    target_ = auto_parallel_ ? 1 : k;  // auto: one until an answer's latency is known
     {
       std::vector<std::thread> threads;
       std::thread monitor([this] { WatchProvider(); });
@@ -433,9 +452,53 @@ class RunSession {
     }
   }
 
+  // jobs.parallel: auto. From the latency of the step's model calls (a
+  // moving average) and the tokens they used: enough episodes in flight to
+  // send at the run's limits (each episode has one request out at a time),
+  // a quarter more for the harness's own time, at most jobs.max_parallel;
+  // with no limit set, jobs.max_parallel. REQUIRES: mu_ held.
+  void Retarget(const store::StepRecord& s) {
+    for (const Json& call : s.vlm_calls) {
+      if (call.value("cached", false)) continue;
+      const Json& lat = call.value("latency_s", Json());
+      if (!lat.is_number() || !(lat.get<double>() >= 0)) continue;
+      latency_s_ = latency_s_ < 0 ? lat.get<double>() : 0.8 * latency_s_ + 0.2 * lat.get<double>();
+      const Json& usage = call.value("usage", Json());
+      if (usage.is_object()) {
+        const double t = usage.value("prompt_tokens", 0.0) + usage.value("completion_tokens", 0.0);
+        if (t > 0) tokens_per_call_ = tokens_per_call_ < 0 ? t : 0.8 * tokens_per_call_ + 0.2 * t;
+      }
+    }
+    if (latency_s_ < 0 || !shared_.limiter) return;
+    double rate = -1;  // requests a second the limits allow
+    if (shared_.limiter->requests_per_minute() > 0)
+      rate = shared_.limiter->requests_per_minute() / 60;
+    if (shared_.limiter->tokens_per_minute() > 0 && tokens_per_call_ > 0) {
+      const double by_tokens = shared_.limiter->tokens_per_minute() / 60 / tokens_per_call_;
+      rate = rate < 0 ? by_tokens : std::min(rate, by_tokens);
+    }
+    const int most = std::min<int>(c_.max_parallel, int(todo_.size()));
+    const int want = rate < 0 ? most : int(std::ceil(rate * (latency_s_ + 0.05) * 1.25));
+    const int target = std::max(1, std::min(most, want));
+    if (target != target_) {
+      log::Debug("jobs.parallel auto: {} episodes in flight ({:.2f} s a request)", target,
+                 latency_s_);
+      target_ = target;
+      slots_cv_.notify_all();
+    }
+  }
+
   // The progress line's detail. REQUIRES: mu_ held.
   std::string Detail() const {
     std::string d = ProgressDetail(summary_, in_flight_);
+    if (shared_.limiter && shared_.limiter->requests_per_minute() > 0 && run_time_.Seconds() > 1) {
+      char buf[96];
+      std::snprintf(buf, sizeof(buf), ", %.0f requests/min (limit %g)",
+                    double(summary_.requests) * 60 / run_time_.Seconds(),
+                    shared_.limiter->requests_per_minute());
+      d += buf;
+    }
+    if (auto_parallel_) d += " (jobs.parallel auto: " + std::to_string(target_) + ")";
     if (!provider_wait_.empty()) d += ", " + provider_wait_;
     return d;
   }
@@ -570,6 +633,7 @@ class RunSession {
             std::lock_guard<std::mutex> lock(mu_);
             CountCalls(s, &summary_);
             ++summary_.decision_steps;
+            if (auto_parallel_) Retarget(s);
             progress_->SetDetail(Detail());
           }
           progress_->Refresh();
@@ -659,15 +723,26 @@ class RunSession {
         }
         if (!held.ok()) return;
       }
-      const size_t i = next_++;
-      if (i >= todo_.size()) return;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        // jobs.parallel: auto: no more in flight than the rate limits can use.
+        std::unique_lock<std::mutex> lock(mu_);
+        while (in_flight_ >= target_ && !ShouldStop()) {
+          slots_cv_.wait_for(lock, std::chrono::milliseconds(200));
+        }
+        if (ShouldStop()) return;
         ++in_flight_;
+      }
+      const size_t i = next_++;
+      if (i >= todo_.size()) {
+        std::lock_guard<std::mutex> lock(mu_);
+        --in_flight_;
+        slots_cv_.notify_all();
+        return;
       }
       Result<bool> finished = RunOne(*todo_[i]);
       std::lock_guard<std::mutex> lock(mu_);
       --in_flight_;
+      slots_cv_.notify_all();
       if (!finished.ok()) {
         stopping_ = true;  // no worker starts or pays for anything more
         if (fatal_.ok()) fatal_ = finished.status();
@@ -724,7 +799,13 @@ class RunSession {
   std::map<int64_t, store::RunEpisode> status_;
   Status fatal_;
   int in_flight_ = 0;
-  std::string provider_wait_;  // "waiting for the provider since T (N probes)", or ""
+  std::string provider_wait_;         // "waiting for the provider since T (N probes)", or ""
+  std::condition_variable slots_cv_;  // in_flight_ fell below target_, or target_ changed
+  bool auto_parallel_ = false;
+  int target_ = 1;               // episodes in flight at most (guarded by mu_)
+  double latency_s_ = -1;        // moving average of a model call's latency (-1: none yet)
+  double tokens_per_call_ = -1;  // ... and of its tokens
+  Stopwatch run_time_;
   bool workers_done_ = false;
   std::atomic<size_t> next_{0};
 };

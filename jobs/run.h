@@ -22,6 +22,8 @@ namespace agnav::jobs {
 // holds the sim options it runs on), `render` by render/, `policy` by the
 // policy factory (agent/policy_factory.h), `metrics` by report/; `jobs` and
 // `cache` by jobs/.
+inline constexpr int kAutoParallel = 0;  // RunConfig::parallel for `jobs.parallel: auto`
+
 struct RunConfig {
   // --- What changes results: the run's identity (ToJson). ---
   std::string split = "val_unseen";
@@ -51,7 +53,12 @@ struct RunConfig {
   // rendering milliseconds), the memory the shared scene cache may keep, and
   // how many times an episode that failed (the API refused it, its scene
   // would not load) is tried in all before it is reported failed for good.
+  // jobs.parallel: auto (kAutoParallel) keeps as many episodes in flight
+  // as the run's rate limits can use, from the model latency it measures,
+  // up to jobs.max_parallel (memory-bounded: each episode in flight holds
+  // its views and conversation).
   int parallel = 1;
+  int max_parallel = 32;  // [1, 1024]
   int max_attempts = 3;
   int64_t scene_cache_mb = 4096;
   // `jobs.store_dir` / `--store-dir`: where this process writes its run

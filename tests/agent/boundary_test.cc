@@ -1038,6 +1038,55 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
   }
 }
 
+// jobs.parallel: auto at 2 s a request under 120 requests a minute (real
+// clock, 14 s): it keeps enough episodes in flight to send 100-132 a
+// minute (one at a time would send 30).
+TEST_F(BoundaryTest, ParallelAutoUsesTheRequestLimit) {
+  testing::TempDir dir;
+  SynthDataset(dir, 16);
+  FakeServer server;
+  const auto start = std::chrono::steady_clock::now();
+  server.Script({[start](const httplib::Request&, httplib::Response& r) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+    if (std::chrono::steady_clock::now() - start > std::chrono::seconds(14)) {
+      r.status = 429;
+      r.set_content(R"({"error":{"message":"quota","code":"insufficient_quota"}})",
+                    "application/json");
+      return;
+    }
+    // A move every turn: every request is a step (and a commit).
+    r.set_content(
+        Completion({{"content", nullptr},
+                    {"tool_calls", {Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})")}}})
+            .dump(),
+        "application/json");
+  }});
+  Json root = Root(dir, "run");
+  root["policy"]["base_url"] = server.base_url();
+  root["policy"]["requests_per_minute"] = 120;
+  root["jobs"] = {{"parallel", "auto"}};
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_OK_R(c);
+  EXPECT_EQ(c->parallel, jobs::kAutoParallel);
+  auto s = jobs::Run(*c, false, OpenAiHooks{});
+  ASSERT_FALSE(s.ok());
+  ASSERT_EQ(s.status().code(), Status::Code::kResourceExhausted) << s.status().ToString();
+  const std::vector<double> at = server.arrivals();
+  ASSERT_GE(at.size(), 10u);
+  const double t0 = at.front();
+  // After the first answers set the latency: [4 s, 14 s).
+  const double per_minute = Rate(at, t0 + 4, t0 + 13.5) * 60;
+  std::fprintf(stderr, "jobs.parallel auto, 2 s a request, limit 120/min: %.0f requests/min\n",
+               per_minute);
+  EXPECT_GE(per_minute, 100);
+  EXPECT_LE(per_minute, 132);
+  // Not a config anyone can misspell.
+  root["jobs"] = {{"parallel", "fast"}};
+  auto bad = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("jobs.parallel"), std::string::npos);
+}
+
 // tokens_per_minute with images, 8 episodes in flight (real clock, 5 s, 1 s
 // a request): the tokens the answers report reach at least 90% of the
 // limit, and not more than 110%. The fake bills each prompt as OpenAI

@@ -6,6 +6,7 @@
 #include <httplib.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <deque>
 #include <mutex>
@@ -146,6 +147,41 @@ TEST_F(OutageTest, AnOutagePausesTheRunAndItGoesOnWhereItWas) {
   }
 }
 
+// The same at full length on the real clock (45 s: run by hand with
+// --gtest_also_run_disabled_tests; too slow for every build).
+TEST_F(OutageTest, DISABLED_ARealFortyFiveSecondOutage) {
+  FakeServer server;
+  const auto start = std::chrono::steady_clock::now();
+  std::atomic<int> unavailable{0};
+  server.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    if (std::chrono::steady_clock::now() - start < std::chrono::seconds(45)) {
+      ++unavailable;
+      r.status = 503;
+      r.set_content(R"({"error":{"message":"The model is overloaded."}})", "application/json");
+      return;
+    }
+    Walk(q, r);
+  }});
+  auto c = jobs::RunConfig::FromJson(Root("run", server), "test.yaml");
+  ASSERT_TRUE(c.ok());
+  auto s = jobs::Run(*c, false, OpenAiHooks{});
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr,
+               "real 45 s outage, 8 episodes, 4 in flight: %d answered 503, %zu requests in all, "
+               "%d done, %d failed, %.1f s\n",
+               unavailable.load(), server.requests().size(), s->done, s->failed, took);
+  EXPECT_EQ(s->done, 8);
+  EXPECT_EQ(s->failed, 0);
+  const auto run = Episodes("run");
+  const auto clean = Undisturbed();
+  for (size_t i = 0; i < run.size(); ++i) {
+    EXPECT_EQ(run[i].failures, 0);
+    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
+  }
+}
+
 // Past policy.outage_wait_s (10 s, virtual) the run stops with
 // Unreachable, naming since when; nothing is marked failed, and the rerun
 // with the provider back resumes to an undisturbed run's results.
@@ -245,6 +281,44 @@ TEST_F(OutageTest, A503RetryAfterHoldsEveryRequestOfTheProcess) {
   }
   EXPECT_EQ(early, 0) << "requests sent within the 503's retry-after";
   EXPECT_GT(held_back, 0);
+}
+
+// One probe at a time: a request sent before the outage began, failing
+// after, does not let a second probe out (regression: in a real 45 s outage
+// two probes went out about 0.6 s apart every 7 s).
+TEST(RequestGateTest, OneProbeAtATime) {
+  double now = 0;
+  RequestGate gate(
+      OutageOptions{}, [&](double s) { now += s; }, [&] { return now; });
+  EXPECT_FALSE(gate.Unavailable(1, false));
+  EXPECT_FALSE(gate.Unavailable(2, false));
+  EXPECT_TRUE(gate.Unavailable(3, false));  // 3 in a row from 3 requests: an outage
+  EXPECT_TRUE(gate.outage().on);
+  ASSERT_TRUE(gate.Enter(nullptr, 1).ok());  // request 1 is the probe (after its delay)
+  EXPECT_GT(now, 0.0);
+  EXPECT_EQ(gate.outage().probes, 1);
+  EXPECT_TRUE(gate.Unavailable(4, false));  // sent before the outage, failing now
+  int asked = 0;
+  auto stop_soon = [&] { return ++asked > 3; };
+  EXPECT_EQ(gate.Enter(stop_soon, 2).code(), Status::Code::kCancelled);  // still held
+  EXPECT_TRUE(gate.Unavailable(1, false));  // the probe failed: the next may go
+  ASSERT_TRUE(gate.Enter(nullptr, 2).ok());
+  EXPECT_EQ(gate.outage().probes, 2);
+  gate.Open();  // it was answered
+  EXPECT_FALSE(gate.outage().on);
+  ASSERT_TRUE(gate.Enter(nullptr, 5).ok());
+}
+
+// One request's own retries alone do not make an outage (parallel 1 keeps
+// max_retries), unless it is out of them.
+TEST(RequestGateTest, OneRequestsOwnRetriesAreNotAnOutage) {
+  double now = 0;
+  RequestGate gate(
+      OutageOptions{}, [&](double s) { now += s; }, [&] { return now; });
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(gate.Unavailable(7, false));
+  EXPECT_FALSE(gate.outage().on);
+  EXPECT_TRUE(gate.Unavailable(7, true));
+  EXPECT_TRUE(gate.outage().on);
 }
 
 // Each request draws its own jitter: 8 policies retrying a 503 wait 8
