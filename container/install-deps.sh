@@ -42,8 +42,9 @@ PYTHON_PACKAGES=(
 TEST_PACKAGES=(
   # tests/
   libgtest-dev libgmock-dev
-  # tests/: the loopback OpenAI-compatible fake server
-  libcpp-httplib-dev
+  # tests/: the loopback OpenAI-compatible fake server; the openssl command
+  # makes the self-signed certificate of the TLS-refusal test (it skips without)
+  libcpp-httplib-dev openssl
   # tests/python: the Python module's tests
   python3-pytest
   # report/: LaTeX tables are checked to compile (booktabs is in -recommended),

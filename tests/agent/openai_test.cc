@@ -444,3 +444,42 @@ TEST_F(OpenAiTest, AHandshakeThatNeverFinishesIsCutAtTheConnectTimeout) {
 
 }  // namespace
 }  // namespace agnav::agent
+
+namespace agnav::agent {
+namespace {
+
+// A server whose certificate fails verification (self-signed here) is a
+// refusal of the config naming policy.base_url: no retry can get past it.
+TEST_F(OpenAiTest, ACertificateThatFailsVerificationIsARefusal) {
+  testing::TempDir dir;
+  const std::string key = dir / "key.pem", cert = dir / "cert.pem";
+  const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -keyout '" + key +
+                           "' -out '" + cert + "' -days 1 -subj /CN=agnav-test >/dev/null 2>&1";
+  if (std::system(make.c_str()) != 0) GTEST_SKIP() << "no openssl command to make a certificate";
+  httplib::SSLServer tls(cert.c_str(), key.c_str());
+  ASSERT_TRUE(tls.is_valid());
+  std::atomic<int> answered{0};
+  tls.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& r) {
+    ++answered;
+    r.set_content(Completion({{"content", "hi"}}).dump(), "application/json");
+  });
+  const int port = tls.bind_to_any_port("127.0.0.1");
+  std::thread serving([&] { tls.listen_after_bind(); });
+  while (!tls.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  OpenAiOptions o = Options();
+  o.base_url = "https://127.0.0.1:" + std::to_string(port) + "/v1";
+  auto p = NewOpenAiPolicy(o, Hooks());
+  ASSERT_OK_R(p);
+  auto r = Ask(p->get());
+  tls.stop();
+  serving.join();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kRefused) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("fix policy.base_url"), std::string::npos)
+      << r.status().message();
+  EXPECT_EQ(answered.load(), 0);
+  EXPECT_TRUE(sleeps_.empty());  // not retried
+}
+
+}  // namespace
+}  // namespace agnav::agent
