@@ -23,12 +23,13 @@ spec:
   parallelism: 8
   backoffLimitPerIndex: 3
   maxFailedIndexes: 8
-  # Exit 5 is agnav stopped by SIGTERM (eviction, node drain): not a failure,
-  # the index is simply started again and resumes.
+  # Exit 5 is agnav stopped by SIGTERM (eviction, node drain), exit 7 the
+  # provider unavailable for longer than policy.outage_wait_s: neither is a
+  # failure of the shard; the index is simply started again and resumes.
   podFailurePolicy:
     rules:
       - action: Ignore
-        onExitCodes: {containerName: agnav, operator: In, values: [5]}
+        onExitCodes: {containerName: agnav, operator: In, values: [5, 7]}
   template:
     spec:
       restartPolicy: Never
