@@ -403,7 +403,9 @@ class RunSession {
     auto_parallel_ = c_.parallel == kAutoParallel;
     const int k = std::max(
         1, std::min<int>(auto_parallel_ ? c_.max_parallel : c_.parallel, int(todo_.size())));
-    target_ = auto_parallel_ ? 1 : k;  // auto: one until an answer's latency is known
+    // auto: one until an answer's latency is known; a policy with no rate
+    // limits to use (oracle, random, replay) runs them all.
+    target_ = auto_parallel_ && shared_.limiter ? 1 : k;
     {
       std::vector<std::thread> threads;
       std::thread monitor([this] { WatchProvider(); });
@@ -469,7 +471,17 @@ class RunSession {
         if (t > 0) tokens_per_call_ = tokens_per_call_ < 0 ? t : 0.8 * tokens_per_call_ + 0.2 * t;
       }
     }
-    if (latency_s_ < 0 || !shared_.limiter) return;
+    const int most = std::min<int>(c_.max_parallel, int(todo_.size()));
+    if (latency_s_ < 0) {
+      // Only answers from the cache so far (a resume, a replay): they use no
+      // limit, so as many as allowed; the first real call sets the pace.
+      if (target_ != most && !s.vlm_calls.empty()) {
+        target_ = most;
+        slots_cv_.notify_all();
+      }
+      return;
+    }
+    if (!shared_.limiter) return;
     double rate = -1;  // requests a second the limits allow
     if (shared_.limiter->requests_per_minute() > 0)
       rate = shared_.limiter->requests_per_minute() / 60;
@@ -477,7 +489,6 @@ class RunSession {
       const double by_tokens = shared_.limiter->tokens_per_minute() / 60 / tokens_per_call_;
       rate = rate < 0 ? by_tokens : std::min(rate, by_tokens);
     }
-    const int most = std::min<int>(c_.max_parallel, int(todo_.size()));
     const int want = rate < 0 ? most : int(std::ceil(rate * (latency_s_ + 0.05) * 1.25));
     const int target = std::max(1, std::min(most, want));
     if (target != target_) {

@@ -31,6 +31,23 @@ TEST_F(RunTest, OracleSucceedsAndRandomDoesNot) {
   EXPECT_LE(random->aggregate["success"].template get<double>(), 0.25) << random->aggregate.dump();
 }
 
+// jobs.parallel: auto with a policy that has no rate limits to use (here
+// the random policy) runs jobs.max_parallel at a time, not one.
+TEST_F(RunTest, ParallelAutoWithoutLimitsRunsMaxParallel) {
+  auto c = Config("random", "auto");
+  ASSERT_OK_R(c);
+  c->parallel = kAutoParallel;
+  c->max_parallel = 4;
+  auto s = jobs::Run(*c, false);
+  ASSERT_OK_R(s);
+  EXPECT_EQ(s->done, 20);
+  auto fixed = Config("random", "fixed");
+  ASSERT_OK_R(fixed);
+  auto f = jobs::Run(*fixed, false);
+  ASSERT_OK_R(f);
+  EXPECT_EQ(s->aggregate, f->aggregate);  // the same episodes, however many at a time
+}
+
 TEST_F(RunTest, SecondRunSkipsFinishedEpisodesAndAnotherConfigIsRefused) {
   auto c = Config("random", "again");
   ASSERT_OK_R(c);
