@@ -57,14 +57,23 @@ policy:
   # Transport: changing these resumes the run (they are not its identity).
   base_url: https://api.openai.com/v1
   api_key_env: OPENAI_API_KEY
-  timeout_s: 120
+  timeout_s: 600                  # per attempt: a reasoning model may think for minutes
+  connect_timeout_s: 10           # the TCP and TLS handshakes alone
   max_retries: 6
+  outage_wait_s: 1800             # an outage is waited out this long, then exit 7 (rerun to resume)
   requests_per_minute: 60         # the whole run's: n shards take 1/n each (limits_per: run)
   tokens_per_minute: 0            # 0 = no limit
   price:                          # USD per million tokens (check your provider's page)
     input_per_mtok: 1.25
     cached_input_per_mtok: 0.125
     output_per_mtok: 10.0
+
+jobs:
+  # auto: as many episodes in flight as the rate limits above can use, from
+  # the latency measured (about 10 s a request: ~12 at 60 a minute), at most
+  # max_parallel; an integer fixes it (--parallel K overrides).
+  parallel: auto
+  max_parallel: 32
 
 cache:
   # path: cache/responses.sqlite  # default: <run_dir>/responses.sqlite

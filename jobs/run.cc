@@ -2,6 +2,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -9,12 +11,15 @@
 #include <set>
 #include <thread>
 
+#include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
 #include "base/progress.h"
+#include "base/redact.h"
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
+#include "base/utf8.h"
 #include "jobs/episode_sets.h"
 #include "jobs/run_lock.h"
 #include "jobs/scene_cache.h"
@@ -57,13 +62,18 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   if (r.Has("episodes") && root["episodes"].is_string()) {
     std::string value;
     RETURN_IF_ERROR(r.Get("episodes", &value));
-    const std::string file = sources && sources->count("episodes") ? sources->at("episodes")
-                                                                   : origin;
+    const std::string file =
+        sources && sources->count("episodes") ? sources->at("episodes") : origin;
     const std::string dir =
         file == "--set" ? std::string() : std::filesystem::path(file).parent_path().string();
     ASSIGN_OR_RETURN(c.episodes, ResolveEpisodeSet(value, dir, file));
   } else {
     RETURN_IF_ERROR(r.Get("episodes", &c.episodes));
+    // An explicit empty selection is not "all" (empty means all inside).
+    if (r.Has("episodes") && root["episodes"].is_array() && c.episodes.empty()) {
+      return Status::InvalidArgument(origin + ": key 'episodes' is an empty list: list episode " +
+                                     "ids, or write 'all' for the whole split");
+    }
     std::set<int64_t> unique(c.episodes.begin(), c.episodes.end());
     if (unique.size() != c.episodes.size()) {
       return Status::InvalidArgument(origin + ": key 'episodes' lists an episode twice");
@@ -86,16 +96,30 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(policy.Finish());
   ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
   RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
-  RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
+  if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
+    std::string text;
+    RETURN_IF_ERROR(jobs.Get("parallel", &text));
+    if (text != "auto") {
+      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024] " +
+                                     "or auto, not '" + text + "'");
+    }
+    c.parallel = kAutoParallel;
+  } else {
+    RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
+    if (c.parallel < 1 || c.parallel > 1024) {
+      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024] or auto");
+    }
+  }
+  RETURN_IF_ERROR(jobs.Get("max_parallel", &c.max_parallel));
+  if (c.max_parallel < 1 || c.max_parallel > 1024) {
+    return Status::InvalidArgument(origin + ": jobs.max_parallel must be in [1, 1024]");
+  }
   RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
   RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
   RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
   RETURN_IF_ERROR(jobs.Finish());
   if (c.shards < 0 || c.shards > 100000) {
     return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
-  }
-  if (c.parallel < 1 || c.parallel > 1024) {
-    return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024]");
   }
   if (c.max_attempts < 1)
     return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
@@ -252,10 +276,10 @@ std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, 
                                                  const agent::OpenAiHooks& hooks) {
   const double share = o.limits_per == agent::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
   if (share < 1 && (o.requests_per_minute > 0 || o.tokens_per_minute > 0)) {
-    log::Info("shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
-              "(policy.limits_per: run)",
-              shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share,
-              shard.count);
+    log::Info(
+        "shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
+        "(policy.limits_per: run)",
+        shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share, shard.count);
   }
   return std::make_shared<agent::RateLimiter>(
       o.requests_per_minute * share, o.tokens_per_minute * share, hooks.sleep, hooks.clock);
@@ -307,7 +331,8 @@ void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   plan->run_dir = c.run_dir;
   plan->shard = shard;
   plan->store = dir + "/" + shard.StoreFileName();
-  const bool cached = c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
+  const bool cached =
+      c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
   plan->cache =
       !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
 }
@@ -379,14 +404,118 @@ class RunSession {
     render_pool_ = render::NewRenderPool(c_.render.threads);
     scenes_ = std::make_unique<SceneCache>(selection_.dataset.get(),
                                            static_cast<size_t>(c_.scene_cache_mb) << 20);
-    const int k = std::max(1, std::min<int>(c_.parallel, static_cast<int>(todo_.size())));
+    auto_parallel_ = c_.parallel == kAutoParallel;
+    const int k = std::max(
+        1, std::min<int>(auto_parallel_ ? c_.max_parallel : c_.parallel, int(todo_.size())));
+    // auto: one until an answer's latency is known; a policy with no rate
+    // limits to use (oracle, random, replay) runs them all.
+    target_ = auto_parallel_ && shared_.limiter ? 1 : k;
     {
       std::vector<std::thread> threads;
+      std::thread monitor([this] { WatchProvider(); });
       for (int i = 1; i < k; ++i) threads.emplace_back([this] { Worker(); });
       Worker();
       for (auto& t : threads) t.join();
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        workers_done_ = true;
+      }
+      watch_cv_.notify_all();
+      monitor.join();
     }
     return Finish();
+  }
+
+  // While the workers run: an outage of the provider (agent/endpoint.h) on
+  // the progress line and in the store (`agnav status` shows it), cleared
+  // when the provider answers again. Left in the store when the run ends
+  // waiting (exit 7), so status says since when.
+  void WatchProvider() {
+    if (!shared_.gate) return;
+    agent::RequestGate::OutageState shown;
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!workers_done_) {
+      lock.unlock();
+      const agent::RequestGate::OutageState now = shared_.gate->outage();
+      if (now.on != shown.on || now.probes != shown.probes) {
+        const std::string text = now.on ? "waiting for the provider since " + now.since_utc + " (" +
+                                              std::to_string(now.probes) + " probes)"
+                                        : "";
+        Status s = store_->SetRunInfo(
+            "provider_outage",
+            now.on ? Json{{"since", now.since_utc}, {"probes", now.probes}}.dump() : "");
+        if (!s.ok()) log::Warn("{}: {}", store_path_, s.message());
+        {
+          std::lock_guard<std::mutex> g(mu_);
+          provider_wait_ = text;
+          progress_->SetDetail(Detail());
+        }
+        progress_->Refresh();
+        shown = now;
+      }
+      lock.lock();
+      watch_cv_.wait_for(lock, std::chrono::milliseconds(250));
+    }
+  }
+
+  // jobs.parallel: auto. From the latency of the step's model calls (a
+  // moving average) and the tokens they used: enough episodes in flight to
+  // send at the run's limits (each episode has one request out at a time),
+  // a quarter more for the harness's own time, at most jobs.max_parallel;
+  // with no limit set, jobs.max_parallel. REQUIRES: mu_ held.
+  void Retarget(const store::StepRecord& s) {
+    for (const Json& call : s.vlm_calls) {
+      if (call.value("cached", false)) continue;
+      const Json& lat = call.value("latency_s", Json());
+      if (!lat.is_number() || !(lat.get<double>() >= 0)) continue;
+      latency_s_ = latency_s_ < 0 ? lat.get<double>() : 0.8 * latency_s_ + 0.2 * lat.get<double>();
+      const Json& usage = call.value("usage", Json());
+      if (usage.is_object()) {
+        const double t = usage.value("prompt_tokens", 0.0) + usage.value("completion_tokens", 0.0);
+        if (t > 0) tokens_per_call_ = tokens_per_call_ < 0 ? t : 0.8 * tokens_per_call_ + 0.2 * t;
+      }
+    }
+    const int most = std::min<int>(c_.max_parallel, int(todo_.size()));
+    if (latency_s_ < 0) {
+      // Only answers from the cache so far (a resume, a replay): they use no
+      // limit, so as many as allowed; the first real call sets the pace.
+      if (target_ != most && !s.vlm_calls.empty()) {
+        target_ = most;
+        slots_cv_.notify_all();
+      }
+      return;
+    }
+    if (!shared_.limiter) return;
+    double rate = -1;  // requests a second the limits allow
+    if (shared_.limiter->requests_per_minute() > 0)
+      rate = shared_.limiter->requests_per_minute() / 60;
+    if (shared_.limiter->tokens_per_minute() > 0 && tokens_per_call_ > 0) {
+      const double by_tokens = shared_.limiter->tokens_per_minute() / 60 / tokens_per_call_;
+      rate = rate < 0 ? by_tokens : std::min(rate, by_tokens);
+    }
+    const int want = rate < 0 ? most : int(std::ceil(rate * (latency_s_ + 0.05) * 1.25));
+    const int target = std::max(1, std::min(most, want));
+    if (target != target_) {
+      log::Debug("jobs.parallel auto: {} episodes in flight ({:.2f} s a request)", target,
+                 latency_s_);
+      target_ = target;
+      slots_cv_.notify_all();
+    }
+  }
+
+  // The progress line's detail. REQUIRES: mu_ held.
+  std::string Detail() const {
+    std::string d = ProgressDetail(summary_, in_flight_);
+    if (shared_.limiter && shared_.limiter->requests_per_minute() > 0 && run_time_.Seconds() > 1) {
+      char buf[96];
+      std::snprintf(buf, sizeof(buf), ", %.0f requests/min (limit %g)",
+                    double(summary_.requests) * 60 / run_time_.Seconds(),
+                    shared_.limiter->requests_per_minute());
+      d += buf;
+    }
+    if (auto_parallel_) d += " (jobs.parallel auto: " + std::to_string(target_) + ")";
+    if (!provider_wait_.empty()) d += ", " + provider_wait_;
+    return d;
   }
 
  private:
@@ -405,7 +534,10 @@ class RunSession {
     summary_.shard = shard.ToString();
     if (c_.policy.type == agent::PolicyType::kOpenAi) {
       if (!shared_.limiter) shared_.limiter = ShardLimiter(c_.policy.openai, shard, shared_);
-      if (!shared_.gate) shared_.gate = std::make_shared<agent::RequestGate>();
+      if (!shared_.gate) {
+        shared_.gate = std::make_shared<agent::RequestGate>(c_.policy.openai.Outage(),
+                                                            shared_.sleep, shared_.clock);
+      }
     }
     auto outer = shared_.cancelled;
     shared_.cancelled = [outer, this] { return ShouldStop() || (outer && outer()); };
@@ -455,6 +587,7 @@ class RunSession {
     RETURN_IF_ERROR(StoreIdentity(store_.get(), config_sha, selection_.manifest, selection_.shard,
                                   c_.max_attempts));
     RETURN_IF_ERROR(store_->SetRunInfo("location", c_.LocationJson().dump()));
+    RETURN_IF_ERROR(store_->SetRunInfo("provider_outage", ""));  // an earlier start's
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store_->Episodes());
     for (auto& e : state) status_[e.episode_id] = e;
     return Status::Ok();
@@ -517,10 +650,12 @@ class RunSession {
             std::lock_guard<std::mutex> lock(mu_);
             CountCalls(s, &summary_);
             ++summary_.decision_steps;
-            progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+            if (auto_parallel_) Retarget(s);
+            progress_->SetDetail(Detail());
           }
           progress_->Refresh();
-          if (ShouldStop()) return Status::Cancelled("stopped after step " + std::to_string(s.step));
+          if (ShouldStop())
+            return Status::Cancelled("stopped after step " + std::to_string(s.step));
           return Status::Ok();
         });
     *nav_limit_hits = query->limit_hits();
@@ -555,16 +690,17 @@ class RunSession {
         return false;  // left running: it restarts, replayed from the cache
       }
       if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
-          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss) {
-        // The store, the quota, a refusal of every request or a damaged file
-        // (the cache, the dataset): stop now; the episode is not charged and
-        // restarts on the next start.
+          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss ||
+          st.code() == Status::Code::kUnreachable) {
+        // The store, the quota, a refusal of every request, an outage past
+        // policy.outage_wait_s or a damaged file (the cache, the dataset):
+        // stop now; the episode is not charged and restarts on the next start.
         stopping_ = true;
         return st;
       }
       rec.status = store::kEpisodeFailed;
       rec.end_reason = "error";
-      rec.error = st.message();
+      rec.error = ValidUtf8(Redact(st.message()));
       rec.metrics = nullptr;
       ++rec.failures;  // as FinishEpisode counts it
       log::Error("episode {}: {}", ep.episode_id, rec.error);
@@ -599,20 +735,42 @@ class RunSession {
 
   void Worker() {
     while (!ShouldStop()) {
-      const size_t i = next_++;
-      if (i >= todo_.size()) return;
+      // No new episode starts while the provider is out.
+      if (shared_.gate) {
+        Status held = shared_.gate->HoldWhileOutage([this] { return ShouldStop(); });
+        if (held.code() == Status::Code::kUnreachable) {
+          std::lock_guard<std::mutex> lock(mu_);
+          stopping_ = true;
+          if (fatal_.ok()) fatal_ = held;
+          return;
+        }
+        if (!held.ok()) return;
+      }
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        // jobs.parallel: auto: no more in flight than the rate limits can use.
+        std::unique_lock<std::mutex> lock(mu_);
+        while (in_flight_ >= target_ && !ShouldStop()) {
+          slots_cv_.wait_for(lock, std::chrono::milliseconds(200));
+        }
+        if (ShouldStop()) return;
         ++in_flight_;
+      }
+      const size_t i = next_++;
+      if (i >= todo_.size()) {
+        std::lock_guard<std::mutex> lock(mu_);
+        --in_flight_;
+        slots_cv_.notify_all();
+        return;
       }
       Result<bool> finished = RunOne(*todo_[i]);
       std::lock_guard<std::mutex> lock(mu_);
       --in_flight_;
+      slots_cv_.notify_all();
       if (!finished.ok()) {
         stopping_ = true;  // no worker starts or pays for anything more
         if (fatal_.ok()) fatal_ = finished.status();
       }
-      progress_->SetDetail(ProgressDetail(summary_, in_flight_));
+      progress_->SetDetail(Detail());
       if (finished.ok() && *finished) progress_->Add();
     }
   }
@@ -659,10 +817,19 @@ class RunSession {
   std::unique_ptr<ThreadPool> render_pool_;
   std::unique_ptr<SceneCache> scenes_;
   std::atomic<bool> stopping_{false};  // a fatal error or a stop signal: no new work
-  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_
+  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_, provider_wait_, workers_done_
+  std::condition_variable watch_cv_;
   std::map<int64_t, store::RunEpisode> status_;
   Status fatal_;
   int in_flight_ = 0;
+  std::string provider_wait_;         // "waiting for the provider since T (N probes)", or ""
+  std::condition_variable slots_cv_;  // in_flight_ fell below target_, or target_ changed
+  bool auto_parallel_ = false;
+  int target_ = 1;               // episodes in flight at most (guarded by mu_)
+  double latency_s_ = -1;        // moving average of a model call's latency (-1: none yet)
+  double tokens_per_call_ = -1;  // ... and of its tokens
+  Stopwatch run_time_;
+  bool workers_done_ = false;
   std::atomic<size_t> next_{0};
 };
 

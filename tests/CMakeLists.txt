@@ -22,7 +22,7 @@ add_library(agnav_fake_openai STATIC fake_openai.cc)
 target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
-  base/progress_test.cc base/png_test.cc base/thread_pool_test.cc
+  base/progress_test.cc base/png_test.cc base/thread_pool_test.cc base/redact_test.cc base/utf8_test.cc
   LIBS agnav::base)
 agnav_test(store_test SOURCES
   store/sqlite_test.cc store/pack_test.cc store/dataset_test.cc store/run_store_test.cc
@@ -48,13 +48,14 @@ target_include_directories(nav_test PRIVATE /usr/include/recastnavigation)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
 find_library(TEST_STB_LIB stb REQUIRED)
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
+  agent/tokens_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
-agnav_test(boundary_test SOURCES agent/boundary_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(boundary_test SOURCES agent/boundary_test.cc agent/outage_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Damaged stores, a full disk, an unwritable cache, against the fake server.
 agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Runs killed with -9 and stopped with signals, against the fake server.

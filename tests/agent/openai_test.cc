@@ -2,9 +2,13 @@
 // (cpp-httplib, started by the test), over real HTTP through libcurl.
 #include "agent/openai_policy.h"
 
+#include <arpa/inet.h>
 #include <httplib.h>
+#include <netinet/in.h>
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +21,7 @@
 #include <thread>
 
 #include "base/base64.h"
+#include "base/clock.h"
 #include "base/file.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
@@ -107,11 +112,12 @@ TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
   ASSERT_OK_R(r);
   EXPECT_EQ(r->attempts, 4);
   EXPECT_EQ(r->message["tool_calls"][0]["id"], "c1");
-  // retry-after (s), then the backoff 0.5 s x 2^1, then retry-after-ms.
+  // retry-after (s), then the backoff 0.5 s x 2^1, then retry-after-ms of
+  // 250, below the exponential floor 0.5 s x 2^2: the floor.
   ASSERT_EQ(sleeps_.size(), 3u);
   EXPECT_DOUBLE_EQ(sleeps_[0], 2.0);
   EXPECT_DOUBLE_EQ(sleeps_[1], 1.0);
-  EXPECT_DOUBLE_EQ(sleeps_[2], 0.25);
+  EXPECT_DOUBLE_EQ(sleeps_[2], 2.0);
   // (1000 - 400) x 2 + 400 x 0.5 + 50 x 8 per million.
   EXPECT_NEAR(r->usage["cost_usd"].get<double>(), (600 * 2.0 + 400 * 0.5 + 50 * 8.0) / 1e6, 1e-15);
   auto requests = server_.requests();
@@ -159,13 +165,15 @@ TEST_F(OpenAiTest, AStalledResponseHitsTheTimeoutAndIsRetried) {
   OpenAiOptions o = Options();
   o.timeout_s = 0.3;
   o.max_retries = 1;
+  o.outage_wait_s = 0;  // out of its retries, the provider is out: the run stops at once
   auto p = NewOpenAiPolicy(o, Hooks());
   auto start = std::chrono::steady_clock::now();
   auto r = Ask(p->get());
   double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), Status::Code::kDeadlineExceeded) << r.status().ToString();
-  EXPECT_NE(r.status().message().find("gave up after 2 attempts"), std::string::npos);
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("no complete answer within"), std::string::npos)
+      << r.status().message();
   EXPECT_EQ(server_.requests().size(), 2u);
   EXPECT_LT(took, 1.4);  // each attempt was cut at 0.3 s, not left to the 1.5 s stall
 }
@@ -175,6 +183,7 @@ TEST_F(OpenAiTest, TheLastAttemptDoesNotPromiseARetry) {
   server_.Script({Respond(500, {{"error", {{"message", "boom"}}}})});
   OpenAiOptions o = Options();
   o.max_retries = 2;
+  o.outage_wait_s = 0;
   std::ostringstream log_text;
   auto previous = spdlog::default_logger();
   auto capture = std::make_shared<spdlog::logger>(
@@ -184,7 +193,8 @@ TEST_F(OpenAiTest, TheLastAttemptDoesNotPromiseARetry) {
   auto r = Ask(p->get());
   spdlog::set_default_logger(previous);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("gave up after 3 attempts"), std::string::npos);
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("HTTP 500"), std::string::npos) << r.status().message();
   const std::string text = log_text.str();
   EXPECT_NE(text.find("(attempt 2 of 3); retrying in"), std::string::npos) << text;
   EXPECT_EQ(text.find("(attempt 3 of 3); retrying"), std::string::npos) << text;
@@ -369,6 +379,106 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   ASSERT_OK_R(resumed);
   EXPECT_EQ(resumed->done, 2);
   EXPECT_EQ(resumed->failed, 0);
+}
+
+}  // namespace
+}  // namespace agnav::agent
+
+namespace agnav::agent {
+namespace {
+
+// policy.request_deadline_s ends a request's own retries (here, of a
+// malformed answer) however many max_retries would allow.
+TEST_F(OpenAiTest, ADeadlineEndsARequestsOwnRetries) {
+  server_.Script({[](const httplib::Request&, httplib::Response& r) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    r.set_content("<html>not JSON</html>", "application/json");
+  }});
+  OpenAiOptions o = Options();
+  o.max_retries = 50;
+  o.request_deadline_s = 1;
+  o.backoff_initial_s = 0.1;
+  o.backoff_max_s = 0.1;
+  OpenAiHooks h;  // real sleeps: the deadline is the request's own time
+  h.cancelled = [] { return false; };
+  auto p = NewOpenAiPolicy(o, h);
+  ASSERT_OK_R(p);
+  Stopwatch took;
+  auto r = Ask(p->get());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("policy.request_deadline_s (1 s)"), std::string::npos)
+      << r.status().message();
+  EXPECT_LT(took.Seconds(), 2.0);
+  EXPECT_LE(server_.requests().size(), 5u);
+}
+
+// A server that takes the connection and never finishes the TLS handshake
+// is cut at connect_timeout_s, not left to timeout_s.
+TEST_F(OpenAiTest, AHandshakeThatNeverFinishesIsCutAtTheConnectTimeout) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  ASSERT_EQ(::listen(fd, 8), 0);  // the kernel completes TCP; nobody ever speaks TLS
+  socklen_t len = sizeof(addr);
+  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  OpenAiOptions o = Options();
+  o.base_url = "https://127.0.0.1:" + std::to_string(ntohs(addr.sin_port)) + "/v1";
+  o.timeout_s = 60;
+  o.connect_timeout_s = 0.5;
+  o.max_retries = 0;
+  o.outage_wait_s = 0;
+  auto p = NewOpenAiPolicy(o, Hooks());
+  ASSERT_OK_R(p);
+  Stopwatch took;
+  auto r = Ask(p->get());
+  ::close(fd);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kUnreachable) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("connect_timeout_s 0.5"), std::string::npos)
+      << r.status().message();
+  EXPECT_LT(took.Seconds(), 3.0);
+}
+
+}  // namespace
+}  // namespace agnav::agent
+
+namespace agnav::agent {
+namespace {
+
+// A server whose certificate fails verification (self-signed here) is a
+// refusal of the config naming policy.base_url: no retry can get past it.
+TEST_F(OpenAiTest, ACertificateThatFailsVerificationIsARefusal) {
+  testing::TempDir dir;
+  const std::string key = dir / "key.pem", cert = dir / "cert.pem";
+  const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -keyout '" + key +
+                           "' -out '" + cert + "' -days 1 -subj /CN=agnav-test >/dev/null 2>&1";
+  if (std::system(make.c_str()) != 0) GTEST_SKIP() << "no openssl command to make a certificate";
+  httplib::SSLServer tls(cert.c_str(), key.c_str());
+  ASSERT_TRUE(tls.is_valid());
+  std::atomic<int> answered{0};
+  tls.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& r) {
+    ++answered;
+    r.set_content(Completion({{"content", "hi"}}).dump(), "application/json");
+  });
+  const int port = tls.bind_to_any_port("127.0.0.1");
+  std::thread serving([&] { tls.listen_after_bind(); });
+  while (!tls.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  OpenAiOptions o = Options();
+  o.base_url = "https://127.0.0.1:" + std::to_string(port) + "/v1";
+  auto p = NewOpenAiPolicy(o, Hooks());
+  ASSERT_OK_R(p);
+  auto r = Ask(p->get());
+  tls.stop();
+  serving.join();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Status::Code::kRefused) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("fix policy.base_url"), std::string::npos)
+      << r.status().message();
+  EXPECT_EQ(answered.load(), 0);
+  EXPECT_TRUE(sleeps_.empty());  // not retried
 }
 
 }  // namespace

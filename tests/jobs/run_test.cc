@@ -36,6 +36,23 @@ TEST_F(RunTest, OracleSucceedsAndRandomDoesNot) {
   EXPECT_LE(random->aggregate["success"].template get<double>(), 0.25) << random->aggregate.dump();
 }
 
+// jobs.parallel: auto with a policy that has no rate limits to use (here
+// the random policy) runs jobs.max_parallel at a time, not one.
+TEST_F(RunTest, ParallelAutoWithoutLimitsRunsMaxParallel) {
+  auto c = Config("random", "auto");
+  ASSERT_OK_R(c);
+  c->parallel = kAutoParallel;
+  c->max_parallel = 4;
+  auto s = jobs::Run(*c, false);
+  ASSERT_OK_R(s);
+  EXPECT_EQ(s->done, 20);
+  auto fixed = Config("random", "fixed");
+  ASSERT_OK_R(fixed);
+  auto f = jobs::Run(*fixed, false);
+  ASSERT_OK_R(f);
+  EXPECT_EQ(s->aggregate, f->aggregate);  // the same episodes, however many at a time
+}
+
 TEST_F(RunTest, SecondRunSkipsFinishedEpisodesAndAnotherConfigIsRefused) {
   auto c = Config("random", "again");
   ASSERT_OK_R(c);
@@ -156,6 +173,10 @@ TEST_F(RunTest, BadConfigsNameTheKey) {
   EXPECT_NE(bad.status().message().find("sim.veiws"), std::string::npos) << bad.status().message();
   root = {{"dataset", "x"}, {"run_dir", "y"}, {"episodes", {1, "two"}}};
   EXPECT_NE(RunConfig::FromJson(root, "run.yaml").status().message().find("episodes"),
+            std::string::npos);
+  // An explicit empty selection is an error, not the whole split.
+  root = {{"dataset", "x"}, {"run_dir", "y"}, {"episodes", Json::array()}};
+  EXPECT_NE(RunConfig::FromJson(root, "run.yaml").status().message().find("empty list"),
             std::string::npos);
   root = {{"dataset", "x"}, {"run_dir", "y"}, {"policy", {{"type", "gpt"}}}};
   EXPECT_FALSE(RunConfig::FromJson(root, "run.yaml").ok());
