@@ -5,8 +5,8 @@
 #pragma once
 
 #include <array>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <vector>
 
