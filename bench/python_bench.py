@@ -34,7 +34,9 @@ def bench_env(ds, scene, n):
                 env.reset()
             env.step(agnav.vlnce.TURN_LEFT)
         env_s.append(time.perf_counter() - t0)
-        cpp_s.append(env._rgb._render_seconds(n) + env._depth._render_seconds(n))
+        cpp_s.append(sum(env._sim._render_seconds(n, c["width"], c["height"], c["hfov"],
+                                                  c["position_y"])
+                         for c in (env.config["rgb"], env.config["depth"])))
     cpp, py = min(cpp_s), min(env_s)
     return {"env_step_rate_hz": n / py, "env_cpp_rate_hz": n / cpp, "env_step_over_cpp": cpp / py}
 

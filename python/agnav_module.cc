@@ -24,6 +24,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "agent/images.h"
@@ -174,51 +175,29 @@ class PathFinder {
  public:
   explicit PathFinder(std::shared_ptr<SceneState> s) : s_(std::move(s)) {}
   double GeodesicDistance(const py::handle& a, const py::handle& b) {
-    const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
-    SceneLock lock(s_->mu);
-    py::gil_scoped_release free;
-    nav::GeodesicPath p = s_->query->Geodesic(from, {to});
+    nav::GeodesicPath p = Path(ToVec3(a, "a"), {ToVec3(b, "b")});
     return p.reachable ? p.distance_m : std::numeric_limits<double>::infinity();
   }
   py::list FindPath(const py::handle& a, const py::handle& b) {
-    const Vec3 from = ToVec3(a, "a"), to = ToVec3(b, "b");
-    nav::GeodesicPath p;
-    {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
-      p = s_->query->Geodesic(from, {to});
-    }
+    nav::GeodesicPath p = Path(ToVec3(a, "a"), {ToVec3(b, "b")});
     return p.reachable ? PointList(p.points) : py::list();
   }
-  py::object SnapPoint(const py::handle& p) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    const nav::Snap s = s_->query->SnapPoint(point);
-    if (!s.found) {
-      const double nan = std::numeric_limits<double>::quiet_NaN();
-      return py::make_tuple(nan, nan, nan);
-    }
-    return py::make_tuple(s.point[0], s.point[1], s.point[2]);
-  }
+  py::tuple SnapPoint(const py::handle& p) { return SnapPointOnIsland(p, -1); }
   bool IsNavigable(const py::handle& p, double max_y_delta) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    return s_->query->IsNavigable(point, max_y_delta);
+    return AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
+      return q.IsNavigable(x, max_y_delta);
+    });
   }
   double IslandRadius(const py::handle& p) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    return s_->query->IslandRadius(point);
+    return AtPoint(p, [](const nav::NavQuery& q, const Vec3& x) { return q.IslandRadius(x); });
   }
   double DistanceToClosestObstacle(const py::handle& p, double max_search_radius) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    return s_->query->DistanceToClosestObstacle(point, max_search_radius);
+    return AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
+      return q.DistanceToClosestObstacle(x, max_search_radius);
+    });
   }
   int Island(const py::handle& p) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    return s_->query->IslandAt(point);
+    return AtPoint(p, [](const nav::NavQuery& q, const Vec3& x) { return q.IslandAt(x); });
   }
 
   // --- habitat-sim's PathFinder (agnav.habitat wraps these) ---------------
@@ -229,12 +208,7 @@ class PathFinder {
     const Vec3 from = ToVec3(start, "requested_start");
     std::vector<Vec3> goals;
     for (const py::handle& e : ends) goals.push_back(ToVec3(e, "requested end"));
-    nav::GeodesicPath p;
-    {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
-      p = s_->query->Geodesic(from, goals);
-    }
+    nav::GeodesicPath p = Path(from, goals);
     if (!p.reachable) return py::make_tuple(std::numeric_limits<double>::infinity(), py::list());
     return py::make_tuple(p.distance_m, PointList(p.points));
   }
@@ -245,9 +219,9 @@ class PathFinder {
     return py::make_tuple(r[0], r[1], r[2]);
   }
   py::tuple SnapPointOnIsland(const py::handle& p, int island) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    const nav::Snap s = s_->query->SnapPointOnIsland(point, island);
+    const nav::Snap s = AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
+      return q.SnapPointOnIsland(x, island);
+    });
     if (!s.found) {
       const double nan = std::numeric_limits<double>::quiet_NaN();
       return py::make_tuple(nan, nan, nan);
@@ -271,9 +245,9 @@ class PathFinder {
     s_->rng = seed;
   }
   py::tuple ClosestObstacle(const py::handle& p, double max_search_radius) {
-    const Vec3 point = ToVec3(p, "point");
-    SceneLock lock(s_->mu);
-    const nav::ObstacleHit h = s_->query->ClosestObstacle(point, max_search_radius);
+    const nav::ObstacleHit h = AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
+      return q.ClosestObstacle(x, max_search_radius);
+    });
     return py::make_tuple(py::make_tuple(h.position[0], h.position[1], h.position[2]),
                           py::make_tuple(h.normal[0], h.normal[1], h.normal[2]), h.distance_m);
   }
@@ -320,6 +294,20 @@ class PathFinder {
   }
 
  private:
+  // The shortest path from `from` to the nearest goal, under the lock with
+  // the GIL released.
+  nav::GeodesicPath Path(const Vec3& from, const std::vector<Vec3>& goals) {
+    SceneLock lock(s_->mu);
+    py::gil_scoped_release free;
+    return s_->query->Geodesic(from, goals);
+  }
+  // fn(query, point) for a point given from Python, under the lock.
+  template <typename Fn>
+  std::invoke_result_t<Fn, const nav::NavQuery&, const Vec3&> AtPoint(const py::handle& p, Fn fn) {
+    const Vec3 point = ToVec3(p, "point");
+    SceneLock lock(s_->mu);
+    return fn(*s_->query, point);
+  }
   std::shared_ptr<SceneState> s_;
 };
 
@@ -460,14 +448,13 @@ class Simulator {
                           s_->pose.yaw);
   }
 
-  py::dict GetObservations() {
-    render::Observation obs;
-    {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
-      obs = s_->renderer->Render(s_->rig, s_->pose);
-    }
-    return ObservationDict(std::move(obs));
+  py::dict GetObservations() { return RenderDict(s_->rig); }
+
+  // One straight-ahead view of its own size, field of view and height at the
+  // agent's pose, from the same loaded scene (agnav.vlnce's RGB and depth
+  // sensors, which differ from the rig and from each other).
+  py::dict GetView(int width, int height, double hfov_deg, double camera_height_m) {
+    return RenderDict(OneView(width, height, hfov_deg, camera_height_m));
   }
 
   bool Step(const std::string& action) {
@@ -546,14 +533,16 @@ class Simulator {
     return PlanDict(p);
   }
 
-  // C++ rendering of the same rig `n` times at the current pose, for the
-  // Python/C++ benchmark; returns seconds.
-  double RenderSeconds(int n) {
+  // C++ rendering of the rig (or, with width > 0, of that one view) `n`
+  // times at the current pose, for the Python/C++ benchmark; returns seconds.
+  double RenderSeconds(int n, int width, int height, double hfov_deg, double camera_height_m) {
+    const render::Rig rig =
+        width > 0 ? OneView(width, height, hfov_deg, camera_height_m) : s_->rig;
     SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     render::Observation obs;
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < n; ++i) s_->renderer->RenderInto(s_->rig, s_->pose, &obs);
+    for (int i = 0; i < n; ++i) s_->renderer->RenderInto(rig, s_->pose, &obs);
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
@@ -587,6 +576,25 @@ class Simulator {
       throw py::value_error("view must be in [0, " + std::to_string(s_->rig.views - 1) +
                             "] and u, v in [0, 1]");
     }
+  }
+  py::dict RenderDict(const render::Rig& rig) {
+    render::Observation obs;
+    {
+      SceneLock lock(s_->mu);
+      py::gil_scoped_release free;
+      obs = s_->renderer->Render(rig, s_->pose);
+    }
+    return ObservationDict(std::move(obs));
+  }
+  static render::Rig OneView(int width, int height, double hfov_deg, double camera_height_m) {
+    render::Rig rig;
+    rig.views = 1;
+    rig.camera.width = width;
+    rig.camera.height = height;
+    rig.camera.hfov_deg = hfov_deg;
+    rig.camera_height_m = camera_height_m;
+    if (Status st = rig.Validate(); !st.ok()) Raise(st);
+    return rig;
   }
   std::shared_ptr<SceneState> s_;
 };
@@ -779,7 +787,11 @@ PYBIND11_MODULE(_agnav, m) {
       .def("plan_move", &Simulator::PlanMove, py::arg("obs"), py::arg("view"), py::arg("u"),
            py::arg("v"),
            "What move_to would do with that pixel: {execute, theta, theta_deg, rho, reason}.")
-      .def("_render_seconds", &Simulator::RenderSeconds, py::arg("n"),
+      .def("_view", &Simulator::GetView, py::arg("width"), py::arg("height"),
+           py::arg("hfov_deg"), py::arg("camera_height_m"),
+           "{'rgb_0', 'depth_0'} of one straight-ahead view of its own size, HFOV and height.")
+      .def("_render_seconds", &Simulator::RenderSeconds, py::arg("n"), py::arg("width") = 0,
+           py::arg("height") = 0, py::arg("hfov_deg") = 90.0, py::arg("camera_height_m") = 1.25,
            "Benchmark baseline: n renders in C++ at the current pose; seconds.");
   m.def("map_image", &MapImage, py::arg("nodes"), py::arg("path"), py::arg("position"),
         py::arg("yaw"), py::arg("size_px") = 384,

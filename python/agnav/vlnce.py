@@ -11,8 +11,8 @@ their names), or a waypoint ``{"action": "move_to", "theta": t, "rho": r}``
 run as the harness runs it. Metrics come from agnav's own metric code under
 VLN-CE's measure names.
 
-Memory: the scene is loaded once for RGB and once for depth (their sizes
-and fields of view differ), the current episode's scene only.
+Memory: the current episode's scene only, loaded once; the RGB and depth
+views (each of its own size and field of view) are rendered from it.
 """
 from __future__ import annotations
 
@@ -93,7 +93,7 @@ class Env:
             raise ValueError(f"split {split!r} of {self._dataset.path} has no episodes")
         self._next = 0
         self._scene = None
-        self._rgb = self._depth = None
+        self._sim = None
         self.current_episode: Optional[VLNEpisode] = None
         self._over = True
 
@@ -111,16 +111,10 @@ class Env:
         self._next += 1
         ep = self.current_episode
         if ep.scene_id != self._scene:
-            rgb, depth = self.config["rgb"], self.config["depth"]
-            self._rgb = Simulator(self._dataset, ep.scene_id, views=1, width=rgb["width"],
-                                  height=rgb["height"], hfov_deg=rgb["hfov"],
-                                  camera_height_m=rgb["position_y"], threads=1)
-            self._depth = Simulator(self._dataset, ep.scene_id, views=1, width=depth["width"],
-                                    height=depth["height"], hfov_deg=depth["hfov"],
-                                    camera_height_m=depth["position_y"],
-                                    max_depth_m=depth["max_depth"], threads=1)
+            self._sim = Simulator(self._dataset, ep.scene_id, views=1, threads=1,
+                                  max_depth_m=self.config["depth"]["max_depth"])
             self._scene = ep.scene_id
-        self._rgb.set_agent_state(ep.start_position, ep.start_rotation)
+        self._sim.set_agent_state(ep.start_position, ep.start_rotation)
         self._over = False
         self._steps = 0
         self._stopped = False
@@ -146,7 +140,7 @@ class Env:
             self._stopped = True
             self._record(False, stop=True)
         else:
-            self._record(self._rgb.step(_STEP_NAMES[a]))
+            self._record(self._sim.step(_STEP_NAMES[a]))
         return self._observations()
 
     def get_metrics(self) -> Dict[str, float]:
@@ -157,7 +151,7 @@ class Env:
         if ep is None:
             raise RuntimeError("call reset first")
         path = [s["position"] for s in self._states]
-        return _agnav.score(ep._dict, path, self._stopped, simulator=self._rgb,
+        return _agnav.score(ep._dict, path, self._stopped, simulator=self._sim,
                             success_distance_m=self.config["success_distance"],
                             actions=self._steps, collided=self._collided)
 
@@ -169,7 +163,7 @@ class Env:
     # ------------------------------------------------------------------------
     def _pose(self):
         """The agent's position (double precision) and yaw."""
-        position, yaw = _agnav.Simulator.get_agent_state(self._rgb)
+        position, yaw = _agnav.Simulator.get_agent_state(self._sim)
         return list(position), yaw
 
     def _append(self, position, yaw: float, collided: bool, stop: bool = False) -> None:
@@ -187,7 +181,7 @@ class Env:
         # As the harness executes it (nav/motion.h): the turn's actions, then
         # the forward steps; the episode ends at the step limit.
         before, _ = self._pose()
-        moved = self._rgb.move_to(theta, rho)
+        moved = self._sim.move_to(theta, rho)
         _, yaw = self._pose()
         turns = max(0, moved["actions"] - len(moved["path"]))
         states = [(before, False)] * turns + list(zip(moved["path"], moved["collided"]))
@@ -197,11 +191,13 @@ class Env:
             self._append(position, yaw, collided)
         return self._observations()
 
+    def _view(self, sensor: str) -> Dict[str, Any]:
+        c = self.config[sensor]
+        return self._sim._view(c["width"], c["height"], c["hfov"], c["position_y"])
+
     def _observations(self) -> Dict[str, Any]:
-        state = self._rgb.get_agent_state()
-        self._depth.set_agent_state(state.position, state.rotation)
-        rgb = self._rgb.get_observations()["rgb_0"]
-        depth = self._depth.get_observations()["depth_0"]
+        rgb = self._view("rgb")["rgb_0"]
+        depth = self._view("depth")["depth_0"]
         d = self.config["depth"]
         depth = np.clip(depth, d["min_depth"], d["max_depth"])
         if d["normalize_depth"]:
