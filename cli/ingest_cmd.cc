@@ -78,7 +78,10 @@ void AddIngestCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) 
       ->check(CLI::ExistingFile);
   scene->add_option("--id", sf->id, "scene id (letters, digits, _ and -)")->required();
   scene->add_option("--dataset", sf->dataset, "dataset directory")->required();
-  scene->add_option("--up", sf->up, "up axis of the file as Assimp reads it: y (glTF), z (MP3D), or x, -x, -y, -z (scans)")
+  scene
+      ->add_option(
+          "--up", sf->up,
+          "up axis of the file as Assimp reads it: y (glTF), z (MP3D), or x, -x, -y, -z (scans)")
       ->check(CLI::IsMember({"x", "y", "z", "+x", "+y", "+z", "-x", "-y", "-z"}))
       ->capture_default_str();
   scene->add_option("--scale", sf->scale, "source units to metres")->capture_default_str();

@@ -44,7 +44,7 @@ struct GeodesicCheck {
   // Scenes whose navmesh could not be read ("<scene>: <why>"): not checked either.
   std::vector<std::string> scene_errors;
   int64_t episodes_not_checked = 0;  // in those scenes, or with no goal
-  std::string checked_at;                           // ISO-8601 UTC
+  std::string checked_at;            // ISO-8601 UTC
 
   static constexpr size_t kMaxListed = 10;
 

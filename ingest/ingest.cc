@@ -267,8 +267,10 @@ Status CheckReplacement(store::Dataset* dataset, const std::string& split,
                         bool replace) {
   if (replace) return Status::Ok();
   if (episodes.empty()) {
-    return Status::InvalidArgument(file + ": lists no episodes; nothing was written (pass "
-                                   "--replace to empty split " + split + ")");
+    return Status::InvalidArgument(file +
+                                   ": lists no episodes; nothing was written (pass "
+                                   "--replace to empty split " +
+                                   split + ")");
   }
   ASSIGN_OR_RETURN(std::vector<store::Episode> held, dataset->LoadEpisodes(split));
   std::set<int64_t> now, kept;
@@ -282,11 +284,10 @@ Status CheckReplacement(store::Dataset* dataset, const std::string& split,
   for (size_t i = 0; i < dropped.size() && i < 5; ++i) {
     few += (i ? ", " : "") + std::to_string(dropped[i]);
   }
-  return Status::InvalidArgument(
-      file + ": would drop " + std::to_string(dropped.size()) + " of the " +
-      std::to_string(now.size()) + " episodes split " + split + " holds (" + few +
-      (dropped.size() > 5 ? ", ..." : "") +
-      "); nothing was written (pass --replace to replace the split)");
+  return Status::InvalidArgument(file + ": would drop " + std::to_string(dropped.size()) +
+                                 " of the " + std::to_string(now.size()) + " episodes split " +
+                                 split + " holds (" + few + (dropped.size() > 5 ? ", ..." : "") +
+                                 "); nothing was written (pass --replace to replace the split)");
 }
 
 // Stores validated episodes and summarises them.
@@ -342,16 +343,14 @@ Result<EpisodeIngestResult> IngestEpisodes(store::Dataset* dataset,
 
 Result<EpisodeIngestResult> IngestEpisodesInto(const std::string& dataset_dir,
                                                const std::string& episodes_path,
-                                               const std::string& gt_path,
-                                               const std::string& split,
+                                               const std::string& gt_path, const std::string& split,
                                                const EpisodeIngestOptions& options) {
   Stopwatch timer;
   EpisodeFileReport report;
   ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
                    ParseForIngest(episodes_path, gt_path, split, options, &report));
   ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(dataset_dir, /*create=*/true));
-  RETURN_IF_ERROR(
-      CheckReplacement(dataset.get(), split, episodes, episodes_path, options.replace));
+  RETURN_IF_ERROR(CheckReplacement(dataset.get(), split, episodes, episodes_path, options.replace));
   return StoreEpisodes(dataset.get(), split, episodes, report, timer);
 }
 
@@ -361,11 +360,11 @@ Result<Mp3dIngestResult> IngestMp3d(store::Dataset* dataset, const Mp3dIngestReq
   if (req.jobs < 1) return Status::InvalidArgument("--jobs must be at least 1");
   // Episodes first: they are validated completely and say which scenes we need.
   EpisodeFileReport report;
-  ASSIGN_OR_RETURN(std::vector<store::Episode> episodes,
-                   ParseForIngest(req.episodes_path, req.gt_path, req.split, req.episodes,
-                                  &report));
-  RETURN_IF_ERROR(CheckReplacement(dataset, req.split, episodes, req.episodes_path,
-                                   req.episodes.replace));
+  ASSIGN_OR_RETURN(
+      std::vector<store::Episode> episodes,
+      ParseForIngest(req.episodes_path, req.gt_path, req.split, req.episodes, &report));
+  RETURN_IF_ERROR(
+      CheckReplacement(dataset, req.split, episodes, req.episodes_path, req.episodes.replace));
   std::map<std::string, std::string> scene_files;  // id -> path
   for (const auto& e : episodes) {
     if (scene_files.count(e.scene_id)) continue;

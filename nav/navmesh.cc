@@ -87,8 +87,8 @@ rcConfig RecastConfig(const NavMeshSettings& s) {
 
 RecastCells DerivedCells(const NavMeshSettings& s) {
   const rcConfig c = RecastConfig(s);
-  return RecastCells{c.walkableHeight,  c.walkableClimb,    c.walkableRadius,
-                     c.maxEdgeLen,      c.minRegionArea,    c.mergeRegionArea,
+  return RecastCells{c.walkableHeight,   c.walkableClimb,       c.walkableRadius,
+                     c.maxEdgeLen,       c.minRegionArea,       c.mergeRegionArea,
                      c.detailSampleDist, c.detailSampleMaxError};
 }
 
@@ -392,9 +392,10 @@ std::string TileProblem(const unsigned char* data, size_t size) {
   }
   dtBVNode node;
   for (int i = 0; i < h.bvNodeCount; ++i) {
-    std::memcpy(&node, data + header + verts + polys + links + dmeshes + dverts + dtris +
-                           sizeof(dtBVNode) * i,
-                sizeof(node));
+    std::memcpy(
+        &node,
+        data + header + verts + polys + links + dmeshes + dverts + dtris + sizeof(dtBVNode) * i,
+        sizeof(node));
     // Leaves name polygons; an inner node's escape only skips ahead (Detour
     // stops at the end of the tree).
     if (node.i >= h.polyCount) return "a BV-tree leaf is out of range";
@@ -435,8 +436,8 @@ Result<std::unique_ptr<NavMesh>> NavMesh::FromNavMeshSet(const std::string& b,
     if (pos + static_cast<size_t>(th.data_size) > b.size()) {
       return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + " truncated");
     }
-    const std::string problem = TileProblem(
-        reinterpret_cast<const unsigned char*>(b.data()) + pos, static_cast<size_t>(th.data_size));
+    const std::string problem = TileProblem(reinterpret_cast<const unsigned char*>(b.data()) + pos,
+                                            static_cast<size_t>(th.data_size));
     if (!problem.empty()) {
       return Status::Corruption(origin + ": navmesh: tile " + std::to_string(i) + ": " + problem);
     }

@@ -52,13 +52,13 @@ struct NavMeshSettings {
 // PathFinder::Impl::build derives it: in float arithmetic (0.2f / 0.2f is
 // one cell of climb), so the same settings bake the same navmesh.
 struct RecastCells {
-  int walkable_height;         // cells: ceil(agent_height / cell_height)
-  int walkable_climb;          // cells: floor(agent_max_climb / cell_height)
-  int walkable_radius;         // cells: ceil(agent_radius / cell_size)
-  int max_edge_len;            // cells: edge_max_len / cell_size
-  int min_region_area;         // cells^2: region_min_size^2
-  int merge_region_area;       // cells^2: region_merge_size^2
-  float detail_sample_dist;    // metres: cell_size * detail_sample_dist (0 below 0.9)
+  int walkable_height;            // cells: ceil(agent_height / cell_height)
+  int walkable_climb;             // cells: floor(agent_max_climb / cell_height)
+  int walkable_radius;            // cells: ceil(agent_radius / cell_size)
+  int max_edge_len;               // cells: edge_max_len / cell_size
+  int min_region_area;            // cells^2: region_min_size^2
+  int merge_region_area;          // cells^2: region_merge_size^2
+  float detail_sample_dist;       // metres: cell_size * detail_sample_dist (0 below 0.9)
   float detail_sample_max_error;  // metres: cell_height * detail_sample_max_error
 };
 RecastCells DerivedCells(const NavMeshSettings& settings);
@@ -116,7 +116,7 @@ class NavMesh {
 
  private:
   NavMesh() = default;
-  Status Index();  // islands, bounds
+  Status Index();                               // islands, bounds
   size_t PolyKey(unsigned int poly_ref) const;  // index into poly_island_
   // One island: every polygon reachable from `first`, and its area and radius.
   void FloodIsland(unsigned int first);

@@ -95,8 +95,8 @@ struct ObstacleHit {
 };
 
 struct StepResult {
-  Vec3 position = Vec3::Zero();        // where the agent ends up (on the navmesh)
-  bool collided = false;  // the filtered move is shorter than the requested one
+  Vec3 position = Vec3::Zero();  // where the agent ends up (on the navmesh)
+  bool collided = false;         // the filtered move is shorter than the requested one
 };
 
 class NavQuery {

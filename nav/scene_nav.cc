@@ -68,9 +68,9 @@ Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path) {
 }
 
 Result<std::optional<NavMeshInfo>> ReadPackNavMeshInfo(const std::string& pack_path) {
-  ASSIGN_OR_RETURN(std::optional<std::string> bytes,
-                   store::ReadPackSection(
-                       pack_path, static_cast<uint32_t>(store::SectionType::kNavmeshInfo)));
+  ASSIGN_OR_RETURN(
+      std::optional<std::string> bytes,
+      store::ReadPackSection(pack_path, static_cast<uint32_t>(store::SectionType::kNavmeshInfo)));
   if (!bytes) return std::optional<NavMeshInfo>();
   const Json j = Json::parse(*bytes, nullptr, /*allow_exceptions=*/false);
   auto text = [&](const char* key) {

@@ -184,9 +184,8 @@ class PathFinder {
   }
   py::tuple SnapPoint(const py::handle& p) { return SnapPointOnIsland(p, -1); }
   bool IsNavigable(const py::handle& p, double max_y_delta) {
-    return AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
-      return q.IsNavigable(x, max_y_delta);
-    });
+    return AtPoint(
+        p, [&](const nav::NavQuery& q, const Vec3& x) { return q.IsNavigable(x, max_y_delta); });
   }
   double IslandRadius(const py::handle& p) {
     return AtPoint(p, [](const nav::NavQuery& q, const Vec3& x) { return q.IslandRadius(x); });
@@ -219,9 +218,8 @@ class PathFinder {
     return py::make_tuple(r[0], r[1], r[2]);
   }
   py::tuple SnapPointOnIsland(const py::handle& p, int island) {
-    const nav::Snap s = AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
-      return q.SnapPointOnIsland(x, island);
-    });
+    const nav::Snap s = AtPoint(
+        p, [&](const nav::NavQuery& q, const Vec3& x) { return q.SnapPointOnIsland(x, island); });
     if (!s.found) {
       const double nan = std::numeric_limits<double>::quiet_NaN();
       return py::make_tuple(nan, nan, nan);
@@ -343,7 +341,8 @@ render::Observation ObservationOf(const py::dict& d, const render::Rig& rig) {
   obs.views.resize(rig.views);
   const int W = rig.camera.width, H = rig.camera.height;
   for (int k = 0; k < rig.views; ++k) {
-    const std::string rgb_key = "rgb_" + std::to_string(k), depth_key = "depth_" + std::to_string(k);
+    const std::string rgb_key = "rgb_" + std::to_string(k),
+                      depth_key = "depth_" + std::to_string(k);
     if (!d.contains(rgb_key) || !d.contains(depth_key)) {
       throw py::key_error("the observation has no " + rgb_key + "/" + depth_key +
                           " (pass what get_observations() returned)");
@@ -352,9 +351,9 @@ render::Observation ObservationOf(const py::dict& d, const render::Rig& rig) {
     const py::handle rgb_in = d[rgb_key.c_str()], depth_in = d[depth_key.c_str()];
     if (!py::isinstance<py::array_t<uint8_t>>(rgb_in) ||
         !py::isinstance<py::array_t<float>>(depth_in)) {
-      throw py::type_error("view " + std::to_string(k) + ": " + rgb_key + " must be a uint8 array and " +
-                           depth_key + " a float32 array of metres (got " +
-                           KindOf(rgb_in) + " and " + KindOf(depth_in) + ")");
+      throw py::type_error(
+          "view " + std::to_string(k) + ": " + rgb_key + " must be a uint8 array and " + depth_key +
+          " a float32 array of metres (got " + KindOf(rgb_in) + " and " + KindOf(depth_in) + ")");
     }
     auto rgb = py::array_t<uint8_t, py::array::c_style>::ensure(rgb_in);
     auto depth = py::array_t<float, py::array::c_style>::ensure(depth_in);
@@ -443,9 +442,9 @@ class Simulator {
 
   py::tuple GetAgentState() const {
     SceneLock lock(s_->mu);
-    return py::make_tuple(py::make_tuple(s_->pose.position[0], s_->pose.position[1],
-                                         s_->pose.position[2]),
-                          s_->pose.yaw);
+    return py::make_tuple(
+        py::make_tuple(s_->pose.position[0], s_->pose.position[1], s_->pose.position[2]),
+        s_->pose.yaw);
   }
 
   py::dict GetObservations() { return RenderDict(s_->rig); }
@@ -536,8 +535,7 @@ class Simulator {
   // C++ rendering of the rig (or, with width > 0, of that one view) `n`
   // times at the current pose, for the Python/C++ benchmark; returns seconds.
   double RenderSeconds(int n, int width, int height, double hfov_deg, double camera_height_m) {
-    const render::Rig rig =
-        width > 0 ? OneView(width, height, hfov_deg, camera_height_m) : s_->rig;
+    const render::Rig rig = width > 0 ? OneView(width, height, hfov_deg, camera_height_m) : s_->rig;
     SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     render::Observation obs;
@@ -548,7 +546,8 @@ class Simulator {
 
   // Geodesic distance of every point to the episode's goals (+inf when
   // unreachable): what the metrics need.
-  std::vector<double> GoalDistances(const std::vector<Vec3>& points, const std::vector<Vec3>& goals) {
+  std::vector<double> GoalDistances(const std::vector<Vec3>& points,
+                                    const std::vector<Vec3>& goals) {
     SceneLock lock(s_->mu);
     py::gil_scoped_release free;
     std::vector<double> out;
@@ -725,24 +724,21 @@ PYBIND11_MODULE(_agnav, m) {
            "The shortest path's corner points from a to b ([] when unreachable).")
       .def("snap_point", &PathFinder::SnapPoint, py::arg("point"),
            "The nearest navmesh point (NaNs when none is within Habitat's search box).")
-      .def("is_navigable", &PathFinder::IsNavigable, py::arg("point"),
-           py::arg("max_y_delta") = 0.5,
+      .def("is_navigable", &PathFinder::IsNavigable, py::arg("point"), py::arg("max_y_delta") = 0.5,
            "Whether the point is on the navmesh, as habitat-sim says it: within 1 cm of it "
            "across and max_y_delta metres of its floor.")
       .def("island_radius", &PathFinder::IslandRadius, py::arg("point"),
            "The radius (m) of the point's island, as habitat-sim's; 0 off the navmesh.")
-      .def("distance_to_closest_obstacle", &PathFinder::DistanceToClosestObstacle,
-           py::arg("point"), py::arg("max_search_radius") = 2.0,
+      .def("distance_to_closest_obstacle", &PathFinder::DistanceToClosestObstacle, py::arg("point"),
+           py::arg("max_search_radius") = 2.0,
            "Metres from the point's snapped position to the navmesh boundary, searched within "
            "max_search_radius (returned when none is nearer); inf off the navmesh.")
       .def("island", &PathFinder::Island, py::arg("point"),
            "The island (connected component) of the point; -1 off the navmesh.")
       .def("_find_path", &PathFinder::FindPathTo, py::arg("requested_start"),
            py::arg("requested_ends"), "(geodesic distance, points) to the nearest end")
-      .def("_try_step", &PathFinder::TryStep, py::arg("start"), py::arg("end"),
-           py::arg("sliding"))
-      .def("_snap_point", &PathFinder::SnapPointOnIsland, py::arg("point"),
-           py::arg("island_index"))
+      .def("_try_step", &PathFinder::TryStep, py::arg("start"), py::arg("end"), py::arg("sliding"))
+      .def("_snap_point", &PathFinder::SnapPointOnIsland, py::arg("point"), py::arg("island_index"))
       .def("_random_navigable_point", &PathFinder::RandomNavigablePoint, py::arg("max_tries"),
            py::arg("island_index"))
       .def("_seed", &PathFinder::Seed, py::arg("seed"))
@@ -756,7 +752,8 @@ PYBIND11_MODULE(_agnav, m) {
   py::class_<Simulator>(m, "Simulator",
                         "One loaded scene with agnav's rig: views at 360 k / N degrees to the "
                         "left, a pinhole camera of hfov_deg at camera_height_m above the base.")
-      .def(py::init<Dataset&, const std::string&, int, int, int, double, double, bool, double, int>(),
+      .def(py::init<Dataset&, const std::string&, int, int, int, double, double, bool, double,
+                    int>(),
            py::arg("dataset"), py::arg("scene_id"), py::arg("views") = 4, py::arg("width") = 512,
            py::arg("height") = 512, py::arg("hfov_deg") = 90.0, py::arg("camera_height_m") = 1.25,
            py::arg("headlight") = false, py::arg("max_depth_m") = 10.0, py::arg("threads") = 0,
@@ -787,8 +784,8 @@ PYBIND11_MODULE(_agnav, m) {
       .def("plan_move", &Simulator::PlanMove, py::arg("obs"), py::arg("view"), py::arg("u"),
            py::arg("v"),
            "What move_to would do with that pixel: {execute, theta, theta_deg, rho, reason}.")
-      .def("_view", &Simulator::GetView, py::arg("width"), py::arg("height"),
-           py::arg("hfov_deg"), py::arg("camera_height_m"),
+      .def("_view", &Simulator::GetView, py::arg("width"), py::arg("height"), py::arg("hfov_deg"),
+           py::arg("camera_height_m"),
            "{'rgb_0', 'depth_0'} of one straight-ahead view of its own size, HFOV and height.")
       .def("_render_seconds", &Simulator::RenderSeconds, py::arg("n"), py::arg("width") = 0,
            py::arg("height") = 0, py::arg("hfov_deg") = 90.0, py::arg("camera_height_m") = 1.25,

@@ -140,7 +140,7 @@ struct Row {
 struct Table {
   std::string title, caption;
   bool intervals = false, latex_intervals = false;  // show Row::ci
-  std::string interval_note;  // appended to the caption where intervals show
+  std::string interval_note;                        // appended to the caption where intervals show
   std::vector<Column> columns;
   std::vector<Row> rows;
   std::vector<std::string> notes;  // below the table
@@ -445,8 +445,8 @@ std::vector<std::vector<double>> MetricValues(const RunReport& run) {
 }
 
 // "+5.0" / "0.031" cells of a row against the reference run, or empty.
-void AddComparison(const RunReport& run, const RunReport& ref, const TableOptions& o,
-                   size_t first, Row* r) {
+void AddComparison(const RunReport& run, const RunReport& ref, const TableOptions& o, size_t first,
+                   Row* r) {
   if (&run == &ref) {
     for (size_t k = 0; k < 4; ++k) r->text[first + k] = k % 2 == 0 ? "ref" : "";
     return;
@@ -482,7 +482,8 @@ Row BaselineRow(const Baseline& b, const PaperLayout& at, size_t columns) {
   r.text.assign(columns, "");
   if (at.main) {
     for (int k = 0; k < 3; ++k) {
-      const char* key = k == 0 ? "depth_input" : (k == 1 ? "trained_modules" : "episodic_zero_shot");
+      const char* key =
+          k == 0 ? "depth_input" : (k == 1 ? "trained_modules" : "episodic_zero_shot");
       r.text[k] =
           b.row.contains(key) && b.row[key].is_boolean() ? Mark(b.row[key].get<bool>()) : "-";
     }
@@ -556,8 +557,7 @@ std::string NavLimitNote(const RunReport& run, TableKind kind) {
 // The caption: units, ranks, each protocol of the agnav rows, the
 // intervals and comparison (when shown) and the published rows' sources.
 void Caption(const std::vector<std::string>& protocols, const std::set<std::string>& sources,
-             bool any_run, const RunReport* ref, TableKind kind, const TableOptions& o,
-             Table* t) {
+             bool any_run, const RunReport* ref, TableKind kind, const TableOptions& o, Table* t) {
   std::string proto;
   for (const std::string& p : protocols) proto += (proto.empty() ? "" : "; ") + p;
   t->caption = "SR, SPL, OSR, nDTW in percent, NE in metres; best in bold, second underlined.";
@@ -578,7 +578,8 @@ void Caption(const std::vector<std::string>& protocols, const std::set<std::stri
   if (!sources.empty()) {
     std::string s;
     for (const std::string& x : sources) s += (s.empty() ? "" : "; ") + x;
-    t->caption += " Published rows (pub.): " + s + (o.intervals ? "; they have no intervals." : ".");
+    t->caption +=
+        " Published rows (pub.): " + s + (o.intervals ? "; they have no intervals." : ".");
   }
 }
 

@@ -35,7 +35,7 @@ std::string HtmlEscape(const std::string& text);
 // One run as the tables see it.
 struct RunReport {
   std::string run_dir;
-  Json config;                                          // the run's resolved config
+  Json config;  // the run's resolved config
   // Where it ran: {dataset, run_dir, policy: transport} as the last start
   // stored it (older stores: {dataset} from the config).
   Json location;
