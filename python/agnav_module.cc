@@ -23,6 +23,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -59,6 +60,46 @@ T Take(Result<T> r) {
   return std::move(r).value();
 }
 
+// Arguments as Python passes them, named in signatures by what they take
+// (pybind11 would say `handle`): the caster accepts any object and the
+// conversion happens where the argument is used, so an error names it.
+template <typename Tag>
+struct Loose {
+  py::object obj;
+};
+struct PointTag {
+  static constexpr auto name = py::detail::const_name("Sequence[float]");
+};
+struct PointsTag {
+  static constexpr auto name = py::detail::const_name("Sequence[Sequence[float]]");
+};
+struct QuaternionTag {
+  static constexpr auto name = py::detail::const_name("Sequence[float]");
+};
+using PointArg = Loose<PointTag>;            // [x, y, z] in metres
+using PointsArg = Loose<PointsTag>;          // a sequence of points
+using QuaternionArg = Loose<QuaternionTag>;  // [x, y, z, w]
+
+}  // namespace
+}  // namespace agnav::python
+
+namespace pybind11::detail {
+template <typename Tag>
+struct type_caster<agnav::python::Loose<Tag>> {
+  PYBIND11_TYPE_CASTER(agnav::python::Loose<Tag>, Tag::name);
+  bool load(handle src, bool) {
+    value.obj = reinterpret_borrow<object>(src);
+    return true;
+  }
+  static handle cast(const agnav::python::Loose<Tag>& v, return_value_policy, handle) {
+    return v.obj.inc_ref();
+  }
+};
+}  // namespace pybind11::detail
+
+namespace agnav::python {
+namespace {
+
 Vec3 ToVec3(const py::handle& h, const char* what) {
   std::vector<double> v;
   try {
@@ -71,6 +112,17 @@ Vec3 ToVec3(const py::handle& h, const char* what) {
     if (!std::isfinite(x)) throw py::value_error(std::string(what) + " must be finite");
   }
   return {v[0], v[1], v[2]};
+}
+
+Vec3 ToVec3(const PointArg& p, const char* what) { return ToVec3(p.obj, what); }
+
+std::vector<Vec3> ToVec3s(const PointsArg& points, const char* what) {
+  if (!py::isinstance<py::iterable>(points.obj) || py::isinstance<py::str>(points.obj)) {
+    throw py::type_error(std::string(what) + "s must be a sequence of [x, y, z] points");
+  }
+  std::vector<Vec3> out;
+  for (const py::handle& p : points.obj) out.push_back(ToVec3(p, what));
+  return out;
 }
 
 // Holds a SceneState's lock; taken with the GIL released (a thread waiting
@@ -174,28 +226,28 @@ struct SceneState {
 class PathFinder {
  public:
   explicit PathFinder(std::shared_ptr<SceneState> s) : s_(std::move(s)) {}
-  double GeodesicDistance(const py::handle& a, const py::handle& b) {
+  double GeodesicDistance(const PointArg& a, const PointArg& b) {
     nav::GeodesicPath p = Path(ToVec3(a, "a"), {ToVec3(b, "b")});
     return p.reachable ? p.distance_m : std::numeric_limits<double>::infinity();
   }
-  py::list FindPath(const py::handle& a, const py::handle& b) {
+  py::list FindPath(const PointArg& a, const PointArg& b) {
     nav::GeodesicPath p = Path(ToVec3(a, "a"), {ToVec3(b, "b")});
     return p.reachable ? PointList(p.points) : py::list();
   }
-  py::tuple SnapPoint(const py::handle& p) { return SnapPointOnIsland(p, -1); }
-  bool IsNavigable(const py::handle& p, double max_y_delta) {
+  py::tuple SnapPoint(const PointArg& p) { return SnapPointOnIsland(p, -1); }
+  bool IsNavigable(const PointArg& p, double max_y_delta) {
     return AtPoint(
         p, [&](const nav::NavQuery& q, const Vec3& x) { return q.IsNavigable(x, max_y_delta); });
   }
-  double IslandRadius(const py::handle& p) {
+  double IslandRadius(const PointArg& p) {
     return AtPoint(p, [](const nav::NavQuery& q, const Vec3& x) { return q.IslandRadius(x); });
   }
-  double DistanceToClosestObstacle(const py::handle& p, double max_search_radius) {
+  double DistanceToClosestObstacle(const PointArg& p, double max_search_radius) {
     return AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
       return q.DistanceToClosestObstacle(x, max_search_radius);
     });
   }
-  int Island(const py::handle& p) {
+  int Island(const PointArg& p) {
     return AtPoint(p, [](const nav::NavQuery& q, const Vec3& x) { return q.IslandAt(x); });
   }
 
@@ -203,21 +255,19 @@ class PathFinder {
 
   // The multi-goal shortest path: (geodesic distance, its points); (inf, [])
   // when there is none.
-  py::tuple FindPathTo(const py::handle& start, const py::handle& ends) {
+  py::tuple FindPathTo(const PointArg& start, const PointsArg& ends) {
     const Vec3 from = ToVec3(start, "requested_start");
-    std::vector<Vec3> goals;
-    for (const py::handle& e : ends) goals.push_back(ToVec3(e, "requested end"));
-    nav::GeodesicPath p = Path(from, goals);
+    nav::GeodesicPath p = Path(from, ToVec3s(ends, "requested end"));
     if (!p.reachable) return py::make_tuple(std::numeric_limits<double>::infinity(), py::list());
     return py::make_tuple(p.distance_m, PointList(p.points));
   }
-  py::tuple TryStep(const py::handle& start, const py::handle& end, bool sliding) {
+  py::tuple TryStep(const PointArg& start, const PointArg& end, bool sliding) {
     const Vec3 from = ToVec3(start, "start"), to = ToVec3(end, "end");
     SceneLock lock(s_->mu);
     const Vec3 r = s_->query->TryStep(from, to, sliding).position;
     return py::make_tuple(r[0], r[1], r[2]);
   }
-  py::tuple SnapPointOnIsland(const py::handle& p, int island) {
+  py::tuple SnapPointOnIsland(const PointArg& p, int island) {
     const nav::Snap s = AtPoint(
         p, [&](const nav::NavQuery& q, const Vec3& x) { return q.SnapPointOnIsland(x, island); });
     if (!s.found) {
@@ -242,7 +292,7 @@ class PathFinder {
     SceneLock lock(s_->mu);
     s_->rng = seed;
   }
-  py::tuple ClosestObstacle(const py::handle& p, double max_search_radius) {
+  py::tuple ClosestObstacle(const PointArg& p, double max_search_radius) {
     const nav::ObstacleHit h = AtPoint(p, [&](const nav::NavQuery& q, const Vec3& x) {
       return q.ClosestObstacle(x, max_search_radius);
     });
@@ -301,7 +351,7 @@ class PathFinder {
   }
   // fn(query, point) for a point given from Python, under the lock.
   template <typename Fn>
-  std::invoke_result_t<Fn, const nav::NavQuery&, const Vec3&> AtPoint(const py::handle& p, Fn fn) {
+  std::invoke_result_t<Fn, const nav::NavQuery&, const Vec3&> AtPoint(const PointArg& p, Fn fn) {
     const Vec3 point = ToVec3(p, "point");
     SceneLock lock(s_->mu);
     return fn(*s_->query, point);
@@ -408,16 +458,15 @@ class Simulator {
 
   PathFinder pathfinder() { return PathFinder(s_); }
 
-  void SetAgentState(const py::handle& position, py::object yaw, py::object rotation) {
+  void SetAgentState(const PointArg& position, std::optional<double> yaw,
+                     std::optional<QuaternionArg> rotation) {
     Pose pose;
     pose.position = ToVec3(position, "position");
-    if (!rotation.is_none() && !yaw.is_none()) {
-      throw py::value_error("give yaw or rotation, not both");
-    }
-    if (!rotation.is_none()) {
+    if (rotation && yaw) throw py::value_error("give yaw or rotation, not both");
+    if (rotation) {
       std::vector<double> q;
       try {
-        q = rotation.cast<std::vector<double>>();
+        q = rotation->obj.cast<std::vector<double>>();
       } catch (const py::cast_error&) {
         throw py::type_error("rotation must be a quaternion [x, y, z, w] of 4 numbers");
       }
@@ -429,8 +478,8 @@ class Simulator {
                               std::to_string(norm) + ")");
       }
       pose.yaw = nav::YawFromQuaternion({q[0], q[1], q[2], q[3]});
-    } else if (!yaw.is_none()) {
-      const double y = yaw.cast<double>();
+    } else if (yaw) {
+      const double y = *yaw;
       if (!std::isfinite(y)) throw py::value_error("yaw must be a finite number of radians");
       pose.yaw = nav::WrapAngle(y);
     } else {
@@ -600,11 +649,11 @@ class Simulator {
 
 // --- Tools without a simulator, metrics ------------------------------------
 
-py::bytes MapImage(const py::handle& nodes, const py::handle& path, const py::handle& position,
+py::bytes MapImage(const PointsArg& nodes, const PointsArg& path, const PointArg& position,
                    double yaw, int size_px) {
   agent::MapInput in;
-  for (const py::handle& p : nodes) in.nodes.push_back(ToVec3(p, "node"));
-  for (const py::handle& p : path) in.path.push_back(ToVec3(p, "path point"));
+  in.nodes = ToVec3s(nodes, "node");
+  in.path = ToVec3s(path, "path point");
   in.pose = {ToVec3(position, "position"), yaw};
   agent::MapImageOptions o;
   o.size_px = size_px;
@@ -653,21 +702,21 @@ std::vector<Vec3> ReferenceOf(const py::dict& episode, const std::string& refere
   return out;
 }
 
-py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
+py::dict Score(const py::dict& episode, const PointsArg& path, bool stopped,
                const std::string& protocol, Simulator& sim, double success_distance_m,
-               const std::string& dtw, py::object moves, py::object actions, py::object collided,
+               const std::string& dtw, std::optional<std::vector<int>> moves,
+               std::optional<int> actions, std::optional<std::vector<bool>> collided,
                const std::string& reference) {
   report::ScoreOptions o;
   o.protocol = Take(report::ParseProtocol(protocol));
   o.success_distance_m = success_distance_m;
   o.dtw = Take(report::ParseDtwMethod(dtw));
   if (Status s = o.Validate(); !s.ok()) Raise(s);
-  std::vector<Vec3> points;
-  for (const py::handle& p : path) points.push_back(ToVec3(p, "path point"));
+  const std::vector<Vec3> points = ToVec3s(path, "path point");
   if (points.empty()) throw py::value_error("path must hold at least the start position");
   std::vector<int> move_of;
-  if (!moves.is_none()) {
-    move_of = moves.cast<std::vector<int>>();
+  if (moves) {
+    move_of = std::move(*moves);
     if (move_of.size() != points.size()) {
       throw py::value_error("moves must give a move number for every path point (0 for the start)");
     }
@@ -675,8 +724,8 @@ py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
     for (size_t i = 0; i < points.size(); ++i) move_of.push_back(static_cast<int>(i));
   }
   std::vector<bool> hit(points.size(), false);
-  if (!collided.is_none()) {
-    hit = collided.cast<std::vector<bool>>();
+  if (collided) {
+    hit = std::move(*collided);
     if (hit.size() != points.size()) {
       throw py::value_error("collided must give a flag for every path point (False for the start)");
     }
@@ -693,8 +742,7 @@ py::dict Score(const py::dict& episode, const py::handle& path, bool stopped,
   const Vec3 start = sim.Snapped(ToVec3(episode["start_position"], "start_position"));
   t.start_distance_m = sim.GoalDistances({start}, goals)[0];
   t.called_stop = stopped;
-  t.steps_taken = actions.is_none() ? static_cast<int>(points.size()) - 1 + (stopped ? 1 : 0)
-                                    : actions.cast<int>();
+  t.steps_taken = actions ? *actions : static_cast<int>(points.size()) - 1 + (stopped ? 1 : 0);
   t.reference = ReferenceOf(episode, reference);
   return MetricsDict(report::Score(t, o));
 }
@@ -708,7 +756,8 @@ PYBIND11_MODULE(_agnav, m) {
       "agnav: the VLN-CE simulator, pathfinder, AgenticNav tools and metrics on the CPU.\n"
       "Frames as habitat-sim: metres, +Y up, yaw in radians about +Y, positive to the left.";
   py::class_<Dataset>(m, "Dataset", "An ingested agnav dataset (dataset.sqlite + scenes/).")
-      .def(py::init<const std::string&>(), py::arg("path"))
+      .def(py::init<const std::string&>(), py::arg("path"),
+           "Opens the dataset that `agnav ingest` wrote at path (read only).")
       .def("scenes", &Dataset::Scenes, "The ids of the ingested scenes.")
       .def("splits", &Dataset::Splits, "The episode splits.")
       .def("episodes", &Dataset::Episodes, py::arg("split"),
@@ -716,7 +765,7 @@ PYBIND11_MODULE(_agnav, m) {
            "start_position, start_rotation [x, y, z, w], goals [{position, radius}], "
            "instruction {instruction_text, instruction_tokens}, reference_path, info), with "
            "`gt` {locations, actions} when ground truth was ingested. Positions in metres.")
-      .def_property_readonly("path", &Dataset::Path);
+      .def_property_readonly("path", &Dataset::Path, "The dataset's folder.");
   py::class_<PathFinder>(m, "PathFinder", "The scene's navmesh, as habitat_sim.PathFinder.")
       .def("geodesic_distance", &PathFinder::GeodesicDistance, py::arg("a"), py::arg("b"),
            "Shortest walkable distance from a to b in metres; inf across islands.")
@@ -736,19 +785,28 @@ PYBIND11_MODULE(_agnav, m) {
       .def("island", &PathFinder::Island, py::arg("point"),
            "The island (connected component) of the point; -1 off the navmesh.")
       .def("_find_path", &PathFinder::FindPathTo, py::arg("requested_start"),
-           py::arg("requested_ends"), "(geodesic distance, points) to the nearest end")
-      .def("_try_step", &PathFinder::TryStep, py::arg("start"), py::arg("end"), py::arg("sliding"))
-      .def("_snap_point", &PathFinder::SnapPointOnIsland, py::arg("point"), py::arg("island_index"))
+           py::arg("requested_ends"),
+           "(geodesic distance, points) to the nearest end; (inf, []) when none is reachable.")
+      .def("_try_step", &PathFinder::TryStep, py::arg("start"), py::arg("end"), py::arg("sliding"),
+           "habitat-sim's tryStep (sliding) or tryStep without sliding: where the step ends.")
+      .def("_snap_point", &PathFinder::SnapPointOnIsland, py::arg("point"), py::arg("island_index"),
+           "The nearest navmesh point of that island (-1: any); NaNs when none is in the box.")
       .def("_random_navigable_point", &PathFinder::RandomNavigablePoint, py::arg("max_tries"),
-           py::arg("island_index"))
-      .def("_seed", &PathFinder::Seed, py::arg("seed"))
+           py::arg("island_index"),
+           "A uniform navmesh point (of the island when >= 0) from seed()'s stream; NaNs if none.")
+      .def("_seed", &PathFinder::Seed, py::arg("seed"),
+           "Seeds the stream of _random_navigable_point.")
       .def("_closest_obstacle", &PathFinder::ClosestObstacle, py::arg("point"),
-           py::arg("max_search_radius"))
-      .def("_num_islands", &PathFinder::NumIslands)
-      .def("_island_area", &PathFinder::IslandArea, py::arg("island_index"))
-      .def("_bounds", &PathFinder::Bounds)
+           py::arg("max_search_radius"),
+           "((x, y, z) of the nearest boundary point, its normal, distance); distance = "
+           "max_search_radius when none is nearer.")
+      .def("_num_islands", &PathFinder::NumIslands, "The navmesh's islands.")
+      .def("_island_area", &PathFinder::IslandArea, py::arg("island_index"),
+           "The island's walkable area in m^2 (-1: the whole navmesh's).")
+      .def("_bounds", &PathFinder::Bounds, "((min x, y, z), (max x, y, z)) of the navmesh.")
       .def("_topdown_view", &PathFinder::TopDownView, py::arg("meters_per_pixel"),
-           py::arg("height"));
+           py::arg("height"),
+           "habitat-sim's get_topdown_view: a bool grid, rows along z, columns along x.");
   py::class_<Simulator>(m, "Simulator",
                         "One loaded scene with agnav's rig: views at 360 k / N degrees to the "
                         "left, a pinhole camera of hfov_deg at camera_height_m above the base.")
@@ -760,8 +818,9 @@ PYBIND11_MODULE(_agnav, m) {
            py::keep_alive<1, 2>(),
            "threads: render threads of this simulator (0: one per core; 1 for a Python thread "
            "pool of simulators)")
-      .def_property_readonly("pathfinder", &Simulator::pathfinder)
-      .def_property_readonly("scene_id", &Simulator::scene_id)
+      .def_property_readonly("pathfinder", &Simulator::pathfinder,
+                             "agnav's PathFinder over the scene's navmesh.")
+      .def_property_readonly("scene_id", &Simulator::scene_id, "The loaded scene's id.")
       .def("set_agent_state", &Simulator::SetAgentState, py::arg("position"),
            py::arg("yaw") = py::none(), py::arg("rotation") = py::none(),
            "Places the agent: position in metres (its base), yaw in radians about +Y "

@@ -18,6 +18,7 @@ left of the agent.
 ``sim.get_agent_state()`` habitat-lab's AgentState.
 """
 import numbers as _numbers
+from typing import Optional, Union
 
 from . import habitat, vlnce  # noqa: F401
 from ._agnav import Dataset, map_image, score  # noqa: F401
@@ -42,7 +43,9 @@ class Simulator(_NativeSimulator):
         position, yaw = _NativeSimulator.get_agent_state(self)
         return AgentState(position, habitat.yaw_quaternion(yaw))
 
-    def set_agent_state(self, position, rotation=None, *, yaw=None) -> None:
+    def set_agent_state(self, position: habitat.Vector,
+                        rotation: Optional[Union[habitat.Rotation, float]] = None, *,
+                        yaw: Optional[float] = None) -> None:
         """Places the agent, as habitat-lab's set_agent_state(position,
         rotation): rotation a quaternion [x, y, z, w] or an object with
         .x .y .z .w; or yaw= radians about +Y (positive left). Not snapped."""

@@ -16,11 +16,13 @@ from numpy-quaternion works when you have it), and read back as an
 from __future__ import annotations
 
 import math
-from typing import Iterable, List, Optional, Sequence, Tuple, Union
+from typing import Any, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 Vector = Union[Sequence[float], np.ndarray]
+# [x, y, z, w] coefficients, or an object with .x .y .z .w (numpy-quaternion's)
+Rotation = Union[Sequence[float], np.ndarray, Any]
 
 
 def _vec(p: Vector) -> np.ndarray:
@@ -32,7 +34,7 @@ def _tuple(p: Vector) -> Tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
-def quaternion_coeffs(rotation) -> np.ndarray:
+def quaternion_coeffs(rotation: Rotation) -> np.ndarray:
     """``[x, y, z, w]`` of a rotation given as 4 coefficients or an object with
     ``.x .y .z .w``; ValueError for anything else."""
     if all(hasattr(rotation, k) for k in ("x", "y", "z", "w")):
@@ -54,15 +56,16 @@ class AgentState:
     and ``rotation`` (float32 [x, y, z, w]); ``yaw`` is agnav's heading in
     radians (2 atan2(y, w)). Unpacks as ``position, rotation``."""
 
-    def __init__(self, position: Vector, rotation) -> None:
+    def __init__(self, position: Vector, rotation: Rotation) -> None:
         self.position = _vec(position)
         self.rotation = quaternion_coeffs(rotation)
 
     @property
     def yaw(self) -> float:
+        """The heading in radians about +Y (positive left): 2 atan2(y, w)."""
         return float(2 * math.atan2(self.rotation[1], self.rotation[3]))
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[np.ndarray]:
         return iter((self.position, self.rotation))
 
     def __repr__(self) -> str:
@@ -106,16 +109,18 @@ class PathFinder:
     Simulator's ``pathfinder``). Safe from several threads: calls go through
     the simulator's lock."""
 
-    def __init__(self, native) -> None:
-        self._pf = native
+    def __init__(self, native: Any) -> None:
+        self._pf = native  # agnav._agnav.PathFinder
 
     # habitat-sim's names -----------------------------------------------------
     @property
     def is_loaded(self) -> bool:
+        """Always True: a Simulator's navmesh is loaded with its scene."""
         return True
 
     @property
     def num_islands(self) -> int:
+        """The navmesh's islands (connected components), as habitat-sim counts them."""
         return self._pf._num_islands()
 
     @property
@@ -128,10 +133,12 @@ class PathFinder:
         return self._pf._island_area(int(island_index))
 
     def get_bounds(self) -> Tuple[np.ndarray, np.ndarray]:
+        """The navmesh's (lower, upper) corners, float32 [x, y, z] each."""
         lo, hi = self._pf._bounds()
         return _vec(lo), _vec(hi)
 
-    def find_path(self, path, end: Optional[Vector] = None):
+    def find_path(self, path: Union[ShortestPath, MultiGoalShortestPath, Vector],
+                  end: Optional[Vector] = None) -> Union[bool, List[Tuple[float, float, float]]]:
         """``find_path(ShortestPath | MultiGoalShortestPath) -> bool``, filling
         ``path.points`` and ``path.geodesic_distance``, as habitat-sim. (agnav's
         older ``find_path(a, b)`` -> list of corner points is kept.)"""
@@ -150,7 +157,7 @@ class PathFinder:
         path.points = [_vec(p) for p in points]
         return math.isfinite(distance)
 
-    def geodesic_distance(self, a: Vector, b) -> float:
+    def geodesic_distance(self, a: Vector, b: Union[Vector, Sequence[Vector]]) -> float:
         """agnav's extra: the geodesic distance from ``a`` to ``b``, or to the
         nearest of a list of points (habitat-lab's ``geodesic_distance``)."""
         ends = np.asarray(b, dtype=np.float64)
@@ -163,9 +170,12 @@ class PathFinder:
         return _vec(self._pf._snap_point(_tuple(point), int(island_index)))
 
     def is_navigable(self, pt: Vector, max_y_delta: float = 0.5) -> bool:
+        """Whether ``pt`` is on the navmesh as habitat-sim says it: within 1 cm
+        of it across and ``max_y_delta`` metres of its floor."""
         return self._pf.is_navigable(_tuple(pt), float(max_y_delta))
 
     def island_radius(self, pt: Vector) -> float:
+        """The radius (m) of the point's island, as habitat-sim's; 0 off the navmesh."""
         return self._pf.island_radius(_tuple(pt))
 
     def get_island(self, pt: Vector) -> int:
@@ -175,9 +185,12 @@ class PathFinder:
     island = get_island
 
     def distance_to_closest_obstacle(self, pt: Vector, max_search_radius: float = 2.0) -> float:
+        """Metres from the snapped point to the navmesh boundary, searched within
+        ``max_search_radius`` (returned when none is nearer)."""
         return self._pf.distance_to_closest_obstacle(_tuple(pt), float(max_search_radius))
 
     def closest_obstacle_surface_point(self, pt: Vector, max_search_radius: float = 2.0) -> HitRecord:
+        """The nearest boundary point, its normal and distance, as habitat-sim's HitRecord."""
         pos, normal, dist = self._pf._closest_obstacle(_tuple(pt), float(max_search_radius))
         return HitRecord(pos, normal, dist)
 

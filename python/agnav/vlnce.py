@@ -37,12 +37,16 @@ DEFAULT_CONFIG: Dict[str, Any] = {
 
 
 class Instruction:
+    """habitat's InstructionData: ``instruction_text`` and its tokens."""
+
     def __init__(self, text: str, tokens: List[int]) -> None:
         self.instruction_text = text
         self.instruction_tokens = tokens
 
 
 class Goal:
+    """habitat's NavigationGoal: ``position`` [x, y, z] and success ``radius``."""
+
     def __init__(self, position: List[float], radius: float) -> None:
         self.position = position
         self.radius = radius
@@ -100,6 +104,7 @@ class Env:
     # habitat-lab's Env ------------------------------------------------------
     @property
     def episode_over(self) -> bool:
+        """True after STOP or the step limit (and before the first reset)."""
         return self._over
 
     def reset(self) -> Dict[str, Any]:

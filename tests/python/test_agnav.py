@@ -399,6 +399,52 @@ def test_habitat_names_exist_with_habitats_arguments():
     assert agnav.MultiGoalShortestPath().requested_ends == []
 
 
+def _public_callables():
+    """Every public class, function, method and property of agnav's modules."""
+    import inspect
+    seen = set()
+    for module in (agnav, agnav.habitat, agnav.vlnce, agnav._agnav):
+        for name, obj in vars(module).items():
+            if name.startswith("_") or inspect.ismodule(obj) or id(obj) in seen:
+                continue
+            if not (inspect.isclass(obj) or callable(obj)) or obj.__module__ == "typing":
+                continue  # a value, or a type alias such as agnav.habitat.Vector
+            seen.add(id(obj))
+            yield f"{module.__name__}.{name}", obj
+            if inspect.isclass(obj):
+                for attr, member in vars(obj).items():
+                    if attr.startswith("_") and attr != "__init__":
+                        continue
+                    if callable(member) or isinstance(member, property):
+                        yield f"{module.__name__}.{name}.{attr}", member
+
+
+def test_every_public_name_has_a_docstring_and_typed_parameters():
+    import inspect
+    untyped, undocumented = [], []
+    for name, obj in _public_callables():
+        target = obj.fget if isinstance(obj, property) else obj
+        doc = inspect.getdoc(target) or ""
+        if name.endswith("__init__") and not doc:
+            continue  # the class carries the docstring
+        if not doc.strip():
+            undocumented.append(name)
+        first = doc.split("\n")[0]
+        if "handle" in first or ": object" in first or "-> object" in first:
+            untyped.append(name)  # a pybind11 signature with an untyped argument
+        try:
+            sig = inspect.signature(target)
+        except (TypeError, ValueError):
+            continue  # a native function: its docstring's signature was checked above
+        for p in sig.parameters.values():
+            if p.name in ("self", "cls") or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                continue
+            if p.annotation is inspect.Parameter.empty:
+                untyped.append(f"{name}({p.name})")
+    assert not undocumented, "no docstring: " + ", ".join(undocumented)
+    assert not untyped, "untyped: " + ", ".join(untyped)
+
+
 def test_find_path_equals_the_cli_and_multi_goal_takes_the_minimum(world):
     sim, e = world["sim"], world["episodes"][1]
     pf = sim.pathfinder
