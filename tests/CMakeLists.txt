@@ -81,6 +81,12 @@ if(AGNAV_PYTHON)
   set_tests_properties(PythonPackage.PipInstallsIntoAVenv PROPERTIES TIMEOUT 600)
 endif()
 
+# The container image's runtime stage: the Debian packages the built
+# binaries load, and only those (container/runtime-packages.sh).
+add_test(NAME Container.RuntimePackagesAreTheLibrariesTheBinariesLoad
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/container/runtime_packages_test.sh ${CMAKE_SOURCE_DIR}
+          $<TARGET_FILE:agnav> $<$<BOOL:${AGNAV_PYTHON}>:$<TARGET_FILE:agnav_python>>)
+
 # The house's rules: every #include "module/..." is of a module the file's
 # target links, the module graph has no cycle, and includes are sorted.
 find_program(AGNAV_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
