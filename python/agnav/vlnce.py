@@ -204,10 +204,12 @@ class Env:
         rgb = self._view("rgb")["rgb_0"]
         depth = self._view("depth")["depth_0"]
         d = self.config["depth"]
-        depth = np.clip(depth, d["min_depth"], d["max_depth"])
+        # In place: the rendered array is this observation's own.
+        np.clip(depth, d["min_depth"], d["max_depth"], out=depth)
         if d["normalize_depth"]:
-            depth = (depth - d["min_depth"]) / (d["max_depth"] - d["min_depth"])
+            depth -= d["min_depth"]
+            depth *= np.float32(1.0 / (d["max_depth"] - d["min_depth"]))
         ep = self.current_episode
-        return {"rgb": rgb, "depth": depth[:, :, None].astype(np.float32),
+        return {"rgb": rgb, "depth": depth[:, :, None],
                 "instruction": {"text": ep.instruction.instruction_text,
                                 "tokens": ep.instruction.instruction_tokens}}
