@@ -45,6 +45,25 @@ const std::vector<Db::Migration>& Migrations() {
         ALTER TABLE episodes ADD COLUMN failures INTEGER NOT NULL DEFAULT 0;
         UPDATE episodes SET failures = 1 WHERE status = 'failed';
       )sql"},
+      // policy.mode: batch. A batch is recorded before it is created (the
+      // intent, with its requests' custom ids) and again once it has an id,
+      // so a killed run polls it instead of paying for it twice.
+      {3, R"sql(
+        CREATE TABLE batches (
+          seq INTEGER PRIMARY KEY,
+          round INTEGER NOT NULL,
+          part INTEGER NOT NULL,
+          intent TEXT NOT NULL UNIQUE,
+          batch_id TEXT NOT NULL DEFAULT '',
+          state TEXT NOT NULL,
+          custom_ids TEXT NOT NULL,
+          request_counts TEXT NOT NULL DEFAULT '{}',
+          output_file_id TEXT NOT NULL DEFAULT '',
+          error_file_id TEXT NOT NULL DEFAULT '',
+          created_at TEXT NOT NULL,
+          wait_s REAL NOT NULL DEFAULT 0,
+          consumed INTEGER NOT NULL DEFAULT 0);
+      )sql"},
   };
   return kMigrations;
 }
@@ -402,6 +421,71 @@ Result<RunStore::Usage> RunStore::StepUsage() {
     u.cost_usd += q.ColumnDouble(4);
   }
   return u;
+}
+
+Result<int64_t> RunStore::AddBatch(const BatchRecord& b) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement put,
+                   db_->Prepare("INSERT INTO batches(round, part, intent, batch_id, state, "
+                                "custom_ids, request_counts, output_file_id, error_file_id, "
+                                "created_at, wait_s, consumed) VALUES (?, ?, ?, ?, ?, ?, ?, ?, "
+                                "?, ?, ?, ?)"));
+  put.Bind(1, b.round).Bind(2, b.part).Bind(3, b.intent).Bind(4, b.batch_id).Bind(5, b.state);
+  put.Bind(6, Json(b.custom_ids).dump()).Bind(7, b.request_counts.dump());
+  put.Bind(8, b.output_file_id).Bind(9, b.error_file_id).Bind(10, b.created_at);
+  put.Bind(11, b.wait_s).Bind(12, b.consumed ? 1 : 0);
+  RETURN_IF_ERROR(put.Run());
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare("SELECT last_insert_rowid()"));
+  ASSIGN_OR_RETURN(bool row, q.Step());
+  if (!row) return Status::Internal(path_ + ": no rowid after inserting a batch");
+  return q.ColumnInt(0);
+}
+
+Status RunStore::UpdateBatch(const BatchRecord& b) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement up,
+                   db_->Prepare("UPDATE batches SET batch_id = ?, state = ?, request_counts = ?, "
+                                "output_file_id = ?, error_file_id = ?, wait_s = ?, consumed = ? "
+                                "WHERE seq = ?"));
+  up.Bind(1, b.batch_id).Bind(2, b.state).Bind(3, b.request_counts.dump());
+  up.Bind(4, b.output_file_id).Bind(5, b.error_file_id).Bind(6, b.wait_s);
+  up.Bind(7, b.consumed ? 1 : 0).Bind(8, b.seq);
+  return up.Run();
+}
+
+Result<std::vector<BatchRecord>> RunStore::Batches() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q,
+                   db_->Prepare("SELECT seq, round, part, intent, batch_id, state, custom_ids, "
+                                "request_counts, output_file_id, error_file_id, created_at, "
+                                "wait_s, consumed FROM batches ORDER BY seq"));
+  std::vector<BatchRecord> out;
+  while (true) {
+    ASSIGN_OR_RETURN(bool row, q.Step());
+    if (!row) break;
+    BatchRecord b;
+    b.seq = q.ColumnInt(0);
+    b.round = static_cast<int>(q.ColumnInt(1));
+    b.part = static_cast<int>(q.ColumnInt(2));
+    b.intent = q.ColumnText(3);
+    b.batch_id = q.ColumnText(4);
+    b.state = q.ColumnText(5);
+    const std::string where = path_ + ": batch " + std::to_string(b.seq);
+    ASSIGN_OR_RETURN(Json ids, ParseColumn(q.ColumnText(6), where));
+    if (!ids.is_array()) return Status::Corruption(where + ": custom_ids is not a list");
+    for (const Json& id : ids) {
+      if (!id.is_string()) return Status::Corruption(where + ": a custom id is not a string");
+      b.custom_ids.push_back(id.get<std::string>());
+    }
+    ASSIGN_OR_RETURN(b.request_counts, ParseColumn(q.ColumnText(7), where));
+    b.output_file_id = q.ColumnText(8);
+    b.error_file_id = q.ColumnText(9);
+    b.created_at = q.ColumnText(10);
+    b.wait_s = q.ColumnDouble(11);
+    b.consumed = q.ColumnInt(12) != 0;
+    out.push_back(std::move(b));
+  }
+  return out;
 }
 
 }  // namespace agnav::store

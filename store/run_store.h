@@ -55,6 +55,24 @@ struct StepRecord {
   int actions = 0;                  // low-level actions this step (turns + forwards + stop)
 };
 
+// One batch of policy.mode: batch (agent/batch.h), as the run store keeps
+// it: written with state "intent" before the batch is created, then with
+// its id and each state the provider reports.
+struct BatchRecord {
+  int64_t seq = 0;         // the store's own id, in creation order
+  int round = 0, part = 0;  // a round over the provider's limits is split into parts
+  std::string intent;      // unique; sent as the batch's metadata agnav_intent
+  std::string batch_id;    // "" until created
+  std::string state;       // intent | validating | in_progress | finalizing | completed | failed |
+                           // expired | cancelling | cancelled | abandoned (never created)
+  std::vector<std::string> custom_ids;       // its requests: their cache keys
+  Json request_counts = Json::object();      // {total, completed, failed}, as last reported
+  std::string output_file_id, error_file_id;
+  std::string created_at;  // ISO-8601 UTC, when the intent was written
+  double wait_s = 0;       // from creation to the end state (or to the last poll)
+  bool consumed = false;   // its answers were handed to the episodes (and cached)
+};
+
 // The leaf keys of two configs that differ, old -> new:
 // "harness.rho_max_m: 3.0 -> 2.5; policy.model: (none) -> gpt-x" (at most 8).
 std::string ConfigDiff(const Json& before, const Json& after);
@@ -109,6 +127,11 @@ class RunStore {
     double cost_usd = 0, cached_cost_usd = 0;
   };
   Result<Usage> StepUsage();
+
+  // policy.mode: batch: its batches (BatchRecord). AddBatch returns the seq.
+  Result<int64_t> AddBatch(const BatchRecord& batch);
+  Status UpdateBatch(const BatchRecord& batch);  // by seq: id, state, counts, files, wait
+  Result<std::vector<BatchRecord>> Batches();     // in creation order
 
   const std::string& path() const { return path_; }
 

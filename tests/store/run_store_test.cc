@@ -62,7 +62,7 @@ TEST(RunStoreTest, TheStoredVersionIsTheSchemas) {
   EXPECT_EQ((*(*s)->RunInfo())["version"], std::to_string(RunStoreVersion()));
   auto db = Db::Open(dir / "run.sqlite", {});
   EXPECT_EQ(*(*db)->SchemaVersion("run_store"), RunStoreVersion());
-  EXPECT_EQ(RunStoreVersion(), 2);
+  EXPECT_EQ(RunStoreVersion(), 3);
 }
 
 TEST(RunStoreTest, ConcurrentWritersLoseNothing) {
