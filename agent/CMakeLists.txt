@@ -16,7 +16,7 @@ endforeach()
 string(APPEND prompts "};\n")
 file(WRITE ${CMAKE_BINARY_DIR}/generated/agent/prompts_builtin.inc "${prompts}")
 
-add_library(agnav_agent answer.cc cached_policy.cc endpoint.cc harness.cc http_curl.cc images.cc prompt.cc openai_policy.cc policies.cc policy_factory.cc tokens.cc tools.cc)
+add_library(agnav_agent answer.cc batch.cc batch_api.cc cached_policy.cc endpoint.cc harness.cc http_curl.cc images.cc prompt.cc openai_policy.cc policies.cc policy_factory.cc tokens.cc tools.cc)
 add_library(agnav::agent ALIAS agnav_agent)
 target_link_libraries(agnav_agent PUBLIC agnav::sim agnav::render agnav::nav agnav::store agnav::base
   PRIVATE CURL::libcurl ${OPENCV_IMGCODECS} ${OPENCV_IMGPROC} ${OPENCV_CORE})

@@ -112,6 +112,7 @@ class CachedPolicy : public Policy {
       }
       const Json& finish = hit.usage.value("finish_reason", Json());
       if (finish.is_string()) r.usage["finish_reason"] = finish;
+      if (hit.usage.value("mode", Json()) == "batch") r.usage["mode"] = "batch";  // as billed
     }
     r.latency_s = std::isfinite(hit.latency_s) ? hit.latency_s : 0;
     r.attempts = hit.attempts;

@@ -17,6 +17,7 @@
 namespace agnav::agent {
 
 struct HttpRequest {
+  std::string method = "POST";  // POST (with body) or GET (body ignored)
   std::string url;
   std::vector<std::pair<std::string, std::string>> headers;  // logged only redacted
   std::string body;
@@ -45,7 +46,8 @@ struct HttpResponse {
 class HttpTransport {
  public:
   virtual ~HttpTransport() = default;
-  // An HTTP response of any status is OK; a timeout is DeadlineExceeded, a
+  // Sends request.method (POST, or GET: the Batch API's polls and file
+  // downloads). An HTTP response of any status is OK; a timeout is DeadlineExceeded, a
   // connection that fails or drops is Unavailable, a body past
   // max_response_bytes is Corruption, a malformed URL or a certificate that
   // fails verification is Refused. Messages name the URL (its credentials

@@ -104,9 +104,13 @@ class CurlTransport : public HttpTransport {
     std::unique_ptr<curl_slist, SlistDeleter> headers(list);
     HttpResponse out;
     curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
-    curl_easy_setopt(c, CURLOPT_POST, 1L);
-    curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
-    curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
+    if (r.method == "GET") {
+      curl_easy_setopt(c, CURLOPT_HTTPGET, 1L);
+    } else {
+      curl_easy_setopt(c, CURLOPT_POST, 1L);
+      curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
+      curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
+    }
     curl_easy_setopt(c, CURLOPT_HTTPHEADER, headers.get());
     curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
     // A server that accepts the connection and never finishes the handshake
@@ -130,7 +134,7 @@ class CurlTransport : public HttpTransport {
       curl_easy_setopt(c, CURLOPT_XFERINFOFUNCTION, OnProgress);
       curl_easy_setopt(c, CURLOPT_XFERINFODATA, &r.abandon);
     }
-    const std::string shown = Redact(r.url);  // for messages
+    const std::string shown = r.method + " " + Redact(r.url);  // for messages
     auto start = std::chrono::steady_clock::now();
     CURLcode rc = curl_easy_perform(c);
     out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -139,25 +143,25 @@ class CurlTransport : public HttpTransport {
       std::snprintf(buf, sizeof(buf),
                     ": no complete answer within %.1f s (timeout_s %g, connect_timeout_s %g)",
                     out.latency_s, r.timeout_s, r.connect_timeout_s);
-      return Status::DeadlineExceeded("POST " + shown + buf);
+      return Status::DeadlineExceeded(shown + buf);
     }
     if (body.over || rc == CURLE_FILESIZE_EXCEEDED) {
       out.body.clear();
       out.body.shrink_to_fit();
       char mb[32];
       std::snprintf(mb, sizeof(mb), "%g", double(r.max_response_bytes) / (1 << 20));
-      return Status::Corruption("POST " + shown + ": the answer is larger than " + mb +
+      return Status::Corruption(shown + ": the answer is larger than " + mb +
                                 " MB (policy.max_response_mb); it was not read further");
     }
     if (rc == CURLE_ABORTED_BY_CALLBACK) {
-      return Status::Cancelled("POST " + shown + ": abandoned (stop signal)");
+      return Status::Cancelled(shown + ": abandoned (stop signal)");
     }
     if (Refusal(rc)) {
-      return Status::Refused("POST " + shown + ": " + curl_easy_strerror(rc) + " (" +
+      return Status::Refused(shown + ": " + curl_easy_strerror(rc) + " (" +
                              std::to_string(static_cast<int>(rc)) + ")");
     }
     if (rc != CURLE_OK) {
-      return Status::Unavailable("POST " + shown + ": " + curl_easy_strerror(rc));
+      return Status::Unavailable(shown + ": " + curl_easy_strerror(rc));
     }
     long status = 0;
     curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
@@ -172,7 +176,7 @@ class CurlTransport : public HttpTransport {
 }  // namespace
 
 std::string DescribeRequest(const HttpRequest& r) {
-  std::string out = "POST " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
+  std::string out = r.method + " " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
   for (size_t i = 0; i < r.headers.size(); ++i) {
     std::string name = r.headers[i].first;
     std::string lower = name;

@@ -9,7 +9,6 @@
 #include <thread>
 #include <vector>
 
-#include "agent/answer.h"
 #include "agent/tokens.h"
 #include "base/clock.h"
 #include "base/json.h"
@@ -82,6 +81,14 @@ Status OpenAiOptions::Validate() const {
   if (!(max_response_mb > 0 && max_response_mb <= 4096)) {
     return Status::InvalidArgument("max_response_mb must be in (0, 4096]");
   }
+  if (!(price.batch_discount >= 0 && price.batch_discount <= 1)) {
+    return Status::InvalidArgument("price.batch_discount must be in [0, 1]");
+  }
+  if (!(batch_poll_initial_s > 0 && batch_poll_max_s >= batch_poll_initial_s &&
+        batch_poll_max_s <= 3600)) {
+    return Status::InvalidArgument(
+        "batch_poll_initial_s and batch_poll_max_s must be in (0, 3600], initial <= max");
+  }
   return Status::Ok();
 }
 
@@ -118,10 +125,14 @@ Json OpenAiOptions::TransportJson() const {
               {"tokens_per_minute", tokens_per_minute},
               {"limits_per", LimitsPerName(limits_per)},
               {"max_response_mb", max_response_mb},
+              {"mode", NameOf<PolicyMode>(kPolicyModes, mode)},
+              {"batch_poll_initial_s", batch_poll_initial_s},
+              {"batch_poll_max_s", batch_poll_max_s},
               {"price",
                {{"input_per_mtok", price.input_per_mtok},
                 {"cached_input_per_mtok", price.cached_input_per_mtok},
-                {"output_per_mtok", price.output_per_mtok}}}};
+                {"output_per_mtok", price.output_per_mtok},
+                {"batch_discount", price.batch_discount}}}};
 }
 
 Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
@@ -155,10 +166,14 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   }
   o.limits_per = limits_per == "run" ? LimitsPer::kRun : LimitsPer::kProcess;
   RETURN_IF_ERROR(r->Get("max_response_mb", &o.max_response_mb));
+  RETURN_IF_ERROR(r->GetEnum<PolicyMode>("mode", kPolicyModes, &o.mode));
+  RETURN_IF_ERROR(r->Get("batch_poll_initial_s", &o.batch_poll_initial_s));
+  RETURN_IF_ERROR(r->Get("batch_poll_max_s", &o.batch_poll_max_s));
   ASSIGN_OR_RETURN(ConfigReader price, r->Child("price"));
   RETURN_IF_ERROR(price.Get("input_per_mtok", &o.price.input_per_mtok));
   RETURN_IF_ERROR(price.Get("cached_input_per_mtok", &o.price.cached_input_per_mtok));
   RETURN_IF_ERROR(price.Get("output_per_mtok", &o.price.output_per_mtok));
+  RETURN_IF_ERROR(price.Get("batch_discount", &o.price.batch_discount));
   RETURN_IF_ERROR(price.Finish());
   RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
@@ -338,9 +353,6 @@ std::optional<double> RetryAfter(const HttpResponse& r, const ErrorInfo& e) {
   return reset;
 }
 
-bool Retryable(int status) {
-  return status == 408 || status == 409 || status == 429 || status >= 500;
-}
 
 // The config key that sets a request parameter the provider named, with
 // the error's code: an unsupported field is fixed by sending the other
@@ -446,20 +458,41 @@ ClientError ClassifyClientError(int status, const std::string& body) {
   return out;
 }
 
+bool RetryableStatus(int status) {
+  return status == 408 || status == 409 || status == 429 || status >= 500;
+}
+
+PolicyReply ReplyOfAnswer(const OpenAiOptions& o, Answer answer, bool batch) {
+  PolicyReply reply;
+  reply.message = std::move(answer.message);
+  if (answer.finish_reason == "length" && reply.message.contains("tool_calls")) {
+    // Truncated: partial calls are not executed.
+    reply.message.erase("tool_calls");
+    if (!reply.message.contains("content") || reply.message["content"].is_null()) {
+      reply.message["content"] = "";
+    }
+  }
+  reply.usage = std::move(answer.usage);
+  const int64_t prompt = reply.usage.value("prompt_tokens", int64_t{0});
+  const int64_t completion = reply.usage.value("completion_tokens", int64_t{0});
+  int64_t cached = 0;
+  if (reply.usage.contains("prompt_tokens_details")) {
+    cached = reply.usage["prompt_tokens_details"].value("cached_tokens", int64_t{0});
+  }
+  const double cost = o.price.Cost(prompt, std::min(cached, prompt), completion);
+  reply.usage["cost_usd"] = batch ? cost * o.price.batch_discount : cost;
+  if (batch) reply.usage["mode"] = "batch";
+  reply.usage["finish_reason"] = answer.finish_reason;
+  return reply;
+}
+
 namespace {
 
 class OpenAiPolicy : public Policy {
  public:
   OpenAiPolicy(OpenAiOptions o, std::string key, OpenAiHooks h)
       : o_(std::move(o)), key_(std::move(key)), hooks_(std::move(h)) {
-    // A query (Google's ?key=) stays after the path.
-    std::string base = o_.base_url, query;
-    if (size_t q = base.find('?'); q != std::string::npos) {
-      query = base.substr(q);
-      base.resize(q);
-    }
-    while (!base.empty() && base.back() == '/') base.pop_back();
-    url_ = base + "/chat/completions" + query;
+    url_ = ApiUrl(o_.base_url, "/chat/completions");
     shown_url_ = Redact(url_);  // credentials in the URL are secrets too
   }
   std::string name() const override { return "openai"; }
@@ -635,7 +668,7 @@ class OpenAiPolicy : public Policy {
       return s;
     }
     auto should = r.headers.find("x-should-retry");
-    bool retry = Retryable(r.status);
+    bool retry = RetryableStatus(r.status);
     if (should != r.headers.end()) retry = should->second == "true";
     if (!retry && ce.dooms_run) {
       Status s = Status::Refused(what + " -- every request of this config would be refused: fix " +
@@ -661,29 +694,17 @@ class OpenAiPolicy : public Policy {
   }
 
   PolicyReply Finish(Answer answer, double estimate, PolicyReply reply) {
-    reply.message = std::move(answer.message);
-    if (answer.finish_reason == "length" && reply.message.contains("tool_calls")) {
-      // Truncated: partial calls are not executed.
-      reply.message.erase("tool_calls");
-      if (!reply.message.contains("content") || reply.message["content"].is_null()) {
-        reply.message["content"] = "";
-      }
-    }
-    reply.usage = std::move(answer.usage);
-    if (reply.usage.value("malformed", false)) {
+    PolicyReply r = ReplyOfAnswer(o_, std::move(answer), /*batch=*/false);
+    r.latency_s = reply.latency_s;
+    r.attempts = reply.attempts;
+    if (r.usage.value("malformed", false)) {
       log::Warn("{} answered with malformed usage counts; they are left out of the cost",
                 shown_url_);
     }
-    const int64_t prompt = reply.usage.value("prompt_tokens", int64_t{0});
-    const int64_t completion = reply.usage.value("completion_tokens", int64_t{0});
-    int64_t cached = 0;
-    if (reply.usage.contains("prompt_tokens_details")) {
-      cached = reply.usage["prompt_tokens_details"].value("cached_tokens", int64_t{0});
-    }
-    reply.usage["cost_usd"] = o_.price.Cost(prompt, std::min(cached, prompt), completion);
-    reply.usage["finish_reason"] = answer.finish_reason;
-    if (prompt + completion > 0) hooks_.limiter->Settle(estimate, double(prompt + completion));
-    return reply;
+    const double tokens =
+        r.usage.value("prompt_tokens", 0.0) + r.usage.value("completion_tokens", 0.0);
+    if (tokens > 0) hooks_.limiter->Settle(estimate, tokens);
+    return r;
   }
 
   OpenAiOptions o_;
@@ -695,8 +716,17 @@ class OpenAiPolicy : public Policy {
 
 }  // namespace
 
-Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, OpenAiHooks hooks) {
-  RETURN_IF_ERROR(options.Validate());
+std::string ApiUrl(const std::string& base_url, const std::string& path) {
+  std::string base = base_url, query;
+  if (size_t q = base.find('?'); q != std::string::npos) {
+    query = base.substr(q);
+    base.resize(q);
+  }
+  while (!base.empty() && base.back() == '/') base.pop_back();
+  return base + path + query;
+}
+
+Result<std::string> ReadApiKey(const OpenAiOptions& options) {
   std::string key;
   if (!options.api_key_env.empty()) {
     const char* v = std::getenv(options.api_key_env.c_str());
@@ -709,6 +739,12 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
     RegisterSecret(key);
   }
   RegisterUrlSecrets(options.base_url);
+  return key;
+}
+
+Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, OpenAiHooks hooks) {
+  RETURN_IF_ERROR(options.Validate());
+  ASSIGN_OR_RETURN(std::string key, ReadApiKey(options));
   if (!hooks.transport) hooks.transport = NewCurlTransport();
   if (!hooks.sleep) hooks.sleep = RealSleep;
   if (!hooks.limiter) {

@@ -26,6 +26,7 @@
 #include <optional>
 #include <string>
 
+#include "agent/answer.h"
 #include "agent/endpoint.h"
 #include "agent/http.h"
 #include "agent/policy.h"
@@ -37,8 +38,21 @@ struct PriceTable {
   double input_per_mtok = 0;         // USD per million uncached prompt tokens
   double cached_input_per_mtok = 0;  // USD per million cached prompt tokens
   double output_per_mtok = 0;        // USD per million completion tokens
+  // policy.mode: batch: batch tokens cost this fraction of the prices above
+  // (OpenAI's and Gemini's Batch APIs: half), [0, 1].
+  double batch_discount = 0.5;
   double Cost(int64_t prompt, int64_t cached, int64_t completion) const;
 };
+
+// `policy.mode`: online sends each request as it comes (Chat Completions);
+// batch sends the requests of every episode in flight together, in rounds
+// over the Batch API (agent/batch.h), at price.batch_discount. The same
+// request bodies and cache keys either way: a run may switch and resume.
+enum class PolicyMode { kOnline, kBatch };
+inline constexpr EnumName<PolicyMode> kPolicyModes[] = {{PolicyMode::kOnline, "online"},
+                                                        {PolicyMode::kBatch, "batch"}};
+
+class BatchRounds;  // agent/batch.h
 
 // `policy.limits_per`: whose limits requests_per_minute / tokens_per_minute
 // are. kRun: the whole run's, so each of n shard processes takes 1/n of
@@ -83,6 +97,11 @@ struct OpenAiOptions {
   LimitsPer limits_per = LimitsPer::kRun;
   double max_response_mb = 16;  // (0, 4096]: a larger answer is refused as it streams in
   PriceTable price;             // applies to calls made under it (the store keeps tokens)
+  PolicyMode mode = PolicyMode::kOnline;
+  // Batch mode polls a batch after batch_poll_initial_s, then 1.5 times
+  // longer each time up to batch_poll_max_s, (0, 3600] both.
+  double batch_poll_initial_s = 1;
+  double batch_poll_max_s = 60;
 
   Status Validate() const;
   OutageOptions Outage() const;  // outage_wait_s, probes on the backoff schedule
@@ -106,7 +125,18 @@ struct OpenAiHooks {
   // Polled while a request is under way: true abandons it (a second stop
   // signal: the provider may still bill it; a resumed run sends it again).
   std::function<bool()> abandon;
+  // policy.mode: batch: the rounds every episode's requests join (jobs/run.cc
+  // makes one per run process).
+  std::shared_ptr<BatchRounds> batch;
 };
+
+// base_url + `path` ("/chat/completions"), a query (Google's ?key=) kept
+// after the path.
+std::string ApiUrl(const std::string& base_url, const std::string& path);
+
+// The key of options.api_key_env ("" when that is empty), registered as a
+// secret with the base URL's credentials; InvalidArgument when unset.
+Result<std::string> ReadApiKey(const OpenAiOptions& options);
 
 // InvalidArgument when the options are bad or the key variable is unset.
 Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options,
@@ -117,6 +147,15 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options,
 // the sampling parameters that are set, reasoning_effort, the max-tokens
 // field and seed.
 Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request);
+
+// The reply to a validated answer, as online and batch mode make it: the
+// calls of an answer cut at max_tokens (finish_reason "length") dropped;
+// usage with cost_usd at options.price (times price.batch_discount, and
+// usage.mode "batch", when `batch`) and finish_reason.
+PolicyReply ReplyOfAnswer(const OpenAiOptions& options, Answer answer, bool batch);
+
+// 408, 409, 429 and 5xx: a provider's passing state, asked again.
+bool RetryableStatus(int status);
 
 // How a 4xx answer is to be taken.
 struct ClientError {

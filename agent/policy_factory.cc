@@ -1,5 +1,7 @@
 #include "agent/policy_factory.h"
 
+#include "agent/batch.h"
+
 namespace agnav::agent {
 
 Json PolicyConfig::ToJson() const {
@@ -42,7 +44,13 @@ Result<std::unique_ptr<Policy>> PolicyConfig::Make(const ToolConfig& tools,
   if (type == PolicyType::kRandom) return NewRandomPolicy(seed, stop_probability);
   if (type == PolicyType::kOpenAi) {
     std::unique_ptr<Policy> inner;
-    if (mode != CacheMode::kReplay) {
+    if (mode != CacheMode::kReplay && openai.mode == PolicyMode::kBatch) {
+      if (!hooks.batch) {
+        return Status::InvalidArgument(
+            "policy.mode: batch runs under `agnav run` (its rounds are the run's)");
+      }
+      inner = NewBatchPolicy(openai, hooks.batch);
+    } else if (mode != CacheMode::kReplay) {
       ASSIGN_OR_RETURN(inner, NewOpenAiPolicy(openai, hooks));
     }
     if (mode == CacheMode::kOff) return inner;

@@ -33,7 +33,8 @@ struct PolicyConfig {
   Json ToJson() const;  // the keys of `type` only
   static Result<PolicyConfig> FromConfig(ConfigReader* reader);
   // A fresh policy for one episode. openai policies share hooks.limiter and,
-  // unless `mode` is off, go through `cache` (replay needs no API key).
+  // unless `mode` is off, go through `cache` (replay needs no API key); in
+  // policy.mode batch they ask hooks.batch (agent/batch.h).
   Result<std::unique_ptr<Policy>> Make(const ToolConfig& tools, const OpenAiHooks& hooks,
                                        std::shared_ptr<store::ResponseCache> cache,
                                        CacheMode mode) const;
