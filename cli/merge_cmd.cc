@@ -111,6 +111,11 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       if (!s.provider_wait.empty()) {
         std::fprintf(stderr, "  %s: %s\n", s.shard.c_str(), s.provider_wait.c_str());
       }
+      if (!s.batch_line.empty()) {
+        std::fprintf(stderr, "  %s: %d batch rounds, %lld requests; %s\n", s.shard.c_str(),
+                     s.batch_rounds, static_cast<long long>(s.batch_requests),
+                     s.batch_line.c_str());
+      }
     }
     PrintFailures(r.total.failures, 20);
     if (r.total.failed_final > 0) {

@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "agent/batch.h"
 #include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
@@ -99,15 +100,15 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
     std::string text;
     RETURN_IF_ERROR(jobs.Get("parallel", &text));
-    if (text != "auto") {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024] " +
-                                     "or auto, not '" + text + "'");
+    if (text != "auto" && text != "all") {
+      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024], " +
+                                     "auto or all, not '" + text + "'");
     }
-    c.parallel = kAutoParallel;
+    c.parallel = text == "auto" ? kAutoParallel : kAllParallel;
   } else {
     RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
     if (c.parallel < 1 || c.parallel > 1024) {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024] or auto");
+      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024], auto or all");
     }
   }
   RETURN_IF_ERROR(jobs.Get("max_parallel", &c.max_parallel));
@@ -178,6 +179,10 @@ Json RunSummary::ToJson() const {
               {"completion_tokens", completion_tokens},
               {"cost_usd", cost_usd},
               {"truncated_answers", truncated_answers},
+              {"batch_rounds", batch_rounds},
+              {"batch_requests", batch_requests},
+              {"batch_resumed", batch_resumed},
+              {"batch_wait_s", batch_wait_s},
               {"aggregate", aggregate}};
 }
 
@@ -396,6 +401,10 @@ class RunSession {
  public:
   RunSession(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks)
       : c_(c), show_progress_(show_progress), shared_(hooks) {}
+  // Batch mode: the rounds (perhaps the caller's) let go of the store first.
+  ~RunSession() {
+    if (shared_.batch) shared_.batch->Detach();
+  }
 
   Result<RunSummary> Execute() {
     RETURN_IF_ERROR(Setup());
@@ -404,17 +413,26 @@ class RunSession {
     render_pool_ = render::NewRenderPool(c_.render.threads);
     scenes_ = std::make_unique<SceneCache>(selection_.dataset.get(),
                                            static_cast<size_t>(c_.scene_cache_mb) << 20);
-    auto_parallel_ = c_.parallel == kAutoParallel;
-    const int k = std::max(
-        1, std::min<int>(auto_parallel_ ? c_.max_parallel : c_.parallel, int(todo_.size())));
+    const bool all = c_.parallel == kAllParallel;
+    // Batch mode: rounds, not rate limits, set the pace (every episode
+    // thread takes part in them, so none may be held back).
+    auto_parallel_ = c_.parallel == kAutoParallel && !shared_.batch;
+    const int wanted = all ? int(todo_.size())
+                           : (c_.parallel == kAutoParallel ? c_.max_parallel : c_.parallel);
+    const int k = std::max(1, std::min<int>(wanted, int(todo_.size())));
     // auto: one until an answer's latency is known; a policy with no rate
     // limits to use (oracle, random, replay) runs them all.
     target_ = auto_parallel_ && shared_.limiter ? 1 : k;
+    if (shared_.batch) shared_.batch->SetWorkers(k);
     {
       std::vector<std::thread> threads;
       std::thread monitor([this] { WatchProvider(); });
-      for (int i = 1; i < k; ++i) threads.emplace_back([this] { Worker(); });
-      Worker();
+      auto work = [this] {
+        Worker();
+        if (shared_.batch) shared_.batch->Leave();
+      };
+      for (int i = 1; i < k; ++i) threads.emplace_back(work);
+      work();
       for (auto& t : threads) t.join();
       {
         std::lock_guard<std::mutex> lock(mu_);
@@ -559,8 +577,22 @@ class RunSession {
       }
       ASSIGN_OR_RETURN(cache_, store::ResponseCache::Open(plan.cache, /*create=*/true));
     }
+    const bool batch = c_.policy.type == agent::PolicyType::kOpenAi &&
+                       c_.policy.openai.mode == agent::PolicyMode::kBatch &&
+                       mode_ != agent::CacheMode::kReplay;
+    if (batch && !shared_.batch) {
+      agent::BatchHooks bh;
+      bh.transport = shared_.transport;
+      bh.sleep = shared_.sleep;
+      bh.cancelled = shared_.cancelled;
+      ASSIGN_OR_RETURN(shared_.batch, agent::BatchRounds::Open(c_.policy.openai, bh));
+    }
+    if (!batch) shared_.batch.reset();
     RETURN_IF_ERROR(c_.policy.Make(c_.harness.tools, shared_, cache_, mode_).status());
-    return OpenRunStore();
+    RETURN_IF_ERROR(OpenRunStore());
+    // Batches an earlier start left in flight are polled, never sent again.
+    if (shared_.batch) RETURN_IF_ERROR(shared_.batch->Attach(store_.get()));
+    return Status::Ok();
   }
 
   // The store, initialised with this process's episodes and the run's identity.
@@ -798,6 +830,13 @@ class RunSession {
       done.push_back(report::EpisodeMetrics::FromJson(e.metrics));
     }
     summary_.aggregate = report::Aggregate(done);
+    if (shared_.batch) {
+      const agent::BatchRounds::Stats b = shared_.batch->stats();
+      summary_.batch_rounds = b.rounds;
+      summary_.batch_requests = b.requests;
+      summary_.batch_resumed = b.resumed;
+      summary_.batch_wait_s = b.wait_s;
+    }
     return summary_;
   }
 

@@ -24,6 +24,7 @@ namespace agnav::jobs {
 // policy factory (agent/policy_factory.h), `metrics` by report/, `nav` by
 // nav/ (nav/query.h); `jobs` and `cache` by jobs/.
 inline constexpr int kAutoParallel = 0;  // RunConfig::parallel for `jobs.parallel: auto`
+inline constexpr int kAllParallel = -1;  // ... and for `jobs.parallel: all`
 
 struct RunConfig {
   // --- What changes results: the run's identity (ToJson). ---
@@ -58,7 +59,9 @@ struct RunConfig {
   // jobs.parallel: auto (kAutoParallel) keeps as many episodes in flight
   // as the run's rate limits can use, from the model latency it measures,
   // up to jobs.max_parallel (memory-bounded: each episode in flight holds
-  // its views and conversation).
+  // its views and conversation). jobs.parallel: all (kAllParallel) keeps
+  // every episode of the shard in flight: what policy.mode: batch wants, so
+  // that a round holds one request per unfinished episode (agent/batch.h).
   int parallel = 1;
   int max_parallel = 32;  // [1, 1024]
   int max_attempts = 3;
@@ -129,6 +132,12 @@ struct RunSummary {
   // Answers that ended with finish_reason "length": the completion budget
   // (policy.max_tokens) ran out, often before a tool call.
   int64_t truncated_answers = 0;
+  // policy.mode: batch: the rounds this invocation ran, the request lines
+  // they sent, their summed wait, and the answers taken from batches an
+  // earlier start left in flight.
+  int batch_rounds = 0;
+  int64_t batch_requests = 0, batch_resumed = 0;
+  double batch_wait_s = 0;
   Json aggregate;  // report::Aggregate over done episodes
   Json ToJson() const;
 };
@@ -136,7 +145,8 @@ struct RunSummary {
 // Runs the config's episodes (this process's shard of them), `parallel` at
 // a time on one render pool and one scene cache; progress on stderr when
 // `progress` is set. `hooks` reach the openai policy (tests inject a
-// transport; empty = libcurl). A policy that reports ResourceExhausted
+// transport, or in batch mode the rounds; empty = libcurl, and rounds of
+// the run's own). A policy that reports ResourceExhausted
 // (quota) stops the run with that error, leaving the episodes in flight
 // unfinished for the next start; other episode errors mark the episode
 // failed (retried on later starts up to max_attempts) and the run goes on.

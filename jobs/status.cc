@@ -1,5 +1,6 @@
 #include "jobs/status.h"
 
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 
@@ -37,7 +38,10 @@ Json StoreStatus::ToJson() const {
               {"nav_limit_episodes", nav_limit_episodes},
               {"failures", f},
               {"in_progress", in_progress},
-              {"provider_wait", provider_wait}};
+              {"provider_wait", provider_wait},
+              {"batch_rounds", batch_rounds},
+              {"batch_requests", batch_requests},
+              {"last_batch", last_batch}};
 }
 
 Json RunStatus::ToJson() const {
@@ -55,6 +59,34 @@ Json RunStatus::ToJson() const {
 }
 
 namespace {
+
+// "batch round 3 (part 0): batch_abc in_progress, 12 of 20 completed, 0
+// failed, waited 41 s".
+void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus* s) {
+  int last_round = 0;
+  for (const store::BatchRecord& b : batches) {
+    if (b.round != last_round) ++s->batch_rounds;
+    last_round = b.round;
+    s->batch_requests += static_cast<int64_t>(b.custom_ids.size());
+  }
+  if (batches.empty()) return;
+  const store::BatchRecord& b = batches.back();
+  s->last_batch = {{"round", b.round},        {"part", b.part},
+                   {"batch_id", b.batch_id},  {"state", b.state},
+                   {"request_counts", b.request_counts}, {"wait_s", b.wait_s},
+                   {"created_at", b.created_at}};
+  auto count = [&](const char* k) {
+    const Json& v = b.request_counts.value(k, Json());
+    return v.is_number_integer() ? std::to_string(v.get<int64_t>()) : std::string("?");
+  };
+  char waited[32];
+  std::snprintf(waited, sizeof(waited), "%.0f", b.wait_s);
+  s->batch_line = "batch round " + std::to_string(b.round) + " (part " + std::to_string(b.part) +
+                  "): " + (b.batch_id.empty() ? "(not created yet)" : b.batch_id) + " " +
+                  b.state + ", " + count("completed") + " of " + count("total") +
+                  " completed, " + count("failed") + " failed, waited " + waited + " s since " +
+                  b.created_at;
+}
 
 Result<StoreStatus> InspectStore(const std::string& path, const std::string& shard,
                                  std::map<std::string, std::string>* info) {
@@ -95,6 +127,8 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
     }
   }
   ASSIGN_OR_RETURN(s.usage, store->StepUsage());
+  ASSIGN_OR_RETURN(std::vector<store::BatchRecord> batches, store->Batches());
+  DescribeBatches(batches, &s);
   return s;
 }
 

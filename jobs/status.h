@@ -30,6 +30,13 @@ struct StoreStatus {
   // "waiting for the provider since T (N probes)" while the process writing
   // the store waits out an outage (or ended waiting: exit 7); "" otherwise.
   std::string provider_wait;
+  // policy.mode: batch: the rounds and request lines recorded, and the
+  // latest batch {round, part, batch_id, state, request_counts, wait_s,
+  // created_at} (null when none), with batch_line saying it in words.
+  int batch_rounds = 0;
+  int64_t batch_requests = 0;
+  Json last_batch;
+  std::string batch_line;
   Json ToJson() const;
 };
 
