@@ -26,6 +26,33 @@ double Percentile(const std::vector<double>& sorted, double p) {
 
 double Ratio(double a, double b) { return b > 0 ? a / b : kNaN; }
 
+// policy.mode: batch: {rounds, requests_per_round, wait_s_per_round} over
+// the store's batches (a round's wait is its longest part's); zeros when none.
+Json BatchStatistics(store::RunStore* store, Result<bool>* error) {
+  auto batches = store->Batches();
+  if (!batches.ok()) {
+    *error = batches.status();
+    return Json();
+  }
+  std::map<int, std::pair<int64_t, double>> rounds;  // round -> requests, wait
+  for (const store::BatchRecord& b : *batches) {
+    if (b.batch_id.empty()) continue;  // never created
+    auto& r = rounds[b.round];
+    r.first += static_cast<int64_t>(b.custom_ids.size());
+    r.second = std::max(r.second, b.wait_s);
+  }
+  int64_t requests = 0;
+  double wait = 0;
+  for (const auto& [round, r] : rounds) {
+    requests += r.first;
+    wait += r.second;
+  }
+  const double n = static_cast<double>(rounds.size());
+  return Json{{"rounds", rounds.size()},
+              {"requests_per_round", n > 0 ? requests / n : 0.0},
+              {"wait_s_per_round", n > 0 ? wait / n : 0.0}};
+}
+
 // Per-tool statistics over the done episodes' steps.
 Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>& episodes,
                     Result<bool>* error) {
@@ -34,6 +61,7 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
   int64_t moves = 0, executed = 0, recall_calls = 0, recall_images = 0, truncated = 0;
   double cost = 0, rho = 0, abs_theta = 0;
   std::map<std::string, int64_t> calls, reselect, end_reasons;
+  std::map<std::string, double> cost_by_mode;  // policy.mode each request was billed under
   std::vector<double> latency;
   for (const store::RunEpisode& e : episodes) {
     if (e.status != store::kEpisodeDone) continue;
@@ -61,6 +89,9 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
         prompt_tokens += u.value("prompt_tokens", int64_t{0});
         completion_tokens += u.value("completion_tokens", int64_t{0});
         cost += u.value("cost_usd", 0.0);
+        if (u.is_object() && u.contains("cost_usd"))  // as billed: online or batch prices
+          cost_by_mode[u.value("mode", Json()) == "batch" ? "batch" : "online"] +=
+              u.value("cost_usd", 0.0);
       }
       turns += step_turns;
       for (const Json& c : s.tool_calls) {
@@ -115,6 +146,8 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
               {"prompt_tokens", prompt_tokens},
               {"completion_tokens", completion_tokens},
               {"cost_usd", cost},
+              {"cost_usd_by_mode", cost_by_mode},
+              {"batch", BatchStatistics(store, error)},
               {"latency_s",
                {{"p50", num(Percentile(latency, 50))},
                 {"p90", num(Percentile(latency, 90))},
@@ -691,6 +724,22 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   fields.push_back(
       {"completion tokens", [&](const Json& s) { return num(s["completion_tokens"]); }, 0});
   fields.push_back({"cost (USD)", [&](const Json& s) { return num(s["cost_usd"]); }, 2});
+  // As billed: online prices, or the batch discount (policy.price.batch_discount).
+  for (const char* mode : {"online", "batch"}) {
+    fields.push_back({std::string("cost of ") + mode + " requests (USD)",
+                      [&, mode](const Json& s) {
+                        return num(s.value("cost_usd_by_mode", Json::object()).value(mode, 0.0));
+                      },
+                      2});
+  }
+  fields.push_back({"batch rounds",
+                    [&](const Json& s) { return num(s.value("batch", Json::object()).value("rounds", Json(0))); }, 0});
+  fields.push_back(
+      {"requests/batch round",
+       [&](const Json& s) { return num(s.value("batch", Json::object()).value("requests_per_round", Json(0.0))); }, 1});
+  fields.push_back(
+      {"wait/batch round (s)",
+       [&](const Json& s) { return num(s.value("batch", Json::object()).value("wait_s_per_round", Json(0.0))); }, 1});
   for (const char* p : {"p50", "p90", "p99"}) {
     fields.push_back({std::string("latency ") + p + " (s)",
                       [&, p](const Json& s) { return num(s["latency_s"][p]); }, 2});
@@ -717,7 +766,9 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
       "Per run, over its done episodes: tool calls per decision step and per episode, "
       "depth points per query, recall images returned, move Reselect rate by reason "
       "(of all move calls), mean executed rho and |theta|, invalid calls, model turns "
-      "per step, tokens, cost, model latency percentiles (answers not from the cache), "
+      "per step, tokens, cost (in all, and of the requests sent online and in batches, as "
+      "billed), batch rounds with their requests and wait, model latency percentiles (answers "
+      "not from the cache), "
       "cache hit rate, end reasons.";
   return t;
 }
