@@ -18,7 +18,7 @@ target_compile_definitions(agnav_test_util PRIVATE
 
 # The loopback fake server (Debian builds cpp-httplib as a library).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-add_library(agnav_fake_openai STATIC fake_openai.cc)
+add_library(agnav_fake_openai STATIC fake_openai.cc fake_batch.cc)
 target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
@@ -61,6 +61,9 @@ agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav::job
 # Runs killed with -9 and stopped with signals, against the fake server.
 agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 add_dependencies(crash_test agnav)
+# policy.mode: batch against the fake Batch API: rounds, resume by polling, expiry, cost.
+agnav_test(batch_test SOURCES jobs/batch_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+add_dependencies(batch_test agnav)
 # A real Slurm array job and requeue (skipped without a controller, unless
 # AGNAV_REQUIRE_SLURM=1 as in .ci/run, which starts one).
 add_test(NAME SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues

@@ -1,0 +1,388 @@
+// policy.mode: batch against the fake Batch API on loopback (real HTTP
+// through libcurl, a real run store and cache): the same results, keys and
+// request bodies as online mode; a kill -9 while a batch is in flight pays
+// for nothing twice; an expired batch sends only what it did not complete;
+// a round over the provider's limits is split; batch cost is half.
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "agent/batch.h"
+#include "agent/cached_policy.h"
+#include "base/clock.h"
+#include "base/sha256.h"
+#include "ingest/ingest.h"
+#include "jobs/run.h"
+#include "report/tables.h"
+#include "store/response_cache.h"
+#include "store/run_store.h"
+#include "store/sqlite.h"
+#include "tests/fake_batch.h"
+#include "tests/fake_openai.h"
+#include "tests/test_util.h"
+
+namespace agnav {
+namespace {
+
+using testing::Call;
+using testing::Completion;
+using testing::FakeBatchServer;
+
+// The scripted model: a function of the request body alone (so online and
+// batch answer alike, in any order): a depth query on a step's first turn,
+// then a move straight ahead; its text names the request.
+FakeBatchServer::Reply Scripted(const Json& body) {
+  int turns = 0;
+  for (const auto& m : body["messages"]) turns += m["role"] == "assistant";
+  const std::string id = Sha256Hex(std::string_view(body.dump())).substr(0, 12);
+  Json call = turns == 0 ? Call("q", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.8}]})")
+                         : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.8})");
+  return {200, Completion({{"content", "r:" + id}, {"tool_calls", {call}}})};
+}
+
+FakeBatchServer::Reply StopAtOnce(const Json&) {
+  return {200, Completion({{"content", "done"}, {"tool_calls", {Call("s", "stop", "{}")}}})};
+}
+
+class BatchTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    ingest::SynthOptions o;
+    o.out_dir = *dir_ / "synth";
+    o.scenes = 2;
+    o.episodes = 20;
+    o.seed = 11;
+    auto r = ingest::SynthAndIngest(o, *dir_ / "ds");
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  void SetUp() override { ::setenv("AGNAV_BATCH_KEY", "sk-batch-SECRET-77", 1); }
+
+  Json Root(const FakeBatchServer& server, const std::string& run, const std::string& mode) {
+    return Json{
+        {"dataset", *dir_ / "ds"},
+        {"split", "val"},
+        {"run_dir", *dir_ / run},
+        {"sim", {{"width", 64}, {"height", 64}, {"max_decisions", 3}}},
+        {"policy",
+         {{"type", "openai"},
+          {"base_url", server.base_url()},
+          {"model", "fake-vlm"},
+          {"api_key_env", "AGNAV_BATCH_KEY"},
+          {"timeout_s", 10},
+          {"mode", mode},
+          {"batch_poll_initial_s", 0.2},
+          {"batch_poll_max_s", 0.5},
+          {"price",
+           {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}}},
+        {"jobs", {{"parallel", "all"}}}};
+  }
+  static Result<jobs::RunSummary> RunRoot(const Json& root, const agent::OpenAiHooks& hooks = {}) {
+    ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::RunConfig::FromJson(root, "test.yaml"));
+    return jobs::Run(c, false, hooks);
+  }
+  // Every episode's status, metrics and steps (what a report reads).
+  static Json Results(const std::string& run) {
+    auto store = store::RunStore::OpenReadOnly(*dir_ / (run + "/run.sqlite"));
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    if (!store.ok()) return nullptr;
+    Json out = Json::object();
+    const auto episodes = (*store)->Episodes();
+    EXPECT_TRUE(episodes.ok());
+    if (!episodes.ok()) return nullptr;
+    for (const auto& e : *episodes) {
+      Json steps = Json::array();
+      const auto records = (*store)->LoadSteps(e.episode_id);
+      EXPECT_TRUE(records.ok());
+      if (!records.ok()) return nullptr;
+      for (const auto& s : *records) {
+        steps.push_back({s.pose_after, s.tool_calls, s.path, s.actions});
+      }
+      out[std::to_string(e.episode_id)] = {
+          {"status", e.status}, {"metrics", e.metrics}, {"steps", steps}};
+    }
+    return out;
+  }
+  static std::set<std::string> CacheKeys(const std::string& path) {
+    store::Db::Options o;
+    o.create = false;
+    o.read_only = true;
+    auto db = store::Db::Open(path, o);
+    EXPECT_TRUE(db.ok()) << db.status().ToString();
+    std::set<std::string> out;
+    if (!db.ok()) return out;
+    auto q = (*db)->Prepare("SELECT key FROM responses");
+    while (true) {
+      auto row = q->Step();
+      if (!row.ok() || !*row) break;
+      out.insert(q->ColumnText(0));
+    }
+    return out;
+  }
+  static int Wait(int pid) {
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  static inline testing::TempDir* dir_ = nullptr;
+};
+
+TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
+  FakeBatchServer server(Scripted);
+  server.set_latency_s(2.0);
+  Stopwatch online_time;
+  Json online = Root(server, "online", "online");
+  online["cache"] = {{"path", *dir_ / "online.sqlite"}};
+  auto a = RunRoot(online);
+  ASSERT_OK_R(a);
+  const double online_s = online_time.Seconds();
+  Stopwatch batch_time;
+  Json batch = Root(server, "batch", "batch");
+  batch["cache"] = {{"path", *dir_ / "batch.sqlite"}};
+  auto b = RunRoot(batch);
+  ASSERT_OK_R(b);
+  const double batch_s = batch_time.Seconds();
+  EXPECT_EQ(a->done, 20);
+  EXPECT_EQ(b->done, 20);
+
+  // The same episodes, step for step.
+  EXPECT_EQ(Results("batch"), Results("online"));
+  // The same requests: cache keys, and bodies as sent (the fake saw them).
+  const std::set<std::string> keys = CacheKeys(*dir_ / "online.sqlite");
+  EXPECT_EQ(CacheKeys(*dir_ / "batch.sqlite"), keys);
+  EXPECT_EQ(keys.size(), static_cast<size_t>(a->requests));
+  std::multiset<std::string> batched;
+  size_t first_round = 0;
+  for (const auto& x : server.batches()) {
+    batched.insert(x.bodies.begin(), x.bodies.end());
+    if (first_round == 0) first_round = x.custom_ids.size();
+    for (const std::string& id : x.custom_ids) EXPECT_TRUE(keys.count(id)) << id;
+  }
+  const auto sent_online = server.online_bodies();
+  EXPECT_EQ(batched, std::multiset<std::string>(sent_online.begin(), sent_online.end()));
+  // ... and as `agnav cache show` prints them from either cache, byte for byte.
+  int shown = 0;
+  for (const std::string& key : keys) {
+    if (shown++ == 6) break;
+    auto x = testing::RunAgnavArgs({"cache", "show", *dir_ / "online.sqlite", key, "--json"});
+    auto y = testing::RunAgnavArgs({"cache", "show", *dir_ / "batch.sqlite", key, "--json"});
+    ASSERT_EQ(x.exit_code, 0) << x.err;
+    ASSERT_EQ(y.exit_code, 0) << y.err;
+    const Json jx = Json::parse(x.out), jy = Json::parse(y.out);
+    EXPECT_EQ(jx["request"].dump(), jy["request"].dump()) << key;
+  }
+
+  // Rounds: one request per unfinished episode (20), one round per turn.
+  EXPECT_EQ(first_round, 20u);
+  EXPECT_EQ(b->batch_requests, a->requests);
+  EXPECT_EQ(b->batch_rounds, static_cast<int>(server.batches().size()));
+  EXPECT_EQ(b->requests, a->requests);
+  EXPECT_EQ(server.resubmitted(), 0);
+
+  // Cost as billed: the same tokens at half the price.
+  EXPECT_EQ(b->prompt_tokens, a->prompt_tokens);
+  EXPECT_EQ(b->completion_tokens, a->completion_tokens);
+  EXPECT_GT(a->cost_usd, 0);
+  EXPECT_NEAR(b->cost_usd, 0.5 * a->cost_usd, 1e-12);
+  auto ra = report::LoadRunReport(*dir_ / "online", std::nullopt);
+  auto rb = report::LoadRunReport(*dir_ / "batch", std::nullopt);
+  ASSERT_OK_R(ra);
+  ASSERT_OK_R(rb);
+  EXPECT_NEAR(rb->tools["cost_usd_by_mode"]["batch"].get<double>(), 0.5 * a->cost_usd, 1e-12);
+  EXPECT_FALSE(rb->tools["cost_usd_by_mode"].contains("online"));
+  EXPECT_NEAR(ra->tools["cost_usd_by_mode"]["online"].get<double>(), a->cost_usd, 1e-12);
+  EXPECT_EQ(rb->tools["batch"]["rounds"], b->batch_rounds);
+  EXPECT_EQ(ra->tools["batch"]["rounds"], 0);
+  std::fprintf(stderr,
+               "20 episodes, fake batch latency 2 s: online %.2f s (%lld requests); batch %.2f s, "
+               "%d rounds, %.1f requests/round, %.2f s wait/round; cost online $%.6f, batch "
+               "$%.6f\n",
+               online_s, static_cast<long long>(a->requests), batch_s, b->batch_rounds,
+               rb->tools["batch"]["requests_per_round"].get<double>(),
+               rb->tools["batch"]["wait_s_per_round"].get<double>(), a->cost_usd, b->cost_usd);
+}
+
+TEST_F(BatchTest, AnExpiredBatchSendsOnlyWhatItDidNotCompleteIntoTheNextRound) {
+  FakeBatchServer server(StopAtOnce);
+  server.ExpireNext(0.6);
+  auto r = RunRoot(Root(server, "expired", "batch"));
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->done, 20);
+  const auto batches = server.batches();
+  ASSERT_EQ(batches.size(), 2u);
+  EXPECT_EQ(batches[0].status, "expired");
+  ASSERT_EQ(batches[0].custom_ids.size(), 20u);
+  EXPECT_EQ(batches[0].answered.size(), 12u);
+  std::set<std::string> rest(batches[0].custom_ids.begin(), batches[0].custom_ids.end());
+  for (const std::string& id : batches[0].answered) rest.erase(id);
+  EXPECT_EQ(std::set<std::string>(batches[1].custom_ids.begin(), batches[1].custom_ids.end()),
+            rest);
+  EXPECT_EQ(batches[1].custom_ids.size(), 8u);
+  EXPECT_EQ(server.resubmitted(), 0);
+  // The store keeps both rounds.
+  auto store = store::RunStore::OpenReadOnly(*dir_ / "expired/run.sqlite");
+  ASSERT_OK_R(store);
+  auto rows = (*store)->Batches();
+  ASSERT_OK_R(rows);
+  ASSERT_EQ(rows->size(), 2u);
+  EXPECT_EQ((*rows)[0].state, "expired");
+  EXPECT_EQ((*rows)[1].state, "completed");
+  EXPECT_EQ((*rows)[1].round, 2);
+  for (const auto& row : *rows) EXPECT_TRUE(row.consumed);
+}
+
+TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
+  FakeBatchServer server(StopAtOnce);
+  server.set_limits(7, 1 << 20);
+  server.FailPolls(3);
+  Json root = Root(server, "split", "batch");
+  root["policy"]["backoff_initial_s"] = 0.05;
+  root["policy"]["backoff_max_s"] = 0.2;
+  agent::BatchHooks bh;
+  bh.limits.max_lines = 7;
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_OK_R(c);
+  auto rounds = agent::BatchRounds::Open(c->policy.openai, bh);
+  ASSERT_OK_R(rounds);
+  agent::OpenAiHooks hooks;
+  hooks.batch = *rounds;
+  auto r = RunRoot(root, hooks);
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->done, 20);
+  const auto batches = server.batches();
+  ASSERT_EQ(batches.size(), 3u);  // 7 + 7 + 6: one round in three parts
+  EXPECT_EQ(batches[0].custom_ids.size(), 7u);
+  EXPECT_EQ(batches[2].custom_ids.size(), 6u);
+  EXPECT_EQ(r->batch_rounds, 1);
+  EXPECT_TRUE(server.refusals().empty());
+
+  // The fake keeps the real rules: an input file over the limits is
+  // refused, and a line for another endpoint fails its batch.
+  agent::BatchApi api(c->policy.openai, "", {});
+  std::string eight;
+  for (int i = 0; i < 8; ++i) {
+    eight += Json{{"custom_id", "c" + std::to_string(i)},
+                  {"method", "POST"},
+                  {"url", "/v1/chat/completions"},
+                  {"body", {{"model", "fake-vlm"}, {"messages", Json::array()}}}}
+                 .dump() +
+             "\n";
+  }
+  auto refused = api.Upload(eight, "eight.jsonl");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), Status::Code::kRefused);
+  EXPECT_NE(refused.status().message().find("at most 7 lines"), std::string::npos)
+      << refused.status().ToString();
+  const std::string wrong = Json{{"custom_id", "w"},
+                                 {"method", "POST"},
+                                 {"url", "/v1/embeddings"},
+                                 {"body", {{"model", "fake-vlm"}, {"messages", Json::array()}}}}
+                                .dump() +
+                            "\n";
+  auto file = api.Upload(wrong, "wrong.jsonl");
+  ASSERT_OK_R(file);
+  auto created = api.Create(*file, "test-intent");
+  ASSERT_OK_R(created);
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  auto failed = api.Get(created->id);
+  ASSERT_OK_R(failed);
+  EXPECT_EQ(failed->status, "failed");
+  EXPECT_NE(failed->errors.find("invalid_url"), std::string::npos) << failed->errors;
+  auto found = api.FindByIntent("test-intent");
+  ASSERT_OK_R(found);
+  ASSERT_TRUE(found->has_value());
+  EXPECT_EQ((*found)->id, created->id);
+}
+
+// Output files are hostile: a truncated line, one without a custom_id, one
+// nested past the depth bound, a repeated custom_id, a body as a string.
+TEST(BatchLinesTest, MalformedResultLinesAreSkippedNotTrusted) {
+  std::string deep(100000, '[');
+  const std::string jsonl =
+      R"({"id":"r1","custom_id":"a","response":{"status_code":200,"body":{"x":1}},"error":null})"
+      "\n"
+      R"({"id":"r2","custom_id":"a","response":{"status_code":500,"body":{}},"error":null})"
+      "\n"
+      R"({"id":"r3","response":{"status_code":200,"body":{}}})"
+      "\n" +
+      deep + "\n" +
+      R"({"id":"r4","custom_id":"b","response":{"status_code":"200","body":"{\"y\":2}"}})"
+      "\n"
+      R"({"id":"r5","custom_id":"c","response":null,"error":{"code":"batch_expired","message":"late"}})"
+      "\n"
+      R"({"id":"r6","custom_id":"d","respo)";
+  std::map<std::string, agent::BatchLineResult> out;
+  int skipped = 0;
+  agent::ParseBatchResults(jsonl, &out, &skipped);
+  EXPECT_EQ(skipped, 3);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_EQ(out["a"].status_code, 200);  // the first line of a custom_id wins
+  EXPECT_EQ(out["a"].body, R"({"x":1})");
+  EXPECT_EQ(out["b"].status_code, 0);  // a status code that is not a number
+  EXPECT_EQ(out["b"].body, R"({"y":2})");
+  EXPECT_EQ(out["c"].error_code, "batch_expired");
+  // Splitting keeps every request in order within the limits.
+  std::vector<std::pair<std::string, Json>> requests;
+  for (int i = 0; i < 5; ++i) requests.emplace_back("k" + std::to_string(i), Json{{"n", i}});
+  agent::BatchLimits limits;
+  limits.max_lines = 2;
+  auto files = agent::SplitBatchInput(requests, limits);
+  ASSERT_OK_R(files);
+  ASSERT_EQ(files->size(), 3u);
+  EXPECT_EQ((*files)[2][0].custom_id, "k4");
+  limits.max_bytes = 10;
+  EXPECT_FALSE(agent::SplitBatchInput(requests, limits).ok());
+}
+
+TEST_F(BatchTest, AKilledRunPollsItsBatchInFlightAndPaysForNothingTwice) {
+  FakeBatchServer server(Scripted);
+  Json reference_root = Root(server, "reference", "online");
+  ASSERT_OK_R(RunRoot(reference_root));
+  const Json expected = Results("reference");
+
+  server.set_latency_s(1.5);
+  const std::string config = *dir_ / "killed.yaml";
+  {
+    Json root = Root(server, "killed", "batch");
+    std::ofstream f(config);
+    f << root.dump();  // JSON is YAML
+  }
+  const int pid = testing::SpawnAgnav({"run", config});
+  // Round 2's batch is created: in flight for 1.5 s.
+  for (int i = 0; i < 3000 && server.batches().size() < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(server.batches().size(), 2u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ::kill(pid, SIGKILL);
+  EXPECT_EQ(Wait(pid), 128 + SIGKILL);
+  const std::string in_flight = server.batches()[1].id;
+  ASSERT_EQ(server.batches().size(), 2u);
+
+  // agnav status names it: round, batch id, state, counts, wait.
+  auto status = testing::RunAgnavArgs({"status", *dir_ / "killed", "--json"});
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const Json last = Json::parse(status.out)["stores"][0]["last_batch"];
+  EXPECT_EQ(last["batch_id"], in_flight);
+  EXPECT_EQ(last["round"], 2);
+  EXPECT_TRUE(last["state"] == "validating" || last["state"] == "in_progress") << last;
+  EXPECT_EQ(last["request_counts"]["total"], 20);
+  EXPECT_NE(status.err.find(in_flight), std::string::npos) << status.err;
+
+  const size_t polls_before = server.polls().size();
+  const int rerun = testing::SpawnAgnav({"run", config});
+  EXPECT_EQ(Wait(rerun), 0);
+  const auto polls = server.polls();
+  ASSERT_GT(polls.size(), polls_before);
+  EXPECT_EQ(polls[polls_before], in_flight);  // polled first, not sent again
+  EXPECT_EQ(server.resubmitted(), 0);
+  EXPECT_EQ(Results("killed"), expected);
+}
+
+}  // namespace
+}  // namespace agnav
