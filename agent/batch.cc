@@ -58,7 +58,7 @@ BatchRounds::BatchRounds(const OpenAiOptions& o, std::string key, BatchHooks hoo
     : o_(o), api_(o, std::move(key), hooks), limits_(hooks.limits), intent_(RandomHex()) {}
 
 Result<std::shared_ptr<BatchRounds>> BatchRounds::Open(const OpenAiOptions& options,
-                                                      BatchHooks hooks) {
+                                                       BatchHooks hooks) {
   RETURN_IF_ERROR(options.Validate());
   ASSIGN_OR_RETURN(std::string key, ReadApiKey(options));
   std::shared_ptr<BatchRounds> r(new BatchRounds(options, std::move(key), std::move(hooks)));
@@ -222,13 +222,12 @@ Status BatchRounds::Submit(Part* part) {
   if (store_ != nullptr) {
     auto seq = store_->AddBatch(rec);
     if (!seq.ok()) {
-      return Status::DataLoss(store_->path() + ": cannot record a batch before creating it: " +
-                              seq.status().message());
+      return Status::DataLoss(
+          store_->path() + ": cannot record a batch before creating it: " + seq.status().message());
     }
     rec.seq = *seq;
   }
-  ASSIGN_OR_RETURN(std::string file_id,
-                   api_.Upload(jsonl, "agnav-" + std::string(tag) + ".jsonl"));
+  ASSIGN_OR_RETURN(std::string file_id, api_.Upload(jsonl, "agnav-" + std::string(tag) + ".jsonl"));
   ASSIGN_OR_RETURN(part->info, api_.Create(file_id, rec.intent));
   part->since.Reset();
   rec.batch_id = part->info.id;
@@ -303,9 +302,8 @@ void BatchRounds::Deliver(Pending* p, const BatchLineResult* line, const Part& p
     p->done = true;
   };
   const bool unfinished = part.info.status == "expired" || part.info.status == "cancelled";
-  if (line == nullptr ||
-      (line->status_code == 0 &&
-       (line->error_code == "batch_expired" || line->error_code == "batch_cancelled"))) {
+  if (line == nullptr || (line->status_code == 0 && (line->error_code == "batch_expired" ||
+                                                     line->error_code == "batch_cancelled"))) {
     // Not this request's failure: the batch ended before it (or lost it).
     retry("batch " + id + " (" + part.info.status + ") did not answer it", !unfinished);
     return;
@@ -332,9 +330,9 @@ void BatchRounds::Deliver(Pending* p, const BatchLineResult* line, const Part& p
     return;
   }
   const ClientError ce = ClassifyClientError(line->status_code, line->body);
-  const std::string what = Redact(p->where + ": HTTP " + code + " in batch " + id +
-                                  (ce.detail.empty() ? "" : " " + ce.detail) + ": " +
-                                  Excerpt(line->body, 300));
+  const std::string what =
+      Redact(p->where + ": HTTP " + code + " in batch " + id +
+             (ce.detail.empty() ? "" : " " + ce.detail) + ": " + Excerpt(line->body, 300));
   if (ce.quota) {
     p->result = Status::ResourceExhausted(what + " -- " + ce.fix);
   } else if (ce.dooms_run) {
@@ -356,7 +354,8 @@ void BatchRounds::MarkConsumed() {
   for (store::BatchRecord& r : *rows) {
     if (r.consumed || !TerminalState(r.state)) continue;
     r.consumed = true;
-    if (Status s = store_->UpdateBatch(r); !s.ok()) log::Warn("{}: {}", store_->path(), s.message());
+    if (Status s = store_->UpdateBatch(r); !s.ok())
+      log::Warn("{}: {}", store_->path(), s.message());
   }
 }
 
@@ -386,9 +385,10 @@ Status BatchRounds::Attach(store::RunStore* store) {
       }
       part.rec.batch_id = found->id;
     }
-    log::Info("{}: batch {} of round {} ({} requests, from an earlier start) is polled, not sent "
-              "again",
-              store->path(), part.rec.batch_id, r.round, r.custom_ids.size());
+    log::Info(
+        "{}: batch {} of round {} ({} requests, from an earlier start) is polled, not sent "
+        "again",
+        store->path(), part.rec.batch_id, r.round, r.custom_ids.size());
     RETURN_IF_ERROR(Poll({&part}));
     std::map<std::string, BatchLineResult> lines;
     Status collected = Collect(&part, &lines);

@@ -71,10 +71,10 @@ class BatchRounds {
   Result<PolicyReply> Ask(const std::string& key, const Json& body, const std::string& where);
 
   struct Stats {
-    int rounds = 0;         // rounds this process ran
-    int64_t requests = 0;   // request lines it sent
-    int64_t resumed = 0;    // answers taken from batches of an earlier start
-    double wait_s = 0;      // summed over its rounds
+    int rounds = 0;        // rounds this process ran
+    int64_t requests = 0;  // request lines it sent
+    int64_t resumed = 0;   // answers taken from batches of an earlier start
+    double wait_s = 0;     // summed over its rounds
   };
   Stats stats() const;
 

@@ -17,11 +17,9 @@ Result<std::vector<std::vector<BatchLine>>> SplitBatchInput(
   std::vector<std::vector<BatchLine>> files;
   size_t bytes = 0;
   for (const auto& [id, body] : requests) {
-    BatchLine line{id, Json{{"custom_id", id},
-                            {"method", "POST"},
-                            {"url", kBatchEndpoint},
-                            {"body", body}}
-                           .dump()};
+    BatchLine line{
+        id, Json{{"custom_id", id}, {"method", "POST"}, {"url", kBatchEndpoint}, {"body", body}}
+                .dump()};
     const size_t n = line.text.size() + 1;
     if (n > limits.max_bytes) {
       return Status::InvalidArgument("request " + id + " is " + std::to_string(n) +
@@ -163,8 +161,8 @@ Result<HttpResponse> BatchApi::Call(HttpRequest r, const std::string& what) {
       }
       last = Status::Unavailable(what + ": " + Redact(s.message()));
     } else {
-      const std::string text = what + ": HTTP " + std::to_string(response->status) + ": " +
-                               Excerpt(response->body, 300);
+      const std::string text =
+          what + ": HTTP " + std::to_string(response->status) + ": " + Excerpt(response->body, 300);
       if (!RetryableStatus(response->status)) {
         const ClientError ce = ClassifyClientError(response->status, response->body);
         if (ce.quota) return Status::ResourceExhausted(text + " -- " + ce.fix);
@@ -204,8 +202,8 @@ Result<std::string> BatchApi::Upload(const std::string& jsonl, const std::string
   ASSIGN_OR_RETURN(HttpResponse response, Call(std::move(r), what));
   auto j = ParseJsonBounded(response.body, what);
   const std::string id = j.ok() ? StringOf(*j, "id") : "";
-  if (id.empty()) return Status::Refused(what + ": the answer names no file id: " +
-                                         Excerpt(response.body));
+  if (id.empty())
+    return Status::Refused(what + ": the answer names no file id: " + Excerpt(response.body));
   return id;
 }
 

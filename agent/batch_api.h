@@ -54,8 +54,8 @@ Result<std::vector<std::vector<BatchLine>>> SplitBatchInput(
 
 // One line of an output or error file.
 struct BatchLineResult {
-  int status_code = 0;  // response.status_code; 0 when the line has no response
-  std::string body;     // response.body as JSON text ("" when none)
+  int status_code = 0;                    // response.status_code; 0 when the line has no response
+  std::string body;                       // response.body as JSON text ("" when none)
   std::string error_code, error_message;  // the line's `error`, when it has one
 };
 // Adds the lines of an output or error file to *out by custom_id (a

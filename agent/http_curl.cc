@@ -176,7 +176,8 @@ class CurlTransport : public HttpTransport {
 }  // namespace
 
 std::string DescribeRequest(const HttpRequest& r) {
-  std::string out = r.method + " " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
+  std::string out =
+      r.method + " " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
   for (size_t i = 0; i < r.headers.size(); ++i) {
     std::string name = r.headers[i].first;
     std::string lower = name;

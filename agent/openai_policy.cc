@@ -353,7 +353,6 @@ std::optional<double> RetryAfter(const HttpResponse& r, const ErrorInfo& e) {
   return reset;
 }
 
-
 // The config key that sets a request parameter the provider named, with
 // the error's code: an unsupported field is fixed by sending the other
 // field, a value the model refuses by changing the value.

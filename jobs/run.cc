@@ -417,8 +417,8 @@ class RunSession {
     // Batch mode: rounds, not rate limits, set the pace (every episode
     // thread takes part in them, so none may be held back).
     auto_parallel_ = c_.parallel == kAutoParallel && !shared_.batch;
-    const int wanted = all ? int(todo_.size())
-                           : (c_.parallel == kAutoParallel ? c_.max_parallel : c_.parallel);
+    const int wanted =
+        all ? int(todo_.size()) : (c_.parallel == kAutoParallel ? c_.max_parallel : c_.parallel);
     const int k = std::max(1, std::min<int>(wanted, int(todo_.size())));
     // auto: one until an answer's latency is known; a policy with no rate
     // limits to use (oracle, random, replay) runs them all.

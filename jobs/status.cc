@@ -71,9 +71,12 @@ void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus
   }
   if (batches.empty()) return;
   const store::BatchRecord& b = batches.back();
-  s->last_batch = {{"round", b.round},        {"part", b.part},
-                   {"batch_id", b.batch_id},  {"state", b.state},
-                   {"request_counts", b.request_counts}, {"wait_s", b.wait_s},
+  s->last_batch = {{"round", b.round},
+                   {"part", b.part},
+                   {"batch_id", b.batch_id},
+                   {"state", b.state},
+                   {"request_counts", b.request_counts},
+                   {"wait_s", b.wait_s},
                    {"created_at", b.created_at}};
   auto count = [&](const char* k) {
     const Json& v = b.request_counts.value(k, Json());
@@ -82,10 +85,9 @@ void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus
   char waited[32];
   std::snprintf(waited, sizeof(waited), "%.0f", b.wait_s);
   s->batch_line = "batch round " + std::to_string(b.round) + " (part " + std::to_string(b.part) +
-                  "): " + (b.batch_id.empty() ? "(not created yet)" : b.batch_id) + " " +
-                  b.state + ", " + count("completed") + " of " + count("total") +
-                  " completed, " + count("failed") + " failed, waited " + waited + " s since " +
-                  b.created_at;
+                  "): " + (b.batch_id.empty() ? "(not created yet)" : b.batch_id) + " " + b.state +
+                  ", " + count("completed") + " of " + count("total") + " completed, " +
+                  count("failed") + " failed, waited " + waited + " s since " + b.created_at;
 }
 
 Result<StoreStatus> InspectStore(const std::string& path, const std::string& shard,

@@ -669,6 +669,29 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   return t;
 }
 
+// A row of the tools table: a statistic of each run's ToolStatistics.
+struct ToolField {
+  std::string name;
+  std::function<double(const Json&)> get;
+  int decimals;
+};
+
+// The rows of policy.mode batch: cost as billed online and in batches
+// (policy.price.batch_discount), the rounds, requests and wait per round.
+void AddBatchFields(std::vector<ToolField>* fields) {
+  auto get = [](const char* section, const char* key) {
+    return [section, key](const Json& s) {
+      const Json v = s.value(section, Json::object()).value(key, Json(0.0));
+      return v.is_number() ? v.get<double>() : kNaN;
+    };
+  };
+  fields->push_back({"cost of online requests (USD)", get("cost_usd_by_mode", "online"), 2});
+  fields->push_back({"cost of batch requests (USD)", get("cost_usd_by_mode", "batch"), 2});
+  fields->push_back({"batch rounds", get("batch", "rounds"), 0});
+  fields->push_back({"requests/batch round", get("batch", "requests_per_round"), 1});
+  fields->push_back({"wait/batch round (s)", get("batch", "wait_s_per_round"), 1});
+}
+
 Table ToolsTable(const std::vector<RunReport>& runs) {
   Table t;
   t.title = "Run: per-tool statistics";
@@ -682,13 +705,8 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
     for (const auto& [k, _] : reselect.items()) reasons.insert(k);
     for (const auto& [k, _] : end_reasons.items()) ends.insert(k);
   }
-  struct Field {
-    std::string name;
-    std::function<double(const Json&)> get;
-    int decimals;
-  };
   auto num = [](const Json& j) { return j.is_number() ? j.get<double>() : kNaN; };
-  std::vector<Field> fields;
+  std::vector<ToolField> fields;
   fields.push_back({"episodes", [&](const Json& s) { return num(s["episodes"]); }, 0});
   fields.push_back({"steps", [&](const Json& s) { return num(s["steps"]); }, 0});
   for (const std::string& tool : tools) {
@@ -724,22 +742,7 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   fields.push_back(
       {"completion tokens", [&](const Json& s) { return num(s["completion_tokens"]); }, 0});
   fields.push_back({"cost (USD)", [&](const Json& s) { return num(s["cost_usd"]); }, 2});
-  // As billed: online prices, or the batch discount (policy.price.batch_discount).
-  for (const char* mode : {"online", "batch"}) {
-    fields.push_back({std::string("cost of ") + mode + " requests (USD)",
-                      [&, mode](const Json& s) {
-                        return num(s.value("cost_usd_by_mode", Json::object()).value(mode, 0.0));
-                      },
-                      2});
-  }
-  fields.push_back({"batch rounds",
-                    [&](const Json& s) { return num(s.value("batch", Json::object()).value("rounds", Json(0))); }, 0});
-  fields.push_back(
-      {"requests/batch round",
-       [&](const Json& s) { return num(s.value("batch", Json::object()).value("requests_per_round", Json(0.0))); }, 1});
-  fields.push_back(
-      {"wait/batch round (s)",
-       [&](const Json& s) { return num(s.value("batch", Json::object()).value("wait_s_per_round", Json(0.0))); }, 1});
+  AddBatchFields(&fields);
   for (const char* p : {"p50", "p90", "p99"}) {
     fields.push_back({std::string("latency ") + p + " (s)",
                       [&, p](const Json& s) { return num(s["latency_s"][p]); }, 2});
@@ -753,7 +756,7 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   // Runs are columns here: a row per statistic.
   for (const RunReport& r : runs)
     t.columns.push_back({r.Label(TableKind::kMain), LatexEscape(r.Label(TableKind::kMain)), 0, 2});
-  for (const Field& f : fields) {
+  for (const ToolField& f : fields) {
     Row row;
     row.label = f.name;
     for (const RunReport& r : runs) {

@@ -59,14 +59,14 @@ struct StepRecord {
 // it: written with state "intent" before the batch is created, then with
 // its id and each state the provider reports.
 struct BatchRecord {
-  int64_t seq = 0;         // the store's own id, in creation order
+  int64_t seq = 0;          // the store's own id, in creation order
   int round = 0, part = 0;  // a round over the provider's limits is split into parts
-  std::string intent;      // unique; sent as the batch's metadata agnav_intent
-  std::string batch_id;    // "" until created
-  std::string state;       // intent | validating | in_progress | finalizing | completed | failed |
-                           // expired | cancelling | cancelled | abandoned (never created)
-  std::vector<std::string> custom_ids;       // its requests: their cache keys
-  Json request_counts = Json::object();      // {total, completed, failed}, as last reported
+  std::string intent;       // unique; sent as the batch's metadata agnav_intent
+  std::string batch_id;     // "" until created
+  std::string state;        // intent | validating | in_progress | finalizing | completed | failed |
+                            // expired | cancelling | cancelled | abandoned (never created)
+  std::vector<std::string> custom_ids;   // its requests: their cache keys
+  Json request_counts = Json::object();  // {total, completed, failed}, as last reported
   std::string output_file_id, error_file_id;
   std::string created_at;  // ISO-8601 UTC, when the intent was written
   double wait_s = 0;       // from creation to the end state (or to the last poll)
@@ -131,7 +131,7 @@ class RunStore {
   // policy.mode: batch: its batches (BatchRecord). AddBatch returns the seq.
   Result<int64_t> AddBatch(const BatchRecord& batch);
   Status UpdateBatch(const BatchRecord& batch);  // by seq: id, state, counts, files, wait
-  Result<std::vector<BatchRecord>> Batches();     // in creation order
+  Result<std::vector<BatchRecord>> Batches();    // in creation order
 
   const std::string& path() const { return path_; }
 
