@@ -15,7 +15,6 @@
 #include "agent/cached_policy.h"
 #include "base/clock.h"
 #include "base/sha256.h"
-#include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "report/tables.h"
 #include "store/response_cache.h"
@@ -23,6 +22,7 @@
 #include "store/sqlite.h"
 #include "tests/fake_batch.h"
 #include "tests/fake_openai.h"
+#include "tests/jobs/run_fixture.h"
 #include "tests/test_util.h"
 
 namespace agnav {
@@ -48,19 +48,9 @@ FakeBatchServer::Reply StopAtOnce(const Json&) {
   return {200, Completion({{"content", "done"}, {"tool_calls", {Call("s", "stop", "{}")}}})};
 }
 
-class BatchTest : public ::testing::Test {
+// The jobs tests' two synthetic apartments with 20 episodes.
+class BatchTest : public jobs::RunTest {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    ingest::SynthOptions o;
-    o.out_dir = *dir_ / "synth";
-    o.scenes = 2;
-    o.episodes = 20;
-    o.seed = 11;
-    auto r = ingest::SynthAndIngest(o, *dir_ / "ds");
-    ASSERT_TRUE(r.ok()) << r.status().ToString();
-  }
-  static void TearDownTestSuite() { delete dir_; }
   void SetUp() override { ::setenv("AGNAV_BATCH_KEY", "sk-batch-SECRET-77", 1); }
 
   Json Root(const FakeBatchServer& server, const std::string& run, const std::string& mode) {
@@ -129,7 +119,6 @@ class BatchTest : public ::testing::Test {
     ::waitpid(pid, &status, 0);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   }
-  static inline testing::TempDir* dir_ = nullptr;
 };
 
 TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
@@ -198,6 +187,9 @@ TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
   EXPECT_NEAR(ra->tools["cost_usd_by_mode"]["online"].get<double>(), a->cost_usd, 1e-12);
   EXPECT_EQ(rb->tools["batch"]["rounds"], b->batch_rounds);
   EXPECT_EQ(ra->tools["batch"]["rounds"], 0);
+  std::string sizes;
+  for (const auto& x : server.batches()) sizes += " " + std::to_string(x.custom_ids.size());
+  std::fprintf(stderr, "requests per round:%s\n", sizes.c_str());
   std::fprintf(stderr,
                "20 episodes, fake batch latency 2 s: online %.2f s (%lld requests); batch %.2f s, "
                "%d rounds, %.1f requests/round, %.2f s wait/round; cost online $%.6f, batch "
@@ -236,6 +228,34 @@ TEST_F(BatchTest, AnExpiredBatchSendsOnlyWhatItDidNotCompleteIntoTheNextRound) {
   for (const auto& row : *rows) EXPECT_TRUE(row.consumed);
 }
 
+// A batch cancelled from outside (the provider's dashboard) gives what it
+// completed; only the rest is sent again, in the next round.
+TEST_F(BatchTest, ACancelledBatchKeepsWhatItCompletedAndSendsTheRest) {
+  FakeBatchServer server(StopAtOnce);
+  server.set_latency_s(1.0);
+  std::thread canceller([&] {
+    for (int i = 0; i < 4000 && server.batches().empty(); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    httplib::Client client("127.0.0.1", std::stoi(server.base_url().substr(17)));
+    auto r = client.Post("/v1/batches/batch_1/cancel", "", "application/json");
+    EXPECT_TRUE(r && r->status == 200);
+  });
+  auto r = RunRoot(Root(server, "cancelled", "batch"));
+  canceller.join();
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->done, 20);
+  const auto batches = server.batches();
+  ASSERT_EQ(batches.size(), 2u);
+  EXPECT_EQ(batches[0].status, "cancelled");
+  EXPECT_GT(batches[0].answered.size(), 0u);
+  EXPECT_LT(batches[0].answered.size(), 20u);
+  EXPECT_EQ(batches[1].custom_ids.size(), 20 - batches[0].answered.size());
+  for (const std::string& id : batches[1].custom_ids) EXPECT_FALSE(batches[0].answered.count(id));
+  EXPECT_EQ(server.resubmitted(), 0);
+}
+
 TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
   FakeBatchServer server(StopAtOnce);
   server.set_limits(7, 1 << 20);
@@ -264,26 +284,22 @@ TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
   // The fake keeps the real rules: an input file over the limits is
   // refused, and a line for another endpoint fails its batch.
   agent::BatchApi api(c->policy.openai, "", {});
+  auto line = [](const std::string& id, const char* url) {
+    return Json{{"custom_id", id},
+                {"method", "POST"},
+                {"url", url},
+                {"body", {{"model", "fake-vlm"}, {"messages", Json::array()}}}}
+               .dump() +
+           "\n";
+  };
   std::string eight;
-  for (int i = 0; i < 8; ++i) {
-    eight += Json{{"custom_id", "c" + std::to_string(i)},
-                  {"method", "POST"},
-                  {"url", "/v1/chat/completions"},
-                  {"body", {{"model", "fake-vlm"}, {"messages", Json::array()}}}}
-                 .dump() +
-             "\n";
-  }
+  for (int i = 0; i < 8; ++i) eight += line("c" + std::to_string(i), "/v1/chat/completions");
   auto refused = api.Upload(eight, "eight.jsonl");
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), Status::Code::kRefused);
   EXPECT_NE(refused.status().message().find("at most 7 lines"), std::string::npos)
       << refused.status().ToString();
-  const std::string wrong = Json{{"custom_id", "w"},
-                                 {"method", "POST"},
-                                 {"url", "/v1/embeddings"},
-                                 {"body", {{"model", "fake-vlm"}, {"messages", Json::array()}}}}
-                                .dump() +
-                            "\n";
+  const std::string wrong = line("w", "/v1/embeddings");
   auto file = api.Upload(wrong, "wrong.jsonl");
   ASSERT_OK_R(file);
   auto created = api.Create(*file, "test-intent");
