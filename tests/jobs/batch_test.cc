@@ -124,18 +124,20 @@ class BatchTest : public jobs::RunTest {
 TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
   FakeBatchServer server(Scripted);
   server.set_latency_s(2.0);
-  Stopwatch online_time;
-  Json online = Root(server, "online", "online");
-  online["cache"] = {{"path", *dir_ / "online.sqlite"}};
-  auto a = RunRoot(online);
+  // Each mode into its own run directory and cache file, timed.
+  auto run = [&](const std::string& mode, double* seconds) {
+    Json root = Root(server, mode, mode);
+    root["cache"] = {{"path", *dir_ / (mode + ".sqlite")}};
+    Stopwatch time;
+    auto r = RunRoot(root);
+    *seconds = time.Seconds();
+    return r;
+  };
+  double online_s = 0, batch_s = 0;
+  auto a = run("online", &online_s);
   ASSERT_OK_R(a);
-  const double online_s = online_time.Seconds();
-  Stopwatch batch_time;
-  Json batch = Root(server, "batch", "batch");
-  batch["cache"] = {{"path", *dir_ / "batch.sqlite"}};
-  auto b = RunRoot(batch);
+  auto b = run("batch", &batch_s);
   ASSERT_OK_R(b);
-  const double batch_s = batch_time.Seconds();
   EXPECT_EQ(a->done, 20);
   EXPECT_EQ(b->done, 20);
 
@@ -199,23 +201,34 @@ TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
                rb->tools["batch"]["wait_s_per_round"].get<double>(), a->cost_usd, b->cost_usd);
 }
 
+// Two rounds: the first (of all 20 episodes) ended `status` part way, the
+// second holds exactly the requests the first did not answer.
+// The run finished every episode and paid for nothing twice.
+void ExpectTheNextRoundHoldsTheRest(FakeBatchServer& server, const jobs::RunSummary& run,
+                                    const std::string& status) {
+  EXPECT_EQ(run.done, 20);
+  EXPECT_EQ(server.resubmitted(), 0);
+  const auto batches = server.batches();
+  ASSERT_EQ(batches.size(), 2u);
+  EXPECT_EQ(batches[0].status, status);
+  ASSERT_EQ(batches[0].custom_ids.size(), 20u);
+  std::set<std::string> rest(batches[0].custom_ids.begin(), batches[0].custom_ids.end());
+  for (const std::string& id : batches[0].answered) rest.erase(id);
+  EXPECT_EQ(std::set<std::string>(batches[1].custom_ids.begin(), batches[1].custom_ids.end()),
+            rest);
+  EXPECT_EQ(batches[1].custom_ids.size(), rest.size());  // each once
+}
+
 TEST_F(BatchTest, AnExpiredBatchSendsOnlyWhatItDidNotCompleteIntoTheNextRound) {
   FakeBatchServer server(StopAtOnce);
   server.ExpireNext(0.6);
   auto r = RunRoot(Root(server, "expired", "batch"));
   ASSERT_OK_R(r);
-  EXPECT_EQ(r->done, 20);
+  ExpectTheNextRoundHoldsTheRest(server, *r, "expired");
   const auto batches = server.batches();
   ASSERT_EQ(batches.size(), 2u);
-  EXPECT_EQ(batches[0].status, "expired");
-  ASSERT_EQ(batches[0].custom_ids.size(), 20u);
-  EXPECT_EQ(batches[0].answered.size(), 12u);
-  std::set<std::string> rest(batches[0].custom_ids.begin(), batches[0].custom_ids.end());
-  for (const std::string& id : batches[0].answered) rest.erase(id);
-  EXPECT_EQ(std::set<std::string>(batches[1].custom_ids.begin(), batches[1].custom_ids.end()),
-            rest);
-  EXPECT_EQ(batches[1].custom_ids.size(), 8u);
-  EXPECT_EQ(server.resubmitted(), 0);
+  EXPECT_EQ(batches[0].answered.size(), 12u);   // 60%
+  EXPECT_EQ(batches[1].custom_ids.size(), 8u);  // exactly the other 40%
   // The store keeps both rounds.
   auto store = store::RunStore::OpenReadOnly(*dir_ / "expired/run.sqlite");
   ASSERT_OK_R(store);
@@ -245,15 +258,11 @@ TEST_F(BatchTest, ACancelledBatchKeepsWhatItCompletedAndSendsTheRest) {
   auto r = RunRoot(Root(server, "cancelled", "batch"));
   canceller.join();
   ASSERT_OK_R(r);
-  EXPECT_EQ(r->done, 20);
+  ExpectTheNextRoundHoldsTheRest(server, *r, "cancelled");
   const auto batches = server.batches();
   ASSERT_EQ(batches.size(), 2u);
-  EXPECT_EQ(batches[0].status, "cancelled");
   EXPECT_GT(batches[0].answered.size(), 0u);
   EXPECT_LT(batches[0].answered.size(), 20u);
-  EXPECT_EQ(batches[1].custom_ids.size(), 20 - batches[0].answered.size());
-  for (const std::string& id : batches[1].custom_ids) EXPECT_FALSE(batches[0].answered.count(id));
-  EXPECT_EQ(server.resubmitted(), 0);
 }
 
 TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
