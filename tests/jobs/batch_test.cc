@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -265,6 +266,57 @@ TEST_F(BatchTest, ACancelledBatchKeepsWhatItCompletedAndSendsTheRest) {
   EXPECT_LT(batches[0].answered.size(), 20u);
 }
 
+// Per-line errors are taken as online answers are: a 500 and a malformed
+// 200 go into the next round (no episode fails); a refusal of the config
+// stops the run, charging no episode.
+TEST_F(BatchTest, LineErrorsAreTakenAsOnlineAnswersAre) {
+  std::mutex mu;
+  std::set<std::string> seen;
+  int first = 0;
+  FakeBatchServer flaky([&](const Json& body) -> FakeBatchServer::Reply {
+    std::lock_guard<std::mutex> lock(mu);
+    if (!seen.insert(body.dump()).second) return StopAtOnce(body);
+    switch (first++ % 3) {
+      case 0:
+        return {500,
+                {{"error", {{"message", "The server had an error"}, {"type", "server_error"}}}}};
+      case 1:
+        return {200, {{"choices", "not a list"}}};
+      default:
+        return StopAtOnce(body);
+    }
+  });
+  auto r = RunRoot(Root(flaky, "line-errors", "batch"));
+  ASSERT_OK_R(r);
+  EXPECT_EQ(r->done, 20);
+  EXPECT_EQ(r->failed, 0);
+  const auto batches = flaky.batches();
+  ASSERT_EQ(batches.size(), 2u);
+  EXPECT_EQ(batches[0].custom_ids.size(), 20u);
+  EXPECT_EQ(batches[1].custom_ids.size(), 14u);  // the 7 500s and the 7 malformed of 20
+
+  FakeBatchServer refusing([](const Json&) -> FakeBatchServer::Reply {
+    return {
+        400,
+        {{"error",
+          {{"message", "Unsupported value: 'temperature' does not support 0.2 with this model."},
+           {"type", "invalid_request_error"},
+           {"param", "temperature"},
+           {"code", "unsupported_value"}}}}};
+  });
+  auto refused = RunRoot(Root(refusing, "line-refused", "batch"));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), Status::Code::kRefused) << refused.status().ToString();
+  EXPECT_NE(refused.status().message().find("policy.temperature"), std::string::npos)
+      << refused.status().ToString();
+  EXPECT_EQ(refusing.batches().size(), 1u);
+  auto store = store::RunStore::OpenReadOnly(*dir_ / "line-refused/run.sqlite");
+  ASSERT_OK_R(store);
+  const auto episodes = (*store)->Episodes();
+  ASSERT_OK_R(episodes);
+  for (const auto& e : *episodes) EXPECT_NE(e.status, "failed") << e.episode_id;
+}
+
 TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
   FakeBatchServer server(StopAtOnce);
   server.set_limits(7, 1 << 20);
@@ -399,6 +451,16 @@ TEST_F(BatchTest, AKilledRunPollsItsBatchInFlightAndPaysForNothingTwice) {
   EXPECT_EQ(last["request_counts"]["total"], 20);
   EXPECT_NE(status.err.find(in_flight), std::string::npos) << status.err;
 
+  // As if the kill had landed between creating the batch and recording its
+  // id: only the intent is in the store. The rerun finds the batch by its tag.
+  {
+    store::Db::Options o;
+    o.create = false;
+    auto db = store::Db::Open(*dir_ / "killed/run.sqlite", o);
+    ASSERT_OK_R(db);
+    ASSERT_OK(
+        (*db)->ExecScript("UPDATE batches SET batch_id = '', state = 'intent' WHERE round = 2"));
+  }
   const size_t polls_before = server.polls().size();
   const int rerun = testing::SpawnAgnav({"run", config});
   EXPECT_EQ(Wait(rerun), 0);
