@@ -26,6 +26,33 @@ double Percentile(const std::vector<double>& sorted, double p) {
 
 double Ratio(double a, double b) { return b > 0 ? a / b : kNaN; }
 
+// policy.mode: batch: {rounds, requests_per_round, wait_s_per_round} over
+// the store's batches (a round's wait is its longest part's); zeros when none.
+Json BatchStatistics(store::RunStore* store, Result<bool>* error) {
+  auto batches = store->Batches();
+  if (!batches.ok()) {
+    *error = batches.status();
+    return Json();
+  }
+  std::map<int, std::pair<int64_t, double>> rounds;  // round -> requests, wait
+  for (const store::BatchRecord& b : *batches) {
+    if (b.batch_id.empty()) continue;  // never created
+    auto& r = rounds[b.round];
+    r.first += static_cast<int64_t>(b.custom_ids.size());
+    r.second = std::max(r.second, b.wait_s);
+  }
+  int64_t requests = 0;
+  double wait = 0;
+  for (const auto& [round, r] : rounds) {
+    requests += r.first;
+    wait += r.second;
+  }
+  const double n = static_cast<double>(rounds.size());
+  return Json{{"rounds", rounds.size()},
+              {"requests_per_round", n > 0 ? requests / n : 0.0},
+              {"wait_s_per_round", n > 0 ? wait / n : 0.0}};
+}
+
 // Per-tool statistics over the done episodes' steps.
 Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>& episodes,
                     Result<bool>* error) {
@@ -34,6 +61,7 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
   int64_t moves = 0, executed = 0, recall_calls = 0, recall_images = 0, truncated = 0;
   double cost = 0, rho = 0, abs_theta = 0;
   std::map<std::string, int64_t> calls, reselect, end_reasons;
+  std::map<std::string, double> cost_by_mode;  // policy.mode each request was billed under
   std::vector<double> latency;
   for (const store::RunEpisode& e : episodes) {
     if (e.status != store::kEpisodeDone) continue;
@@ -61,6 +89,9 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
         prompt_tokens += u.value("prompt_tokens", int64_t{0});
         completion_tokens += u.value("completion_tokens", int64_t{0});
         cost += u.value("cost_usd", 0.0);
+        if (u.is_object() && u.contains("cost_usd"))  // as billed: online or batch prices
+          cost_by_mode[u.value("mode", Json()) == "batch" ? "batch" : "online"] +=
+              u.value("cost_usd", 0.0);
       }
       turns += step_turns;
       for (const Json& c : s.tool_calls) {
@@ -115,6 +146,8 @@ Json ToolStatistics(store::RunStore* store, const std::vector<store::RunEpisode>
               {"prompt_tokens", prompt_tokens},
               {"completion_tokens", completion_tokens},
               {"cost_usd", cost},
+              {"cost_usd_by_mode", cost_by_mode},
+              {"batch", BatchStatistics(store, error)},
               {"latency_s",
                {{"p50", num(Percentile(latency, 50))},
                 {"p90", num(Percentile(latency, 90))},
@@ -636,6 +669,29 @@ Table PaperTable(TableKind kind, const std::vector<RunReport>& runs,
   return t;
 }
 
+// A row of the tools table: a statistic of each run's ToolStatistics.
+struct ToolField {
+  std::string name;
+  std::function<double(const Json&)> get;
+  int decimals;
+};
+
+// The rows of policy.mode batch: cost as billed online and in batches
+// (policy.price.batch_discount), the rounds, requests and wait per round.
+void AddBatchFields(std::vector<ToolField>* fields) {
+  auto get = [](const char* section, const char* key) {
+    return [section, key](const Json& s) {
+      const Json v = s.value(section, Json::object()).value(key, Json(0.0));
+      return v.is_number() ? v.get<double>() : kNaN;
+    };
+  };
+  fields->push_back({"cost of online requests (USD)", get("cost_usd_by_mode", "online"), 2});
+  fields->push_back({"cost of batch requests (USD)", get("cost_usd_by_mode", "batch"), 2});
+  fields->push_back({"batch rounds", get("batch", "rounds"), 0});
+  fields->push_back({"requests/batch round", get("batch", "requests_per_round"), 1});
+  fields->push_back({"wait/batch round (s)", get("batch", "wait_s_per_round"), 1});
+}
+
 Table ToolsTable(const std::vector<RunReport>& runs) {
   Table t;
   t.title = "Run: per-tool statistics";
@@ -649,13 +705,8 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
     for (const auto& [k, _] : reselect.items()) reasons.insert(k);
     for (const auto& [k, _] : end_reasons.items()) ends.insert(k);
   }
-  struct Field {
-    std::string name;
-    std::function<double(const Json&)> get;
-    int decimals;
-  };
   auto num = [](const Json& j) { return j.is_number() ? j.get<double>() : kNaN; };
-  std::vector<Field> fields;
+  std::vector<ToolField> fields;
   fields.push_back({"episodes", [&](const Json& s) { return num(s["episodes"]); }, 0});
   fields.push_back({"steps", [&](const Json& s) { return num(s["steps"]); }, 0});
   for (const std::string& tool : tools) {
@@ -691,6 +742,7 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   fields.push_back(
       {"completion tokens", [&](const Json& s) { return num(s["completion_tokens"]); }, 0});
   fields.push_back({"cost (USD)", [&](const Json& s) { return num(s["cost_usd"]); }, 2});
+  AddBatchFields(&fields);
   for (const char* p : {"p50", "p90", "p99"}) {
     fields.push_back({std::string("latency ") + p + " (s)",
                       [&, p](const Json& s) { return num(s["latency_s"][p]); }, 2});
@@ -704,7 +756,7 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
   // Runs are columns here: a row per statistic.
   for (const RunReport& r : runs)
     t.columns.push_back({r.Label(TableKind::kMain), LatexEscape(r.Label(TableKind::kMain)), 0, 2});
-  for (const Field& f : fields) {
+  for (const ToolField& f : fields) {
     Row row;
     row.label = f.name;
     for (const RunReport& r : runs) {
@@ -717,7 +769,9 @@ Table ToolsTable(const std::vector<RunReport>& runs) {
       "Per run, over its done episodes: tool calls per decision step and per episode, "
       "depth points per query, recall images returned, move Reselect rate by reason "
       "(of all move calls), mean executed rho and |theta|, invalid calls, model turns "
-      "per step, tokens, cost, model latency percentiles (answers not from the cache), "
+      "per step, tokens, cost (in all, and of the requests sent online and in batches, as "
+      "billed), batch rounds with their requests and wait, model latency percentiles (answers "
+      "not from the cache), "
       "cache hit rate, end reasons.";
   return t;
 }
