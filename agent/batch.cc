@@ -17,8 +17,9 @@ namespace agnav::agent {
 struct BatchRounds::Pending {
   std::string key, where;
   Json body;
-  int tries = 0;  // rounds that gave it an unusable answer (policy.max_retries)
-  bool done = false;
+  int tries = 0;          // rounds that gave it an unusable answer (policy.max_retries)
+  bool answered = false;  // set by the rounds' thread (result final)...
+  bool done = false;      // ... and then, under mu_, for Ask to see
   Result<PolicyReply> result = Status::Internal("unanswered");
 };
 
@@ -123,13 +124,14 @@ void BatchRounds::Loop() {
     if (closing) {
       for (auto& p : round) {
         p->result = Status::Cancelled(p->where + ": the run is ending; the request was not sent");
-        p->done = true;
+        p->answered = true;
       }
     } else {
       RunRound(round);
     }
     lock.lock();
     const auto before = pending_.size();
+    for (auto& p : round) p->done = p->answered;
     pending_.erase(std::remove_if(pending_.begin(), pending_.end(),
                                   [](const std::shared_ptr<Pending>& p) { return p->done; }),
                    pending_.end());
@@ -144,7 +146,7 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
   auto fail = [](const std::vector<Pending*>& ps, const Status& s) {
     for (Pending* p : ps) {
       p->result = s.code() == Status::Code::kCancelled ? s.WithContext(p->where) : s;
-      p->done = true;
+      p->answered = true;
     }
   };
   std::vector<Pending*> all;
@@ -299,7 +301,7 @@ void BatchRounds::Deliver(Pending* p, const BatchLineResult* line, const Part& p
     }
     p->result = Status::InvalidArgument(p->where + ": " + why + "; gave up after " +
                                         std::to_string(p->tries) + " batch rounds");
-    p->done = true;
+    p->answered = true;
   };
   const bool unfinished = part.info.status == "expired" || part.info.status == "cancelled";
   if (line == nullptr || (line->status_code == 0 && (line->error_code == "batch_expired" ||
@@ -315,7 +317,7 @@ void BatchRounds::Deliver(Pending* p, const BatchLineResult* line, const Part& p
       reply->latency_s = part.rec.wait_s;
       reply->attempts = p->tries + 1;
       p->result = std::move(reply);
-      p->done = true;
+      p->answered = true;
       return;
     }
     retry("batch " + id + " answered 200 with a malformed answer: " + reply.status().message(),
@@ -341,7 +343,7 @@ void BatchRounds::Deliver(Pending* p, const BatchLineResult* line, const Part& p
   } else {
     p->result = Status::InvalidArgument(what);
   }
-  p->done = true;
+  p->answered = true;
 }
 
 void BatchRounds::MarkConsumed() {

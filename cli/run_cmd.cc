@@ -109,6 +109,13 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
                (long long)s.requests, (long long)s.attempts, (long long)s.cache_hits,
                (long long)s.prompt_tokens, (long long)s.completion_tokens, s.cost_usd);
          }
+         if (s.batch_rounds + s.batch_resumed > 0) {
+           std::fprintf(stderr,
+                        "  batch mode: %d rounds, %lld requests, %.1f s waited; %lld answers "
+                        "from batches of an earlier start\n",
+                        s.batch_rounds, (long long)s.batch_requests, s.batch_wait_s,
+                        (long long)s.batch_resumed);
+         }
          if (s.truncated_answers > 0) {
            std::fprintf(stderr,
                         "  %lld answers were cut off at the completion budget (finish_reason "
