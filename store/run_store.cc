@@ -73,6 +73,13 @@ const std::vector<Db::Migration>& Migrations() {
 int RunStoreVersion() { return Migrations().back().version; }
 
 namespace {
+// The oldest schema a reader takes as it is: every version after it only
+// adds tables, which such a store reads as empty.
+constexpr int kOldestReadable = 2;
+constexpr int kBatchesSince = 3;
+}  // namespace
+
+namespace {
 
 // Inserts `steps` as steps of `episode_id` (inside the caller's transaction).
 Status InsertSteps(Db* db, int64_t episode_id, std::span<const StepRecord> steps) {
@@ -99,8 +106,8 @@ Result<Json> ParseColumn(const std::string& text, const std::string& where) {
 
 }  // namespace
 
-RunStore::RunStore(std::string path, std::unique_ptr<Db> db)
-    : path_(std::move(path)), db_(std::move(db)) {}
+RunStore::RunStore(std::string path, std::unique_ptr<Db> db, int version)
+    : path_(std::move(path)), version_(version), db_(std::move(db)) {}
 RunStore::~RunStore() = default;
 
 Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool create) {
@@ -113,7 +120,7 @@ Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool c
       "is paid for twice)";
   ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
   RETURN_IF_ERROR(db->Migrate(Migrations(), "run_store"));
-  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
+  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db), RunStoreVersion()));
 }
 
 Result<std::unique_ptr<RunStore>> RunStore::OpenReadOnly(const std::string& path) {
@@ -126,14 +133,15 @@ Result<std::unique_ptr<RunStore>> RunStore::OpenReadOnly(const std::string& path
                    db->Prepare("SELECT version FROM schema_version WHERE name = 'run_store'"));
   ASSIGN_OR_RETURN(bool row, q.Step());
   const int latest = Migrations().back().version;
-  if (!row || q.ColumnInt(0) != latest) {
+  const int version = row ? q.ColumnInt(0) : 0;
+  if (version < kOldestReadable || version > latest) {
     return Status::Unsupported(
         path + ": run store schema version " +
-        (row ? std::to_string(q.ColumnInt(0)) : std::string("none")) + ", this agnav reads " +
-        std::to_string(latest) +
-        (row && q.ColumnInt(0) < latest ? " (run agnav run on it to upgrade)" : ""));
+        (row ? std::to_string(version) : std::string("none")) + ", this agnav reads " +
+        std::to_string(kOldestReadable) + " to " + std::to_string(latest) +
+        (row && version < latest ? " (run agnav run on it to upgrade)" : ""));
   }
-  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db)));
+  return std::unique_ptr<RunStore>(new RunStore(path, std::move(db), version));
 }
 
 namespace {
@@ -454,6 +462,7 @@ Status RunStore::UpdateBatch(const BatchRecord& b) {
 }
 
 Result<std::vector<BatchRecord>> RunStore::Batches() {
+  if (version_ < kBatchesSince) return std::vector<BatchRecord>{};  // a run made before batches
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Statement q,
                    db_->Prepare("SELECT seq, round, part, intent, batch_id, state, custom_ids, "

@@ -85,7 +85,9 @@ class RunStore {
  public:
   static Result<std::unique_ptr<RunStore>> Open(const std::string& path, bool create);
   // For readers (rescore, report, status): no writes, no migration, no
-  // journal-mode change, so it never races a run that is writing.
+  // journal-mode change, so it never races a run that is writing. A store
+  // of an older schema whose later versions only add tables (version 2: no
+  // batches) is read as it is, its missing tables as empty.
   static Result<std::unique_ptr<RunStore>> OpenReadOnly(const std::string& path);
   ~RunStore();
 
@@ -136,8 +138,9 @@ class RunStore {
   const std::string& path() const { return path_; }
 
  private:
-  RunStore(std::string path, std::unique_ptr<Db> db);
+  RunStore(std::string path, std::unique_ptr<Db> db, int version);
   std::string path_;
+  int version_;  // the schema version of the file (older only when read-only)
   std::mutex mu_;
   std::unique_ptr<Db> db_;
 };

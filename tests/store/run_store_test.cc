@@ -65,6 +65,45 @@ TEST(RunStoreTest, TheStoredVersionIsTheSchemas) {
   EXPECT_EQ(RunStoreVersion(), 3);
 }
 
+// A run made before batch mode (schema 2: no batches table) is still read
+// as it is by status, report and rescore, its batches none; a schema before
+// 2 or after this build's is refused by name.
+TEST(RunStoreTest, ReadersTakeAStoreMadeBeforeBatchModeAsItIs) {
+  testing::TempDir dir;
+  const std::string path = dir / "run.sqlite";
+  {
+    auto s = RunStore::Open(path, true);
+    ASSERT_OK_R(s);
+    ASSERT_OK((*s)->Initialise(Json::object(), "sha", Episodes({1, 2})));
+  }
+  auto set_version = [&](int version, const char* also) {
+    auto db = Db::Open(path, {});
+    ASSERT_OK_R(db);
+    ASSERT_OK((*db)->ExecScript(std::string(also) +
+                          "UPDATE schema_version SET version = " + std::to_string(version) +
+                          " WHERE name = 'run_store';"));
+  };
+  set_version(2, "DROP TABLE batches;");
+  auto reader = RunStore::OpenReadOnly(path);
+  ASSERT_OK_R(reader);
+  auto eps = (*reader)->Episodes();
+  ASSERT_OK_R(eps);
+  EXPECT_EQ(eps->size(), 2u);
+  auto batches = (*reader)->Batches();
+  ASSERT_OK_R(batches);
+  EXPECT_TRUE(batches->empty());
+  reader->reset();
+  for (int version : {1, RunStoreVersion() + 1}) {
+    set_version(version, "");
+    auto refused = RunStore::OpenReadOnly(path);
+    ASSERT_FALSE(refused.ok()) << version;
+    EXPECT_NE(refused.status().message().find(path + ": run store schema version " +
+                                              std::to_string(version)),
+              std::string::npos)
+        << refused.status().message();
+  }
+}
+
 TEST(RunStoreTest, ConcurrentWritersLoseNothing) {
   testing::TempDir dir;
   const std::string path = dir / "shard-0-of-1.sqlite";
