@@ -114,21 +114,11 @@ Result<BatchInfo> ParseBatchInfo(const std::string& body, const std::string& wha
 BatchApi::BatchApi(const OpenAiOptions& o, std::string key, BatchHooks hooks)
     : o_(o), key_(std::move(key)), hooks_(std::move(hooks)) {
   if (!hooks_.transport) hooks_.transport = NewCurlTransport();
-  if (!hooks_.sleep) {
-    hooks_.sleep = [](double s) {
-      if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
-    };
-  }
+  if (!hooks_.sleep) hooks_.sleep = RealSleep;
 }
 
 bool BatchApi::Sleep(double s) const {
-  while (s > 0) {
-    if (Cancelled()) return false;
-    const double slice = std::min(s, 0.25);
-    hooks_.sleep(slice);
-    s -= slice;
-  }
-  return !Cancelled();
+  return SleepUnlessStopped(hooks_.sleep, hooks_.cancelled, s);
 }
 
 HttpRequest BatchApi::Request(const std::string& method, const std::string& path) const {

@@ -227,9 +227,6 @@ void RegisterUrlSecrets(const std::string& url) {
   }
 }
 
-void RealSleep(double s) {
-  if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
-}
 
 // What an error body says, in every shape providers send
 // (docs/providers.md): OpenAI's {"error": {message, type, param, code}};
@@ -457,6 +454,25 @@ ClientError ClassifyClientError(int status, const std::string& body) {
   return out;
 }
 
+void RealSleep(double s) {
+  if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
+}
+
+bool SleepUnlessStopped(const std::function<void(double)>& sleep,
+                        const std::function<bool()>& cancelled, double s) {
+  if (!cancelled) {
+    sleep(s);
+    return true;
+  }
+  while (s > 0) {
+    if (cancelled()) return false;
+    const double slice = std::min(s, 0.25);
+    sleep(slice);
+    s -= slice;
+  }
+  return !cancelled();
+}
+
 bool RetryableStatus(int status) {
   return status == 408 || status == 409 || status == 429 || status >= 500;
 }
@@ -625,22 +641,8 @@ class OpenAiPolicy : public Policy {
   }
 
  private:
-  // Sleeps `s`, in slices of at most a quarter second when a stop can come
-  // (the hooks' cancelled), so a stop signal is obeyed within one: a 120 s
-  // retry-after is the whole grace period of a Kubernetes pod. False when
-  // stopped.
   bool SleepUnlessStopped(double s) {
-    if (!hooks_.cancelled) {
-      hooks_.sleep(s);
-      return true;
-    }
-    while (s > 0) {
-      if (hooks_.cancelled()) return false;
-      const double slice = std::min(s, 0.25);
-      hooks_.sleep(slice);
-      s -= slice;
-    }
-    return !hooks_.cancelled();
+    return agent::SleepUnlessStopped(hooks_.sleep, hooks_.cancelled, s);
   }
 
   // 0.5 s x 2^n capped, with up to 25% downward jitter (the OpenAI SDK's policy).

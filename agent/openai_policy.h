@@ -157,6 +157,16 @@ PolicyReply ReplyOfAnswer(const OpenAiOptions& options, Answer answer, bool batc
 // 408, 409, 429 and 5xx: a provider's passing state, asked again.
 bool RetryableStatus(int status);
 
+// std::this_thread::sleep_for(s): the hooks' default sleep.
+void RealSleep(double s);
+
+// Sleeps `s` through `sleep`, in slices of at most a quarter second when a
+// stop can come (`cancelled` set), so a stop signal is obeyed within one: a
+// 120 s retry-after is the whole grace period of a Kubernetes pod. False
+// when stopped.
+bool SleepUnlessStopped(const std::function<void(double)>& sleep,
+                        const std::function<bool()>& cancelled, double s);
+
 // How a 4xx answer is to be taken.
 struct ClientError {
   bool dooms_run = false;  // every request of this config would get it

@@ -79,9 +79,8 @@ TEST(RunStoreTest, ReadersTakeAStoreMadeBeforeBatchModeAsItIs) {
   auto set_version = [&](int version, const char* also) {
     auto db = Db::Open(path, {});
     ASSERT_OK_R(db);
-    ASSERT_OK((*db)->ExecScript(std::string(also) +
-                          "UPDATE schema_version SET version = " + std::to_string(version) +
-                          " WHERE name = 'run_store';"));
+    ASSERT_OK((*db)->ExecScript(std::string(also) + "UPDATE schema_version SET version = " +
+                                std::to_string(version) + " WHERE name = 'run_store';"));
   };
   set_version(2, "DROP TABLE batches;");
   auto reader = RunStore::OpenReadOnly(path);
