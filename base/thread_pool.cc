@@ -1,6 +1,7 @@
 #include "base/thread_pool.h"
 
 #include <algorithm>
+#include <cfenv>
 
 namespace agnav {
 
@@ -44,13 +45,12 @@ void ThreadPool::WorkerLoop(int worker) {
 
 void ThreadPool::ParallelFor(int n, const std::function<void(int, int)>& fn) {
   std::lock_guard<std::mutex> call(call_mu_);
+  // The caller is the user's thread: init_ (e.g. flush-to-zero) holds only
+  // while it runs tasks, and its floating-point environment is put back after.
+  std::fenv_t caller_env;
   if (init_) {
-    const std::thread::id me = std::this_thread::get_id();
-    if (std::find(initialised_callers_.begin(), initialised_callers_.end(), me) ==
-        initialised_callers_.end()) {
-      init_();
-      initialised_callers_.push_back(me);
-    }
+    std::fegetenv(&caller_env);
+    init_();
   }
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -65,6 +65,7 @@ void ThreadPool::ParallelFor(int n, const std::function<void(int, int)>& fn) {
   std::unique_lock<std::mutex> lock(mu_);
   done_cv_.wait(lock, [&] { return busy_ == 0; });
   fn_ = nullptr;
+  if (init_) std::fesetenv(&caller_env);
 }
 
 }  // namespace agnav

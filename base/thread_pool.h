@@ -28,8 +28,11 @@ class ThreadPool {
   int threads() const { return static_cast<int>(workers_.size()) + 1; }
   void ParallelFor(int n, const std::function<void(int index, int worker)>& fn);
 
-  // Called once in every worker thread (and the caller) before it first runs
-  // work, e.g. to set floating-point modes. Set before the first ParallelFor.
+  // Called once in every worker thread before it first runs work, e.g. to
+  // set floating-point modes, and in the calling thread at every ParallelFor,
+  // whose floating-point environment (MXCSR included) is saved before and
+  // restored after: a render leaves no flush-to-zero behind in the user's
+  // thread. Set before the first ParallelFor.
   void SetThreadInit(std::function<void()> init) { init_ = std::move(init); }
 
  private:
@@ -47,8 +50,6 @@ class ThreadPool {
   int busy_ = 0;
   bool stop_ = false;
   std::function<void()> init_;
-  // Threads that called ParallelFor and ran init_ (per pool: a thread may use several pools).
-  std::vector<std::thread::id> initialised_callers_;
 };
 
 }  // namespace agnav

@@ -6,6 +6,9 @@
 #include <thread>
 #include <vector>
 
+#include <pmmintrin.h>
+#include <xmmintrin.h>
+
 #include "tests/test_util.h"
 
 namespace agnav {
@@ -25,8 +28,10 @@ TEST(ThreadPoolTest, EveryIndexRunsOnceOnAValidWorker) {
 
 // Regression: the calling thread's "initialised" flag was one thread_local
 // for all pools, so a thread using a second pool never ran that pool's init
-// (the renderer sets FTZ/DAZ there; two renderers on one thread).
-TEST(ThreadPoolTest, ThreadInitRunsOncePerThreadPerPool) {
+// (the renderer sets FTZ/DAZ there; two renderers on one thread). The caller
+// now runs init at every call (its float state is restored after, below);
+// each worker runs it once.
+TEST(ThreadPoolTest, ThreadInitRunsOnEveryCallerCallAndOncePerWorker) {
   std::atomic<int> a_inits{0}, b_inits{0};
   ThreadPool a(1), b(1);  // the caller only
   a.SetThreadInit([&] { a_inits++; });
@@ -35,10 +40,10 @@ TEST(ThreadPoolTest, ThreadInitRunsOncePerThreadPerPool) {
     a.ParallelFor(4, [](int, int) {});
     b.ParallelFor(4, [](int, int) {});
   }
-  EXPECT_EQ(a_inits.load(), 1);
-  EXPECT_EQ(b_inits.load(), 1);
-  // With workers: the caller and each of the two workers exactly once, each
-  // on its own thread (every worker takes part in every ParallelFor).
+  EXPECT_EQ(a_inits.load(), 3);
+  EXPECT_EQ(b_inits.load(), 3);
+  // With workers: the caller 5 times, each of the two workers exactly once,
+  // each on its own thread (every worker takes part in every ParallelFor).
   std::mutex mu;
   std::vector<std::thread::id> inits;
   ThreadPool c(3);
@@ -47,8 +52,34 @@ TEST(ThreadPoolTest, ThreadInitRunsOncePerThreadPerPool) {
     inits.push_back(std::this_thread::get_id());
   });
   for (int k = 0; k < 5; ++k) c.ParallelFor(64, [](int, int) {});
-  ASSERT_EQ(inits.size(), 3u);
+  ASSERT_EQ(inits.size(), 7u);
   EXPECT_EQ(std::set<std::thread::id>(inits.begin(), inits.end()).size(), 3u);
+}
+
+// Regression: the render pool's init left flush-to-zero and denormals-are-zero
+// on in the thread that called it, so after one render the user's own
+// arithmetic (numpy in the Python module) flushed 1e-310 to 0.
+TEST(ThreadPoolTest, CallersFloatStateIsRestoredAfterEachCall) {
+  const unsigned before = _mm_getcsr();
+  ThreadPool pool(2);
+  pool.SetThreadInit([] {
+    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+  });
+  std::atomic<int> ftz_tasks{0};
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<int> caller_tasks{0};
+  for (int k = 0; k < 3; ++k) {
+    pool.ParallelFor(256, [&](int, int) {
+      if (_MM_GET_FLUSH_ZERO_MODE() == _MM_FLUSH_ZERO_ON) ftz_tasks++;
+      if (std::this_thread::get_id() == caller) caller_tasks++;
+    });
+    EXPECT_EQ(_mm_getcsr(), before) << "call " << k;
+  }
+  EXPECT_EQ(ftz_tasks.load(), 3 * 256);  // every task ran with the init's modes
+  EXPECT_GT(caller_tasks.load(), 0);
+  volatile double tiny = 1e-310;
+  EXPECT_NE(tiny * 1.0, 0.0);
 }
 
 }  // namespace
