@@ -74,7 +74,9 @@ def main():
         predictions[env.current_episode.episode_id] = env.trajectory()
 
     n = len(per_episode)
-    aggregate = {k: sum(m[k] for m in per_episode.values()) / n for k in METRICS}
+    # collisions is habitat-lab's {count, is_collision}: the mean count.
+    value = lambda m, k: m[k]["count"] if k == "collisions" else m[k]  # noqa: E731
+    aggregate = {k: sum(value(m, k) for m in per_episode.values()) / n for k in METRICS}
     print(f"{args.agent} agent on {args.split}: {n} episodes")
     for name, key in [("NE", "distance_to_goal"), ("SR", "success"), ("OSR", "oracle_success"),
                       ("SPL", "spl"), ("nDTW", "ndtw"), ("SDTW", "sdtw"), ("TL", "path_length"),

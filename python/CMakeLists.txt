@@ -10,8 +10,11 @@ set_target_properties(agnav_python PROPERTIES
 target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report agnav::render
   agnav::nav agnav::store agnav::base agnav_warnings)
 configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py @ONLY)
-configure_file(agnav/habitat.py ${CMAKE_BINARY_DIR}/python/agnav/habitat.py COPYONLY)
-configure_file(agnav/vlnce.py ${CMAKE_BINARY_DIR}/python/agnav/vlnce.py COPYONLY)
+# The package's modules (setup.py ships whatever lands in build/python/agnav).
+foreach(module actions config episodes follower geometry habitat measures rotations sensors
+        simulator task vector_env vlnce)
+  configure_file(agnav/${module}.py ${CMAKE_BINARY_DIR}/python/agnav/${module}.py COPYONLY)
+endforeach()
 configure_file(agnav/_agnav.pyi ${CMAKE_BINARY_DIR}/python/agnav/_agnav.pyi COPYONLY)
 configure_file(agnav/py.typed ${CMAKE_BINARY_DIR}/python/agnav/py.typed COPYONLY)
 # agnav.bench (`agnav bench python`) lives with the other benchmarks.

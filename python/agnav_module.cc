@@ -33,6 +33,7 @@
 #include "base/status.h"
 #include "nav/motion.h"
 #include "render/renderer.h"
+#include "report/dtw.h"
 #include "report/metrics.h"
 #include "sim/scene_session.h"
 #include "store/dataset.h"
@@ -498,11 +499,40 @@ class Simulator {
 
   py::dict GetObservations() { return RenderDict(s_->rig); }
 
-  // One straight-ahead view of its own size, field of view and height at the
-  // agent's pose, from the same loaded scene (agnav.vlnce's RGB and depth
-  // sensors, which differ from the rig and from each other).
-  py::dict GetView(int width, int height, double hfov_deg, double camera_height_m) {
-    return RenderDict(OneView(width, height, hfov_deg, camera_height_m));
+  // One view of its own size, field of view and height from the same loaded
+  // scene (agnav.vlnce's sensors, which differ from the rig and from each
+  // other): at the agent's pose, turned by yaw_offset (radians, left
+  // positive) and moved by (right_m, back_m) in the agent's frame (habitat's
+  // sensor POSITION x and z).
+  py::dict GetView(int width, int height, double hfov_deg, double camera_height_m,
+                   double yaw_offset, double right_m, double back_m) {
+    if (!std::isfinite(yaw_offset) || !std::isfinite(right_m) || !std::isfinite(back_m)) {
+      throw py::value_error("yaw_offset, right_m and back_m must be finite");
+    }
+    const render::Rig rig = OneView(width, height, hfov_deg, camera_height_m);
+    render::Observation obs;
+    {
+      SceneLock lock(s_->mu);
+      py::gil_scoped_release free;
+      Pose at = s_->pose;
+      at.position += YawRotation(at.yaw) * Vec3(right_m, 0, back_m);
+      at.yaw = nav::WrapAngle(at.yaw + yaw_offset);
+      obs = s_->renderer->Render(rig, at);
+    }
+    return ObservationDict(std::move(obs));
+  }
+
+  // One forward step of `amount_m` metres through the step filter (habitat's
+  // move_forward of that actuation amount); returns whether it collided.
+  bool StepForward(double amount_m) {
+    if (!std::isfinite(amount_m) || amount_m < 0 || amount_m > 100) {
+      throw py::value_error("a forward step must be in [0, 100] metres");
+    }
+    SceneLock lock(s_->mu);
+    const Vec3 to = s_->pose.position + amount_m * Forward(s_->pose.yaw);
+    const nav::StepResult r = s_->query->TryStep(s_->pose.position, to);
+    s_->pose.position = r.position;
+    return r.collided;
   }
 
   bool Step(const std::string& action) {
@@ -747,6 +777,15 @@ py::dict Score(const py::dict& episode, const PointsArg& path, bool stopped,
   return MetricsDict(report::Score(t, o));
 }
 
+// DTW cost between two point sequences, with the metrics' code.
+double DtwCost(const PointsArg& a, const PointsArg& b, const std::string& method) {
+  const report::DtwMethod m = Take(report::ParseDtwMethod(method));
+  const std::vector<Vec3> pa = ToVec3s(a, "path point"), pb = ToVec3s(b, "reference point");
+  if (pa.empty() || pb.empty()) throw py::value_error("dtw needs two non-empty point sequences");
+  py::gil_scoped_release free;
+  return report::DtwBy(m, pa, pb);
+}
+
 }  // namespace
 }  // namespace agnav::python
 
@@ -844,8 +883,13 @@ PYBIND11_MODULE(_agnav, m) {
            py::arg("v"),
            "What move_to would do with that pixel: {execute, theta, theta_deg, rho, reason}.")
       .def("_view", &Simulator::GetView, py::arg("width"), py::arg("height"), py::arg("hfov_deg"),
-           py::arg("camera_height_m"),
-           "{'rgb_0', 'depth_0'} of one straight-ahead view of its own size, HFOV and height.")
+           py::arg("camera_height_m"), py::arg("yaw_offset") = 0.0, py::arg("right_m") = 0.0,
+           py::arg("back_m") = 0.0,
+           "{'rgb_0', 'depth_0'} of one view of its own size, HFOV and height, turned by "
+           "yaw_offset radians (left positive) and moved right_m, back_m in the agent's frame.")
+      .def("_step_forward", &Simulator::StepForward, py::arg("amount_m"),
+           "One forward step of amount_m metres through the step filter (sliding as the "
+           "navmesh query is set); returns whether it collided.")
       .def("_render_seconds", &Simulator::RenderSeconds, py::arg("n"), py::arg("width") = 0,
            py::arg("height") = 0, py::arg("hfov_deg") = 90.0, py::arg("camera_height_m") = 1.25,
            "Benchmark baseline: n renders in C++ at the current pose; seconds.");
@@ -853,6 +897,10 @@ PYBIND11_MODULE(_agnav, m) {
         py::arg("yaw"), py::arg("size_px") = 384,
         "The AgenticNav map image B_t as PNG bytes: decision nodes (numbered from 0), the "
         "dense path, the agent's pose.");
+  m.def("dtw", &DtwCost, py::arg("path"), py::arg("reference"), py::arg("method") = "fast",
+        "The DTW cost (sum of 3-D Euclidean point distances along the warping path) of path "
+        "against reference: method 'fast' (FastDTW radius 1, as the fastdtw package and "
+        "VLN-CE's NDTW) or 'exact'.");
   m.def("score", &Score, py::arg("episode"), py::arg("path"), py::arg("stopped"),
         py::arg("protocol") = "vlnce", py::kw_only(), py::arg("simulator"),
         py::arg("success_distance_m") = 3.0, py::arg("dtw") = "fast", py::arg("moves") = py::none(),

@@ -15,48 +15,39 @@ left of the agent.
     print(sim.query_depth(obs, 0, 0.5, 0.6))
 
 ``sim.pathfinder`` is habitat-sim's PathFinder (agnav.habitat) and
-``sim.get_agent_state()`` habitat-lab's AgentState.
+``sim.get_agent_state()`` habitat-lab's AgentState; ``agnav.Simulator`` is
+habitat-lab's HabitatSim too (agnav.simulator). ``agnav.vlnce`` holds
+habitat-lab's Env, RLEnv, VectorEnv, registry and task classes, so VLN-CE
+harnesses port by changing their imports (docs/porting.md).
 """
-import numbers as _numbers
-from typing import Optional, Union
+from typing import Any, Dict, Optional, Sequence
 
-from . import habitat, vlnce  # noqa: F401
-from ._agnav import Dataset, map_image, score  # noqa: F401
+from . import habitat, rotations  # noqa: F401
+from ._agnav import Dataset, dtw, map_image  # noqa: F401
 from ._agnav import PathFinder as _NativePathFinder  # noqa: F401
-from ._agnav import Simulator as _NativeSimulator
+from ._agnav import score as _native_score
 from .habitat import AgentState, MultiGoalShortestPath, PathFinder, ShortestPath  # noqa: F401
+from .simulator import Simulator
+from . import vlnce  # noqa: E402,F401 (after Simulator: the Env makes them)
 
 
-class Simulator(_NativeSimulator):
-    """One loaded scene with agnav's rig: views at 360 k / N degrees to the left,
-    a pinhole camera of hfov_deg at camera_height_m above the base. Safe from
-    several threads: calls on one simulator are serialised by its lock."""
-
-    @property
-    def pathfinder(self) -> PathFinder:
-        """habitat-sim's PathFinder over this scene's navmesh."""
-        return PathFinder(_NativeSimulator.pathfinder.fget(self))
-
-    def get_agent_state(self) -> AgentState:
-        """habitat-lab's agent state: position (float32 [x, y, z]) and rotation
-        (float32 [x, y, z, w]); ``.yaw`` in radians."""
-        position, yaw = _NativeSimulator.get_agent_state(self)
-        return AgentState(position, habitat.yaw_quaternion(yaw))
-
-    def set_agent_state(self, position: habitat.Vector,
-                        rotation: Optional[Union[habitat.Rotation, float]] = None, *,
-                        yaw: Optional[float] = None) -> None:
-        """Places the agent, as habitat-lab's set_agent_state(position,
-        rotation): rotation a quaternion [x, y, z, w] or an object with
-        .x .y .z .w; or yaw= radians about +Y (positive left). Not snapped."""
-        if isinstance(rotation, _numbers.Real) and yaw is None:
-            rotation, yaw = None, float(rotation)  # agnav's older (position, yaw)
-        if rotation is not None:
-            rotation = habitat.quaternion_coeffs(rotation).astype(float).tolist()
-        _NativeSimulator.set_agent_state(self, list(map(float, position)), yaw=yaw,
-                                         rotation=rotation)
+def score(episode: Any, path: Sequence[Sequence[float]], stopped: bool, protocol: str = "vlnce", *,
+          simulator: Any, success_distance_m: float = 3.0, dtw: str = "fast",
+          moves: Optional[Sequence[int]] = None, actions: Optional[int] = None,
+          collided: Optional[Sequence[bool]] = None, reference: str = "auto") -> Dict[str, float]:
+    """The episode's metrics with agnav rescore's code (see agnav._agnav.score):
+    ``episode`` an episode dict of ``Dataset.episodes`` or the Env's episode
+    object (``env.current_episode``), ``simulator`` an agnav.Simulator of its
+    scene (or the Env's ``env.sim``); the rest as the native call's."""
+    if hasattr(episode, "as_dict"):
+        episode = episode.as_dict()
+    native = getattr(simulator, "_native", simulator)
+    return _native_score(episode, path, stopped, protocol, simulator=native,
+                         success_distance_m=success_distance_m, dtw=dtw, moves=moves,
+                         actions=actions, collided=collided, reference=reference)
 
 
 __version__ = "@PROJECT_VERSION@"  # the CMake project version, filled in by the build
 __all__ = ["AgentState", "Dataset", "MultiGoalShortestPath", "PathFinder", "ShortestPath",
-           "Simulator", "habitat", "map_image", "score", "vlnce", "__version__"]
+           "Simulator", "dtw", "habitat", "map_image", "rotations", "score", "vlnce",
+           "__version__"]

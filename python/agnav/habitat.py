@@ -1,17 +1,19 @@
-"""habitat-sim's navigation names over agnav: a harness written against
-``habitat_sim.PathFinder``, ``ShortestPath``, ``MultiGoalShortestPath`` and
-habitat-lab's agent state ports by changing its imports.
+"""habitat-sim's navigation names, and the habitat-lab utilities harnesses
+import beside them, over agnav: a harness written against
+``habitat_sim.PathFinder``, ``ShortestPath``, ``MultiGoalShortestPath``,
+habitat-lab's agent state, ``habitat.utils.geometry_utils``,
+``habitat.tasks.utils`` and ``habitat.sims.habitat_simulator.actions``
+(``HabitatSimActions``) ports by changing its imports. ``HabitatSim`` is
+:class:`agnav.Simulator`.
 
 The answers are those of agnav's habitat-exact queries (``nav.query:
 habitat``: habitat-sim's PathFinder query for query). Points are float32
 numpy arrays of 3 (metres, +Y up); nothing found is a point of NaNs; no path
 is ``inf``.
 
-Quaternions: numpy-quaternion is not packaged in Debian, so a rotation is
-given as ``[x, y, z, w]`` coefficients (scalar last, as habitat's episode
-files store them) or any object with ``.x .y .z .w`` (a ``quaternion``
-from numpy-quaternion works when you have it), and read back as an
-``[x, y, z, w]`` float32 array.
+Rotations come back as ``np.quaternion`` when numpy-quaternion is installed,
+else as :class:`agnav.rotations.Quaternion` (same attribute names); either,
+or habitat's ``[x, y, z, w]`` coefficients, is accepted where one goes in.
 """
 from __future__ import annotations
 
@@ -20,9 +22,17 @@ from typing import Any, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .actions import (ActionSpec, ActuationSpec, AgentConfiguration,  # noqa: F401
+                      HabitatSimActions, HabitatSimActionsSingleton)
+from .geometry import (agent_state_target2ref, angle_between_quaternions,  # noqa: F401
+                       cartesian_to_polar, quaternion_from_coeff, quaternion_from_two_vectors,
+                       quaternion_rotate_vector, quaternion_to_list, quaternion_to_rotation)
+from .rotations import (Quaternion, RotationLike, as_quaternion, make_quaternion,  # noqa: F401
+                        quaternion_coeffs, yaw_of, yaw_quaternion)
+
 Vector = Union[Sequence[float], np.ndarray]
-# [x, y, z, w] coefficients, or an object with .x .y .z .w (numpy-quaternion's)
-Rotation = Union[Sequence[float], np.ndarray, Any]
+# a quaternion (numpy-quaternion's or agnav's) or [x, y, z, w] coefficients
+Rotation = RotationLike
 
 
 def _vec(p: Vector) -> np.ndarray:
@@ -34,42 +44,26 @@ def _tuple(p: Vector) -> Tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
 
 
-def quaternion_coeffs(rotation: Rotation) -> np.ndarray:
-    """``[x, y, z, w]`` of a rotation given as 4 coefficients or an object with
-    ``.x .y .z .w``; ValueError for anything else."""
-    if all(hasattr(rotation, k) for k in ("x", "y", "z", "w")):
-        q = [rotation.x, rotation.y, rotation.z, rotation.w]
-    else:
-        q = list(np.asarray(rotation, dtype=np.float64).reshape(-1))
-    if len(q) != 4:
-        raise ValueError("a rotation is a quaternion [x, y, z, w] (scalar last)")
-    return np.asarray(q, dtype=np.float32)
-
-
-def yaw_quaternion(yaw: float) -> np.ndarray:
-    """The ``[x, y, z, w]`` rotation of a heading of ``yaw`` radians about +Y."""
-    return np.asarray([0.0, math.sin(yaw / 2), 0.0, math.cos(yaw / 2)], dtype=np.float32)
-
-
 class AgentState:
     """habitat-lab's agent state: ``position`` (float32 [x, y, z], the base)
-    and ``rotation`` (float32 [x, y, z, w]); ``yaw`` is agnav's heading in
-    radians (2 atan2(y, w)). Unpacks as ``position, rotation``."""
+    and ``rotation`` (a quaternion: ``np.quaternion`` with numpy-quaternion,
+    else :class:`Quaternion`); ``yaw`` is agnav's heading in radians
+    (2 atan2(y, w)). Unpacks as ``position, rotation``."""
 
     def __init__(self, position: Vector, rotation: Rotation) -> None:
         self.position = _vec(position)
-        self.rotation = quaternion_coeffs(rotation)
+        self.rotation = as_quaternion(rotation)
 
     @property
     def yaw(self) -> float:
         """The heading in radians about +Y (positive left): 2 atan2(y, w)."""
-        return float(2 * math.atan2(self.rotation[1], self.rotation[3]))
+        return float(math.remainder(2 * math.atan2(self.rotation.y, self.rotation.w), 2 * math.pi))
 
-    def __iter__(self) -> Iterator[np.ndarray]:
+    def __iter__(self) -> Iterator[Any]:
         return iter((self.position, self.rotation))
 
     def __repr__(self) -> str:
-        return f"AgentState(position={self.position.tolist()}, rotation={self.rotation.tolist()})"
+        return f"AgentState(position={self.position.tolist()}, rotation={self.rotation!r})"
 
 
 class ShortestPath:
@@ -218,3 +212,11 @@ class PathFinder:
         """A bool map (rows along z, columns along x over the bounds) of
         ``is_navigable`` at ``height``, as habitat-sim's."""
         return self._pf._topdown_view(float(meters_per_pixel), float(height))
+
+
+def __getattr__(name: str) -> Any:
+    # habitat-lab's HabitatSim is agnav.Simulator (defined over this module).
+    if name == "HabitatSim":
+        from .simulator import Simulator
+        return Simulator
+    raise AttributeError(f"module 'agnav.habitat' has no attribute {name!r}")

@@ -18,11 +18,11 @@ cd "$tmp"
 import sys
 import agnav
 assert agnav.__file__.startswith(sys.argv[1]), agnav.__file__  # the venv's copy
-assert agnav.vlnce.Env and agnav.habitat.PathFinder and agnav.ShortestPath
+assert agnav.vlnce.Env and agnav.vlnce.VectorEnv and agnav.habitat.PathFinder and agnav.ShortestPath
 print("agnav", agnav.__version__, "from", agnav.__file__)
 PY
 site=$(echo "$tmp"/venv/lib/python3*/site-packages/agnav)
-for f in py.typed _agnav.pyi habitat.py vlnce.py bench.py; do
+for f in py.typed _agnav.pyi habitat.py vlnce.py vector_env.py simulator.py rotations.py bench.py; do
   [ -f "$site/$f" ] || { echo "missing $site/$f" >&2; exit 1; }
 done
 ls "$site"/_agnav*.so >/dev/null

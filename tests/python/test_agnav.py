@@ -17,14 +17,7 @@ import pytest
 
 import agnav
 
-AGNAV = os.environ.get("AGNAV_BINARY", "agnav")
-SOURCE = os.environ.get("AGNAV_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
-
-
-def run_agnav(*args):
-    out = subprocess.run([AGNAV, "--json", *args], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    return json.loads(out.stdout)
+from conftest import AGNAV, SOURCE, run_agnav  # noqa: E402 (the shared fixtures)
 
 
 def read_png(path):
@@ -68,17 +61,6 @@ def read_png(path):
     if depth == 16:
         return np.frombuffer(buf, dtype=">u2").reshape(height, width).astype(np.uint16)
     return np.frombuffer(buf, dtype=np.uint8).reshape(height, width, channels)
-
-
-@pytest.fixture(scope="module")
-def world(tmp_path_factory):
-    d = tmp_path_factory.mktemp("agnav")
-    run_agnav("synth", "--out", str(d / "synth"), "--scenes", "1", "--episodes", "5", "--seed", "7",
-              "--dataset", str(d / "ds"))
-    ds = agnav.Dataset(str(d / "ds"))
-    episodes = ds.episodes("val")
-    sim = agnav.Simulator(ds, episodes[0]["scene_id"], views=4, width=96, height=72, hfov_deg=90)
-    return {"dir": d, "ds": ds, "episodes": episodes, "sim": sim}
 
 
 def test_dataset_returns_what_was_ingested(world):
@@ -403,12 +385,23 @@ def _public_callables():
     """Every public class, function, method and property of agnav's modules."""
     import inspect
     seen = set()
-    for module in (agnav, agnav.habitat, agnav.vlnce, agnav._agnav):
+    import enum
+    import importlib
+    names = ("habitat", "vlnce", "_agnav", "actions", "config", "episodes", "follower", "geometry",
+             "measures", "rotations", "sensors", "simulator", "task", "vector_env")
+    modules = [agnav] + [importlib.import_module(f"agnav.{n}") for n in names]
+    for module in modules:
         for name, obj in vars(module).items():
             if name.startswith("_") or inspect.ismodule(obj) or id(obj) in seen:
                 continue
             if not (inspect.isclass(obj) or callable(obj)) or obj.__module__ == "typing":
                 continue  # a value, or a type alias such as agnav.habitat.Vector
+            if not getattr(obj, "__module__", "").startswith("agnav"):
+                continue  # imported from elsewhere (numpy, the standard library)
+            if inspect.isclass(obj) and issubclass(obj, enum.Enum):
+                seen.add(id(obj))
+                yield f"{module.__name__}.{name}", obj  # its members are values
+                continue
             seen.add(id(obj))
             yield f"{module.__name__}.{name}", obj
             if inspect.isclass(obj):
@@ -420,6 +413,7 @@ def _public_callables():
 
 
 def test_every_public_name_has_a_docstring_and_typed_parameters():
+    import enum
     import inspect
     untyped, undocumented = [], []
     for name, obj in _public_callables():
@@ -432,6 +426,8 @@ def test_every_public_name_has_a_docstring_and_typed_parameters():
         first = doc.split("\n")[0]
         if "handle" in first or ": object" in first or "-> object" in first:
             untyped.append(name)  # a pybind11 signature with an untyped argument
+        if inspect.isclass(target) and issubclass(target, enum.Enum):
+            continue  # called as the enum machinery's (value), not ours
         try:
             sig = inspect.signature(target)
         except (TypeError, ValueError):
