@@ -47,6 +47,8 @@ TEST_PACKAGES=(
   # tests/: the loopback OpenAI-compatible fake server; the openssl command
   # makes the self-signed certificate of the TLS-refusal test (it skips without)
   libcpp-httplib-dev openssl
+  # tests/render: the GL reference renderer (Mesa's software OpenGL, llvmpipe)
+  libosmesa6-dev
   # tests/python: the Python module's tests
   python3-pytest
   # report/: LaTeX tables are checked to compile (booktabs is in -recommended),

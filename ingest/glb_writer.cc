@@ -1,5 +1,6 @@
 #include "ingest/glb_writer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -80,17 +81,30 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
     primitives.push_back(
         {{"attributes", attributes}, {"indices", idx}, {"material", p.material}, {"mode", 4}});
   }
-  Json images = Json::array(), textures = Json::array();
+  Json images = Json::array(), textures = Json::array(), samplers = Json::array();
   for (size_t i = 0; i < scene.png_images.size(); ++i) {
     int view = bin.AddView(scene.png_images[i].data(), scene.png_images[i].size(), 0, &views);
     images.push_back({{"bufferView", view}, {"mimeType", "image/png"}});
-    textures.push_back({{"sampler", 0}, {"source", i}});
   }
+  // A glTF texture is an image and a sampler: one per distinct pair the materials use.
+  auto texture_of = [&](const GlbMaterial& m) {
+    Json sampler = Json::object();
+    if (m.mag_filter != 0) sampler["magFilter"] = m.mag_filter;
+    if (m.min_filter != 0) sampler["minFilter"] = m.min_filter;
+    sampler["wrapS"] = m.wrap_s;
+    sampler["wrapT"] = m.wrap_t;
+    size_t si = std::find(samplers.begin(), samplers.end(), sampler) - samplers.begin();
+    if (si == samplers.size()) samplers.push_back(sampler);
+    Json tex = {{"sampler", si}, {"source", m.texture}};
+    size_t ti = std::find(textures.begin(), textures.end(), tex) - textures.begin();
+    if (ti == textures.size()) textures.push_back(tex);
+    return ti;
+  };
   Json materials = Json::array();
   for (const GlbMaterial& m : scene.materials) {
     Json pbr = {
         {"baseColorFactor", m.base_color}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
-    if (m.texture >= 0) pbr["baseColorTexture"] = {{"index", m.texture}};
+    if (m.texture >= 0) pbr["baseColorTexture"] = {{"index", texture_of(m)}};
     materials.push_back({{"name", m.name}, {"pbrMetallicRoughness", pbr}});
   }
   Json doc = {
@@ -104,9 +118,7 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
   if (!scene.png_images.empty()) {
     doc["textures"] = textures;
     doc["images"] = images;
-    // 10497 = REPEAT, 9729 = LINEAR, 9987 = LINEAR_MIPMAP_LINEAR
-    doc["samplers"] = Json::array(
-        {{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 10497}, {"wrapT", 10497}}});
+    doc["samplers"] = samplers;
   }
   doc["accessors"] = accessors;
   doc["bufferViews"] = views;

@@ -1,7 +1,8 @@
 // A small binary glTF 2.0 (.glb) writer for the synthetic dataset generator:
 // triangle primitives with positions, normals and UVs, one primitive per
-// material, PBR base colour factors and embedded PNG base-colour textures
-// (REPEAT wrapping). Y-up, metres, as the glTF spec says.
+// material, PBR base colour factors and embedded PNG base-colour textures,
+// each sampled with its material's sampler (by default REPEAT wrapping and
+// trilinear filtering). Y-up, metres, as the glTF spec says.
 //
 // Output is a pure function of the input: the same GlbScene gives the same
 // bytes (no timestamps, fixed key order).
@@ -28,6 +29,11 @@ struct GlbMaterial {
   std::string name;
   std::array<float, 4> base_color = {1, 1, 1, 1};
   int texture = -1;  // index into GlbScene::png_images
+  // The texture's glTF sampler, as GL enum values (glTF 2.0 §5.26); 0 leaves
+  // a filter out (undefined: readers filter trilinearly).
+  int wrap_s = 10497, wrap_t = 10497;  // REPEAT (33071 CLAMP_TO_EDGE, 33648 MIRRORED_REPEAT)
+  int mag_filter = 9729;               // LINEAR (9728 NEAREST)
+  int min_filter = 9987;               // LINEAR_MIPMAP_LINEAR (9728 .. 9987)
 };
 
 struct GlbScene {

@@ -1,5 +1,6 @@
 #include "ingest/scene_import.h"
 
+#include <assimp/GltfMaterial.h>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -34,6 +35,82 @@ std::string MimeFromExtension(std::string ext) {
   if (ext == "ktx2") return "image/ktx2";
   if (ext == "webp") return "image/webp";
   return "application/octet-stream";
+}
+
+bool IsGltf(const std::string& path) {
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".glb" || ext == ".gltf";
+}
+
+TextureWrap WrapOf(aiTextureMapMode mode) {
+  switch (mode) {
+    case aiTextureMapMode_Wrap:
+      return TextureWrap::kRepeat;
+    case aiTextureMapMode_Mirror:
+      return TextureWrap::kMirroredRepeat;
+    default:  // clamp, decal (no GL equivalent: Magnum clamps it) and unknown values
+      return TextureWrap::kClampToEdge;
+  }
+}
+
+// How habitat-sim 0.1.7 samples a material's texture, from what Assimp read:
+// Magnum's glTF importer takes the sampler (none: repeat, trilinear); its
+// Assimp importer takes the mapping mode (none given: clamp to edge) and
+// always filters trilinearly. Assimp's glTF importer stores a sampler's
+// filters as their GL enum values.
+Sampler SamplerOf(const aiMaterial* mat, aiTextureType type, bool gltf) {
+  Sampler s;
+  const TextureWrap fallback = gltf ? TextureWrap::kRepeat : TextureWrap::kClampToEdge;
+  int mode = 0;
+  s.wrap_u = mat->Get(AI_MATKEY_MAPPINGMODE_U(type, 0), mode) == AI_SUCCESS
+                 ? WrapOf(static_cast<aiTextureMapMode>(mode))
+                 : fallback;
+  s.wrap_v = mat->Get(AI_MATKEY_MAPPINGMODE_V(type, 0), mode) == AI_SUCCESS
+                 ? WrapOf(static_cast<aiTextureMapMode>(mode))
+                 : fallback;
+  if (!gltf) return s;
+  int filter = 0;
+  if (mat->Get(AI_MATKEY_GLTF_MAPPINGFILTER_MAG(type, 0), filter) == AI_SUCCESS) {
+    s.mag = filter == 0x2600 ? TextureFilter::kNearest : TextureFilter::kLinear;  // GL_NEAREST
+  }
+  if (mat->Get(AI_MATKEY_GLTF_MAPPINGFILTER_MIN(type, 0), filter) == AI_SUCCESS) {
+    switch (filter) {
+      case 0x2600:  // GL_NEAREST
+        s.min = TextureFilter::kNearest, s.mip = MipFilter::kNone;
+        break;
+      case 0x2601:  // GL_LINEAR
+        s.min = TextureFilter::kLinear, s.mip = MipFilter::kNone;
+        break;
+      case 0x2700:  // GL_NEAREST_MIPMAP_NEAREST
+        s.min = TextureFilter::kNearest, s.mip = MipFilter::kNearest;
+        break;
+      case 0x2701:  // GL_LINEAR_MIPMAP_NEAREST
+        s.min = TextureFilter::kLinear, s.mip = MipFilter::kNearest;
+        break;
+      case 0x2702:  // GL_NEAREST_MIPMAP_LINEAR
+        s.min = TextureFilter::kNearest, s.mip = MipFilter::kLinear;
+        break;
+      default:  // GL_LINEAR_MIPMAP_LINEAR, and none given
+        break;
+    }
+  }
+  return s;
+}
+
+// What habitat-sim 0.1.7's flat shader draws for an untextured material:
+// its ambient colour, which glTF does not have (black); Magnum's Assimp
+// importer reads a white ambient without an ambient texture as black
+// (Assimp forces white for some formats).
+std::array<float, 4> AmbientOf(const aiMaterial* mat, bool gltf) {
+  aiColor4D a(0, 0, 0, 1);
+  if (gltf || mat->Get(AI_MATKEY_COLOR_AMBIENT, a) != AI_SUCCESS) return {0, 0, 0, 1};
+  aiString ambient_texture;
+  if (a.r == 1 && a.g == 1 && a.b == 1 &&
+      mat->GetTexture(aiTextureType_AMBIENT, 0, &ambient_texture) != AI_SUCCESS) {
+    return {0, 0, 0, 1};
+  }
+  return {a.r, a.g, a.b, 1};
 }
 
 // Detects glTF files that use KHR_texture_basisu (HM3D *.basis.glb), whose
@@ -175,11 +252,15 @@ class Builder {
         if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS) c.a = opacity;
       }
       m.base_color = {c.r, c.g, c.b, c.a};
-      ASSIGN_OR_RETURN(int32_t tex, AddTexture(mat, aiTextureType_BASE_COLOR));
+      aiTextureType used = aiTextureType_BASE_COLOR;
+      ASSIGN_OR_RETURN(int32_t tex, AddTexture(mat, used));
       if (tex < 0) {
-        ASSIGN_OR_RETURN(tex, AddTexture(mat, aiTextureType_DIFFUSE));
+        used = aiTextureType_DIFFUSE;
+        ASSIGN_OR_RETURN(tex, AddTexture(mat, used));
       }
       m.texture = tex;
+      if (tex >= 0) m.sampler = SamplerOf(mat, used, IsGltf(path_));
+      m.ambient_color = AmbientOf(mat, IsGltf(path_));
       out_->materials.push_back(std::move(m));
     }
     if (scene_->mNumMaterials == 0) out_->materials.push_back(Material{"default"});

@@ -64,8 +64,11 @@ Status RenderOptions::Validate() const {
 }
 
 Json RenderOptions::ToJson() const {
-  return Json{
-      {"max_depth_m", max_depth_m}, {"headlight", headlight}, {"scalar_shading", scalar_shading}};
+  return Json{{"max_depth_m", max_depth_m},
+              {"headlight", headlight},
+              {"scalar_shading", scalar_shading},
+              {"cull_back_faces", cull_back_faces},
+              {"untextured", NameOf<UntexturedRule>(kUntexturedRules, untextured)}};
 }
 
 Result<RenderOptions> RenderOptions::FromConfig(ConfigReader* r) {
@@ -74,6 +77,8 @@ Result<RenderOptions> RenderOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("max_depth_m", &o.max_depth_m));
   RETURN_IF_ERROR(r->Get("headlight", &o.headlight));
   RETURN_IF_ERROR(r->Get("scalar_shading", &o.scalar_shading));
+  RETURN_IF_ERROR(r->Get("cull_back_faces", &o.cull_back_faces));
+  RETURN_IF_ERROR(r->GetEnum<UntexturedRule>("untextured", kUntexturedRules, &o.untextured));
   RETURN_IF_ERROR(r->InContext(o.Validate()));
   return o;
 }

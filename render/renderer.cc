@@ -32,27 +32,52 @@ inline int FastFloor(float x) {
   return i - (x < static_cast<float>(i));
 }
 
-inline int Wrap(int i, int n, int mask) {
-  if (mask >= 0) return i & mask;
-  i %= n;
-  return i < 0 ? i + n : i;
+// Texel index i of a level n texels wide, wrapped as `wrap` says (GL 4.6
+// §8.14.2); `mask` is n - 1 for power-of-two sizes, else -1.
+inline int WrapIndex(int i, int n, int mask, TextureWrap wrap) {
+  switch (wrap) {
+    case TextureWrap::kRepeat:
+      if (mask >= 0) return i & mask;
+      i %= n;
+      return i < 0 ? i + n : i;
+    case TextureWrap::kClampToEdge:
+      return std::min(std::max(i, 0), n - 1);
+    case TextureWrap::kMirroredRepeat: {
+      int m = i % (2 * n);
+      if (m < 0) m += 2 * n;
+      return m < n ? m : 2 * n - 1 - m;
+    }
+  }
+  return 0;
 }
 
-// Bilinear, repeat-wrapped lookup in one mip level; returns RGBA8 packed as
-// r | g << 8 | b << 16 | a << 24 (weights as in scene_impl.h Lerp8).
-inline uint32_t SampleLevel(const uint8_t* texels, const RenderScene::Impl::Level& t, float u,
-                            float v) {
+// A lookup in one mip level, bilinear or nearest, wrapped as the sampler
+// says; returns RGBA8 packed as r | g << 8 | b << 16 | a << 24 (weights as
+// in scene_impl.h Lerp8).
+inline uint32_t SampleLevel(const uint8_t* texels, const RenderScene::Impl::Level& t,
+                            const Sampler& sampler, TextureFilter filter, float u, float v) {
   // Pack UVs follow OpenGL: v = 0 is the bottom row. Texel centres at +0.5.
-  float x = u * t.w - 0.5f, y = (1.0f - v) * t.h - 0.5f;
+  float x = u * t.w, y = (1.0f - v) * t.h;
   // Texture coordinates of real scenes stay far inside int range; clamp
   // pathological ones so FastFloor's contract holds.
   x = std::min(std::max(x, -1e9f), 1e9f);
   y = std::min(std::max(y, -1e9f), 1e9f);
+  if (filter == TextureFilter::kNearest) {
+    const int xi = WrapIndex(FastFloor(x), t.w, t.wmask, sampler.wrap_u);
+    const int yi = WrapIndex(FastFloor(y), t.h, t.hmask, sampler.wrap_v);
+    uint32_t out;
+    std::memcpy(&out, texels + 4 * (t.offset + size_t(yi) * t.w + xi), 4);
+    return out;
+  }
+  x -= 0.5f;
+  y -= 0.5f;
   int ix = FastFloor(x), iy = FastFloor(y);
-  int fx = static_cast<int>((x - static_cast<float>(ix)) * 256.0f);
-  int fy = static_cast<int>((y - static_cast<float>(iy)) * 256.0f);
-  int x0 = Wrap(ix, t.w, t.wmask), y0 = Wrap(iy, t.h, t.hmask);
-  int x1 = x0 + 1 == t.w ? 0 : x0 + 1, y1 = y0 + 1 == t.h ? 0 : y0 + 1;
+  int fx = static_cast<int>((x - static_cast<float>(ix)) * 256.0f + 0.5f);
+  int fy = static_cast<int>((y - static_cast<float>(iy)) * 256.0f + 0.5f);
+  int x0 = WrapIndex(ix, t.w, t.wmask, sampler.wrap_u);
+  int x1 = WrapIndex(ix + 1, t.w, t.wmask, sampler.wrap_u);
+  int y0 = WrapIndex(iy, t.h, t.hmask, sampler.wrap_v);
+  int y1 = WrapIndex(iy + 1, t.h, t.hmask, sampler.wrap_v);
   const uint8_t* row0 = texels + 4 * (t.offset + size_t(y0) * t.w);
   const uint8_t* row1 = texels + 4 * (t.offset + size_t(y1) * t.w);
   uint32_t out = 0;
@@ -64,13 +89,25 @@ inline uint32_t SampleLevel(const uint8_t* texels, const RenderScene::Impl::Leve
   return out;
 }
 
-// Trilinear lookup at mip level l256 / 256 (scene_impl.h MipLevel256).
-inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t, int l256, float u,
-                       float v) {
+// The texture lookup at mip level l256 / 256 (scene_impl.h MipLevel256) as
+// the sampler says: magnified (level 0) with its mag filter, else its min
+// filter in the level the mip filter picks, or between the two levels.
+inline uint32_t Sample(const uint8_t* texels, const RenderScene::Impl::Tex& t,
+                       const Sampler& sampler, int l256, float u, float v) {
+  if (l256 == 0) return SampleLevel(texels, t.level[0], sampler, sampler.mag, u, v);
+  switch (sampler.mip) {
+    case MipFilter::kNone:
+      return SampleLevel(texels, t.level[0], sampler, sampler.min, u, v);
+    case MipFilter::kNearest:  // the level nearest lambda, halves down (GL 4.6 (8.9))
+      return SampleLevel(texels, t.level[(l256 + 127) >> 8], sampler, sampler.min, u, v);
+    case MipFilter::kLinear:
+      break;
+  }
   const int level = l256 >> 8, frac = l256 & 255;
-  uint32_t a = SampleLevel(texels, t.level[level], u, v);
+  uint32_t a = SampleLevel(texels, t.level[level], sampler, sampler.min, u, v);
   if (frac == 0) return a;
-  uint32_t b = SampleLevel(texels, t.level[std::min(level + 1, t.levels - 1)], u, v);
+  uint32_t b =
+      SampleLevel(texels, t.level[std::min(level + 1, t.levels - 1)], sampler, sampler.min, u, v);
   uint32_t out = 0;
   for (int c = 0; c < 32; c += 8) {
     out |= static_cast<uint32_t>(Lerp8((a >> c) & 0xff, (b >> c) & 0xff, frac)) << c;
@@ -110,20 +147,34 @@ void BuildMipLevels(RenderScene::Impl::Tex* t, std::vector<uint8_t>* texels) {
   }
 }
 
-// Level-0 texels per square metre of triangle t (0 when it has no area).
-float TexelDensity(const SceneMesh& m, size_t t, int tex_w, int tex_h) {
+// The gradients of triangle t's texture coordinates in level-0 texels
+// (u x tex_w, v x tex_h) along its plane, per metre (scene_impl.h Tri);
+// zero when the triangle or its UVs have no area.
+void TexelGradients(const SceneMesh& m, size_t t, int tex_w, int tex_h, float grad_u[3],
+                    float grad_v[3]) {
   const uint32_t* i = &m.indices[3 * t];
-  double e[2][3], f[2][2];
+  const Vec3 p0(m.positions[3 * i[0]], m.positions[3 * i[0] + 1],
+                           m.positions[3 * i[0] + 2]);
+  Vec3 e[2];
+  double du[2], dv[2];
   for (int k = 0; k < 2; ++k) {
-    for (int c = 0; c < 3; ++c) e[k][c] = m.positions[3 * i[k + 1] + c] - m.positions[3 * i[0] + c];
-    for (int c = 0; c < 2; ++c) f[k][c] = m.uvs[2 * i[k + 1] + c] - m.uvs[2 * i[0] + c];
+    const uint32_t c = i[k + 1];
+    e[k] = Vec3(m.positions[3 * c], m.positions[3 * c + 1], m.positions[3 * c + 2]) - p0;
+    du[k] = (m.uvs[2 * c] - m.uvs[2 * i[0]]) * tex_w;
+    dv[k] = (m.uvs[2 * c + 1] - m.uvs[2 * i[0] + 1]) * tex_h;
   }
-  const double cx = e[0][1] * e[1][2] - e[0][2] * e[1][1],
-               cy = e[0][2] * e[1][0] - e[0][0] * e[1][2],
-               cz = e[0][0] * e[1][1] - e[0][1] * e[1][0];
-  const double world = std::sqrt(cx * cx + cy * cy + cz * cz);
-  const double uv = std::abs(f[0][0] * f[1][1] - f[0][1] * f[1][0]);
-  return world > 0 ? static_cast<float>(uv * tex_w * tex_h / world) : 0.0f;
+  // g = a e0 + b e1 with g . e_k = d_k: the Gram system of the two edges.
+  const double g00 = e[0].dot(e[0]), g01 = e[0].dot(e[1]), g11 = e[1].dot(e[1]);
+  const double det = g00 * g11 - g01 * g01;
+  Vec3 gu = Vec3::Zero(), gv = Vec3::Zero();
+  if (det > 1e-18 * g00 * g11 && det > 0) {
+    gu = ((g11 * du[0] - g01 * du[1]) * e[0] + (g00 * du[1] - g01 * du[0]) * e[1]) / det;
+    gv = ((g11 * dv[0] - g01 * dv[1]) * e[0] + (g00 * dv[1] - g01 * dv[0]) * e[1]) / det;
+  }
+  for (int c = 0; c < 3; ++c) {
+    grad_u[c] = static_cast<float>(gu[c]);
+    grad_v[c] = static_cast<float>(gv[c]);
+  }
 }
 
 struct TileJob {
@@ -184,12 +235,30 @@ inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0,
 // Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
 // calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
 // row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
+// The intersect filter of a query that culls back faces, as habitat-sim's
+// renderer does (GL face culling, counter-clockwise front faces): a hit on a
+// triangle's back (its counter-clockwise normal, Embree's Ng, facing along
+// the ray) or edge-on is not a hit, and the ray goes on. Set as the
+// context's filter (the scene allows one), so queries that show both sides
+// call nothing.
+void CullBackFaces(const RTCFilterFunctionNArguments* args) {
+  const unsigned n = args->N;
+  for (unsigned i = 0; i < n; ++i) {
+    if (args->valid[i] != -1) continue;
+    const float nd = RTCHitN_Ng_x(args->hit, n, i) * RTCRayN_dir_x(args->ray, n, i) +
+                     RTCHitN_Ng_y(args->hit, n, i) * RTCRayN_dir_y(args->ray, n, i) +
+                     RTCHitN_Ng_z(args->hit, n, i) * RTCRayN_dir_z(args->ray, n, i);
+    if (!(nd < 0)) args->valid[i] = 0;
+  }
+}
+
 template <typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
-               float far, OnPacket on_packet) {
+               float far, bool cull_back_faces, OnPacket on_packet) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  ctx.filter = cull_back_faces ? CullBackFaces : nullptr;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   for (int tx = 0; tx * kTile < rig.camera.width; ++tx) {
@@ -216,9 +285,24 @@ struct TileGrid {
   TileJob operator[](int j) const { return {j / strips_per_view, j % strips_per_view}; }
 };
 
+// The squared longer axis of a hit's pixel footprint in level-0 texels
+// (scene_impl.h MipLevel256 and ShadeParams), unfused and in this order in
+// both shaders: n and d the hit's normal and ray, t its z-depth.
+inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float t,
+                           const float n[3], const float d[3], float nd) {
+  auto dot = [](const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+  const float rx = dot(n, p.ray_dx) / nd, ry = dot(n, p.ray_dy) / nd;
+  const float gud = dot(tri.grad_u, d), gvd = dot(tri.grad_v, d);
+  const float ux = dot(tri.grad_u, p.ray_dx) - gud * rx, vx = dot(tri.grad_v, p.ray_dx) - gvd * rx;
+  const float uy = dot(tri.grad_u, p.ray_dy) - gud * ry, vy = dot(tri.grad_v, p.ray_dy) - gvd * ry;
+  const float ax = ux * ux + vx * vx, ay = uy * uy + vy * vy;
+  const float longer = ax > ay ? ax : ay;  // as _mm256_max_ps: the second when either is NaN
+  return (t * t) * longer;
+}
+
 // The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
 // of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
-// the mesh has no vertex colours).
+// Renderer::UsesVectorShading says).
 void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
@@ -229,34 +313,32 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
       continue;
     }
     // dir has z = -1 in the camera frame: t is z-depth; clipped as Habitat clips it.
-    strip->depth[px] = std::min(rh.ray.tfar[i], params.max_depth);
+    const float t = rh.ray.tfar[i];
+    strip->depth[px] = std::min(t, params.max_depth);
     const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
-    const RenderScene::Impl::Mat& mat = s.materials[tri.material];
+    const RenderScene::Impl::Mat& mat = params.materials[tri.material];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
-    float c[3] = {mat.base[0], mat.base[1], mat.base[2]};
-    const float nx = rh.hit.Ng_x[i], ny = rh.hit.Ng_y[i], nz = rh.hit.Ng_z[i];
-    const float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
+    const float n[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
+    const float d[3] = {rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]};
     // Unfused, in this order, in both shaders.
-    const float nd = nx * dx + ny * dy + nz * dz;
-    const float nn = nx * nx + ny * ny + nz * nz, dd = dx * dx + dy * dy + dz * dz;
+    const float nd = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
+    float c[3] = {mat.color[0], mat.color[1], mat.color[2]};
     if (mat.texture >= 0) {
-      const float t = rh.ray.tfar[i];
-      float q = t * t;
-      q *= params.pixel_area;
-      q *= tri.texel_density;
-      const float a = q * q * nn / (nd * nd);
-      uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], MipLevel256(a, mat.levels),
+      // White x texture: the texel is the colour (habitat-sim's flat shading).
+      const int l256 = MipLevel256(FootprintRho2(tri, params, t, n, d, nd), mat.levels);
+      uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], mat.sampler, l256,
                               b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
                               b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
       for (int k = 0; k < 3; ++k)
-        c[k] *= static_cast<float>((texel >> (8 * k)) & 0xff) * (1.0f / 255.0f);
-    }
-    if (!s.tri_colors.empty()) {
+        c[k] = static_cast<float>((texel >> (8 * k)) & 0xff) * (1.0f / 255.0f);
+    } else if (params.vertex_colors) {
       const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
       for (int k = 0; k < 3; ++k)
         c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
     }
     if (params.headlight) {
+      const float nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+      const float dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
       float cosine = std::abs(nd) / std::sqrt(nn * dd);
       float shade = 0.35f + 0.65f * cosine;
       c[0] *= shade;
@@ -303,7 +385,7 @@ size_t RenderScene::memory_bytes() const {
   const Impl& s = *impl_;
   constexpr size_t kBvhBytesPerTriangle = 64;  // Embree's high-quality BVH4, measured order
   return s.tris.size() * sizeof(Impl::Tri) + s.tri_colors.size() + s.texels.size() +
-         s.materials.size() * sizeof(Impl::Mat) + s.triangles * (kBvhBytesPerTriangle + 12);
+         2 * s.materials[0].size() * sizeof(Impl::Mat) + s.triangles * (kBvhBytesPerTriangle + 12);
 }
 
 Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
@@ -341,32 +423,47 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
     s.textures.push_back(tex);
   }
   for (const Material& mat : m.materials) {
-    Impl::Mat rm{
-        {mat.base_color[0], mat.base_color[1], mat.base_color[2]}, mat.texture, 0, 0, 0, 1};
+    Impl::Mat rm{};
+    rm.texture = mat.texture;
+    rm.levels = 1;
+    rm.sampler = mat.sampler;
     if (mat.texture >= 0) {
       const Impl::Tex& t = s.textures[mat.texture];
       rm.tex_w = t.level[0].w;
       rm.tex_h = t.level[0].h;
       rm.tex_offset = static_cast<int>(t.level[0].offset);  // < 2^31 whenever the vector path runs
       rm.levels = t.levels;
+      rm.clamp_u = mat.sampler.wrap_u == TextureWrap::kClampToEdge ? -1 : 0;
+      rm.clamp_v = mat.sampler.wrap_v == TextureWrap::kClampToEdge ? -1 : 0;
     }
-    s.materials.push_back(rm);
+    for (int rule = 0; rule < 2; ++rule) {
+      const std::array<float, 4>& c = rule == 0 ? mat.base_color : mat.ambient_color;
+      for (int k = 0; k < 3; ++k) rm.color[k] = c[k];
+      s.materials[rule].push_back(rm);
+    }
   }
   s.triangles = m.triangle_count();
   s.tris.resize(s.triangles);
   for (size_t t = 0; t < s.triangles; ++t) {
     Impl::Tri& tri = s.tris[t];
+    tri = Impl::Tri{};
     tri.material = m.material_ids[t];
-    tri.texel_density = 0;
     for (int c = 0; c < 3; ++c) {
       tri.uv[2 * c] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c]];
       tri.uv[2 * c + 1] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c] + 1];
     }
     // A material without UVs to sample cannot use its texture.
-    if (m.uvs.empty() && s.materials[tri.material].texture >= 0)
-      s.materials[tri.material].texture = -1;
-    const Impl::Mat& mat = s.materials[tri.material];
-    if (mat.texture >= 0) tri.texel_density = TexelDensity(m, t, mat.tex_w, mat.tex_h);
+    if (m.uvs.empty() && s.materials[0][tri.material].texture >= 0) {
+      for (auto& mats : s.materials) mats[tri.material].texture = -1;
+    }
+    const Impl::Mat& mat = s.materials[0][tri.material];
+    if (mat.texture >= 0) TexelGradients(m, t, mat.tex_w, mat.tex_h, tri.grad_u, tri.grad_v);
+  }
+  for (const Impl::Mat& mat : s.materials[0]) {
+    if (mat.texture < 0) continue;
+    s.vector_samplers &= mat.sampler.IsLinear() &&
+                         mat.sampler.wrap_u != TextureWrap::kMirroredRepeat &&
+                         mat.sampler.wrap_v != TextureWrap::kMirroredRepeat;
   }
   if (!m.colors.empty()) {
     s.tri_colors.resize(9 * s.triangles);
@@ -382,6 +479,7 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
   if (!s.device) return Status::Internal("cannot create an Embree device");
   s.scene = rtcNewScene(s.device);
   rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_HIGH);
+  rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);  // CullBackFaces
   RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
       geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertex_count()));
@@ -425,9 +523,14 @@ Renderer::~Renderer() = default;
 
 bool Renderer::UsesVectorShading() const {
   const RenderScene::Impl& s = scene_.impl();
-  // The vector path gathers texels by 32-bit index and has no vertex colours.
-  return CpuHasAvx2() && !options_.scalar_shading && s.tri_colors.empty() &&
+  // The vector path gathers texels by 32-bit index, draws no vertex colours
+  // and implements trilinear filtering with repeat and clamp wrapping.
+  return CpuHasAvx2() && !options_.scalar_shading && !DrawsVertexColors() && s.vector_samplers &&
          s.texels.size() / 4 < (1ull << 31);
+}
+
+bool Renderer::DrawsVertexColors() const {
+  return !scene_.impl().tri_colors.empty() && options_.untextured == UntexturedRule::kBase;
 }
 
 Observation Renderer::Render(const Rig& rig, const Pose& pose) {
@@ -452,11 +555,16 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     v.depth.resize(size_t(W) * H);
     rays[k] = MakeViewRays(rig, pose, k);
   }
-  ShadeParams params;
-  params.headlight = options_.headlight;
-  params.max_depth = static_cast<float>(options_.max_depth_m);
-  params.pixel_area =
-      static_cast<float>((2 * rig.camera.TanHalfH() / W) * (2 * rig.camera.TanHalfV() / H));
+  std::array<ShadeParams, kMaxViews> params;  // by view
+  for (int k = 0; k < rig.views; ++k) {
+    ShadeParams& p = params[k];
+    p.materials = s.materials[static_cast<int>(options_.untextured)].data();
+    p.vertex_colors = DrawsVertexColors();
+    p.headlight = options_.headlight;
+    p.max_depth = static_cast<float>(options_.max_depth_m);
+    std::copy(rays[k].dx, rays[k].dx + 3, p.ray_dx);
+    std::copy(rays[k].dy, rays[k].dy + 3, p.ray_dy);
+  }
   const bool vector_shading = UsesVectorShading();
   const bool avx2_copy = CpuHasAvx2() && !options_.scalar_shading;
   const TileGrid tiles(rig);
@@ -469,12 +577,13 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     StripBuffer& strip = strips_->buffers[worker];
     const TileJob job = tiles[j];
     const int strip_y0 = job.ty * kStripRows;
-    TraceTile(s, rig, rays[job.view], job, kRayFar,
+    const ShadeParams& p = params[job.view];
+    TraceTile(s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, params, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
                 } else {
-                  ShadePacket(s, params, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
                 }
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
@@ -494,6 +603,7 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
     TraceTile(s, rig, rays[job.view], job, kRayFar,  // the same rays, the same far limit
+              /*cull_back_faces=*/false,
               [&](int, int, const RTCRayHit16& rh, const int* valid) {
                 for (int i = 0; i < 16; ++i)
                   local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;

@@ -2,14 +2,24 @@
 // read-only, and a renderer that traces coherent ray packets in tiles over
 // a thread pool.
 //
-// RGB is base colour x texture (trilinear over mipmaps with the level from
-// the pixel's footprint and weights in 1/256 steps, as GPU texture units
-// filter; repeat wrapping) x vertex colour, unlit by default
-// (scans carry baked light); `headlight` adds simple cosine shading for
-// synthetic scenes. As Habitat's sensors: RGB has no far limit (rays go as
-// far as any house), and depth is z-depth in metres clipped to
-// max_depth_m (a wall 28 m away reads 10 m, valid); 0 means the ray met no
-// surface at all. Output is deterministic for a binary and CPU.
+// Pixels as habitat-sim 0.1.7's GL renderer draws them (its flat shading,
+// the sensors VLN-CE uses):
+// - back faces are culled (counter-clockwise front faces), as its renderer
+//   enables face culling; `cull_back_faces: false` lets rays hit both sides;
+// - a textured material is its texture alone (white x texture: the base
+//   colour and vertex colours are not used); an untextured one is base colour
+//   x vertex colour, or with `untextured: habitat` the material's ambient
+//   colour, as habitat-sim shows it (black for glTF);
+// - textures are sampled as the material's sampler says (wrap modes and
+//   filters from the source file), trilinearly over mipmaps by default, the
+//   level from the GPU's rule (GL 4.6 §8.14.1: log2 of the footprint's
+//   longer axis in texels), filter weights in 1/256 steps, rounded;
+// - no sRGB conversion, no multisampling.
+// `headlight` adds simple cosine shading for synthetic scenes. As Habitat's
+// sensors: RGB has no far limit (rays go as far as any house), and depth is
+// z-depth in metres clipped to max_depth_m (a wall 28 m away reads 10 m,
+// valid); 0 means the ray met no surface at all. Output is deterministic for
+// a binary and CPU.
 //
 // Thread safety: RenderScene is immutable and shared; a Renderer owns a
 // thread pool and renders one observation at a time (calls are serialised).
@@ -20,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "base/config.h"
 #include "base/status.h"
 #include "base/thread_pool.h"
 #include "render/camera.h"
@@ -47,19 +58,30 @@ class RenderScene {
   std::unique_ptr<Impl> impl_;
 };
 
+// What an untextured material shows.
+enum class UntexturedRule {
+  kBase,     // its base colour x vertex colour (the source's own colours)
+  kHabitat,  // its ambient colour, as habitat-sim 0.1.7's flat shader: black for glTF
+};
+inline constexpr EnumName<UntexturedRule> kUntexturedRules[] = {
+    {UntexturedRule::kBase, "base"}, {UntexturedRule::kHabitat, "habitat"}};
+
 // The `render:` section.
 struct RenderOptions {
   // --- What changes the image: part of the run's identity (ToJson). ---
   double max_depth_m = 10.0;  // (0, 1000]: depth is clipped here (RGB is not limited)
   bool headlight = false;
   bool scalar_shading = false;  // tests: force the portable shader even where AVX2 exists
+  bool cull_back_faces = true;  // habitat-sim's: rays pass through the back of a surface
+  UntexturedRule untextured = UntexturedRule::kBase;
 
   // --- How fast: not the identity. ---
   int threads = 0;  // [0, 1024]; 0 = all cores
 
   Status Validate() const;  // messages name the keys below
   Json ToJson() const;      // the identity keys
-  // Keys threads, max_depth_m, headlight, scalar_shading; the caller finishes `reader`.
+  // Keys threads, max_depth_m, headlight, scalar_shading, cull_back_faces,
+  // untextured; the caller finishes `reader`.
   static Result<RenderOptions> FromConfig(ConfigReader* reader);
 };
 
@@ -92,16 +114,21 @@ class Renderer {
   // Same, reusing `out`'s buffers: no heap allocation at all when `out` last
   // held an observation of the same rig size (the harness renders every step).
   void RenderInto(const Rig& rig, const Pose& pose, Observation* out);
-  // Benchmark baseline: traces exactly the rays Render() would, with nothing
-  // else (no shading, no output). Returns the number of hits.
+  // Benchmark baseline, raw Embree: traces exactly the rays Render() would,
+  // with nothing else (no back-face culling, no shading, no output).
+  // Returns the number of hits.
   int64_t TraceOnly(const Rig& rig, const Pose& pose);
   int threads() const { return pool_->threads(); }
   double max_depth_m() const { return options_.max_depth_m; }
   // The render threads, for work between renders (the harness encodes the
   // views on them). Not during a Render call.
   ThreadPool* pool() { return pool_; }
-  // True when shading runs on the AVX2 path (CPU support, no vertex colours).
+  // True when shading runs on the AVX2 path (CPU support; no vertex colours
+  // drawn; every texture sampled trilinearly with repeat or clamp wrapping).
   bool UsesVectorShading() const;
+  // True when untextured surfaces multiply the mesh's vertex colours
+  // (untextured: base, and the mesh has them).
+  bool DrawsVertexColors() const;
 
  private:
   const RenderScene& scene_;

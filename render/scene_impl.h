@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "render/renderer.h"
+#include "store/scene_mesh.h"
 
 namespace agnav::render {
 
@@ -18,28 +19,41 @@ struct RenderScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
   // Shading data laid out per triangle, so a hit touches one cache line:
-  // the three corners' UVs (6 floats) and, for coloured meshes, RGB colours.
-  struct alignas(32) Tri {
+  // the three corners' UVs and the texture coordinates' gradients.
+  struct alignas(64) Tri {
     float uv[6];  // corners' UVs (0 when the mesh has none)
     uint32_t material;
-    // Level-0 texel area per square metre of this triangle (UV area x
-    // texture size / world area); 0 without a texture. Picks the mip level.
-    float texel_density;
+    uint32_t pad0;
+    // Gradients of u x width and v x height of the material's level-0
+    // texture along the triangle's plane, in texels per metre (0 without a
+    // texture): a step dP on the surface moves (grad_u . dP, grad_v . dP)
+    // texels. They give the pixel footprint the mip level is taken from.
+    float grad_u[3], grad_v[3];
+    float pad1[2];
   };
+  static_assert(sizeof(Tri) == 64);
   std::vector<Tri> tris;
   std::vector<uint8_t> tri_colors;  // 9 per triangle or empty
   size_t triangles = 0;
-  // 8 words, so the vector shader gathers everything about a material by
-  // index: base colour, texture, and that texture's level-0 size, first
-  // texel and number of mip levels.
-  struct Mat {
-    float base[3];
+  // 16 words, so the vector shader gathers everything about a material by
+  // index: the untextured colour, texture, and that texture's level-0 size,
+  // first texel, number of mip levels and how it wraps.
+  struct alignas(64) Mat {
+    float color[3];    // untextured: base colour or ambient (RenderOptions::untextured)
     int texture;       // -1 = none
     int tex_w, tex_h;  // 0 without a texture
     int tex_offset;    // first texel of the texture in `texels`
     int levels;        // mip levels (1 without a texture)
+    int clamp_u, clamp_v;  // -1 (all bits set) where the axis clamps to the edge, else 0
+    Sampler sampler;       // the portable shader's (wrap modes, filters)
+    int pad[4];
   };
-  std::vector<Mat> materials;
+  static_assert(sizeof(Mat) == 64);
+  // By rule: [0] base colour, [1] ambient colour (UntexturedRule order).
+  std::vector<Mat> materials[2];
+  // Every textured material samples trilinearly with repeat or clamp
+  // wrapping: what the vector shader implements.
+  bool vector_samplers = true;
   // Textures are mipmapped: level l is max(1, w >> l) x max(1, h >> l),
   // each texel the rounded mean of (up to) four of level l - 1, down to 1 x 1
   // or kMaxMipLevels levels.
@@ -88,33 +102,47 @@ struct StripBuffer {
   }
 };
 
-// Trilinear filtering weighs texels in 1/256 steps, as GPU texture units do,
-// so the portable and the vector shader compute the same integers:
-// per channel, lerp(a, b, f) = (a * (256 - f) + b * f) >> 8 with f in [0, 256],
-// first along x in both rows, then along y, then between the two mip levels.
-inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f) >> 8; }
+// Filtering weighs texels in 1/256 steps, as GPU texture units do, and
+// rounds (truncating would darken every filtered texel by up to one level),
+// so the portable and the vector shader compute the same integers: per
+// channel, lerp(a, b, f) = (a * (256 - f) + b * f + 128) >> 8 with f in
+// [0, 256] the rounded weight, first along x in both rows, then along y, then
+// between the two mip levels.
+inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f + 128) >> 8; }
 
-// The mip level of a hit, in 1/256ths, from its pixel footprint (as GPUs
-// pick it from UV derivatives): the pixel's area on the surface in level-0
-// texels, t^2 * pixel_area * |n| / |n . d| * texel_density for z-depth t,
-// normal n and ray direction d (z = -1 in the camera frame), and
-// level = log2(sqrt(area)). Both shaders pass a = area^2 (no square root)
-// and take log2(a) piecewise-linearly between powers of two (the exponent
-// and top mantissa bits of a's float), so they get the same integer.
-// Clamped to [0, (levels - 1) * 256]: level 0 when magnified, the coarsest
-// at grazing angles (n . d = 0 gives inf or NaN, whose bits clamp high).
-inline int MipLevel256(float a, int levels) {
+// The mip level of a hit in 1/256ths, by the GPU's rule (GL 4.6 §8.14.1):
+// lambda = log2(rho), rho the longer of the pixel footprint's two axes in
+// level-0 texels, from rho2 = rho^2 (ShadeParams: the footprint's axes come
+// from the ray differentials). log2 is taken from the float's exponent and
+// top 11 mantissa bits m, with log2(1 + m) ~ m + m (1 - m) (0.421 - 0.156 m)
+// (off by 0.001), in integers, so both shaders get the same value: within
+// 0.72 / 256 of a level. Clamped to [0, (levels - 1) * 256]: 0 when
+// magnified, the coarsest at grazing angles (an edge-on hit gives inf or
+// NaN, whose bits clamp high).
+inline int MipLevel256Unclamped(float rho2) {
   uint32_t bits;
-  std::memcpy(&bits, &a, sizeof bits);
-  int l = (static_cast<int>(bits >> 15) - 127 * 256) >> 2;
-  return std::min(std::max(l, 0), (levels - 1) * 256);
+  std::memcpy(&bits, &rho2, sizeof bits);
+  const int e11 = static_cast<int>(bits >> 12);  // exponent and mantissa in 1/2048ths
+  const int m = e11 & 2047;
+  const int curve = (((m * (2048 - m)) >> 10) * (431 * 2048 - 160 * m)) >> 22;
+  const int log2_rho2 = e11 - 127 * 2048 + curve;  // in 1/2048ths
+  return (log2_rho2 + 8) >> 4;                     // log2(rho) = log2(rho^2) / 2, in 1/256ths
+}
+inline int MipLevel256(float rho2, int levels) {
+  return std::min(std::max(MipLevel256Unclamped(rho2), 0), (levels - 1) * 256);
 }
 
-// What a packet's shading needs beyond the scene and the hits.
+// What a packet's shading needs beyond the scene and the hits: one view's.
 struct ShadeParams {
+  const RenderScene::Impl::Mat* materials = nullptr;  // by the renderer's untextured rule
+  bool vertex_colors = false;  // untextured hits multiply the mesh's vertex colours
   bool headlight = false;
-  float pixel_area = 0;  // a pixel's area on the plane at z-depth 1
   float max_depth = 10;  // depth is clipped here, as Habitat's depth sensor clips it
+  // The change of the ray direction from one pixel to the next, right and
+  // down (directions have z = -1 in the camera frame). For a hit at z-depth
+  // t on a plane of normal n by the ray d, the footprint's axes on the
+  // surface are t (D - d (n . D) / (n . d)) for D = ray_dx and ray_dy.
+  float ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
 };
 
 // How far a ray is traced: far enough for any house, so every surface the

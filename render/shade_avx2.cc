@@ -20,9 +20,11 @@ AVX2 inline __m256i WrapFloor(__m256 x, __m256 n, __m256i n_i) {
   return _mm256_min_epi32(i, _mm256_sub_epi32(n_i, _mm256_set1_epi32(1)));
 }
 
-// Lerp8 on both 16-bit halves of every lane; f and g = 256 - f in both halves.
+// Lerp8 on both 16-bit halves of every lane; f and g = 256 - f in both
+// halves (a g + b f + 128 <= 65408 fits them).
 AVX2 inline __m256i Lerp16(__m256i a, __m256i b, __m256i f, __m256i g) {
-  return _mm256_srli_epi16(_mm256_add_epi16(_mm256_mullo_epi16(a, g), _mm256_mullo_epi16(b, f)), 8);
+  const __m256i sum = _mm256_add_epi16(_mm256_mullo_epi16(a, g), _mm256_mullo_epi16(b, f));
+  return _mm256_srli_epi16(_mm256_add_epi16(sum, _mm256_set1_epi16(128)), 8);
 }
 
 // RGBA8 texels split into (R, B) and (G, A) pairs of 16-bit halves.
@@ -87,12 +89,24 @@ AVX2 inline __m256 Dot(__m256 ax, __m256 ay, __m256 az, __m256 bx, __m256 by, __
                        _mm256_mul_ps(az, bz));
 }
 
-// Bilinear, repeat-wrapped lookup (renderer.cc SampleLevel) in the lanes of
-// `mask`: texture `tex` (level-0 size w0 x h0) at mip level `level`, a lane
-// each. pow2_shift >= 0 when every lane has the same power-of-two texture,
-// of level-0 width 2^pow2_shift: then wrapping is a mask.
+// Texel index floor(x) and floor(x) + 1 of a level n texels wide, clamped
+// to the edge (renderer.cc WrapIndex).
+AVX2 inline void ClampPair(__m256 floor_x, __m256i n, __m256i* i0, __m256i* i1) {
+  const __m256i zero = _mm256_setzero_si256(), top = _mm256_sub_epi32(n, _mm256_set1_epi32(1));
+  // (Out-of-range floors convert to INT_MIN, which clamps to 0.)
+  const __m256i i = _mm256_cvttps_epi32(floor_x);
+  *i0 = _mm256_min_epi32(_mm256_max_epi32(i, zero), top);
+  *i1 = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(i, _mm256_set1_epi32(1)), zero), top);
+}
+
+// Bilinear lookup (renderer.cc SampleLevel) in the lanes of `mask`: texture
+// `tex` (level-0 size w0 x h0) at mip level `level`, a lane each, repeated
+// or, in the lanes of clamp_u / clamp_v, clamped to the edge. pow2_shift >=
+// 0 when every lane has the same power-of-two, repeated texture, of level-0
+// width 2^pow2_shift: then wrapping is a mask.
 AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256i level, __m256i w0,
-                                 __m256i h0, int pow2_shift, __m256 u, __m256 vv, __m256i mask) {
+                                 __m256i h0, int pow2_shift, __m256i clamp_u, __m256i clamp_v,
+                                 __m256 u, __m256 vv, __m256i mask) {
   const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
   const __m256i w_i = _mm256_max_epi32(_mm256_srlv_epi32(w0, level), one);
   const __m256i h_i = _mm256_max_epi32(_mm256_srlv_epi32(h0, level), one);
@@ -106,8 +120,9 @@ AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256
                            _mm256_set1_ps(0.5f));
   __m256 floor_x = _mm256_floor_ps(x), floor_y = _mm256_floor_ps(y);
   const __m256 k256 = _mm256_set1_ps(256.0f);
-  __m256i fx = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256));
-  __m256i fy = _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256));
+  const __m256 half = _mm256_set1_ps(0.5f);  // rounded weights, unfused as the portable shader
+  __m256i fx = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256), half));
+  __m256i fy = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256), half));
   __m256i x0i, x1i, r0, r1;
   if (pow2_shift >= 0) {
     // (Out-of-range floors convert to INT_MIN, which masks into the texture too.)
@@ -127,6 +142,18 @@ AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256
     __m256i y1i = _mm256_add_epi32(y0i, one);
     x1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, w_i), x1i);  // wrap w -> 0
     y1i = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1i, h_i), y1i);
+    if (!_mm256_testz_si256(clamp_u, clamp_u)) {
+      __m256i c0, c1;
+      ClampPair(floor_x, w_i, &c0, &c1);
+      x0i = _mm256_blendv_epi8(x0i, c0, clamp_u);
+      x1i = _mm256_blendv_epi8(x1i, c1, clamp_u);
+    }
+    if (!_mm256_testz_si256(clamp_v, clamp_v)) {
+      __m256i c0, c1;
+      ClampPair(floor_y, h_i, &c0, &c1);
+      y0i = _mm256_blendv_epi8(y0i, c0, clamp_v);
+      y1i = _mm256_blendv_epi8(y1i, c1, clamp_v);
+    }
     r0 = _mm256_add_epi32(off, _mm256_mullo_epi32(y0i, w_i));
     r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
   }
@@ -137,6 +164,8 @@ AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256
   __m256i t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), mask, 4);
   return Bilerp(t00, t10, t01, t11, fx, fy);
 }
+
+AVX2 inline __m256i Plus(__m256i a, int k) { return _mm256_add_epi32(a, _mm256_set1_epi32(k)); }
 
 // Channel `shift / 8` of RGBA8 lanes as floats in [0, 1].
 AVX2 inline __m256 Unit(__m256i texel, int shift) {
@@ -161,6 +190,47 @@ AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgb
   _mm_storeu_ps(depth_out + stride, _mm256_extractf128_ps(depth, 1));
 }
 
+// renderer.cc FootprintRho2, eight lanes: grad[0..2] and grad[3..5] the
+// lanes' grad_u and grad_v, (nx, ny, nz) the normals, (dx, dy, dz) the rays,
+// nd their dot product, t the z-depths. Unfused, in the same order.
+AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 t, __m256 nx,
+                                 __m256 ny, __m256 nz, __m256 dx, __m256 dy, __m256 dz,
+                                 __m256 nd) {
+  const __m256 rdx0 = _mm256_set1_ps(p.ray_dx[0]), rdx1 = _mm256_set1_ps(p.ray_dx[1]),
+               rdx2 = _mm256_set1_ps(p.ray_dx[2]);
+  const __m256 rdy0 = _mm256_set1_ps(p.ray_dy[0]), rdy1 = _mm256_set1_ps(p.ray_dy[1]),
+               rdy2 = _mm256_set1_ps(p.ray_dy[2]);
+  const __m256 rx = _mm256_div_ps(Dot(nx, ny, nz, rdx0, rdx1, rdx2), nd);
+  const __m256 ry = _mm256_div_ps(Dot(nx, ny, nz, rdy0, rdy1, rdy2), nd);
+  const __m256 gud = Dot(grad[0], grad[1], grad[2], dx, dy, dz);
+  const __m256 gvd = Dot(grad[3], grad[4], grad[5], dx, dy, dz);
+  const __m256 ux = _mm256_sub_ps(Dot(grad[0], grad[1], grad[2], rdx0, rdx1, rdx2),
+                                  _mm256_mul_ps(gud, rx));
+  const __m256 vx = _mm256_sub_ps(Dot(grad[3], grad[4], grad[5], rdx0, rdx1, rdx2),
+                                  _mm256_mul_ps(gvd, rx));
+  const __m256 uy = _mm256_sub_ps(Dot(grad[0], grad[1], grad[2], rdy0, rdy1, rdy2),
+                                  _mm256_mul_ps(gud, ry));
+  const __m256 vy = _mm256_sub_ps(Dot(grad[3], grad[4], grad[5], rdy0, rdy1, rdy2),
+                                  _mm256_mul_ps(gvd, ry));
+  const __m256 ax = _mm256_add_ps(_mm256_mul_ps(ux, ux), _mm256_mul_ps(vx, vx));
+  const __m256 ay = _mm256_add_ps(_mm256_mul_ps(uy, uy), _mm256_mul_ps(vy, vy));
+  return _mm256_mul_ps(_mm256_mul_ps(t, t), _mm256_max_ps(ax, ay));
+}
+
+// scene_impl.h MipLevel256Unclamped, eight lanes.
+AVX2 inline __m256i MipLevel256x8(__m256 rho2) {
+  const __m256i e11 = _mm256_srli_epi32(_mm256_castps_si256(rho2), 12);
+  const __m256i m = _mm256_and_si256(e11, _mm256_set1_epi32(2047));
+  const __m256i t =
+      _mm256_srli_epi32(_mm256_mullo_epi32(m, _mm256_sub_epi32(_mm256_set1_epi32(2048), m)), 10);
+  const __m256i slope =
+      _mm256_sub_epi32(_mm256_set1_epi32(431 * 2048), _mm256_mullo_epi32(_mm256_set1_epi32(160), m));
+  const __m256i curve = _mm256_srli_epi32(_mm256_mullo_epi32(t, slope), 22);
+  const __m256i log2_rho2 =
+      _mm256_add_epi32(_mm256_sub_epi32(e11, _mm256_set1_epi32(127 * 2048)), curve);
+  return _mm256_srai_epi32(_mm256_add_epi32(log2_rho2, _mm256_set1_epi32(8)), 4);
+}
+
 AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
@@ -179,123 +249,119 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   __m256i prim = _mm256_and_si256(
       _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
 
-  // Triangle records: 8 words each (uv[6], material, pad).
+  // Triangle records: 16 words each (uv[6], material, pad, grad_u[3],
+  // grad_v[3], pad[2]), loaded whole and transposed (cheaper than gathers):
+  // rec[k] holds word k of every lane's record. Missed lanes read triangle
+  // 0's record (their prim is 0), which nothing below uses.
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
-  // Loaded whole and transposed (cheaper than eight gathers): rec[k] holds
-  // word k of every lane's record. Missed lanes read triangle 0's record
-  // (their prim is 0), which nothing below uses.
   alignas(32) int prims[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(prims), prim);
-  __m256 rec[8];
-  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 8 * size_t(prims[i]));
+  __m256 rec[8], grad[8];
+  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]));
   Transpose8(rec);
   const __m256* uv = rec;
   const __m256i mat = _mm256_castps_si256(rec[6]);
-  const __m256 density = rec[7];
 
-  // Materials: 8 words each (base r, g, b, texture, width, height, first
-  // texel, pad). Neighbouring pixels mostly share one: then its record is
-  // read once and broadcast instead of gathered field by field.
+  // Materials: 16 words each (scene_impl.h Mat: colour r, g, b, texture,
+  // width, height, first texel, levels, clamp_u, clamp_v, ...). Neighbouring
+  // pixels mostly share one: then its record is read once and broadcast
+  // instead of gathered field by field.
   alignas(32) int mat_lanes[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(mat_lanes), mat);
   const int first_mat = mat_lanes[__builtin_ctz(static_cast<unsigned>(hit_bits))];
   const __m256i same = _mm256_cmpeq_epi32(mat, _mm256_set1_epi32(first_mat));
   const bool uniform = (_mm256_movemask_ps(_mm256_castsi256_ps(same)) | ~hit_bits | ~0xff) == -1;
-  const RenderScene::Impl::Mat& m = s.materials[first_mat];
+  const RenderScene::Impl::Mat& m = params.materials[first_mat];
   __m256 cr, cg, cb;
-  __m256i textured, w_i, h_i, tex, levels;
+  __m256i textured, w_i, h_i, tex, levels, clamp_u, clamp_v;
   if (uniform) {
-    cr = _mm256_set1_ps(m.base[0]);
-    cg = _mm256_set1_ps(m.base[1]);
-    cb = _mm256_set1_ps(m.base[2]);
+    cr = _mm256_set1_ps(m.color[0]);
+    cg = _mm256_set1_ps(m.color[1]);
+    cb = _mm256_set1_ps(m.color[2]);
     textured = m.texture >= 0 ? hit : _mm256_setzero_si256();
     w_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_w : 1);
     h_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_h : 1);
     tex = _mm256_set1_epi32(m.texture);
     levels = _mm256_set1_epi32(m.levels);
+    clamp_u = _mm256_set1_epi32(m.clamp_u);
+    clamp_v = _mm256_set1_epi32(m.clamp_v);
   } else {
-    const float* mats = reinterpret_cast<const float*>(s.materials.data());
+    const float* mats = reinterpret_cast<const float*>(params.materials);
     const int* mat_words = reinterpret_cast<const int*>(mats);
-    __m256i mrec = _mm256_slli_epi32(mat, 3);
+    const __m256i mrec = _mm256_slli_epi32(mat, 4);
     cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, mrec, hitf, 4);
-    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats,
-                                  _mm256_add_epi32(mrec, _mm256_set1_epi32(1)), hitf, 4);
-    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats,
-                                  _mm256_add_epi32(mrec, _mm256_set1_epi32(2)), hitf, 4);
-    tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words,
-                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(3)), hit, 4);
+    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, Plus(mrec, 1), hitf, 4);
+    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, Plus(mrec, 2), hitf, 4);
+    tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words, Plus(mrec, 3), hit, 4);
     textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
-    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite (their result is
-    // discarded).
-    w_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
-                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(4)), textured, 4);
-    h_i = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
-                                      _mm256_add_epi32(mrec, _mm256_set1_epi32(5)), textured, 4);
-    levels = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(1), mat_words,
-                                         _mm256_add_epi32(mrec, _mm256_set1_epi32(7)), textured, 4);
+    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite
+    // (their result is discarded).
+    const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
+    w_i = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 4), textured, 4);
+    h_i = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 5), textured, 4);
+    levels = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 7), textured, 4);
+    clamp_u = _mm256_mask_i32gather_epi32(zero, mat_words, Plus(mrec, 8), textured, 4);
+    clamp_v = _mm256_mask_i32gather_epi32(zero, mat_words, Plus(mrec, 9), textured, 4);
   }
 
   // The hit's geometry, unfused and in the portable shader's order: the mip
   // level and the headlight use it.
-  __m256 nd = _mm256_setzero_ps(), nn = nd, dd = nd;
+  __m256 nx = _mm256_setzero_ps(), ny = nx, nz = nx, dx = nx, dy = nx, dz = nx, nd = nx;
   const bool any_textured = !_mm256_testz_si256(textured, textured);
   if (any_textured || params.headlight) {
-    __m256 nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]), ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
-    __m256 nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
-    __m256 dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]), dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
-    __m256 dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
+    nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]);
+    ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
+    nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
+    dx = _mm256_loadu_ps(&rh.ray.dir_x[lane0]);
+    dy = _mm256_loadu_ps(&rh.ray.dir_y[lane0]);
+    dz = _mm256_loadu_ps(&rh.ray.dir_z[lane0]);
     nd = Dot(nx, ny, nz, dx, dy, dz);
-    nn = Dot(nx, ny, nz, nx, ny, nz);
-    if (params.headlight) dd = Dot(dx, dy, dz, dx, dy, dz);
   }
 
   __m256i texel = _mm256_setzero_si256();  // RGBA8 of the textured lanes
   if (any_textured) {
+    for (int i = 0; i < 8; ++i) grad[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]) + 8);
+    Transpose8(grad);
     __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
     __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
     __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
     __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
-    // Mip level (scene_impl.h MipLevel256).
-    __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
-    __m256 q = _mm256_mul_ps(t, t);
-    q = _mm256_mul_ps(q, _mm256_set1_ps(params.pixel_area));
-    q = _mm256_mul_ps(q, density);
-    __m256 a = _mm256_div_ps(_mm256_mul_ps(_mm256_mul_ps(q, q), nn), _mm256_mul_ps(nd, nd));
-    __m256i l256 = _mm256_srai_epi32(_mm256_sub_epi32(_mm256_srli_epi32(_mm256_castps_si256(a), 15),
-                                                      _mm256_set1_epi32(127 * 256)),
-                                     2);
+    // Mip level (scene_impl.h MipLevel256, renderer.cc FootprintRho2).
+    const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
+    const __m256 rho2 = FootprintRho2(params, grad, t, nx, ny, nz, dx, dy, dz, nd);
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i top = _mm256_sub_epi32(levels, one);
-    l256 =
-        _mm256_min_epi32(_mm256_max_epi32(l256, _mm256_setzero_si256()), _mm256_slli_epi32(top, 8));
+    const __m256i l256 = _mm256_min_epi32(
+        _mm256_max_epi32(MipLevel256x8(rho2), _mm256_setzero_si256()), _mm256_slli_epi32(top, 8));
     const __m256i level = _mm256_srai_epi32(l256, 8);
     const __m256i frac = _mm256_and_si256(l256, _mm256_set1_epi32(255));
     const RenderScene::Impl::Tex* tx = uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
-    const int pow2_shift = tx != nullptr && tx->level[0].wshift >= 0 && tx->level[0].hmask >= 0
+    const int pow2_shift = tx != nullptr && tx->level[0].wshift >= 0 && tx->level[0].hmask >= 0 &&
+                                   m.clamp_u == 0 && m.clamp_v == 0
                                ? tx->level[0].wshift
                                : -1;
-    texel = SampleLevel8(s, tex, level, w_i, h_i, pow2_shift, u, vv, textured);
+    texel = SampleLevel8(s, tex, level, w_i, h_i, pow2_shift, clamp_u, clamp_v, u, vv, textured);
     const __m256i blend =
         _mm256_and_si256(textured, _mm256_cmpgt_epi32(frac, _mm256_setzero_si256()));
     if (!_mm256_testz_si256(blend, blend)) {  // trilinear: lanes between two levels
       __m256i next = SampleLevel8(s, tex, _mm256_min_epi32(_mm256_add_epi32(level, one), top), w_i,
-                                  h_i, pow2_shift, u, vv, blend);
+                                  h_i, pow2_shift, clamp_u, clamp_v, u, vv, blend);
       texel = Lerp4(texel, next, frac);
     }
   }
 
   __m256i rgbx;
-  if (uniform && m.texture >= 0 && !params.headlight && m.base[0] == 1.0f && m.base[1] == 1.0f &&
-      m.base[2] == 1.0f) {
-    // White base, no light: the colour is the texel (the general formula
-    // below gives the same bytes).
+  if (uniform && m.texture >= 0 && !params.headlight) {
+    // Textured, no light: the colour is the texel (white x texture; the
+    // general formula below gives the same bytes).
     rgbx = _mm256_and_si256(texel, _mm256_and_si256(hit, _mm256_set1_epi32(0x00FFFFFF)));
   } else {
     __m256 texturedf = _mm256_castsi256_ps(textured);
-    cr = _mm256_blendv_ps(cr, _mm256_mul_ps(cr, Unit(texel, 0)), texturedf);
-    cg = _mm256_blendv_ps(cg, _mm256_mul_ps(cg, Unit(texel, 8)), texturedf);
-    cb = _mm256_blendv_ps(cb, _mm256_mul_ps(cb, Unit(texel, 16)), texturedf);
+    cr = _mm256_blendv_ps(cr, Unit(texel, 0), texturedf);
+    cg = _mm256_blendv_ps(cg, Unit(texel, 8), texturedf);
+    cb = _mm256_blendv_ps(cb, Unit(texel, 16), texturedf);
     if (params.headlight) {
+      const __m256 nn = Dot(nx, ny, nz, nx, ny, nz), dd = Dot(dx, dy, dz, dx, dy, dz);
       __m256 absdot = _mm256_andnot_ps(_mm256_set1_ps(-0.0f), nd);
       __m256 cosine = _mm256_div_ps(absdot, _mm256_sqrt_ps(_mm256_mul_ps(nn, dd)));
       __m256 shade = _mm256_fmadd_ps(_mm256_set1_ps(0.65f), cosine, _mm256_set1_ps(0.35f));

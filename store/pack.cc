@@ -131,12 +131,64 @@ Result<SceneMeta> MetaFromJson(const std::string& text, const std::string& where
   return m;
 }
 
+// The sampler's enums as the pack spells them (docs/formats.md; frozen).
+constexpr const char* kWrapNames[] = {"repeat", "clamp_to_edge", "mirrored_repeat"};
+constexpr const char* kFilterNames[] = {"nearest", "linear"};
+constexpr const char* kMipNames[] = {"none", "nearest", "linear"};
+
+template <typename E, size_t N>
+E EnumNamed(const Json& j, const char* key, const char* const (&names)[N]) {
+  const std::string v = j.at(key).get<std::string>();
+  for (size_t i = 0; i < N; ++i) {
+    if (v == names[i]) return static_cast<E>(i);
+  }
+  throw std::invalid_argument(std::string("sampler.") + key + ": unknown value '" + v + "'");
+}
+
+Json SamplerToJson(const Sampler& s) {
+  return {{"wrap_u", kWrapNames[static_cast<int>(s.wrap_u)]},
+          {"wrap_v", kWrapNames[static_cast<int>(s.wrap_v)]},
+          {"mag", kFilterNames[static_cast<int>(s.mag)]},
+          {"min", kFilterNames[static_cast<int>(s.min)]},
+          {"mip", kMipNames[static_cast<int>(s.mip)]}};
+}
+
+Sampler SamplerFromJson(const Json& j) {
+  Sampler s;
+  s.wrap_u = EnumNamed<TextureWrap>(j, "wrap_u", kWrapNames);
+  s.wrap_v = EnumNamed<TextureWrap>(j, "wrap_v", kWrapNames);
+  s.mag = EnumNamed<TextureFilter>(j, "mag", kFilterNames);
+  s.min = EnumNamed<TextureFilter>(j, "min", kFilterNames);
+  s.mip = EnumNamed<MipFilter>(j, "mip", kMipNames);
+  return s;
+}
+
 std::string MaterialsToJson(const std::vector<Material>& mats) {
   Json arr = Json::array();
   for (const Material& m : mats) {
-    arr.push_back({{"name", m.name}, {"base_color", m.base_color}, {"texture", m.texture}});
+    arr.push_back({{"name", m.name},
+                   {"base_color", m.base_color},
+                   {"texture", m.texture},
+                   {"ambient_color", m.ambient_color},
+                   {"sampler", SamplerToJson(m.sampler)}});
   }
   return arr.dump();
+}
+
+// REQUIRES: `raw` is the materials section; throws Json::exception or
+// std::invalid_argument on a bad shape.
+std::vector<Material> MaterialsFromJson(const std::string& raw) {
+  std::vector<Material> out;
+  for (const auto& j : Json::parse(raw)) {
+    Material mat;
+    mat.name = j.at("name").get<std::string>();
+    mat.base_color = j.at("base_color").get<std::array<float, 4>>();
+    mat.texture = j.at("texture").get<int32_t>();
+    mat.ambient_color = j.at("ambient_color").get<std::array<float, 4>>();
+    mat.sampler = SamplerFromJson(j.at("sampler"));
+    out.push_back(std::move(mat));
+  }
+  return out;
 }
 
 std::string TexturesToBytes(const std::vector<Texture>& texs) {
@@ -439,14 +491,8 @@ Result<ScenePack> ParsePack(const std::string& b, const std::string& origin,
           seen_meta = true;
         } else if (e.type == static_cast<uint32_t>(SectionType::kMaterials)) {
           try {
-            for (const auto& j : Json::parse(raw)) {
-              Material mat;
-              mat.name = j.at("name").get<std::string>();
-              mat.base_color = j.at("base_color").get<std::array<float, 4>>();
-              mat.texture = j.at("texture").get<int32_t>();
-              m.materials.push_back(std::move(mat));
-            }
-          } catch (const Json::exception& ex) {
+            m.materials = MaterialsFromJson(raw);
+          } catch (const std::exception& ex) {  // Json::exception, std::invalid_argument
             s = Status::Corruption(where + ": " + ex.what());
           }
           seen_mat = true;

@@ -36,7 +36,8 @@ enum class SectionType : uint32_t {
 const char* SectionName(uint32_t type);
 
 inline constexpr char kPackMagic[8] = {'A', 'G', 'S', 'C', 'E', 'N', 'E', '\x1a'};
-inline constexpr uint32_t kPackVersion = 1;
+// 2: materials carry their sampler (wrap modes, filters) and ambient colour.
+inline constexpr uint32_t kPackVersion = 2;
 
 struct ScenePack {
   SceneMesh mesh;

@@ -12,10 +12,35 @@
 
 namespace agnav {
 
+// How a material's texture is sampled, as the source file's sampler says
+// (glTF samplers; Assimp's mapping modes for the other formats). Stored enum
+// values are frozen (docs/formats.md).
+enum class TextureWrap : uint8_t { kRepeat = 0, kClampToEdge = 1, kMirroredRepeat = 2 };
+enum class TextureFilter : uint8_t { kNearest = 0, kLinear = 1 };
+enum class MipFilter : uint8_t { kNone = 0, kNearest = 1, kLinear = 2 };  // kNone: level 0 only
+
+struct Sampler {
+  TextureWrap wrap_u = TextureWrap::kRepeat, wrap_v = TextureWrap::kRepeat;
+  TextureFilter mag = TextureFilter::kLinear;  // magnified (level of detail <= 0)
+  TextureFilter min = TextureFilter::kLinear;  // minified, within a mip level
+  MipFilter mip = MipFilter::kLinear;          // between mip levels
+  // Trilinear filtering with the given wrap modes (what GPU renderers do by default).
+  bool IsLinear() const {
+    return mag == TextureFilter::kLinear && min == TextureFilter::kLinear && mip == MipFilter::kLinear;
+  }
+  bool operator==(const Sampler&) const = default;
+};
+
 struct Material {
   std::string name;
   std::array<float, 4> base_color = {1, 1, 1, 1};  // linear RGBA multiplier in [0, 1]
   int32_t texture = -1;                            // index into SceneMesh::textures, -1 = none
+  // The source's ambient colour as Habitat's importers read it (black where
+  // the format has none, e.g. glTF; white read as black as Magnum does):
+  // what habitat-sim 0.1.7 draws for an untextured material
+  // (render.untextured: habitat).
+  std::array<float, 4> ambient_color = {0, 0, 0, 1};
+  Sampler sampler;  // how `texture` is sampled
   bool operator==(const Material&) const = default;
 };
 
@@ -44,7 +69,7 @@ struct SceneMesh {
   std::vector<float> positions;        // 3 per vertex, metres
   std::vector<uint32_t> indices;       // 3 per triangle, counter-clockwise front faces
   std::vector<float> uvs;              // 2 per vertex or empty; OpenGL convention (v = 0 at the
-                                       // bottom image row), repeat wrapping
+                                       // bottom image row), wrapped as the material's sampler says
   std::vector<uint8_t> colors;         // 4 (RGBA) per vertex or empty
   std::vector<uint32_t> material_ids;  // 1 per triangle, index into materials
   std::vector<Material> materials;

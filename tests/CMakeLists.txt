@@ -47,6 +47,11 @@ agnav_test(nav_test SOURCES
 target_include_directories(nav_test PRIVATE /usr/include/recastnavigation)
 agnav_test(render_test SOURCES render/renderer_test.cc LIBS agnav::render agnav::store)
 find_library(TEST_STB_LIB stb REQUIRED)
+# agnav's pixels against a GL reference on Mesa's software OpenGL (OSMesa,
+# llvmpipe) that reads the meshes with Assimp itself (gl_reference.h).
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+agnav_test(gl_reference_test SOURCES render/gl_reference_test.cc render/gl_reference.cc
+  LIBS agnav::render agnav::ingest PkgConfig::OSMESA assimp::assimp ${TEST_STB_LIB})
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
   agent/tokens_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})

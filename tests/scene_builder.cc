@@ -1,5 +1,7 @@
 #include "tests/scene_builder.h"
 
+#include <utility>
+
 #include <limits>
 
 namespace agnav::testing {
@@ -28,6 +30,13 @@ SceneBuilder& SceneBuilder::Box(std::array<float, 3> lo, std::array<float, 3> hi
   Quad({lo[0], lo[1], lo[2]}, {dx, 0, 0}, {0, 0, dz}, m);
   Quad({lo[0], lo[1], hi[2]}, {dx, 0, 0}, {0, dy, 0}, m);
   Quad({hi[0], lo[1], lo[2]}, {-dx, 0, 0}, {0, dy, 0}, m);
+  return *this;
+}
+
+SceneBuilder& SceneBuilder::Room(std::array<float, 3> lo, std::array<float, 3> hi, uint32_t m) {
+  const size_t first = mesh_.indices.size();
+  Box(lo, hi, m);
+  for (size_t i = first; i < mesh_.indices.size(); i += 3) std::swap(mesh_.indices[i + 1], mesh_.indices[i + 2]);
   return *this;
 }
 

@@ -16,6 +16,9 @@ class SceneBuilder {
                      uint32_t material = 0);
   // Axis-aligned box, all six faces outward.
   SceneBuilder& Box(std::array<float, 3> lo, std::array<float, 3> hi, uint32_t material = 0);
+  // The same box with its faces inward: a room seen from inside (the
+  // renderer culls back faces, as habitat-sim does).
+  SceneBuilder& Room(std::array<float, 3> lo, std::array<float, 3> hi, uint32_t material = 0);
   // Horizontal floor quad facing up at height y.
   SceneBuilder& Floor(float x0, float z0, float x1, float z1, float y = 0, uint32_t material = 0);
   SceneBuilder& AddMaterial(const Material& m);

@@ -54,10 +54,10 @@ Rig OneView(int w, int h) {
   return rig;
 }
 
-// A cube room of half size a around the camera at (c, 1.25, c') .
+// A cube room of half size a around the camera at (c, 1.25, c'), faces inward.
 SceneMesh CubeRoom(float a, float cx = 0, float cz = 0) {
   float cy = 1.25f;
-  return testing::SceneBuilder().Box({cx - a, cy - a, cz - a}, {cx + a, cy + a, cz + a}).Build();
+  return testing::SceneBuilder().Room({cx - a, cy - a, cz - a}, {cx + a, cy + a, cz + a}).Build();
 }
 
 TEST(RendererTest, PlaneAtKnownDistanceHasThatDepthEverywhere) {
@@ -134,7 +134,9 @@ TEST(RendererTest, CheckerTextureAtKnownPixels) {
   for (int p = 0; p < 4; ++p) {
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(rgb[3 * p + c], expect[p][c], 1) << "pixel " << p;
   }
-  // Base colour multiplies the texture; repeat wrapping tiles it.
+  // A textured material is its texture alone (habitat-sim's flat shading:
+  // white x texture): the base colour does not tint it; repeat wrapping
+  // tiles it.
   testing::SceneBuilder b2;
   b2.AddTexture({"checker", "image/png", *png}).AddMaterial({"tint", {0.5f, 1, 1, 1}, 0});
   b2.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
@@ -144,7 +146,7 @@ TEST(RendererTest, CheckerTextureAtKnownPixels) {
   auto scene2 = Build(m2);
   Renderer r2(*scene2, RenderOptions{});
   Observation o2 = r2.Render(OneView(4, 4), Pose{{0, 0, 0}, 0});
-  EXPECT_NEAR(o2.views[0].rgb[0], 128, 1);
+  EXPECT_NEAR(o2.views[0].rgb[0], 255, 1);
   EXPECT_NEAR(o2.views[0].rgb[1], 0, 1);
 }
 
@@ -152,9 +154,11 @@ TEST(RendererTest, BilinearWeightsComeIn256thsInBothShaders) {
   // A black and a white texel, one row; the wall spans the view, so pixel
   // centres sit at u = 1/8, 3/8, 5/8, 7/8, shifted here by 0.0375: texel
   // coordinates -0.175, 0.325, 0.825, 1.325 (wrapping at both ends).
-  // Weights 1/256 apart, truncated: 255 * 45 >> 8 = 44, 255 * 83 >> 8 = 82,
-  // 255 * 211 >> 8 = 210, 255 * 173 >> 8 = 172 (exact bilinear would round
-  // the first two to 45 and 83).
+  // Weights 1/256 apart and rounded (0.825 * 256 = 211.2 -> 211, 0.325 *
+  // 256 -> 83), the sums rounded: (255 * 45 + 128) >> 8 = 45, (255 * 83 +
+  // 128) >> 8 = 83, (255 * 211 + 128) >> 8 = 210, (255 * 173 + 128) >> 8 =
+  // 172: exact bilinear rounded (45.3, 83.2, 210.4, 172.1). Truncating, as
+  // before, gave 44, 82, 210, 172: darker.
   std::vector<uint8_t> px = {0, 0, 0, 255, 255, 255};
   auto png = EncodePng({2, 1, 3, 8}, px);
   testing::SceneBuilder b;
@@ -168,7 +172,7 @@ TEST(RendererTest, BilinearWeightsComeIn256thsInBothShaders) {
     o.scalar_shading = scalar;
     Renderer r(*scene, o);
     Observation obs = r.Render(OneView(4, 4), Pose{{0, 0, 0}, 0});
-    const int expect[4] = {44, 82, 210, 172};
+    const int expect[4] = {45, 83, 210, 172};
     for (int y = 0; y < 4; ++y) {
       for (int x = 0; x < 4; ++x) {
         for (int c = 0; c < 3; ++c) {
@@ -333,18 +337,148 @@ TEST(RendererTest, VectorAndScalarShadersAgree) {
   EXPECT_LT(differing, 400);  // rounding differences only
 }
 
-TEST(RendererTest, MipLevelIsLog2OfTheFootprintInTexels) {
-  // MipLevel256 takes the footprint's area squared: area 1 texel -> level 0,
-  // 4 -> 1, 32 -> 2.5; magnified clamps to 0, grazing to the coarsest.
+TEST(RendererTest, MipLevelIsLog2OfTheFootprintsLongerAxis) {
+  // MipLevel256 takes rho^2, rho the footprint's longer axis in texels:
+  // rho 1 -> level 0, 2 -> 1, 2^2.5 -> 2.5; magnified clamps to 0, grazing
+  // to the coarsest.
   EXPECT_EQ(MipLevel256(1.0f, 8), 0);
-  EXPECT_EQ(MipLevel256(16.0f, 8), 256);
-  EXPECT_EQ(MipLevel256(32.0f * 32.0f, 8), 640);
+  EXPECT_EQ(MipLevel256(4.0f, 8), 256);
+  EXPECT_EQ(MipLevel256(32.0f, 8), 640);
   EXPECT_EQ(MipLevel256(0.01f, 8), 0);
   EXPECT_EQ(MipLevel256(0.0f, 8), 0);
   EXPECT_EQ(MipLevel256(std::numeric_limits<float>::infinity(), 8), 7 * 256);
   EXPECT_EQ(MipLevel256(std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
   EXPECT_EQ(MipLevel256(-std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
   EXPECT_EQ(MipLevel256(1e6f, 1), 0);  // one level only
+  // Between powers of two, log2 to within 0.72 / 256 of a level.
+  for (double rho = 1.0; rho < 64; rho *= 1.01) {
+    const double exact = 256 * std::log2(rho);
+    EXPECT_NEAR(MipLevel256(static_cast<float>(rho * rho), 8), exact, 0.75) << "rho " << rho;
+  }
+}
+
+// A floor seen from 1.25 m: at the centre column a pixel's footprint is
+// across h / s * 2 / W metres and along h / s^2 * 2 / H for a ray s below
+// the horizon (closed form), so at T texels a metre the GPU's level is
+// log2(T h 2 / (H s^2)) while the footprint's area gives half a level to a
+// level less. With a one-texel checker, every level above 0 is uniform grey
+// (128): rows where the GPU rule says >= 1.05 must be grey, rows where the
+// area's rule was below 0.5 were not.
+TEST(RendererTest, GrazingFloorTakesTheLevelOfTheFootprintsLongerAxis) {
+  std::vector<uint8_t> px(64 * 64 * 3);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x)
+      for (int c = 0; c < 3; ++c) px[3 * (64 * y + x) + c] = (x + y) % 2 ? 255 : 0;
+  auto png = EncodePng({64, 64, 3, 8}, px);
+  testing::SceneBuilder b;
+  b.AddTexture({"checker", "image/png", *png}).AddMaterial({"checker", {1, 1, 1, 1}, 0});
+  b.Floor(-100, -200, 100, 0, 0, 1);
+  SceneMesh m = b.Build();
+  for (size_t i = 0; i < m.uvs.size(); i += 2) {
+    m.uvs[i] *= 50;  // 200 m over 50 repeats of 64 texels: 16 texels a metre
+    m.uvs[i + 1] *= 50;
+  }
+  auto scene = Build(m);
+  const int kSize = 256;
+  const double kTexelsPerM = 16, kHeight = 1.25;
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(*scene, o);
+    Observation obs = r.Render(OneView(kSize, kSize), Pose{{0, 0, 0}, 0});
+    int grey_rows = 0, sharp_rows = 0, sharp_n = 0;
+    double sharp_sum = 0, sharp_sq = 0;
+    for (int y = kSize / 2 + 1; y < kSize; ++y) {
+      const double s = (y + 0.5 - kSize / 2.0) / (kSize / 2.0);  // tan of the angle below
+      const double lambda = std::log2(kTexelsPerM * kHeight * 2 / (kSize * s * s));
+      const double across = kTexelsPerM * kHeight * 2 / (kSize * s);
+      const double area_lambda = 0.5 * std::log2(across * std::pow(2, lambda));
+      int lo = 255, hi = 0;
+      for (int x = kSize / 2 - 8; x < kSize / 2 + 8; ++x) {
+        const int v = obs.views[0].rgb[3 * (size_t(y) * kSize + x)];
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+        if (lambda < -0.5) {
+          sharp_sum += v;
+          sharp_sq += double(v) * v;
+          sharp_n++;
+        }
+      }
+      if (lambda >= 1.05 && area_lambda < 0.5) {
+        ++grey_rows;
+        EXPECT_GE(lo, 127) << "row " << y << " lambda " << lambda << " scalar " << scalar;
+        EXPECT_LE(hi, 129) << "row " << y << " lambda " << lambda << " scalar " << scalar;
+      }
+      sharp_rows += lambda < -0.5;
+    }
+    EXPECT_GT(grey_rows, 3);
+    EXPECT_GT(sharp_rows, 20);
+    // Magnified, the checker stays a checker (bilinear at every phase: a
+    // wide spread about 128), where grey would have none.
+    const double mean = sharp_sum / sharp_n;
+    EXPECT_GT(std::sqrt(sharp_sq / sharp_n - mean * mean), 30) << "scalar " << scalar;
+  }
+}
+
+// Regression: filter weights and sums were truncated, so filtered texels
+// came out up to a level darker. A checker of 127 and 128, magnified 4 x
+// (pixel centres at 1/8, 3/8, 5/8, 7/8 of a texel: bilinear values
+// symmetric about 127.5, none exactly halfway) keeps its mean, 127.5;
+// truncating gave 127 everywhere.
+TEST(RendererTest, FilteringKeepsAMidGreyTexturesMean) {
+  std::vector<uint8_t> px(16 * 16 * 3);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x)
+      for (int c = 0; c < 3; ++c) px[3 * (16 * y + x) + c] = (x + y) % 2 ? 128 : 127;
+  auto png = EncodePng({16, 16, 3, 8}, px);
+  testing::SceneBuilder b;
+  b.AddTexture({"grey", "image/png", *png}).AddMaterial({"grey", {1, 1, 1, 1}, 0});
+  b.Quad({-1, 0.25f, -1}, {2, 0, 0}, {0, 2, 0}, 1);
+  auto scene = Build(b.Build());
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(*scene, o);
+    Observation obs = r.Render(OneView(64, 64), Pose{{0, 0, 0}, 0});
+    double sum = 0;
+    for (uint8_t v : obs.views[0].rgb) sum += v;
+    EXPECT_NEAR(sum / obs.views[0].rgb.size(), 127.5, 0.02) << "scalar " << scalar;
+  }
+}
+
+// habitat-sim culls back faces (Renderer.cpp: face culling on, GL's
+// counter-clockwise front faces): a quad wound clockwise as seen from the
+// camera is not drawn, and what is behind it is. Pins Embree's winding: a
+// counter-clockwise quad is drawn.
+TEST(RendererTest, BackFacesAreCulledAsHabitatCullsThem) {
+  testing::SceneBuilder b;
+  b.AddMaterial({"red", {1, 0, 0, 1}, -1}).AddMaterial({"green", {0, 1, 0, 1}, -1});
+  b.Quad({-4, -2, -3}, {8, 0, 0}, {0, 6, 0}, 1);    // far wall, facing the camera (+z)
+  b.Quad({0.5f, -0.5f, -1}, {-1, 0, 0}, {0, 1, 0}, 2);  // near quad, facing away (-z)
+  auto scene = Build(b.Build());
+  for (bool scalar : {false, true}) {
+    RenderOptions culled, both;
+    culled.scalar_shading = both.scalar_shading = scalar;
+    both.cull_back_faces = false;
+    Renderer rc(*scene, culled), rb(*scene, both);
+    const Observation oc = rc.Render(OneView(33, 33), Pose{{0, -1.25, 0}, 0});
+    const Observation ob = rb.Render(OneView(33, 33), Pose{{0, -1.25, 0}, 0});
+    const size_t centre = 16 * 33 + 16;
+    EXPECT_NEAR(oc.views[0].depth[centre], 3.0f, 1e-4) << "scalar " << scalar;
+    EXPECT_EQ(oc.views[0].rgb[3 * centre], 255);  // the red wall behind
+    EXPECT_NEAR(ob.views[0].depth[centre], 1.0f, 1e-4);
+    EXPECT_EQ(ob.views[0].rgb[3 * centre + 1], 255);  // the green quad's back
+  }
+  // Turned around, the near quad faces the camera and is drawn.
+  testing::SceneBuilder front;
+  front.AddMaterial({"green", {0, 1, 0, 1}, -1});
+  front.Quad({-0.5f, -0.5f, -1}, {1, 0, 0}, {0, 1, 0}, 1);
+  auto scene2 = Build(front.Build());
+  Renderer r2(*scene2, RenderOptions{});
+  const Observation o2 = r2.Render(OneView(33, 33), Pose{{0, -1.25, 0}, 0});
+  EXPECT_NEAR(o2.views[0].depth[16 * 33 + 16], 1.0f, 1e-4);
+  EXPECT_TRUE(r2.Render(OneView(33, 33), Pose{{0, -1.25, -2}, M_PI}).views[0].depth[16 * 33 + 16] ==
+              0.0f);  // from behind: culled, nothing else there
 }
 
 TEST(RendererTest, MinifiedStripesFilterToTheirMeanInBothShaders) {
