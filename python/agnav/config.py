@@ -26,7 +26,7 @@ import warnings
 from types import SimpleNamespace
 from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 
-_SENSOR = {"HEIGHT": 480, "WIDTH": 640, "HFOV": 90, "POSITION": [0, 1.25, 0],
+SENSOR_DEFAULTS = _SENSOR = {"HEIGHT": 480, "WIDTH": 640, "HFOV": 90, "POSITION": [0, 1.25, 0],
            "ORIENTATION": [0.0, 0.0, 0.0]}
 
 # habitat-lab 0.1.7's habitat/config/default.py (PYROBOT and the EQA/ObjectNav
@@ -242,7 +242,9 @@ def _merge(into: Dict[str, Any], user: Any, path: str, free: bool) -> None:
                 if known and target is not None and not free:
                     raise ConfigError(f"config key {where} is a value, not a node")
                 target = into[key] = {}
-            inside = free or _component(value) or "TYPE" in target or path == "TASK.ACTIONS"
+            # Inside a component's node (not a section's: SIMULATOR and TASK have a TYPE too).
+            inside = free or path == "TASK.ACTIONS" or (path != "" and (
+                _component(value) or "TYPE" in target))
             _merge(target, value, where, inside)
         else:
             if known and isinstance(into[key], dict) and not free:
@@ -341,9 +343,10 @@ def check_keys(cfg: ConfigView, allowed: Sequence[str], ignored: Optional[Mappin
                       + "; ".join(named), UserWarning, stacklevel=stacklevel)
 
 
-def number(cfg: ConfigView, key: str, lo: float, hi: float) -> float:
-    """``cfg[key]`` as a float in [lo, hi]; ConfigError naming the key otherwise."""
-    value = cfg.get(key)
+def number(cfg: ConfigView, key: str, lo: float, hi: float, default: Any = None) -> float:
+    """``cfg[key]`` (``default`` when absent) as a float in [lo, hi];
+    ConfigError naming the key otherwise."""
+    value = cfg.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
         raise ConfigError(f"{cfg.path}.{key} must be a number in [{lo}, {hi}], not {value!r}")
     return float(value)

@@ -33,6 +33,8 @@ class _Measure(Measure):
         check_keys(config, self.KEYS, self.IGNORED, stacklevel=6)
         self._sim = sim
         self._config = config
+        if "SUCCESS_DISTANCE" in self.KEYS and "SUCCESS_DISTANCE" in config:
+            self._radius = number(config, "SUCCESS_DISTANCE", 0, 1000)
         super().__init__()
 
     def _get_uuid(self, *args: Any, **kwargs: Any) -> str:
@@ -77,7 +79,6 @@ class Success(_Measure):
     def reset_metric(self, episode: Any, task: Any, *args: Any, **kwargs: Any) -> None:
         """Needs DistanceToGoal before it."""
         task.measurements.check_measure_dependencies(self.uuid, [DistanceToGoal.cls_uuid])
-        self._radius = number(self._config, "SUCCESS_DISTANCE", 0, 1000)
         self.update_metric(episode=episode, task=task)
 
     def update_metric(self, episode: Any, task: Any, *args: Any, **kwargs: Any) -> None:
@@ -183,7 +184,6 @@ class OracleSuccess(_Measure):
     def reset_metric(self, episode: Any, task: Any, *args: Any, **kwargs: Any) -> None:
         """Needs DistanceToGoal before it."""
         task.measurements.check_measure_dependencies(self.uuid, [DistanceToGoal.cls_uuid])
-        self._radius = number(self._config, "SUCCESS_DISTANCE", 0, 1000)
         self._metric = 0.0
         self.update_metric(episode=episode, task=task)
 
@@ -268,7 +268,6 @@ class NDTW(_Measure):
     def reset_metric(self, episode: Any, *args: Any, **kwargs: Any) -> None:
         """Loads the episode's gt locations."""
         self._method = "fast" if self._config.get("FDTW", True) else "exact"
-        self._radius = number(self._config, "SUCCESS_DISTANCE", 0, 1000)
         self._gt = reference_of(episode)
         self._locations: List[List[float]] = []
         self.update_metric(episode=episode)

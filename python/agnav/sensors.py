@@ -17,7 +17,7 @@ from typing import Any, Dict, Tuple
 
 import numpy as np
 
-from .config import ConfigError, ConfigView, check_keys, number
+from .config import SENSOR_DEFAULTS, ConfigError, ConfigView, check_keys, number
 from .geometry import cartesian_to_polar, quaternion_rotate_vector
 from .rotations import as_quaternion
 from .task import Sensor, SensorTypes, registry
@@ -26,7 +26,7 @@ _VISUAL_KEYS = ("TYPE", "UUID", "WIDTH", "HEIGHT", "HFOV", "POSITION", "ORIENTAT
 
 
 def _triple(cfg: ConfigView, key: str) -> Tuple[float, float, float]:
-    value = cfg.get(key)
+    value = cfg.get(key, SENSOR_DEFAULTS[key])
     try:
         x, y, z = (float(v) for v in value)
     except (TypeError, ValueError):
@@ -45,9 +45,10 @@ class VisualSensor(Sensor):
 
     def __init__(self, *args: Any, config: ConfigView, **kwargs: Any) -> None:
         check_keys(config, self._keys())
-        width = int(number(config, "WIDTH", 1, 8192))
-        height = int(number(config, "HEIGHT", 1, 8192))
-        hfov = number(config, "HFOV", 1, 179)
+        # A node a harness made with only some keys: habitat's sensor defaults.
+        width = int(number(config, "WIDTH", 1, 8192, SENSOR_DEFAULTS["WIDTH"]))
+        height = int(number(config, "HEIGHT", 1, 8192, SENSOR_DEFAULTS["HEIGHT"]))
+        hfov = number(config, "HFOV", 1, 179, SENSOR_DEFAULTS["HFOV"])
         right, up, back = _triple(config, "POSITION")
         pitch, yaw, roll = _triple(config, "ORIENTATION")
         if pitch != 0 or roll != 0:
@@ -88,12 +89,12 @@ class HabitatSimDepthSensor(VisualSensor):
     sim_sensor_type = "DEPTH"
 
     def __init__(self, *args: Any, config: ConfigView, **kwargs: Any) -> None:
-        self.min_depth = number(config, "MIN_DEPTH", 0, 1000)
-        self.max_depth = number(config, "MAX_DEPTH", 0, 1000)
+        self.min_depth = number(config, "MIN_DEPTH", 0, 1000, 0.0)
+        self.max_depth = number(config, "MAX_DEPTH", 0, 1000, 10.0)
         if not self.min_depth < self.max_depth:
             raise ConfigError(f"{config.path}: MIN_DEPTH {self.min_depth} must be below "
                               f"MAX_DEPTH {self.max_depth}")
-        self.normalize = bool(config.get("NORMALIZE_DEPTH"))
+        self.normalize = bool(config.get("NORMALIZE_DEPTH", True))
         super().__init__(*args, config=config, **kwargs)
 
     def _keys(self) -> Tuple[str, ...]:
