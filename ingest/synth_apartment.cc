@@ -28,6 +28,7 @@ V3 Cross(V3 a, V3 b) {
 
 constexpr double kInteriorWall = 0.12;  // wall thickness, metres
 constexpr double kExteriorWall = 0.2;
+constexpr double kTrimInset = 0.001;  // metres: wall ends inside the walls they meet
 constexpr double kSignWidth = 0.64, kSignHeight = 0.16, kSignCenterY = 1.55;
 
 // ---------------------------------------------------------------------------
@@ -657,7 +658,9 @@ class ApartmentBuilder {
       double t = w.exterior ? kExteriorWall : kInteriorWall;
       auto doors = DoorsOn(w);
       // Breakpoints: door edges and room edges, so each piece faces one room per side.
-      std::vector<double> cuts = {w.from - t / 2, w.to + t / 2};
+      // The wall's two ends stop 1 mm inside the walls they meet: an end face
+      // flush with a crossing wall's face would z-fight with it.
+      std::vector<double> cuts = {w.from - t / 2 + kTrimInset, w.to + t / 2 - kTrimInset};
       for (const auto& [a, b] : doors) {
         cuts.push_back(a);
         cuts.push_back(b);

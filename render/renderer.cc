@@ -286,24 +286,39 @@ struct TileGrid {
 };
 
 // The squared longer axis of a hit's pixel footprint in level-0 texels
-// (scene_impl.h MipLevel256 and ShadeParams), unfused and in this order in
-// both shaders: n and d the hit's normal and ray, t its z-depth.
-inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float t,
-                           const float n[3], const float d[3], float nd) {
+// (scene_impl.h MipLevel256), as a GPU takes it: from the differences of
+// the texture coordinates across the hit's 2 x 2 pixel quad (coarse
+// derivatives: the quad's top-left pixel against its right and lower
+// neighbours), the triangle's plane extended to those pixels' rays. (qx, qy)
+// is the quad's top-left pixel, t the hit's z-depth along its ray d, n its
+// normal, nd = n . d. Unfused and in this order in both shaders.
+inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float qx,
+                           float qy, float t, const float n[3], float nd) {
   auto dot = [](const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
-  const float rx = dot(n, p.ray_dx) / nd, ry = dot(n, p.ray_dy) / nd;
-  const float gud = dot(tri.grad_u, d), gvd = dot(tri.grad_v, d);
-  const float ux = dot(tri.grad_u, p.ray_dx) - gud * rx, vx = dot(tri.grad_v, p.ray_dx) - gvd * rx;
-  const float uy = dot(tri.grad_u, p.ray_dy) - gud * ry, vy = dot(tri.grad_v, p.ray_dy) - gvd * ry;
+  float r00[3], r10[3], r01[3];
+  for (int c = 0; c < 3; ++c) {
+    r00[c] = p.ray_base[c] + qx * p.ray_dx[c] + qy * p.ray_dy[c];
+    r10[c] = r00[c] + p.ray_dx[c];
+    r01[c] = r00[c] + p.ray_dy[c];
+  }
+  // The plane n . (X - o) = t nd meets the ray r at o + (t nd / n . r) r.
+  const float k = t * nd;
+  const float t00 = k / dot(n, r00), t10 = k / dot(n, r10), t01 = k / dot(n, r01);
+  float dx[3], dy[3];
+  for (int c = 0; c < 3; ++c) {
+    dx[c] = t10 * r10[c] - t00 * r00[c];
+    dy[c] = t01 * r01[c] - t00 * r00[c];
+  }
+  const float ux = dot(tri.grad_u, dx), vx = dot(tri.grad_v, dx);
+  const float uy = dot(tri.grad_u, dy), vy = dot(tri.grad_v, dy);
   const float ax = ux * ux + vx * vx, ay = uy * uy + vy * vy;
-  const float longer = ax > ay ? ax : ay;  // as _mm256_max_ps: the second when either is NaN
-  return (t * t) * longer;
+  return ax > ay ? ax : ay;  // as _mm256_max_ps: the second when either is NaN
 }
 
 // The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
 // of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
 // Renderer::UsesVectorShading says).
-void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
     size_t px = size_t(row0 + i / kPacketW) * strip->stride + x0 + i % kPacketW;
@@ -325,7 +340,9 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
     float c[3] = {mat.color[0], mat.color[1], mat.color[2]};
     if (mat.texture >= 0) {
       // White x texture: the texel is the colour (habitat-sim's flat shading).
-      const int l256 = MipLevel256(FootprintRho2(tri, params, t, n, d, nd), mat.levels);
+      const float qx = static_cast<float>(x0 + (i % kPacketW & ~1));
+      const float qy = static_cast<float>(y0 + (i / kPacketW & ~1));
+      const int l256 = MipLevel256(FootprintRho2(tri, params, qx, qy, t, n, nd), mat.levels);
       uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], mat.sampler, l256,
                               b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
                               b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
@@ -562,6 +579,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     p.vertex_colors = DrawsVertexColors();
     p.headlight = options_.headlight;
     p.max_depth = static_cast<float>(options_.max_depth_m);
+    std::copy(rays[k].base, rays[k].base + 3, p.ray_base);
     std::copy(rays[k].dx, rays[k].dx + 3, p.ray_dx);
     std::copy(rays[k].dy, rays[k].dy + 3, p.ray_dy);
   }
@@ -581,9 +599,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     TraceTile(s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacketAvx2(s, p, x0, y0, y0 - strip_y0, rh, valid, &strip);
                 } else {
-                  ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacket(s, p, x0, y0, y0 - strip_y0, rh, valid, &strip);
                 }
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);

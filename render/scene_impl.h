@@ -112,21 +112,18 @@ inline int Lerp8(int a, int b, int f) { return (a * (256 - f) + b * f + 128) >> 
 
 // The mip level of a hit in 1/256ths, by the GPU's rule (GL 4.6 §8.14.1):
 // lambda = log2(rho), rho the longer of the pixel footprint's two axes in
-// level-0 texels, from rho2 = rho^2 (ShadeParams: the footprint's axes come
-// from the ray differentials). log2 is taken from the float's exponent and
-// top 11 mantissa bits m, with log2(1 + m) ~ m + m (1 - m) (0.421 - 0.156 m)
-// (off by 0.001), in integers, so both shaders get the same value: within
-// 0.72 / 256 of a level. Clamped to [0, (levels - 1) * 256]: 0 when
-// magnified, the coarsest at grazing angles (an edge-on hit gives inf or
-// NaN, whose bits clamp high).
+// level-0 texels, from rho2 = rho^2 (renderer.cc FootprintRho2). log2 of
+// rho2 is taken piecewise-linearly between powers of two, from the float's
+// exponent and top 11 mantissa bits, as Mesa's llvmpipe takes it
+// (lp_build_lod_selector: fast_log2 of rho^2, halved; within 0.045 of a
+// level of the exact log2), in integers, so both shaders get the same value.
+// Clamped to [0, (levels - 1) * 256]: 0 when magnified, the coarsest at
+// grazing angles (an edge-on hit gives inf or NaN, whose bits clamp high).
 inline int MipLevel256Unclamped(float rho2) {
   uint32_t bits;
   std::memcpy(&bits, &rho2, sizeof bits);
-  const int e11 = static_cast<int>(bits >> 12);  // exponent and mantissa in 1/2048ths
-  const int m = e11 & 2047;
-  const int curve = (((m * (2048 - m)) >> 10) * (431 * 2048 - 160 * m)) >> 22;
-  const int log2_rho2 = e11 - 127 * 2048 + curve;  // in 1/2048ths
-  return (log2_rho2 + 8) >> 4;                     // log2(rho) = log2(rho^2) / 2, in 1/256ths
+  const int log2_rho2 = static_cast<int>(bits >> 12) - 127 * 2048;  // in 1/2048ths
+  return (log2_rho2 + 8) >> 4;  // log2(rho) = log2(rho^2) / 2, rounded to 1/256ths
 }
 inline int MipLevel256(float rho2, int levels) {
   return std::min(std::max(MipLevel256Unclamped(rho2), 0), (levels - 1) * 256);
@@ -138,11 +135,10 @@ struct ShadeParams {
   bool vertex_colors = false;  // untextured hits multiply the mesh's vertex colours
   bool headlight = false;
   float max_depth = 10;  // depth is clipped here, as Habitat's depth sensor clips it
-  // The change of the ray direction from one pixel to the next, right and
-  // down (directions have z = -1 in the camera frame). For a hit at z-depth
-  // t on a plane of normal n by the ray d, the footprint's axes on the
-  // surface are t (D - d (n . D) / (n . d)) for D = ray_dx and ray_dy.
-  float ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
+  // The ray direction through the centre of pixel (0, 0) and its change
+  // from one pixel to the next, right and down (MakePacket's; directions
+  // have z = -1 in the camera frame): the footprint's rays.
+  float ray_base[3] = {0, 0, 0}, ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
 };
 
 // How far a ray is traced: far enough for any house, so every surface the
@@ -150,10 +146,10 @@ struct ShadeParams {
 // clipped to max_depth, and only a ray that meets nothing reads 0.
 inline constexpr float kRayFar = 1.0e4f;
 
-// Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
-// with AVX2 gathers (8 lanes at a time).
+// Shades one 16-ray packet whose top-left pixel is (x0, y0) of the view and
+// (x0, row0) of the strip, with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0, int row0,
                      const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).

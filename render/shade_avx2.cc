@@ -191,47 +191,46 @@ AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgb
 }
 
 // renderer.cc FootprintRho2, eight lanes: grad[0..2] and grad[3..5] the
-// lanes' grad_u and grad_v, (nx, ny, nz) the normals, (dx, dy, dz) the rays,
-// nd their dot product, t the z-depths. Unfused, in the same order.
-AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 t, __m256 nx,
-                                 __m256 ny, __m256 nz, __m256 dx, __m256 dy, __m256 dz,
-                                 __m256 nd) {
-  const __m256 rdx0 = _mm256_set1_ps(p.ray_dx[0]), rdx1 = _mm256_set1_ps(p.ray_dx[1]),
-               rdx2 = _mm256_set1_ps(p.ray_dx[2]);
-  const __m256 rdy0 = _mm256_set1_ps(p.ray_dy[0]), rdy1 = _mm256_set1_ps(p.ray_dy[1]),
-               rdy2 = _mm256_set1_ps(p.ray_dy[2]);
-  const __m256 rx = _mm256_div_ps(Dot(nx, ny, nz, rdx0, rdx1, rdx2), nd);
-  const __m256 ry = _mm256_div_ps(Dot(nx, ny, nz, rdy0, rdy1, rdy2), nd);
-  const __m256 gud = Dot(grad[0], grad[1], grad[2], dx, dy, dz);
-  const __m256 gvd = Dot(grad[3], grad[4], grad[5], dx, dy, dz);
-  const __m256 ux = _mm256_sub_ps(Dot(grad[0], grad[1], grad[2], rdx0, rdx1, rdx2),
-                                  _mm256_mul_ps(gud, rx));
-  const __m256 vx = _mm256_sub_ps(Dot(grad[3], grad[4], grad[5], rdx0, rdx1, rdx2),
-                                  _mm256_mul_ps(gvd, rx));
-  const __m256 uy = _mm256_sub_ps(Dot(grad[0], grad[1], grad[2], rdy0, rdy1, rdy2),
-                                  _mm256_mul_ps(gud, ry));
-  const __m256 vy = _mm256_sub_ps(Dot(grad[3], grad[4], grad[5], rdy0, rdy1, rdy2),
-                                  _mm256_mul_ps(gvd, ry));
+// lanes' grad_u and grad_v, (qx, qy) their quads' top-left pixels, t the
+// z-depths, (nx, ny, nz) the normals, nd their dot products with the rays.
+// Unfused, in the same order.
+AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 qx, __m256 qy,
+                                 __m256 t, __m256 nx, __m256 ny, __m256 nz, __m256 nd) {
+  __m256 r00[3], r10[3], r01[3];
+  for (int c = 0; c < 3; ++c) {
+    const __m256 dx = _mm256_set1_ps(p.ray_dx[c]), dy = _mm256_set1_ps(p.ray_dy[c]);
+    r00[c] = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(p.ray_base[c]), _mm256_mul_ps(qx, dx)),
+                           _mm256_mul_ps(qy, dy));
+    r10[c] = _mm256_add_ps(r00[c], dx);
+    r01[c] = _mm256_add_ps(r00[c], dy);
+  }
+  const __m256 k = _mm256_mul_ps(t, nd);
+  const __m256 t00 = _mm256_div_ps(k, Dot(nx, ny, nz, r00[0], r00[1], r00[2]));
+  const __m256 t10 = _mm256_div_ps(k, Dot(nx, ny, nz, r10[0], r10[1], r10[2]));
+  const __m256 t01 = _mm256_div_ps(k, Dot(nx, ny, nz, r01[0], r01[1], r01[2]));
+  __m256 dx[3], dy[3];
+  for (int c = 0; c < 3; ++c) {
+    dx[c] = _mm256_sub_ps(_mm256_mul_ps(t10, r10[c]), _mm256_mul_ps(t00, r00[c]));
+    dy[c] = _mm256_sub_ps(_mm256_mul_ps(t01, r01[c]), _mm256_mul_ps(t00, r00[c]));
+  }
+  const __m256 ux = Dot(grad[0], grad[1], grad[2], dx[0], dx[1], dx[2]);
+  const __m256 vx = Dot(grad[3], grad[4], grad[5], dx[0], dx[1], dx[2]);
+  const __m256 uy = Dot(grad[0], grad[1], grad[2], dy[0], dy[1], dy[2]);
+  const __m256 vy = Dot(grad[3], grad[4], grad[5], dy[0], dy[1], dy[2]);
   const __m256 ax = _mm256_add_ps(_mm256_mul_ps(ux, ux), _mm256_mul_ps(vx, vx));
   const __m256 ay = _mm256_add_ps(_mm256_mul_ps(uy, uy), _mm256_mul_ps(vy, vy));
-  return _mm256_mul_ps(_mm256_mul_ps(t, t), _mm256_max_ps(ax, ay));
+  return _mm256_max_ps(ax, ay);
 }
 
 // scene_impl.h MipLevel256Unclamped, eight lanes.
 AVX2 inline __m256i MipLevel256x8(__m256 rho2) {
-  const __m256i e11 = _mm256_srli_epi32(_mm256_castps_si256(rho2), 12);
-  const __m256i m = _mm256_and_si256(e11, _mm256_set1_epi32(2047));
-  const __m256i t =
-      _mm256_srli_epi32(_mm256_mullo_epi32(m, _mm256_sub_epi32(_mm256_set1_epi32(2048), m)), 10);
-  const __m256i slope =
-      _mm256_sub_epi32(_mm256_set1_epi32(431 * 2048), _mm256_mullo_epi32(_mm256_set1_epi32(160), m));
-  const __m256i curve = _mm256_srli_epi32(_mm256_mullo_epi32(t, slope), 22);
-  const __m256i log2_rho2 =
-      _mm256_add_epi32(_mm256_sub_epi32(e11, _mm256_set1_epi32(127 * 2048)), curve);
+  const __m256i log2_rho2 = _mm256_sub_epi32(_mm256_srli_epi32(_mm256_castps_si256(rho2), 12),
+                                             _mm256_set1_epi32(127 * 2048));
   return _mm256_srai_epi32(_mm256_add_epi32(log2_rho2, _mm256_set1_epi32(8)), 4);
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
+AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int y0,
+                 int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
@@ -328,7 +327,11 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
     __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
     // Mip level (scene_impl.h MipLevel256, renderer.cc FootprintRho2).
     const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
-    const __m256 rho2 = FootprintRho2(params, grad, t, nx, ny, nz, dx, dy, dz, nd);
+    // Lanes 0-3 and 4-7 are two rows of one row of 2 x 2 quads.
+    const __m256 qx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(x0)),
+                                    _mm256_setr_ps(0, 0, 2, 2, 0, 0, 2, 2));
+    const __m256 qy = _mm256_set1_ps(static_cast<float>(y0 + lane0 / kPacketW));
+    const __m256 rho2 = FootprintRho2(params, grad, qx, qy, t, nx, ny, nz, nd);
     const __m256i one = _mm256_set1_epi32(1);
     const __m256i top = _mm256_sub_epi32(levels, one);
     const __m256i l256 = _mm256_min_epi32(
@@ -383,10 +386,11 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0,
+                          int row0,
                           const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
-  Shade8(s, params, 0, x0, row0, rh, valid, strip);
-  Shade8(s, params, 8, x0, row0, rh, valid, strip);
+  Shade8(s, params, 0, x0, y0, row0, rh, valid, strip);
+  Shade8(s, params, 8, x0, y0, row0, rh, valid, strip);
 }
 
 AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {

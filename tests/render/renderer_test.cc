@@ -350,10 +350,15 @@ TEST(RendererTest, MipLevelIsLog2OfTheFootprintsLongerAxis) {
   EXPECT_EQ(MipLevel256(std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
   EXPECT_EQ(MipLevel256(-std::numeric_limits<float>::quiet_NaN(), 8), 7 * 256);
   EXPECT_EQ(MipLevel256(1e6f, 1), 0);  // one level only
-  // Between powers of two, log2 to within 0.72 / 256 of a level.
+  // Between powers of two of rho^2, linear as llvmpipe's fast log2: 0.5 (e +
+  // f - 1) for rho^2 = f 2^e, f in [1, 2); within 0.045 of the exact log2.
   for (double rho = 1.0; rho < 64; rho *= 1.01) {
-    const double exact = 256 * std::log2(rho);
-    EXPECT_NEAR(MipLevel256(static_cast<float>(rho * rho), 8), exact, 0.75) << "rho " << rho;
+    int e = 0;
+    const double f = 2 * std::frexp(static_cast<float>(rho * rho), &e);
+    const double linear = 128 * ((e - 1) + (f - 1));
+    const int got = MipLevel256(static_cast<float>(rho * rho), 8);
+    EXPECT_NEAR(got, linear, 0.6) << "rho " << rho;
+    EXPECT_NEAR(got, 256 * std::log2(rho), 0.045 * 256) << "rho " << rho;
   }
 }
 
