@@ -2,13 +2,16 @@
 get_observations() in a Python loop against the C++ render of the same rig at
 the same pose, in the same run (a ratio: machines are shared and noisy), two
 Simulators on two Python threads against one (rendering releases the GIL),
-and agnav.vlnce.Env.step (a turn, then VLN-CE's RGB 224 and depth 256
-observations) against the C++ render of those two rigs.
+agnav.vlnce.Env.step (a turn, then VLN-CE's RGB 224 and depth 256
+observations) against the C++ render of those two rigs, and a VectorEnv of
+two such Envs (one render thread each, on two Python threads) against one
+Env, in env steps per second (interleaved rounds; the ratio is the figure).
 
     python3 -m agnav.bench --dataset DIR --scene ID [--size 512] [--renders 20]
 """
 import argparse
 import json
+import sys
 import threading
 import time
 
@@ -23,7 +26,7 @@ def bench_env(ds, scene, n):
     env = agnav.vlnce.Env(ds, split)
     while True:
         env.reset()
-        if env.current_episode.scene_id == scene:
+        if env.current_episode.scene == scene:
             break
     env.step(agnav.vlnce.TURN_LEFT)  # warm
     cpp_s, env_s = [], []
@@ -36,9 +39,44 @@ def bench_env(ds, scene, n):
         env_s.append(time.perf_counter() - t0)
         cpp_s.append(sum(env._sim._render_seconds(n, c["width"], c["height"], c["hfov"],
                                                   c["position_y"])
-                         for c in (env.config["rgb"], env.config["depth"])))
+                         for c in (agnav.vlnce.DEFAULT_CONFIG["rgb"],
+                                   agnav.vlnce.DEFAULT_CONFIG["depth"])))
     cpp, py = min(cpp_s), min(env_s)
     return {"env_step_rate_hz": n / py, "env_cpp_rate_hz": n / cpp, "env_step_over_cpp": cpp / py}
+
+
+def _step_seconds(step, n):
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step()
+    return time.perf_counter() - t0
+
+
+def bench_vector_env(ds, split, scene, n):
+    """Env steps/s of a VectorEnv of 2 habitat-config Envs against one."""
+    config = {"ENVIRONMENT": {"MAX_EPISODE_STEPS": 100000,
+                              "ITERATOR_OPTIONS": {"SHUFFLE": False, "MAX_SCENE_REPEAT_STEPS": -1}},
+              "SIMULATOR": {"TURN_ANGLE": 15, "AGENT_0": {"SENSORS": ["RGB_SENSOR", "DEPTH_SENSOR"]},
+                            "RGB_SENSOR": {"WIDTH": 224, "HEIGHT": 224},
+                            "DEPTH_SENSOR": {"WIDTH": 256, "HEIGHT": 256}},
+              "TASK": {"TYPE": "VLN-v0", "MEASUREMENTS": ["DISTANCE_TO_GOAL", "STEPS_TAKEN"]},
+              "DATASET": {"TYPE": "VLN-CE-v1", "DATA_PATH": ds.path, "SPLIT": split,
+                          "CONTENT_SCENES": [scene]}}
+    single = agnav.vlnce.Env(config=config)
+    single.reset()
+    envs = agnav.vlnce.VectorEnv(env_fn_args=[(config,), (config,)], auto_reset_done=True)
+    envs.reset()
+    turn = agnav.habitat.HabitatSimActions.TURN_LEFT
+    one_s, two_s = [], []
+    for _ in range(3):  # interleaved rounds: both sides see the same machine
+        one_s.append(_step_seconds(lambda: single.step(turn), n))
+        two_s.append(_step_seconds(lambda: envs.step([turn, turn]), n))
+    envs.close()
+    one, two = n / min(one_s), 2 * n / min(two_s)
+    print(f"  VectorEnv of 2 (one render thread each) {two:.1f} env steps/s, one Env {one:.1f} "
+          f"(x{two / one:.2f})", file=sys.stderr)
+    return {"vector_env_steps_per_s": two, "single_env_steps_per_s": one,
+            "vector_env_over_single": two / one}
 
 
 def main():
@@ -88,6 +126,10 @@ def main():
         parallel_s.append(time.perf_counter() - t0)
     serial, parallel = min(serial_s), min(parallel_s)
     env = bench_env(ds, args.scene, args.renders)
+    split = next((s for s in ds.splits() if any(e["scene_id"] == args.scene for e in ds.episodes(s))),
+                 None)
+    if split is not None:
+        env.update(bench_vector_env(ds, split, args.scene, args.renders))
     print(json.dumps({
         **env,
         "benchmark": "python", "scene": args.scene, "views": args.views, "size": args.size,

@@ -22,6 +22,7 @@ Not thread-safe: one Env per thread (VectorEnv runs several on threads).
 """
 from __future__ import annotations
 
+import logging
 import random
 import time
 from typing import Any, Dict, List, Optional, Tuple, Union
@@ -32,9 +33,23 @@ from . import _agnav, measures, sensors  # noqa: F401 (registers the components)
 from .config import ConfigError, ConfigView, node, read_task_config
 from .episodes import Goal, Instruction, InstructionData, NavigationGoal, VLNEpisode  # noqa: F401
 from .episodes import iterator_of, load_episodes
+from .habitat import AgentState  # noqa: F401 (habitat.core.simulator's)
+from .habitat_config import Config, get_config  # noqa: F401 (habitat.config.default's)
+from .measures import DistanceToGoal, NDTW, SPL, Success  # noqa: F401 (habitat.tasks.nav.nav's)
 from .simulator import Simulator
 from .task import (Action, EmbodiedTask, Measure, Measurements, Metrics,  # noqa: F401
                    Observations, Sensor, SensorSuite, SensorTypes, SimulatorTaskAction, registry)
+
+Dataset = _agnav.Dataset  # what an Env's episodes come from (habitat's Dataset)
+Simulator = Simulator  # habitat.core.simulator's name for agnav's HabitatSim
+
+# habitat's logger: INFO and up to stderr.
+logger = logging.getLogger("agnav.vlnce")
+if not logger.handlers:
+    _handler = logging.StreamHandler()
+    _handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s: %(message)s"))
+    logger.addHandler(_handler)
+    logger.setLevel(logging.INFO)
 
 STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT = 0, 1, 2, 3
 ACTIONS = {"STOP": STOP, "MOVE_FORWARD": MOVE_FORWARD, "TURN_LEFT": TURN_LEFT,
@@ -440,5 +455,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'agnav.vlnce' has no attribute {name!r}")
 
 
-__all__ = ["Agent", "EmbodiedTask", "Env", "Measure", "Observations", "RLEnv", "Sensor",
-           "SimulatorTaskAction", "VectorEnv", "registry"]
+__all__ = ["Agent", "AgentState", "Config", "Dataset", "DistanceToGoal", "EmbodiedTask", "Env",
+           "Measure", "Observations", "RLEnv", "Sensor", "SensorSuite", "SensorTypes", "Simulator",
+           "SimulatorTaskAction", "Success", "VectorEnv", "get_config", "logger", "registry"]

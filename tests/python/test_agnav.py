@@ -388,7 +388,7 @@ def _public_callables():
     import enum
     import importlib
     names = ("habitat", "vlnce", "_agnav", "actions", "config", "episodes", "follower", "geometry",
-             "measures", "rotations", "sensors", "simulator", "task", "vector_env")
+             "habitat_config", "measures", "rotations", "sensors", "simulator", "task", "vector_env")
     modules = [agnav] + [importlib.import_module(f"agnav.{n}") for n in names]
     for module in modules:
         for name, obj in vars(module).items():

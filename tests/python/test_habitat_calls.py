@@ -268,3 +268,30 @@ def test_geometry_utils_are_habitat_labs():
     assert quaternion_rotate_vector(opposite, [0, 0, -1]) == pytest.approx([0, 0, 1], abs=1e-6)
     assert len(HabitatSimActions) == 6 and HabitatSimActions.LOOK_DOWN == 5
     assert agnav.habitat.cartesian_to_polar(0.0, 2.0) == pytest.approx((2.0, math.pi / 2))
+
+
+def test_get_config_reads_a_harness_yaml_as_habitat_does(world, tmp_path):
+    """A harness's default.py builds on habitat's get_config() and merges its
+    task yaml; the frozen result makes an Env."""
+    from agnav.vlnce import Config as CN, get_config
+    (tmp_path / "task.yaml").write_text(
+        "ENVIRONMENT:\n  MAX_EPISODE_STEPS: 20\nSIMULATOR:\n  TURN_ANGLE: 30\n"
+        "  AGENT_0:\n    SENSORS: [RGB_SENSOR]\n  RGB_SENSOR:\n    WIDTH: 32\n    HEIGHT: 32\n"
+        f"TASK:\n  TYPE: VLN-v0\n  MEASUREMENTS: [DISTANCE_TO_GOAL, STEPS_TAKEN]\n"
+        f"DATASET:\n  TYPE: VLN-CE-v1\n  SPLIT: val\n  DATA_PATH: {world['dir'] / 'ds'}\n")
+    _C = get_config()
+    _C.defrost()
+    _C.TASK.POSITION = CN()
+    _C.TASK.POSITION.TYPE = "Position"
+    _C.merge_from_file(str(tmp_path / "task.yaml"))
+    _C.merge_from_list(["ENVIRONMENT.MAX_EPISODE_STEPS", "3"])
+    _C.freeze()
+    with pytest.raises(AttributeError, match="immutable"):
+        _C.SEED = 3
+    assert _C.ENVIRONMENT.MAX_EPISODE_STEPS == 3 and _C.TASK.NDTW.FDTW is True
+    e = Env(config=_C)
+    e.reset()
+    for _ in range(3):
+        e.step("TURN_LEFT")
+    assert e.episode_over and e.get_metrics()["steps_taken"] == 3
+    assert e.sim.get_agent(0).agent_config.action_space[2].actuation.amount == 30
