@@ -11,7 +11,7 @@ target_link_libraries(agnav_python PRIVATE agnav::sim agnav::agent agnav::report
   agnav::nav agnav::store agnav::base agnav_warnings)
 configure_file(agnav/__init__.py ${CMAKE_BINARY_DIR}/python/agnav/__init__.py @ONLY)
 # The package's modules (setup.py ships whatever lands in build/python/agnav).
-foreach(module actions config episodes follower geometry habitat habitat_config measures rotations
+foreach(module actions baselines config episodes follower geometry habitat habitat_config measures rotations
         sensors simulator task vector_env vlnce)
   configure_file(agnav/${module}.py ${CMAKE_BINARY_DIR}/python/agnav/${module}.py COPYONLY)
 endforeach()

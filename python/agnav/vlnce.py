@@ -32,6 +32,7 @@ import numpy as np
 from . import _agnav, measures, sensors  # noqa: F401 (registers the components)
 from .config import ConfigError, ConfigView, node, read_task_config
 from .episodes import Goal, Instruction, InstructionData, NavigationGoal, VLNEpisode  # noqa: F401
+from .baselines import baseline_registry, get_env_class, make_dataset, make_env_fn  # noqa: F401
 from .episodes import iterator_of, load_episodes
 from .habitat import AgentState  # noqa: F401 (habitat.core.simulator's)
 from .habitat_config import Config, get_config  # noqa: F401 (habitat.config.default's)
@@ -457,4 +458,5 @@ def __getattr__(name: str) -> Any:
 
 __all__ = ["Agent", "AgentState", "Config", "Dataset", "DistanceToGoal", "EmbodiedTask", "Env",
            "Measure", "Observations", "RLEnv", "Sensor", "SensorSuite", "SensorTypes", "Simulator",
-           "SimulatorTaskAction", "Success", "VectorEnv", "get_config", "logger", "registry"]
+           "SimulatorTaskAction", "Success", "VectorEnv", "baseline_registry", "get_config",
+           "get_env_class", "logger", "make_dataset", "make_env_fn", "registry"]

@@ -387,7 +387,7 @@ def _public_callables():
     seen = set()
     import enum
     import importlib
-    names = ("habitat", "vlnce", "_agnav", "actions", "config", "episodes", "follower", "geometry",
+    names = ("habitat", "vlnce", "_agnav", "actions", "baselines", "config", "episodes", "follower", "geometry",
              "habitat_config", "measures", "rotations", "sensors", "simulator", "task", "vector_env")
     modules = [agnav] + [importlib.import_module(f"agnav.{n}") for n in names]
     for module in modules:

@@ -339,3 +339,36 @@ def test_no_flush_to_zero_in_python_after_a_render(world):
     env.step(HabitatSimActions.MOVE_FORWARD)
     assert np.float64(1e-310) * 1.0 != 0
     assert np.float32(1e-40) * np.float32(1.0) != 0
+
+
+def test_construct_envs_as_the_harnesses_write_it(world):
+    """CA-Nav's and Open-Nav's construct_envs: make_dataset's scenes split over
+    the envs, an env class from baseline_registry, habitat_baselines'
+    make_env_fn, ThreadedVectorEnv."""
+    from agnav.vlnce import (ThreadedVectorEnv, baseline_registry, get_env_class, make_dataset,
+                             make_env_fn)
+    from harness_style import cfg
+
+    baseline_registry.register_env(_dagger_env(), name="VLNCEDaggerEnv")
+    config = cfg({"TASK_CONFIG": vlnce_task_config(world, SEED=100), "NUM_ENVIRONMENTS": 2,
+                  "ENV_NAME": "VLNCEDaggerEnv"})
+    task = config.TASK_CONFIG
+    scenes = make_dataset(task.DATASET.TYPE).get_scenes_to_load(task.DATASET)
+    assert scenes == [world["episodes"][0]["scene_path"].split("/")[-1].split(".")[0]]
+    configs = []
+    for proc_id in range(config.NUM_ENVIRONMENTS):
+        proc_config = config.clone()
+        proc_config.TASK_CONFIG.SEED += proc_id
+        proc_config.TASK_CONFIG.DATASET.CONTENT_SCENES = scenes
+        configs.append(proc_config)
+    env_classes = [get_env_class(config.ENV_NAME)] * 2
+    envs = ThreadedVectorEnv(make_env_fn=make_env_fn, env_fn_args=tuple(zip(configs, env_classes)),
+                             auto_reset_done=False)
+    assert envs.number_of_episodes == [len(world["episodes"])] * 2
+    envs.reset()
+    outputs = envs.step([HabitatSimActions.MOVE_FORWARD, HabitatSimActions.TURN_LEFT])
+    assert [info["steps_taken"] for _, _, _, info in outputs] == [1, 1]
+    assert envs.call(["get_agent_info", "get_agent_info"])[0]["stop"] is False
+    envs.close()
+    with pytest.raises(ValueError, match="PointNav-v1"):
+        make_dataset("PointNav-v1")
