@@ -58,10 +58,17 @@ Result<Json> BenchRender(const render::RenderScene& scene, const RenderBenchOpti
           hits += r.TraceOnly(o.rig, o.poses[j++ % o.poses.size()]);
           traced += rays;
         });
+    // What back-face culling alone costs: the same rays with the filter on.
+    auto [culled, raw2] = MeasureInterleaved(
+        o.min_seconds, rays,
+        [&] { hits += r.TraceOnly(o.rig, o.poses[i++ % o.poses.size()], true); },
+        [&] { hits += r.TraceOnly(o.rig, o.poses[j++ % o.poses.size()]); });
     std::string k = std::to_string(t) + "t";
     rps["rgbd_" + k] = full.rays_per_s;
     rps["raw_" + k] = raw.rays_per_s;
+    rps["raw_culled_" + k] = culled.rays_per_s;
     out["rgbd_over_raw_" + k] = full.rays_per_s / raw.rays_per_s;
+    out["culled_over_raw_" + k] = culled.rays_per_s / raw2.rays_per_s;
     out["observation_ms_" + k] = full.median_ms;
     out["raw_observation_ms_" + k] = raw.median_ms;
   }

@@ -27,6 +27,9 @@ void PrintRenderScene(const Json& j) {
                j["rgbd_over_raw_1t"].get<double>(), r["rgbd_2t"].get<double>() / 1e6,
                r["raw_2t"].get<double>() / 1e6, j["rgbd_over_raw_2t"].get<double>(),
                j["observation_ms_2t"].get<double>());
+  std::fprintf(stderr,
+               "  back-face culling: raw with the filter / without %.3fx (1 thread), %.3fx (2)\n",
+               j["culled_over_raw_1t"].get<double>(), j["culled_over_raw_2t"].get<double>());
   if (j.contains("navmesh_bake_s")) {
     std::fprintf(stderr,
                  "  navmesh bake %.3f s (%d polygons); geodesic queries/s: %.0f habitat, %.0f "

@@ -399,8 +399,8 @@ std::string CanonicalUp(const std::string& up) {
 Status SceneImportOptions::Validate() const {
   static const char* kAxes[] = {"x", "y", "z", "+x", "+y", "+z", "-x", "-y", "-z"};
   if (std::find(std::begin(kAxes), std::end(kAxes), up) == std::end(kAxes)) {
-    return Status::InvalidArgument("up must be one of x, y, z, -x, -y, -z (+ allowed), not '" +
-                                   up + "'");
+    return Status::InvalidArgument("up must be one of x, y, z, -x, -y, -z (+ allowed), not '" + up +
+                                   "'");
   }
   if (!(scale > 0) || !std::isfinite(scale)) {
     return Status::InvalidArgument("scale must be a positive number");

@@ -20,12 +20,13 @@ Status Rig::Validate() const {
   // 16 bytes a pixel) must fit memory: bounded as a product, not per factor.
   const int64_t pixels = int64_t(views) * camera.width * camera.height;
   if (pixels > kMaxRigPixels) {
-    return Status::InvalidArgument(
-        "views x width x height is " + std::to_string(views) + " x " +
-        std::to_string(camera.width) + " x " + std::to_string(camera.height) + " = " +
-        std::to_string(pixels / 1000000) + " Mpixel; at most " +
-        std::to_string(kMaxRigPixels / 1000000) + " Mpixel (about 1 GB of buffers) fit an "
-        "observation");
+    return Status::InvalidArgument("views x width x height is " + std::to_string(views) + " x " +
+                                   std::to_string(camera.width) + " x " +
+                                   std::to_string(camera.height) + " = " +
+                                   std::to_string(pixels / 1000000) + " Mpixel; at most " +
+                                   std::to_string(kMaxRigPixels / 1000000) +
+                                   " Mpixel (about 1 GB of buffers) fit an "
+                                   "observation");
   }
   if (!(camera.hfov_deg > 0 && camera.hfov_deg < 180)) {
     return Status::InvalidArgument("hfov_deg must be in (0, 180) degrees");

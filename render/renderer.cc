@@ -153,8 +153,7 @@ void BuildMipLevels(RenderScene::Impl::Tex* t, std::vector<uint8_t>* texels) {
 void TexelGradients(const SceneMesh& m, size_t t, int tex_w, int tex_h, float grad_u[3],
                     float grad_v[3]) {
   const uint32_t* i = &m.indices[3 * t];
-  const Vec3 p0(m.positions[3 * i[0]], m.positions[3 * i[0] + 1],
-                           m.positions[3 * i[0] + 2]);
+  const Vec3 p0(m.positions[3 * i[0]], m.positions[3 * i[0] + 1], m.positions[3 * i[0] + 2]);
   Vec3 e[2];
   double du[2], dv[2];
   for (int k = 0; k < 2; ++k) {
@@ -405,12 +404,12 @@ size_t RenderScene::memory_bytes() const {
          2 * s.materials[0].size() * sizeof(Impl::Mat) + s.triangles * (kBvhBytesPerTriangle + 12);
 }
 
-Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
-                                                        const std::string& origin) {
-  std::unique_ptr<RenderScene> rs(new RenderScene());
-  rs->impl_ = std::make_unique<Impl>();
-  Impl& s = *rs->impl_;
-  if (m.triangle_count() == 0) return Status::InvalidArgument(origin + ": no triangles to render");
+namespace {
+
+// Decodes every texture of `m` into `s` and builds its mip levels.
+Status BuildTextures(const SceneMesh& m, const std::string& origin, RenderScene::Impl* out) {
+  using Impl = RenderScene::Impl;
+  Impl& s = *out;
   for (size_t i = 0; i < m.textures.size(); ++i) {
     const Texture& t = m.textures[i];
     int w = 0, h = 0, n = 0;
@@ -439,6 +438,13 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
     }
     s.textures.push_back(tex);
   }
+  return Status::Ok();
+}
+
+// The materials under both untextured rules (Impl::materials).
+void BuildMaterials(const SceneMesh& m, RenderScene::Impl* out) {
+  using Impl = RenderScene::Impl;
+  Impl& s = *out;
   for (const Material& mat : m.materials) {
     Impl::Mat rm{};
     rm.texture = mat.texture;
@@ -459,6 +465,12 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
       s.materials[rule].push_back(rm);
     }
   }
+}
+
+// The per-triangle shading records, and the vertex colours by triangle.
+void BuildTriangles(const SceneMesh& m, RenderScene::Impl* out) {
+  using Impl = RenderScene::Impl;
+  Impl& s = *out;
   s.triangles = m.triangle_count();
   s.tris.resize(s.triangles);
   for (size_t t = 0; t < s.triangles; ++t) {
@@ -491,7 +503,11 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
       }
     }
   }
+}
 
+// The Embree device, scene and geometry.
+Status BuildEmbree(const SceneMesh& m, const std::string& origin, RenderScene::Impl* out) {
+  RenderScene::Impl& s = *out;
   s.device = rtcNewDevice(nullptr);
   if (!s.device) return Status::Internal("cannot create an Embree device");
   s.scene = rtcNewScene(s.device);
@@ -514,6 +530,20 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
   rtcCommitScene(s.scene);
   if (rtcGetDeviceError(s.device) != RTC_ERROR_NONE)
     return Status::Internal(origin + ": Embree scene build failed");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
+                                                        const std::string& origin) {
+  std::unique_ptr<RenderScene> rs(new RenderScene());
+  rs->impl_ = std::make_unique<Impl>();
+  if (m.triangle_count() == 0) return Status::InvalidArgument(origin + ": no triangles to render");
+  RETURN_IF_ERROR(BuildTextures(m, origin, rs->impl_.get()));
+  BuildMaterials(m, rs->impl_.get());
+  BuildTriangles(m, rs->impl_.get());
+  RETURN_IF_ERROR(BuildEmbree(m, origin, rs->impl_.get()));
   return rs;
 }
 
@@ -610,7 +640,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
   pool_->ParallelFor(tiles.count, std::ref(shade_strip));
 }
 
-int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
+int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose, bool cull_back_faces) {
   const RenderScene::Impl& s = scene_.impl();
   const TileGrid tiles(rig);
   CHECK(rig.views >= 1 && rig.views <= kMaxViews);
@@ -620,8 +650,7 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose) {
   pool_->ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
-    TraceTile(s, rig, rays[job.view], job, kRayFar,  // the same rays, the same far limit
-              /*cull_back_faces=*/false,
+    TraceTile(s, rig, rays[job.view], job, kRayFar, cull_back_faces,  // the same rays and far limit
               [&](int, int, const RTCRayHit16& rh, const int* valid) {
                 for (int i = 0; i < 16; ++i)
                   local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;

@@ -115,9 +115,9 @@ class Renderer {
   // held an observation of the same rig size (the harness renders every step).
   void RenderInto(const Rig& rig, const Pose& pose, Observation* out);
   // Benchmark baseline, raw Embree: traces exactly the rays Render() would,
-  // with nothing else (no back-face culling, no shading, no output).
-  // Returns the number of hits.
-  int64_t TraceOnly(const Rig& rig, const Pose& pose);
+  // with nothing else (no shading, no output; back faces culled only when
+  // asked, to measure what culling costs). Returns the number of hits.
+  int64_t TraceOnly(const Rig& rig, const Pose& pose, bool cull_back_faces = false);
   int threads() const { return pool_->threads(); }
   double max_depth_m() const { return options_.max_depth_m; }
   // The render threads, for work between renders (the harness encodes the

@@ -39,11 +39,11 @@ struct RenderScene::Impl {
   // index: the untextured colour, texture, and that texture's level-0 size,
   // first texel, number of mip levels and how it wraps.
   struct alignas(64) Mat {
-    float color[3];    // untextured: base colour or ambient (RenderOptions::untextured)
-    int texture;       // -1 = none
-    int tex_w, tex_h;  // 0 without a texture
-    int tex_offset;    // first texel of the texture in `texels`
-    int levels;        // mip levels (1 without a texture)
+    float color[3];        // untextured: base colour or ambient (RenderOptions::untextured)
+    int texture;           // -1 = none
+    int tex_w, tex_h;      // 0 without a texture
+    int tex_offset;        // first texel of the texture in `texels`
+    int levels;            // mip levels (1 without a texture)
     int clamp_u, clamp_v;  // -1 (all bits set) where the axis clamps to the edge, else 0
     Sampler sampler;       // the portable shader's (wrap modes, filters)
     int pad[4];
@@ -149,8 +149,8 @@ inline constexpr float kRayFar = 1.0e4f;
 // Shades one 16-ray packet whose top-left pixel is (x0, y0) of the view and
 // (x0, row0) of the strip, with AVX2 gathers (8 lanes at a time).
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0, int row0,
-                     const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
+void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0,
+                     int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).
 inline void PackRgb(const uint32_t* rgbx, int n, uint8_t* rgb) {

@@ -121,8 +121,10 @@ AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256
   __m256 floor_x = _mm256_floor_ps(x), floor_y = _mm256_floor_ps(y);
   const __m256 k256 = _mm256_set1_ps(256.0f);
   const __m256 half = _mm256_set1_ps(0.5f);  // rounded weights, unfused as the portable shader
-  __m256i fx = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256), half));
-  __m256i fy = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256), half));
+  __m256i fx =
+      _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(x, floor_x), k256), half));
+  __m256i fy =
+      _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(y, floor_y), k256), half));
   __m256i x0i, x1i, r0, r1;
   if (pow2_shift >= 0) {
     // (Out-of-range floors convert to INT_MIN, which masks into the texture too.)
@@ -229,9 +231,114 @@ AVX2 inline __m256i MipLevel256x8(__m256 rho2) {
   return _mm256_srai_epi32(_mm256_add_epi32(log2_rho2, _mm256_set1_epi32(8)), 4);
 }
 
+// The materials of eight lanes (scene_impl.h Mat: colour r, g, b, texture,
+// width, height, first texel, levels, clamp_u, clamp_v, ...), one per lane
+// of `mat` where `hit`. Neighbouring pixels mostly share one: then its
+// record is read once and broadcast instead of gathered field by field.
+struct MatLanes {
+  const RenderScene::Impl::Mat* first;  // the first hit lane's
+  bool uniform;                         // every hit lane has `first`
+  __m256 cr, cg, cb;
+  __m256i textured;  // hit lanes with a texture
+  __m256i w, h, tex, levels, clamp_u, clamp_v;
+};
+
+AVX2 inline MatLanes LoadMaterials(const RenderScene::Impl::Mat* mats, __m256i mat, __m256i hit,
+                                   int hit_bits) {
+  MatLanes l;
+  alignas(32) int mat_lanes[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(mat_lanes), mat);
+  const int first_mat = mat_lanes[__builtin_ctz(static_cast<unsigned>(hit_bits))];
+  const __m256i same = _mm256_cmpeq_epi32(mat, _mm256_set1_epi32(first_mat));
+  l.uniform = (_mm256_movemask_ps(_mm256_castsi256_ps(same)) | ~hit_bits | ~0xff) == -1;
+  l.first = &mats[first_mat];
+  const RenderScene::Impl::Mat& m = *l.first;
+  if (l.uniform) {
+    l.cr = _mm256_set1_ps(m.color[0]);
+    l.cg = _mm256_set1_ps(m.color[1]);
+    l.cb = _mm256_set1_ps(m.color[2]);
+    l.textured = m.texture >= 0 ? hit : _mm256_setzero_si256();
+    l.w = _mm256_set1_epi32(m.texture >= 0 ? m.tex_w : 1);
+    l.h = _mm256_set1_epi32(m.texture >= 0 ? m.tex_h : 1);
+    l.tex = _mm256_set1_epi32(m.texture);
+    l.levels = _mm256_set1_epi32(m.levels);
+    l.clamp_u = _mm256_set1_epi32(m.clamp_u);
+    l.clamp_v = _mm256_set1_epi32(m.clamp_v);
+    return l;
+  }
+  const float* words = reinterpret_cast<const float*>(mats);
+  const int* int_words = reinterpret_cast<const int*>(mats);
+  const __m256i mrec = _mm256_slli_epi32(mat, 4);
+  const __m256 hitf = _mm256_castsi256_ps(hit);
+  l.cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), words, mrec, hitf, 4);
+  l.cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), words, Plus(mrec, 1), hitf, 4);
+  l.cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), words, Plus(mrec, 2), hitf, 4);
+  l.tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), int_words, Plus(mrec, 3), hit, 4);
+  l.textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(l.tex, _mm256_set1_epi32(-1)), hit);
+  // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite
+  // (their result is discarded).
+  const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
+  l.w = _mm256_mask_i32gather_epi32(one, int_words, Plus(mrec, 4), l.textured, 4);
+  l.h = _mm256_mask_i32gather_epi32(one, int_words, Plus(mrec, 5), l.textured, 4);
+  l.levels = _mm256_mask_i32gather_epi32(one, int_words, Plus(mrec, 7), l.textured, 4);
+  l.clamp_u = _mm256_mask_i32gather_epi32(zero, int_words, Plus(mrec, 8), l.textured, 4);
+  l.clamp_v = _mm256_mask_i32gather_epi32(zero, int_words, Plus(mrec, 9), l.textured, 4);
+  return l;
+}
+
+// A hit's normal and its dot product with the ray, eight lanes.
+struct Normals8 {
+  __m256 nx, ny, nz, nd;
+};
+
+// The trilinear texel of each textured lane of `ml` (renderer.cc Sample):
+// the mip level from the footprint (FootprintRho2, MipLevel256x8), then
+// one or two levels sampled. uv[0..5] are the triangles' corner UVs; prims
+// the lanes' triangles; (x0, y0) the packet's top-left pixel in the view.
+AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& params,
+                             const MatLanes& ml, const float* tris, const int* prims,
+                             const __m256* uv, const RTCRayHit16& rh, int lane0, int x0, int y0,
+                             const Normals8& g) {
+  __m256 grad[8];
+  for (int i = 0; i < 8; ++i) grad[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]) + 8);
+  Transpose8(grad);
+  __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
+  __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
+  __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
+  __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
+  const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
+  // Lanes 0-3 and 4-7 are the two rows of a row of 2 x 2 quads.
+  const __m256 qx =
+      _mm256_add_ps(_mm256_set1_ps(static_cast<float>(x0)), _mm256_setr_ps(0, 0, 2, 2, 0, 0, 2, 2));
+  const __m256 qy = _mm256_set1_ps(static_cast<float>(y0 + lane0 / kPacketW));
+  const __m256 rho2 = FootprintRho2(params, grad, qx, qy, t, g.nx, g.ny, g.nz, g.nd);
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i top = _mm256_sub_epi32(ml.levels, one);
+  const __m256i l256 = _mm256_min_epi32(
+      _mm256_max_epi32(MipLevel256x8(rho2), _mm256_setzero_si256()), _mm256_slli_epi32(top, 8));
+  const __m256i level = _mm256_srai_epi32(l256, 8);
+  const __m256i frac = _mm256_and_si256(l256, _mm256_set1_epi32(255));
+  const RenderScene::Impl::Mat& m = *ml.first;
+  const RenderScene::Impl::Tex* tx =
+      ml.uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
+  const int pow2_shift = tx != nullptr && tx->level[0].wshift >= 0 && tx->level[0].hmask >= 0 &&
+                                 m.clamp_u == 0 && m.clamp_v == 0
+                             ? tx->level[0].wshift
+                             : -1;
+  __m256i texel = SampleLevel8(s, ml.tex, level, ml.w, ml.h, pow2_shift, ml.clamp_u, ml.clamp_v, u,
+                               vv, ml.textured);
+  const __m256i blend =
+      _mm256_and_si256(ml.textured, _mm256_cmpgt_epi32(frac, _mm256_setzero_si256()));
+  if (!_mm256_testz_si256(blend, blend)) {  // trilinear: lanes between two levels
+    __m256i next = SampleLevel8(s, ml.tex, _mm256_min_epi32(_mm256_add_epi32(level, one), top),
+                                ml.w, ml.h, pow2_shift, ml.clamp_u, ml.clamp_v, u, vv, blend);
+    texel = Lerp4(texel, next, frac);
+  }
+  return texel;
+}
+
 AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int y0,
-                 int row0,
-                 const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+                 int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
   float* depth_out = &strip->depth[px];
@@ -255,53 +362,16 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
   alignas(32) int prims[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(prims), prim);
-  __m256 rec[8], grad[8];
+  __m256 rec[8];
   for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]));
   Transpose8(rec);
   const __m256* uv = rec;
-  const __m256i mat = _mm256_castps_si256(rec[6]);
 
-  // Materials: 16 words each (scene_impl.h Mat: colour r, g, b, texture,
-  // width, height, first texel, levels, clamp_u, clamp_v, ...). Neighbouring
-  // pixels mostly share one: then its record is read once and broadcast
-  // instead of gathered field by field.
-  alignas(32) int mat_lanes[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(mat_lanes), mat);
-  const int first_mat = mat_lanes[__builtin_ctz(static_cast<unsigned>(hit_bits))];
-  const __m256i same = _mm256_cmpeq_epi32(mat, _mm256_set1_epi32(first_mat));
-  const bool uniform = (_mm256_movemask_ps(_mm256_castsi256_ps(same)) | ~hit_bits | ~0xff) == -1;
-  const RenderScene::Impl::Mat& m = params.materials[first_mat];
-  __m256 cr, cg, cb;
-  __m256i textured, w_i, h_i, tex, levels, clamp_u, clamp_v;
-  if (uniform) {
-    cr = _mm256_set1_ps(m.color[0]);
-    cg = _mm256_set1_ps(m.color[1]);
-    cb = _mm256_set1_ps(m.color[2]);
-    textured = m.texture >= 0 ? hit : _mm256_setzero_si256();
-    w_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_w : 1);
-    h_i = _mm256_set1_epi32(m.texture >= 0 ? m.tex_h : 1);
-    tex = _mm256_set1_epi32(m.texture);
-    levels = _mm256_set1_epi32(m.levels);
-    clamp_u = _mm256_set1_epi32(m.clamp_u);
-    clamp_v = _mm256_set1_epi32(m.clamp_v);
-  } else {
-    const float* mats = reinterpret_cast<const float*>(params.materials);
-    const int* mat_words = reinterpret_cast<const int*>(mats);
-    const __m256i mrec = _mm256_slli_epi32(mat, 4);
-    cr = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, mrec, hitf, 4);
-    cg = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, Plus(mrec, 1), hitf, 4);
-    cb = _mm256_mask_i32gather_ps(_mm256_setzero_ps(), mats, Plus(mrec, 2), hitf, 4);
-    tex = _mm256_mask_i32gather_epi32(_mm256_set1_epi32(-1), mat_words, Plus(mrec, 3), hit, 4);
-    textured = _mm256_andnot_si256(_mm256_cmpeq_epi32(tex, _mm256_set1_epi32(-1)), hit);
-    // Untextured lanes get a 1 x 1 texture so the arithmetic stays finite
-    // (their result is discarded).
-    const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
-    w_i = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 4), textured, 4);
-    h_i = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 5), textured, 4);
-    levels = _mm256_mask_i32gather_epi32(one, mat_words, Plus(mrec, 7), textured, 4);
-    clamp_u = _mm256_mask_i32gather_epi32(zero, mat_words, Plus(mrec, 8), textured, 4);
-    clamp_v = _mm256_mask_i32gather_epi32(zero, mat_words, Plus(mrec, 9), textured, 4);
-  }
+  const MatLanes ml = LoadMaterials(params.materials, _mm256_castps_si256(rec[6]), hit, hit_bits);
+  const RenderScene::Impl::Mat& m = *ml.first;
+  const bool uniform = ml.uniform;
+  __m256 cr = ml.cr, cg = ml.cg, cb = ml.cb;
+  const __m256i textured = ml.textured;
 
   // The hit's geometry, unfused and in the portable shader's order: the mip
   // level and the headlight use it.
@@ -317,41 +387,9 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
     nd = Dot(nx, ny, nz, dx, dy, dz);
   }
 
-  __m256i texel = _mm256_setzero_si256();  // RGBA8 of the textured lanes
-  if (any_textured) {
-    for (int i = 0; i < 8; ++i) grad[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]) + 8);
-    Transpose8(grad);
-    __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
-    __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
-    __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
-    __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
-    // Mip level (scene_impl.h MipLevel256, renderer.cc FootprintRho2).
-    const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
-    // Lanes 0-3 and 4-7 are two rows of one row of 2 x 2 quads.
-    const __m256 qx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(x0)),
-                                    _mm256_setr_ps(0, 0, 2, 2, 0, 0, 2, 2));
-    const __m256 qy = _mm256_set1_ps(static_cast<float>(y0 + lane0 / kPacketW));
-    const __m256 rho2 = FootprintRho2(params, grad, qx, qy, t, nx, ny, nz, nd);
-    const __m256i one = _mm256_set1_epi32(1);
-    const __m256i top = _mm256_sub_epi32(levels, one);
-    const __m256i l256 = _mm256_min_epi32(
-        _mm256_max_epi32(MipLevel256x8(rho2), _mm256_setzero_si256()), _mm256_slli_epi32(top, 8));
-    const __m256i level = _mm256_srai_epi32(l256, 8);
-    const __m256i frac = _mm256_and_si256(l256, _mm256_set1_epi32(255));
-    const RenderScene::Impl::Tex* tx = uniform && m.texture >= 0 ? &s.textures[m.texture] : nullptr;
-    const int pow2_shift = tx != nullptr && tx->level[0].wshift >= 0 && tx->level[0].hmask >= 0 &&
-                                   m.clamp_u == 0 && m.clamp_v == 0
-                               ? tx->level[0].wshift
-                               : -1;
-    texel = SampleLevel8(s, tex, level, w_i, h_i, pow2_shift, clamp_u, clamp_v, u, vv, textured);
-    const __m256i blend =
-        _mm256_and_si256(textured, _mm256_cmpgt_epi32(frac, _mm256_setzero_si256()));
-    if (!_mm256_testz_si256(blend, blend)) {  // trilinear: lanes between two levels
-      __m256i next = SampleLevel8(s, tex, _mm256_min_epi32(_mm256_add_epi32(level, one), top), w_i,
-                                  h_i, pow2_shift, clamp_u, clamp_v, u, vv, blend);
-      texel = Lerp4(texel, next, frac);
-    }
-  }
+  const __m256i texel =  // RGBA8 of the textured lanes
+      any_textured ? Texture8(s, params, ml, tris, prims, uv, rh, lane0, x0, y0, {nx, ny, nz, nd})
+                   : _mm256_setzero_si256();
 
   __m256i rgbx;
   if (uniform && m.texture >= 0 && !params.headlight) {
@@ -379,16 +417,14 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   }
   // dir has z = -1 in the camera frame: t is z-depth, clipped at max_depth; 0 on a miss.
   __m256 depth = _mm256_and_ps(
-      _mm256_min_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), _mm256_set1_ps(params.max_depth)),
-      hitf);
+      _mm256_min_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), _mm256_set1_ps(params.max_depth)), hitf);
   Store8(rgbx, depth, stride, rgbx_out, depth_out);
 }
 
 }  // namespace
 
 AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0,
-                          int row0,
-                          const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+                          int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   Shade8(s, params, 0, x0, y0, row0, rh, valid, strip);
   Shade8(s, params, 8, x0, y0, row0, rh, valid, strip);
 }

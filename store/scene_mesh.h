@@ -26,7 +26,8 @@ struct Sampler {
   MipFilter mip = MipFilter::kLinear;          // between mip levels
   // Trilinear filtering with the given wrap modes (what GPU renderers do by default).
   bool IsLinear() const {
-    return mag == TextureFilter::kLinear && min == TextureFilter::kLinear && mip == MipFilter::kLinear;
+    return mag == TextureFilter::kLinear && min == TextureFilter::kLinear &&
+           mip == MipFilter::kLinear;
   }
   bool operator==(const Sampler&) const = default;
 };

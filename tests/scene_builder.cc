@@ -36,7 +36,8 @@ SceneBuilder& SceneBuilder::Box(std::array<float, 3> lo, std::array<float, 3> hi
 SceneBuilder& SceneBuilder::Room(std::array<float, 3> lo, std::array<float, 3> hi, uint32_t m) {
   const size_t first = mesh_.indices.size();
   Box(lo, hi, m);
-  for (size_t i = first; i < mesh_.indices.size(); i += 3) std::swap(mesh_.indices[i + 1], mesh_.indices[i + 2]);
+  for (size_t i = first; i < mesh_.indices.size(); i += 3)
+    std::swap(mesh_.indices[i + 1], mesh_.indices[i + 2]);
   return *this;
 }
 

@@ -1,10 +1,12 @@
 #include "ingest/scene_import.h"
 
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "base/file.h"
 #include "base/png.h"
+#include "ingest/glb_writer.h"
 #include "tests/test_util.h"
 
 namespace agnav::ingest {
@@ -132,6 +134,81 @@ TEST(SceneImportTest, ObjWithExternalTextureAndQuadTriangulated) {
   px[0] = 1;
   ASSERT_OK(WriteFileAtomic(dir / "textures/floor.png", *EncodePng({4, 4, 3, 8}, px)));
   EXPECT_NE(*before, *SourceSha256({dir / "room.obj"}, m->meta.dependency_paths));
+}
+
+// habitat-sim samples an OBJ's textures as Magnum's Assimp importer hands
+// them over: clamped to the edge unless the MTL says otherwise, trilinear;
+// its untextured colour is Ka, a white Ka read as black.
+TEST(SceneImportTest, ObjTexturesClampAndKaIsTheAmbientColour) {
+  testing::TempDir dir;
+  ASSERT_OK(MakeDirs(dir / "textures"));
+  auto png = EncodePng({4, 4, 3, 8}, std::vector<uint8_t>(48, 200));
+  ASSERT_OK(WriteFileAtomic(dir / "textures/floor.png", *png));
+  ASSERT_OK(WriteFileAtomic(dir / "room.obj",
+                            "mtllib room.mtl\nv 0 0 0\nv 2 0 0\nv 2 0 -1\nv 0 0 -1\n"
+                            "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                            "usemtl floor\nf 1/1 2/2 3/3\nusemtl box\nf 1/1 3/3 4/4\n"
+                            "usemtl white\nf 1/1 2/2 4/4\n"));
+  ASSERT_OK(WriteFileAtomic(dir / "room.mtl",
+                            "newmtl floor\nKd 0.8 0.6 0.4\nmap_Kd textures/floor.png\n"
+                            "newmtl box\nKa 0.2 0.5 0.3\nKd 0.9 0.6 0.1\n"
+                            "newmtl white\nKa 1 1 1\nKd 1 1 1\n"));
+  auto m = Import(dir / "room.obj");
+  ASSERT_OK_R(m);
+  std::map<std::string, Material> by_name;
+  for (const Material& mat : m->materials) by_name[mat.name] = mat;
+  ASSERT_TRUE(by_name.count("floor") && by_name.count("box") && by_name.count("white"));
+  const Sampler& s = by_name["floor"].sampler;
+  EXPECT_EQ(s.wrap_u, TextureWrap::kClampToEdge);
+  EXPECT_EQ(s.wrap_v, TextureWrap::kClampToEdge);
+  EXPECT_TRUE(s.IsLinear());
+  const std::array<float, 4> ka = {0.2f, 0.5f, 0.3f, 1};
+  EXPECT_EQ(by_name["box"].ambient_color, ka);
+  const std::array<float, 4> black = {0, 0, 0, 1};
+  EXPECT_EQ(by_name["white"].ambient_color, black);
+}
+
+// A glTF file's samplers as habitat-sim reads them (Magnum's glTF importer):
+// wrap modes and filters as given, trilinear repeat without a sampler, and
+// no ambient colour (black).
+TEST(SceneImportTest, GltfSamplersAreKeptAndItsAmbientIsBlack) {
+  testing::TempDir dir;
+  GlbScene g;
+  g.png_images = {*EncodePng({2, 2, 3, 8}, std::vector<uint8_t>(12, 99))};
+  GlbMaterial repeat{"repeat", {0.5f, 0.5f, 0.5f, 1}, 0};
+  GlbMaterial clamp{"clamp", {1, 1, 1, 1}, 0};
+  clamp.wrap_s = 33071;  // CLAMP_TO_EDGE
+  clamp.wrap_t = 33648;  // MIRRORED_REPEAT
+  GlbMaterial nearest{"nearest", {1, 1, 1, 1}, 0};
+  nearest.mag_filter = 9728;  // NEAREST
+  nearest.min_filter = 9729;  // LINEAR: no mipmaps
+  GlbMaterial unset{"unset", {1, 1, 1, 1}, 0};
+  unset.mag_filter = unset.min_filter = 0;  // left out: trilinear
+  g.materials = {repeat, clamp, nearest, unset};
+  for (int k = 0; k < 4; ++k) {
+    GlbPrimitive q;
+    q.positions = {0, 0, float(-k), 1, 0, float(-k), 1, 1, float(-k)};
+    q.normals = {0, 0, 1, 0, 0, 1, 0, 0, 1};
+    q.uvs = {0, 0, 1, 0, 1, 1};
+    q.indices = {0, 1, 2};
+    q.material = k;
+    g.primitives.push_back(q);
+  }
+  auto bytes = WriteGlb(g);
+  ASSERT_OK(WriteFileAtomic(dir / "s.glb", std::string(bytes.begin(), bytes.end())));
+  auto m = Import(dir / "s.glb");
+  ASSERT_OK_R(m);
+  std::map<std::string, Material> by_name;
+  for (const Material& mat : m->materials) by_name[mat.name] = mat;
+  EXPECT_EQ(by_name["repeat"].sampler, Sampler{});
+  EXPECT_EQ(by_name["clamp"].sampler.wrap_u, TextureWrap::kClampToEdge);
+  EXPECT_EQ(by_name["clamp"].sampler.wrap_v, TextureWrap::kMirroredRepeat);
+  EXPECT_EQ(by_name["nearest"].sampler.mag, TextureFilter::kNearest);
+  EXPECT_EQ(by_name["nearest"].sampler.min, TextureFilter::kLinear);
+  EXPECT_EQ(by_name["nearest"].sampler.mip, MipFilter::kNone);
+  EXPECT_TRUE(by_name["unset"].sampler.IsLinear());
+  const std::array<float, 4> black = {0, 0, 0, 1};
+  for (const auto& [name, mat] : by_name) EXPECT_EQ(mat.ambient_color, black) << name;
 }
 
 TEST(SceneImportTest, MissingTextureIsAnErrorUnlessAllowed) {

@@ -1,7 +1,8 @@
 #include "tests/render/gl_reference.h"
 
 #define GL_GLEXT_PROTOTYPES 1
-#include <GL/osmesa.h>
+#include <GL/osmesa.h>  // GL/gl.h, which GL/glext.h needs first
+
 #include <GL/glext.h>
 #include <assimp/GltfMaterial.h>
 #include <assimp/material.h>
@@ -197,7 +198,8 @@ void FlatColor(const aiMaterial* mat, bool gltf, const Options& options, float o
     aiColor4D a;
     if (gltf || mat->Get(AI_MATKEY_COLOR_AMBIENT, a) != AI_SUCCESS) return;
     aiString t;
-    if (a.r == 1 && a.g == 1 && a.b == 1 && mat->GetTexture(aiTextureType_AMBIENT, 0, &t) != AI_SUCCESS)
+    if (a.r == 1 && a.g == 1 && a.b == 1 &&
+        mat->GetTexture(aiTextureType_AMBIENT, 0, &t) != AI_SUCCESS)
       return;
     out[0] = a.r, out[1] = a.g, out[2] = a.b;
     return;
@@ -441,8 +443,8 @@ Image Reference::Render(const Camera& camera, double max_depth_m) {
   out.rgb.resize(size_t(w) * h * 3);
   for (size_t p = 0; p < size_t(w) * h; ++p) {
     for (int c = 0; c < 3; ++c) out.rgb[3 * p + c] = rgba[4 * p + c];
-    out.depth[p] = out.material[p] == 0 ? 0.0f
-                                        : std::min(out.depth[p], static_cast<float>(max_depth_m));
+    out.depth[p] =
+        out.material[p] == 0 ? 0.0f : std::min(out.depth[p], static_cast<float>(max_depth_m));
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glDeleteRenderbuffers(4, rb);

@@ -27,9 +27,9 @@
 namespace agnav::render {
 namespace {
 
-#define CHECK_OK_FILE(expr)                          \
-  do {                                               \
-    const Status agnav_st_ = (expr);                 \
+#define CHECK_OK_FILE(expr)                              \
+  do {                                                   \
+    const Status agnav_st_ = (expr);                     \
     EXPECT_TRUE(agnav_st_.ok()) << agnav_st_.ToString(); \
   } while (0)
 
@@ -54,9 +54,8 @@ struct RigCase {
   std::string name;
   int width, height;
 };
-const RigCase kRigs[] = {{"harness 512^2", 512, 512},
-                         {"VLN-CE rgb 224^2", 224, 224},
-                         {"VLN-CE depth 256^2", 256, 256}};
+const RigCase kRigs[] = {
+    {"harness 512^2", 512, 512}, {"VLN-CE rgb 224^2", 224, 224}, {"VLN-CE depth 256^2", 256, 256}};
 
 // Sums over the interior pixels of a set of views.
 struct Tally {
@@ -300,8 +299,8 @@ std::string WriteObjRoom(const std::string& dir) {
   auto png = DetailTexture(128, 3);
   CHECK_OK_FILE(WriteFileAtomic(dir + "/room.png", std::string(png.begin(), png.end())));
   CHECK_OK_FILE(WriteFileAtomic(dir + "/room.mtl",
-                            "newmtl walls\nKa 1 1 1\nKd 1 1 1\nmap_Kd room.png\n"
-                            "newmtl box\nKa 0.2 0.5 0.3\nKd 0.9 0.6 0.1\n"));
+                                "newmtl walls\nKa 1 1 1\nKd 1 1 1\nmap_Kd room.png\n"
+                                "newmtl box\nKa 0.2 0.5 0.3\nKd 0.9 0.6 0.1\n"));
   std::string obj = "mtllib room.mtl\n";
   // The room, faces inward: x, z in [-3, 3], y in [0, 2.5]; UVs to 1.5 (clamped).
   obj +=
@@ -338,34 +337,99 @@ std::string WriteApartment(const std::string& dir, std::vector<CameraPose>* pose
   return path;
 }
 
-const std::vector<CameraPose> kAround = {{0, 1.25, 0, 0},    {0, 1.25, 0, 90},  {0, 1.25, 0, 180},
-                                         {0, 1.25, 0, -90},  {1.5, 0.6, 1, 20}, {-2, 2.0, 2, -30},
-                                         {0.2, 0.3, -1, 5},  {2, 1.25, -2, 135}};
+const std::vector<CameraPose> kAround = {{0, 1.25, 0, 0},   {0, 1.25, 0, 90},  {0, 1.25, 0, 180},
+                                         {0, 1.25, 0, -90}, {1.5, 0.6, 1, 20}, {-2, 2.0, 2, -30},
+                                         {0.2, 0.3, -1, 5}, {2, 1.25, -2, 135}};
 
 std::vector<SceneCase> Scenes(const std::string& dir) {
   std::vector<SceneCase> out;
-  out.push_back({"simple_room", testing::SharedData("scenes/habitat_simple_room/simple_room.glb"),
+  out.push_back({"simple_room",
+                 testing::SharedData("scenes/habitat_simple_room/simple_room.glb"),
                  "z",
-                 {{0, 1.25, 0, 0}, {0, 1.25, 0, 90}, {2, 1.25, 2, 200}, {-3, 1.25, 3, -40},
-                  {3, 1.0, -3, 130}, {-4, 1.6, -4, 45}, {1, 1.25, -1, 270}, {-1, 0.5, 4, 10}}});
-  out.push_back({"stage_floor1", testing::SharedData("scenes/habitat_stage_floor1/stage_floor1.glb"),
+                 {{0, 1.25, 0, 0},
+                  {0, 1.25, 0, 90},
+                  {2, 1.25, 2, 200},
+                  {-3, 1.25, 3, -40},
+                  {3, 1.0, -3, 130},
+                  {-4, 1.6, -4, 45},
+                  {1, 1.25, -1, 270},
+                  {-1, 0.5, 4, 10}}});
+  out.push_back({"stage_floor1",
+                 testing::SharedData("scenes/habitat_stage_floor1/stage_floor1.glb"),
                  "y",
-                 {{0, 2.3, 0, 0}, {0, 2.3, 0, 90}, {3, 2.3, 3, 200}, {-5, 2.5, 4, -40},
-                  {6, 2.0, -6, 130}, {-7, 2.6, -7, 45}, {2, 1.8, -1, 270}, {-1, 2.2, 6, 10}}});
+                 {{0, 2.3, 0, 0},
+                  {0, 2.3, 0, 90},
+                  {3, 2.3, 3, 200},
+                  {-5, 2.5, 4, -40},
+                  {6, 2.0, -6, 130},
+                  {-7, 2.6, -7, 45},
+                  {2, 1.8, -1, 270},
+                  {-1, 2.2, 6, 10}}});
   out.push_back({"redwood_frag_115",
                  testing::SharedData("scenes/redwood_apartment_frag_115/frag_115.ply"),
                  "y",
-                 {{1.7, 1.86, 3.5, 0}, {4.0, 1.86, 1.1, 90}, {-0.6, 1.86, 1.1, -90},
-                  {1.7, 1.86, -1.3, 180}, {1.7, 2.5, 2.8, 10}, {2.9, 1.5, 2.9, 45},
-                  {0.5, 1.2, -0.4, 225}, {1.7, 1.86, 1.1, 30}}});
+                 {{1.7, 1.86, 3.5, 0},
+                  {4.0, 1.86, 1.1, 90},
+                  {-0.6, 1.86, 1.1, -90},
+                  {1.7, 1.86, -1.3, 180},
+                  {1.7, 2.5, 2.8, 10},
+                  {2.9, 1.5, 2.9, 45},
+                  {0.5, 1.2, -0.4, 225},
+                  {1.7, 1.86, 1.1, 30}}});
   std::vector<CameraPose> apt_poses;
   std::string apt = WriteApartment(dir, &apt_poses);
   out.push_back({"synthetic_apartment", apt, "y", apt_poses});
   out.push_back({"hard_glb", WriteHardScene(dir), "y", kAround});
-  out.push_back({"textured_obj_room", WriteObjRoom(dir), "y",
-                 {{0, 1.25, 0, 0}, {0, 1.25, 0, 90}, {0, 1.25, 0, 180}, {0, 1.25, 0, -90},
-                  {2, 0.4, 2, 30}, {-2, 2.2, 2, -45}, {0, 1.25, 2.5, 10}, {2.5, 1.25, -2.5, 135}}});
+  out.push_back({"textured_obj_room",
+                 WriteObjRoom(dir),
+                 "y",
+                 {{0, 1.25, 0, 0},
+                  {0, 1.25, 0, 90},
+                  {0, 1.25, 0, 180},
+                  {0, 1.25, 0, -90},
+                  {2, 0.4, 2, 30},
+                  {-2, 2.2, 2, -45},
+                  {0, 1.25, 2.5, 10},
+                  {2.5, 1.25, -2.5, 135}}});
   return out;
+}
+
+// Regression: textures always repeated. habitat-sim clamps an OBJ's
+// textures to the edge (Magnum's Assimp importer's default): a red | blue
+// texture with u running to 1.5 across a wall is blue from u = 1 on, where
+// repeating it brought red back.
+TEST(RendererSamplerTest, ObjTextureIsClampedAtUvOnePointFive) {
+  testing::TempDir dir;
+  const std::vector<uint8_t> px = {255, 0, 0, 0, 0, 255};
+  auto png = EncodePng({2, 1, 3, 8}, px);
+  ASSERT_OK(WriteFileAtomic(dir / "rb.png", *png));
+  ASSERT_OK(WriteFileAtomic(dir / "wall.mtl", "newmtl wall\nKd 1 1 1\nmap_Kd rb.png\n"));
+  ASSERT_OK(
+      WriteFileAtomic(dir / "wall.obj",
+                      "mtllib wall.mtl\nv -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\n"
+                      "vt 0 0\nvt 1.5 0\nvt 1.5 1\nvt 0 1\nusemtl wall\nf 1/1 2/2 3/3 4/4\n"));
+  ingest::SceneImportReport report;
+  auto mesh = ingest::ImportScene({dir / "wall.obj"}, ingest::SceneImportOptions{}, &report);
+  ASSERT_OK_R(mesh);
+  auto scene = RenderScene::Build(*mesh, "wall");
+  ASSERT_OK_R(scene);
+  Rig rig;
+  rig.views = 1;
+  rig.camera.width = rig.camera.height = 6;
+  for (bool scalar : {false, true}) {
+    RenderOptions o;
+    o.scalar_shading = scalar;
+    Renderer r(**scene, o);
+    const Observation obs = r.Render(rig, Pose{{0, -rig.camera_height_m, 0}, 0});
+    for (int y = 0; y < 6; ++y) {
+      for (int x = 4; x < 6; ++x) {  // u = 1.125 and 1.375
+        const uint8_t* c = &obs.views[0].rgb[3 * (6 * y + x)];
+        EXPECT_EQ(c[0], 0) << "pixel (" << x << ", " << y << ") scalar " << scalar;
+        EXPECT_EQ(c[2], 255) << "pixel (" << x << ", " << y << ") scalar " << scalar;
+      }
+      EXPECT_EQ(obs.views[0].rgb[3 * (6 * y)], 255);  // u = 0.125: red
+    }
+  }
 }
 
 TEST(GlReferenceTest, AgnavMatchesTheGlReferenceOnEveryScene) {

@@ -87,7 +87,7 @@ TEST(RendererTest, ARedWallFarDownAHallIsDrawnAndItsDepthClipped) {
   Material red;
   red.base_color = {1, 0, 0, 1};
   b.AddMaterial(red);
-  b.Floor(-1, -30, 1, 1);                                   // the hall's floor
+  b.Floor(-1, -30, 1, 1);                                         // the hall's floor
   b.Quad({-1, 0, -28}, {2, 0, 0}, {0, 2.5f, 0}, /*material=*/1);  // facing +z: the camera
   auto scene = Build(b.Build());
   RenderOptions o;
@@ -458,7 +458,7 @@ TEST(RendererTest, FilteringKeepsAMidGreyTexturesMean) {
 TEST(RendererTest, BackFacesAreCulledAsHabitatCullsThem) {
   testing::SceneBuilder b;
   b.AddMaterial({"red", {1, 0, 0, 1}, -1}).AddMaterial({"green", {0, 1, 0, 1}, -1});
-  b.Quad({-4, -2, -3}, {8, 0, 0}, {0, 6, 0}, 1);    // far wall, facing the camera (+z)
+  b.Quad({-4, -2, -3}, {8, 0, 0}, {0, 6, 0}, 1);        // far wall, facing the camera (+z)
   b.Quad({0.5f, -0.5f, -1}, {-1, 0, 0}, {0, 1, 0}, 2);  // near quad, facing away (-z)
   auto scene = Build(b.Build());
   for (bool scalar : {false, true}) {

@@ -24,6 +24,9 @@ ScenePack MakePack() {
     m.material_ids.push_back(t % 2);
   }
   m.materials = {{"wood", {0.5f, 0.25f, 0.125f, 1}, 0}, {"paint", {1, 1, 1, 0.5f}, -1}};
+  m.materials[0].sampler = {TextureWrap::kClampToEdge, TextureWrap::kMirroredRepeat,
+                            TextureFilter::kNearest, TextureFilter::kLinear, MipFilter::kNearest};
+  m.materials[1].ambient_color = {0.2f, 0.3f, 0.4f, 1};
   m.textures = {{"wood.png", "image/png", std::vector<uint8_t>(5000, 0x89)}};
   m.meta.source_paths = {"a.glb", "b.glb"};
   m.meta.dependency_paths = {"wood.png"};
@@ -124,17 +127,62 @@ TEST(PackTest, UnknownVersionAndMagicAreRefused) {
   testing::TempDir dir;
   ASSERT_OK_R(WritePack(dir / "s.agscene", MakePack()));
   std::string b = *ReadFile(dir / "s.agscene");
-  std::string v2 = b;
-  uint32_t version = 2;
-  std::memcpy(v2.data() + 8, &version, 4);
-  auto res = ParsePack(v2, "s.agscene");
-  ASSERT_FALSE(res.ok());
-  EXPECT_EQ(res.status().code(), Status::Code::kUnsupported);
-  EXPECT_NE(res.status().message().find("pack format version 2 is not supported"),
-            std::string::npos);
+  // Version 1 (before samplers and ambient colours) and a future version 3.
+  for (uint32_t version : {1u, 3u}) {
+    std::string other = b;
+    std::memcpy(other.data() + 8, &version, 4);
+    auto res = ParsePack(other, "s.agscene");
+    ASSERT_FALSE(res.ok());
+    EXPECT_EQ(res.status().code(), Status::Code::kUnsupported);
+    EXPECT_NE(res.status().message().find("s.agscene: pack format version " +
+                                          std::to_string(version) + " is not supported"),
+              std::string::npos)
+        << res.status().ToString();
+    EXPECT_NE(res.status().message().find("re-ingest the scene"), std::string::npos);
+  }
   std::string glb = b;
   std::memcpy(glb.data(), "glTF", 4);
   EXPECT_NE(ParsePack(glb, "x").status().message().find("not an .agscene pack"), std::string::npos);
+}
+
+// A materials section with a sampler value the format does not define (a
+// hand-edited or hostile pack whose checksums were made to match) is
+// refused, naming the section and the value.
+TEST(PackTest, UnknownSamplerValueIsRefusedNamingIt) {
+  ScenePack p = MakePack();
+  testing::TempDir dir;
+  ASSERT_OK_R(WritePack(dir / "s.agscene", p));
+  auto good = ReadPack(dir / "s.agscene");
+  ASSERT_OK_R(good);
+  EXPECT_EQ(good->mesh.materials, p.mesh.materials);  // sampler and ambient round-trip
+  std::string b = *ReadFile(dir / "s.agscene");
+  const std::vector<Raw> table = Table(b);
+  size_t entry = 0;
+  while (entry < table.size() &&
+         table[entry].type != static_cast<uint32_t>(SectionType::kMaterials))
+    ++entry;
+  ASSERT_LT(entry, table.size());
+  char* e = b.data() + 32 + 40 * entry;
+  uint32_t codec;
+  std::memcpy(&codec, e + 4, 4);
+  ASSERT_EQ(codec, 0u) << "the small materials section is stored raw";
+  std::string section = b.substr(table[entry].offset, table[entry].size);
+  const size_t at = section.find("\"clamp_to_edge\"");
+  ASSERT_NE(at, std::string::npos);
+  section.replace(at, 15, "\"clamp_to_fogs\"");  // same length
+  b.replace(table[entry].offset, table[entry].size, section);
+  const uint32_t crc = Crc32(section.data(), section.size());
+  std::memcpy(e + 32, &crc, 4);
+  uint32_t table_crc = Crc32(b.data(), 24);
+  table_crc = Crc32(b.data() + 32, 40 * table.size(), table_crc);
+  std::memcpy(b.data() + 24, &table_crc, 4);
+  auto res = ParsePack(b, "s.agscene");
+  ASSERT_FALSE(res.ok());
+  EXPECT_EQ(res.status().code(), Status::Code::kCorruption);
+  EXPECT_NE(res.status().message().find("materials"), std::string::npos) << res.status().ToString();
+  EXPECT_NE(res.status().message().find("sampler.wrap_u: unknown value 'clamp_to_fogs'"),
+            std::string::npos)
+      << res.status().ToString();
 }
 
 TEST(PackTest, ChecksummedButInconsistentContentIsRefused) {
