@@ -79,6 +79,40 @@ def bench_vector_env(ds, split, scene, n):
             "vector_env_over_single": two / one}
 
 
+def bench_rig(sim, n):
+    """get_observations() in a Python loop against the C++ render of the rig."""
+    sim.get_observations()  # warm: the render pool and the arrays
+    cpp_s, py_s = [], []
+    for _ in range(3):  # interleaved rounds: both sides see the same machine
+        cpp_s.append(sim._render_seconds(n))
+        py_s.append(_step_seconds(sim.get_observations, n))
+    obs = sim.get_observations()
+    cpp, py = min(cpp_s), min(py_s)
+    return {"cpp_rate_hz": n / cpp, "python_rate_hz": n / py, "python_over_cpp": cpp / py,
+            "arrays": {k: [list(v.shape), str(v.dtype)] for k, v in obs.items()}}
+
+
+def bench_threads(ds, scene, views, size, state, n):
+    """Two single-threaded Simulators on two Python threads, against one
+    thread running both loops: rendering releases the GIL."""
+    sims = [agnav.Simulator(ds, scene, views=views, width=size, height=size, threads=1)
+            for _ in range(2)]
+    for s in sims:
+        s.set_agent_state(*state)
+        s.get_observations()  # warm
+    serial_s, parallel_s = [], []
+    for _ in range(3):
+        serial_s.append(sum(_step_seconds(s.get_observations, n) for s in sims))
+        threads = [threading.Thread(target=_step_seconds, args=(s.get_observations, n)) for s in sims]
+        t0 = time.perf_counter()
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        parallel_s.append(time.perf_counter() - t0)
+    return {"two_threads_over_one": min(serial_s) / min(parallel_s)}
+
+
 def main():
     ap = argparse.ArgumentParser(description="Python get_observations() vs C++ rendering")
     ap.add_argument("--dataset", required=True)
@@ -93,49 +127,16 @@ def main():
     if episodes:
         sim.set_agent_state(sim.pathfinder.snap_point(episodes[0]["start_position"]),
                             rotation=episodes[0]["start_rotation"])
-    sim.get_observations()  # warm: the render pool and the arrays
-    cpp_s, py_s = [], []
-    for _ in range(3):  # interleaved rounds: both sides see the same machine
-        cpp_s.append(sim._render_seconds(args.renders))
-        t0 = time.perf_counter()
-        for _ in range(args.renders):
-            obs = sim.get_observations()
-        py_s.append(time.perf_counter() - t0)
-    cpp, py = min(cpp_s), min(py_s)
-    # Two single-threaded Simulators on two Python threads, against one
-    # thread running both loops: rendering releases the GIL.
-    sims = [agnav.Simulator(ds, args.scene, views=args.views, width=args.size, height=args.size,
-                            threads=1) for _ in range(2)]
-    for s in sims:
-        s.set_agent_state(*sim.get_agent_state())
-        s.get_observations()  # warm
-    serial_s, parallel_s = [], []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for s in sims:
-            for _ in range(args.renders):
-                s.get_observations()
-        serial_s.append(time.perf_counter() - t0)
-        threads = [threading.Thread(target=lambda s=s: [s.get_observations() for _ in range(args.renders)])
-                   for s in sims]
-        t0 = time.perf_counter()
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        parallel_s.append(time.perf_counter() - t0)
-    serial, parallel = min(serial_s), min(parallel_s)
-    env = bench_env(ds, args.scene, args.renders)
+    result = bench_rig(sim, args.renders)
+    result.update(bench_threads(ds, args.scene, args.views, args.size, sim.get_agent_state(),
+                                args.renders))
+    result.update(bench_env(ds, args.scene, args.renders))
     split = next((s for s in ds.splits() if any(e["scene_id"] == args.scene for e in ds.episodes(s))),
                  None)
     if split is not None:
-        env.update(bench_vector_env(ds, split, args.scene, args.renders))
-    print(json.dumps({
-        **env,
-        "benchmark": "python", "scene": args.scene, "views": args.views, "size": args.size,
-        "renders": args.renders, "cpp_rate_hz": args.renders / cpp, "python_rate_hz": args.renders / py,
-        "python_over_cpp": cpp / py, "two_threads_over_one": serial / parallel,
-        "arrays": {k: [list(v.shape), str(v.dtype)] for k, v in obs.items()}}))
+        result.update(bench_vector_env(ds, split, args.scene, args.renders))
+    print(json.dumps({**result, "benchmark": "python", "scene": args.scene, "views": args.views,
+                      "size": args.size, "renders": args.renders}))
 
 
 if __name__ == "__main__":

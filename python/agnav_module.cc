@@ -139,6 +139,19 @@ class SceneLock {
   std::unique_lock<std::mutex> lock_;
 };
 
+// Releases the GIL, then holds a SceneState's lock; undone in reverse (the
+// lock dropped before the GIL is taken back). For calls that run no Python
+// while locked: the GIL is given up once, not taken back between the lock
+// and the work, so a thread holding the lock never waits for the interpreter.
+class GilFreeLock {
+ public:
+  explicit GilFreeLock(std::mutex& mu) : free_(), lock_(mu) {}
+
+ private:
+  py::gil_scoped_release free_;  // first: constructed before, destroyed after the lock
+  std::lock_guard<std::mutex> lock_;
+};
+
 py::list PointList(const std::vector<Vec3>& points) {
   py::list out;
   for (const Vec3& p : points) out.append(py::make_tuple(p[0], p[1], p[2]));
@@ -324,8 +337,7 @@ class PathFinder {
     if (double(rows) * cols > 1e8) throw py::value_error("the top-down view would be too large");
     std::vector<bool> cells(size_t(rows) * cols);
     {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
+      GilFreeLock lock(s_->mu);
       float z = std::min(lo[2], hi[2]);
       for (int r = 0; r < rows; ++r, z += meters_per_pixel) {
         float x = std::min(lo[0], hi[0]);
@@ -346,8 +358,7 @@ class PathFinder {
   // The shortest path from `from` to the nearest goal, under the lock with
   // the GIL released.
   nav::GeodesicPath Path(const Vec3& from, const std::vector<Vec3>& goals) {
-    SceneLock lock(s_->mu);
-    py::gil_scoped_release free;
+    GilFreeLock lock(s_->mu);
     return s_->query->Geodesic(from, goals);
   }
   // fn(query, point) for a point given from Python, under the lock.
@@ -512,8 +523,7 @@ class Simulator {
     const render::Rig rig = OneView(width, height, hfov_deg, camera_height_m);
     render::Observation obs;
     {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
+      GilFreeLock lock(s_->mu);
       Pose at = s_->pose;
       at.position += YawRotation(at.yaw) * Vec3(right_m, 0, back_m);
       at.yaw = nav::WrapAngle(at.yaw + yaw_offset);
@@ -560,8 +570,7 @@ class Simulator {
     }
     std::vector<nav::SubStep> steps;
     {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
+      GilFreeLock lock(s_->mu);
       steps = nav::ExecuteMove(*s_->query, theta, rho, &s_->pose);
     }
     std::vector<Vec3> path;
@@ -615,8 +624,7 @@ class Simulator {
   // times at the current pose, for the Python/C++ benchmark; returns seconds.
   double RenderSeconds(int n, int width, int height, double hfov_deg, double camera_height_m) {
     const render::Rig rig = width > 0 ? OneView(width, height, hfov_deg, camera_height_m) : s_->rig;
-    SceneLock lock(s_->mu);
-    py::gil_scoped_release free;
+    GilFreeLock lock(s_->mu);
     render::Observation obs;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < n; ++i) s_->renderer->RenderInto(rig, s_->pose, &obs);
@@ -627,8 +635,7 @@ class Simulator {
   // unreachable): what the metrics need.
   std::vector<double> GoalDistances(const std::vector<Vec3>& points,
                                     const std::vector<Vec3>& goals) {
-    SceneLock lock(s_->mu);
-    py::gil_scoped_release free;
+    GilFreeLock lock(s_->mu);
     std::vector<double> out;
     for (const Vec3& p : points) {
       nav::GeodesicPath g = s_->query->Geodesic(p, goals);
@@ -658,8 +665,7 @@ class Simulator {
   py::dict RenderDict(const render::Rig& rig) {
     render::Observation obs;
     {
-      SceneLock lock(s_->mu);
-      py::gil_scoped_release free;
+      GilFreeLock lock(s_->mu);
       obs = s_->renderer->Render(rig, s_->pose);
     }
     return ObservationDict(std::move(obs));

@@ -46,22 +46,37 @@ def make_dataset(id_dataset: str, **kwargs: Any) -> EpisodeDataset:
 
 
 class BaselineRegistry:
-    """habitat_baselines' baseline_registry, its env part: ``register_env``
-    (a decorator, name= or the class name) and ``get_env``."""
+    """habitat_baselines' baseline_registry, its env and trainer parts:
+    ``register_env`` / ``register_trainer`` (decorators, name= or the class
+    name), ``get_env`` / ``get_trainer``."""
 
     def __init__(self) -> None:
         self.envs: Dict[str, type] = {}
+        self.trainers: Dict[str, type] = {}
+
+    @staticmethod
+    def _register(into: Dict[str, type], to_register: Optional[type], name: Optional[str]) -> Any:
+        def wrap(cls: type) -> type:
+            into[cls.__name__ if name is None else name] = cls
+            return cls
+        return wrap if to_register is None else wrap(to_register)
 
     def register_env(self, to_register: Optional[type] = None, *, name: Optional[str] = None) -> Any:
         """Registers an env class (Env or RLEnv subclass)."""
-        def wrap(cls: type) -> type:
-            self.envs[cls.__name__ if name is None else name] = cls
-            return cls
-        return wrap if to_register is None else wrap(to_register)
+        return self._register(self.envs, to_register, name)
+
+    def register_trainer(self, to_register: Optional[type] = None, *,
+                         name: Optional[str] = None) -> Any:
+        """Registers a trainer or evaluator class (the harness's own)."""
+        return self._register(self.trainers, to_register, name)
 
     def get_env(self, name: str) -> Optional[type]:
         """The env class registered as ``name``."""
         return self.envs.get(name)
+
+    def get_trainer(self, name: str) -> Optional[type]:
+        """The trainer class registered as ``name``."""
+        return self.trainers.get(name)
 
 
 baseline_registry = BaselineRegistry()
