@@ -7,8 +7,10 @@ import copy
 
 import numpy as np
 
+import agnav
 from agnav.habitat import (HabitatSimActions, angle_between_quaternions,
                            quaternion_from_two_vectors)
+from agnav.vlnce import SimulatorTaskAction, registry
 
 
 class CfgNode(dict):
@@ -105,3 +107,32 @@ class GtFollower:
                 else HabitatSimActions.TURN_RIGHT)
         self._sim.set_agent_state(current_state.position, current_state.rotation, reset_sensors=False)
         return best
+
+
+@registry.register_task_action
+class MoveHighToLowAction(SimulatorTaskAction):
+    """Open-Nav's HIGHTOLOW waypoint action as it writes it: np.quaternion when
+    numpy-quaternion is installed (else agnav's Quaternion); ``seen`` keeps
+    the quaternion type it was handed and its theta."""
+
+    seen = {}
+
+    def step(self, *args, angle, distance, **kwargs):
+        init_state = self._sim.get_agent_state()
+        forward_action = HabitatSimActions.MOVE_FORWARD
+        init_forward = self._sim.get_agent(0).agent_config.action_space[forward_action].actuation.amount
+        theta = np.arctan2(init_state.rotation.imag[1], init_state.rotation.real) + angle / 2
+        if agnav.rotations.HAVE_NUMPY_QUATERNION:
+            rotation = np.quaternion(np.cos(theta), 0, np.sin(theta), 0)
+        else:
+            rotation = agnav.rotations.Quaternion(np.cos(theta), 0, np.sin(theta), 0)
+        self.seen.update(type=type(init_state.rotation).__name__, theta=float(theta))
+        self._sim.set_agent_state(init_state.position, rotation)
+        output = self._sim.get_observations_at()
+        ksteps = int(distance // init_forward)
+        for k in range(ksteps):
+            if k == ksteps - 1:
+                output = self._sim.step(forward_action)
+            else:
+                self._sim.step_without_obs(forward_action)
+        return output

@@ -16,9 +16,9 @@ import pytest
 import agnav
 from agnav.habitat import (HabitatSimActions, angle_between_quaternions, cartesian_to_polar,
                            quaternion_from_coeff, quaternion_rotate_vector)
-from agnav.vlnce import Env, Measure, RLEnv, SimulatorTaskAction, VectorEnv, registry
+from agnav.vlnce import Env, Measure, RLEnv, VectorEnv, registry
 
-from harness_style import GtFollower, vlnce_task_config
+from harness_style import GtFollower, MoveHighToLowAction, vlnce_task_config  # noqa: F401
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -156,12 +156,9 @@ def canav_config(world):
         "DATASET.SPLIT": "val"})
 
 
-class ZeroShotEnv(RLEnv):
-    """CA-Nav's VLNCEZeroShotEnv."""
-
-    def __init__(self, config, dataset=None):
-        super().__init__(config, dataset)
-        self.sensor_pose_sensor = self.habitat_env.task.sensor_suite.get("sensor_pose")
+class VLNCEDaggerEnv(RLEnv):
+    """VLN-CE's and Open-Nav's VLNCEDaggerEnv (metrics as info), with Open-Nav's
+    get_agent_info."""
 
     def get_reward_range(self):
         return (0.0, 0.0)
@@ -174,6 +171,20 @@ class ZeroShotEnv(RLEnv):
 
     def get_info(self, observations):
         return self.habitat_env.get_metrics()
+
+    def get_agent_info(self):
+        agent_state = self._env.sim.get_agent_state()
+        return {"position": agent_state.position.tolist(),
+                "heading": heading_of(agent_state.rotation),
+                "stop": self._env.task.is_stop_called}
+
+
+class ZeroShotEnv(VLNCEDaggerEnv):
+    """CA-Nav's VLNCEZeroShotEnv (the same env, holding its pose sensor)."""
+
+    def __init__(self, config, dataset=None):
+        super().__init__(config, dataset)
+        self.sensor_pose_sensor = self.habitat_env.task.sensor_suite.get("sensor_pose")
 
 
 def test_canav_look_around_returns_to_its_heading_and_its_measure_is_reported(world):
@@ -201,27 +212,6 @@ def test_canav_look_around_returns_to_its_heading_and_its_measure_is_reported(wo
     with pytest.raises(NotImplementedError, match="level cameras"):
         envs.step([{"action": "LOOK_UP"}])
     envs.close()
-
-
-@registry.register_task_action
-class MoveHighToLowAction(SimulatorTaskAction):
-    """Open-Nav's HIGHTOLOW waypoint action, as it writes it (with whichever
-    quaternion type is installed)."""
-
-    def step(self, *args, angle, distance, **kwargs):
-        init_state = self._sim.get_agent_state()
-        forward_action = HabitatSimActions.MOVE_FORWARD
-        init_forward = self._sim.get_agent(0).agent_config.action_space[forward_action].actuation.amount
-        theta = np.arctan2(init_state.rotation.imag[1], init_state.rotation.real) + angle / 2
-        rotation = agnav.rotations.make_quaternion(np.cos(theta), 0, np.sin(theta), 0)
-        self._sim.set_agent_state(init_state.position, rotation)
-        ksteps = int(distance // init_forward)
-        for k in range(ksteps):
-            if k == ksteps - 1:
-                output = self._sim.step(forward_action)
-            else:
-                self._sim.step_without_obs(forward_action)
-        return output
 
 
 def test_open_nav_waypoint_action_is_one_step_and_turns_by_its_angle(world):
@@ -263,34 +253,12 @@ def test_open_nav_theta_with_numpy_quaternion_and_the_fallback(world, tmp_path):
     assert fallback["theta"] == pytest.approx(numpy_quaternion["theta"], abs=1e-12)
 
 
-def _dagger_env():
-    class VLNCEDaggerEnv(RLEnv):  # Open-Nav's, with its get_agent_info
-        def get_reward_range(self):
-            return (0.0, 0.0)
-
-        def get_reward(self, observations):
-            return 0.0
-
-        def get_done(self, observations):
-            return self._env.episode_over
-
-        def get_info(self, observations):
-            return self.habitat_env.get_metrics()
-
-        def get_agent_info(self):
-            agent_state = self._env.sim.get_agent_state()
-            return {"position": agent_state.position.tolist(),
-                    "heading": heading_of(agent_state.rotation),
-                    "stop": self._env.task.is_stop_called}
-    return VLNCEDaggerEnv
-
-
 def _gt_actions(world):
     return {str(e["episode_id"]): list(e["gt"]["actions"]) for e in world["episodes"]}
 
 
 def _run_single(world, episode_id):
-    env = _dagger_env()(vlnce_task_config(world, **{"DATASET.EPISODES_ALLOWED": [episode_id]}))
+    env = VLNCEDaggerEnv(vlnce_task_config(world, **{"DATASET.EPISODES_ALLOWED": [episode_id]}))
     env.reset()
     for a in _gt_actions(world)[episode_id]:
         _, _, done, info = env.step(a)
@@ -305,7 +273,7 @@ def test_vector_env_of_4_gives_the_metrics_of_4_single_envs(world):
     ids = [str(e["episode_id"]) for e in world["episodes"]][:4]
     configs = [vlnce_task_config(world, **{"DATASET.EPISODES_ALLOWED": [i]}) for i in ids]
     envs = VectorEnv(make_env_fn=lambda c, cls: cls(c),
-                     env_fn_args=tuple(zip(configs, [_dagger_env()] * 4)), auto_reset_done=False)
+                     env_fn_args=tuple(zip(configs, [VLNCEDaggerEnv] * 4)), auto_reset_done=False)
     assert envs.num_envs == 4 and envs.number_of_episodes == [1, 1, 1, 1]
     envs.reset()
     todo = {i: _gt_actions(world)[i] + [HabitatSimActions.STOP] for i in ids}
@@ -349,7 +317,7 @@ def test_construct_envs_as_the_harnesses_write_it(world):
                              make_env_fn)
     from harness_style import cfg
 
-    baseline_registry.register_env(_dagger_env(), name="VLNCEDaggerEnv")
+    baseline_registry.register_env(VLNCEDaggerEnv, name="VLNCEDaggerEnv")
     config = cfg({"TASK_CONFIG": vlnce_task_config(world, SEED=100), "NUM_ENVIRONMENTS": 2,
                   "ENV_NAME": "VLNCEDaggerEnv"})
     task = config.TASK_CONFIG
