@@ -54,21 +54,9 @@ def test_gt_follower_over_env_sim_reaches_sr_1(world):
 
 
 def test_vlnce_inference_env_reports_the_trajectory(world):
-    class VLNCEInferenceEnv(RLEnv):  # as VLN-CE writes it
-        def get_reward_range(self):
-            return (0.0, 0.0)
-
-        def get_reward(self, observations):
-            return 0.0
-
-        def get_done(self, observations):
-            return self._env.episode_over
-
+    class VLNCEInferenceEnv(VLNCEDaggerEnv):  # VLN-CE's: get_info is the agent's pose
         def get_info(self, observations):
-            agent_state = self._env.sim.get_agent_state()
-            return {"position": agent_state.position.tolist(),
-                    "heading": heading_of(agent_state.rotation),
-                    "stop": self._env.task.is_stop_called}
+            return self.get_agent_info()
 
     config = vlnce_task_config(world, **{"TASK.MEASUREMENTS": [], "TASK.SENSORS": []})
     env = VLNCEInferenceEnv(config)
