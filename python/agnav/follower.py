@@ -18,7 +18,8 @@ class ShortestPathFollower:
     """``get_next_action(goal)``: None within ``goal_radius`` (geodesic metres)
     of the goal, else MOVE_FORWARD, TURN_LEFT or TURN_RIGHT (one-hot float32
     arrays with ``return_one_hot``). Probes a turn with the simulator and puts
-    the agent back, as habitat's does."""
+    the agent back, as habitat's does (and, unlike habitat's, the previous
+    step's collision flag too, so a Collisions measure still sees it)."""
 
     def __init__(self, sim: Any, goal_radius: float, return_one_hot: bool = True) -> None:
         self._sim = sim
@@ -51,7 +52,9 @@ class ShortestPathFollower:
         alpha = angle_between_quaternions(grad, state.rotation)
         if alpha <= np.deg2rad(self._sim.habitat_config.TURN_ANGLE) + EPSILON:
             return self._value(HabitatSimActions.MOVE_FORWARD)
+        collided = self._sim.previous_step_collided  # the probe must not hide the last step's
         self._sim.step_without_obs(HabitatSimActions.TURN_LEFT)
         better = angle_between_quaternions(grad, self._sim.get_agent_state().rotation) < alpha
         self._sim.set_agent_state(state.position, state.rotation, reset_sensors=False)
+        self._sim._collided = collided
         return self._value(HabitatSimActions.TURN_LEFT if better else HabitatSimActions.TURN_RIGHT)

@@ -141,9 +141,11 @@ class Simulator:
             raise RuntimeError("reconfigure is for a Simulator made from a habitat config")
         self.habitat_config = config
         if config.SCENE != self._current_scene:
+            # A new scene: a new agent (habitat-sim keeps the agent, and the
+            # action amounts a harness changed, within a scene).
             self._native = self._load(config.SCENE)
             self._current_scene = config.SCENE
-        self._agent = _Agent(self, self._agent_config(config))
+            self._agent = _Agent(self, self._agent_config(config))
         self._update_agent_state()
 
     def _update_agent_state(self) -> bool:
