@@ -16,7 +16,7 @@ import pytest
 import agnav
 from agnav.habitat import (HabitatSimActions, angle_between_quaternions, cartesian_to_polar,
                            quaternion_from_coeff, quaternion_rotate_vector)
-from agnav.vlnce import Env, Measure, RLEnv, VectorEnv, registry
+from agnav.vlnce import Env, Measure, RLEnv, SimulatorTaskAction, VectorEnv, registry
 
 from harness_style import GtFollower, MoveHighToLowAction, vlnce_task_config  # noqa: F401
 
@@ -328,3 +328,79 @@ def test_construct_envs_as_the_harnesses_write_it(world):
     envs.close()
     with pytest.raises(ValueError, match="PointNav-v1"):
         make_dataset("PointNav-v1")
+
+
+@registry.register_task_action
+class MoveHighToLowActionEval(SimulatorTaskAction):
+    """Open-Nav's HIGHTOLOWEVAL: the waypoint move, with each sub-step's
+    position and collision in the observations."""
+
+    def step(self, *args, angle, distance, **kwargs):
+        init_state = self._sim.get_agent_state()
+        forward_action = HabitatSimActions.MOVE_FORWARD
+        init_forward = self._sim.get_agent(0).agent_config.action_space[forward_action].actuation.amount
+        theta = np.arctan2(init_state.rotation.imag[1], init_state.rotation.real) + angle / 2
+        self._sim.set_agent_state(init_state.position, agnav.rotations.make_quaternion(
+            np.cos(theta), 0, np.sin(theta), 0))
+        positions, collisions = [], []
+        ksteps = int(distance // init_forward)
+        for k in range(ksteps):
+            if k == ksteps - 1:
+                output = self._sim.step(forward_action)
+            else:
+                self._sim.step_without_obs(forward_action)
+            positions.append(self._sim.get_agent_state().position)
+            collisions.append(self._sim.previous_step_collided)
+        output["positions"] = positions
+        output["collisions"] = collisions
+        return output
+
+
+def _oracle_waypoint(sim, goal):
+    """The choice an oracle makes among Open-Nav's candidates: toward the next
+    corner of the shortest path, up to 2 m."""
+    state = sim.get_agent_state()
+    points = sim.get_straight_shortest_path_points(state.position, goal)
+    d = np.asarray(points[1] if len(points) > 1 else goal, dtype=np.float64) - state.position
+    angle = math.remainder(math.atan2(-d[0], -d[2]) - state.yaw, 2 * math.pi)
+    distance = max(0.25, min(2.0, 0.25 * math.floor(np.hypot(d[0], d[2]) / 0.25)))
+    return angle, distance
+
+
+def test_open_nav_metric_code_agrees_with_score_opennav(world):
+    """Open-Nav's _eval_llm bookkeeping and metric formulas (fastdtw replaced by
+    agnav.dtw, which equals it) against agnav.score(protocol="opennav")."""
+    env = Env(config=vlnce_task_config(world, **{
+        "TASK.POSSIBLE_ACTIONS": ["STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT", "HIGHTOLOW"],
+        "TASK.ACTIONS.HIGHTOLOW": {"TYPE": "MoveHighToLowActionEval"},
+        "TASK.MEASUREMENTS": ["POSITION", "STEPS_TAKEN"], "TASK.POSITION": {"TYPE": "Position"},
+        "TASK.SENSORS": []}))
+    gt = {str(e["episode_id"]): e["gt"]["locations"] for e in world["episodes"]}
+    for _ in range(len(env.episodes)):
+        env.reset()
+        ep = env.current_episode
+        current_path = [np.array(ep.start_position)]
+        collisions, dense, moves, flags = [], [list(ep.start_position)], [0], [False]
+        step_length = 4
+        for step in range(1, step_length + 1):
+            angle, distance = _oracle_waypoint(env.sim, ep.goals[0].position)
+            ob = env.step({"action": 4, "action_args": {"angle": angle, "distance": distance}})
+            dense += [p.tolist() for p in ob["positions"]]
+            moves += [step] * len(ob["positions"])
+            flags += list(ob["collisions"])
+            if step < step_length:  # Open-Nav's last move never reaches change_current_path
+                current_path += list(ob.pop("positions"))
+                collisions += list(ob.pop("collisions"))
+        info = env.get_metrics()
+        positions_ = np.array(current_path).astype(float)
+        distance = np.array(info["position"]["distance"]).astype(float)
+        metric = {"distance_to_goal": distance[-1], "success": 1.0 if distance[-1] <= 3.0 else 0.0,
+                  "oracle_success": 1.0 if (distance <= 3.0).any() else 0.0,
+                  "path_length": np.linalg.norm(positions_[1:] - positions_[:-1], axis=1).sum(),
+                  "collisions": np.array(collisions).mean(), "steps_taken": info["steps_taken"]}
+        metric["spl"] = metric["success"] * distance[0] / max(distance[0], metric["path_length"])
+        metric["ndtw"] = np.exp(-agnav.dtw(positions_, gt[ep.episode_id]) / (len(gt[ep.episode_id]) * 3.0))
+        mine = agnav.score(ep, dense, False, protocol="opennav", simulator=env.sim, moves=moves,
+                           collided=flags, reference="gt")
+        for key, value in metric.items():
+            assert mine[key] == pytest.approx(value, abs=1e-12), (ep.episode_id, key)
