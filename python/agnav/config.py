@@ -14,10 +14,12 @@ The keys are habitat-lab 0.1.7's defaults plus VLN-CE's extension of them
 - a component's node: ``TASK.<NAME>``, ``TASK.ACTIONS.<NAME>`` and sensor
   nodes under ``SIMULATOR`` that carry a ``TYPE`` are handed to the
   registered component of that type (agnav's own components check their
-  keys; a harness's own read what they read).
+  keys; a harness's own read what they read);
+- a harness's own key: one its code set on an ``agnav.vlnce.Config`` (its
+  ``default.py`` over ``get_config()``), passed on unchecked.
 
-Any other key is one habitat-lab itself would not know, and is an error that
-names it.
+Any other key is one neither habitat-lab nor the harness's code defines (a
+typo, or a key only a yaml brings), and is an error that names it.
 """
 from __future__ import annotations
 
@@ -229,10 +231,14 @@ def _component(node: Any) -> bool:
 def _merge(into: Dict[str, Any], user: Any, path: str, free: bool) -> None:
     """Overlays ``user`` on ``into``. ``free``: inside a component's node (its
     keys are the component's, checked where it is made)."""
+    declared = getattr(user, "declared", ())  # a harness's default.py's keys (habitat_config)
     for key, value in _items(user):
         key = str(key)
         where = f"{path}.{key}" if path else key
         known = key in into
+        if not known and key in declared:
+            into[key] = to_plain(value)  # the harness's own key: its code reads it
+            continue
         if not (known or free or _open_slot(path, value)):
             raise ConfigError(f"unknown config key {where} (habitat-lab 0.1.7 and VLN-CE define "
                               f"no such key; known here: {', '.join(sorted(into))})")

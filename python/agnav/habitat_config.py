@@ -19,12 +19,17 @@ CONFIG_FILE_SEPARATOR = ","
 class Config(dict):
     """yacs's CfgNode as habitat uses it: a dict with attribute access,
     ``freeze()``/``defrost()``, ``clone()``, ``merge_from_file``,
-    ``merge_from_other_cfg``, ``merge_from_list``; new keys are allowed."""
+    ``merge_from_other_cfg``, ``merge_from_list``; new keys are allowed.
+    ``declared``: the keys set by attribute in code (a harness's default.py),
+    which agnav's config check takes as the harness's own schema."""
 
     def __init__(self, init_dict: Optional[Dict[str, Any]] = None, key_list: Optional[List[str]] = None,
                  new_allowed: bool = True) -> None:
         super().__init__()
         object.__setattr__(self, "_frozen", False)
+        # Keys a harness's code sets (``_C.TASK.POSITION = CN()`` in its
+        # default.py) are its schema; keys only a yaml or opts brings are not.
+        object.__setattr__(self, "declared", set())
         for key, value in (init_dict or {}).items():
             self[key] = Config(value) if isinstance(value, dict) and not isinstance(value, Config) else value
 
@@ -38,6 +43,7 @@ class Config(dict):
         if self._frozen:
             raise AttributeError(f"Attempted to set {name} to {value}, but Config is immutable")
         self[name] = Config(value) if isinstance(value, dict) and not isinstance(value, Config) else value
+        self.declared.add(name)
 
     def freeze(self) -> None:
         """Makes this node and its children immutable."""
@@ -58,9 +64,8 @@ class Config(dict):
         return self._frozen
 
     def clone(self) -> "Config":
-        """A deep, mutable copy."""
-        out = Config(copy.deepcopy(_plain(self)))
-        return out
+        """A deep copy (frozen as this one is, as yacs's; declared keys kept)."""
+        return copy.deepcopy(self)
 
     def merge_from_other_cfg(self, cfg_other: Dict[str, Any]) -> None:
         """Overlays another node's keys (new keys allowed)."""
@@ -94,7 +99,9 @@ class Config(dict):
                 if not isinstance(node.get(part), Config):
                     raise KeyError(f"Non-existent key: {full_key}")
                 node = node[part]
-            node.__setattr__(leaf, _decode(value))
+            if node.is_frozen():
+                raise AttributeError(f"Attempted to set {full_key}, but Config is immutable")
+            node[leaf] = _decode(value)
 
     def dump(self) -> str:
         """The node as YAML."""

@@ -295,3 +295,27 @@ def test_get_config_reads_a_harness_yaml_as_habitat_does(world, tmp_path):
         e.step("TURN_LEFT")
     assert e.episode_over and e.get_metrics()["steps_taken"] == 3
     assert e.sim.get_agent(0).agent_config.action_space[2].actuation.amount == 30
+
+
+def test_a_harness_default_py_declares_its_own_keys(world, tmp_path):
+    """Keys a harness's default.py sets over get_config() (CA-Nav's
+    DATASET.split_num, Open-Nav's TASK.ACTIONS.HIGHTOLOW) are its own and
+    pass; a key only its yaml brings (CA-Nav's DATASET.LLM_REPLYS_PATH, read
+    by its own dataset class) is an error naming it, as a typo is."""
+    from agnav.vlnce import Config as CN, get_config
+    _C = get_config()
+    _C.defrost()
+    _C.DATASET.split_num = 0
+    _C.DATASET.split_rank = 0
+    _C.TASK.ACTIONS.HIGHTOLOW = CN()
+    _C.TASK.ACTIONS.HIGHTOLOW.TYPE = "MoveHighToLowAction"
+    _C.merge_from_other_cfg(agnav.config.to_plain(vlnce_task_config(world)))
+    config = _C.clone()
+    config.freeze()
+    assert config.DATASET.split_num == 0 and "split_num" in config.DATASET.declared
+    Env(config=config)
+    config.defrost()
+    (tmp_path / "extra.yaml").write_text("DATASET:\n  LLM_REPLYS_PATH: data/replies.json\n")
+    config.merge_from_file(str(tmp_path / "extra.yaml"))
+    with pytest.raises(ConfigError, match="DATASET.LLM_REPLYS_PATH"):
+        Env(config=config)
