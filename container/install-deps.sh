@@ -40,6 +40,8 @@ PYTHON_PACKAGES=(
   # and `pip install ./python` offline into a venv (setup.py drives the CMake build)
   pybind11-dev python3-dev python3-numpy python3-setuptools python3-wheel python3-venv
   python3-pip
+  # agnav.vlnce.get_config reads a harness's task yamls (habitat's Config.merge_from_file)
+  python3-yaml
 )
 TEST_PACKAGES=(
   # tests/
