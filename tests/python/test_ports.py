@@ -404,3 +404,63 @@ def test_open_nav_metric_code_agrees_with_score_opennav(world):
                            collided=flags, reference="gt")
         for key, value in metric.items():
             assert mine[key] == pytest.approx(value, abs=1e-12), (ep.episode_id, key)
+
+
+class HandcraftedAgent(agnav.vlnce.Agent):
+    """VLN-CE's HandcraftedAgent: a random number of right turns, 37 forward
+    steps, STOP (actions as numpy integers, as np.random gives them)."""
+
+    def __init__(self, rng):
+        self.rng = rng
+        self.reset()
+
+    def reset(self):
+        self.forward_steps = 37
+        self.turns = int(self.rng.integers(0, int(360 / 15) + 1))
+
+    def act(self, observations):
+        if self.turns > 0:
+            self.turns -= 1
+            return {"action": np.int64(HabitatSimActions.TURN_RIGHT)}
+        if self.forward_steps > 0:
+            self.forward_steps -= 1
+            return {"action": np.int64(HabitatSimActions.MOVE_FORWARD)}
+        return {"action": HabitatSimActions.STOP}
+
+
+def test_vlnce_evaluate_agent_as_written(world):
+    """VLN-CE's nonlearning evaluate_agent: the experiment config edited as it
+    edits it (sensors off, iterator options, NDTW and SDTW splits), Env on its
+    TASK_CONFIG, the measures averaged."""
+    from agnav.vlnce import Config, get_config
+    config = Config({"EVAL": {"SPLIT": "val", "EPISODE_COUNT": 3}})
+    config.TASK_CONFIG = get_config()
+    config.TASK_CONFIG.defrost()
+    config.TASK_CONFIG.merge_from_other_cfg(agnav.config.to_plain(vlnce_task_config(world)))
+    config.TASK_CONFIG.TASK.MEASUREMENTS.append("SDTW")
+    split = config.EVAL.SPLIT
+    config.TASK_CONFIG.SIMULATOR.AGENT_0.SENSORS = []
+    config.TASK_CONFIG.TASK.SENSORS = []
+    config.TASK_CONFIG.ENVIRONMENT.ITERATOR_OPTIONS.SHUFFLE = False
+    config.TASK_CONFIG.ENVIRONMENT.ITERATOR_OPTIONS.MAX_SCENE_REPEAT_STEPS = -1
+    config.TASK_CONFIG.DATASET.SPLIT = split
+    config.TASK_CONFIG.TASK.NDTW.SPLIT = split
+    config.TASK_CONFIG.TASK.SDTW.SPLIT = split
+    config.freeze()
+    with pytest.warns(UserWarning, match="TASK.NDTW.SPLIT"):
+        env = Env(config=config.TASK_CONFIG)
+    agent = HandcraftedAgent(np.random.default_rng(0))
+    stats = defaultdict(float)
+    num_episodes = min(config.EVAL.EPISODE_COUNT, len(env.episodes))
+    for _ in range(num_episodes):
+        obs = env.reset()
+        assert obs == {}  # every sensor off
+        agent.reset()
+        while not env.episode_over:
+            obs = env.step(agent.act(obs))
+        for m, v in env.get_metrics().items():
+            stats[m] += v
+    stats = {k: v / num_episodes for k, v in stats.items()}
+    assert set(stats) == {"distance_to_goal", "success", "spl", "ndtw", "path_length",
+                          "oracle_success", "steps_taken", "sdtw"}
+    assert 38 <= stats["steps_taken"] <= 38 + 24 and 0 < stats["ndtw"] < 1
