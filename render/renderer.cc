@@ -3,6 +3,7 @@
 #include "render/scene_impl.h"
 
 #include <embree3/rtcore.h>
+#include <emmintrin.h>
 #include <pmmintrin.h>
 #include <stb/stb_image.h>
 #include <xmmintrin.h>
@@ -231,15 +232,10 @@ inline void MakePacket(const ViewRays& v, int width, int height, int x0, int y0,
   }
 }
 
-// Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
-// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
-// row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
 // The intersect filter of a query that culls back faces, as habitat-sim's
 // renderer does (GL face culling, counter-clockwise front faces): a hit on a
 // triangle's back (its counter-clockwise normal, Embree's Ng, facing along
-// the ray) or edge-on is not a hit, and the ray goes on. Set as the
-// context's filter (the scene allows one), so queries that show both sides
-// call nothing.
+// the ray) or edge-on is not a hit, and the ray goes on.
 void CullBackFaces(const RTCFilterFunctionNArguments* args) {
   const unsigned n = args->N;
   for (unsigned i = 0; i < n; ++i) {
@@ -251,13 +247,50 @@ void CullBackFaces(const RTCFilterFunctionNArguments* args) {
   }
 }
 
+// Traces a packet with back faces culled, at nearly the cost of tracing it
+// as it is: the packet is traced without a filter, and only the lanes whose
+// nearest hit is a back face are traced again with CullBackFaces (the
+// nearest hit of all, when it is a front face, is the nearest front face;
+// filtering every candidate hit cost a quarter of the traversal).
+void IntersectCulled(const int* valid, RTCScene scene, RTCIntersectContext* plain,
+                     RTCIntersectContext* culled, float far, RTCRayHit16* rh) {
+  rtcIntersect16(valid, scene, plain, rh);
+  // Back lanes: hit, and Ng . dir not < 0 (NaN included), four at a time.
+  alignas(64) int back[16];
+  __m128 any = _mm_setzero_ps();
+  const __m128i invalid = _mm_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
+  for (int q = 0; q < 16; q += 4) {
+    const __m128 nd = _mm_add_ps(
+        _mm_add_ps(_mm_mul_ps(_mm_load_ps(&rh->hit.Ng_x[q]), _mm_load_ps(&rh->ray.dir_x[q])),
+                   _mm_mul_ps(_mm_load_ps(&rh->hit.Ng_y[q]), _mm_load_ps(&rh->ray.dir_y[q]))),
+        _mm_mul_ps(_mm_load_ps(&rh->hit.Ng_z[q]), _mm_load_ps(&rh->ray.dir_z[q])));
+    const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(&rh->hit.geomID[q]));
+    const __m128i v = _mm_load_si128(reinterpret_cast<const __m128i*>(&valid[q]));
+    const __m128 hit = _mm_castsi128_ps(_mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid), v));
+    const __m128 b = _mm_andnot_ps(_mm_cmplt_ps(nd, _mm_setzero_ps()), hit);
+    _mm_store_ps(reinterpret_cast<float*>(&back[q]), b);
+    any = _mm_or_ps(any, b);
+  }
+  if (_mm_movemask_ps(any) == 0) return;
+  for (int i = 0; i < 16; ++i) {
+    if (!back[i]) continue;
+    rh->ray.tfar[i] = far;
+    rh->hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect16(back, scene, culled, rh);
+}
+
+// Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
+// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
+// row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
 template <typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
                float far, bool cull_back_faces, OnPacket on_packet) {
-  RTCIntersectContext ctx;
+  RTCIntersectContext ctx, culled;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  ctx.filter = cull_back_faces ? CullBackFaces : nullptr;
+  culled = ctx;
+  culled.filter = CullBackFaces;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
   for (int tx = 0; tx * kTile < rig.camera.width; ++tx) {
@@ -266,7 +299,11 @@ void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays,
         int x0 = tx * kTile + px, y0 = job.ty * kTile + py;
         if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
         MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, far, &rh, valid);
-        rtcIntersect16(valid, s.scene, &ctx, &rh);
+        if (cull_back_faces) {
+          IntersectCulled(valid, s.scene, &ctx, &culled, far, &rh);
+        } else {
+          rtcIntersect16(valid, s.scene, &ctx, &rh);
+        }
         on_packet(x0, y0, rh, valid);
       }
     }
@@ -288,36 +325,40 @@ struct TileGrid {
 // (scene_impl.h MipLevel256), as a GPU takes it: from the differences of
 // the texture coordinates across the hit's 2 x 2 pixel quad (coarse
 // derivatives: the quad's top-left pixel against its right and lower
-// neighbours), the triangle's plane extended to those pixels' rays. (qx, qy)
-// is the quad's top-left pixel, t the hit's z-depth along its ray d, n its
-// normal, nd = n . d. Unfused and in this order in both shaders.
-inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float qx,
-                           float qy, float t, const float n[3], float nd) {
+// neighbours), the triangle's plane extended to those pixels' rays. (ox, oy)
+// is the hit's pixel's offset from the quad's top-left pixel (0 or 1 each), t
+// its z-depth along its ray d, n its normal, nd = n . d. Unfused and in this
+// order in both shaders.
+inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float ox,
+                           float oy, float t, const float n[3], const float d[3], float nd) {
   auto dot = [](const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
-  float r00[3], r10[3], r01[3];
-  for (int c = 0; c < 3; ++c) {
-    r00[c] = p.ray_base[c] + qx * p.ray_dx[c] + qy * p.ray_dy[c];
-    r10[c] = r00[c] + p.ray_dx[c];
-    r01[c] = r00[c] + p.ray_dy[c];
-  }
-  // The plane n . (X - o) = t nd meets the ray r at o + (t nd / n . r) r.
+  // The plane n . (X - o) = k (k = t nd) meets the ray r at o + k r / (n . r),
+  // so across x the texel coordinate u changes by
+  // k ((u0 + ux) / (nr + nx) - u0 / nr) = k (ux nr - u0 nx) / (nr (nr + nx))
+  // for the quad's top-left ray r00 = d - ox ray_dx - oy ray_dy, u0 = grad_u
+  // . r00, ux = grad_u . ray_dx, nr = n . r00, nx = n . ray_dx (and likewise
+  // down, and for v): one division for the longer axis.
+  const float nx = dot(n, p.ray_dx), ny = dot(n, p.ray_dy);
+  const float ux = dot(tri.grad_u, p.ray_dx), uy = dot(tri.grad_u, p.ray_dy);
+  const float vx = dot(tri.grad_v, p.ray_dx), vy = dot(tri.grad_v, p.ray_dy);
+  const float nr = nd - ox * nx - oy * ny;
+  const float u0 = dot(tri.grad_u, d) - ox * ux - oy * uy;
+  const float v0 = dot(tri.grad_v, d) - ox * vx - oy * vy;
+  const float eux = ux * nr - u0 * nx, evx = vx * nr - v0 * nx;
+  const float euy = uy * nr - u0 * ny, evy = vy * nr - v0 * ny;
+  const float along_x = eux * eux + evx * evx, along_y = euy * euy + evy * evy;
+  const float den_x = nr * (nr + nx), den_y = nr * (nr + ny);
+  const float sq_x = den_x * den_x, sq_y = den_y * den_y;
+  // along_x / sq_x > along_y / sq_y, without dividing (as the vector shader)
+  const bool x_longer = along_x * sq_y > along_y * sq_x;
   const float k = t * nd;
-  const float t00 = k / dot(n, r00), t10 = k / dot(n, r10), t01 = k / dot(n, r01);
-  float dx[3], dy[3];
-  for (int c = 0; c < 3; ++c) {
-    dx[c] = t10 * r10[c] - t00 * r00[c];
-    dy[c] = t01 * r01[c] - t00 * r00[c];
-  }
-  const float ux = dot(tri.grad_u, dx), vx = dot(tri.grad_v, dx);
-  const float uy = dot(tri.grad_u, dy), vy = dot(tri.grad_v, dy);
-  const float ax = ux * ux + vx * vx, ay = uy * uy + vy * vy;
-  return ax > ay ? ax : ay;  // as _mm256_max_ps: the second when either is NaN
+  return (k * k) * ((x_longer ? along_x : along_y) / (x_longer ? sq_x : sq_y));
 }
 
 // The portable shader: one 16-ray packet whose top-left pixel is (x0, row0)
 // of the strip (scene_impl.h has the AVX2 one, used where the CPU has it and
 // Renderer::UsesVectorShading says).
-void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0, int row0,
+void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
                  const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   for (int i = 0; i < 16; ++i) {
     size_t px = size_t(row0 + i / kPacketW) * strip->stride + x0 + i % kPacketW;
@@ -339,9 +380,8 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
     float c[3] = {mat.color[0], mat.color[1], mat.color[2]};
     if (mat.texture >= 0) {
       // White x texture: the texel is the colour (habitat-sim's flat shading).
-      const float qx = static_cast<float>(x0 + (i % kPacketW & ~1));
-      const float qy = static_cast<float>(y0 + (i / kPacketW & ~1));
-      const int l256 = MipLevel256(FootprintRho2(tri, params, qx, qy, t, n, nd), mat.levels);
+      const float ox = static_cast<float>(i % 2), oy = static_cast<float>(i / kPacketW % 2);
+      const int l256 = MipLevel256(FootprintRho2(tri, params, ox, oy, t, n, d, nd), mat.levels);
       uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], mat.sampler, l256,
                               b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
                               b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
@@ -609,7 +649,6 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     p.vertex_colors = DrawsVertexColors();
     p.headlight = options_.headlight;
     p.max_depth = static_cast<float>(options_.max_depth_m);
-    std::copy(rays[k].base, rays[k].base + 3, p.ray_base);
     std::copy(rays[k].dx, rays[k].dx + 3, p.ray_dx);
     std::copy(rays[k].dy, rays[k].dy + 3, p.ray_dy);
   }
@@ -629,9 +668,9 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     TraceTile(s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
                 if (vector_shading) {
-                  ShadePacketAvx2(s, p, x0, y0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
                 } else {
-                  ShadePacket(s, p, x0, y0, y0 - strip_y0, rh, valid, &strip);
+                  ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
                 }
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);

@@ -135,10 +135,10 @@ struct ShadeParams {
   bool vertex_colors = false;  // untextured hits multiply the mesh's vertex colours
   bool headlight = false;
   float max_depth = 10;  // depth is clipped here, as Habitat's depth sensor clips it
-  // The ray direction through the centre of pixel (0, 0) and its change
-  // from one pixel to the next, right and down (MakePacket's; directions
-  // have z = -1 in the camera frame): the footprint's rays.
-  float ray_base[3] = {0, 0, 0}, ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
+  // The change of the ray direction from one pixel to the next, right and
+  // down (MakePacket's; directions have z = -1 in the camera frame): the
+  // rays of a hit's 2 x 2 quad, for its footprint.
+  float ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
 };
 
 // How far a ray is traced: far enough for any house, so every surface the
@@ -146,11 +146,12 @@ struct ShadeParams {
 // clipped to max_depth, and only a ray that meets nothing reads 0.
 inline constexpr float kRayFar = 1.0e4f;
 
-// Shades one 16-ray packet whose top-left pixel is (x0, y0) of the view and
-// (x0, row0) of the strip, with AVX2 gathers (8 lanes at a time).
+// Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
+// with AVX2 gathers (8 lanes at a time). Packets start on even rows and
+// columns, so their 2 x 2 pixel quads are the GPU's.
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0,
-                     int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
+void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+                     const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).
 inline void PackRgb(const uint32_t* rgbx, int n, uint8_t* rgb) {

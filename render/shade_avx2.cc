@@ -100,19 +100,31 @@ AVX2 inline void ClampPair(__m256 floor_x, __m256i n, __m256i* i0, __m256i* i1) 
 }
 
 // Bilinear lookup (renderer.cc SampleLevel) in the lanes of `mask`: texture
-// `tex` (level-0 size w0 x h0) at mip level `level`, a lane each, repeated
+// `tex` (level-0 size w0 x h0) at mip level `level`, a lane each (every lane
+// the texture whose 16 level offsets uniform_offsets points at, when not
+// null: then no gather finds them), repeated
 // or, in the lanes of clamp_u / clamp_v, clamped to the edge. pow2_shift >=
 // 0 when every lane has the same power-of-two, repeated texture, of level-0
 // width 2^pow2_shift: then wrapping is a mask.
-AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex, __m256i level, __m256i w0,
-                                 __m256i h0, int pow2_shift, __m256i clamp_u, __m256i clamp_v,
-                                 __m256 u, __m256 vv, __m256i mask) {
+AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex,
+                                 const int* uniform_offsets, __m256i level, __m256i w0, __m256i h0,
+                                 int pow2_shift, __m256i clamp_u, __m256i clamp_v, __m256 u,
+                                 __m256 vv, __m256i mask) {
   const __m256i one = _mm256_set1_epi32(1), zero = _mm256_setzero_si256();
   const __m256i w_i = _mm256_max_epi32(_mm256_srlv_epi32(w0, level), one);
   const __m256i h_i = _mm256_max_epi32(_mm256_srlv_epi32(h0, level), one);
-  const __m256i off = _mm256_mask_i32gather_epi32(
-      zero, s.level_offsets.data(), _mm256_add_epi32(_mm256_slli_epi32(tex, 4), level), mask,
-      4);  // kMaxMipLevels = 16
+  __m256i off;                       // the lanes' levels' first texels
+  if (uniform_offsets != nullptr) {  // one texture: its 16 level offsets, permuted by level
+    const __m256i lo = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(uniform_offsets));
+    const __m256i hi = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(uniform_offsets + 8));
+    off = _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(lo, level),
+                             _mm256_permutevar8x32_epi32(hi, level),
+                             _mm256_cmpgt_epi32(level, _mm256_set1_epi32(7)));
+  } else {
+    off = _mm256_mask_i32gather_epi32(zero, s.level_offsets.data(),
+                                      _mm256_add_epi32(_mm256_slli_epi32(tex, 4), level), mask,
+                                      4);  // kMaxMipLevels = 16
+  }
   __m256 wf = _mm256_cvtepi32_ps(w_i), hf = _mm256_cvtepi32_ps(h_i);
   // OpenGL UVs: v = 0 is the bottom row; texel centres at +0.5.
   __m256 x = _mm256_sub_ps(_mm256_mul_ps(u, wf), _mm256_set1_ps(0.5f));
@@ -192,36 +204,53 @@ AVX2 inline void Store8(__m256i rgbx, __m256 depth, size_t stride, uint32_t* rgb
   _mm_storeu_ps(depth_out + stride, _mm256_extractf128_ps(depth, 1));
 }
 
+// a b - c d, unfused.
+AVX2 inline __m256 MulSub(__m256 a, __m256 b, __m256 c, __m256 d) {
+  return _mm256_sub_ps(_mm256_mul_ps(a, b), _mm256_mul_ps(c, d));
+}
+
+// A hit's normal, ray and their dot product, eight lanes.
+struct Normals8 {
+  __m256 nx, ny, nz, dx, dy, dz, nd;
+};
+
+// x - ox a - oy b, unfused: (x - ox a) - oy b.
+AVX2 inline __m256 Back(__m256 x, __m256 a, __m256 b, __m256 ox, __m256 oy) {
+  return _mm256_sub_ps(_mm256_sub_ps(x, _mm256_mul_ps(ox, a)), _mm256_mul_ps(oy, b));
+}
+
 // renderer.cc FootprintRho2, eight lanes: grad[0..2] and grad[3..5] the
-// lanes' grad_u and grad_v, (qx, qy) their quads' top-left pixels, t the
-// z-depths, (nx, ny, nz) the normals, nd their dot products with the rays.
-// Unfused, in the same order.
-AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 qx, __m256 qy,
-                                 __m256 t, __m256 nx, __m256 ny, __m256 nz, __m256 nd) {
-  __m256 r00[3], r10[3], r01[3];
+// lanes' grad_u and grad_v, (ox, oy) their pixels' offsets in their 2 x 2
+// quads, t the z-depths, g their normals and rays. Unfused, in the same order.
+AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 ox, __m256 oy,
+                                 __m256 t, const Normals8& g) {
+  __m256 rdx[3], rdy[3];
   for (int c = 0; c < 3; ++c) {
-    const __m256 dx = _mm256_set1_ps(p.ray_dx[c]), dy = _mm256_set1_ps(p.ray_dy[c]);
-    r00[c] = _mm256_add_ps(_mm256_add_ps(_mm256_set1_ps(p.ray_base[c]), _mm256_mul_ps(qx, dx)),
-                           _mm256_mul_ps(qy, dy));
-    r10[c] = _mm256_add_ps(r00[c], dx);
-    r01[c] = _mm256_add_ps(r00[c], dy);
+    rdx[c] = _mm256_set1_ps(p.ray_dx[c]);
+    rdy[c] = _mm256_set1_ps(p.ray_dy[c]);
   }
-  const __m256 k = _mm256_mul_ps(t, nd);
-  const __m256 t00 = _mm256_div_ps(k, Dot(nx, ny, nz, r00[0], r00[1], r00[2]));
-  const __m256 t10 = _mm256_div_ps(k, Dot(nx, ny, nz, r10[0], r10[1], r10[2]));
-  const __m256 t01 = _mm256_div_ps(k, Dot(nx, ny, nz, r01[0], r01[1], r01[2]));
-  __m256 dx[3], dy[3];
-  for (int c = 0; c < 3; ++c) {
-    dx[c] = _mm256_sub_ps(_mm256_mul_ps(t10, r10[c]), _mm256_mul_ps(t00, r00[c]));
-    dy[c] = _mm256_sub_ps(_mm256_mul_ps(t01, r01[c]), _mm256_mul_ps(t00, r00[c]));
-  }
-  const __m256 ux = Dot(grad[0], grad[1], grad[2], dx[0], dx[1], dx[2]);
-  const __m256 vx = Dot(grad[3], grad[4], grad[5], dx[0], dx[1], dx[2]);
-  const __m256 uy = Dot(grad[0], grad[1], grad[2], dy[0], dy[1], dy[2]);
-  const __m256 vy = Dot(grad[3], grad[4], grad[5], dy[0], dy[1], dy[2]);
-  const __m256 ax = _mm256_add_ps(_mm256_mul_ps(ux, ux), _mm256_mul_ps(vx, vx));
-  const __m256 ay = _mm256_add_ps(_mm256_mul_ps(uy, uy), _mm256_mul_ps(vy, vy));
-  return _mm256_max_ps(ax, ay);
+  const __m256 ndx = Dot(g.nx, g.ny, g.nz, rdx[0], rdx[1], rdx[2]);
+  const __m256 ndy = Dot(g.nx, g.ny, g.nz, rdy[0], rdy[1], rdy[2]);
+  const __m256 ux = Dot(grad[0], grad[1], grad[2], rdx[0], rdx[1], rdx[2]);
+  const __m256 uy = Dot(grad[0], grad[1], grad[2], rdy[0], rdy[1], rdy[2]);
+  const __m256 vx = Dot(grad[3], grad[4], grad[5], rdx[0], rdx[1], rdx[2]);
+  const __m256 vy = Dot(grad[3], grad[4], grad[5], rdy[0], rdy[1], rdy[2]);
+  const __m256 nr = Back(g.nd, ndx, ndy, ox, oy);
+  const __m256 u0 = Back(Dot(grad[0], grad[1], grad[2], g.dx, g.dy, g.dz), ux, uy, ox, oy);
+  const __m256 v0 = Back(Dot(grad[3], grad[4], grad[5], g.dx, g.dy, g.dz), vx, vy, ox, oy);
+  const __m256 eux = MulSub(ux, nr, u0, ndx), evx = MulSub(vx, nr, v0, ndx);
+  const __m256 euy = MulSub(uy, nr, u0, ndy), evy = MulSub(vy, nr, v0, ndy);
+  const __m256 along_x = _mm256_add_ps(_mm256_mul_ps(eux, eux), _mm256_mul_ps(evx, evx));
+  const __m256 along_y = _mm256_add_ps(_mm256_mul_ps(euy, euy), _mm256_mul_ps(evy, evy));
+  const __m256 den_x = _mm256_mul_ps(nr, _mm256_add_ps(nr, ndx));
+  const __m256 den_y = _mm256_mul_ps(nr, _mm256_add_ps(nr, ndy));
+  const __m256 sq_x = _mm256_mul_ps(den_x, den_x), sq_y = _mm256_mul_ps(den_y, den_y);
+  const __m256 x_longer =
+      _mm256_cmp_ps(_mm256_mul_ps(along_x, sq_y), _mm256_mul_ps(along_y, sq_x), _CMP_GT_OQ);
+  const __m256 k = _mm256_mul_ps(t, g.nd);
+  return _mm256_mul_ps(_mm256_mul_ps(k, k),
+                       _mm256_div_ps(_mm256_blendv_ps(along_y, along_x, x_longer),
+                                     _mm256_blendv_ps(sq_y, sq_x, x_longer)));
 }
 
 // scene_impl.h MipLevel256Unclamped, eight lanes.
@@ -286,18 +315,13 @@ AVX2 inline MatLanes LoadMaterials(const RenderScene::Impl::Mat* mats, __m256i m
   return l;
 }
 
-// A hit's normal and its dot product with the ray, eight lanes.
-struct Normals8 {
-  __m256 nx, ny, nz, nd;
-};
-
 // The trilinear texel of each textured lane of `ml` (renderer.cc Sample):
 // the mip level from the footprint (FootprintRho2, MipLevel256x8), then
 // one or two levels sampled. uv[0..5] are the triangles' corner UVs; prims
-// the lanes' triangles; (x0, y0) the packet's top-left pixel in the view.
+// the lanes' triangles.
 AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& params,
                              const MatLanes& ml, const float* tris, const int* prims,
-                             const __m256* uv, const RTCRayHit16& rh, int lane0, int x0, int y0,
+                             const __m256* uv, const RTCRayHit16& rh, int lane0,
                              const Normals8& g) {
   __m256 grad[8];
   for (int i = 0; i < 8; ++i) grad[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]) + 8);
@@ -308,10 +332,9 @@ AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& para
   __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
   const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
   // Lanes 0-3 and 4-7 are the two rows of a row of 2 x 2 quads.
-  const __m256 qx =
-      _mm256_add_ps(_mm256_set1_ps(static_cast<float>(x0)), _mm256_setr_ps(0, 0, 2, 2, 0, 0, 2, 2));
-  const __m256 qy = _mm256_set1_ps(static_cast<float>(y0 + lane0 / kPacketW));
-  const __m256 rho2 = FootprintRho2(params, grad, qx, qy, t, g.nx, g.ny, g.nz, g.nd);
+  const __m256 ox = _mm256_setr_ps(0, 1, 0, 1, 0, 1, 0, 1);
+  const __m256 oy = _mm256_setr_ps(0, 0, 0, 0, 1, 1, 1, 1);
+  const __m256 rho2 = FootprintRho2(params, grad, ox, oy, t, g);
   const __m256i one = _mm256_set1_epi32(1);
   const __m256i top = _mm256_sub_epi32(ml.levels, one);
   const __m256i l256 = _mm256_min_epi32(
@@ -325,20 +348,24 @@ AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& para
                                  m.clamp_u == 0 && m.clamp_v == 0
                              ? tx->level[0].wshift
                              : -1;
-  __m256i texel = SampleLevel8(s, ml.tex, level, ml.w, ml.h, pow2_shift, ml.clamp_u, ml.clamp_v, u,
-                               vv, ml.textured);
+  const int* offsets = tx != nullptr
+                           ? &s.level_offsets[size_t(m.texture) * RenderScene::Impl::kMaxMipLevels]
+                           : nullptr;
+  __m256i texel = SampleLevel8(s, ml.tex, offsets, level, ml.w, ml.h, pow2_shift, ml.clamp_u,
+                               ml.clamp_v, u, vv, ml.textured);
   const __m256i blend =
       _mm256_and_si256(ml.textured, _mm256_cmpgt_epi32(frac, _mm256_setzero_si256()));
   if (!_mm256_testz_si256(blend, blend)) {  // trilinear: lanes between two levels
-    __m256i next = SampleLevel8(s, ml.tex, _mm256_min_epi32(_mm256_add_epi32(level, one), top),
-                                ml.w, ml.h, pow2_shift, ml.clamp_u, ml.clamp_v, u, vv, blend);
+    __m256i next =
+        SampleLevel8(s, ml.tex, offsets, _mm256_min_epi32(_mm256_add_epi32(level, one), top), ml.w,
+                     ml.h, pow2_shift, ml.clamp_u, ml.clamp_v, u, vv, blend);
     texel = Lerp4(texel, next, frac);
   }
   return texel;
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int y0,
-                 int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
+                 const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
   float* depth_out = &strip->depth[px];
@@ -388,8 +415,9 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   }
 
   const __m256i texel =  // RGBA8 of the textured lanes
-      any_textured ? Texture8(s, params, ml, tris, prims, uv, rh, lane0, x0, y0, {nx, ny, nz, nd})
-                   : _mm256_setzero_si256();
+      any_textured
+          ? Texture8(s, params, ml, tris, prims, uv, rh, lane0, {nx, ny, nz, dx, dy, dz, nd})
+          : _mm256_setzero_si256();
 
   __m256i rgbx;
   if (uniform && m.texture >= 0 && !params.headlight) {
@@ -423,10 +451,10 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int y0,
-                          int row0, const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
-  Shade8(s, params, 0, x0, y0, row0, rh, valid, strip);
-  Shade8(s, params, 8, x0, y0, row0, rh, valid, strip);
+AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+                          const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+  Shade8(s, params, 0, x0, row0, rh, valid, strip);
+  Shade8(s, params, 8, x0, row0, rh, valid, strip);
 }
 
 AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {

@@ -7,7 +7,8 @@
 // reference's 3 x 3 neighbourhood shows one material on one smooth surface):
 // edge pixels are sampling noise (GL's fill rule against Embree's hit test),
 // not defects. Set AGNAV_GLREF_OUT=DIR to get each scene's worst view as a
-// montage (reference | agnav | difference x 8) and the figures as a table.
+// montage (reference | agnav | difference x 8), the figures as a table, and
+// the scenes made here as files.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -432,9 +433,16 @@ TEST(RendererSamplerTest, ObjTextureIsClampedAtUvOnePointFive) {
   }
 }
 
+// Where the scenes made here are written: AGNAV_GLREF_OUT when set (to
+// look at them, or render them elsewhere), else a scratch directory.
+std::string SceneDir(const testing::TempDir& scratch) {
+  const char* out = std::getenv("AGNAV_GLREF_OUT");
+  return out ? out : scratch.path();
+}
+
 TEST(GlReferenceTest, AgnavMatchesTheGlReferenceOnEveryScene) {
   testing::TempDir dir;
-  for (const SceneCase& sc : Scenes(dir.path())) {
+  for (const SceneCase& sc : Scenes(SceneDir(dir))) {
     SCOPED_TRACE(sc.name);
     CheckAndPrint(sc, RunScene(sc, RenderOptions{}));
   }
@@ -453,7 +461,7 @@ TEST(GlReferenceTest, ThePortableShaderMatchesToo) {
 
 TEST(GlReferenceTest, HabitatsUntexturedRuleMatches) {
   testing::TempDir dir;
-  for (SceneCase sc : Scenes(dir.path())) {
+  for (SceneCase sc : Scenes(SceneDir(dir))) {
     if (sc.name != "simple_room" && sc.name != "textured_obj_room") continue;
     sc.untextured = UntexturedRule::kHabitat;
     sc.name += "_habitat_untextured";
