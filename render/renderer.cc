@@ -148,20 +148,19 @@ void BuildMipLevels(RenderScene::Impl::Tex* t, std::vector<uint8_t>* texels) {
   }
 }
 
-// The gradients of triangle t's texture coordinates in level-0 texels
-// (u x tex_w, v x tex_h) along its plane, per metre (scene_impl.h Tri);
-// zero when the triangle or its UVs have no area.
-void TexelGradients(const SceneMesh& m, size_t t, int tex_w, int tex_h, float grad_u[3],
-                    float grad_v[3]) {
+// Triangle t's texture coordinates as affine functions of the point on its
+// plane (scene_impl.h Tri): the gradients of u and v along the plane, and
+// u0, v0 so that u = u0 + grad_u . P. Zero when the triangle has no area.
+RenderScene::Impl::Tri AffineUvs(const SceneMesh& m, size_t t) {
   const uint32_t* i = &m.indices[3 * t];
-  const Vec3 p0(m.positions[3 * i[0]], m.positions[3 * i[0] + 1], m.positions[3 * i[0] + 2]);
-  Vec3 e[2];
+  auto corner = [&](int k) {
+    return Vec3(m.positions[3 * i[k]], m.positions[3 * i[k] + 1], m.positions[3 * i[k] + 2]);
+  };
+  const Vec3 p0 = corner(0), e[2] = {corner(1) - p0, corner(2) - p0};
   double du[2], dv[2];
   for (int k = 0; k < 2; ++k) {
-    const uint32_t c = i[k + 1];
-    e[k] = Vec3(m.positions[3 * c], m.positions[3 * c + 1], m.positions[3 * c + 2]) - p0;
-    du[k] = (m.uvs[2 * c] - m.uvs[2 * i[0]]) * tex_w;
-    dv[k] = (m.uvs[2 * c + 1] - m.uvs[2 * i[0] + 1]) * tex_h;
+    du[k] = m.uvs[2 * i[k + 1]] - m.uvs[2 * i[0]];
+    dv[k] = m.uvs[2 * i[k + 1] + 1] - m.uvs[2 * i[0] + 1];
   }
   // g = a e0 + b e1 with g . e_k = d_k: the Gram system of the two edges.
   const double g00 = e[0].dot(e[0]), g01 = e[0].dot(e[1]), g11 = e[1].dot(e[1]);
@@ -171,10 +170,14 @@ void TexelGradients(const SceneMesh& m, size_t t, int tex_w, int tex_h, float gr
     gu = ((g11 * du[0] - g01 * du[1]) * e[0] + (g00 * du[1] - g01 * du[0]) * e[1]) / det;
     gv = ((g11 * dv[0] - g01 * dv[1]) * e[0] + (g00 * dv[1] - g01 * dv[0]) * e[1]) / det;
   }
+  RenderScene::Impl::Tri tri{};
+  tri.u0 = static_cast<float>(m.uvs[2 * i[0]] - gu.dot(p0));
+  tri.v0 = static_cast<float>(m.uvs[2 * i[0] + 1] - gv.dot(p0));
   for (int c = 0; c < 3; ++c) {
-    grad_u[c] = static_cast<float>(gu[c]);
-    grad_v[c] = static_cast<float>(gv[c]);
+    tri.grad_u[c] = static_cast<float>(gu[c]);
+    tri.grad_v[c] = static_cast<float>(gv[c]);
   }
+  return tri;
 }
 
 struct TileJob {
@@ -330,7 +333,8 @@ struct TileGrid {
 // its z-depth along its ray d, n its normal, nd = n . d. Unfused and in this
 // order in both shaders.
 inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams& p, float ox,
-                           float oy, float t, const float n[3], const float d[3], float nd) {
+                           float oy, float t, const float n[3], const float d[3], float nd,
+                           float tex_w, float tex_h) {
   auto dot = [](const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
   // The plane n . (X - o) = k (k = t nd) meets the ray r at o + k r / (n . r),
   // so across x the texel coordinate u changes by
@@ -344,8 +348,9 @@ inline float FootprintRho2(const RenderScene::Impl::Tri& tri, const ShadeParams&
   const float nr = nd - ox * nx - oy * ny;
   const float u0 = dot(tri.grad_u, d) - ox * ux - oy * uy;
   const float v0 = dot(tri.grad_v, d) - ox * vx - oy * vy;
-  const float eux = ux * nr - u0 * nx, evx = vx * nr - v0 * nx;
-  const float euy = uy * nr - u0 * ny, evy = vy * nr - v0 * ny;
+  // In level-0 texels.
+  const float eux = (ux * nr - u0 * nx) * tex_w, evx = (vx * nr - v0 * nx) * tex_h;
+  const float euy = (uy * nr - u0 * ny) * tex_w, evy = (vy * nr - v0 * ny) * tex_h;
   const float along_x = eux * eux + evx * evx, along_y = euy * euy + evy * evy;
   const float den_x = nr * (nr + nx), den_y = nr * (nr + ny);
   const float sq_x = den_x * den_x, sq_y = den_y * den_y;
@@ -371,7 +376,7 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
     const float t = rh.ray.tfar[i];
     strip->depth[px] = std::min(t, params.max_depth);
     const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
-    const RenderScene::Impl::Mat& mat = params.materials[tri.material];
+    const RenderScene::Impl::Mat& mat = params.materials[s.tri_material[rh.hit.primID[i]]];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     const float n[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
     const float d[3] = {rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]};
@@ -381,10 +386,17 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
     if (mat.texture >= 0) {
       // White x texture: the texel is the colour (habitat-sim's flat shading).
       const float ox = static_cast<float>(i % 2), oy = static_cast<float>(i / kPacketW % 2);
-      const int l256 = MipLevel256(FootprintRho2(tri, params, ox, oy, t, n, d, nd), mat.levels);
-      uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], mat.sampler, l256,
-                              b0 * tri.uv[0] + b1 * tri.uv[2] + b2 * tri.uv[4],
-                              b0 * tri.uv[1] + b1 * tri.uv[3] + b2 * tri.uv[5]);
+      const int l256 = MipLevel256(
+          FootprintRho2(tri, params, ox, oy, t, n, d, nd, float(mat.tex_w), float(mat.tex_h)),
+          mat.levels);
+      // The hit point, then its UVs from the triangle's affine map.
+      float hp[3];
+      for (int k = 0; k < 3; ++k) hp[k] = params.ray_org[k] + t * d[k];
+      const float u =
+          tri.u0 + (tri.grad_u[0] * hp[0] + tri.grad_u[1] * hp[1] + tri.grad_u[2] * hp[2]);
+      const float v =
+          tri.v0 + (tri.grad_v[0] * hp[0] + tri.grad_v[1] * hp[1] + tri.grad_v[2] * hp[2]);
+      uint32_t texel = Sample(s.texels.data(), s.textures[mat.texture], mat.sampler, l256, u, v);
       for (int k = 0; k < 3; ++k)
         c[k] = static_cast<float>((texel >> (8 * k)) & 0xff) * (1.0f / 255.0f);
     } else if (params.vertex_colors) {
@@ -440,8 +452,9 @@ size_t RenderScene::triangle_count() const { return impl_->triangles; }
 size_t RenderScene::memory_bytes() const {
   const Impl& s = *impl_;
   constexpr size_t kBvhBytesPerTriangle = 64;  // Embree's high-quality BVH4, measured order
-  return s.tris.size() * sizeof(Impl::Tri) + s.tri_colors.size() + s.texels.size() +
-         2 * s.materials[0].size() * sizeof(Impl::Mat) + s.triangles * (kBvhBytesPerTriangle + 12);
+  return s.tris.size() * sizeof(Impl::Tri) + 4 * s.tri_material.size() + s.tri_colors.size() +
+         s.texels.size() + 2 * s.materials[0].size() * sizeof(Impl::Mat) +
+         s.triangles * (kBvhBytesPerTriangle + 12);
 }
 
 namespace {
@@ -512,21 +525,15 @@ void BuildTriangles(const SceneMesh& m, RenderScene::Impl* out) {
   using Impl = RenderScene::Impl;
   Impl& s = *out;
   s.triangles = m.triangle_count();
-  s.tris.resize(s.triangles);
+  s.tris.assign(s.triangles, Impl::Tri{});
+  s.tri_material.assign(m.material_ids.begin(), m.material_ids.end());
   for (size_t t = 0; t < s.triangles; ++t) {
-    Impl::Tri& tri = s.tris[t];
-    tri = Impl::Tri{};
-    tri.material = m.material_ids[t];
-    for (int c = 0; c < 3; ++c) {
-      tri.uv[2 * c] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c]];
-      tri.uv[2 * c + 1] = m.uvs.empty() ? 0.0f : m.uvs[2 * m.indices[3 * t + c] + 1];
-    }
+    const uint32_t material = s.tri_material[t];
     // A material without UVs to sample cannot use its texture.
-    if (m.uvs.empty() && s.materials[0][tri.material].texture >= 0) {
-      for (auto& mats : s.materials) mats[tri.material].texture = -1;
+    if (m.uvs.empty() && s.materials[0][material].texture >= 0) {
+      for (auto& mats : s.materials) mats[material].texture = -1;
     }
-    const Impl::Mat& mat = s.materials[0][tri.material];
-    if (mat.texture >= 0) TexelGradients(m, t, mat.tex_w, mat.tex_h, tri.grad_u, tri.grad_v);
+    if (s.materials[0][material].texture >= 0) s.tris[t] = AffineUvs(m, t);
   }
   for (const Impl::Mat& mat : s.materials[0]) {
     if (mat.texture < 0) continue;
@@ -649,6 +656,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     p.vertex_colors = DrawsVertexColors();
     p.headlight = options_.headlight;
     p.max_depth = static_cast<float>(options_.max_depth_m);
+    std::copy(rays[k].org, rays[k].org + 3, p.ray_org);
     std::copy(rays[k].dx, rays[k].dx + 3, p.ray_dx);
     std::copy(rays[k].dy, rays[k].dy + 3, p.ray_dy);
   }

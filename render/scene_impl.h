@@ -18,22 +18,20 @@ namespace agnav::render {
 struct RenderScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  // Shading data laid out per triangle, so a hit touches one cache line:
-  // the three corners' UVs and the texture coordinates' gradients.
-  struct alignas(64) Tri {
-    float uv[6];  // corners' UVs (0 when the mesh has none)
-    uint32_t material;
-    uint32_t pad0;
-    // Gradients of u x width and v x height of the material's level-0
-    // texture along the triangle's plane, in texels per metre (0 without a
-    // texture): a step dP on the surface moves (grad_u . dP, grad_v . dP)
-    // texels. They give the pixel footprint the mip level is taken from.
-    float grad_u[3], grad_v[3];
-    float pad1[2];
+  // Shading data laid out per triangle in 32 bytes (two to a cache line):
+  // its texture coordinates as affine functions of the hit point P (world,
+  // metres), u = u0 + grad_u . P and v = v0 + grad_v . P, the barycentric
+  // interpolation of its corners' UVs extended over its plane (zero without
+  // a texture). The gradients also give the pixel footprint the mip level is
+  // taken from (FootprintRho2).
+  struct alignas(32) Tri {
+    float u0, v0;
+    float grad_u[3], grad_v[3];  // UV units per metre, along the triangle's plane
   };
-  static_assert(sizeof(Tri) == 64);
+  static_assert(sizeof(Tri) == 32);
   std::vector<Tri> tris;
-  std::vector<uint8_t> tri_colors;  // 9 per triangle or empty
+  std::vector<uint32_t> tri_material;  // index into materials, by triangle
+  std::vector<uint8_t> tri_colors;     // 9 per triangle or empty
   size_t triangles = 0;
   // 16 words, so the vector shader gathers everything about a material by
   // index: the untextured colour, texture, and that texture's level-0 size,
@@ -139,6 +137,7 @@ struct ShadeParams {
   // down (MakePacket's; directions have z = -1 in the camera frame): the
   // rays of a hit's 2 x 2 quad, for its footprint.
   float ray_dx[3] = {0, 0, 0}, ray_dy[3] = {0, 0, 0};
+  float ray_org[3] = {0, 0, 0};  // the camera: hit points are ray_org + t d
 };
 
 // How far a ray is traced: far enough for any house, so every surface the

@@ -220,10 +220,10 @@ AVX2 inline __m256 Back(__m256 x, __m256 a, __m256 b, __m256 ox, __m256 oy) {
 }
 
 // renderer.cc FootprintRho2, eight lanes: grad[0..2] and grad[3..5] the
-// lanes' grad_u and grad_v, (ox, oy) their pixels' offsets in their 2 x 2
-// quads, t the z-depths, g their normals and rays. Unfused, in the same order.
+// lanes' grad_u and grad_v (tex_w, tex_h their textures' sizes), (ox, oy) their pixels' offsets in
+// their 2 x 2 quads, t the z-depths, g their normals and rays. Unfused, in the same order.
 AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m256 ox, __m256 oy,
-                                 __m256 t, const Normals8& g) {
+                                 __m256 t, const Normals8& g, __m256 tex_w, __m256 tex_h) {
   __m256 rdx[3], rdy[3];
   for (int c = 0; c < 3; ++c) {
     rdx[c] = _mm256_set1_ps(p.ray_dx[c]);
@@ -238,8 +238,11 @@ AVX2 inline __m256 FootprintRho2(const ShadeParams& p, const __m256* grad, __m25
   const __m256 nr = Back(g.nd, ndx, ndy, ox, oy);
   const __m256 u0 = Back(Dot(grad[0], grad[1], grad[2], g.dx, g.dy, g.dz), ux, uy, ox, oy);
   const __m256 v0 = Back(Dot(grad[3], grad[4], grad[5], g.dx, g.dy, g.dz), vx, vy, ox, oy);
-  const __m256 eux = MulSub(ux, nr, u0, ndx), evx = MulSub(vx, nr, v0, ndx);
-  const __m256 euy = MulSub(uy, nr, u0, ndy), evy = MulSub(vy, nr, v0, ndy);
+  // In level-0 texels.
+  const __m256 eux = _mm256_mul_ps(MulSub(ux, nr, u0, ndx), tex_w);
+  const __m256 evx = _mm256_mul_ps(MulSub(vx, nr, v0, ndx), tex_h);
+  const __m256 euy = _mm256_mul_ps(MulSub(uy, nr, u0, ndy), tex_w);
+  const __m256 evy = _mm256_mul_ps(MulSub(vy, nr, v0, ndy), tex_h);
   const __m256 along_x = _mm256_add_ps(_mm256_mul_ps(eux, eux), _mm256_mul_ps(evx, evx));
   const __m256 along_y = _mm256_add_ps(_mm256_mul_ps(euy, euy), _mm256_mul_ps(evy, evy));
   const __m256 den_x = _mm256_mul_ps(nr, _mm256_add_ps(nr, ndx));
@@ -317,24 +320,25 @@ AVX2 inline MatLanes LoadMaterials(const RenderScene::Impl::Mat* mats, __m256i m
 
 // The trilinear texel of each textured lane of `ml` (renderer.cc Sample):
 // the mip level from the footprint (FootprintRho2, MipLevel256x8), then
-// one or two levels sampled. uv[0..5] are the triangles' corner UVs; prims
-// the lanes' triangles.
+// one or two levels sampled. rec[0..7] are the lanes' triangle records
+// (scene_impl.h Tri: u0, v0, grad_u, grad_v).
 AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& params,
-                             const MatLanes& ml, const float* tris, const int* prims,
-                             const __m256* uv, const RTCRayHit16& rh, int lane0,
-                             const Normals8& g) {
-  __m256 grad[8];
-  for (int i = 0; i < 8; ++i) grad[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]) + 8);
-  Transpose8(grad);
-  __m256 b1 = _mm256_loadu_ps(&rh.hit.u[lane0]), b2 = _mm256_loadu_ps(&rh.hit.v[lane0]);
-  __m256 b0 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0f), b1), b2);
-  __m256 u = _mm256_fmadd_ps(b0, uv[0], _mm256_fmadd_ps(b1, uv[2], _mm256_mul_ps(b2, uv[4])));
-  __m256 vv = _mm256_fmadd_ps(b0, uv[1], _mm256_fmadd_ps(b1, uv[3], _mm256_mul_ps(b2, uv[5])));
+                             const MatLanes& ml, const __m256* rec, const RTCRayHit16& rh,
+                             int lane0, const Normals8& g) {
+  const __m256* grad = rec + 2;  // grad_u[3], grad_v[3]
   const __m256 t = _mm256_loadu_ps(&rh.ray.tfar[lane0]);
+  // The hit point, then its UVs from the triangle's affine map (unfused, in
+  // the portable shader's order).
+  const __m256 px = _mm256_add_ps(_mm256_set1_ps(params.ray_org[0]), _mm256_mul_ps(t, g.dx));
+  const __m256 py = _mm256_add_ps(_mm256_set1_ps(params.ray_org[1]), _mm256_mul_ps(t, g.dy));
+  const __m256 pz = _mm256_add_ps(_mm256_set1_ps(params.ray_org[2]), _mm256_mul_ps(t, g.dz));
+  const __m256 u = _mm256_add_ps(rec[0], Dot(grad[0], grad[1], grad[2], px, py, pz));
+  const __m256 vv = _mm256_add_ps(rec[1], Dot(grad[3], grad[4], grad[5], px, py, pz));
   // Lanes 0-3 and 4-7 are the two rows of a row of 2 x 2 quads.
   const __m256 ox = _mm256_setr_ps(0, 1, 0, 1, 0, 1, 0, 1);
   const __m256 oy = _mm256_setr_ps(0, 0, 0, 0, 1, 1, 1, 1);
-  const __m256 rho2 = FootprintRho2(params, grad, ox, oy, t, g);
+  const __m256 rho2 =
+      FootprintRho2(params, grad, ox, oy, t, g, _mm256_cvtepi32_ps(ml.w), _mm256_cvtepi32_ps(ml.h));
   const __m256i one = _mm256_set1_epi32(1);
   const __m256i top = _mm256_sub_epi32(ml.levels, one);
   const __m256i l256 = _mm256_min_epi32(
@@ -382,19 +386,21 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   __m256i prim = _mm256_and_si256(
       _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
 
-  // Triangle records: 16 words each (uv[6], material, pad, grad_u[3],
-  // grad_v[3], pad[2]), loaded whole and transposed (cheaper than gathers):
-  // rec[k] holds word k of every lane's record. Missed lanes read triangle
-  // 0's record (their prim is 0), which nothing below uses.
+  // Triangle records: 8 words each (u0, v0, grad_u[3], grad_v[3]), loaded
+  // whole and transposed (cheaper than gathers): rec[k] holds word k of
+  // every lane's record. Missed lanes read triangle 0's record and material
+  // (their prim is 0), which nothing below uses.
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
   alignas(32) int prims[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(prims), prim);
   __m256 rec[8];
-  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 16 * size_t(prims[i]));
+  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 8 * size_t(prims[i]));
   Transpose8(rec);
-  const __m256* uv = rec;
+  const uint32_t* tm = s.tri_material.data();
+  const __m256i mat = _mm256_setr_epi32(tm[prims[0]], tm[prims[1]], tm[prims[2]], tm[prims[3]],
+                                        tm[prims[4]], tm[prims[5]], tm[prims[6]], tm[prims[7]]);
 
-  const MatLanes ml = LoadMaterials(params.materials, _mm256_castps_si256(rec[6]), hit, hit_bits);
+  const MatLanes ml = LoadMaterials(params.materials, mat, hit, hit_bits);
   const RenderScene::Impl::Mat& m = *ml.first;
   const bool uniform = ml.uniform;
   __m256 cr = ml.cr, cg = ml.cg, cb = ml.cb;
@@ -415,9 +421,8 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   }
 
   const __m256i texel =  // RGBA8 of the textured lanes
-      any_textured
-          ? Texture8(s, params, ml, tris, prims, uv, rh, lane0, {nx, ny, nz, dx, dy, dz, nd})
-          : _mm256_setzero_si256();
+      any_textured ? Texture8(s, params, ml, rec, rh, lane0, {nx, ny, nz, dx, dy, dz, nd})
+                   : _mm256_setzero_si256();
 
   __m256i rgbx;
   if (uniform && m.texture >= 0 && !params.headlight) {
