@@ -250,31 +250,14 @@ void CullBackFaces(const RTCFilterFunctionNArguments* args) {
   }
 }
 
-// Traces a packet with back faces culled, at nearly the cost of tracing it
-// as it is: the packet is traced without a filter, and only the lanes whose
-// nearest hit is a back face are traced again with CullBackFaces (the
-// nearest hit of all, when it is a front face, is the nearest front face;
-// filtering every candidate hit cost a quarter of the traversal).
-void IntersectCulled(const int* valid, RTCScene scene, RTCIntersectContext* plain,
-                     RTCIntersectContext* culled, float far, RTCRayHit16* rh) {
-  rtcIntersect16(valid, scene, plain, rh);
-  // Back lanes: hit, and Ng . dir not < 0 (NaN included), four at a time.
-  alignas(64) int back[16];
-  __m128 any = _mm_setzero_ps();
-  const __m128i invalid = _mm_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
-  for (int q = 0; q < 16; q += 4) {
-    const __m128 nd = _mm_add_ps(
-        _mm_add_ps(_mm_mul_ps(_mm_load_ps(&rh->hit.Ng_x[q]), _mm_load_ps(&rh->ray.dir_x[q])),
-                   _mm_mul_ps(_mm_load_ps(&rh->hit.Ng_y[q]), _mm_load_ps(&rh->ray.dir_y[q]))),
-        _mm_mul_ps(_mm_load_ps(&rh->hit.Ng_z[q]), _mm_load_ps(&rh->ray.dir_z[q])));
-    const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(&rh->hit.geomID[q]));
-    const __m128i v = _mm_load_si128(reinterpret_cast<const __m128i*>(&valid[q]));
-    const __m128 hit = _mm_castsi128_ps(_mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid), v));
-    const __m128 b = _mm_andnot_ps(_mm_cmplt_ps(nd, _mm_setzero_ps()), hit);
-    _mm_store_ps(reinterpret_cast<float*>(&back[q]), b);
-    any = _mm_or_ps(any, b);
-  }
-  if (_mm_movemask_ps(any) == 0) return;
+// Traces the lanes of `back` (-1 each) again with back faces culled
+// (CullBackFaces): lanes whose nearest hit was a back face. The nearest hit
+// of all, when it is a front face, is the nearest front face, so a packet
+// traced without a filter and then only these lanes again is what culling
+// gives, at nearly the cost of tracing it as it is (filtering every
+// candidate hit cost a quarter of the traversal).
+void RetraceCulled(const int* back, RTCScene scene, RTCIntersectContext* culled, float far,
+                   RTCRayHit16* rh) {
   for (int i = 0; i < 16; ++i) {
     if (!back[i]) continue;
     rh->ray.tfar[i] = far;
@@ -283,9 +266,37 @@ void IntersectCulled(const int* valid, RTCScene scene, RTCIntersectContext* plai
   rtcIntersect16(back, scene, culled, rh);
 }
 
+// The lanes of a traced packet whose hit is a back face (Ng . dir not < 0,
+// NaN included) as -1 in back[16]; returns whether there is one.
+bool BackLanes(const RTCRayHit16& rh, const int* valid, int back[16]) {
+  __m128 any = _mm_setzero_ps();
+  const __m128i invalid = _mm_set1_epi32(static_cast<int>(RTC_INVALID_GEOMETRY_ID));
+  for (int q = 0; q < 16; q += 4) {
+    const __m128 nd = _mm_add_ps(
+        _mm_add_ps(_mm_mul_ps(_mm_load_ps(&rh.hit.Ng_x[q]), _mm_load_ps(&rh.ray.dir_x[q])),
+                   _mm_mul_ps(_mm_load_ps(&rh.hit.Ng_y[q]), _mm_load_ps(&rh.ray.dir_y[q]))),
+        _mm_mul_ps(_mm_load_ps(&rh.hit.Ng_z[q]), _mm_load_ps(&rh.ray.dir_z[q])));
+    const __m128i geom = _mm_load_si128(reinterpret_cast<const __m128i*>(&rh.hit.geomID[q]));
+    const __m128i v = _mm_load_si128(reinterpret_cast<const __m128i*>(&valid[q]));
+    const __m128 hit = _mm_castsi128_ps(_mm_andnot_si128(_mm_cmpeq_epi32(geom, invalid), v));
+    const __m128 b = _mm_andnot_ps(_mm_cmplt_ps(nd, _mm_setzero_ps()), hit);
+    _mm_store_ps(reinterpret_cast<float*>(&back[q]), b);
+    any = _mm_or_ps(any, b);
+  }
+  return _mm_movemask_ps(any) != 0;
+}
+
 // Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
 // calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
 // row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
+// Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
+// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
+// row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID),
+// back faces culled when `cull_back_faces`. on_packet returns the lanes
+// (bit i for lane i) whose hit it found to be a back face: the vector shader
+// sees it in the values it loads anyway. Those lanes are traced again with
+// culling and the packet handed over again; when on_packet cannot tell
+// (returns -1), the lanes are found here (BackLanes).
 template <typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
                float far, bool cull_back_faces, OnPacket on_packet) {
@@ -295,18 +306,22 @@ void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays,
   culled = ctx;
   culled.filter = CullBackFaces;
   alignas(64) RTCRayHit16 rh;
-  alignas(64) int valid[16];
+  alignas(64) int valid[16], back[16];
   for (int tx = 0; tx * kTile < rig.camera.width; ++tx) {
     for (int py = 0; py < kTile; py += kPacketH) {
       for (int px = 0; px < kTile; px += kPacketW) {
         int x0 = tx * kTile + px, y0 = job.ty * kTile + py;
         if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
         MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, far, &rh, valid);
-        if (cull_back_faces) {
-          IntersectCulled(valid, s.scene, &ctx, &culled, far, &rh);
-        } else {
-          rtcIntersect16(valid, s.scene, &ctx, &rh);
+        rtcIntersect16(valid, s.scene, &ctx, &rh);
+        const int found = on_packet(x0, y0, rh, valid);
+        if (!cull_back_faces || found == 0) continue;
+        if (found > 0) {
+          for (int i = 0; i < 16; ++i) back[i] = (found >> i) & 1 ? -1 : 0;
+        } else if (!BackLanes(rh, valid, back)) {
+          continue;
         }
+        RetraceCulled(back, s.scene, &culled, far, &rh);
         on_packet(x0, y0, rh, valid);
       }
     }
@@ -655,6 +670,7 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     p.materials = s.materials[static_cast<int>(options_.untextured)].data();
     p.vertex_colors = DrawsVertexColors();
     p.headlight = options_.headlight;
+    p.cull_back_faces = options_.cull_back_faces;
     p.max_depth = static_cast<float>(options_.max_depth_m);
     std::copy(rays[k].org, rays[k].org + 3, p.ray_org);
     std::copy(rays[k].dx, rays[k].dx + 3, p.ray_dx);
@@ -675,11 +691,10 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     const ShadeParams& p = params[job.view];
     TraceTile(s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
               [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
-                if (vector_shading) {
-                  ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
-                } else {
-                  ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
-                }
+                if (vector_shading)
+                  return ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+                ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+                return -1;  // TraceTile finds the back faces
               });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
   };
@@ -697,10 +712,17 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose, bool cull_back_fac
   pool_->ParallelFor(tiles.count, [&](int j, int worker) {
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
+    int last_x = -1, last_y = -1, last_hits = 0;
     TraceTile(s, rig, rays[job.view], job, kRayFar, cull_back_faces,  // the same rays and far limit
-              [&](int, int, const RTCRayHit16& rh, const int* valid) {
+              [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
+                int hits = 0;
                 for (int i = 0; i < 16; ++i)
-                  local += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+                  hits += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+                // A packet traced again comes again: count its last tracing.
+                if (x0 == last_x && y0 == last_y) local -= last_hits;
+                local += hits;
+                last_x = x0, last_y = y0, last_hits = hits;
+                return -1;  // TraceTile finds the back faces
               });
     hits[worker] += local;
   });

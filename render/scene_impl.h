@@ -132,7 +132,8 @@ struct ShadeParams {
   const RenderScene::Impl::Mat* materials = nullptr;  // by the renderer's untextured rule
   bool vertex_colors = false;  // untextured hits multiply the mesh's vertex colours
   bool headlight = false;
-  float max_depth = 10;  // depth is clipped here, as Habitat's depth sensor clips it
+  bool cull_back_faces = false;  // the vector shader reports back-face hits
+  float max_depth = 10;          // depth is clipped here, as Habitat's depth sensor clips it
   // The change of the ray direction from one pixel to the next, right and
   // down (MakePacket's; directions have z = -1 in the camera frame): the
   // rays of a hit's 2 x 2 quad, for its footprint.
@@ -147,10 +148,12 @@ inline constexpr float kRayFar = 1.0e4f;
 
 // Shades one 16-ray packet whose top-left pixel is (x0, row0) of the strip,
 // with AVX2 gathers (8 lanes at a time). Packets start on even rows and
-// columns, so their 2 x 2 pixel quads are the GPU's.
+// columns, so their 2 x 2 pixel quads are the GPU's. Returns the lanes (bit
+// i for lane i) whose hit is a back face when params.cull_back_faces (their
+// pixels are to be traced and shaded again), else 0.
 // REQUIRES: the CPU has AVX2 and FMA; the scene has no vertex colours.
-void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
-                     const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
+int ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+                    const RTCRayHit16& rh, const int* valid, StripBuffer* strip);
 
 // rgb[0 .. 3n) = the low three bytes of each of rgbx[0 .. n).
 inline void PackRgb(const uint32_t* rgbx, int n, uint8_t* rgb) {

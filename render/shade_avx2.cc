@@ -368,8 +368,8 @@ AVX2 inline __m256i Texture8(const RenderScene::Impl& s, const ShadeParams& para
   return texel;
 }
 
-AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
-                 const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+AVX2 int Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0, int x0, int row0,
+                const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
   const size_t stride = strip->stride, px = (row0 + lane0 / kPacketW) * stride + x0;
   uint32_t* rgbx_out = &strip->rgbx[px];
   float* depth_out = &strip->depth[px];
@@ -381,7 +381,7 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   const int hit_bits = _mm256_movemask_ps(hitf);
   if (hit_bits == 0) {  // all eight missed: zeros, nothing to gather
     Store8(_mm256_setzero_si256(), _mm256_setzero_ps(), stride, rgbx_out, depth_out);
-    return;
+    return 0;
   }
   __m256i prim = _mm256_and_si256(
       _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
@@ -410,7 +410,7 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   // level and the headlight use it.
   __m256 nx = _mm256_setzero_ps(), ny = nx, nz = nx, dx = nx, dy = nx, dz = nx, nd = nx;
   const bool any_textured = !_mm256_testz_si256(textured, textured);
-  if (any_textured || params.headlight) {
+  if (any_textured || params.headlight || params.cull_back_faces) {
     nx = _mm256_loadu_ps(&rh.hit.Ng_x[lane0]);
     ny = _mm256_loadu_ps(&rh.hit.Ng_y[lane0]);
     nz = _mm256_loadu_ps(&rh.hit.Ng_z[lane0]);
@@ -452,14 +452,18 @@ AVX2 void Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane
   __m256 depth = _mm256_and_ps(
       _mm256_min_ps(_mm256_loadu_ps(&rh.ray.tfar[lane0]), _mm256_set1_ps(params.max_depth)), hitf);
   Store8(rgbx, depth, stride, rgbx_out, depth_out);
+  if (!params.cull_back_faces) return 0;
+  // Back faces: Ng . dir not < 0 (NaN included), on hit lanes.
+  const __m256 back = _mm256_andnot_ps(_mm256_cmp_ps(nd, _mm256_setzero_ps(), _CMP_LT_OQ), hitf);
+  return _mm256_movemask_ps(back);
 }
 
 }  // namespace
 
-AVX2 void ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
-                          const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
-  Shade8(s, params, 0, x0, row0, rh, valid, strip);
-  Shade8(s, params, 8, x0, row0, rh, valid, strip);
+AVX2 int ShadePacketAvx2(const RenderScene::Impl& s, const ShadeParams& params, int x0, int row0,
+                         const RTCRayHit16& rh, const int* valid, StripBuffer* strip) {
+  const int top = Shade8(s, params, 0, x0, row0, rh, valid, strip);
+  return top | Shade8(s, params, 8, x0, row0, rh, valid, strip) << 8;
 }
 
 AVX2 void PackRgbAvx2(const uint32_t* rgbx, int n, uint8_t* rgb) {
