@@ -2,11 +2,10 @@
 #include <cstdio>
 #include <map>
 
-#include "base/file.h"
 #include "cli/command.h"
 #include "cli/parse.h"
+#include "nav/scene_nav.h"
 #include "sim/scene_session.h"
-#include "store/pack.h"
 
 namespace agnav::cli {
 namespace {
@@ -106,24 +105,14 @@ void AddNavCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   ex->add_option("--scene", e->scene, "scene id")->required();
   ex->add_option("--out", e->out, "output .navmesh file")->required();
   Bind(ex, flags, exit_code, [e]() -> Result<Outcome> {
-    // The stored section as it is: an imported .navmesh comes back byte for byte.
-    ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(e->dataset, /*create=*/false));
-    ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(e->scene));
-    if (!rec) return Status::NotFound(e->dataset + ": no scene " + e->scene);
-    const std::string pack = dataset->PackPath(e->scene);
-    ASSIGN_OR_RETURN(
-        std::optional<std::string> bytes,
-        store::ReadPackSection(pack, static_cast<uint32_t>(store::SectionType::kNavmesh)));
-    if (!bytes) return Status::NotFound(pack + ": scene " + e->scene + " has no navmesh");
-    ASSIGN_OR_RETURN(auto mesh, nav::NavMesh::FromNavMeshSet(*bytes, pack + ": section 'navmesh'"));
-    RETURN_IF_ERROR(WriteFileAtomic(e->out, *bytes));
-    std::fprintf(stderr, "wrote %s (%zu bytes, %d polygons, %d islands)\n", e->out.c_str(),
-                 bytes->size(), mesh->polygon_count(), mesh->island_count());
+    ASSIGN_OR_RETURN(nav::NavMeshExport x, nav::ExportNavMesh(e->dataset, e->scene, e->out));
+    std::fprintf(stderr, "wrote %s (%llu bytes, %d polygons, %d islands)\n", e->out.c_str(),
+                 static_cast<unsigned long long>(x.bytes), x.polygons, x.islands);
     return Outcome{Json{{"scene", e->scene},
                         {"out", e->out},
-                        {"bytes", bytes->size()},
-                        {"polygons", mesh->polygon_count()},
-                        {"islands", mesh->island_count()}}};
+                        {"bytes", x.bytes},
+                        {"polygons", x.polygons},
+                        {"islands", x.islands}}};
   });
 }
 

@@ -3,6 +3,7 @@
 #include "base/clock.h"
 #include "base/file.h"
 #include "base/sha256.h"
+#include "store/dataset.h"
 
 namespace agnav::nav {
 
@@ -65,6 +66,21 @@ Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path) {
       store::ReadPackSection(pack_path, static_cast<uint32_t>(store::SectionType::kNavmesh)));
   if (!bytes) return std::unique_ptr<NavMesh>();
   return NavMesh::FromNavMeshSet(*bytes, pack_path + ": section 'navmesh'");
+}
+
+Result<NavMeshExport> ExportNavMesh(const std::string& dataset_dir, const std::string& scene_id,
+                                    const std::string& out) {
+  ASSIGN_OR_RETURN(auto dataset, store::Dataset::Open(dataset_dir, /*create=*/false));
+  ASSIGN_OR_RETURN(std::optional<store::SceneRecord> rec, dataset->FindScene(scene_id));
+  if (!rec) return Status::NotFound(dataset_dir + ": no scene " + scene_id);
+  const std::string pack = dataset->PackPath(scene_id);
+  ASSIGN_OR_RETURN(
+      std::optional<std::string> bytes,
+      store::ReadPackSection(pack, static_cast<uint32_t>(store::SectionType::kNavmesh)));
+  if (!bytes) return Status::NotFound(pack + ": scene " + scene_id + " has no navmesh");
+  ASSIGN_OR_RETURN(auto mesh, NavMesh::FromNavMeshSet(*bytes, pack + ": section 'navmesh'"));
+  RETURN_IF_ERROR(WriteFileAtomic(out, *bytes));
+  return NavMeshExport{bytes->size(), mesh->polygon_count(), mesh->island_count()};
 }
 
 Result<std::optional<NavMeshInfo>> ReadPackNavMeshInfo(const std::string& pack_path) {

@@ -32,6 +32,17 @@ Result<std::unique_ptr<NavMesh>> LoadNavMesh(const store::ScenePack& pack,
 // The stored navmesh of the pack file at `pack_path`, read without the
 // scene's geometry; nullptr when the scene has none.
 Result<std::unique_ptr<NavMesh>> ReadPackNavMesh(const std::string& pack_path);
+// `agnav nav export`: the navmesh of scene `scene_id` of the dataset at
+// `dataset_dir`, written to `out` in Habitat's .navmesh format byte for byte
+// as the pack stores it (an imported .navmesh comes back as it was read),
+// after checking that it parses. NotFound naming the dataset or the pack
+// when there is no such scene or it has no navmesh; nothing is written then.
+struct NavMeshExport {
+  uint64_t bytes = 0;
+  int polygons = 0, islands = 0;
+};
+Result<NavMeshExport> ExportNavMesh(const std::string& dataset_dir, const std::string& scene_id,
+                                    const std::string& out);
 // What AddNavMesh recorded of a stored navmesh (section 'navmesh_info').
 struct NavMeshInfo {
   std::string source;  // "baked" or "imported"
