@@ -227,8 +227,9 @@ class Env:
 
     @property
     def episode_over(self) -> bool:
-        """True after STOP or a limit (and before the first reset)."""
-        return self._episode_over or self._current_episode is None
+        """True after STOP or a limit; False before the first reset, as
+        habitat-lab 0.1.7's (a step then raises: call reset first)."""
+        return self._episode_over
 
     @property
     def episode_start_time(self) -> Optional[float]:

@@ -319,3 +319,18 @@ def test_a_harness_default_py_declares_its_own_keys(world, tmp_path):
     config.merge_from_file(str(tmp_path / "extra.yaml"))
     with pytest.raises(ConfigError, match="DATASET.LLM_REPLYS_PATH"):
         Env(config=config)
+
+
+def test_before_the_first_reset_the_episode_is_not_over_and_a_step_asserts(world):
+    # habitat-lab 0.1.7's Env: _episode_over starts False; step() before
+    # reset() fails its assertion "Cannot call step before calling reset".
+    e = Env(config=vlnce_task_config(world))
+    assert e.episode_over is False
+    with pytest.raises(AssertionError, match="before calling reset"):
+        e.step("MOVE_FORWARD")
+    e.reset()
+    assert e.episode_over is False
+    e.step("STOP")
+    assert e.episode_over is True
+    with pytest.raises(AssertionError, match="Episode over"):
+        e.step("MOVE_FORWARD")
