@@ -259,8 +259,9 @@ class Builder {
         ASSIGN_OR_RETURN(tex, AddTexture(mat, used));
       }
       m.texture = tex;
-      if (tex >= 0) m.sampler = SamplerOf(mat, used, IsGltf(path_));
-      m.ambient_color = AmbientOf(mat, IsGltf(path_));
+      const bool gltf = IsGltf(path_);
+      if (tex >= 0) m.sampler = SamplerOf(mat, used, gltf);
+      m.ambient_color = AmbientOf(mat, gltf);
       out_->materials.push_back(std::move(m));
     }
     if (scene_->mNumMaterials == 0) out_->materials.push_back(Material{"default"});

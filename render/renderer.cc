@@ -288,9 +288,6 @@ bool BackLanes(const RTCRayHit16& rh, const int* valid, int back[16]) {
 
 // Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
 // calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
-// row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID).
-// Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
-// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
 // row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID),
 // back faces culled when `cull_back_faces`. on_packet returns the lanes
 // (bit i for lane i) whose hit it found to be a back face: the vector shader
