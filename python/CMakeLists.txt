@@ -3,7 +3,7 @@
 # The interpreter: Python_EXECUTABLE as the top-level CMakeLists chose it.
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 REQUIRED CONFIG)
-pybind11_add_module(agnav_python agnav_module.cc)
+pybind11_add_module(agnav_python bind_simulator.cc)
 set_target_properties(agnav_python PROPERTIES
   OUTPUT_NAME _agnav
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
