@@ -3,7 +3,9 @@
 # The interpreter: Python_EXECUTABLE as the top-level CMakeLists chose it.
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 REQUIRED CONFIG)
-pybind11_add_module(agnav_python bind_simulator.cc)
+# The module definition, then one file per area of the API (binding.h).
+pybind11_add_module(agnav_python agnav_module.cc bind_convert.cc bind_dataset.cc bind_metrics.cc
+  bind_pathfinder.cc bind_simulator.cc bind_tools.cc)
 set_target_properties(agnav_python PROPERTIES
   OUTPUT_NAME _agnav
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/agnav)
