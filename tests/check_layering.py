@@ -8,6 +8,13 @@
 2. The module graph has no cycle.
 3. Includes are sorted within each block (clang-format's SortIncludes with
    IncludeBlocks: Preserve and Google's include categories).
+4. No include runs upward: MODULES lists the modules bottom to top, and a
+   file includes only modules listed before its own.
+
+It also prints the house's measure (issue 34): each module's lines (its .h
+and .cc files) and layer (1 + the highest layer it links), the largest
+module's share of all the lines (the goal: under 15%), and the
+module-to-module includes with the count of those running upward.
 
 Usage: check_layering.py SOURCE_DIR  (exit 1 and one line per breach)
 """
@@ -15,7 +22,8 @@ import os
 import re
 import sys
 
-MODULES = ["base", "store", "nav", "render", "ingest", "sim", "report", "agent", "jobs",
+# Bottom to top: a module may link only modules listed before it.
+MODULES = ["base", "store", "nav", "render", "ingest", "sim", "report", "vlm", "agent", "jobs",
            "review", "bench", "cli", "python"]
 TARGETS = {"agnav": "cli", "agnav_python": "python"}
 INCLUDE = re.compile(r'^\s*#\s*include\s+([<"])([^>"]+)[>"]')
@@ -85,6 +93,39 @@ def sort_breaches(rel, lines):
     return out
 
 
+def layers(links):
+    """The layer of each module: 1 for one that links none, else 1 + its deps' highest."""
+    out = {}
+
+    def layer(mod, seen):
+        if mod not in out:
+            deps = [d for d in links.get(mod, ()) if d in links and d not in seen]
+            out[mod] = 1 + max((layer(d, seen | {mod}) for d in deps), default=0)
+        return out[mod]
+
+    for mod in links:
+        layer(mod, frozenset())
+    return out
+
+
+def print_measure(links, lines_of, crossing, pairs, upward):
+    """Each module's lines and layer, the largest one's share, the includes between modules."""
+    total = sum(lines_of.values())
+    layer = layers(links)
+    order = [m for m in MODULES if m in links]
+    print(f"{'module':<8} {'lines':>6} {'share':>6} {'layer':>5}")
+    for mod in order:
+        share = 100.0 * lines_of[mod] / total if total else 0
+        print(f"{mod:<8} {lines_of[mod]:>6} {share:>5.1f}% {layer[mod]:>5}")
+    if total:
+        largest = max(order, key=lambda m: lines_of[m])
+        print(f"check_layering: {total} lines in {len(order)} modules on "
+              f"{max(layer.values())} layers; the largest, {largest}/, holds "
+              f"{100.0 * lines_of[largest] / total:.1f}% of them (goal: under 15%)")
+    print(f"check_layering: {pairs} module-to-module includes ({crossing} #include lines), "
+          f"{upward} running upward")
+
+
 def main(root):
     links = module_links(root)
     breaches = []
@@ -108,6 +149,9 @@ def main(root):
         if mod not in state:
             visit(mod, [])
     files = 0
+    lines_of = {mod: 0 for mod in links}
+    crossing = upward = 0  # includes of another module, and of them those running upward
+    pairs = set()  # (module, module it includes)
     for mod in links:
         for dirpath, _, names in os.walk(os.path.join(root, mod)):
             for name in sorted(names):
@@ -118,14 +162,23 @@ def main(root):
                 with open(path, encoding="utf-8") as f:
                     lines = f.read().split("\n")
                 files += 1
+                lines_of[mod] += len(lines) - (lines[-1] == "")
                 for n, line in enumerate(lines, 1):
                     m = INCLUDE.match(line)
                     if not m or m.group(1) != '"':
                         continue
                     top = m.group(2).split("/")[0]
-                    if top in links and top != mod and top not in links[mod]:
+                    if top not in links or top == mod:
+                        continue
+                    crossing += 1
+                    pairs.add((mod, top))
+                    if top not in links[mod]:
                         breaches.append(f"{rel}:{n}: includes {m.group(2)}, but {mod}/ does not "
                                         f"link agnav::{top}")
+                    if MODULES.index(top) > MODULES.index(mod):
+                        upward += 1
+                        breaches.append(f"{rel}:{n}: includes {m.group(2)}, which runs upward "
+                                        f"({top}/ is listed above {mod}/ in MODULES)")
                 breaches.extend(sort_breaches(rel, lines))
     # tests/: sorted includes too (they may include any module: they link what they test).
     for dirpath, _, names in os.walk(os.path.join(root, "tests")):
@@ -137,6 +190,7 @@ def main(root):
                 files += 1
     for b in breaches:
         print(b)
+    print_measure(links, lines_of, crossing, len(pairs), upward)
     print(f"check_layering: {len(links)} modules, {files} files, {len(breaches)} breaches")
     return 1 if breaches or files == 0 else 0
 
