@@ -1,5 +1,15 @@
-# The AgenticNav harness: tools, episode loop, policies.
-find_package(CURL REQUIRED)
+# agent/: the AgenticNav harness (paper section 3, DESIGN.md section 4),
+# what changes when the method or an ablation changes. It owns the tools and
+# their safety check (tools.h), the episode loop with its agentic memory
+# (harness.h), the prompts (prompt.h, prompts/), the images it sends
+# (images.h: views, the map image B_t), the scripted policies that answer
+# it without a model (policies.h: oracle, random) and the factory that
+# picks a policy for the `policy:` section (policy_factory.h).
+#
+# The model is vlm/'s: agent/ links agnav::vlm and talks to a model only
+# through its Policy interface. Nothing here speaks HTTP or knows a
+# provider, and agent/ includes no module above it (jobs/, review/, bench/,
+# cli/, python/).
 # OpenCV from Debian's core/imgproc/imgcodecs -dev packages (they ship no CMake config).
 find_library(OPENCV_CORE opencv_core REQUIRED)
 find_library(OPENCV_IMGPROC opencv_imgproc REQUIRED)
@@ -16,9 +26,9 @@ endforeach()
 string(APPEND prompts "};\n")
 file(WRITE ${CMAKE_BINARY_DIR}/generated/agent/prompts_builtin.inc "${prompts}")
 
-add_library(agnav_agent answer.cc batch.cc batch_api.cc cached_policy.cc endpoint.cc harness.cc http_curl.cc images.cc prompt.cc openai_policy.cc policies.cc policy_factory.cc tokens.cc tools.cc)
+add_library(agnav_agent harness.cc images.cc prompt.cc policies.cc policy_factory.cc tools.cc)
 add_library(agnav::agent ALIAS agnav_agent)
-target_link_libraries(agnav_agent PUBLIC agnav::sim agnav::render agnav::nav agnav::store agnav::base
-  PRIVATE CURL::libcurl ${OPENCV_IMGCODECS} ${OPENCV_IMGPROC} ${OPENCV_CORE})
+target_link_libraries(agnav_agent PUBLIC agnav::vlm agnav::sim agnav::render agnav::nav agnav::store
+  agnav::base PRIVATE ${OPENCV_IMGCODECS} ${OPENCV_IMGPROC} ${OPENCV_CORE})
 target_include_directories(agnav_agent SYSTEM PRIVATE /usr/include/opencv4)
 target_include_directories(agnav_agent PRIVATE ${CMAKE_BINARY_DIR}/generated)

@@ -6,12 +6,13 @@
 #include <deque>
 #include <map>
 
-#include "agent/answer.h"
 #include "agent/images.h"
+#include "agent/policies.h"
 #include "base/base64.h"
 #include "base/clock.h"
 #include "base/json.h"
 #include "nav/motion.h"
+#include "vlm/answer.h"
 
 namespace agnav::agent {
 
@@ -362,7 +363,7 @@ ToolOutcome Invalid(const std::string& error) { return ToolOutcome{{{"error", er
 class EpisodeRun {
  public:
   EpisodeRun(const nav::NavQuery& query, const store::Episode& ep, const HarnessConfig& c,
-             Policy* policy, render::Renderer* renderer, const StepSink& sink)
+             vlm::Policy* policy, render::Renderer* renderer, const StepSink& sink)
       : query_(query), ep_(ep), c_(c), policy_(policy), renderer_(renderer), sink_(sink) {
     for (const auto& g : ep.goals) goals_.push_back(g.position);
   }
@@ -408,7 +409,7 @@ class EpisodeRun {
     rec.episode_id = ep_.episode_id;
     rec.step = step;
     rec.pose_before = PoseJson(pose_);
-    ChatRequest req;
+    vlm::ChatRequest req;
     req.tools = tools_;
     req.messages.push_back({{"role", "system"}, {"content", system_prompt_}});
     ASSIGN_OR_RETURN(Json content, StepContent());
@@ -514,10 +515,19 @@ class EpisodeRun {
   }
 
   // One policy turn: its answer, and every tool call of it answered.
-  Status Turn(ChatRequest* req, store::StepRecord* rec) {
-    EpisodeView view{&ep_, &query_, &pose_, &obs_, &c_.sim.rig, now_.step, now_.turn, &candidates_};
+  Status Turn(vlm::ChatRequest* req, store::StepRecord* rec) {
+    EpisodeView view;
+    view.episode_id = ep_.episode_id;
+    view.step = now_.step;
+    view.turn = now_.turn;
+    view.episode = &ep_;
+    view.query = &query_;
+    view.pose = &pose_;
+    view.observation = &obs_;
+    view.rig = &c_.sim.rig;
+    view.candidates = &candidates_;
     Stopwatch policy_time;
-    ASSIGN_OR_RETURN(PolicyReply reply, policy_->Respond(*req, view));
+    ASSIGN_OR_RETURN(vlm::PolicyReply reply, policy_->Respond(*req, view));
     out_.timings.policy_s += policy_time.Seconds();
     rec->vlm_calls.push_back({{"turn", now_.turn},
                               {"cache_key", reply.cache_key},
@@ -526,29 +536,29 @@ class EpisodeRun {
                               {"attempts", reply.attempts},
                               {"cached", reply.cached}});
     // Any policy's message is judged as a server's is (a cache may hold anything).
-    if (Status shape = CheckAssistantMessage(reply.message); !shape.ok()) {
+    if (Status shape = vlm::CheckAssistantMessage(reply.message); !shape.ok()) {
       return shape.WithContext("episode " + std::to_string(ep_.episode_id) + " step " +
                                std::to_string(now_.step) + " turn " + std::to_string(now_.turn) +
                                ": the policy's answer");
     }
-    const std::vector<ToolCallItem> calls = ReadToolCalls(
+    const std::vector<vlm::ToolCallItem> calls = vlm::ReadToolCalls(
         reply.message, "call_" + std::to_string(now_.step) + "_" + std::to_string(now_.turn));
     // In a shape the provider takes back (a null content without calls is
     // refused on the next turn, and a cached answer would make it stick).
-    req->messages.push_back(EchoedMessage(reply.message, calls));
+    req->messages.push_back(vlm::EchoedMessage(reply.message, calls));
     if (calls.empty()) {
       // Reasoning models that spend the completion budget end with "length".
       if (reply.usage.is_object() && reply.usage.value("finish_reason", Json()) == "length") {
         Count(&out_.counters, "truncated_answers");
       }
-      if (IsEmptyAnswer(reply.message)) Count(&out_.counters, "empty_answers");
+      if (vlm::IsEmptyAnswer(reply.message)) Count(&out_.counters, "empty_answers");
       Count(&out_.counters, "reminders");
       req->messages.push_back({{"role", "user"}, {"content", reminder_}});
       return Status::Ok();
     }
     Timed tools_time(&out_.timings.tools_s);
     now_.recalled = Json::array();
-    for (const ToolCallItem& call : calls) {
+    for (const vlm::ToolCallItem& call : calls) {
       ToolOutcome o = Execute(call);
       const std::string& name = call.name;
       Count(&out_.counters, "calls_" + (name.empty() ? std::string("unnamed") : name));
@@ -563,13 +573,13 @@ class EpisodeRun {
           {{"role", "tool"}, {"tool_call_id", call.id}, {"content", DumpJson(o.result)}});
     }
     // Calls past the cap are answered as refused, not asked for again (and paid for again).
-    if (const size_t refused = RefusedToolCalls(reply.message); refused > 0) {
+    if (const size_t refused = vlm::RefusedToolCalls(reply.message); refused > 0) {
       Count(&out_.counters, "refused_calls", static_cast<int>(refused));
       now_.recalled.push_back(
           TextPart(std::to_string(refused) +
                    " more tool calls of your last answer were not run: too many "
                    "calls in one turn (at most " +
-                   std::to_string(kMaxToolCallsPerAnswer) + ")."));
+                   std::to_string(vlm::kMaxToolCallsPerAnswer) + ")."));
     }
     if (!now_.recalled.empty()) {
       req->messages.push_back({{"role", "user"}, {"content", now_.recalled}});
@@ -578,7 +588,7 @@ class EpisodeRun {
   }
 
   // One tool call, through the table of handlers.
-  ToolOutcome Execute(const ToolCallItem& call) {
+  ToolOutcome Execute(const vlm::ToolCallItem& call) {
     static const std::map<std::string, Handler> kHandlers = {
         {"query_depth", &EpisodeRun::QueryDepthTool},
         {"recall", &EpisodeRun::RecallTool},
@@ -727,7 +737,7 @@ class EpisodeRun {
   const nav::NavQuery& query_;
   const store::Episode& ep_;
   const HarnessConfig& c_;
-  Policy* policy_;
+  vlm::Policy* policy_;
   render::Renderer* renderer_;
   const StepSink& sink_;
   std::vector<Vec3> goals_;
@@ -750,8 +760,9 @@ class EpisodeRun {
 }  // namespace
 
 Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::NavQuery& query,
-                                 const store::Episode& ep, const HarnessConfig& c, Policy* policy,
-                                 render::Renderer* renderer, const StepSink& sink) {
+                                 const store::Episode& ep, const HarnessConfig& c,
+                                 vlm::Policy* policy, render::Renderer* renderer,
+                                 const StepSink& sink) {
   Pose start{ep.start_position, nav::YawFromQuaternion(ep.start_rotation)};
   auto snapped = session.Snap(query, start, c.sim.max_snap_m);
   if (!snapped.ok())

@@ -12,7 +12,6 @@
 #include <memory>
 #include <string>
 
-#include "agent/policy.h"
 #include "agent/prompt.h"
 #include "agent/tools.h"
 #include "base/config.h"
@@ -22,6 +21,7 @@
 #include "sim/scene_session.h"
 #include "store/dataset.h"
 #include "store/run_store.h"
+#include "vlm/policy.h"
 
 namespace agnav::agent {
 
@@ -128,7 +128,8 @@ using StepSink = std::function<Status(const store::StepRecord&)>;
 // from the policy or the sink ends the episode with that error.
 Result<EpisodeResult> RunEpisode(const sim::SceneSession& session, const nav::NavQuery& query,
                                  const store::Episode& episode, const HarnessConfig& config,
-                                 Policy* policy, render::Renderer* renderer, const StepSink& sink);
+                                 vlm::Policy* policy, render::Renderer* renderer,
+                                 const StepSink& sink);
 
 // The tool schemas sent to the model (OpenAI "tools" array).
 Json ToolSchemas(const HarnessConfig& config);

@@ -1,8 +1,8 @@
-// The scripted policies: random and oracle.
+// The scripted policies: random and oracle (agent/policies.h).
 #include <algorithm>
 #include <cmath>
 
-#include "agent/policy.h"
+#include "agent/policies.h"
 #include "agent/tools.h"
 #include "base/sha256.h"
 #include "nav/motion.h"
@@ -16,8 +16,8 @@ Json ToolCall(const std::string& name, const Json& arguments) {
               {"function", {{"name", name}, {"arguments", arguments.dump()}}}};
 }
 
-PolicyReply Reply(std::vector<Json> calls, const EpisodeView& v) {
-  PolicyReply r;
+vlm::PolicyReply Reply(std::vector<Json> calls, const EpisodeView& v) {
+  vlm::PolicyReply r;
   Json tc = Json::array();
   for (size_t i = 0; i < calls.size(); ++i) {
     calls[i]["id"] =
@@ -29,7 +29,7 @@ PolicyReply Reply(std::vector<Json> calls, const EpisodeView& v) {
 }
 
 // True when the request offers move_to_candidate (harness.action: candidates).
-bool CandidateMode(const ChatRequest& request, const EpisodeView& v) {
+bool CandidateMode(const vlm::ChatRequest& request, const EpisodeView& v) {
   if (v.candidates == nullptr) return false;
   for (const Json& t : request.tools) {
     if (t.contains("function") && t["function"].value("name", "") == "move_to_candidate")
@@ -49,11 +49,12 @@ double Uniform01(uint64_t seed, int64_t episode, int step, int turn, int draw) {
   return (z >> 11) * (1.0 / 9007199254740992.0);
 }
 
-class RandomPolicy : public Policy {
+class RandomPolicy : public HarnessPolicy {
  public:
   RandomPolicy(uint64_t seed, double p_stop) : seed_(seed), p_stop_(p_stop) {}
   std::string name() const override { return "random"; }
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
+  Result<vlm::PolicyReply> RespondTo(const vlm::ChatRequest& request,
+                                     const EpisodeView& v) override {
     const int64_t id = v.episode->episode_id;
     if (v.turn == 0 && Uniform01(seed_, id, v.step, 0, 0) < p_stop_) {
       return Reply({ToolCall("stop", Json::object())}, v);
@@ -78,12 +79,13 @@ class RandomPolicy : public Policy {
   double p_stop_;
 };
 
-class OraclePolicy : public Policy {
+class OraclePolicy : public HarnessPolicy {
  public:
   explicit OraclePolicy(const OracleOptions& o) : o_(o) {}
   std::string name() const override { return "oracle"; }
 
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
+  Result<vlm::PolicyReply> RespondTo(const vlm::ChatRequest& request,
+                                     const EpisodeView& v) override {
     if (CandidateMode(request, v)) return PickCandidate(v);
     if (v.turn == 0) return Plan(v);
     // The last tool message answers our query_depth (turn 1) or move_to (later turns).
@@ -104,7 +106,7 @@ class OraclePolicy : public Policy {
       return Reply({ToolCall("stop", Json::object())}, v);  // nothing in view gets closer
     }
     if (next_ >= candidates_.size()) {
-      PolicyReply r;
+      vlm::PolicyReply r;
       r.message = {{"role", "assistant"}, {"content", "No safe target in view."}};
       return r;
     }
@@ -121,7 +123,7 @@ class OraclePolicy : public Policy {
 
   // With candidates: the one whose landing (simulated, sliding included) is
   // geodesically nearest the goal, if it gets closer; else stop.
-  Result<PolicyReply> PickCandidate(const EpisodeView& v) {
+  Result<vlm::PolicyReply> PickCandidate(const EpisodeView& v) {
     std::vector<Vec3> goals;
     for (const auto& g : v.episode->goals) goals.push_back(g.position);
     nav::GeodesicPath path = v.query->Geodesic(v.pose->position, goals);
@@ -144,7 +146,7 @@ class OraclePolicy : public Policy {
     return Reply({ToolCall("move_to_candidate", {{"candidate", best}})}, v);
   }
 
-  Result<PolicyReply> Plan(const EpisodeView& v) {
+  Result<vlm::PolicyReply> Plan(const EpisodeView& v) {
     candidates_.clear();
     std::vector<Vec3> goals;
     for (const auto& g : v.episode->goals) goals.push_back(g.position);
@@ -217,7 +219,7 @@ class OraclePolicy : public Policy {
       return Reply({ToolCall("stop", Json::object())}, v);  // nothing in view gets closer
     }
     if (points.empty()) {
-      PolicyReply r;
+      vlm::PolicyReply r;
       r.message = {{"role", "assistant"}, {"content", "The path is out of view."}};
       return r;
     }
@@ -258,11 +260,21 @@ class OraclePolicy : public Policy {
 
 }  // namespace
 
-std::unique_ptr<Policy> NewRandomPolicy(uint64_t seed, double stop_probability) {
+Result<vlm::PolicyReply> HarnessPolicy::Respond(const vlm::ChatRequest& request,
+                                                const vlm::AskedAt& at) {
+  const auto* view = dynamic_cast<const EpisodeView*>(&at);
+  if (view == nullptr) {
+    return Status::InvalidArgument(at.Describe() + ": the " + name() +
+                                   " policy answers the harness only (it reads its EpisodeView)");
+  }
+  return RespondTo(request, *view);
+}
+
+std::unique_ptr<vlm::Policy> NewRandomPolicy(uint64_t seed, double stop_probability) {
   return std::make_unique<RandomPolicy>(seed, stop_probability);
 }
 
-std::unique_ptr<Policy> NewOraclePolicy(const OracleOptions& options) {
+std::unique_ptr<vlm::Policy> NewOraclePolicy(const OracleOptions& options) {
   return std::make_unique<OraclePolicy>(options);
 }
 

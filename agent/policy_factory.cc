@@ -1,6 +1,7 @@
 #include "agent/policy_factory.h"
 
-#include "agent/batch.h"
+#include "agent/policies.h"
+#include "vlm/batch.h"
 
 namespace agnav::agent {
 
@@ -31,30 +32,30 @@ Result<PolicyConfig> PolicyConfig::FromConfig(ConfigReader* r) {
       RETURN_IF_ERROR(r->Get("oracle_stop_m", &p.oracle_stop_m));
       break;
     case PolicyType::kOpenAi:
-      ASSIGN_OR_RETURN(p.openai, OpenAiOptions::FromConfig(r));
+      ASSIGN_OR_RETURN(p.openai, vlm::OpenAiOptions::FromConfig(r));
       break;
   }
   return p;
 }
 
-Result<std::unique_ptr<Policy>> PolicyConfig::Make(const ToolConfig& tools,
-                                                   const OpenAiHooks& hooks,
-                                                   std::shared_ptr<store::ResponseCache> cache,
-                                                   CacheMode mode) const {
+Result<std::unique_ptr<vlm::Policy>> PolicyConfig::Make(const ToolConfig& tools,
+                                                        const vlm::OpenAiHooks& hooks,
+                                                        std::shared_ptr<store::ResponseCache> cache,
+                                                        vlm::CacheMode mode) const {
   if (type == PolicyType::kRandom) return NewRandomPolicy(seed, stop_probability);
   if (type == PolicyType::kOpenAi) {
-    std::unique_ptr<Policy> inner;
-    if (mode != CacheMode::kReplay && openai.mode == PolicyMode::kBatch) {
+    std::unique_ptr<vlm::Policy> inner;
+    if (mode != vlm::CacheMode::kReplay && openai.mode == vlm::PolicyMode::kBatch) {
       if (!hooks.batch) {
         return Status::InvalidArgument(
             "policy.mode: batch runs under `agnav run` (its rounds are the run's)");
       }
-      inner = NewBatchPolicy(openai, hooks.batch);
-    } else if (mode != CacheMode::kReplay) {
-      ASSIGN_OR_RETURN(inner, NewOpenAiPolicy(openai, hooks));
+      inner = vlm::NewBatchPolicy(openai, hooks.batch);
+    } else if (mode != vlm::CacheMode::kReplay) {
+      ASSIGN_OR_RETURN(inner, vlm::NewOpenAiPolicy(openai, hooks));
     }
-    if (mode == CacheMode::kOff) return inner;
-    return NewCachedPolicy(std::move(inner), openai, std::move(cache), mode);
+    if (mode == vlm::CacheMode::kOff) return inner;
+    return vlm::NewCachedPolicy(std::move(inner), openai, std::move(cache), mode);
   }
   OracleOptions o;
   o.stop_m = oracle_stop_m;

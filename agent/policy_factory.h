@@ -7,12 +7,12 @@
 
 #include <memory>
 
-#include "agent/cached_policy.h"
-#include "agent/openai_policy.h"
-#include "agent/policy.h"
 #include "agent/tools.h"
 #include "base/config.h"
 #include "base/status.h"
+#include "vlm/cached_policy.h"
+#include "vlm/openai_policy.h"
+#include "vlm/policy.h"
 
 namespace agnav::agent {
 
@@ -28,16 +28,16 @@ struct PolicyConfig {
   uint64_t seed = 0;              // random
   double stop_probability = 0.1;  // random: per decision step
   double oracle_stop_m = 1.5;     // oracle
-  OpenAiOptions openai;           // openai: the other keys of `policy`
+  vlm::OpenAiOptions openai;      // openai: the other keys of `policy`
 
   Json ToJson() const;  // the keys of `type` only
   static Result<PolicyConfig> FromConfig(ConfigReader* reader);
   // A fresh policy for one episode. openai policies share hooks.limiter and,
   // unless `mode` is off, go through `cache` (replay needs no API key); in
-  // policy.mode batch they ask hooks.batch (agent/batch.h).
-  Result<std::unique_ptr<Policy>> Make(const ToolConfig& tools, const OpenAiHooks& hooks,
-                                       std::shared_ptr<store::ResponseCache> cache,
-                                       CacheMode mode) const;
+  // policy.mode batch they ask hooks.batch (vlm/batch.h).
+  Result<std::unique_ptr<vlm::Policy>> Make(const ToolConfig& tools, const vlm::OpenAiHooks& hooks,
+                                            std::shared_ptr<store::ResponseCache> cache,
+                                            vlm::CacheMode mode) const;
 };
 
 }  // namespace agnav::agent

@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <regex>
 
-#include "agent/http.h"
 #include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
@@ -12,14 +11,15 @@
 #include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "store/run_store.h"
+#include "vlm/http.h"
 
 namespace agnav::bench {
 namespace {
 
 // The scripted model: a pure function of the request, answered at once.
-class ScriptedModel : public agent::HttpTransport {
+class ScriptedModel : public vlm::HttpTransport {
  public:
-  Result<agent::HttpResponse> Post(const agent::HttpRequest& request) override {
+  Result<vlm::HttpResponse> Post(const vlm::HttpRequest& request) override {
     ++requests_;
     const Json body = Json::parse(request.body, nullptr, false);
     if (!body.is_object()) return Status::InvalidArgument("bench replay: request is not JSON");
@@ -71,7 +71,7 @@ class ScriptedModel : public agent::HttpTransport {
         {"object", "chat.completion"},
         {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}},
         {"usage", {{"prompt_tokens", 2000}, {"completion_tokens", 40}}}};
-    agent::HttpResponse r;
+    vlm::HttpResponse r;
     r.status = 200;
     r.body = reply.dump();
     return r;
@@ -134,7 +134,7 @@ Result<Json> BenchReplay(const BenchReplayOptions& o) {
     std::filesystem::remove_all(dir, ec);
   };
   auto model = std::make_shared<ScriptedModel>();
-  agent::OpenAiHooks hooks;
+  vlm::OpenAiHooks hooks;
   hooks.transport = model;
   fresh(work + "/runs");
   for (const char* suffix : {"", "-wal", "-shm"}) {

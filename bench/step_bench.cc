@@ -2,33 +2,34 @@
 
 #include <filesystem>
 
-#include "agent/cached_policy.h"
 #include "agent/harness.h"
+#include "agent/policies.h"
 #include "base/clock.h"
 #include "ingest/ingest.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
+#include "vlm/cached_policy.h"
 
 namespace agnav::bench {
 namespace {
 
 // Times the policy it wraps (the oracle), so the cached policy around it
 // is measured without it: the cache's own time is the outer time less this.
-class TimedPolicy : public agent::Policy {
+class TimedPolicy : public vlm::Policy {
  public:
-  TimedPolicy(std::unique_ptr<agent::Policy> inner, double* seconds)
+  TimedPolicy(std::unique_ptr<vlm::Policy> inner, double* seconds)
       : inner_(std::move(inner)), seconds_(seconds) {}
   std::string name() const override { return inner_->name(); }
-  Result<agent::PolicyReply> Respond(const agent::ChatRequest& request,
-                                     const agent::EpisodeView& view) override {
+  Result<vlm::PolicyReply> Respond(const vlm::ChatRequest& request,
+                                   const vlm::AskedAt& at) override {
     Stopwatch w;
-    auto reply = inner_->Respond(request, view);
+    auto reply = inner_->Respond(request, at);
     *seconds_ += w.Seconds();
     return reply;
   }
 
  private:
-  std::unique_ptr<agent::Policy> inner_;
+  std::unique_ptr<vlm::Policy> inner_;
   double* seconds_;
 };
 
@@ -71,12 +72,12 @@ Result<Json> BenchStep(const BenchStepOptions& o) {
     oo.tools = hc.tools;
     // The read-write cache an openai run has (every call a miss: the
     // envelope, the lookup and the write of the entry with its images).
-    agent::OpenAiOptions bench_model;
+    vlm::OpenAiOptions bench_model;
     bench_model.model = "bench";
     double oracle_s = 0;
     auto policy =
-        agent::NewCachedPolicy(std::make_unique<TimedPolicy>(agent::NewOraclePolicy(oo), &oracle_s),
-                               bench_model, cache, agent::CacheMode::kReadWrite);
+        vlm::NewCachedPolicy(std::make_unique<TimedPolicy>(agent::NewOraclePolicy(oo), &oracle_s),
+                             bench_model, cache, vlm::CacheMode::kReadWrite);
     ASSIGN_OR_RETURN(
         agent::EpisodeResult r,
         agent::RunEpisode(*session, *query, ep, hc, policy.get(), &renderer,

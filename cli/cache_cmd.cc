@@ -1,8 +1,8 @@
 // agnav cache stats FILE | show FILE KEY | verify FILE | salvage FILE OUT
 #include <cstdio>
 
-#include "agent/cached_policy.h"
 #include "cli/command.h"
+#include "vlm/cached_policy.h"
 
 namespace agnav::cli {
 
@@ -30,7 +30,7 @@ void AddCacheCommands(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
     ASSIGN_OR_RETURN(auto c, store::ResponseCache::Open(*path, /*create=*/false));
     ASSIGN_OR_RETURN(auto entry, c->Get(*key, /*peek=*/true));
     if (!entry) return Status::NotFound(*path + ": no entry " + *key);
-    ASSIGN_OR_RETURN(Json request, agent::RequestAsSent(entry->envelope, c.get()));
+    ASSIGN_OR_RETURN(Json request, vlm::RequestAsSent(entry->envelope, c.get()));
     Json j = {{"key", *key},
               {"request", request},
               {"response", Json::parse(entry->response, nullptr, false)},

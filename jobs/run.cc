@@ -11,7 +11,6 @@
 #include <set>
 #include <thread>
 
-#include "agent/batch.h"
 #include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
@@ -29,6 +28,7 @@
 #include "report/rescore.h"
 #include "sim/episode_facts.h"
 #include "store/run_store.h"
+#include "vlm/batch.h"
 
 namespace agnav::jobs {
 
@@ -129,7 +129,7 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   }
   ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
-  RETURN_IF_ERROR(cache.GetEnum<agent::CacheMode>("mode", agent::kCacheModes, &c.cache_mode));
+  RETURN_IF_ERROR(cache.GetEnum<vlm::CacheMode>("mode", vlm::kCacheModes, &c.cache_mode));
   RETURN_IF_ERROR(cache.Finish());
   ASSIGN_OR_RETURN(ConfigReader nav_section, r.Child("nav"));
   ASSIGN_OR_RETURN(c.nav, nav::NavQueryOptions::FromConfig(&nav_section));
@@ -277,17 +277,17 @@ Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
 
 // The rate limiter of this process: the run's limits split over its
 // shards (policy.limits_per: run), or the process's own.
-std::shared_ptr<agent::RateLimiter> ShardLimiter(const agent::OpenAiOptions& o, const Shard& shard,
-                                                 const agent::OpenAiHooks& hooks) {
-  const double share = o.limits_per == agent::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
+std::shared_ptr<vlm::RateLimiter> ShardLimiter(const vlm::OpenAiOptions& o, const Shard& shard,
+                                               const vlm::OpenAiHooks& hooks) {
+  const double share = o.limits_per == vlm::LimitsPer::kRun ? 1.0 / shard.count : 1.0;
   if (share < 1 && (o.requests_per_minute > 0 || o.tokens_per_minute > 0)) {
     log::Info(
         "shard {}: {:g} requests and {:g} tokens a minute, 1/{} of the run's limits "
         "(policy.limits_per: run)",
         shard.ToString(), o.requests_per_minute * share, o.tokens_per_minute * share, shard.count);
   }
-  return std::make_shared<agent::RateLimiter>(
-      o.requests_per_minute * share, o.tokens_per_minute * share, hooks.sleep, hooks.clock);
+  return std::make_shared<vlm::RateLimiter>(o.requests_per_minute * share,
+                                            o.tokens_per_minute * share, hooks.sleep, hooks.clock);
 }
 
 Status RemoveStore(const std::string& path) {
@@ -337,7 +337,7 @@ void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
   plan->shard = shard;
   plan->store = dir + "/" + shard.StoreFileName();
   const bool cached =
-      c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != agent::CacheMode::kOff;
+      c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != vlm::CacheMode::kOff;
   plan->cache =
       !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
 }
@@ -399,7 +399,7 @@ namespace {
 // share one render pool, one scene cache and the rate limiter.
 class RunSession {
  public:
-  RunSession(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks)
+  RunSession(const RunConfig& c, bool show_progress, const vlm::OpenAiHooks& hooks)
       : c_(c), show_progress_(show_progress), shared_(hooks) {}
   // Batch mode: the rounds (perhaps the caller's) let go of the store first.
   ~RunSession() {
@@ -444,17 +444,17 @@ class RunSession {
     return Finish();
   }
 
-  // While the workers run: an outage of the provider (agent/endpoint.h) on
+  // While the workers run: an outage of the provider (vlm/endpoint.h) on
   // the progress line and in the store (`agnav status` shows it), cleared
   // when the provider answers again. Left in the store when the run ends
   // waiting (exit 7), so status says since when.
   void WatchProvider() {
     if (!shared_.gate) return;
-    agent::RequestGate::OutageState shown;
+    vlm::RequestGate::OutageState shown;
     std::unique_lock<std::mutex> lock(mu_);
     while (!workers_done_) {
       lock.unlock();
-      const agent::RequestGate::OutageState now = shared_.gate->outage();
+      const vlm::RequestGate::OutageState now = shared_.gate->outage();
       if (now.on != shown.on || now.probes != shown.probes) {
         const std::string text = now.on ? "waiting for the provider since " + now.since_utc + " (" +
                                               std::to_string(now.probes) + " probes)"
@@ -553,8 +553,8 @@ class RunSession {
     if (c_.policy.type == agent::PolicyType::kOpenAi) {
       if (!shared_.limiter) shared_.limiter = ShardLimiter(c_.policy.openai, shard, shared_);
       if (!shared_.gate) {
-        shared_.gate = std::make_shared<agent::RequestGate>(c_.policy.openai.Outage(),
-                                                            shared_.sleep, shared_.clock);
+        shared_.gate = std::make_shared<vlm::RequestGate>(c_.policy.openai.Outage(), shared_.sleep,
+                                                          shared_.clock);
       }
     }
     auto outer = shared_.cancelled;
@@ -569,23 +569,23 @@ class RunSession {
     ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(plan.store, c_.run_dir, c_.wait_for_lock,
                                                     [this] { return ShouldStop(); }));
     lock_.emplace(std::move(lock));
-    if (c_.policy.type == agent::PolicyType::kOpenAi && mode_ != agent::CacheMode::kOff) {
+    if (c_.policy.type == agent::PolicyType::kOpenAi && mode_ != vlm::CacheMode::kOff) {
       // A shard's own cache unless one is configured (merge combines them).
-      if (mode_ == agent::CacheMode::kReplay && !FileExists(plan.cache)) {
+      if (mode_ == vlm::CacheMode::kReplay && !FileExists(plan.cache)) {
         return Status::NotFound(c_.origin + ": cache.mode is replay but " + plan.cache +
                                 " does not exist");
       }
       ASSIGN_OR_RETURN(cache_, store::ResponseCache::Open(plan.cache, /*create=*/true));
     }
     const bool batch = c_.policy.type == agent::PolicyType::kOpenAi &&
-                       c_.policy.openai.mode == agent::PolicyMode::kBatch &&
-                       mode_ != agent::CacheMode::kReplay;
+                       c_.policy.openai.mode == vlm::PolicyMode::kBatch &&
+                       mode_ != vlm::CacheMode::kReplay;
     if (batch && !shared_.batch) {
-      agent::BatchHooks bh;
+      vlm::BatchHooks bh;
       bh.transport = shared_.transport;
       bh.sleep = shared_.sleep;
       bh.cancelled = shared_.cancelled;
-      ASSIGN_OR_RETURN(shared_.batch, agent::BatchRounds::Open(c_.policy.openai, bh));
+      ASSIGN_OR_RETURN(shared_.batch, vlm::BatchRounds::Open(c_.policy.openai, bh));
     }
     if (!batch) shared_.batch.reset();
     RETURN_IF_ERROR(c_.policy.Make(c_.harness.tools, shared_, cache_, mode_).status());
@@ -671,7 +671,7 @@ class RunSession {
     nav::Snap start = query->SnapPoint(ep.start_position);
     rec->info.update(sim::EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
     RETURN_IF_ERROR(stored(store_->BeginEpisode(ep.episode_id, rec->info)));
-    ASSIGN_OR_RETURN(std::unique_ptr<agent::Policy> policy,
+    ASSIGN_OR_RETURN(std::unique_ptr<vlm::Policy> policy,
                      c_.policy.Make(c_.harness.tools, shared_, cache_, mode_));
     Result<agent::EpisodeResult> result = agent::RunEpisode(
         *session, *query, ep, c_.harness, policy.get(), &renderer,
@@ -831,7 +831,7 @@ class RunSession {
     }
     summary_.aggregate = report::Aggregate(done);
     if (shared_.batch) {
-      const agent::BatchRounds::Stats b = shared_.batch->stats();
+      const vlm::BatchRounds::Stats b = shared_.batch->stats();
       summary_.batch_rounds = b.rounds;
       summary_.batch_requests = b.requests;
       summary_.batch_resumed = b.resumed;
@@ -842,10 +842,10 @@ class RunSession {
 
   const RunConfig& c_;
   const bool show_progress_;
-  agent::OpenAiHooks shared_;  // the caller's hooks, with the run's limiter, gate and stop
+  vlm::OpenAiHooks shared_;  // the caller's hooks, with the run's limiter, gate and stop
   RunSummary summary_;
   Selection selection_;
-  agent::CacheMode mode_ = agent::CacheMode::kOff;
+  vlm::CacheMode mode_ = vlm::CacheMode::kOff;
   std::shared_ptr<store::ResponseCache> cache_;
   std::optional<RunLock> lock_;
   std::string store_path_;
@@ -874,7 +874,7 @@ class RunSession {
 
 }  // namespace
 
-Result<RunSummary> Run(const RunConfig& c, bool show_progress, const agent::OpenAiHooks& hooks) {
+Result<RunSummary> Run(const RunConfig& c, bool show_progress, const vlm::OpenAiHooks& hooks) {
   RunSession session(c, show_progress, hooks);
   return session.Execute();
 }

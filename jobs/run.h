@@ -61,7 +61,7 @@ struct RunConfig {
   // up to jobs.max_parallel (memory-bounded: each episode in flight holds
   // its views and conversation). jobs.parallel: all (kAllParallel) keeps
   // every episode of the shard in flight: what policy.mode: batch wants, so
-  // that a round holds one request per unfinished episode (agent/batch.h).
+  // that a round holds one request per unfinished episode (vlm/batch.h).
   int parallel = 1;
   int max_parallel = 32;  // [1, 1024]
   int max_attempts = 3;
@@ -74,7 +74,7 @@ struct RunConfig {
   // <run_dir>/responses.sqlite). A run may be resumed or replayed from the
   // cache without becoming another run.
   std::string cache_path;
-  agent::CacheMode cache_mode = agent::CacheMode::kReadWrite;
+  vlm::CacheMode cache_mode = vlm::CacheMode::kReadWrite;
 
   // The run's identity, canonical: what changes results (split, episodes,
   // sim, harness, render, the policy's model and sampling, metrics). Its
@@ -152,7 +152,6 @@ struct RunSummary {
 // failed (retried on later starts up to max_attempts) and the run goes on.
 // A stop signal (base/stop_signal.h) ends it after the steps in flight are
 // committed, with RunSummary::stopped_by set.
-Result<RunSummary> Run(const RunConfig& config, bool progress,
-                       const agent::OpenAiHooks& hooks = {});
+Result<RunSummary> Run(const RunConfig& config, bool progress, const vlm::OpenAiHooks& hooks = {});
 
 }  // namespace agnav::jobs

@@ -1,6 +1,6 @@
 // The response cache: an ordinary SQLite file (schema in docs/formats.md,
 // "response cache") mapping a request key (SHA-256 of its canonical
-// envelope, agent/cached_policy.h) to the raw response, with its usage,
+// envelope, vlm/cached_policy.h) to the raw response, with its usage,
 // latency and attempts; images are stored once by content hash, so the full
 // request as sent can be shown again. A cache can be shared by runs and merged.
 //
@@ -60,8 +60,8 @@ struct CacheVerifyReport {
 // and whose key is the SHA-256 of its content (envelope, image bytes),
 // copied into a fresh cache.
 struct CacheSalvageReport {
-  int64_t entries = 0, images = 0;                  // copied
-  int64_t entries_lost = 0, images_lost = 0;        // unreadable or inconsistent
+  int64_t entries = 0, images = 0;            // copied
+  int64_t entries_lost = 0, images_lost = 0;  // unreadable or inconsistent
   Json ToJson() const;
 };
 

@@ -55,7 +55,7 @@ struct StepRecord {
   int actions = 0;                  // low-level actions this step (turns + forwards + stop)
 };
 
-// One batch of policy.mode: batch (agent/batch.h), as the run store keeps
+// One batch of policy.mode: batch (vlm/batch.h), as the run store keeps
 // it: written with state "intent" before the batch is created, then with
 // its id and each state the provider reports.
 struct BatchRecord {

@@ -52,15 +52,15 @@ find_library(TEST_STB_LIB stb REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 agnav_test(gl_reference_test SOURCES render/gl_reference_test.cc render/gl_reference.cc
   LIBS agnav::render agnav::ingest PkgConfig::OSMESA assimp::assimp ${TEST_STB_LIB})
-agnav_test(agent_test SOURCES agent/tools_test.cc agent/cache_test.cc agent/harness_test.cc
-  agent/tokens_test.cc
+agnav_test(agent_test SOURCES agent/tools_test.cc agent/harness_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
+agnav_test(vlm_test SOURCES vlm/cache_test.cc vlm/tokens_test.cc LIBS agnav::vlm)
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
-agnav_test(openai_test SOURCES agent/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(openai_test SOURCES vlm/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
-agnav_test(boundary_test SOURCES agent/boundary_test.cc agent/outage_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(boundary_test SOURCES vlm/boundary_test.cc vlm/outage_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Damaged stores, a full disk, an unwritable cache, against the fake server.
 agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
 # Runs killed with -9 and stopped with signals, against the fake server.

@@ -1,5 +1,5 @@
 #include "agent/harness.h"
-#include "agent/policy.h"
+#include "agent/policies.h"
 
 #include <stb/stb_image.h>
 
@@ -17,14 +17,15 @@ namespace {
 
 // A policy that answers from a script of (step, turn) -> assistant message,
 // and keeps every request it got.
-class ScriptedPolicy : public Policy {
+class ScriptedPolicy : public vlm::Policy {
  public:
   using Script = std::function<Json(int step, int turn)>;
   explicit ScriptedPolicy(Script s) : script_(std::move(s)) {}
   std::string name() const override { return "scripted"; }
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& v) override {
+  Result<vlm::PolicyReply> Respond(const vlm::ChatRequest& request,
+                                   const vlm::AskedAt& v) override {
     requests.push_back(request.messages);
-    PolicyReply r;
+    vlm::PolicyReply r;
     r.message = script_(v.step, v.turn);
     r.message["role"] = "assistant";
     return r;
@@ -140,9 +141,9 @@ TEST(HarnessTest, RecallReturnsTheImageOfThatNodeAndViewAfterTheToolMessages) {
   told.requests.clear();
   ASSERT_OK_R(RunEpisode(*session, **query, Walk(), with_history, &told, &renderer,
                          [](const store::StepRecord&) { return Status::Ok(); }));
-  EXPECT_NE(told.requests[1][1]["content"][0]["text"].get<std::string>().find(
-                "History: step 0: turned"),
-            std::string::npos);
+  EXPECT_NE(
+      told.requests[1][1]["content"][0]["text"].get<std::string>().find("History: step 0: turned"),
+      std::string::npos);
 
   // By default C_t holds the whole episode; with a smaller bound, an image
   // that left it is said to have left (not to be missing).
@@ -229,15 +230,15 @@ TEST(HarnessTest, CandidateActionExecutesThePickedCandidate) {
     return Calls({{"stop", Json::object()}});
   });
   // Keep what the harness offered at step 0 (the policy sees it in EpisodeView).
-  class Spy : public Policy {
+  class Spy : public HarnessPolicy {
    public:
-    Spy(Policy* inner, std::vector<Candidate>* out) : inner_(inner), out_(out) {}
+    Spy(vlm::Policy* inner, std::vector<Candidate>* out) : inner_(inner), out_(out) {}
     std::string name() const override { return "spy"; }
-    Result<PolicyReply> Respond(const ChatRequest& r, const EpisodeView& v) override {
+    Result<vlm::PolicyReply> RespondTo(const vlm::ChatRequest& r, const EpisodeView& v) override {
       if (v.step == 0) *out_ = *v.candidates;
       return inner_->Respond(r, v);
     }
-    Policy* inner_;
+    vlm::Policy* inner_;
     std::vector<Candidate>* out_;
   } spy(&policy, &offered);
   std::vector<store::StepRecord> steps;
@@ -329,7 +330,8 @@ TEST(HarnessTest, TheOracleClimbsAStaircaseThroughMoveTo) {
   EXPECT_GT(last[1].get<double>(), 0.9) << last.dump();  // up on the landing
   int moves = 0;
   for (const auto& s : recorded) {
-    for (const Json& call : s.tool_calls) moves += call["name"] == "move_to" && call["status"] == "ok";
+    for (const Json& call : s.tool_calls)
+      moves += call["name"] == "move_to" && call["status"] == "ok";
   }
   EXPECT_GE(moves, 2);
 }

@@ -12,8 +12,6 @@
 #include <set>
 #include <thread>
 
-#include "agent/batch.h"
-#include "agent/cached_policy.h"
 #include "base/clock.h"
 #include "base/sha256.h"
 #include "jobs/run.h"
@@ -25,6 +23,8 @@
 #include "tests/fake_openai.h"
 #include "tests/jobs/run_fixture.h"
 #include "tests/test_util.h"
+#include "vlm/batch.h"
+#include "vlm/cached_policy.h"
 
 namespace agnav {
 namespace {
@@ -73,7 +73,7 @@ class BatchTest : public jobs::RunTest {
            {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}}},
         {"jobs", {{"parallel", "all"}}}};
   }
-  static Result<jobs::RunSummary> RunRoot(const Json& root, const agent::OpenAiHooks& hooks = {}) {
+  static Result<jobs::RunSummary> RunRoot(const Json& root, const vlm::OpenAiHooks& hooks = {}) {
     ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::RunConfig::FromJson(root, "test.yaml"));
     return jobs::Run(c, false, hooks);
   }
@@ -324,13 +324,13 @@ TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
   Json root = Root(server, "split", "batch");
   root["policy"]["backoff_initial_s"] = 0.05;
   root["policy"]["backoff_max_s"] = 0.2;
-  agent::BatchHooks bh;
+  vlm::BatchHooks bh;
   bh.limits.max_lines = 7;
   auto c = jobs::RunConfig::FromJson(root, "test.yaml");
   ASSERT_OK_R(c);
-  auto rounds = agent::BatchRounds::Open(c->policy.openai, bh);
+  auto rounds = vlm::BatchRounds::Open(c->policy.openai, bh);
   ASSERT_OK_R(rounds);
-  agent::OpenAiHooks hooks;
+  vlm::OpenAiHooks hooks;
   hooks.batch = *rounds;
   auto r = RunRoot(root, hooks);
   ASSERT_OK_R(r);
@@ -344,7 +344,7 @@ TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
 
   // The fake keeps the real rules: an input file over the limits is
   // refused, and a line for another endpoint fails its batch.
-  agent::BatchApi api(c->policy.openai, "", {});
+  vlm::BatchApi api(c->policy.openai, "", {});
   auto line = [](const std::string& id, const char* url) {
     return Json{{"custom_id", id},
                 {"method", "POST"},
@@ -393,9 +393,9 @@ TEST(BatchLinesTest, MalformedResultLinesAreSkippedNotTrusted) {
       R"({"id":"r5","custom_id":"c","response":null,"error":{"code":"batch_expired","message":"late"}})"
       "\n"
       R"({"id":"r6","custom_id":"d","respo)";
-  std::map<std::string, agent::BatchLineResult> out;
+  std::map<std::string, vlm::BatchLineResult> out;
   int skipped = 0;
-  agent::ParseBatchResults(jsonl, &out, &skipped);
+  vlm::ParseBatchResults(jsonl, &out, &skipped);
   EXPECT_EQ(skipped, 3);
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(out["a"].status_code, 200);  // the first line of a custom_id wins
@@ -406,14 +406,14 @@ TEST(BatchLinesTest, MalformedResultLinesAreSkippedNotTrusted) {
   // Splitting keeps every request in order within the limits.
   std::vector<std::pair<std::string, Json>> requests;
   for (int i = 0; i < 5; ++i) requests.emplace_back("k" + std::to_string(i), Json{{"n", i}});
-  agent::BatchLimits limits;
+  vlm::BatchLimits limits;
   limits.max_lines = 2;
-  auto files = agent::SplitBatchInput(requests, limits);
+  auto files = vlm::SplitBatchInput(requests, limits);
   ASSERT_OK_R(files);
   ASSERT_EQ(files->size(), 3u);
   EXPECT_EQ((*files)[2][0].custom_id, "k4");
   limits.max_bytes = 10;
-  EXPECT_FALSE(agent::SplitBatchInput(requests, limits).ok());
+  EXPECT_FALSE(vlm::SplitBatchInput(requests, limits).ok());
 }
 
 TEST_F(BatchTest, AKilledRunPollsItsBatchInFlightAndPaysForNothingTwice) {

@@ -5,21 +5,21 @@
 #include <filesystem>
 #include <map>
 
-#include "agent/http.h"
 #include "base/file.h"
 #include "base/sha256.h"
 #include "review/html_report.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
 #include "tests/jobs/run_fixture.h"
+#include "vlm/http.h"
 
 namespace agnav::jobs {
 namespace {
 
 // A model that takes candidate 0 twice, then stops.
-class CandidateModel : public agent::HttpTransport {
+class CandidateModel : public vlm::HttpTransport {
  public:
-  Result<agent::HttpResponse> Post(const agent::HttpRequest& request) override {
+  Result<vlm::HttpResponse> Post(const vlm::HttpRequest& request) override {
     const Json body = Json::parse(request.body);
     int steps = 0;
     for (const Json& m : body["messages"]) {
@@ -39,7 +39,7 @@ class CandidateModel : public agent::HttpTransport {
          {{{"index", 0},
            {"message", {{"role", "assistant"}, {"content", nullptr}, {"tool_calls", {call}}}}}}},
         {"usage", {{"prompt_tokens", 10}, {"completion_tokens", 1}}}};
-    agent::HttpResponse r;
+    vlm::HttpResponse r;
     r.status = 200;
     r.body = reply.dump();
     return r;
@@ -64,7 +64,7 @@ int CompareRedrawnViews(const Json& root, const std::string& run_dir, const std:
   auto c = RunConfig::FromJson(root, "test.yaml");
   EXPECT_TRUE(c.ok()) << c.status().ToString();
   if (!c.ok()) return 0;
-  agent::OpenAiHooks hooks;
+  vlm::OpenAiHooks hooks;
   hooks.transport = std::make_shared<CandidateModel>();
   auto run = jobs::Run(*c, false, hooks);
   EXPECT_TRUE(run.ok()) << run.status().ToString();
@@ -149,11 +149,8 @@ TEST_F(RunTest, HtmlViewsFollowTheRunsOwnRenderAndHarnessOptions) {
   ::setenv("AGNAV_HTML_VIEWS_KEY", "none", 1);
   const std::string run_dir = *dir_ / "cand-options";
   Json root = CandidateRun(*dir_ / "ds", run_dir);
-  root["sim"] = {{"views", 3},
-                 {"width", 112},
-                 {"height", 96},
-                 {"hfov_deg", 100},
-                 {"camera_height_m", 1.4}};
+  root["sim"] = {
+      {"views", 3}, {"width", 112}, {"height", 96}, {"hfov_deg", 100}, {"camera_height_m", 1.4}};
   root["render"] = {{"headlight", true}, {"max_depth_m", 3.5}};
   root["harness"]["jpeg_quality"] = 55;
   root["harness"]["max_candidates"] = 3;

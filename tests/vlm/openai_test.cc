@@ -1,6 +1,6 @@
 // The openai policy against an OpenAI-compatible fake server on loopback
 // (cpp-httplib, started by the test), over real HTTP through libcurl.
-#include "agent/openai_policy.h"
+#include "vlm/openai_policy.h"
 
 #include <arpa/inet.h>
 #include <httplib.h>
@@ -28,7 +28,7 @@
 #include "tests/fake_openai.h"
 #include "tests/test_util.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 using testing::Call;
@@ -85,13 +85,11 @@ class OpenAiTest : public ::testing::Test {
     return h;
   }
   Result<PolicyReply> Ask(Policy* p) {
-    store::Episode ep;
-    ep.episode_id = 7;
-    EpisodeView view;
-    view.episode = &ep;
+    AskedAt at;
+    at.episode_id = 7;
     ChatRequest req;
     req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-    return p->Respond(req, view);
+    return p->Respond(req, at);
   }
   FakeServer server_;
   std::vector<double> sleeps_;
@@ -382,9 +380,9 @@ TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 // policy.request_deadline_s ends a request's own retries (here, of a
@@ -443,9 +441,9 @@ TEST_F(OpenAiTest, AHandshakeThatNeverFinishesIsCutAtTheConnectTimeout) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 // A server whose certificate fails verification (self-signed here) is a
@@ -482,4 +480,4 @@ TEST_F(OpenAiTest, ACertificateThatFailsVerificationIsARefusal) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -7,10 +7,10 @@
 #include <cstdio>
 #include <mutex>
 
-#include "agent/http.h"
 #include "base/redact.h"
+#include "vlm/http.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 void GlobalInit() {
@@ -191,4 +191,4 @@ std::string DescribeRequest(const HttpRequest& r) {
 
 std::unique_ptr<HttpTransport> NewCurlTransport() { return std::make_unique<CurlTransport>(); }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,9 +1,9 @@
-#include "agent/cached_policy.h"
+#include "vlm/cached_policy.h"
 
 #include "base/base64.h"
 #include "tests/test_util.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 ChatRequest WithImage(const std::string& bytes) {
@@ -95,4 +95,4 @@ TEST(CacheTest, EntriesCountHitsAndPeekDoesNot) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -10,7 +10,7 @@
 // header cannot put the key into a log, a store or a report.
 //
 // What a server answers becomes one of: an answer (validated before it is
-// cached or used, agent/answer.h); a per-request failure (retried when
+// cached or used, vlm/answer.h); a per-request failure (retried when
 // transient or malformed, then an error naming the episode, step and turn);
 // Refused, when the provider refuses every request of this config (401,
 // 403, 404, a 400 naming a request parameter), with the config key to fix;
@@ -26,13 +26,13 @@
 #include <optional>
 #include <string>
 
-#include "agent/answer.h"
-#include "agent/endpoint.h"
-#include "agent/http.h"
-#include "agent/policy.h"
 #include "base/config.h"
+#include "vlm/answer.h"
+#include "vlm/endpoint.h"
+#include "vlm/http.h"
+#include "vlm/policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 struct PriceTable {
   double input_per_mtok = 0;         // USD per million uncached prompt tokens
@@ -46,13 +46,13 @@ struct PriceTable {
 
 // `policy.mode`: online sends each request as it comes (Chat Completions);
 // batch sends the requests of every episode in flight together, in rounds
-// over the Batch API (agent/batch.h), at price.batch_discount. The same
+// over the Batch API (vlm/batch.h), at price.batch_discount. The same
 // request bodies and cache keys either way: a run may switch and resume.
 enum class PolicyMode { kOnline, kBatch };
 inline constexpr EnumName<PolicyMode> kPolicyModes[] = {{PolicyMode::kOnline, "online"},
                                                         {PolicyMode::kBatch, "batch"}};
 
-class BatchRounds;  // agent/batch.h
+class BatchRounds;  // vlm/batch.h
 
 // `policy.limits_per`: whose limits requests_per_minute / tokens_per_minute
 // are. kRun: the whole run's, so each of n shard processes takes 1/n of
@@ -88,7 +88,7 @@ struct OpenAiOptions {
   double backoff_initial_s = 0.5;  // then doubled, capped at backoff_max_s
   double backoff_max_s = 8;
   double max_retry_after_s = 120;  // server-requested delays beyond are capped
-  // An outage (agent/endpoint.h RequestGate) is waited out this long, every
+  // An outage (vlm/endpoint.h RequestGate) is waited out this long, every
   // request held and one probe at a time; then the run stops with exit 7
   // and resumes when rerun. Nothing is charged to an episode meanwhile.
   double outage_wait_s = 1800;     // [0, 604800]
@@ -186,4 +186,4 @@ struct ClientError {
 //   (Gemini's thinking budget, vLLM's tool parser and image limit).
 ClientError ClassifyClientError(int status, const std::string& body);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

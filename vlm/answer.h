@@ -12,7 +12,7 @@
 #include "base/config.h"
 #include "base/status.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 // The calls of one answer that are executed; the rest are answered as
 // refused (too many calls in one turn), not asked for again.
@@ -77,4 +77,4 @@ Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls);
 // (message.refusal), or an empty or null content.
 bool IsEmptyAnswer(const Json& message);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

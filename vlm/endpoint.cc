@@ -1,4 +1,4 @@
-#include "agent/endpoint.h"
+#include "vlm/endpoint.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 #include "base/clock.h"
 #include "base/log.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 double SteadySeconds() {
@@ -260,4 +260,4 @@ std::optional<double> ParseResetDuration(const std::string& text) {
   return total;
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -19,11 +19,11 @@
 #include <string>
 #include <vector>
 
-#include "agent/openai_policy.h"
-#include "agent/policy.h"
 #include "store/response_cache.h"
+#include "vlm/openai_policy.h"
+#include "vlm/policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 enum class CacheMode { kReadWrite, kReplay, kRefresh, kOff };
 inline constexpr EnumName<CacheMode> kCacheModes[] = {{CacheMode::kReadWrite, "read-write"},
@@ -53,4 +53,4 @@ std::unique_ptr<Policy> NewCachedPolicy(std::unique_ptr<Policy> inner, OpenAiOpt
                                         std::shared_ptr<store::ResponseCache> cache, CacheMode mode,
                                         int sample_index = 0);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

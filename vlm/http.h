@@ -14,7 +14,7 @@
 
 #include "base/status.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 struct HttpRequest {
   std::string method = "POST";  // POST (with body) or GET (body ignored)
@@ -57,4 +57,4 @@ class HttpTransport {
 
 std::unique_ptr<HttpTransport> NewCurlTransport();
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

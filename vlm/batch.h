@@ -1,11 +1,11 @@
 // policy.mode: batch: the requests of every episode in flight go to the
-// Batch API together, in rounds (agent/batch_api.h). Each episode runs on
+// Batch API together, in rounds (vlm/batch_api.h). Each episode runs on
 // its own thread as online; its policy's Respond blocks in BatchRounds::Ask
 // until its round ends. A round starts when every episode thread of the
 // run is either waiting in Ask or done, so it holds one request per
 // unfinished episode; the tool calls of the answers run on the episodes'
 // threads between rounds, as online. The cache decorator sits in front
-// (agent/cached_policy.h): a cache hit never reaches a batch, and the
+// (vlm/cached_policy.h): a cache hit never reaches a batch, and the
 // request bodies and keys are online mode's.
 //
 // Nothing is paid twice. Each batch is written to the run store (its
@@ -17,7 +17,7 @@
 // into the next round.
 //
 // A line's answer goes through online mode's checks: a 200 is validated
-// (agent/answer.h); 408/409/429/5xx, a malformed answer and a line the
+// (vlm/answer.h); 408/409/429/5xx, a malformed answer and a line the
 // batch did not reach go into the next round (the first two count as the
 // request's retries, policy.max_retries); a 4xx is the request's error, or
 // Refused (every request would get it: the run stops), or
@@ -38,12 +38,12 @@
 #include <thread>
 #include <vector>
 
-#include "agent/batch_api.h"
-#include "agent/openai_policy.h"
-#include "agent/policy.h"
 #include "store/run_store.h"
+#include "vlm/batch_api.h"
+#include "vlm/openai_policy.h"
+#include "vlm/policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 class BatchRounds {
  public:
@@ -113,4 +113,4 @@ class BatchRounds {
 std::unique_ptr<Policy> NewBatchPolicy(const OpenAiOptions& options,
                                        std::shared_ptr<BatchRounds> rounds);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,11 +1,11 @@
-// Request tokens as providers count them (agent/tokens.h).
-#include "agent/tokens.h"
+// Request tokens as providers count them (vlm/tokens.h).
+#include "vlm/tokens.h"
 
 #include <gtest/gtest.h>
 
 #include "base/base64.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 TEST(TokensTest, ImagesCostWhatOpenAiCountsNotTheirBase64Bytes) {
@@ -58,4 +58,4 @@ TEST(TokensTest, ARequestWithImagesIsEstimatedByItsTextAndItsImages) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,18 +1,18 @@
-#include "agent/batch.h"
+#include "vlm/batch.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <optional>
 #include <random>
 
-#include "agent/answer.h"
-#include "agent/cached_policy.h"
 #include "base/clock.h"
 #include "base/json.h"
 #include "base/log.h"
 #include "base/redact.h"
+#include "vlm/answer.h"
+#include "vlm/cached_policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 struct BatchRounds::Pending {
   std::string key, where;
@@ -420,12 +420,10 @@ class BatchPolicy : public Policy {
       : o_(std::move(o)), rounds_(std::move(rounds)) {}
   std::string name() const override { return "openai"; }
 
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
+  Result<PolicyReply> Respond(const ChatRequest& request, const AskedAt& at) override {
     // The cache's key names the request in the batch (custom_id).
     ASSIGN_OR_RETURN(CacheEnvelope env, MakeCacheEnvelope(o_, request, 0));
-    const std::string where = "episode " + std::to_string(view.episode->episode_id) + " step " +
-                              std::to_string(view.step) + " turn " + std::to_string(view.turn);
-    return rounds_->Ask(env.key, ChatCompletionBody(o_, request), where);
+    return rounds_->Ask(env.key, ChatCompletionBody(o_, request), at.Describe());
   }
 
  private:
@@ -440,4 +438,4 @@ std::unique_ptr<Policy> NewBatchPolicy(const OpenAiOptions& options,
   return std::make_unique<BatchPolicy>(options, std::move(rounds));
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

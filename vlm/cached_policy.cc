@@ -1,14 +1,14 @@
-#include "agent/cached_policy.h"
+#include "vlm/cached_policy.h"
 
 #include <cmath>
 
-#include "agent/answer.h"
 #include "base/base64.h"
 #include "base/json.h"
 #include "base/log.h"
 #include "base/sha256.h"
+#include "vlm/answer.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 namespace {
 
@@ -48,8 +48,8 @@ class CachedPolicy : public Policy {
         sample_(sample) {}
   std::string name() const override { return inner_ ? inner_->name() : "replay"; }
 
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
-    if (mode_ == CacheMode::kOff) return inner_->Respond(request, view);
+  Result<PolicyReply> Respond(const ChatRequest& request, const AskedAt& at) override {
+    if (mode_ == CacheMode::kOff) return inner_->Respond(request, at);
     ASSIGN_OR_RETURN(CacheEnvelope env, MakeCacheEnvelope(o_, request, sample_));
     if (mode_ != CacheMode::kRefresh) {
       auto hit = cache_->Get(env.key);
@@ -68,22 +68,18 @@ class CachedPolicy : public Policy {
           if (shape.ok()) return Hit(std::move(*message), **hit, env.key);
         }
         const std::string what =
-            cache_->path() + ": entry " + env.key + " (episode " +
-            std::to_string(view.episode->episode_id) + " step " + std::to_string(view.step) +
-            " turn " + std::to_string(view.turn) + "): the cached answer " +
+            cache_->path() + ": entry " + env.key + " (" + at.Describe() + "): the cached answer " +
             (hit.ok() ? "is malformed: " : "cannot be read: ") + shape.message();
         if (mode_ == CacheMode::kReplay) {
           return Status::InvalidArgument(what + "; replay cannot ask the model again");
         }
         log::Warn("{}; asking the model again", what);
       } else if (mode_ == CacheMode::kReplay) {
-        return Status::NotFound("replay: no cached response for episode " +
-                                std::to_string(view.episode->episode_id) + " step " +
-                                std::to_string(view.step) + " turn " + std::to_string(view.turn) +
-                                " (key " + env.key + ") in " + cache_->path());
+        return Status::NotFound("replay: no cached response for " + at.Describe() + " (key " +
+                                env.key + ") in " + cache_->path());
       }
     }
-    ASSIGN_OR_RETURN(PolicyReply reply, inner_->Respond(request, view));
+    ASSIGN_OR_RETURN(PolicyReply reply, inner_->Respond(request, at));
     store::CachedResponse e;
     e.key = env.key;
     e.envelope = env.json;
@@ -174,4 +170,4 @@ std::unique_ptr<Policy> NewCachedPolicy(std::unique_ptr<Policy> inner, OpenAiOpt
                                         mode, sample_index);
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

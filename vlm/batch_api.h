@@ -13,7 +13,7 @@
 // Authorization header only; every body passes through Redact.
 //
 // Thread safety: a BatchApi is used by one thread at a time (the rounds'
-// thread, agent/batch.h).
+// thread, vlm/batch.h).
 #pragma once
 
 #include <functional>
@@ -25,12 +25,12 @@
 #include <utility>
 #include <vector>
 
-#include "agent/http.h"
-#include "agent/openai_policy.h"
 #include "base/config.h"
 #include "base/status.h"
+#include "vlm/http.h"
+#include "vlm/openai_policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 // The endpoint every request line names (the batch's `endpoint`).
 inline constexpr const char* kBatchEndpoint = "/v1/chat/completions";
@@ -120,4 +120,4 @@ class BatchApi {
 // Reads a batch object; Corruption naming `what` when it is not one.
 Result<BatchInfo> ParseBatchInfo(const std::string& body, const std::string& what);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -12,15 +12,15 @@
 #include <mutex>
 #include <set>
 
-#include "agent/openai_policy.h"
 #include "base/json.h"
 #include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "store/run_store.h"
 #include "tests/fake_openai.h"
 #include "tests/test_util.h"
+#include "vlm/openai_policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 using testing::Call;
@@ -224,12 +224,9 @@ Result<std::unique_ptr<Policy>> NewPolicy(const FakeServer& server, OpenAiHooks 
 }
 
 Status Ask(Policy* p) {
-  store::Episode ep;
-  EpisodeView view;
-  view.episode = &ep;
   ChatRequest req;
   req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-  return p->Respond(req, view).status();
+  return p->Respond(req, AskedAt()).status();
 }
 
 // A 503's retry-after is waited for; a retry-after of 0 still leaves the
@@ -347,4 +344,4 @@ TEST_F(OutageTest, JitterIsPerRequestAndIndependent) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -17,7 +17,7 @@
 
 #include "base/status.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 // Requests- and tokens-per-minute limits as two token buckets, each
 // refilled continuously at its rate and holding at most about one second's
@@ -149,4 +149,4 @@ class RequestGate {
 // "20ms", "1h2m3.5s", or plain seconds "2.5"); nullopt when unreadable.
 std::optional<double> ParseResetDuration(const std::string& text);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,4 +1,4 @@
-#include "agent/batch_api.h"
+#include "vlm/batch_api.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 #include "base/log.h"
 #include "base/redact.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 Result<std::vector<std::vector<BatchLine>>> SplitBatchInput(
     const std::vector<std::pair<std::string, Json>>& requests, const BatchLimits& limits) {
@@ -243,4 +243,4 @@ Result<std::string> BatchApi::Download(const std::string& file_id, size_t max_by
   return std::move(response->body);
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,11 +1,11 @@
-#include "agent/tokens.h"
+#include "vlm/tokens.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "base/base64.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 int Be16(std::string_view b, size_t at) {
@@ -107,4 +107,4 @@ double EstimateRequestTokens(const Json& body, size_t body_bytes, int max_tokens
   return double(text_bytes) / 4 + image_tokens + max_tokens;
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,4 +1,4 @@
-#include "agent/openai_policy.h"
+#include "vlm/openai_policy.h"
 
 #include <algorithm>
 #include <atomic>
@@ -9,13 +9,13 @@
 #include <thread>
 #include <vector>
 
-#include "agent/tokens.h"
 #include "base/clock.h"
 #include "base/json.h"
 #include "base/log.h"
 #include "base/redact.h"
+#include "vlm/tokens.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 double PriceTable::Cost(int64_t prompt, int64_t cached, int64_t completion) const {
   return (double(prompt - cached) * input_per_mtok + double(cached) * cached_input_per_mtok +
@@ -226,7 +226,6 @@ void RegisterUrlSecrets(const std::string& url) {
     i = amp + 1;
   }
 }
-
 
 // What an error body says, in every shape providers send
 // (docs/providers.md): OpenAI's {"error": {message, type, param, code}};
@@ -512,7 +511,7 @@ class OpenAiPolicy : public Policy {
   }
   std::string name() const override { return "openai"; }
 
-  Result<PolicyReply> Respond(const ChatRequest& request, const EpisodeView& view) override {
+  Result<PolicyReply> Respond(const ChatRequest& request, const AskedAt& at) override {
     HttpRequest http;
     http.url = url_;
     const Json body = ChatCompletionBody(o_, request);
@@ -524,8 +523,7 @@ class OpenAiPolicy : public Policy {
     http.headers.emplace_back("Content-Type", "application/json");
     if (!key_.empty()) http.headers.emplace_back("Authorization", "Bearer " + key_);
     log::Debug("{}", DescribeRequest(http));
-    const std::string where = "episode " + std::to_string(view.episode->episode_id) + " step " +
-                              std::to_string(view.step) + " turn " + std::to_string(view.turn);
+    const std::string where = at.Describe();
     // For the limiter, the prompt as the provider counts it: text at 4 bytes
     // a token, images by their tiles (not their base64 bytes). The answer's
     // usage settles it, its completion included (taken then, into debt if
@@ -642,7 +640,7 @@ class OpenAiPolicy : public Policy {
 
  private:
   bool SleepUnlessStopped(double s) {
-    return agent::SleepUnlessStopped(hooks_.sleep, hooks_.cancelled, s);
+    return vlm::SleepUnlessStopped(hooks_.sleep, hooks_.cancelled, s);
   }
 
   // 0.5 s x 2^n capped, with up to 25% downward jitter (the OpenAI SDK's policy).
@@ -765,4 +763,4 @@ Result<std::unique_ptr<Policy>> NewOpenAiPolicy(const OpenAiOptions& options, Op
   return std::unique_ptr<Policy>(new OpenAiPolicy(options, std::move(key), std::move(hooks)));
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -16,10 +16,7 @@
 #include <set>
 #include <thread>
 
-#include "agent/answer.h"
 #include "agent/harness.h"
-#include "agent/openai_policy.h"
-#include "agent/tokens.h"
 #include "base/file.h"
 #include "base/json.h"
 #include "base/utf8.h"
@@ -31,8 +28,11 @@
 #include "store/sqlite.h"
 #include "tests/fake_openai.h"
 #include "tests/test_util.h"
+#include "vlm/answer.h"
+#include "vlm/openai_policy.h"
+#include "vlm/tokens.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 namespace fs = std::filesystem;
@@ -144,9 +144,9 @@ TEST_F(BoundaryTest, ShippedConfigsSendWhatTheirProvidersAccept) {
     if (f.path().extension() != ".yaml") continue;
     auto c = jobs::LoadRunConfig(f.path().string(), {});
     ASSERT_OK_R(c);
-    if (c->policy.type != PolicyType::kOpenAi) continue;
+    if (c->policy.type != agent::PolicyType::kOpenAi) continue;
     ChatRequest req;
-    req.tools = ToolSchemas(c->harness);
+    req.tools = agent::ToolSchemas(c->harness);
     req.messages = Json::array(
         {{{"role", "system"}, {"content", "s"}},
          {{"role", "user"},
@@ -180,7 +180,7 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
     if (f.path().extension() != ".yaml") continue;
     auto probe = jobs::LoadRunConfig(f.path().string(), {});
     ASSERT_OK_R(probe);
-    if (probe->policy.type != PolicyType::kOpenAi ||
+    if (probe->policy.type != agent::PolicyType::kOpenAi ||
         probe->policy.openai.model.rfind("gpt-5", 0) != 0) {
       continue;
     }
@@ -920,12 +920,9 @@ TEST_F(BoundaryTest, A429ResetHeaderHoldsOffEveryPolicyOfTheProcess) {
   o.api_key_env = "AGNAV_TEST_KEY";
   auto p = NewOpenAiPolicy(o, h);
   ASSERT_OK_R(p);
-  store::Episode ep;
-  EpisodeView view;
-  view.episode = &ep;
   ChatRequest req;
   req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-  ASSERT_OK_R((*p)->Respond(req, view));
+  ASSERT_OK_R((*p)->Respond(req, AskedAt()));
   EXPECT_DOUBLE_EQ(virtual_s_.load(), 7.0);  // the server's reset, not the 0.5 s backoff
   const double t = virtual_s_.load();
   h.limiter->HoldOff(3);
@@ -968,9 +965,9 @@ TEST(PendingCacheWriteTest, APaidAnswerIsKeptUntilItCanBeWritten) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm
 
-namespace agnav::agent {
+namespace agnav::vlm {
 namespace {
 
 // Requests a second over [from, to] of the server's arrival times.
@@ -1153,4 +1150,4 @@ TEST_F(BoundaryTest, TokensPerMinuteWithImagesUseTheLimit) {
 }
 
 }  // namespace
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -14,7 +14,7 @@
 
 #include "base/config.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 struct ImageSize {
   int width = 0, height = 0;  // pixels
@@ -34,4 +34,4 @@ int64_t ImageTokens(ImageSize size, const std::string& detail);
 // a request; the answer's usage settles the difference).
 double EstimateRequestTokens(const Json& body, size_t body_bytes, int max_tokens);
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

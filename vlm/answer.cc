@@ -1,11 +1,11 @@
-#include "agent/answer.h"
+#include "vlm/answer.h"
 
 #include <set>
 
 #include "base/json.h"
 #include "base/utf8.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 Status CheckAssistantMessage(const Json& m) {
   if (!m.is_object()) return Status::InvalidArgument("the message is not an object");
@@ -207,4 +207,4 @@ Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls) 
   return out;
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm
