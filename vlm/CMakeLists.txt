@@ -12,6 +12,6 @@
 # conversation, the tool schemas and where it is asked (vlm::AskedAt).
 find_package(CURL REQUIRED)
 add_library(agnav_vlm answer.cc batch.cc batch_api.cc cached_policy.cc endpoint.cc http_curl.cc
-  openai_policy.cc tokens.cc)
+  openai_errors.cc openai_options.cc openai_policy.cc openai_request.cc tokens.cc)
 add_library(agnav::vlm ALIAS agnav_vlm)
 target_link_libraries(agnav_vlm PUBLIC agnav::store agnav::base PRIVATE CURL::libcurl)

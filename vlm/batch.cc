@@ -11,6 +11,7 @@
 #include "base/redact.h"
 #include "vlm/answer.h"
 #include "vlm/cached_policy.h"
+#include "vlm/openai_errors.h"
 
 namespace agnav::vlm {
 

@@ -9,6 +9,7 @@
 #include "base/json.h"
 #include "base/log.h"
 #include "base/redact.h"
+#include "vlm/openai_errors.h"
 
 namespace agnav::vlm {
 

@@ -81,6 +81,89 @@ int OnProgress(void* abandon, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
   return f && f() ? 1 : 0;  // non-zero aborts the transfer
 }
 
+using SlistPtr = std::unique_ptr<curl_slist, SlistDeleter>;
+
+// The request's headers as libcurl takes them.
+Result<SlistPtr> HeaderList(const HttpRequest& r) {
+  curl_slist* list = nullptr;
+  for (const auto& [k, v] : r.headers) {
+    curl_slist* next = curl_slist_append(list, (k + ": " + v).c_str());
+    if (next == nullptr) {
+      curl_slist_free_all(list);
+      return Status::ResourceExhausted("curl_slist_append failed");
+    }
+    list = next;
+  }
+  return SlistPtr(list);
+}
+
+// Everything `c` needs to send `r`: the answer's body goes to *body, its
+// headers to out->headers. `r`, `headers`, `body` and `out` outlive the
+// transfer.
+void SetOptions(CURL* c, const HttpRequest& r, curl_slist* headers, Body* body, HttpResponse* out) {
+  curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
+  if (r.method == "GET") {
+    curl_easy_setopt(c, CURLOPT_HTTPGET, 1L);
+  } else {
+    curl_easy_setopt(c, CURLOPT_POST, 1L);
+    curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
+    curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
+  }
+  curl_easy_setopt(c, CURLOPT_HTTPHEADER, headers);
+  curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
+  // A server that accepts the connection and never finishes the handshake
+  // is an outage to probe, not a request to wait 600 s for.
+  if (r.connect_timeout_s > 0) {
+    curl_easy_setopt(c, CURLOPT_CONNECTTIMEOUT_MS,
+                     static_cast<long>(std::min(r.connect_timeout_s, r.timeout_s) * 1000));
+  }
+  curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
+  curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, OnBody);
+  curl_easy_setopt(c, CURLOPT_WRITEDATA, body);
+  if (r.max_response_bytes > 0) {
+    curl_easy_setopt(c, CURLOPT_MAXFILESIZE_LARGE, static_cast<curl_off_t>(r.max_response_bytes));
+  }
+  curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
+  curl_easy_setopt(c, CURLOPT_HEADERDATA, &out->headers);
+  curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // gzip/deflate if the server offers
+  if (r.abandon) {
+    curl_easy_setopt(c, CURLOPT_NOPROGRESS, 0L);
+    curl_easy_setopt(c, CURLOPT_XFERINFOFUNCTION, OnProgress);
+    curl_easy_setopt(c, CURLOPT_XFERINFODATA, &r.abandon);
+  }
+}
+
+// What a transfer that ended with `rc` after `latency_s` means (`shown`
+// names the request; `over`: the body outgrew r.max_response_bytes): OK
+// when an HTTP answer of any status came.
+Status TransferStatus(CURLcode rc, const HttpRequest& r, const std::string& shown, bool over,
+                      double latency_s) {
+  if (rc == CURLE_OPERATION_TIMEDOUT) {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf),
+                  ": no complete answer within %.1f s (timeout_s %g, connect_timeout_s %g)",
+                  latency_s, r.timeout_s, r.connect_timeout_s);
+    return Status::DeadlineExceeded(shown + buf);
+  }
+  if (over || rc == CURLE_FILESIZE_EXCEEDED) {
+    char mb[32];
+    std::snprintf(mb, sizeof(mb), "%g", double(r.max_response_bytes) / (1 << 20));
+    return Status::Corruption(shown + ": the answer is larger than " + mb +
+                              " MB (policy.max_response_mb); it was not read further");
+  }
+  if (rc == CURLE_ABORTED_BY_CALLBACK) {
+    return Status::Cancelled(shown + ": abandoned (stop signal)");
+  }
+  if (Refusal(rc)) {
+    return Status::Refused(shown + ": " + curl_easy_strerror(rc) + " (" +
+                           std::to_string(static_cast<int>(rc)) + ")");
+  }
+  if (rc != CURLE_OK) {
+    return Status::Unavailable(shown + ": " + curl_easy_strerror(rc));
+  }
+  return Status::Ok();
+}
+
 class CurlTransport : public HttpTransport {
  public:
   CurlTransport() {
@@ -92,77 +175,15 @@ class CurlTransport : public HttpTransport {
     if (!curl_) return Status::Internal("cannot create a libcurl handle");
     CURL* c = curl_.get();
     curl_easy_reset(c);
-    curl_slist* list = nullptr;
-    for (const auto& [k, v] : r.headers) {
-      curl_slist* next = curl_slist_append(list, (k + ": " + v).c_str());
-      if (next == nullptr) {
-        curl_slist_free_all(list);
-        return Status::ResourceExhausted("curl_slist_append failed");
-      }
-      list = next;
-    }
-    std::unique_ptr<curl_slist, SlistDeleter> headers(list);
+    ASSIGN_OR_RETURN(SlistPtr headers, HeaderList(r));
     HttpResponse out;
-    curl_easy_setopt(c, CURLOPT_URL, r.url.c_str());
-    if (r.method == "GET") {
-      curl_easy_setopt(c, CURLOPT_HTTPGET, 1L);
-    } else {
-      curl_easy_setopt(c, CURLOPT_POST, 1L);
-      curl_easy_setopt(c, CURLOPT_POSTFIELDS, r.body.data());
-      curl_easy_setopt(c, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(r.body.size()));
-    }
-    curl_easy_setopt(c, CURLOPT_HTTPHEADER, headers.get());
-    curl_easy_setopt(c, CURLOPT_TIMEOUT_MS, static_cast<long>(r.timeout_s * 1000));
-    // A server that accepts the connection and never finishes the handshake
-    // is an outage to probe, not a request to wait 600 s for.
-    if (r.connect_timeout_s > 0) {
-      curl_easy_setopt(c, CURLOPT_CONNECTTIMEOUT_MS,
-                       static_cast<long>(std::min(r.connect_timeout_s, r.timeout_s) * 1000));
-    }
-    curl_easy_setopt(c, CURLOPT_NOSIGNAL, 1L);
-    curl_easy_setopt(c, CURLOPT_WRITEFUNCTION, OnBody);
     Body body{&out.body, r.max_response_bytes};
-    curl_easy_setopt(c, CURLOPT_WRITEDATA, &body);
-    if (r.max_response_bytes > 0) {
-      curl_easy_setopt(c, CURLOPT_MAXFILESIZE_LARGE, static_cast<curl_off_t>(r.max_response_bytes));
-    }
-    curl_easy_setopt(c, CURLOPT_HEADERFUNCTION, OnHeader);
-    curl_easy_setopt(c, CURLOPT_HEADERDATA, &out.headers);
-    curl_easy_setopt(c, CURLOPT_ACCEPT_ENCODING, "");  // gzip/deflate if the server offers
-    if (r.abandon) {
-      curl_easy_setopt(c, CURLOPT_NOPROGRESS, 0L);
-      curl_easy_setopt(c, CURLOPT_XFERINFOFUNCTION, OnProgress);
-      curl_easy_setopt(c, CURLOPT_XFERINFODATA, &r.abandon);
-    }
+    SetOptions(c, r, headers.get(), &body, &out);
     const std::string shown = r.method + " " + Redact(r.url);  // for messages
     auto start = std::chrono::steady_clock::now();
     CURLcode rc = curl_easy_perform(c);
     out.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (rc == CURLE_OPERATION_TIMEDOUT) {
-      char buf[160];
-      std::snprintf(buf, sizeof(buf),
-                    ": no complete answer within %.1f s (timeout_s %g, connect_timeout_s %g)",
-                    out.latency_s, r.timeout_s, r.connect_timeout_s);
-      return Status::DeadlineExceeded(shown + buf);
-    }
-    if (body.over || rc == CURLE_FILESIZE_EXCEEDED) {
-      out.body.clear();
-      out.body.shrink_to_fit();
-      char mb[32];
-      std::snprintf(mb, sizeof(mb), "%g", double(r.max_response_bytes) / (1 << 20));
-      return Status::Corruption(shown + ": the answer is larger than " + mb +
-                                " MB (policy.max_response_mb); it was not read further");
-    }
-    if (rc == CURLE_ABORTED_BY_CALLBACK) {
-      return Status::Cancelled(shown + ": abandoned (stop signal)");
-    }
-    if (Refusal(rc)) {
-      return Status::Refused(shown + ": " + curl_easy_strerror(rc) + " (" +
-                             std::to_string(static_cast<int>(rc)) + ")");
-    }
-    if (rc != CURLE_OK) {
-      return Status::Unavailable(shown + ": " + curl_easy_strerror(rc));
-    }
+    RETURN_IF_ERROR(TransferStatus(rc, r, shown, body.over, out.latency_s));
     long status = 0;
     curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
     out.status = static_cast<int>(status);

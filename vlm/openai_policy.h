@@ -17,6 +17,11 @@
 // or ResourceExhausted (429 insufficient_quota). The last two are latched in
 // the shared RequestGate, so the run pays for them once.
 //
+// The client in four parts: its options (openai_options.cc), what it sends
+// and the reply it makes of an answer (openai_request.cc), how an error
+// answer is read (vlm/openai_errors.h), and the request loop with its
+// retries, the outage gate and the limiter (openai_policy.cc).
+//
 // Thread safety: an OpenAiPolicy serves one episode at a time; the hooks'
 // RateLimiter and RequestGate are shared by all policies of a process.
 #pragma once
@@ -154,9 +159,6 @@ Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request
 // usage.mode "batch", when `batch`) and finish_reason.
 PolicyReply ReplyOfAnswer(const OpenAiOptions& options, Answer answer, bool batch);
 
-// 408, 409, 429 and 5xx: a provider's passing state, asked again.
-bool RetryableStatus(int status);
-
 // std::this_thread::sleep_for(s): the hooks' default sleep.
 void RealSleep(double s);
 
@@ -166,24 +168,5 @@ void RealSleep(double s);
 // when stopped.
 bool SleepUnlessStopped(const std::function<void(double)>& sleep,
                         const std::function<bool()>& cancelled, double s);
-
-// How a 4xx answer is to be taken.
-struct ClientError {
-  bool dooms_run = false;  // every request of this config would get it
-  bool quota = false;      // the account's credit or a daily quota is spent: stop (exit 4)
-  std::string config_key;  // what to fix ("policy.temperature"), when dooms_run
-  std::string fix;         // what to do, when quota
-  std::string detail;      // "(unsupported_value, param temperature)"
-};
-// Classifies an error answer in the shapes of docs/providers.md with its
-// code, status, reason, param and quota details:
-// - quota: 429 insufficient_quota (OpenAI), 429 RESOURCE_EXHAUSTED whose
-//   QuotaFailure names a per-day quota (Gemini), 402 (OpenRouter credits);
-// - dooms the run: 401, 403, 404; a wrong key however sent (Gemini's 400
-//   API_KEY_INVALID); a 400/422 that names a request parameter (not a
-//   message: context length, an unreadable image stay this request's); a
-//   400 that names none but refuses the config as its server words it
-//   (Gemini's thinking budget, vLLM's tool parser and image limit).
-ClientError ClassifyClientError(int status, const std::string& body);
 
 }  // namespace agnav::vlm

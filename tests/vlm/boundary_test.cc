@@ -29,6 +29,7 @@
 #include "tests/fake_openai.h"
 #include "tests/test_util.h"
 #include "vlm/answer.h"
+#include "vlm/openai_errors.h"
 #include "vlm/openai_policy.h"
 #include "vlm/tokens.h"
 
