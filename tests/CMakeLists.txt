@@ -20,6 +20,11 @@ target_compile_definitions(agnav_test_util PRIVATE
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(agnav_fake_openai STATIC fake_openai.cc fake_batch.cc)
 target_link_libraries(agnav_fake_openai PUBLIC agnav::base PkgConfig::HTTPLIB)
+# The provider-facing tests' one fixture: a dataset, run configs against the
+# fake server, runs on a virtual clock, what a run stored (provider_fixture.h).
+add_library(agnav_provider_fixture STATIC provider_fixture.cc)
+target_link_libraries(agnav_provider_fixture PUBLIC agnav::jobs agnav::ingest agnav_fake_openai
+  agnav_test_util agnav_warnings)
 agnav_test(base_test SOURCES
   base/status_test.cc base/sha256_test.cc base/config_test.cc base/file_test.cc
   base/progress_test.cc base/png_test.cc base/thread_pool_test.cc base/redact_test.cc base/utf8_test.cc
@@ -58,16 +63,16 @@ agnav_test(vlm_test SOURCES vlm/cache_test.cc vlm/tokens_test.cc LIBS agnav::vlm
 agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
-agnav_test(openai_test SOURCES vlm/openai_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(openai_test SOURCES vlm/openai_test.cc LIBS agnav_provider_fixture)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
-agnav_test(boundary_test SOURCES vlm/boundary_test.cc vlm/outage_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(boundary_test SOURCES vlm/boundary_test.cc vlm/outage_test.cc LIBS agnav_provider_fixture)
 # Damaged stores, a full disk, an unwritable cache, against the fake server.
-agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav_provider_fixture)
 # Runs killed with -9 and stopped with signals, against the fake server.
-agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav_provider_fixture)
 add_dependencies(crash_test agnav)
 # policy.mode: batch against the fake Batch API: rounds, resume by polling, expiry, cost.
-agnav_test(batch_test SOURCES jobs/batch_test.cc LIBS agnav::jobs agnav::ingest agnav_fake_openai)
+agnav_test(batch_test SOURCES jobs/batch_test.cc LIBS agnav_provider_fixture)
 add_dependencies(batch_test agnav)
 # A real Slurm array job and requeue (skipped without a controller, unless
 # AGNAV_REQUIRE_SLURM=1 as in .ci/run, which starts one).

@@ -22,6 +22,7 @@
 #include "tests/fake_batch.h"
 #include "tests/fake_openai.h"
 #include "tests/jobs/run_fixture.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 #include "vlm/batch.h"
 #include "vlm/cached_policy.h"
@@ -55,50 +56,24 @@ class BatchTest : public jobs::RunTest {
   void SetUp() override { ::setenv("AGNAV_BATCH_KEY", "sk-batch-SECRET-77", 1); }
 
   Json Root(const FakeBatchServer& server, const std::string& run, const std::string& mode) {
-    return Json{
-        {"dataset", *dir_ / "ds"},
-        {"split", "val"},
-        {"run_dir", *dir_ / run},
-        {"sim", {{"width", 64}, {"height", 64}, {"max_decisions", 3}}},
-        {"policy",
-         {{"type", "openai"},
-          {"base_url", server.base_url()},
-          {"model", "fake-vlm"},
-          {"api_key_env", "AGNAV_BATCH_KEY"},
-          {"timeout_s", 10},
-          {"mode", mode},
-          {"batch_poll_initial_s", 0.2},
-          {"batch_poll_max_s", 0.5},
-          {"price",
-           {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}}},
-        {"jobs", {{"parallel", "all"}}}};
+    Json root = testing::FakeProviderRoot(
+        *dir_, run, server.base_url(),
+        {{"api_key_env", "AGNAV_BATCH_KEY"},
+         {"timeout_s", 10},
+         {"mode", mode},
+         {"batch_poll_initial_s", 0.2},
+         {"batch_poll_max_s", 0.5},
+         {"price",
+          {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}});
+    root["sim"]["max_decisions"] = 3;
+    root["jobs"] = {{"parallel", "all"}};
+    return root;
   }
   static Result<jobs::RunSummary> RunRoot(const Json& root, const vlm::OpenAiHooks& hooks = {}) {
-    ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::RunConfig::FromJson(root, "test.yaml"));
-    return jobs::Run(c, false, hooks);
+    return testing::RunTree(root, hooks);
   }
   // Every episode's status, metrics and steps (what a report reads).
-  static Json Results(const std::string& run) {
-    auto store = store::RunStore::OpenReadOnly(*dir_ / (run + "/run.sqlite"));
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    if (!store.ok()) return nullptr;
-    Json out = Json::object();
-    const auto episodes = (*store)->Episodes();
-    EXPECT_TRUE(episodes.ok());
-    if (!episodes.ok()) return nullptr;
-    for (const auto& e : *episodes) {
-      Json steps = Json::array();
-      const auto records = (*store)->LoadSteps(e.episode_id);
-      EXPECT_TRUE(records.ok());
-      if (!records.ok()) return nullptr;
-      for (const auto& s : *records) {
-        steps.push_back({s.pose_after, s.tool_calls, s.path, s.actions});
-      }
-      out[std::to_string(e.episode_id)] = {
-          {"status", e.status}, {"metrics", e.metrics}, {"steps", steps}};
-    }
-    return out;
-  }
+  static Json Results(const std::string& run) { return testing::StoredResults(*dir_ / run); }
   static std::set<std::string> CacheKeys(const std::string& path) {
     store::Db::Options o;
     o.create = false;

@@ -8,17 +8,16 @@
 
 #include <atomic>
 #include <chrono>
-#include <fstream>
 #include <random>
 #include <set>
 #include <thread>
 
 #include "base/file.h"
 #include "base/sha256.h"
-#include "ingest/ingest.h"
 #include "store/run_store.h"
 #include "store/sqlite.h"
 #include "tests/fake_openai.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 
 namespace agnav {
@@ -88,23 +87,14 @@ class CrashTest : public ::testing::Test {
  protected:
   void SetUp() override {
     ::setenv("AGNAV_CRASH_KEY", "sk-crash-test", 1);
-    ingest::SynthOptions o;
-    o.out_dir = dir_ / "synth";
-    o.scenes = 2;
-    o.episodes = 8;
-    o.seed = 21;
-    ASSERT_OK_R(ingest::SynthAndIngest(o, dir_ / "ds"));
+    ASSERT_OK(testing::SynthDataset(dir_, 8, /*scenes=*/2, /*seed=*/21));
   }
   // A run config file for run directory `name`.
   std::string Config(const std::string& name) {
-    const std::string path = dir_ / (name + ".yaml");
-    std::ofstream f(path);
-    f << "dataset: " << std::string(dir_ / "ds")
-      << "\nsplit: val\nrun_dir: " << std::string(dir_ / name)
-      << "\nsim: {width: 64, height: 64, max_decisions: 3}\n"
-      << "policy: {type: openai, base_url: '" << model_.base_url()
-      << "', model: fake-vlm, api_key_env: AGNAV_CRASH_KEY, timeout_s: 10}\n";
-    return path;
+    Json root = testing::FakeProviderRoot(dir_, name, model_.base_url(),
+                                          {{"api_key_env", "AGNAV_CRASH_KEY"}, {"timeout_s", 10}});
+    root["sim"]["max_decisions"] = 3;
+    return testing::WriteConfigFile(dir_, name, root);
   }
   // Request ids whose responses are in the run's cache.
   std::set<std::string> Cached(const std::string& name) {
@@ -133,25 +123,7 @@ class CrashTest : public ::testing::Test {
     return out;
   }
   // Every episode's status, metrics and steps (what a report reads).
-  Json Results(const std::string& name) {
-    auto store = store::RunStore::OpenReadOnly(dir_ / (name + "/run.sqlite"));
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    if (!store.ok()) return nullptr;
-    Json out = Json::object();
-    const auto episodes = (*store)->Episodes();
-    EXPECT_TRUE(episodes.ok());
-    for (const auto& e : *episodes) {
-      Json steps = Json::array();
-      const auto records = (*store)->LoadSteps(e.episode_id);
-      EXPECT_TRUE(records.ok());
-      for (const auto& s : *records) {
-        steps.push_back({s.pose_after, s.tool_calls, s.path, s.actions});
-      }
-      out[std::to_string(e.episode_id)] = {
-          {"status", e.status}, {"metrics", e.metrics}, {"steps", steps}};
-    }
-    return out;
-  }
+  Json Results(const std::string& name) { return testing::StoredResults(dir_ / name); }
   // Waits for `pid`; its exit code, or 128 + the signal that killed it.
   static int Wait(int pid) {
     int status = 0;

@@ -13,33 +13,21 @@
 
 #include "base/file.h"
 #include "base/sha256.h"
-#include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "store/fault_vfs.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
 #include "store/sqlite.h"
 #include "tests/fake_openai.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 
 namespace agnav::jobs {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::Call;
-using testing::Completion;
 using testing::FakeServer;
-
-// A model that walks: move_to ahead, stop at step 2.
-void Walk(const httplib::Request& q, httplib::Response& r) {
-  Json body = Json::parse(q.body);
-  const std::string text = body["messages"][1]["content"][0]["text"];
-  Json call = text.find("step 2 ") != std::string::npos
-                  ? Call("s", "stop", "{}")
-                  : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
-  r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
-                "application/json");
-}
+using testing::Walk;
 
 // Overwrites page `page` (1-based) of an SQLite file with random bytes.
 void DamagePage(const std::string& path, int64_t page, uint32_t seed) {
@@ -67,12 +55,7 @@ class DamagedStoreTest : public ::testing::Test {
     // The fault VFS serves every database opened from here on (disarmed).
     store::SetStoreFaults({});
     store::ClearStoreFaults();
-    ingest::SynthOptions so;
-    so.out_dir = dir_ / "synth";
-    so.scenes = 1;
-    so.episodes = 6;
-    so.seed = 5;
-    ASSERT_OK_R(ingest::SynthAndIngest(so, dir_ / "ds"));
+    ASSERT_OK(testing::SynthDataset(dir_, 6));
     server_.Script({[this](const httplib::Request& q, httplib::Response& r) {
       ++answered_;
       if (quota_after_ > 0 && answered_ > quota_after_) {
@@ -87,25 +70,16 @@ class DamagedStoreTest : public ::testing::Test {
   }
   void TearDown() override { store::ClearStoreFaults(); }
   RunConfig Config(const std::string& run, Json cache = Json::object()) {
-    Json root = {{"dataset", dir_ / "ds"},
-                 {"split", "val"},
-                 {"run_dir", dir_ / run},
-                 {"sim", {{"width", 64}, {"height", 64}}},
-                 {"cache", cache},
-                 {"policy",
-                  {{"type", "openai"},
-                   {"base_url", server_.base_url()},
-                   {"model", "fake-vlm"},
-                   {"api_key_env", ""},
-                   {"max_retries", 0}}}};
+    // A local server: no key.
+    Json root = testing::FakeProviderRoot(dir_, run, server_.base_url(),
+                                          {{"api_key_env", ""}, {"max_retries", 0}});
+    root["cache"] = cache;
     auto c = RunConfig::FromJson(root, "test.yaml");
     EXPECT_TRUE(c.ok()) << c.status().ToString();
     return *c;
   }
   std::vector<store::RunEpisode> Episodes(const std::string& run) {
-    auto s = store::RunStore::OpenReadOnly(dir_ / (run + "/run.sqlite"));
-    EXPECT_TRUE(s.ok()) << s.status().ToString();
-    return *(*s)->Episodes();
+    return testing::StoredEpisodes(dir_ / run);
   }
   // Runs into `run` until the quota stops it after `answers` answers.
   void RunUntilQuota(const std::string& run, int answers) {
@@ -130,8 +104,8 @@ TEST_F(DamagedStoreTest, ADamagedCacheIsRefusedNamedAndSalvaged) {
        {std::pair{"a data page", int64_t(0)}, std::pair{"an index page", int64_t(-1)}}) {
     SCOPED_TRACE(name);
     fs::copy_file(cache, dir_ / "good.sqlite", fs::copy_options::overwrite_existing);
-    const int64_t target = page == -1 ? RootPage(cache, "sqlite_autoindex_responses_1")
-                                      : RootPage(cache, "responses");
+    const int64_t target =
+        page == -1 ? RootPage(cache, "sqlite_autoindex_responses_1") : RootPage(cache, "responses");
     ASSERT_GT(target, 1);
     DamagePage(cache, target, 7);
     const std::string before = Sha256Hex(*ReadFile(cache));
@@ -143,8 +117,8 @@ TEST_F(DamagedStoreTest, ADamagedCacheIsRefusedNamedAndSalvaged) {
     const std::string m = s.status().message();
     EXPECT_NE(m.find(cache + " is damaged"), std::string::npos) << m;
     EXPECT_NE(m.find("agnav cache salvage " + cache), std::string::npos) << m;
-    EXPECT_EQ(answered_, sent);                       // nothing asked
-    EXPECT_EQ(Sha256Hex(*ReadFile(cache)), before);   // nothing written
+    EXPECT_EQ(answered_, sent);                      // nothing asked
+    EXPECT_EQ(Sha256Hex(*ReadFile(cache)), before);  // nothing written
     const auto after = Episodes("run");
     for (size_t i = 0; i < after.size(); ++i) {
       EXPECT_EQ(after[i].failures, failures_before[i].failures);
@@ -249,9 +223,8 @@ TEST_F(DamagedStoreTest, PaidAnswersAreKeptUntilTheCacheCanBeWritten) {
   EXPECT_EQ(stats->entries, sent);  // every paid answer is in the file
   cache->reset();
   // Replayed from it: nothing asked.
-  auto replay = jobs::Run(Config("replay", {{"path", dir_ / "kept/responses.sqlite"},
-                                      {"mode", "replay"}}),
-                    false);
+  auto replay = jobs::Run(
+      Config("replay", {{"path", dir_ / "kept/responses.sqlite"}, {"mode", "replay"}}), false);
   ASSERT_OK_R(replay);
   EXPECT_EQ(replay->done, 6);
   EXPECT_EQ(replay->requests, 0);

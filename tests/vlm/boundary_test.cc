@@ -20,13 +20,13 @@
 #include "base/file.h"
 #include "base/json.h"
 #include "base/utf8.h"
-#include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "report/export.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
 #include "store/sqlite.h"
 #include "tests/fake_openai.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 #include "vlm/answer.h"
 #include "vlm/openai_errors.h"
@@ -37,32 +37,13 @@ namespace agnav::vlm {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::AssistantTurns;
 using testing::Call;
 using testing::Completion;
 using testing::FakeServer;
 using testing::Respond;
 
 constexpr const char* kKey = "sk-test-BOUNDARY-0123456789abcdef";
-
-// One synthetic apartment with `episodes` episodes, ingested into dir/ds.
-void SynthDataset(const testing::TempDir& dir, int episodes) {
-  ingest::SynthOptions so;
-  so.out_dir = dir / "synth";
-  so.scenes = 1;
-  so.episodes = episodes;
-  so.seed = 5;
-  auto r = ingest::SynthAndIngest(so, dir / "ds");
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
-}
-
-// The number of assistant turns in a request (how far the conversation is).
-int AssistantTurns(const httplib::Request& q) {
-  Json body = Json::parse(q.body, nullptr, false);
-  int n = 0;
-  for (const auto& m : body.value("messages", Json::array()))
-    n += m.value("role", "") == "assistant";
-  return n;
-}
 
 // A model that queries depth once per step, then stops.
 FakeServer::Handler QueryThenStop() {
@@ -81,59 +62,16 @@ FakeServer::Handler QueryThenStop() {
   };
 }
 
-// A model that walks: move_to straight ahead on the floor, stop at step 2.
-FakeServer::Handler Walker() {
-  return [](const httplib::Request& q, httplib::Response& r) {
-    Json body = Json::parse(q.body);
-    const std::string text = body["messages"][1]["content"][0]["text"];
-    const bool late = text.find("step 2 ") != std::string::npos;
-    Json call =
-        late ? Call("s", "stop", "{}") : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
-    r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
-                  "application/json");
-  };
-}
-
-class BoundaryTest : public ::testing::Test {
+class BoundaryTest : public testing::ProviderTest {
  protected:
-  void SetUp() override { ::setenv("AGNAV_TEST_KEY", kKey, 1); }
+  BoundaryTest() : ProviderTest(kKey) {}
 
   // A run config over dir/ds against the fake server.
   Json Root(const testing::TempDir& dir, const std::string& run_dir,
             const std::string& model = "fake-vlm") {
-    return Json{{"dataset", dir / "ds"},
-                {"split", "val"},
-                {"run_dir", dir / run_dir},
-                {"sim", {{"width", 64}, {"height", 64}}},
-                {"policy",
-                 {{"type", "openai"},
-                  {"base_url", server_.base_url()},
-                  {"model", model},
-                  {"api_key_env", "AGNAV_TEST_KEY"},
-                  {"max_retries", 1}}}};
+    return testing::FakeProviderRoot(dir, run_dir, server_.base_url(),
+                                     {{"model", model}, {"max_retries", 1}});
   }
-  OpenAiHooks Hooks() {
-    OpenAiHooks h;
-    h.sleep = [this](double s) { virtual_s_ += s; };
-    h.clock = [this] { return virtual_s_.load(); };
-    h.jitter = [] { return 0.0; };
-    return h;
-  }
-  Result<jobs::RunSummary> RunRoot(const Json& root) {
-    auto c = jobs::RunConfig::FromJson(root, "test.yaml");
-    if (!c.ok()) return c.status();
-    return jobs::Run(*c, false, Hooks());
-  }
-  std::vector<store::RunEpisode> Episodes(const std::string& run_dir) {
-    auto store = store::RunStore::OpenReadOnly(run_dir + "/run.sqlite");
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    auto eps = (*store)->Episodes();
-    EXPECT_TRUE(eps.ok());
-    return *eps;
-  }
-
-  FakeServer server_;
-  std::atomic<double> virtual_s_{0};
 };
 
 // Every openai config that ships, with what it would send, passes its
@@ -174,7 +112,7 @@ TEST_F(BoundaryTest, ShippedConfigsSendWhatTheirProvidersAccept) {
 // against OpenAI's reasoning-model rules: no request is refused.
 TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({QueryThenStop()});
   int runs = 0;
   for (const auto& f : fs::directory_iterator(testing::SourcePath("configs"))) {
@@ -244,7 +182,7 @@ TEST_F(BoundaryTest, ShippedGpt55ConfigsRunUnmodified) {
 // no episode failed; the fixed config then runs in the same directory.
 TEST_F(BoundaryTest, ARefusedParameterStopsTheRunOnceAndTheFixedConfigRuns) {
   testing::TempDir dir;
-  SynthDataset(dir, 6);
+  ASSERT_OK(testing::SynthDataset(dir, 6));
   server_.Script({QueryThenStop()});
   Json root = Root(dir, "run", "gpt-5.5");
   root["policy"]["temperature"] = 0;
@@ -257,7 +195,7 @@ TEST_F(BoundaryTest, ARefusedParameterStopsTheRunOnceAndTheFixedConfigRuns) {
   EXPECT_NE(m.find("param temperature"), std::string::npos) << m;
   EXPECT_NE(m.find("fix policy.temperature"), std::string::npos) << m;
   EXPECT_EQ(server_.requests().size(), 1u);
-  for (const auto& e : Episodes(dir / "run")) {
+  for (const auto& e : testing::StoredEpisodes(dir / "run")) {
     EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id;
     EXPECT_EQ(e.failures, 0);
   }
@@ -270,7 +208,7 @@ TEST_F(BoundaryTest, ARefusedParameterStopsTheRunOnceAndTheFixedConfigRuns) {
 
 TEST_F(BoundaryTest, A401StopsTheRunOnceAndTheRerunResumes) {
   testing::TempDir dir;
-  SynthDataset(dir, 4);
+  ASSERT_OK(testing::SynthDataset(dir, 4));
   server_.Script({Respond(401, {{"error",
                                  {{"message", "Incorrect API key provided: sk-test-***cdef."},
                                   {"type", "invalid_request_error"},
@@ -283,7 +221,7 @@ TEST_F(BoundaryTest, A401StopsTheRunOnceAndTheRerunResumes) {
   EXPECT_NE(refused.status().message().find("HTTP 401"), std::string::npos);
   EXPECT_NE(refused.status().message().find("policy.api_key_env"), std::string::npos);
   EXPECT_EQ(server_.requests().size(), 1u);
-  for (const auto& e : Episodes(dir / "run")) EXPECT_EQ(e.failures, 0);
+  for (const auto& e : testing::StoredEpisodes(dir / "run")) EXPECT_EQ(e.failures, 0);
   server_.Script({QueryThenStop()});
   auto resumed = RunRoot(root);
   ASSERT_OK_R(resumed);
@@ -294,7 +232,7 @@ TEST_F(BoundaryTest, A401StopsTheRunOnceAndTheRerunResumes) {
 // request's own: its episode fails with the reason, the others run.
 TEST_F(BoundaryTest, PerRequestRefusalsStayEpisodeFailures) {
   testing::TempDir dir;
-  SynthDataset(dir, 3);
+  ASSERT_OK(testing::SynthDataset(dir, 3));
   server_.Script({Respond(400, {{"error",
                                  {{"message", "This model's maximum context length is 128000"},
                                   {"type", "invalid_request_error"},
@@ -304,7 +242,7 @@ TEST_F(BoundaryTest, PerRequestRefusalsStayEpisodeFailures) {
   ASSERT_OK_R(s);
   EXPECT_EQ(s->failed, 3);
   EXPECT_EQ(server_.requests().size(), 3u);  // not retried, not latched
-  for (const auto& e : Episodes(dir / "run")) {
+  for (const auto& e : testing::StoredEpisodes(dir / "run")) {
     EXPECT_NE(e.error.find("context_length_exceeded"), std::string::npos) << e.error;
   }
   server_.Script({Respond(404, {{"error",
@@ -324,7 +262,7 @@ TEST_F(BoundaryTest, PerRequestRefusalsStayEpisodeFailures) {
 // failed or charged. Figures (status, requests) are printed for the notes.
 TEST_F(BoundaryTest, EveryProvidersRefusalStopsTheRunOnce) {
   testing::TempDir dir;
-  SynthDataset(dir, 8);
+  ASSERT_OK(testing::SynthDataset(dir, 8));
   struct Shape {
     std::string name;
     FakeServer::Handler handler;  // null: ProviderRules refuse the config
@@ -406,7 +344,7 @@ TEST_F(BoundaryTest, EveryProvidersRefusalStopsTheRunOnce) {
     EXPECT_NE(s.status().message().find(k.names), std::string::npos) << s.status().message();
     const size_t sent = server_.requests().size() - before;
     EXPECT_LE(sent, 1u);
-    for (const auto& e : Episodes(dir / run)) {
+    for (const auto& e : testing::StoredEpisodes(dir / run)) {
       EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
       EXPECT_EQ(e.failures, 0);
     }
@@ -419,7 +357,7 @@ TEST_F(BoundaryTest, EveryProvidersRefusalStopsTheRunOnce) {
 // delay, for every policy of the process) and the run goes on.
 TEST_F(BoundaryTest, GeminisPerMinuteQuotaIsWaitedFor) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   auto then = QueryThenStop();
   std::atomic<int> n{0};
   server_.Script({[&](const httplib::Request& q, httplib::Response& r) {
@@ -466,7 +404,7 @@ TEST(ClassifyClientErrorTest, NamesTheConfigKeyOfEachParameter) {
 // never a crash and never an episode left running, now or on resume.
 TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   auto choice = [](Json message) {
     return Json{
         {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"}, {"message", message}}}}}
@@ -526,7 +464,7 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
     const size_t sent = server_.requests().size();
     auto second = RunRoot(root);  // resume: the cache and the store as the first left them
     ASSERT_OK_R(second);
-    for (const auto& e : Episodes(dir / run)) {
+    for (const auto& e : testing::StoredEpisodes(dir / run)) {
       EXPECT_TRUE(e.status == store::kEpisodeDone || e.status == store::kEpisodeFailed) << e.status;
       if (e.status == store::kEpisodeFailed) {
         EXPECT_NE(e.error.find("malformed answer"), std::string::npos) << e.error;
@@ -545,7 +483,7 @@ TEST_F(BoundaryTest, MalformedAnswersNeverCrashARunNowOrOnResume) {
 // an older build wrote with bytes that are not UTF-8) works.
 TEST_F(BoundaryTest, NonAsciiToolCallsAreInvalidCallsAndTheRunGoesOn) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   std::string long_name;
   for (int i = 0; i < 50; ++i) long_name += "\xE7\xA7\xBB";  // 150 bytes of U+79FB
   const std::vector<std::pair<std::string, Json>> shapes = {
@@ -567,7 +505,7 @@ TEST_F(BoundaryTest, NonAsciiToolCallsAreInvalidCallsAndTheRunGoesOn) {
     ASSERT_OK_R(first);
     EXPECT_EQ(first->done, 1);
     EXPECT_EQ(first->failed, 0) << (first->failures.empty() ? "" : first->failures[0].second);
-    const store::RunEpisode e = Episodes(dir / run)[0];
+    const store::RunEpisode e = testing::StoredEpisodes(dir / run)[0];
     EXPECT_EQ(e.end_reason, "stop");
     EXPECT_EQ(e.metrics["counters"]["invalid_calls"], 1);
     // The model was told, in valid UTF-8, what was wrong.
@@ -601,7 +539,7 @@ TEST_F(BoundaryTest, NonAsciiToolCallsAreInvalidCallsAndTheRunGoesOn) {
 // for again.
 TEST_F(BoundaryTest, AnswersGoBackInAShapeTheProviderTakes) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   const Json q = Call("", "query_depth", R"({"points":[{"view":0,"u":0.5,"v":0.7}]})");
   auto query = [&](const std::string& id) {
     Json c = q;
@@ -645,7 +583,7 @@ TEST_F(BoundaryTest, AnswersGoBackInAShapeTheProviderTakes) {
     EXPECT_EQ(s->done, 1) << (s->failures.empty() ? "" : s->failures[0].second);
     EXPECT_TRUE(server_.refusals().empty()) << server_.refusals()[0];
     EXPECT_EQ(server_.requests().size() - before, 2u);  // nothing asked twice
-    const store::RunEpisode e = Episodes(dir / run)[0];
+    const store::RunEpisode e = testing::StoredEpisodes(dir / run)[0];
     EXPECT_EQ(e.end_reason, "stop");
     EXPECT_EQ(e.metrics["counters"][k.counter], k.count) << e.metrics["counters"];
     const Json echoed = Json::parse(server_.requests().back())["messages"][2];
@@ -671,7 +609,7 @@ TEST_F(BoundaryTest, AnswersGoBackInAShapeTheProviderTakes) {
 // again, as a malformed one is: the episode does not fail.
 TEST_F(BoundaryTest, AnUnreadableCacheEntryIsAskedAgain) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({QueryThenStop()});
   ASSERT_OK_R(RunRoot(Root(dir, "a")));
   const size_t sent = server_.requests().size();
@@ -701,7 +639,7 @@ TEST_F(BoundaryTest, AnUnreadableCacheEntryIsAskedAgain) {
 // replay fails the episode with the reason, read-write asks again.
 TEST_F(BoundaryTest, ACachedAnswerInABadShapeIsNeverTrusted) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({QueryThenStop()});
   ASSERT_OK_R(RunRoot(Root(dir, "a")));
   const size_t sent = server_.requests().size();
@@ -718,7 +656,8 @@ TEST_F(BoundaryTest, ACachedAnswerInABadShapeIsNeverTrusted) {
   auto r = RunRoot(replay);
   ASSERT_OK_R(r);
   EXPECT_EQ(r->failed, 1);
-  EXPECT_NE(Episodes(dir / "b")[0].error.find("the cached answer"), std::string::npos);
+  EXPECT_NE(testing::StoredEpisodes(dir / "b")[0].error.find("the cached answer"),
+            std::string::npos);
   Json again = Root(dir, "c");
   again["cache"] = {{"path", dir / "a/responses.sqlite"}};
   auto asked = RunRoot(again);
@@ -729,7 +668,7 @@ TEST_F(BoundaryTest, ACachedAnswerInABadShapeIsNeverTrusted) {
 
 TEST_F(BoundaryTest, AnAnswerPastTheCapIsRefusedAsItStreams) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({testing::HugeAnswer(8 << 20)});
   Json root = Root(dir, "run");
   root["policy"]["max_response_mb"] = 1;
@@ -746,7 +685,7 @@ TEST_F(BoundaryTest, AnAnswerPastTheCapIsRefusedAsItStreams) {
 // executed. A "length" answer without a call is counted, not hidden.
 TEST_F(BoundaryTest, FinishReasonsAsProvidersSendThem) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({[](const httplib::Request& q, httplib::Response& r) {
     Json c;
     if (AssistantTurns(q) == 0) {
@@ -761,7 +700,7 @@ TEST_F(BoundaryTest, FinishReasonsAsProvidersSendThem) {
   auto s = RunRoot(Root(dir, "run"));
   ASSERT_OK_R(s);
   ASSERT_EQ(s->done, 1);
-  const store::RunEpisode e = Episodes(dir / "run")[0];
+  const store::RunEpisode e = testing::StoredEpisodes(dir / "run")[0];
   EXPECT_EQ(e.end_reason, "stop");
   EXPECT_EQ(e.metrics["counters"]["truncated_answers"], 1);
 }
@@ -769,7 +708,7 @@ TEST_F(BoundaryTest, FinishReasonsAsProvidersSendThem) {
 // reasoning_effort and image_url.detail are sent as configured.
 TEST_F(BoundaryTest, ReasoningEffortAndImageDetailAreSent) {
   testing::TempDir dir;
-  SynthDataset(dir, 1);
+  ASSERT_OK(testing::SynthDataset(dir, 1));
   server_.Script({QueryThenStop()});
   Json root = Root(dir, "run", "gpt-5.5");
   root["policy"]["reasoning_effort"] = "low";
@@ -794,8 +733,7 @@ TEST_F(BoundaryTest, ReasoningEffortAndImageDetailAreSent) {
 // are an uninterrupted run's, and a further change sends nothing at all.
 TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
   testing::TempDir dir;
-  SynthDataset(dir, 3);
-  auto walker = Walker();
+  ASSERT_OK(testing::SynthDataset(dir, 3));
   std::atomic<int> answered{0};
   server_.Script({[&](const httplib::Request& q, httplib::Response& r) {
     if (++answered > 4) {
@@ -804,7 +742,7 @@ TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
                     "application/json");
       return;
     }
-    walker(q, r);
+    testing::Walk(q, r);
   }});
   Json root = Root(dir, "run");
   auto stopped = RunRoot(root);
@@ -816,7 +754,7 @@ TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
   paid.pop_back();
 
   FakeServer other;
-  other.Script({Walker()});
+  other.Script({testing::Walk});
   ::setenv("AGNAV_OTHER_KEY", kKey, 1);
   root["policy"]["base_url"] = other.base_url();
   root["policy"]["api_key_env"] = "AGNAV_OTHER_KEY";
@@ -840,11 +778,11 @@ TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
 
   // The same episodes uninterrupted give the same metrics.
   FakeServer fresh;
-  fresh.Script({Walker()});
+  fresh.Script({testing::Walk});
   Json clean = Root(dir, "clean");
   clean["policy"]["base_url"] = fresh.base_url();
   ASSERT_OK_R(RunRoot(clean));
-  auto a = Episodes(dir / "run"), b = Episodes(dir / "clean");
+  auto a = testing::StoredEpisodes(dir / "run"), b = testing::StoredEpisodes(dir / "clean");
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].metrics, b[i].metrics) << a[i].episode_id;
 
@@ -915,15 +853,9 @@ TEST_F(BoundaryTest, A429ResetHeaderHoldsOffEveryPolicyOfTheProcess) {
        Respond(200, Completion({{"content", "ok"}}))});
   OpenAiHooks h = Hooks();
   h.limiter = std::make_shared<RateLimiter>(0, 0, h.sleep, h.clock);
-  OpenAiOptions o;
-  o.base_url = server_.base_url();
-  o.model = "fake-vlm";
-  o.api_key_env = "AGNAV_TEST_KEY";
-  auto p = NewOpenAiPolicy(o, h);
+  auto p = NewOpenAiPolicy(testing::FakeProviderOptions(server_.base_url()), h);
   ASSERT_OK_R(p);
-  ChatRequest req;
-  req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-  ASSERT_OK_R((*p)->Respond(req, AskedAt()));
+  ASSERT_OK_R(testing::AskOnce(p->get()));
   EXPECT_DOUBLE_EQ(virtual_s_.load(), 7.0);  // the server's reset, not the 0.5 s backoff
   const double t = virtual_s_.load();
   h.limiter->HoldOff(3);
@@ -986,7 +918,7 @@ double Rate(const std::vector<double>& at, double from, double to) {
 // limit would be at least 15), unless policy.limits_per is process.
 TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) {
   testing::TempDir dir;
-  SynthDataset(dir, 16);
+  ASSERT_OK(testing::SynthDataset(dir, 16));
   struct Case {
     std::string shard, limits_per;
     double rate;
@@ -1041,7 +973,7 @@ TEST_F(BoundaryTest, RateLimitsHoldWithEightEpisodesInFlightAndShardsSplitThem) 
 // minute (one at a time would send 30).
 TEST_F(BoundaryTest, ParallelAutoUsesTheRequestLimit) {
   testing::TempDir dir;
-  SynthDataset(dir, 16);
+  ASSERT_OK(testing::SynthDataset(dir, 16));
   FakeServer server;
   const auto start = std::chrono::steady_clock::now();
   server.Script({[start](const httplib::Request&, httplib::Response& r) {
@@ -1094,7 +1026,7 @@ TEST_F(BoundaryTest, ParallelAutoUsesTheRequestLimit) {
 // settles on the answer's usage.
 TEST_F(BoundaryTest, TokensPerMinuteWithImagesUseTheLimit) {
   testing::TempDir dir;
-  SynthDataset(dir, 16);
+  ASSERT_OK(testing::SynthDataset(dir, 16));
   FakeServer server;
   const auto start = std::chrono::steady_clock::now();
   std::mutex mu;

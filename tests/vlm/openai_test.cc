@@ -23,9 +23,9 @@
 #include "base/base64.h"
 #include "base/clock.h"
 #include "base/file.h"
-#include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "tests/fake_openai.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 
 namespace agnav::vlm {
@@ -38,62 +38,21 @@ using testing::Respond;
 
 constexpr const char* kKey = "sk-test-SECRET-4242";
 
-// One synthetic apartment with two episodes, ingested into dir/ds.
-Result<ingest::SynthIngestResult> SynthDataset(const testing::TempDir& dir) {
-  ingest::SynthOptions so;
-  so.out_dir = dir / "synth";
-  so.scenes = 1;
-  so.episodes = 2;
-  so.seed = 5;
-  return ingest::SynthAndIngest(so, dir / "ds");
-}
-
-class OpenAiTest : public ::testing::Test {
+class OpenAiTest : public testing::ProviderTest {
  protected:
-  void SetUp() override { ::setenv("AGNAV_TEST_KEY", kKey, 1); }
+  OpenAiTest() : ProviderTest(kKey) {}
   OpenAiOptions Options() {
-    OpenAiOptions o;
-    o.base_url = server_.base_url();
-    o.model = "fake-vlm";
-    o.api_key_env = "AGNAV_TEST_KEY";
+    OpenAiOptions o = testing::FakeProviderOptions(server_.base_url());
     o.timeout_s = 5;
     o.max_retries = 3;
     o.price = {2.0, 0.5, 8.0};
     return o;
   }
   // A run config over the synthetic dataset of `dir` against the fake server.
-  Json RunRoot(const testing::TempDir& dir, const std::string& run_dir) {
-    return Json{{"dataset", dir / "ds"},
-                {"split", "val"},
-                {"run_dir", dir / run_dir},
-                {"sim", {{"width", 64}, {"height", 64}}},
-                {"policy",
-                 {{"type", "openai"},
-                  {"base_url", server_.base_url()},
-                  {"model", "fake-vlm"},
-                  {"api_key_env", "AGNAV_TEST_KEY"}}}};
+  Json Root(const testing::TempDir& dir, const std::string& run_dir) {
+    return testing::FakeProviderRoot(dir, run_dir, server_.base_url());
   }
-  // Sleeps are recorded, not slept: they advance a virtual clock instead.
-  OpenAiHooks Hooks() {
-    OpenAiHooks h;
-    h.sleep = [this](double s) {
-      sleeps_.push_back(s);
-      virtual_s_ += s;
-    };
-    h.clock = [this] { return virtual_s_.load(); };
-    h.jitter = [] { return 0.0; };
-    return h;
-  }
-  Result<PolicyReply> Ask(Policy* p) {
-    AskedAt at;
-    at.episode_id = 7;
-    ChatRequest req;
-    req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-    return p->Respond(req, at);
-  }
-  FakeServer server_;
-  std::vector<double> sleeps_;
-  std::atomic<double> virtual_s_{0};
+  Result<PolicyReply> Ask(Policy* p) { return testing::AskOnce(p, 7); }
 };
 
 TEST_F(OpenAiTest, RetriesA429WithRetryAfterAndA500ThenAnswers) {
@@ -210,7 +169,7 @@ TEST_F(OpenAiTest, AMissingKeyIsAClearErrorNamingTheVariable) {
 // parallel calls with an unknown tool and malformed arguments, then stop.
 TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
   testing::TempDir dir;
-  ASSERT_OK_R(SynthDataset(dir));
+  ASSERT_OK(testing::SynthDataset(dir, 2));
   // The model: answers by how far the conversation is.
   server_.Script({[](const httplib::Request& q, httplib::Response& r) {
     Json body = Json::parse(q.body);
@@ -231,7 +190,7 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
     r.set_content(Completion(message).dump(), "application/json");
   }});
   auto run = [&](const std::string& name, Json cache = Json::object()) {
-    Json root = RunRoot(dir, name);
+    Json root = Root(dir, name);
     root["cache"] = cache;
     root["episodes"] = {1};
     auto c = jobs::RunConfig::FromJson(root, "test.yaml");
@@ -359,8 +318,8 @@ TEST_F(OpenAiTest, EpisodeOverHttpAnswersEveryCallAndKeepsTheKeyOut) {
 
 TEST_F(OpenAiTest, QuotaStopsTheRunAndTheEpisodeResumesLater) {
   testing::TempDir dir;
-  ASSERT_OK_R(SynthDataset(dir));
-  Json root = RunRoot(dir, "run");
+  ASSERT_OK(testing::SynthDataset(dir, 2));
+  Json root = Root(dir, "run");
   auto c = jobs::RunConfig::FromJson(root, "test.yaml");
   ASSERT_OK_R(c);
   server_.Script(

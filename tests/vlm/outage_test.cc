@@ -13,87 +13,46 @@
 #include <set>
 
 #include "base/json.h"
-#include "ingest/ingest.h"
 #include "jobs/run.h"
 #include "store/run_store.h"
 #include "tests/fake_openai.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
 #include "vlm/openai_policy.h"
 
 namespace agnav::vlm {
 namespace {
 
-using testing::Call;
 using testing::Completion;
 using testing::FakeServer;
 using testing::Respond;
 
-// A model that walks: move_to straight ahead on the floor, stop at step 2.
-void Walk(const httplib::Request& q, httplib::Response& r) {
-  Json body = Json::parse(q.body);
-  const std::string text = body["messages"][1]["content"][0]["text"];
-  const bool late = text.find("step 2 ") != std::string::npos;
-  Json call =
-      late ? Call("s", "stop", "{}") : Call("m", "move_to", R"({"view":0,"u":0.5,"v":0.85})");
-  r.set_content(Completion({{"content", nullptr}, {"tool_calls", {call}}}).dump(),
-                "application/json");
-}
-
-class OutageTest : public ::testing::Test {
+class OutageTest : public testing::ProviderTest {
  protected:
+  // The jitter is the policy's own.
+  OutageTest() : ProviderTest("sk-test-OUTAGE-0123456789abcdef") { random_jitter_ = true; }
   void SetUp() override {
-    ::setenv("AGNAV_TEST_KEY", "sk-test-OUTAGE-0123456789abcdef", 1);
-    ingest::SynthOptions so;
-    so.out_dir = dir_ / "synth";
-    so.scenes = 1;
-    so.episodes = 8;
-    so.seed = 5;
-    auto r = ingest::SynthAndIngest(so, dir_ / "ds");
-    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    ProviderTest::SetUp();
+    ASSERT_OK(testing::SynthDataset(dir_, 8));
   }
 
   Json Root(const std::string& run_dir, const FakeServer& server) {
-    return Json{{"dataset", dir_ / "ds"},
-                {"split", "val"},
-                {"run_dir", dir_ / run_dir},
-                {"sim", {{"width", 64}, {"height", 64}}},
-                {"jobs", {{"parallel", 4}}},
-                {"policy",
-                 {{"type", "openai"},
-                  {"base_url", server.base_url()},
-                  {"model", "fake-vlm"},
-                  {"api_key_env", "AGNAV_TEST_KEY"},
-                  {"max_retries", 1}}}};
-  }
-  // A virtual clock: sleeps advance it. The jitter is the default one.
-  OpenAiHooks Hooks() {
-    OpenAiHooks h;
-    h.sleep = [this](double s) { virtual_s_ += s; };
-    h.clock = [this] { return virtual_s_.load(); };
-    return h;
-  }
-  Result<jobs::RunSummary> RunRoot(const Json& root) {
-    auto c = jobs::RunConfig::FromJson(root, "test.yaml");
-    if (!c.ok()) return c.status();
-    return jobs::Run(*c, false, Hooks());
+    Json root = testing::FakeProviderRoot(dir_, run_dir, server.base_url(), {{"max_retries", 1}});
+    root["jobs"] = {{"parallel", 4}};
+    return root;
   }
   std::vector<store::RunEpisode> Episodes(const std::string& run_dir) {
-    auto store = store::RunStore::OpenReadOnly(dir_ / (run_dir + "/run.sqlite"));
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    auto eps = (*store)->Episodes();
-    EXPECT_TRUE(eps.ok());
-    return *eps;
+    return testing::StoredEpisodes(dir_ / run_dir);
   }
   // The metrics of an undisturbed run of the same episodes.
   std::vector<store::RunEpisode> Undisturbed() {
     FakeServer clean;
-    clean.Script({Walk});
+    clean.Script({testing::Walk});
     EXPECT_TRUE(RunRoot(Root("clean", clean)).ok());
     return Episodes("clean");
   }
 
   testing::TempDir dir_;
-  std::atomic<double> virtual_s_{0};
 };
 
 // 45 s of 503s (virtual), 8 episodes, 4 in flight: no episode fails or is
@@ -125,7 +84,7 @@ TEST_F(OutageTest, AnOutagePausesTheRunAndItGoesOnWhereItWas) {
       --in_flight;
       return;
     }
-    Walk(q, r);
+    testing::Walk(q, r);
   }});
   auto s = RunRoot(Root("run", server));
   ASSERT_TRUE(s.ok()) << s.status().ToString();
@@ -160,7 +119,7 @@ TEST_F(OutageTest, DISABLED_ARealFortyFiveSecondOutage) {
       r.set_content(R"({"error":{"message":"The model is overloaded."}})", "application/json");
       return;
     }
-    Walk(q, r);
+    testing::Walk(q, r);
   }});
   auto c = jobs::RunConfig::FromJson(Root("run", server), "test.yaml");
   ASSERT_TRUE(c.ok());
@@ -200,7 +159,7 @@ TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
     EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
     EXPECT_EQ(e.failures, 0);
   }
-  server.Script({Walk});
+  server.Script({testing::Walk});
   auto resumed = RunRoot(root);
   ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
   EXPECT_EQ(resumed->done, 8);
@@ -216,18 +175,10 @@ TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
 // One policy against the fake server, on the virtual clock, with its own
 // limiter and gate (unless given).
 Result<std::unique_ptr<Policy>> NewPolicy(const FakeServer& server, OpenAiHooks h) {
-  OpenAiOptions o;
-  o.base_url = server.base_url();
-  o.model = "fake-vlm";
-  o.api_key_env = "AGNAV_TEST_KEY";
-  return NewOpenAiPolicy(o, h);
+  return NewOpenAiPolicy(testing::FakeProviderOptions(server.base_url()), h);
 }
 
-Status Ask(Policy* p) {
-  ChatRequest req;
-  req.messages = Json::array({{{"role", "user"}, {"content", "go"}}});
-  return p->Respond(req, AskedAt()).status();
-}
+Status Ask(Policy* p) { return testing::AskOnce(p).status(); }
 
 // A 503's retry-after is waited for; a retry-after of 0 still leaves the
 // exponential floor between attempts.
@@ -261,7 +212,7 @@ TEST_F(OutageTest, A503RetryAfterHoldsEveryRequestOfTheProcess) {
       r.set_content(R"({"error":{"message":"overloaded"}})", "application/json");
       return;
     }
-    Walk(q, r);
+    testing::Walk(q, r);
   }});
   auto c = jobs::RunConfig::FromJson(Root("run", server), "test.yaml");
   ASSERT_TRUE(c.ok());
