@@ -1,3 +1,16 @@
+// `agnav run` (jobs/run.h): one run process, from its setup to its
+// summary. Its parts: the run config (run_config.cc), what the process works
+// on and its run store (run_plan.h), one episode from its stored record to
+// its end (episode_run.h), and the provider watch (provider_watch.h). Here
+// is the session that holds them together: the shared hooks, the run lock,
+// the cache and the store, the workers keeping jobs.parallel episodes in
+// flight (with jobs.parallel: auto's retargeting), and the finish.
+//
+// The batch rounds are not separated from it: their machinery is
+// vlm/batch.h's, and what a run does with them is four lines of its life
+// (open them in Setup, attach the store, let every worker thread join and
+// leave them, count them in Finish), each at the point of the session it
+// belongs to.
 #include "jobs/run.h"
 
 #include <atomic>
@@ -5,187 +18,28 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
-#include <filesystem>
 #include <map>
 #include <optional>
-#include <set>
 #include <thread>
 
 #include "base/clock.h"
 #include "base/file.h"
 #include "base/log.h"
 #include "base/progress.h"
-#include "base/redact.h"
 #include "base/sha256.h"
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
-#include "base/utf8.h"
-#include "jobs/episode_sets.h"
+#include "jobs/episode_run.h"
+#include "jobs/provider_watch.h"
 #include "jobs/run_lock.h"
+#include "jobs/run_plan.h"
 #include "jobs/scene_cache.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
-#include "report/rescore.h"
-#include "sim/episode_facts.h"
 #include "store/run_store.h"
 #include "vlm/batch.h"
 
 namespace agnav::jobs {
-
-Json RunConfig::ToJson() const {
-  Json h = harness.ToJson();
-  return Json{{"split", split},
-              {"episodes", episodes.empty() ? Json("all") : Json(episodes)},
-              {"sim", h["sim"]},
-              {"harness", h["harness"]},
-              {"render", render.ToJson()},
-              {"policy", policy.ToJson()},
-              {"metrics", score.ToJson()},
-              {"nav", nav.ToJson()}};
-}
-
-Json RunConfig::LocationJson() const {
-  Json j = {{"dataset", dataset}, {"run_dir", run_dir}};
-  if (policy.type == agent::PolicyType::kOpenAi) j["policy"] = policy.openai.TransportJson();
-  return j;
-}
-
-Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin,
-                                      std::shared_ptr<const ConfigSources> sources) {
-  RunConfig c;
-  c.origin = origin;
-  ConfigReader r(root, origin, "", sources);
-  RETURN_IF_ERROR(r.Get("dataset", &c.dataset));
-  RETURN_IF_ERROR(r.Get("split", &c.split));
-  RETURN_IF_ERROR(r.Get("run_dir", &c.run_dir));
-  // 'all', a list of episode ids, a built-in set or a file of ids (relative
-  // to the config file that set it).
-  if (r.Has("episodes") && root["episodes"].is_string()) {
-    std::string value;
-    RETURN_IF_ERROR(r.Get("episodes", &value));
-    const std::string file =
-        sources && sources->count("episodes") ? sources->at("episodes") : origin;
-    const std::string dir =
-        file == "--set" ? std::string() : std::filesystem::path(file).parent_path().string();
-    ASSIGN_OR_RETURN(c.episodes, ResolveEpisodeSet(value, dir, file));
-  } else {
-    RETURN_IF_ERROR(r.Get("episodes", &c.episodes));
-    // An explicit empty selection is not "all" (empty means all inside).
-    if (r.Has("episodes") && root["episodes"].is_array() && c.episodes.empty()) {
-      return Status::InvalidArgument(origin + ": key 'episodes' is an empty list: list episode " +
-                                     "ids, or write 'all' for the whole split");
-    }
-    std::set<int64_t> unique(c.episodes.begin(), c.episodes.end());
-    if (unique.size() != c.episodes.size()) {
-      return Status::InvalidArgument(origin + ": key 'episodes' lists an episode twice");
-    }
-  }
-  if (c.dataset.empty()) return Status::InvalidArgument(origin + ": key 'dataset' is required");
-  if (c.run_dir.empty()) return Status::InvalidArgument(origin + ": key 'run_dir' is required");
-  ASSIGN_OR_RETURN(ConfigReader sim_section, r.Child("sim"));
-  ASSIGN_OR_RETURN(sim::SimOptions sim_options, sim::SimOptions::FromConfig(&sim_section));
-  RETURN_IF_ERROR(sim_section.Finish());
-  ASSIGN_OR_RETURN(ConfigReader harness, r.Child("harness"));
-  ASSIGN_OR_RETURN(c.harness, agent::HarnessConfig::FromConfig(sim_options, &harness));
-  RETURN_IF_ERROR(harness.Finish());
-  ASSIGN_OR_RETURN(ConfigReader render, r.Child("render"));
-  ASSIGN_OR_RETURN(c.render, render::RenderOptions::FromConfig(&render));
-  RETURN_IF_ERROR(render.Finish());
-  c.harness.depth_range_m = c.render.max_depth_m;  // what the prompts say of depth images
-  ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
-  ASSIGN_OR_RETURN(c.policy, agent::PolicyConfig::FromConfig(&policy));
-  RETURN_IF_ERROR(policy.Finish());
-  ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
-  RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
-  if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
-    std::string text;
-    RETURN_IF_ERROR(jobs.Get("parallel", &text));
-    if (text != "auto" && text != "all") {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024], " +
-                                     "auto or all, not '" + text + "'");
-    }
-    c.parallel = text == "auto" ? kAutoParallel : kAllParallel;
-  } else {
-    RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
-    if (c.parallel < 1 || c.parallel > 1024) {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024], auto or all");
-    }
-  }
-  RETURN_IF_ERROR(jobs.Get("max_parallel", &c.max_parallel));
-  if (c.max_parallel < 1 || c.max_parallel > 1024) {
-    return Status::InvalidArgument(origin + ": jobs.max_parallel must be in [1, 1024]");
-  }
-  RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
-  RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
-  RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
-  RETURN_IF_ERROR(jobs.Finish());
-  if (c.shards < 0 || c.shards > 100000) {
-    return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
-  }
-  if (c.max_attempts < 1)
-    return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
-  if (c.scene_cache_mb < 0) {
-    return Status::InvalidArgument(origin + ": jobs.scene_cache_mb must be >= 0");
-  }
-  ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
-  RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
-  RETURN_IF_ERROR(cache.GetEnum<vlm::CacheMode>("mode", vlm::kCacheModes, &c.cache_mode));
-  RETURN_IF_ERROR(cache.Finish());
-  ASSIGN_OR_RETURN(ConfigReader nav_section, r.Child("nav"));
-  ASSIGN_OR_RETURN(c.nav, nav::NavQueryOptions::FromConfig(&nav_section));
-  RETURN_IF_ERROR(nav_section.Finish());
-  ASSIGN_OR_RETURN(ConfigReader metrics, r.Child("metrics"));
-  ASSIGN_OR_RETURN(c.score, report::ScoreOptions::FromConfig(&metrics));
-  RETURN_IF_ERROR(metrics.Finish());
-  RETURN_IF_ERROR(r.Finish());
-  return c;
-}
-
-Result<Json> LoadRunConfigJson(const std::string& path, const std::vector<std::string>& sets,
-                               ConfigSources* sources) {
-  ASSIGN_OR_RETURN(Json root, LoadConfigFile(path, sources));
-  for (const auto& s : sets) {
-    RETURN_IF_ERROR(ApplyOverride(&root, s).WithContext(path));
-    if (sources != nullptr) (*sources)[s.substr(0, s.find('='))] = "--set";
-  }
-  return root;
-}
-
-Result<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& sets) {
-  auto sources = std::make_shared<ConfigSources>();
-  ASSIGN_OR_RETURN(Json root, LoadRunConfigJson(path, sets, sources.get()));
-  return RunConfig::FromJson(root, path, sources);
-}
-
-Json RunSummary::ToJson() const {
-  Json f = Json::array();
-  for (const auto& [id, error] : failures) f.push_back({{"episode_id", id}, {"error", error}});
-  return Json{{"run_dir", run_dir},
-              {"shard", shard},
-              {"store", store},
-              {"episodes", episodes},
-              {"done", done},
-              {"failed", failed},
-              {"failed_final", failed_final},
-              {"unfinished", unfinished},
-              {"skipped", skipped},
-              {"stopped_by", stopped_by},
-              {"failures", f},
-              {"decision_steps", decision_steps},
-              {"requests", requests},
-              {"attempts", attempts},
-              {"cache_hits", cache_hits},
-              {"prompt_tokens", prompt_tokens},
-              {"completion_tokens", completion_tokens},
-              {"cost_usd", cost_usd},
-              {"truncated_answers", truncated_answers},
-              {"batch_rounds", batch_rounds},
-              {"batch_requests", batch_requests},
-              {"batch_resumed", batch_resumed},
-              {"batch_wait_s", batch_wait_s},
-              {"aggregate", aggregate}};
-}
-
 namespace {
 
 // Adds a committed step's policy calls to the summary.
@@ -220,61 +74,6 @@ std::string ProgressDetail(const RunSummary& s, int in_flight) {
   return out;
 }
 
-// The episodes of the config, in the dataset's order; errors name the config.
-Result<std::vector<store::Episode>> SelectEpisodes(const RunConfig& c, store::Dataset* dataset) {
-  ASSIGN_OR_RETURN(std::vector<store::Episode> all, dataset->LoadEpisodes(c.split));
-  std::vector<store::Episode> episodes;
-  if (c.episodes.empty()) {
-    episodes = std::move(all);
-  } else {
-    std::map<int64_t, const store::Episode*> by_id;
-    for (const auto& e : all) by_id[e.episode_id] = &e;
-    for (int64_t id : c.episodes) {
-      auto it = by_id.find(id);
-      if (it == by_id.end()) {
-        return Status::InvalidArgument(c.origin + ": episode " + std::to_string(id) +
-                                       " is not in split " + c.split);
-      }
-      episodes.push_back(*it->second);
-    }
-  }
-  if (episodes.empty()) {
-    return Status::InvalidArgument(c.origin + ": no episodes in split " + c.split);
-  }
-  return episodes;
-}
-
-// The run's identity beyond its config: every shard of it stores the full
-// manifest and the run id (SHA-256 of config hash and manifest), so `agnav
-// merge` can check the shards belong together and recompute the assignment.
-Status StoreIdentity(store::RunStore* store, const std::string& config_sha,
-                     const std::vector<store::Episode>& manifest, const Shard& shard,
-                     int max_attempts) {
-  Json m = Json::array();
-  for (const auto& e : manifest) m.push_back(Json::array({e.episode_id, e.scene_id}));
-  const std::string manifest_text = m.dump();
-  const std::string run_id = Sha256Hex(std::string_view(config_sha + "\n" + manifest_text));
-  ASSIGN_OR_RETURN(auto info, store->RunInfo());
-  if (info.count("merged_from")) {
-    return Status::InvalidArgument(
-        store->path() + ": a merge of the run's shards, not a store to run into; run the shards " +
-        "(--shard i/n) and agnav merge again, or use another run_dir");
-  }
-  auto it = info.find("run_id");
-  if (it != info.end() && it->second != run_id) {
-    return Status::InvalidArgument(
-        store->path() + ": holds run " + it->second.substr(0, 12) + ", but this config and the " +
-        "dataset's episodes make run " + run_id.substr(0, 12) +
-        " (the split's episodes changed); use another run_dir, or --force-new to start over");
-  }
-  if (it == info.end()) {
-    RETURN_IF_ERROR(store->SetRunInfo("run_id", run_id));
-    RETURN_IF_ERROR(store->SetRunInfo("manifest", manifest_text));
-    RETURN_IF_ERROR(store->SetRunInfo("shard", shard.ToString()));
-  }
-  return store->SetRunInfo("max_attempts", std::to_string(max_attempts));
-}
-
 // The rate limiter of this process: the run's limits split over its
 // shards (policy.limits_per: run), or the process's own.
 std::shared_ptr<vlm::RateLimiter> ShardLimiter(const vlm::OpenAiOptions& o, const Shard& shard,
@@ -289,109 +88,6 @@ std::shared_ptr<vlm::RateLimiter> ShardLimiter(const vlm::OpenAiOptions& o, cons
   return std::make_shared<vlm::RateLimiter>(o.requests_per_minute * share,
                                             o.tokens_per_minute * share, hooks.sleep, hooks.clock);
 }
-
-Status RemoveStore(const std::string& path) {
-  for (const char* suffix : {"", "-wal", "-shm"}) {
-    std::error_code ec;
-    std::filesystem::remove(path + suffix, ec);
-    if (ec) return Status::IoError(path + suffix + ": cannot remove: " + ec.message());
-  }
-  return Status::Ok();
-}
-
-// Opens the run store. One that holds no results yet (no committed step, no
-// finished episode: its first request was refused, say, and the user fixed
-// the config) takes a changed config instead of refusing it: nothing of the
-// old config is lost.
-Result<std::unique_ptr<store::RunStore>> OpenStore(const std::string& path,
-                                                   const std::string& config_sha) {
-  ASSIGN_OR_RETURN(auto store, store::RunStore::Open(path, true));
-  ASSIGN_OR_RETURN(auto info, store->RunInfo());
-  auto sha = info.find("config_sha256");
-  if (sha == info.end() || sha->second == config_sha || info.count("merged_from")) return store;
-  ASSIGN_OR_RETURN(bool results, store->HasResults());
-  if (results) return store;  // Initialise names what differs
-  log::Info("{}: holds no results yet; it starts over with the changed config", path);
-  store.reset();
-  RETURN_IF_ERROR(RemoveStore(path));
-  return store::RunStore::Open(path, true);
-}
-
-// Writes the answers the cache kept in memory (a busy shared cache, an I/O
-// error), trying for a while before giving up with an error that says so.
-Status FlushCache(store::ResponseCache* cache) {
-  Status s;
-  for (int attempt = 0; attempt < 10; ++attempt) {
-    s = cache->Flush();
-    if (s.ok()) return s;
-    std::this_thread::sleep_for(std::chrono::seconds(1));
-  }
-  return s.WithContext(cache->path() + ": could not write the cache; the answers named are lost " +
-                       "when this process ends, and a resume asks for them again");
-}
-
-// The files a process of the config writes for `shard`.
-void PlanFiles(const RunConfig& c, const Shard& shard, RunPlan* plan) {
-  const std::string dir = c.store_dir.empty() ? c.run_dir : c.store_dir;
-  plan->run_dir = c.run_dir;
-  plan->shard = shard;
-  plan->store = dir + "/" + shard.StoreFileName();
-  const bool cached =
-      c.policy.type == agent::PolicyType::kOpenAi && c.cache_mode != vlm::CacheMode::kOff;
-  plan->cache =
-      !cached ? "" : (c.cache_path.empty() ? dir + "/" + shard.CacheFileName() : c.cache_path);
-}
-
-}  // namespace
-
-Json RunPlan::ToJson() const {
-  return Json{{"run_dir", run_dir},
-              {"shard", shard.ToString()},
-              {"shard_source", shard.source},
-              {"store", store},
-              {"cache", cache},
-              {"manifest_episodes", manifest_episodes},
-              {"shard_episodes", shard_episodes}};
-}
-
-namespace {
-
-// The config's episodes and this process's shard of them (jobs/shard.h).
-struct Selection {
-  std::unique_ptr<store::Dataset> dataset;
-  std::vector<store::Episode> manifest, mine;
-  Shard shard;
-  RunPlan plan;
-};
-
-Result<Selection> Select(const RunConfig& c) {
-  Selection s;
-  ASSIGN_OR_RETURN(s.dataset, store::Dataset::Open(c.dataset, /*create=*/false));
-  ASSIGN_OR_RETURN(s.manifest, SelectEpisodes(c, s.dataset.get()));
-  ASSIGN_OR_RETURN(s.shard,
-                   ResolveShard(c.shard, c.shards, [](const char* v) { return std::getenv(v); }));
-  std::vector<store::RunEpisode> ids(s.manifest.size());
-  for (size_t i = 0; i < s.manifest.size(); ++i) {
-    ids[i] = {s.manifest[i].episode_id, s.manifest[i].scene_id};
-  }
-  const std::vector<int> assigned = AssignShards(ids, s.shard.count);
-  for (size_t i = 0; i < s.manifest.size(); ++i) {
-    if (assigned[i] == s.shard.index) s.mine.push_back(s.manifest[i]);
-  }
-  PlanFiles(c, s.shard, &s.plan);
-  s.plan.manifest_episodes = static_cast<int>(s.manifest.size());
-  s.plan.shard_episodes = static_cast<int>(s.mine.size());
-  return s;
-}
-
-}  // namespace
-
-Result<RunPlan> PlanRun(const RunConfig& c) {
-  ASSIGN_OR_RETURN(Selection s, Select(c));
-  return s.plan;
-}
-
-namespace {
 
 // One `agnav run` process: setup (the selection, the shared hooks, the run
 // lock, the cache, the store), the workers keeping `jobs.parallel` episodes
@@ -413,6 +109,7 @@ class RunSession {
     render_pool_ = render::NewRenderPool(c_.render.threads);
     scenes_ = std::make_unique<SceneCache>(selection_.dataset.get(),
                                            static_cast<size_t>(c_.scene_cache_mb) << 20);
+    episode_ = EpisodeShare();
     const bool all = c_.parallel == kAllParallel;
     // Batch mode: rounds, not rate limits, set the pace (every episode
     // thread takes part in them, so none may be held back).
@@ -425,8 +122,15 @@ class RunSession {
     target_ = auto_parallel_ && shared_.limiter ? 1 : k;
     if (shared_.batch) shared_.batch->SetWorkers(k);
     {
+      ProviderWatch watch(shared_.gate, store_.get(), [this](const std::string& text) {
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          provider_wait_ = text;
+          progress_->SetDetail(Detail());
+        }
+        progress_->Refresh();
+      });
       std::vector<std::thread> threads;
-      std::thread monitor([this] { WatchProvider(); });
       auto work = [this] {
         Worker();
         if (shared_.batch) shared_.batch->Leave();
@@ -434,46 +138,9 @@ class RunSession {
       for (int i = 1; i < k; ++i) threads.emplace_back(work);
       work();
       for (auto& t : threads) t.join();
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        workers_done_ = true;
-      }
-      watch_cv_.notify_all();
-      monitor.join();
+      watch.Stop();
     }
     return Finish();
-  }
-
-  // While the workers run: an outage of the provider (vlm/endpoint.h) on
-  // the progress line and in the store (`agnav status` shows it), cleared
-  // when the provider answers again. Left in the store when the run ends
-  // waiting (exit 7), so status says since when.
-  void WatchProvider() {
-    if (!shared_.gate) return;
-    vlm::RequestGate::OutageState shown;
-    std::unique_lock<std::mutex> lock(mu_);
-    while (!workers_done_) {
-      lock.unlock();
-      const vlm::RequestGate::OutageState now = shared_.gate->outage();
-      if (now.on != shown.on || now.probes != shown.probes) {
-        const std::string text = now.on ? "waiting for the provider since " + now.since_utc + " (" +
-                                              std::to_string(now.probes) + " probes)"
-                                        : "";
-        Status s = store_->SetRunInfo(
-            "provider_outage",
-            now.on ? Json{{"since", now.since_utc}, {"probes", now.probes}}.dump() : "");
-        if (!s.ok()) log::Warn("{}: {}", store_path_, s.message());
-        {
-          std::lock_guard<std::mutex> g(mu_);
-          provider_wait_ = text;
-          progress_->SetDetail(Detail());
-        }
-        progress_->Refresh();
-        shown = now;
-      }
-      lock.lock();
-      watch_cv_.wait_for(lock, std::chrono::milliseconds(250));
-    }
   }
 
   // jobs.parallel: auto. From the latency of the step's model calls (a
@@ -653,106 +320,21 @@ class RunSession {
     progress_ = std::make_unique<Progress>("episodes", selection_.mine.size(), po);
   }
 
-  // The harness over one episode, each step committed as it ends.
-  // *nav_limit_hits: the geodesic queries whose search ran past its budget
-  // (nav/query.h).
-  Result<agent::EpisodeResult> PlayEpisode(const store::Episode& ep, store::RunEpisode* rec,
-                                           std::vector<store::StepRecord>* steps,
-                                           Status* store_error, int64_t* nav_limit_hits) {
-    auto stored = [store_error](Status s) {
-      if (!s.ok()) *store_error = s;
-      return s;
-    };
-    ASSIGN_OR_RETURN(std::shared_ptr<const sim::SceneSession> session,
-                     scenes_->Acquire(ep.scene_id));
-    ASSIGN_OR_RETURN(std::unique_ptr<nav::NavQuery> query, session->NewQuery(c_.nav));
-    render::Renderer renderer(session->render_scene(), c_.render, render_pool_.get());
-    // What re-scoring needs: the snapped start, d0 and the reference path.
-    nav::Snap start = query->SnapPoint(ep.start_position);
-    rec->info.update(sim::EpisodeFacts(ep, *query, start.found ? start.point : ep.start_position));
-    RETURN_IF_ERROR(stored(store_->BeginEpisode(ep.episode_id, rec->info)));
-    ASSIGN_OR_RETURN(std::unique_ptr<vlm::Policy> policy,
-                     c_.policy.Make(c_.harness.tools, shared_, cache_, mode_));
-    Result<agent::EpisodeResult> result = agent::RunEpisode(
-        *session, *query, ep, c_.harness, policy.get(), &renderer,
-        [&](const store::StepRecord& s) -> Status {
-          RETURN_IF_ERROR(stored(store_->CommitStep(s)));
-          steps->push_back(s);
-          {
-            std::lock_guard<std::mutex> lock(mu_);
-            CountCalls(s, &summary_);
-            ++summary_.decision_steps;
-            if (auto_parallel_) Retarget(s);
-            progress_->SetDetail(Detail());
-          }
-          progress_->Refresh();
-          if (ShouldStop())
-            return Status::Cancelled("stopped after step " + std::to_string(s.step));
-          return Status::Ok();
-        });
-    *nav_limit_hits = query->limit_hits();
-    return result;
-  }
-
   // Runs one episode to its end (true: done or failed) or to a stop
-  // (false: left running); only store errors and quota errors are
-  // returned, and they stop the run.
+  // (false: left running), and counts it; only store errors and the
+  // errors that stop the run are returned (jobs/episode_run.h).
   Result<bool> RunOne(const store::Episode& ep) {
     store::RunEpisode rec;
     {
       std::lock_guard<std::mutex> lock(mu_);
       rec = status_[ep.episode_id];
     }
-    std::vector<store::StepRecord> steps;
-    Status store_error;  // the run store failing stops the run (the disk is full, say)
-    // A bug must not take the process down (the episode would then fail the
-    // same way on every resume, never reaching max_attempts).
-    Result<agent::EpisodeResult> result = Status::Internal("not run");
-    int64_t nav_limit_hits = 0;
-    try {
-      result = PlayEpisode(ep, &rec, &steps, &store_error, &nav_limit_hits);
-    } catch (const std::exception& e) {
-      result = Status::Internal(std::string("internal error: ") + e.what());
-    } catch (...) {
-      result = Status::Internal("internal error: an unknown exception");
+    Result<bool> ended = RunEpisodeToEnd(episode_, ep, &rec);
+    if (!ended.ok()) {
+      stopping_ = true;  // no worker starts or pays for anything more
+      return ended.status();
     }
-    if (!result.ok()) {
-      const Status& st = result.status();
-      if (st.code() == Status::Code::kCancelled && ShouldStop()) {
-        return false;  // left running: it restarts, replayed from the cache
-      }
-      if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
-          st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss ||
-          st.code() == Status::Code::kUnreachable) {
-        // The store, the quota, a refusal of every request, an outage past
-        // policy.outage_wait_s or a damaged file (the cache, the dataset):
-        // stop now; the episode is not charged and restarts on the next start.
-        stopping_ = true;
-        return st;
-      }
-      rec.status = store::kEpisodeFailed;
-      rec.end_reason = "error";
-      rec.error = ValidUtf8(Redact(st.message()));
-      rec.metrics = nullptr;
-      ++rec.failures;  // as FinishEpisode counts it
-      log::Error("episode {}: {}", ep.episode_id, rec.error);
-    } else {
-      report::Trajectory t =
-          report::TrajectoryOf(rec.info, steps, result->called_stop, result->actions);
-      rec.status = store::kEpisodeDone;
-      rec.end_reason = result->end_reason;
-      rec.metrics = report::Score(t, c_.score).ToJson();
-      // The trajectory's own facts, so re-scoring under another protocol needs nothing else.
-      rec.metrics["actions"] = result->actions;
-      rec.metrics["called_stop"] = result->called_stop;
-      rec.metrics["decision_steps"] = result->decision_steps;
-      rec.metrics["counters"] = result->counters;
-      // Queries habitat-sim would have answered "no path" for its search
-      // budget (agnav status and the report's notes count them).
-      if (nav_limit_hits > 0) rec.metrics["nav_limit_hits"] = nav_limit_hits;
-    }
-    rec.episode_id = ep.episode_id;
-    RETURN_IF_ERROR(store_->FinishEpisode(rec));
+    if (!*ended) return false;
     std::lock_guard<std::mutex> lock(mu_);
     if (rec.status == store::kEpisodeDone) {
       ++summary_.done;
@@ -763,6 +345,28 @@ class RunSession {
     }
     status_[ep.episode_id] = rec;
     return true;
+  }
+
+  // What every episode shares (jobs/episode_run.h). REQUIRES: after Setup.
+  EpisodeContext EpisodeShare() {
+    EpisodeContext x;
+    x.config = &c_;
+    x.scenes = scenes_.get();
+    x.render_pool = render_pool_.get();
+    x.store = store_.get();
+    x.make_policy = [this] { return c_.policy.Make(c_.harness.tools, shared_, cache_, mode_); };
+    x.on_step = [this](const store::StepRecord& s) {
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        CountCalls(s, &summary_);
+        ++summary_.decision_steps;
+        if (auto_parallel_) Retarget(s);
+        progress_->SetDetail(Detail());
+      }
+      progress_->Refresh();
+    };
+    x.should_stop = [this] { return ShouldStop(); };
+    return x;
   }
 
   void Worker() {
@@ -856,8 +460,8 @@ class RunSession {
   std::unique_ptr<ThreadPool> render_pool_;
   std::unique_ptr<SceneCache> scenes_;
   std::atomic<bool> stopping_{false};  // a fatal error or a stop signal: no new work
-  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_, provider_wait_, workers_done_
-  std::condition_variable watch_cv_;
+  EpisodeContext episode_;             // what every episode shares
+  std::mutex mu_;  // guards summary_, status_, fatal_, in_flight_, provider_wait_
   std::map<int64_t, store::RunEpisode> status_;
   Status fatal_;
   int in_flight_ = 0;
@@ -868,7 +472,6 @@ class RunSession {
   double latency_s_ = -1;        // moving average of a model call's latency (-1: none yet)
   double tokens_per_call_ = -1;  // ... and of its tokens
   Stopwatch run_time_;
-  bool workers_done_ = false;
   std::atomic<size_t> next_{0};
 };
 

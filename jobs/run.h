@@ -15,6 +15,8 @@
 #include "jobs/shard.h"
 #include "nav/query.h"
 #include "report/metrics.h"
+#include "vlm/cached_policy.h"
+#include "vlm/openai_policy.h"
 
 namespace agnav::jobs {
 
