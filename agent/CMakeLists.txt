@@ -6,10 +6,11 @@
 # it without a model (policies.h: oracle, random) and the factory that
 # picks a policy for the `policy:` section (policy_factory.h).
 #
-# The model is vlm/'s: agent/ links agnav::vlm and talks to a model only
-# through its Policy interface. Nothing here speaks HTTP or knows a
-# provider, and agent/ includes no module above it (jobs/, review/, bench/,
-# cli/, python/).
+# The model is vlm/'s: agent/ links agnav::vlm and asks a model only
+# through its Policy interface; only the factory names vlm/'s policies (it
+# sees both rooms). Nothing here speaks HTTP or reads a provider's answer
+# beyond vlm/answer.h, and agent/ includes no module above it (jobs/,
+# review/, bench/, cli/, python/).
 # OpenCV from Debian's core/imgproc/imgcodecs -dev packages (they ship no CMake config).
 find_library(OPENCV_CORE opencv_core REQUIRED)
 find_library(OPENCV_IMGPROC opencv_imgproc REQUIRED)
