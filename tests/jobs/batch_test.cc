@@ -12,8 +12,6 @@
 #include <set>
 #include <thread>
 
-#include "agent/batch.h"
-#include "agent/cached_policy.h"
 #include "base/clock.h"
 #include "base/sha256.h"
 #include "jobs/run.h"
@@ -24,7 +22,10 @@
 #include "tests/fake_batch.h"
 #include "tests/fake_openai.h"
 #include "tests/jobs/run_fixture.h"
+#include "tests/provider_fixture.h"
 #include "tests/test_util.h"
+#include "vlm/batch.h"
+#include "vlm/cached_policy.h"
 
 namespace agnav {
 namespace {
@@ -55,50 +56,24 @@ class BatchTest : public jobs::RunTest {
   void SetUp() override { ::setenv("AGNAV_BATCH_KEY", "sk-batch-SECRET-77", 1); }
 
   Json Root(const FakeBatchServer& server, const std::string& run, const std::string& mode) {
-    return Json{
-        {"dataset", *dir_ / "ds"},
-        {"split", "val"},
-        {"run_dir", *dir_ / run},
-        {"sim", {{"width", 64}, {"height", 64}, {"max_decisions", 3}}},
-        {"policy",
-         {{"type", "openai"},
-          {"base_url", server.base_url()},
-          {"model", "fake-vlm"},
-          {"api_key_env", "AGNAV_BATCH_KEY"},
-          {"timeout_s", 10},
-          {"mode", mode},
-          {"batch_poll_initial_s", 0.2},
-          {"batch_poll_max_s", 0.5},
-          {"price",
-           {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}}},
-        {"jobs", {{"parallel", "all"}}}};
+    Json root = testing::FakeProviderRoot(
+        *dir_, run, server.base_url(),
+        {{"api_key_env", "AGNAV_BATCH_KEY"},
+         {"timeout_s", 10},
+         {"mode", mode},
+         {"batch_poll_initial_s", 0.2},
+         {"batch_poll_max_s", 0.5},
+         {"price",
+          {{"input_per_mtok", 2.0}, {"cached_input_per_mtok", 0.5}, {"output_per_mtok", 8.0}}}});
+    root["sim"]["max_decisions"] = 3;
+    root["jobs"] = {{"parallel", "all"}};
+    return root;
   }
-  static Result<jobs::RunSummary> RunRoot(const Json& root, const agent::OpenAiHooks& hooks = {}) {
-    ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::RunConfig::FromJson(root, "test.yaml"));
-    return jobs::Run(c, false, hooks);
+  static Result<jobs::RunSummary> RunRoot(const Json& root, const vlm::OpenAiHooks& hooks = {}) {
+    return testing::RunTree(root, hooks);
   }
   // Every episode's status, metrics and steps (what a report reads).
-  static Json Results(const std::string& run) {
-    auto store = store::RunStore::OpenReadOnly(*dir_ / (run + "/run.sqlite"));
-    EXPECT_TRUE(store.ok()) << store.status().ToString();
-    if (!store.ok()) return nullptr;
-    Json out = Json::object();
-    const auto episodes = (*store)->Episodes();
-    EXPECT_TRUE(episodes.ok());
-    if (!episodes.ok()) return nullptr;
-    for (const auto& e : *episodes) {
-      Json steps = Json::array();
-      const auto records = (*store)->LoadSteps(e.episode_id);
-      EXPECT_TRUE(records.ok());
-      if (!records.ok()) return nullptr;
-      for (const auto& s : *records) {
-        steps.push_back({s.pose_after, s.tool_calls, s.path, s.actions});
-      }
-      out[std::to_string(e.episode_id)] = {
-          {"status", e.status}, {"metrics", e.metrics}, {"steps", steps}};
-    }
-    return out;
-  }
+  static Json Results(const std::string& run) { return testing::StoredResults(*dir_ / run); }
   static std::set<std::string> CacheKeys(const std::string& path) {
     store::Db::Options o;
     o.create = false;
@@ -324,13 +299,13 @@ TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
   Json root = Root(server, "split", "batch");
   root["policy"]["backoff_initial_s"] = 0.05;
   root["policy"]["backoff_max_s"] = 0.2;
-  agent::BatchHooks bh;
+  vlm::BatchHooks bh;
   bh.limits.max_lines = 7;
   auto c = jobs::RunConfig::FromJson(root, "test.yaml");
   ASSERT_OK_R(c);
-  auto rounds = agent::BatchRounds::Open(c->policy.openai, bh);
+  auto rounds = vlm::BatchRounds::Open(c->policy.openai, bh);
   ASSERT_OK_R(rounds);
-  agent::OpenAiHooks hooks;
+  vlm::OpenAiHooks hooks;
   hooks.batch = *rounds;
   auto r = RunRoot(root, hooks);
   ASSERT_OK_R(r);
@@ -344,7 +319,7 @@ TEST_F(BatchTest, ARoundOverTheLimitsIsSplitAndFailedPollsAreRetried) {
 
   // The fake keeps the real rules: an input file over the limits is
   // refused, and a line for another endpoint fails its batch.
-  agent::BatchApi api(c->policy.openai, "", {});
+  vlm::BatchApi api(c->policy.openai, "", {});
   auto line = [](const std::string& id, const char* url) {
     return Json{{"custom_id", id},
                 {"method", "POST"},
@@ -393,9 +368,9 @@ TEST(BatchLinesTest, MalformedResultLinesAreSkippedNotTrusted) {
       R"({"id":"r5","custom_id":"c","response":null,"error":{"code":"batch_expired","message":"late"}})"
       "\n"
       R"({"id":"r6","custom_id":"d","respo)";
-  std::map<std::string, agent::BatchLineResult> out;
+  std::map<std::string, vlm::BatchLineResult> out;
   int skipped = 0;
-  agent::ParseBatchResults(jsonl, &out, &skipped);
+  vlm::ParseBatchResults(jsonl, &out, &skipped);
   EXPECT_EQ(skipped, 3);
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(out["a"].status_code, 200);  // the first line of a custom_id wins
@@ -406,14 +381,14 @@ TEST(BatchLinesTest, MalformedResultLinesAreSkippedNotTrusted) {
   // Splitting keeps every request in order within the limits.
   std::vector<std::pair<std::string, Json>> requests;
   for (int i = 0; i < 5; ++i) requests.emplace_back("k" + std::to_string(i), Json{{"n", i}});
-  agent::BatchLimits limits;
+  vlm::BatchLimits limits;
   limits.max_lines = 2;
-  auto files = agent::SplitBatchInput(requests, limits);
+  auto files = vlm::SplitBatchInput(requests, limits);
   ASSERT_OK_R(files);
   ASSERT_EQ(files->size(), 3u);
   EXPECT_EQ((*files)[2][0].custom_id, "k4");
   limits.max_bytes = 10;
-  EXPECT_FALSE(agent::SplitBatchInput(requests, limits).ok());
+  EXPECT_FALSE(vlm::SplitBatchInput(requests, limits).ok());
 }
 
 TEST_F(BatchTest, AKilledRunPollsItsBatchInFlightAndPaysForNothingTwice) {

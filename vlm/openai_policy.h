@@ -10,12 +10,17 @@
 // header cannot put the key into a log, a store or a report.
 //
 // What a server answers becomes one of: an answer (validated before it is
-// cached or used, agent/answer.h); a per-request failure (retried when
+// cached or used, vlm/answer.h); a per-request failure (retried when
 // transient or malformed, then an error naming the episode, step and turn);
 // Refused, when the provider refuses every request of this config (401,
 // 403, 404, a 400 naming a request parameter), with the config key to fix;
 // or ResourceExhausted (429 insufficient_quota). The last two are latched in
 // the shared RequestGate, so the run pays for them once.
+//
+// The client in four parts: its options (openai_options.cc), what it sends
+// and the reply it makes of an answer (openai_request.cc), how an error
+// answer is read (vlm/openai_errors.h), and the request loop with its
+// retries, the outage gate and the limiter (openai_policy.cc).
 //
 // Thread safety: an OpenAiPolicy serves one episode at a time; the hooks'
 // RateLimiter and RequestGate are shared by all policies of a process.
@@ -26,13 +31,13 @@
 #include <optional>
 #include <string>
 
-#include "agent/answer.h"
-#include "agent/endpoint.h"
-#include "agent/http.h"
-#include "agent/policy.h"
 #include "base/config.h"
+#include "vlm/answer.h"
+#include "vlm/endpoint.h"
+#include "vlm/http.h"
+#include "vlm/policy.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 struct PriceTable {
   double input_per_mtok = 0;         // USD per million uncached prompt tokens
@@ -46,13 +51,13 @@ struct PriceTable {
 
 // `policy.mode`: online sends each request as it comes (Chat Completions);
 // batch sends the requests of every episode in flight together, in rounds
-// over the Batch API (agent/batch.h), at price.batch_discount. The same
+// over the Batch API (vlm/batch.h), at price.batch_discount. The same
 // request bodies and cache keys either way: a run may switch and resume.
 enum class PolicyMode { kOnline, kBatch };
 inline constexpr EnumName<PolicyMode> kPolicyModes[] = {{PolicyMode::kOnline, "online"},
                                                         {PolicyMode::kBatch, "batch"}};
 
-class BatchRounds;  // agent/batch.h
+class BatchRounds;  // vlm/batch.h
 
 // `policy.limits_per`: whose limits requests_per_minute / tokens_per_minute
 // are. kRun: the whole run's, so each of n shard processes takes 1/n of
@@ -88,7 +93,7 @@ struct OpenAiOptions {
   double backoff_initial_s = 0.5;  // then doubled, capped at backoff_max_s
   double backoff_max_s = 8;
   double max_retry_after_s = 120;  // server-requested delays beyond are capped
-  // An outage (agent/endpoint.h RequestGate) is waited out this long, every
+  // An outage (vlm/endpoint.h RequestGate) is waited out this long, every
   // request held and one probe at a time; then the run stops with exit 7
   // and resumes when rerun. Nothing is charged to an episode meanwhile.
   double outage_wait_s = 1800;     // [0, 604800]
@@ -154,9 +159,6 @@ Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request
 // usage.mode "batch", when `batch`) and finish_reason.
 PolicyReply ReplyOfAnswer(const OpenAiOptions& options, Answer answer, bool batch);
 
-// 408, 409, 429 and 5xx: a provider's passing state, asked again.
-bool RetryableStatus(int status);
-
 // std::this_thread::sleep_for(s): the hooks' default sleep.
 void RealSleep(double s);
 
@@ -167,23 +169,4 @@ void RealSleep(double s);
 bool SleepUnlessStopped(const std::function<void(double)>& sleep,
                         const std::function<bool()>& cancelled, double s);
 
-// How a 4xx answer is to be taken.
-struct ClientError {
-  bool dooms_run = false;  // every request of this config would get it
-  bool quota = false;      // the account's credit or a daily quota is spent: stop (exit 4)
-  std::string config_key;  // what to fix ("policy.temperature"), when dooms_run
-  std::string fix;         // what to do, when quota
-  std::string detail;      // "(unsupported_value, param temperature)"
-};
-// Classifies an error answer in the shapes of docs/providers.md with its
-// code, status, reason, param and quota details:
-// - quota: 429 insufficient_quota (OpenAI), 429 RESOURCE_EXHAUSTED whose
-//   QuotaFailure names a per-day quota (Gemini), 402 (OpenRouter credits);
-// - dooms the run: 401, 403, 404; a wrong key however sent (Gemini's 400
-//   API_KEY_INVALID); a 400/422 that names a request parameter (not a
-//   message: context length, an unreadable image stay this request's); a
-//   400 that names none but refuses the config as its server words it
-//   (Gemini's thinking budget, vLLM's tool parser and image limit).
-ClientError ClassifyClientError(int status, const std::string& body);
-
-}  // namespace agnav::agent
+}  // namespace agnav::vlm

@@ -1,4 +1,4 @@
-#include "agent/batch_api.h"
+#include "vlm/batch_api.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,8 +9,9 @@
 #include "base/json.h"
 #include "base/log.h"
 #include "base/redact.h"
+#include "vlm/openai_errors.h"
 
-namespace agnav::agent {
+namespace agnav::vlm {
 
 Result<std::vector<std::vector<BatchLine>>> SplitBatchInput(
     const std::vector<std::pair<std::string, Json>>& requests, const BatchLimits& limits) {
@@ -243,4 +244,4 @@ Result<std::string> BatchApi::Download(const std::string& file_id, size_t max_by
   return std::move(response->body);
 }
 
-}  // namespace agnav::agent
+}  // namespace agnav::vlm
