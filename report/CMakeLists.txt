@@ -5,7 +5,7 @@ file(WRITE ${CMAKE_BINARY_DIR}/generated/report/baselines_builtin.inc
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/baselines/agenticnav-paper.yaml)
 
-add_library(agnav_report dtw.cc export.cc metrics.cc rescore.cc stats.cc tables.cc)
+add_library(agnav_report dtw.cc export.cc metrics.cc power.cc rescore.cc stats.cc tables.cc)
 add_library(agnav::report ALIAS agnav_report)
 target_link_libraries(agnav_report PUBLIC agnav::store agnav::base)
 target_include_directories(agnav_report PRIVATE ${CMAKE_BINARY_DIR}/generated)

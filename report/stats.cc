@@ -6,6 +6,8 @@
 #include <limits>
 #include <random>
 
+#include "report/power.h"
+
 namespace agnav::report {
 namespace {
 
@@ -44,6 +46,15 @@ double Mean(const std::vector<double>& x) {
   return s / x.size();
 }
 
+// The sample standard deviation (n - 1); NaN for fewer than 2 values or a NaN.
+double SampleSd(const std::vector<double>& x) {
+  if (x.size() < 2) return kNaN;
+  const double mean = Mean(x);
+  double ss = 0;
+  for (double v : x) ss += (v - mean) * (v - mean);
+  return std::sqrt(ss / double(x.size() - 1));
+}
+
 double Value(const Json& metrics, const std::string& name) {
   const Json& v = metrics.is_object() ? metrics.value(name, Json(nullptr)) : Json(nullptr);
   return v.is_number() ? v.get<double>() : kNaN;
@@ -66,7 +77,8 @@ Status BootstrapOptions::Validate() const {
     return Status::InvalidArgument("bootstrap resamples must be in [100, 1000000], not " +
                                    std::to_string(resamples));
   }
-  if (!(level > 0 && level < 1)) return Status::InvalidArgument("the interval level must be in (0, 1)");
+  if (!(level > 0 && level < 1))
+    return Status::InvalidArgument("the interval level must be in (0, 1)");
   return Status::Ok();
 }
 
@@ -83,9 +95,9 @@ std::vector<Interval> BootstrapMeanIntervals(const std::vector<std::vector<doubl
   std::vector<bool> usable(columns.size());
   bool any = false;
   for (size_t c = 0; c < columns.size(); ++c) {
-    usable[c] = n > 0 && columns[c].size() == n &&
-                std::none_of(columns[c].begin(), columns[c].end(),
-                             [](double v) { return std::isnan(v); });
+    usable[c] =
+        n > 0 && columns[c].size() == n &&
+        std::none_of(columns[c].begin(), columns[c].end(), [](double v) { return std::isnan(v); });
     any = any || usable[c];
   }
   if (!any) return out;
@@ -160,7 +172,8 @@ Json PairedMetric::ToJson() const {
               {"diff", num(diff)},
               {"ci95", ci95.ToJson()},
               {"p_value", num(p_value)},
-              {"test", test}};
+              {"test", test},
+              {"min_detectable", num(min_detectable)}};
 }
 
 Result<EpisodeMetricsById> EpisodeMetricsOf(const Json& episodes, const std::string& origin) {
@@ -180,10 +193,8 @@ Result<EpisodeMetricsById> EpisodeMetricsOf(const Json& episodes, const std::str
 Json Comparison::ToJson() const {
   Json m = Json::object();
   for (const auto& [name, pm] : metrics) m[name] = pm.ToJson();
-  return Json{{"common_episodes", common.size()},
-              {"only_a", only_a},
-              {"only_b", only_b},
-              {"metrics", m}};
+  return Json{
+      {"common_episodes", common.size()}, {"only_a", only_a}, {"only_b", only_b}, {"metrics", m}};
 }
 
 Result<Comparison> ComparePaired(const EpisodeMetricsById& a, const EpisodeMetricsById& b,
@@ -214,12 +225,18 @@ Result<Comparison> ComparePaired(const EpisodeMetricsById& a, const EpisodeMetri
     pm.a = Mean(va);
     pm.b = Mean(vb);
     pm.diff = Mean(diffs[m]);
+    const int64_t n = static_cast<int64_t>(out.common.size());
     if (IsBinaryMetric(names[m])) {
       pm.test = "mcnemar_exact";
       pm.p_value = std::isnan(pm.diff) ? kNaN : McNemarExactP(only_a_ok, only_b_ok);
+      pm.min_detectable =
+          std::isnan(pm.diff)
+              ? kNaN
+              : McNemarMinDetectable(n, double(only_a_ok + only_b_ok) / n, PowerOptions{});
     } else {
       pm.test = "paired_permutation";
       pm.p_value = PairedPermutationP(diffs[m], o);
+      pm.min_detectable = PairedMinDetectable(n, SampleSd(diffs[m]), PowerOptions{});
     }
   }
   const std::vector<Interval> ci = BootstrapMeanIntervals(diffs, o);
@@ -235,26 +252,26 @@ std::string RenderComparison(const Comparison& c, const std::string& name_a,
     std::snprintf(buf, sizeof(buf), fmt, v);
     return std::string(buf);
   };
-  std::string out = "a = " + name_a + "\nb = " + name_b + "\n" +
-                    std::to_string(c.common.size()) + " common episodes";
+  std::string out = "a = " + name_a + "\nb = " + name_b + "\n" + std::to_string(c.common.size()) +
+                    " common episodes";
   if (!c.only_a.empty() || !c.only_b.empty()) {
     out += " (" + std::to_string(c.only_a.size()) + " only in a, " +
            std::to_string(c.only_b.size()) + " only in b, left out)";
   }
   out += "\n\n";
   char line[256];
-  std::snprintf(line, sizeof(line), "%-17s %9s %9s %9s  %-21s %9s  %s\n", "metric", "a", "b",
-                "b - a", "95% CI of b - a", "p", "test");
+  std::snprintf(line, sizeof(line), "%-17s %9s %9s %9s  %-21s %9s  %-18s %s\n", "metric", "a", "b",
+                "b - a", "95% CI of b - a", "p", "test", "detectable (80%)");
   out += line;
   for (const std::string& name : IntervalMetrics()) {
     const PairedMetric& m = c.metrics.at(name);
-    const std::string ci = std::isnan(m.ci95.lo) ? "n/a"
-                                                  : "[" + num(m.ci95.lo, "%.3f") + ", " +
-                                                        num(m.ci95.hi, "%.3f") + "]";
-    std::snprintf(line, sizeof(line), "%-17s %9s %9s %9s  %-21s %9s  %s\n", name.c_str(),
-                  num(m.a, "%.3f").c_str(), num(m.b, "%.3f").c_str(),
-                  num(m.diff, "%+.3f").c_str(), ci.c_str(), num(m.p_value, "%.3g").c_str(),
-                  m.test.c_str());
+    const std::string ci = std::isnan(m.ci95.lo)
+                               ? "n/a"
+                               : "[" + num(m.ci95.lo, "%.3f") + ", " + num(m.ci95.hi, "%.3f") + "]";
+    std::snprintf(line, sizeof(line), "%-17s %9s %9s %9s  %-21s %9s  %-18s %s\n", name.c_str(),
+                  num(m.a, "%.3f").c_str(), num(m.b, "%.3f").c_str(), num(m.diff, "%+.3f").c_str(),
+                  ci.c_str(), num(m.p_value, "%.3g").c_str(), m.test.c_str(),
+                  num(m.min_detectable, "%.3f").c_str());
     out += line;
   }
   out += "\n";
@@ -264,7 +281,14 @@ std::string RenderComparison(const Comparison& c, const std::string& name_a,
       out += name + ": not defined (a value is missing)\n";
     } else {
       out += name + ": " + (m.p_value < 0.05 ? "significant" : "not significant") +
-             " at 0.05 (p = " + num(m.p_value, "%.3g") + ", " + m.test + ")\n";
+             " at 0.05 (p = " + num(m.p_value, "%.3g") + ", " + m.test + ")";
+      if (m.p_value >= 0.05) {
+        out += std::isnan(m.min_detectable)
+                   ? "; these episodes could detect no difference with 80% power"
+                   : "; these episodes detect only a difference of " +
+                         num(m.min_detectable, "%.3f") + " or more with 80% power";
+      }
+      out += "\n";
     }
   }
   return out;

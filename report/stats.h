@@ -32,14 +32,14 @@ bool IsBinaryMetric(const std::string& name);
 
 struct BootstrapOptions {
   static constexpr uint64_t kDefaultSeed = 20241105;  // documented in the README
-  int resamples = 10000;  // [100, 1000000]
+  int resamples = 10000;                              // [100, 1000000]
   uint64_t seed = kDefaultSeed;
   double level = 0.95;
   Status Validate() const;
 };
 
 struct Interval {
-  double lo, hi;  // NaN when not defined (no episodes, or a NaN value)
+  double lo, hi;        // NaN when not defined (no episodes, or a NaN value)
   Json ToJson() const;  // [lo, hi], or null
 };
 
@@ -66,6 +66,11 @@ struct PairedMetric {
   Interval ci95{0, 0};            // paired bootstrap interval of diff
   double p_value = 1;
   std::string test;  // "mcnemar_exact" | "paired_permutation"
+  // The smallest |diff| these episodes detect with 80% power at 0.05
+  // (power.h): for SR/OSR the exact McNemar test's at the discordance seen,
+  // else the paired normal approximation's at the differences' spread. NaN
+  // when not defined (no discordant pair, a missing value, too few episodes).
+  double min_detectable = 0;
   Json ToJson() const;
 };
 

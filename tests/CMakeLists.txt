@@ -60,7 +60,7 @@ agnav_test(gl_reference_test SOURCES render/gl_reference_test.cc render/gl_refer
 agnav_test(agent_test SOURCES agent/tools_test.cc agent/harness_test.cc
   LIBS agnav::agent ${TEST_STB_LIB})
 agnav_test(vlm_test SOURCES vlm/cache_test.cc vlm/tokens_test.cc LIBS agnav::vlm)
-agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc LIBS agnav::report)
+agnav_test(report_test SOURCES report/metrics_test.cc report/dtw_test.cc report/tables_test.cc report/stats_test.cc report/power_test.cc LIBS agnav::report)
 agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test.cc LIBS agnav::jobs agnav::ingest)
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES vlm/openai_test.cc LIBS agnav_provider_fixture)
