@@ -138,6 +138,27 @@ Json ProviderRules(const Json& body) {
                      "Unsupported value: '" + effort + "' is not supported with this model.");
     }
   }
+  if (StartsWith(model, "gemini")) {
+    // Gemini's endpoint turns each message into parts and refuses an
+    // assistant turn with none (no tool call, no text).
+    const Json& messages = body["messages"];
+    for (size_t i = 0; i < messages.size(); ++i) {
+      const Json& m = messages[i];
+      if (m.value("role", "") != "assistant" || m.contains("tool_calls")) continue;
+      const Json& c = m.value("content", Json());
+      const bool empty = c.is_null() || (c.is_array() && c.empty()) ||
+                         (c.is_string() && c.get_ref<const std::string&>().find_first_not_of(
+                                               " \t\r\n") == std::string::npos);
+      if (empty) {
+        return Json::array(
+            {{{"error",
+               {{"code", 400},
+                {"message", "* GenerateContentRequest.contents[" + std::to_string(i) +
+                                "].parts: contents.parts must not be empty.\n"},
+                {"status", "INVALID_ARGUMENT"}}}}});
+      }
+    }
+  }
   if (StartsWith(model, "gemini-2.5-pro")) {
     const std::string effort = body.value("reasoning_effort", "");
     if (effort == "none" || effort == "minimal") {

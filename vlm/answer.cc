@@ -91,6 +91,14 @@ namespace {
 // "fly" -> fly; a long or odd name shortened for messages.
 std::string Shown(const std::string& name) { return Excerpt(name, 64); }
 
+// A content that says nothing: null, no text or only blanks, no parts.
+bool IsBlank(const Json& c) {
+  if (c.is_string()) {
+    return c.get_ref<const std::string&>().find_first_not_of(" \t\r\n") == std::string::npos;
+  }
+  return c.is_null() || (c.is_array() && c.empty());
+}
+
 }  // namespace
 
 std::vector<ToolCallItem> ReadToolCalls(const Json& message, const std::string& fallback_id) {
@@ -165,23 +173,21 @@ bool IsEmptyAnswer(const Json& message) {
   if (!message.is_object()) return true;
   const Json& t = message.value("tool_calls", Json());
   if (t.is_array() && !t.empty()) return false;
-  const Json& c = message.value("content", Json());
-  return c.is_null() || (c.is_string() && c.get_ref<const std::string&>().empty()) ||
-         (c.is_array() && c.empty());
+  return IsBlank(message.value("content", Json()));
 }
 
 Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls) {
-  if (!message.is_object()) return Json{{"role", "assistant"}, {"content", ""}};
+  if (!message.is_object()) return Json{{"role", "assistant"}, {"content", kEmptyAnswerText}};
   const Json& t = message.value("tool_calls", Json());
   const bool has_calls = t.is_array() && !t.empty();
   if (!has_calls) {
-    const bool content_ok = message.contains("content") && !message["content"].is_null();
+    const bool content_ok = message.contains("content") && !IsBlank(message["content"]);
     if (content_ok && !message.contains("tool_calls")) return message;
     Json out = message;
     out.erase("tool_calls");  // [] or null: refused as an empty list
     if (!content_ok) {
       const Json& refusal = message.value("refusal", Json());
-      out["content"] = refusal.is_string() ? refusal : Json("");
+      out["content"] = refusal.is_string() && !IsBlank(refusal) ? refusal : Json(kEmptyAnswerText);
     }
     return out;
   }

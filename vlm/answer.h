@@ -68,13 +68,21 @@ size_t RefusedToolCalls(const Json& message);
 //     arguments: "{}"}}, and a well-formed one whose id was empty or
 //     repeated gets its new id, so each is answered by one tool message;
 //   - the calls past kMaxToolCallsPerAnswer are left out;
-//   - an empty or null tool_calls is left out, and a content that is null
-//     or absent without calls becomes the refusal text or "" (OpenAI
-//     refuses an assistant message with neither on the next turn).
+//   - an empty or null tool_calls is left out, and a content without calls
+//     that is null, absent or empty (no text, or blank) becomes the refusal
+//     text or, without one, kEmptyAnswerText: OpenAI refuses an assistant
+//     message with neither on the next turn, and Gemini one with empty
+//     parts (400 INVALID_ARGUMENT "contents.parts must not be empty"), which
+//     an answer cut at the token budget while thinking is.
 Json EchoedMessage(const Json& message, const std::vector<ToolCallItem>& calls);
 
+// What an empty answer is put back into the conversation as (the harness
+// then reminds the model of the task).
+inline constexpr const char* kEmptyAnswerText =
+    "(no answer: this reply ended before any text or tool call)";
+
 // True when an answer has neither a tool call nor any text: a refusal
-// (message.refusal), or an empty or null content.
+// (message.refusal), or a null, empty or blank content.
 bool IsEmptyAnswer(const Json& message);
 
 }  // namespace agnav::vlm

@@ -605,6 +605,47 @@ TEST_F(BoundaryTest, AnswersGoBackInAShapeTheProviderTakes) {
   }
 }
 
+// A reasoning model that spends its whole budget thinking answers nothing,
+// cut ("length"). Gemini refuses an assistant turn with no parts on the
+// next request (400 INVALID_ARGUMENT), so echoing it empty failed every such
+// episode: it goes back as a short text, is counted, and the model is
+// reminded; nothing fails and nothing is asked twice.
+TEST_F(BoundaryTest, AnAnswerCutEmptyFailsNothingWhereGeminiRefusesEmptyTurns) {
+  testing::TempDir dir;
+  ASSERT_OK(testing::SynthDataset(dir, 1));
+  for (const Json& cut : {Json{{"content", nullptr}}, Json{{"content", ""}},
+                          Json{{"content", "  \n"}, {"tool_calls", Json::array()}}}) {
+    SCOPED_TRACE(cut.dump());
+    const std::string run = "run-" + std::to_string(server_.requests().size());
+    server_.Script({[cut](const httplib::Request& q, httplib::Response& r) {
+      Json answer =
+          Completion(Json{{"content", nullptr}, {"tool_calls", {Call("s", "stop", "{}")}}});
+      if (AssistantTurns(q) == 0) {
+        answer = Completion(cut, {{"prompt_tokens", 1000}, {"completion_tokens", 4096}});
+        answer["choices"][0]["finish_reason"] = "length";
+      }
+      r.set_content(answer.dump(), "application/json");
+    }});
+    const size_t before = server_.requests().size();
+    auto s = RunRoot(Root(dir, run, "gemini-2.5-flash"));
+    ASSERT_OK_R(s);
+    EXPECT_EQ(s->done, 1) << (s->failures.empty() ? "" : s->failures[0].second);
+    EXPECT_EQ(s->failed, 0);
+    EXPECT_TRUE(server_.refusals().empty()) << server_.refusals()[0];
+    EXPECT_EQ(server_.requests().size() - before, 2u);
+    const store::RunEpisode e = testing::StoredEpisodes(dir / run)[0];
+    EXPECT_EQ(e.end_reason, "stop");
+    EXPECT_EQ(e.metrics["counters"]["truncated_answers"], 1) << e.metrics["counters"];
+    EXPECT_EQ(e.metrics["counters"]["empty_answers"], 1) << e.metrics["counters"];
+    EXPECT_EQ(e.metrics["counters"]["reminders"], 1) << e.metrics["counters"];
+    const Json sent = Json::parse(server_.requests().back())["messages"];
+    EXPECT_EQ(sent[2]["role"], "assistant");
+    EXPECT_EQ(sent[2]["content"], kEmptyAnswerText);
+    EXPECT_FALSE(sent[2].contains("tool_calls")) << sent[2];
+    EXPECT_EQ(sent[3]["role"], "user");  // the reminder
+  }
+}
+
 // A cache entry that cannot be read (its usage column damaged) is asked
 // again, as a malformed one is: the episode does not fail.
 TEST_F(BoundaryTest, AnUnreadableCacheEntryIsAskedAgain) {
