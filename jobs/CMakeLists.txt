@@ -10,8 +10,9 @@ endforeach()
 string(APPEND sets "};\n")
 file(WRITE ${CMAKE_BINARY_DIR}/generated/jobs/episode_sets_builtin.inc "${sets}")
 
-add_library(agnav_jobs demo.cc episode_run.cc episode_sets.cc local_workers.cc merge.cc
-  provider_watch.cc run.cc run_config.cc run_lock.cc run_plan.cc scene_cache.cc shard.cc status.cc)
+add_library(agnav_jobs demo.cc episode_run.cc episode_sets.cc forecast.cc forecast_prior.cc
+  forecast_text.cc local_workers.cc merge.cc provider_watch.cc run.cc run_config.cc run_lock.cc
+  run_plan.cc scene_cache.cc shard.cc status.cc)
 add_library(agnav::jobs ALIAS agnav_jobs)
 target_link_libraries(agnav_jobs PUBLIC agnav::agent agnav::vlm agnav::report agnav::sim agnav::nav agnav::store agnav::base)
 target_include_directories(agnav_jobs PRIVATE ${CMAKE_BINARY_DIR}/generated)
