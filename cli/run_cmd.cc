@@ -1,9 +1,11 @@
 // agnav run CONFIG.yaml [--set key=value ...] [--shard i/n] [--parallel K] [--force-new]
+//           [--plan [--like RUN_DIR] [--compare-to RUN_DIR] [--detect D]]
 #include <cstdio>
 
 #include "base/redact.h"
 #include "base/stop_signal.h"
 #include "cli/command.h"
+#include "jobs/forecast.h"
 #include "jobs/run.h"
 
 namespace agnav::cli {
@@ -46,6 +48,17 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_flag("--plan", *plan,
                 "print where this process would write (run_dir=, shard=, store=, cache= lines) "
                 "and exit");
+  auto forecast = std::make_shared<jobs::ForecastOptions>();
+  cmd->add_option("--like", forecast->like_dir,
+                  "with --plan: forecast from this finished run directory's episodes (default: "
+                  "the paper's protocol, with its assumptions named)");
+  cmd->add_option("--compare-to", forecast->compare_dir,
+                  "with --plan: the smallest SR difference against this run that the episodes "
+                  "detect (80% power, alpha 0.05, paired McNemar)");
+  cmd->add_option("--detect", forecast->detect,
+                  "with --plan: how many episodes (and what cost) an SR difference this large "
+                  "needs, e.g. 0.05")
+      ->check(CLI::Range(1e-6, 1.0));
   auto print_config = std::make_shared<bool>(false);
   cmd->add_flag("--print-config", *print_config,
                 "with --plan: print the config as read (its bases merged, --set applied)");
@@ -63,7 +76,7 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
   cmd->add_flag("--force-new", *force_new,
                 "discard the run directory's run store and start over (the cache is kept)");
   Bind(cmd, flags, exit_code,
-       [config, sets, force_new, shard, parallel, store_dir, plan, print_config, wait,
+       [config, sets, force_new, shard, parallel, store_dir, plan, print_config, wait, forecast,
         &flags]() -> Result<Outcome> {
          ASSIGN_OR_RETURN(jobs::RunConfig c, jobs::LoadRunConfig(*config, *sets));
          c.force_new = *force_new;
@@ -71,21 +84,32 @@ void AddRunCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
          c.shard = *shard;
          if (*parallel > 0) c.parallel = *parallel;
          if (!store_dir->empty()) c.store_dir = *store_dir;
-         if (*plan) {
+         const bool forecasting =
+             !forecast->like_dir.empty() || !forecast->compare_dir.empty() || forecast->detect > 0;
+         if (forecasting && (!*plan || *print_config)) {
+           return Status::InvalidArgument("--like, --compare-to and --detect go with --plan");
+         }
+         if (*plan && *print_config) {
            ASSIGN_OR_RETURN(jobs::RunPlan p, jobs::PlanRun(c));
            Outcome o{p.ToJson()};
-           if (*print_config) {
-             ASSIGN_OR_RETURN(Json merged, jobs::LoadRunConfigJson(*config, *sets));
-             o.summary["config"] = merged;
-             o.summary["identity"] = c.ToJson();
-             // A base_url's credentials are secrets too.
-             if (!flags.json) std::printf("%s\n", Redact(merged.dump(2)).c_str());
-             return o;
-           }
+           ASSIGN_OR_RETURN(Json merged, jobs::LoadRunConfigJson(*config, *sets));
+           o.summary["config"] = merged;
+           o.summary["identity"] = c.ToJson();
+           // A base_url's credentials are secrets too.
+           if (!flags.json) std::printf("%s\n", Redact(merged.dump(2)).c_str());
+           return o;
+         }
+         if (*plan) {
+           ASSIGN_OR_RETURN(jobs::Forecast f, jobs::ForecastRun(c, *forecast));
+           const jobs::RunPlan& p = f.plan;
+           Outcome o{p.ToJson()};
+           o.summary["forecast"] = f.ToJson();
            if (!flags.json) {
+             // These five lines first, as they were: the sbatch template reads them.
              std::printf("run_dir=%s\nshard=%s\nstore=%s\ncache=%s\nepisodes=%d\n",
                          p.run_dir.c_str(), p.shard.ToString().c_str(), p.store.c_str(),
                          p.cache.c_str(), p.shard_episodes);
+             for (const std::string& line : f.Lines()) std::printf("%s\n", Redact(line).c_str());
            }
            return o;
          }
