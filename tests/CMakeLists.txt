@@ -73,7 +73,13 @@ agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav_provider_fixture)
 add_dependencies(crash_test agnav)
 # policy.mode: batch against the fake Batch API: rounds, resume by polling, expiry, cost.
 agnav_test(batch_test SOURCES jobs/batch_test.cc LIBS agnav_provider_fixture)
+# The spending limit: a half budget, its resume, shards under one limit, exit 8.
+agnav_test(budget_test SOURCES jobs/budget_test.cc LIBS agnav_provider_fixture)
+add_dependencies(budget_test agnav)
 add_dependencies(batch_test agnav)
+# `agnav run --plan`'s forecast: priors from runs against the fake server, resume, power.
+agnav_test(forecast_test SOURCES jobs/forecast_test.cc LIBS agnav_provider_fixture)
+add_dependencies(forecast_test agnav)
 # A real Slurm array job and requeue (skipped without a controller, unless
 # AGNAV_REQUIRE_SLURM=1 as in .ci/run, which starts one).
 add_test(NAME SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues
