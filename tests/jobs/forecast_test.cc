@@ -195,10 +195,12 @@ void WriteOutcomes(const std::string& dir, const std::map<int64_t, int>& success
 }
 
 // --compare-to a run that disagrees with the --like run on 5 of their 20
-// common episodes: discordance 0.25; a 5-point difference then needs
-// about (1.96 sqrt(q) + 0.8416 sqrt(q - 0.05^2))^2 / 0.05^2 = 783 pairs
-// (the normal approximation; the exact test 781 +- 40, power_test.cc), at
-// that many times the prior's mean cost.
+// common episodes: discordance 0.25. A 5-point difference then needs 817
+// pairs by the exact test (summed independently, in Python, over
+// Binomial(n, q) discordant pairs and the exact McNemar's critical counts,
+// found by the same doubling and bisection); the normal approximation
+// (1.96 sqrt(q) + 0.8416 sqrt(q - 0.05^2))^2 / 0.05^2 says 783. Its cost
+// is that many times the prior's mean cost.
 TEST_F(ForecastTest, PowerLinesUseTheDiscordanceSeenBetweenTheRuns) {
   auto a = RunRoot(Root("a", first_));
   ASSERT_OK(a.status());
@@ -220,9 +222,12 @@ TEST_F(ForecastTest, PowerLinesUseTheDiscordanceSeenBetweenTheRuns) {
   EXPECT_NE(p["discordance_source"].get<std::string>().find("seen: 5 of the 20"),
             std::string::npos);
   const double z = 1.959963984540054 * 0.5 + 0.8416212335729143 * std::sqrt(0.25 - 0.0025);
-  const double by_hand = z * z / 0.0025;  // 782.6
+  const double by_hand = z * z / 0.0025;  // 782.5
   const int64_t needed = p["episodes_needed"].get<int64_t>();
+  std::printf("a 0.05 SR difference at q 0.25: %lld pairs (normal approximation %.1f)\n",
+              (long long)needed, by_hand);
   EXPECT_EQ(needed, report::McNemarEpisodesNeeded(0.05, 0.25, {}));
+  EXPECT_EQ(needed, 817);
   EXPECT_NEAR(double(needed), by_hand, 40);
   EXPECT_NEAR(p["cost_online"]["mid"].get<double>(), double(needed) * a->cost_usd / 20,
               1e-6 * a->cost_usd * needed);
