@@ -4,8 +4,10 @@
 
 namespace agnav {
 
-std::string UtcNowIso8601() {
-  std::time_t t = std::time(nullptr);
+std::string UtcNowIso8601() { return UtcIso8601(std::chrono::system_clock::now()); }
+
+std::string UtcIso8601(std::chrono::system_clock::time_point when) {
+  std::time_t t = std::chrono::system_clock::to_time_t(when);
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[32];

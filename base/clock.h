@@ -20,5 +20,6 @@ class Stopwatch {
 
 // "2026-12-15T00:06:37Z".
 std::string UtcNowIso8601();
+std::string UtcIso8601(std::chrono::system_clock::time_point t);
 
 }  // namespace agnav

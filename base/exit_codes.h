@@ -17,5 +17,9 @@ inline constexpr int kExitRefused = 6;
 // 429 storms) for longer than policy.outage_wait_s: nothing was marked
 // failed; rerun to resume.
 inline constexpr int kExitUnavailable = 7;
+// The spending limit (policy.max_cost_usd) was reached: the run stopped
+// before a request that could take it past; nothing was marked failed.
+// Raise the limit and rerun to resume.
+inline constexpr int kExitBudget = 8;
 
 }  // namespace agnav

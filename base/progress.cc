@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace agnav {
@@ -31,9 +32,11 @@ Progress::~Progress() { Finish(); }
 
 std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64_t total,
                                  double elapsed_s, bool bar, uint64_t skipped,
-                                 const std::string& detail) {
+                                 const std::string& detail, const std::string& paused,
+                                 double paused_s) {
   const uint64_t worked = done >= skipped ? done - skipped : 0;
-  double rate = elapsed_s > 0 ? worked / elapsed_s : 0.0;
+  const double working_s = elapsed_s - std::min(elapsed_s, std::max(0.0, paused_s));
+  double rate = working_s > 0 ? worked / working_s : 0.0;
   double eta = (rate > 0 && total >= done) ? (total - done) / rate : NAN;
   char buf[256];
   std::string out = label + " ";
@@ -44,11 +47,13 @@ std::string Progress::FormatLine(const std::string& label, uint64_t done, uint64
     for (int i = 0; i < kWidth; ++i) out += i < filled ? '=' : (i == filled ? '>' : ' ');
     out += "] ";
   }
-  std::snprintf(buf, sizeof(buf), "%llu/%llu %.1f/s elapsed %s ETA %s",
+  std::snprintf(buf, sizeof(buf), "%llu/%llu %.1f/s elapsed %s ",
                 static_cast<unsigned long long>(done), static_cast<unsigned long long>(total), rate,
-                FormatDuration(elapsed_s).c_str(),
-                done >= total ? "0:00" : FormatDuration(eta).c_str());
+                FormatDuration(elapsed_s).c_str());
   out += buf;
+  out += !paused.empty() && done < total
+             ? paused
+             : "ETA " + (done >= total ? std::string("0:00") : FormatDuration(eta));
   if (!detail.empty()) out += "  " + detail;
   return out;
 }
@@ -75,10 +80,21 @@ void Progress::SetDetail(std::string detail) {
   detail_ = std::move(detail);
 }
 
+void Progress::SetPaused(std::string why) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto now = std::chrono::steady_clock::now();
+  if (!paused_.empty()) paused_s_ += std::chrono::duration<double>(now - paused_since_).count();
+  paused_since_ = now;
+  paused_ = std::move(why);
+}
+
 void Progress::Draw(bool final_line) {
-  double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  std::string line =
-      FormatLine(label_, done_.load(), total_, elapsed, tty_, skipped_.load(), detail_);
+  const auto now = std::chrono::steady_clock::now();
+  double elapsed = std::chrono::duration<double>(now - start_).count();
+  double paused_s = paused_s_;
+  if (!paused_.empty()) paused_s += std::chrono::duration<double>(now - paused_since_).count();
+  std::string line = FormatLine(label_, done_.load(), total_, elapsed, tty_, skipped_.load(),
+                                detail_, paused_, paused_s);
   if (tty_) {
     std::fprintf(options_.out, "\r\033[K%s%s", line.c_str(), final_line ? "\n" : "");
   } else {

@@ -39,6 +39,8 @@ const char* Status::CodeName(Code code) {
       return "refused";
     case Code::kDataLoss:
       return "damaged store";
+    case Code::kOverBudget:
+      return "over budget";
   }
   return "unknown";
 }

@@ -41,6 +41,8 @@ class [[nodiscard]] Status {
     kDataLoss,     // a store file is damaged (SQLITE_CORRUPT/NOTADB): stop writing to it
     kUnreachable,  // a provider answered only availability failures for longer than the run
                    // waits (policy.outage_wait_s): rerun to resume
+    kOverBudget,   // the next request could take the run past its spending limit
+                   // (policy.max_cost_usd): raise it and rerun to resume
   };
 
   Status() = default;
@@ -68,6 +70,7 @@ class [[nodiscard]] Status {
   static Status Refused(std::string msg) { return Status(Code::kRefused, std::move(msg)); }
   static Status DataLoss(std::string msg) { return Status(Code::kDataLoss, std::move(msg)); }
   static Status Unreachable(std::string msg) { return Status(Code::kUnreachable, std::move(msg)); }
+  static Status OverBudget(std::string msg) { return Status(Code::kOverBudget, std::move(msg)); }
   static Status FromCode(Code code, std::string msg) {
     return code == Code::kOk ? Status() : Status(code, std::move(msg));
   }

@@ -34,6 +34,8 @@ int ExitCodeFor(const Status& s) {
       return kExitRefused;
     case Status::Code::kUnreachable:
       return kExitUnavailable;
+    case Status::Code::kOverBudget:
+      return kExitBudget;
     case Status::Code::kCancelled:
       return kExitStopped;
     default:

@@ -94,6 +94,7 @@ void AddStatusCommand(CLI::App* app, const GlobalFlags& flags, int* exit_code) {
       std::fprintf(stderr, "  answered from the cache: calls that cost $%.4f when sent\n",
                    r.total.usage.cached_cost_usd);
     }
+    if (!r.spend.line.empty()) std::fprintf(stderr, "  %s\n", r.spend.line.c_str());
     if (r.total.nav_limit_hits > 0) {
       std::fprintf(stderr,
                    "  %lld geodesic queries in %d episodes ran past their search budget "

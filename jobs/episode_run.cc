@@ -93,10 +93,11 @@ Result<bool> RunEpisodeToEnd(const EpisodeContext& x, const store::Episode& ep,
     }
     if (!store_error.ok() || st.code() == Status::Code::kResourceExhausted ||
         st.code() == Status::Code::kRefused || st.code() == Status::Code::kDataLoss ||
-        st.code() == Status::Code::kUnreachable) {
+        st.code() == Status::Code::kUnreachable || st.code() == Status::Code::kOverBudget) {
       // The store, the quota, a refusal of every request, an outage past
-      // policy.outage_wait_s or a damaged file (the cache, the dataset):
-      // stop now; the episode is not charged and restarts on the next start.
+      // policy.outage_wait_s, the spending limit or a damaged file (the
+      // cache, the dataset): stop now; the episode is not charged and
+      // restarts on the next start.
       return st;
     }
     rec->status = store::kEpisodeFailed;

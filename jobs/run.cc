@@ -30,11 +30,13 @@
 #include "base/stop_signal.h"
 #include "base/thread_pool.h"
 #include "jobs/episode_run.h"
+#include "jobs/forecast.h"
 #include "jobs/provider_watch.h"
 #include "jobs/run_lock.h"
 #include "jobs/run_plan.h"
 #include "jobs/scene_cache.h"
 #include "jobs/shard.h"
+#include "jobs/status.h"
 #include "report/metrics.h"
 #include "store/run_store.h"
 #include "vlm/batch.h"
@@ -122,10 +124,11 @@ class RunSession {
     target_ = auto_parallel_ && shared_.limiter ? 1 : k;
     if (shared_.batch) shared_.batch->SetWorkers(k);
     {
-      ProviderWatch watch(shared_.gate, store_.get(), [this](const std::string& text) {
+      ProviderWatch watch(shared_.gate, store_.get(), [this](const ProviderView& view) {
         {
           std::lock_guard<std::mutex> lock(mu_);
-          provider_wait_ = text;
+          provider_wait_ = view.waiting;
+          progress_->SetPaused(view.paused);
           progress_->SetDetail(Detail());
         }
         progress_->Refresh();
@@ -199,8 +202,27 @@ class RunSession {
       d += buf;
     }
     if (auto_parallel_) d += " (jobs.parallel auto: " + std::to_string(target_) + ")";
+    if (!spend_.empty()) d += ", " + spend_;
     if (!provider_wait_.empty()) d += ", " + provider_wait_;
     return d;
+  }
+
+  // An episode of this invocation ended, its steps having paid `cost`: the
+  // run's spend, its limit and the projected total with its range, for the
+  // progress line. REQUIRES: mu_ held.
+  void Project(double cost) {
+    if (c_.policy.type != agent::PolicyType::kOpenAi) return;
+    done_costs_.push_back(cost);
+    ++ended_;
+    double spent = cost_before_ + summary_.cost_usd, limit = 0;
+    if (shared_.budget) {
+      const vlm::Budget::Snapshot b = shared_.budget->Now();
+      spent = b.spent_usd;
+      limit = b.limit_usd;
+    }
+    const int left = std::max(0, int(todo_.size()) - ended_);
+    const CostProjection p = ProjectCost(done_costs_, left, spent);
+    spend_ = DescribeSpend(spent, limit, p.known, p.total, p.p10, p.p90);
   }
 
  private:
@@ -226,7 +248,12 @@ class RunSession {
     }
     auto outer = shared_.cancelled;
     shared_.cancelled = [outer, this] { return ShouldStop() || (outer && outer()); };
-    if (!shared_.abandon) shared_.abandon = [] { return StopSignalCount() >= 2; };
+    if (!shared_.abandon) {
+      // A second signal, or the first one's grace spent (jobs.stop_grace_s).
+      shared_.abandon = [grace = c_.stop_grace_s] {
+        return StopSignalCount() >= 2 || SecondsSinceStopSignal() >= grace;
+      };
+    }
     mode_ = c_.cache_mode;
     RETURN_IF_ERROR(MakeDirs(c_.run_dir));
     if (!c_.store_dir.empty()) RETURN_IF_ERROR(MakeDirs(c_.store_dir));
@@ -257,8 +284,29 @@ class RunSession {
     if (!batch) shared_.batch.reset();
     RETURN_IF_ERROR(c_.policy.Make(c_.harness.tools, shared_, cache_, mode_).status());
     RETURN_IF_ERROR(OpenRunStore());
+    RETURN_IF_ERROR(OpenBudget(batch));
     // Batches an earlier start left in flight are polled, never sent again.
     if (shared_.batch) RETURN_IF_ERROR(shared_.batch->Attach(store_.get()));
+    return Status::Ok();
+  }
+
+  // policy.max_cost_usd: the run's ledger in the run directory (beside the
+  // locks, which every shard reaches), begun at what the store says was
+  // spent; a replay pays nothing.
+  Status OpenBudget(bool batch) {
+    if (c_.policy.type != agent::PolicyType::kOpenAi || mode_ == vlm::CacheMode::kReplay) {
+      return Status::Ok();
+    }
+    const vlm::OpenAiOptions& o = c_.policy.openai;
+    if (!(o.max_cost_usd > 0) || shared_.budget) return Status::Ok();
+    vlm::Budget::Options bo;
+    bo.limit_usd = o.max_cost_usd;
+    bo.scope = o.max_cost_scope;
+    bo.shard = selection_.shard.ToString();
+    bo.shards = selection_.shard.count;
+    ASSIGN_OR_RETURN(shared_.budget,
+                     vlm::Budget::Open(bo, c_.run_dir + "/spend.sqlite", cost_before_));
+    if (batch && shared_.batch) shared_.batch->SetBudget(shared_.budget);
     return Status::Ok();
   }
 
@@ -287,8 +335,11 @@ class RunSession {
                                   c_.max_attempts));
     RETURN_IF_ERROR(store_->SetRunInfo("location", c_.LocationJson().dump()));
     RETURN_IF_ERROR(store_->SetRunInfo("provider_outage", ""));  // an earlier start's
+    RETURN_IF_ERROR(store_->SetRunInfo("requests_waiting", ""));
     ASSIGN_OR_RETURN(std::vector<store::RunEpisode> state, store_->Episodes());
     for (auto& e : state) status_[e.episode_id] = e;
+    ASSIGN_OR_RETURN(store::RunStore::Usage usage, store_->StepUsage());
+    cost_before_ = usage.cost_usd;
     return Status::Ok();
   }
 
@@ -336,6 +387,8 @@ class RunSession {
     }
     if (!*ended) return false;
     std::lock_guard<std::mutex> lock(mu_);
+    Project(episode_cost_[ep.episode_id]);
+    episode_cost_.erase(ep.episode_id);
     if (rec.status == store::kEpisodeDone) {
       ++summary_.done;
     } else {
@@ -358,7 +411,9 @@ class RunSession {
     x.on_step = [this](const store::StepRecord& s) {
       {
         std::lock_guard<std::mutex> lock(mu_);
+        const double before = summary_.cost_usd;
         CountCalls(s, &summary_);
+        episode_cost_[s.episode_id] += summary_.cost_usd - before;
         ++summary_.decision_steps;
         if (auto_parallel_) Retarget(s);
         progress_->SetDetail(Detail());
@@ -418,6 +473,11 @@ class RunSession {
     if (cache_ && fatal_.code() != Status::Code::kDataLoss) {
       RETURN_IF_ERROR(FlushCache(cache_.get()));
     }
+    // The spending limit: said with what was spent once the requests in
+    // flight are back.
+    if (fatal_.code() == Status::Code::kOverBudget && shared_.budget) {
+      fatal_ = shared_.budget->Reached();
+    }
     RETURN_IF_ERROR(fatal_);
     if (StopSignal() != 0) {
       summary_.stopped_by = StopSignalName(StopSignal());
@@ -465,8 +525,15 @@ class RunSession {
   std::map<int64_t, store::RunEpisode> status_;
   Status fatal_;
   int in_flight_ = 0;
-  std::string provider_wait_;         // "waiting for the provider since T (N probes)", or ""
+  std::string provider_wait_;         // "16 requests waiting 2:40, oldest since T", or ""
   std::condition_variable slots_cv_;  // in_flight_ fell below target_, or target_ changed
+  // The spend on the progress line (Project; guarded by mu_): what each
+  // episode in flight paid so far, and each ended one.
+  std::map<int64_t, double> episode_cost_;
+  std::vector<double> done_costs_;
+  int ended_ = 0;
+  double cost_before_ = 0;  // what the store's steps had paid before this start
+  std::string spend_;       // "spent $3.41 of $10.00 (policy.max_cost_usd), projected ..."
   bool auto_parallel_ = false;
   int target_ = 1;               // episodes in flight at most (guarded by mu_)
   double latency_s_ = -1;        // moving average of a model call's latency (-1: none yet)

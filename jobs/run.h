@@ -68,6 +68,12 @@ struct RunConfig {
   int max_parallel = 32;  // [1, 1024]
   int max_attempts = 3;
   int64_t scene_cache_mb = 4096;
+  // `jobs.stop_grace_s`: after the first stop signal, model calls under way
+  // are waited for this long, then abandoned (nothing is marked failed; a
+  // rerun asks again), so a stalled provider never holds a stop past a
+  // scheduler's grace period (Kubernetes' 30 s default, our manifests' 120
+  // s) into its SIGKILL. [0, 3600].
+  double stop_grace_s = 20;
   // `jobs.store_dir` / `--store-dir`: where this process writes its run
   // store and default cache file instead of run_dir (an array task's
   // node-local disk; container/slurm/agnav-array.sbatch copies them back).

@@ -96,9 +96,13 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
   RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
   RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
+  RETURN_IF_ERROR(jobs.Get("stop_grace_s", &c.stop_grace_s));
   RETURN_IF_ERROR(jobs.Finish());
   if (c.shards < 0 || c.shards > 100000) {
     return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
+  }
+  if (!(c.stop_grace_s >= 0 && c.stop_grace_s <= 3600)) {
+    return Status::InvalidArgument(origin + ": jobs.stop_grace_s must be in [0, 3600]");
   }
   if (c.max_attempts < 1)
     return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");

@@ -53,7 +53,8 @@ int InheritedFd(const std::string& path) {
   const char* env = std::getenv("AGNAV_RUN_LOCK_FD");
   if (env == nullptr || *env == '\0') return -1;
   const int fd = std::atoi(env);
-  struct stat a {}, b {};
+  struct stat a {
+  }, b{};
   if (fd < 0 || ::fstat(fd, &a) != 0 || ::stat(path.c_str(), &b) != 0) return -1;
   if (a.st_dev != b.st_dev || a.st_ino != b.st_ino) return -1;
   return ::dup(fd);  // the same open file description: its flock is ours
@@ -78,7 +79,14 @@ Result<RunLock> RunLock::Acquire(const std::string& store_path, const std::strin
     fd = inherited;
   }
   bool told = false;
+  // `agnav status` may hold it shared for a moment (Holder): a few tries
+  // before it counts as held.
+  int tries = 0;
   while (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    if (errno == EWOULDBLOCK && ++tries < 10) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      continue;
+    }
     if (errno != EWOULDBLOCK && errno != EINTR) {
       Status s = Status::IoError(path + ": cannot lock: " + std::strerror(errno));
       ::close(fd);
@@ -110,6 +118,21 @@ Result<RunLock> RunLock::Acquire(const std::string& store_path, const std::strin
   }
   WriteHolder(fd);
   return RunLock(path, fd);
+}
+
+std::optional<std::string> RunLock::Holder(const std::string& store_path,
+                                           const std::string& lock_dir) {
+  const std::string path = PathFor(store_path, lock_dir);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;  // never locked
+  std::optional<std::string> holder;
+  if (::flock(fd, LOCK_SH | LOCK_NB) == 0) {
+    ::flock(fd, LOCK_UN);
+  } else if (errno == EWOULDBLOCK) {
+    holder = ReadHolder(fd);
+  }
+  ::close(fd);
+  return holder;
 }
 
 RunLock::RunLock(RunLock&& o) noexcept : path_(std::move(o.path_)), fd_(o.fd_) { o.fd_ = -1; }

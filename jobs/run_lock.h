@@ -18,6 +18,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "base/status.h"
@@ -34,6 +35,13 @@ class RunLock {
                                  bool wait, const std::function<bool()>& cancelled = nullptr);
   // The lock file of a store.
   static std::string PathFor(const std::string& store_path, const std::string& lock_dir);
+  // Whether a process holds the lock of `store_path` now (`agnav status`:
+  // a store that says it waits is stale when none does): its holder line
+  // ("host=H pid=P started=T"), or nullopt when none holds it. It tests
+  // with a shared lock taken and let go at once, which an Acquire that
+  // meets it waits out.
+  static std::optional<std::string> Holder(const std::string& store_path,
+                                           const std::string& lock_dir);
 
   RunLock(RunLock&& other) noexcept;
   RunLock& operator=(RunLock&& other) noexcept;

@@ -1,13 +1,19 @@
 #include "jobs/status.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 
 #include "base/file.h"
+#include "base/utf8.h"
+#include "jobs/forecast.h"
+#include "jobs/run_lock.h"
 #include "jobs/shard.h"
 #include "report/metrics.h"
 #include "report/rescore.h"
+#include "store/spend_ledger.h"
 
 namespace agnav::jobs {
 
@@ -39,6 +45,7 @@ Json StoreStatus::ToJson() const {
               {"failures", f},
               {"in_progress", in_progress},
               {"provider_wait", provider_wait},
+              {"writer", writer},
               {"batch_rounds", batch_rounds},
               {"batch_requests", batch_requests},
               {"last_batch", last_batch}};
@@ -55,7 +62,8 @@ Json RunStatus::ToJson() const {
               {"stores", s},
               {"total", total.ToJson()},
               {"merged", merged},
-              {"merge_stale", merge_stale}};
+              {"merge_stale", merge_stale},
+              {"spend", spend.ToJson()}};
 }
 
 namespace {
@@ -90,6 +98,40 @@ void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus
                   count("failed") + " failed, waited " + waited + " s since " + b.created_at;
 }
 
+// What the process writing `path` waits for, from its info: an outage, or
+// requests long without an answer. Only while a process holds the store's
+// lock: one killed with -9, or that ended waiting (exit 5 or 7), left the
+// words behind, and status says it stopped.
+void DescribeWait(const std::string& path, const std::map<std::string, std::string>& info,
+                  StoreStatus* s) {
+  std::string since, probes;
+  if (auto it = info.find("provider_outage"); it != info.end() && !it->second.empty()) {
+    const Json o = Json::parse(it->second, nullptr, false);
+    if (o.is_object() && o.value("since", Json()).is_string() &&
+        o.value("probes", Json()).is_number_integer()) {
+      since = o["since"].get<std::string>();
+      probes = std::to_string(o["probes"].get<int64_t>());
+    }
+  }
+  auto waiting = info.find("requests_waiting");
+  const bool has_waiting = waiting != info.end() && !waiting->second.empty();
+  if (since.empty() && !has_waiting) return;
+  const std::filesystem::path p(path);
+  s->writer = RunLock::Holder(path, p.parent_path().string()).value_or("");
+  if (s->writer.empty()) {
+    if (!since.empty()) {
+      s->provider_wait = "stopped while waiting for the provider (unavailable since " + since +
+                         ", " + probes + " probes); no agnav runs it now: rerun to resume";
+    }
+    return;
+  }
+  if (!since.empty()) {
+    s->provider_wait = "waiting for the provider since " + since + " (" + probes + " probes)";
+  } else {
+    s->provider_wait = ValidUtf8(waiting->second);
+  }
+}
+
 Result<StoreStatus> InspectStore(const std::string& path, const std::string& shard,
                                  std::map<std::string, std::string>* info) {
   StoreStatus s;
@@ -99,14 +141,7 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
   ASSIGN_OR_RETURN(*info, store->RunInfo());
   int max_attempts = 0;
   if (info->count("max_attempts")) max_attempts = std::atoi(info->at("max_attempts").c_str());
-  if (auto it = info->find("provider_outage"); it != info->end() && !it->second.empty()) {
-    const Json o = Json::parse(it->second, nullptr, false);
-    if (o.is_object() && o.value("since", Json()).is_string() &&
-        o.value("probes", Json()).is_number_integer()) {
-      s.provider_wait = "waiting for the provider since " + o["since"].get<std::string>() + " (" +
-                        std::to_string(o["probes"].get<int64_t>()) + " probes)";
-    }
-  }
+  DescribeWait(path, *info, &s);
   ASSIGN_OR_RETURN(std::vector<store::RunEpisode> eps, store->Episodes());
   for (auto& e : eps) {
     ++s.episodes;
@@ -129,6 +164,22 @@ Result<StoreStatus> InspectStore(const std::string& path, const std::string& sha
     }
   }
   ASSIGN_OR_RETURN(s.usage, store->StepUsage());
+  ASSIGN_OR_RETURN(auto costs, store->EpisodeCosts());
+  for (const auto& e : eps) {
+    if (e.status != store::kEpisodeDone) continue;
+    auto it = costs.find(e.episode_id);
+    s.episode_costs.push_back(it == costs.end() ? 0.0 : it->second);
+  }
+  if (auto it = info->find("location"); it != info->end()) {
+    const Json loc = Json::parse(it->second, nullptr, false);
+    const Json policy = loc.is_object() ? loc.value("policy", Json()) : Json();
+    if (policy.is_object() && policy.value("max_cost_usd", Json()).is_number()) {
+      s.max_cost_usd = policy["max_cost_usd"].get<double>();
+      s.max_cost_scope = policy.value("max_cost_scope", Json("shard")).is_string()
+                             ? policy.value("max_cost_scope", std::string("shard"))
+                             : "shard";
+    }
+  }
   ASSIGN_OR_RETURN(std::vector<store::BatchRecord> batches, store->Batches());
   DescribeBatches(batches, &s);
   return s;
@@ -151,13 +202,19 @@ void AddTo(const StoreStatus& s, StoreStatus* total) {
   total->nav_limit_hits += s.nav_limit_hits;
   total->nav_limit_episodes += s.nav_limit_episodes;
   total->failures.insert(total->failures.end(), s.failures.begin(), s.failures.end());
+  total->episode_costs.insert(total->episode_costs.end(), s.episode_costs.begin(),
+                              s.episode_costs.end());
+  total->max_cost_usd = std::max(total->max_cost_usd, s.max_cost_usd);
+  if (total->max_cost_scope.empty()) total->max_cost_scope = s.max_cost_scope;
   total->in_progress.insert(total->in_progress.end(), s.in_progress.begin(), s.in_progress.end());
   if (total->provider_wait.empty()) total->provider_wait = s.provider_wait;
 }
 
 }  // namespace
 
-Result<RunStatus> InspectRun(const std::string& run_dir) {
+namespace {
+
+Result<RunStatus> InspectStores(const std::string& run_dir) {
   RunStatus r;
   r.run_dir = run_dir;
   r.total.shard = "total";
@@ -198,6 +255,62 @@ Result<RunStatus> InspectRun(const std::string& run_dir) {
   }
   for (int i = 0; i < r.shard_count; ++i) {
     if (!present[i]) r.missing_shards.push_back(i);
+  }
+  return r;
+}
+
+// Money in dollars and cents.
+std::string Usd(double usd) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "$%.2f", usd);
+  return buf;
+}
+
+}  // namespace
+
+std::string DescribeSpend(double spent_usd, double limit_usd, bool projected, double total_usd,
+                          double p10_usd, double p90_usd) {
+  std::string out = "spent " + Usd(spent_usd);
+  if (limit_usd > 0) out += " of " + Usd(limit_usd) + " (policy.max_cost_usd)";
+  if (projected) {
+    out += ", projected " + Usd(total_usd) + " (" + Usd(p10_usd) + "-" + Usd(p90_usd) + ")";
+  }
+  return out;
+}
+
+Json SpendStatus::ToJson() const {
+  return Json{{"spent_usd", spent_usd},
+              {"limit_usd", limit_usd},
+              {"scope", scope},
+              {"projected", projected},
+              {"projected_usd", projected_usd},
+              {"p10_usd", p10_usd},
+              {"p90_usd", p90_usd},
+              {"line", line}};
+}
+
+Result<RunStatus> InspectRun(const std::string& run_dir) {
+  ASSIGN_OR_RETURN(RunStatus r, InspectStores(run_dir));
+  SpendStatus& s = r.spend;
+  s.spent_usd = r.total.usage.cost_usd;
+  s.limit_usd = r.total.max_cost_usd;
+  s.scope = s.limit_usd > 0 ? r.total.max_cost_scope : "";
+  // The ledger counts the answers of steps cut short too.
+  const std::string ledger = run_dir + "/spend.sqlite";
+  if (FileExists(ledger)) {
+    auto t = store::SpendLedger::Read(ledger, "", /*all=*/true);
+    if (t.ok()) s.spent_usd = std::max(s.spent_usd, t->paid_usd);
+  }
+  // Every episode not done nor failed for good, missing shards' included.
+  const int left = std::max(0, r.manifest_episodes - r.total.done - r.total.failed_final);
+  const CostProjection p = ProjectCost(r.total.episode_costs, left, s.spent_usd);
+  s.projected = p.known;
+  s.projected_usd = p.total;
+  s.p10_usd = p.p10;
+  s.p90_usd = p.p90;
+  if (s.spent_usd > 0 || s.limit_usd > 0) {
+    s.line =
+        DescribeSpend(s.spent_usd, s.limit_usd, s.projected, s.projected_usd, s.p10_usd, s.p90_usd);
   }
   return r;
 }

@@ -431,6 +431,23 @@ Result<RunStore::Usage> RunStore::StepUsage() {
   return u;
 }
 
+Result<std::map<int64_t, double>> RunStore::EpisodeCosts() {
+  std::lock_guard<std::mutex> lock(mu_);
+  ASSIGN_OR_RETURN(Statement q, db_->Prepare(R"sql(
+      SELECT steps.episode_id, sum(coalesce(json_extract(c.value, '$.usage.cost_usd'), 0.0))
+      FROM steps, json_each(steps.vlm_calls) AS c
+      WHERE coalesce(json_extract(c.value, '$.cached'), 0) = 0
+        AND json_type(c.value, '$.usage.cost_usd') IS NOT NULL
+      GROUP BY steps.episode_id)sql"));
+  std::map<int64_t, double> out;
+  while (true) {
+    ASSIGN_OR_RETURN(bool more, q.Step());
+    if (!more) break;
+    out[q.ColumnInt(0)] = q.ColumnDouble(1);
+  }
+  return out;
+}
+
 Result<int64_t> RunStore::AddBatch(const BatchRecord& b) {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Statement put,

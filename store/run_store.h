@@ -129,6 +129,9 @@ class RunStore {
     double cost_usd = 0, cached_cost_usd = 0;
   };
   Result<Usage> StepUsage();
+  // What each episode's committed steps paid (calls sent, not answered from
+  // the cache), by episode id; episodes without a priced call are absent.
+  Result<std::map<int64_t, double>> EpisodeCosts();
 
   // policy.mode: batch: its batches (BatchRecord). AddBatch returns the seq.
   Result<int64_t> AddBatch(const BatchRecord& batch);

@@ -11,7 +11,7 @@
 # it: base/ and store/ are all it links. A policy here sees the
 # conversation, the tool schemas and where it is asked (vlm::AskedAt).
 find_package(CURL REQUIRED)
-add_library(agnav_vlm answer.cc batch.cc batch_api.cc cached_policy.cc endpoint.cc http_curl.cc
+add_library(agnav_vlm answer.cc batch.cc batch_api.cc budget.cc cached_policy.cc endpoint.cc http_curl.cc
   openai_errors.cc openai_options.cc openai_policy.cc openai_request.cc tokens.cc)
 add_library(agnav::vlm ALIAS agnav_vlm)
 target_link_libraries(agnav_vlm PUBLIC agnav::store agnav::base PRIVATE CURL::libcurl)

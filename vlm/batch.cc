@@ -12,6 +12,7 @@
 #include "vlm/answer.h"
 #include "vlm/cached_policy.h"
 #include "vlm/openai_errors.h"
+#include "vlm/tokens.h"
 
 namespace agnav::vlm {
 
@@ -101,6 +102,8 @@ Result<PolicyReply> BatchRounds::Ask(const std::string& key, const Json& body,
   if (auto it = ready_.find(key); it != ready_.end()) {
     PolicyReply r = std::move(it->second);
     ready_.erase(it);
+    // Paid by an earlier start's batch: on the ledger now.
+    if (budget_) budget_->Settle(0, r.usage.value("cost_usd", 0.0));
     return r;
   }
   auto p = std::make_shared<Pending>();
@@ -166,6 +169,17 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
   }
   auto files = SplitBatchInput(requests, limits_);
   if (!files.ok()) return fail(all, files.status());
+  // policy.max_cost_usd: the round is sent only when all of it could be paid.
+  double reserved = 0;
+  std::map<std::string, double> estimated;  // prompt tokens, by key
+  if (budget_) {
+    for (const auto& [key, body] : requests) {
+      const double tokens = EstimateRequestTokens(body, body.dump().size(), 0);
+      estimated[key] = tokens;
+      reserved += budget_->Estimate(o_.price, tokens, o_.max_tokens, o_.price.batch_discount);
+    }
+    if (Status b = budget_->Reserve(reserved); !b.ok()) return fail(all, b);
+  }
   Stopwatch wait;
   std::vector<Part> parts(files->size());
   std::vector<Part*> polled;
@@ -191,6 +205,18 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
         Deliver(p, it == lines.end() ? nullptr : &it->second, part);
       }
     }
+  }
+  if (budget_) {
+    double paid = 0;
+    for (const auto& [key, body] : requests) {
+      const Pending* p = by_key[key].front();
+      if (p->answered && p->result.ok()) {
+        paid += p->result->usage.value("cost_usd", 0.0);
+        budget_->SeeAnswer(estimated[key], p->result->usage.value("prompt_tokens", 0.0),
+                           p->result->usage.value("completion_tokens", 0.0));
+      }
+    }
+    budget_->Settle(reserved, paid);
   }
   std::lock_guard<std::mutex> lock(mu_);
   ++stats_.rounds;

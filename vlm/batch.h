@@ -63,6 +63,10 @@ class BatchRounds {
   // The episode threads taking part: a round starts when all of them that
   // have not left are waiting in Ask.
   void SetWorkers(int n);
+  // policy.max_cost_usd: each round is sent only when the budget can
+  // reserve all of its requests' estimates; else its requests get
+  // OverBudget. REQUIRES: before the first Ask.
+  void SetBudget(std::shared_ptr<Budget> budget) { budget_ = std::move(budget); }
   void Leave();  // one of them asks nothing more
 
   // The answer to `body` (cache key `key`, `where` names episode, step and
@@ -106,6 +110,7 @@ class BatchRounds {
   int round_ = 0;                             // the last round's number (the store's)
   bool closing_ = false;
   Stats stats_;
+  std::shared_ptr<Budget> budget_;  // null: no limit
   std::thread thread_;
 };
 

@@ -156,11 +156,53 @@ Status RequestGate::Enter(const std::function<bool()>& cancelled, uint64_t reque
   }
 }
 
-void RequestGate::Open() {
+double RequestGate::Sending(uint64_t request) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const double now = clock_();
+  in_flight_[request] = now;
+  return now;
+}
+
+void RequestGate::Returned(uint64_t request, bool answered) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = in_flight_.find(request);
+  if (it == in_flight_.end()) return;
+  if (answered) {
+    last_answer_ = clock_();
+    longest_answer_s_ = std::max(longest_answer_s_, last_answer_ - it->second);
+  }
+  in_flight_.erase(it);
+}
+
+double RequestGate::StallLimitLocked() const {
+  return std::max(outage_options_.stall_s, 2 * longest_answer_s_);
+}
+
+bool RequestGate::Stalled(uint64_t request) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (outage_options_.stall_s <= 0 || state_ == State::kLatched) return false;
+  auto it = in_flight_.find(request);
+  if (it == in_flight_.end()) return false;
+  const double now = clock_(), limit = StallLimitLocked();
+  if (!outage_) {
+    double youngest = it->second;
+    for (const auto& [id, sent] : in_flight_) youngest = std::max(youngest, sent);
+    if (now - youngest < limit || now - last_answer_ < limit) return false;
+    char why[160];
+    std::snprintf(why, sizeof(why),
+                  "no answer to any of the %zu requests in flight for %.0f s (policy.stall_s)",
+                  in_flight_.size(), now - youngest);
+    BeginOutageLocked(why);
+    cv_.notify_all();
+  }
+  return now - it->second >= limit;
+}
+
+void RequestGate::Open(double sent_at) {
   std::lock_guard<std::mutex> lock(mu_);
   failures_in_a_row_ = 0;
   failing_.clear();
-  if (outage_) {
+  if (outage_ && sent_at >= outage_since_) {
     log::Warn("the provider answered again ({} probes since {}); the run goes on", probes_,
               outage_since_utc_);
     outage_ = false;
@@ -184,6 +226,11 @@ bool RequestGate::Unavailable(uint64_t request, bool exhausted) {
   failing_.insert(request);
   const bool streak = failures_in_a_row_ >= kOutageFailures && failing_.size() > 1;
   if (!streak && !exhausted) return false;
+  BeginOutageLocked(std::to_string(failures_in_a_row_) + " failures in a row");
+  return true;
+}
+
+void RequestGate::BeginOutageLocked(const std::string& why) {
   outage_ = true;
   probe_out_ = false;
   failing_.clear();
@@ -191,10 +238,9 @@ bool RequestGate::Unavailable(uint64_t request, bool exhausted) {
   outage_since_utc_ = UtcNowIso8601();
   probes_ = 0;
   log::Warn(
-      "the provider is unavailable ({} failures in a row): every request waits, one probe "
-      "at a time, for up to {:g} s (policy.outage_wait_s); nothing is charged to an episode",
-      failures_in_a_row_, outage_options_.wait_s);
-  return true;
+      "the provider is unavailable ({}): every request waits, one probe at a time, for up to "
+      "{:g} s (policy.outage_wait_s); nothing is charged to an episode",
+      why, outage_options_.wait_s);
 }
 
 void RequestGate::Latch(const Status& refusal) {
@@ -226,6 +272,18 @@ Status RequestGate::HoldWhileOutage(const std::function<bool()>& cancelled) {
 RequestGate::OutageState RequestGate::outage() const {
   std::lock_guard<std::mutex> lock(mu_);
   return OutageState{outage_, outage_since_utc_, probes_};
+}
+
+InFlightState RequestGate::InFlight(double threshold_s) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  InFlightState s;
+  const double now = clock_();
+  for (const auto& [id, sent] : in_flight_) {
+    ++s.requests;
+    s.waiting += now - sent >= threshold_s;
+    s.oldest_wait_s = std::max(s.oldest_wait_s, now - sent);
+  }
+  return s;
 }
 
 std::optional<double> ParseResetDuration(const std::string& text) {

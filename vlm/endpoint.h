@@ -9,6 +9,7 @@
 
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <random>
@@ -67,6 +68,18 @@ struct OutageOptions {
   double wait_s = 1800;          // policy.outage_wait_s: then the run stops (Unreachable)
   double probe_initial_s = 0.5;  // the first probe's delay, doubled per failed probe ...
   double probe_max_s = 8;        // ... up to this
+  // policy.stall_s: when every request in flight has waited this long (or
+  // twice the longest answer seen, if longer) and no answer came meanwhile,
+  // the provider stalls: that is an outage too. 0 = never.
+  double stall_s = 120;
+};
+
+// Requests in flight: how many, and how long the oldest has waited
+// (RequestGate::InFlight).
+struct InFlightState {
+  int requests = 0;
+  int waiting = 0;           // of them, those waiting at least the threshold asked
+  double oldest_wait_s = 0;  // the oldest one's wait (0: none in flight)
 };
 
 // Availability failures in a row, across requests, that begin an outage.
@@ -83,9 +96,18 @@ inline constexpr int kOutageFailures = 3;
 // without a quota code), or one request out of its retries, the gate holds
 // every request. One probe at a
 // time goes out, after a delay doubling from probe_initial_s to
-// probe_max_s (with jitter); the first answer of any kind ends the outage
-// and everyone goes on where they were. Requests held past wait_s since
-// the outage began get Status::Unreachable, and nothing is charged.
+// probe_max_s (with jitter); the first answer of any kind to a request
+// sent after the outage began ends it (an answer to one sent before says
+// nothing of the provider now), and everyone goes on where they were.
+// Requests held past wait_s since the outage began get Status::Unreachable,
+// and nothing is charged.
+//
+// A stall is an outage too: a provider that accepts requests and never
+// answers. When every request in flight has waited the stall limit
+// (OutageOptions::stall_s, or twice the longest answer seen) and no answer
+// came meanwhile, the outage begins; during one, a request in flight past
+// the limit (the stalled ones, a probe that gets nothing) is abandoned
+// (Stalled), so the probes go on.
 class RequestGate {
  public:
   using Sleep = std::function<void(double seconds)>;
@@ -98,10 +120,21 @@ class RequestGate {
   // asked at least every half second).
   // `request` tells the requests apart (the outage's probe is one of them).
   Status Enter(const std::function<bool()>& cancelled = nullptr, uint64_t request = 0);
-  // The request of an Enter came back with something other than a
-  // refusal or an availability failure (an answer, a per-request error):
-  // open the gate, and end an outage.
-  void Open();
+  // The request of an Enter is sent now: it is in flight until Returned.
+  // Returns the gate's clock, the request's sending time for Open.
+  double Sending(uint64_t request);
+  // It came back: `answered` when with an HTTP answer of any status (the
+  // provider is there), not when it failed to connect, timed out or was
+  // abandoned.
+  void Returned(uint64_t request, bool answered);
+  // Polled while `request` is in flight: true when it should be abandoned
+  // as stalled (see above). May begin an outage.
+  bool Stalled(uint64_t request);
+  // The request of an Enter, sent at `sent_at` (Sending), came back with
+  // something other than a refusal or an availability failure (an answer,
+  // a per-request error): open the gate, and end an outage that began
+  // before it was sent.
+  void Open(double sent_at);
   // It failed for the provider's availability. True when an outage is on
   // (the caller goes back to Enter, which holds it, and charges nothing to
   // its own retries); false: the caller retries on its own backoff.
@@ -124,9 +157,15 @@ class RequestGate {
     int probes = 0;         // probes sent since
   };
   OutageState outage() const;
+  // The requests in flight, counting as `waiting` those in flight for at
+  // least `threshold_s`.
+  InFlightState InFlight(double threshold_s) const;
 
  private:
   Status UnreachableLocked() const;  // REQUIRES: mu_ held, an outage on
+  // REQUIRES: mu_ held, no outage on. `why` is logged.
+  void BeginOutageLocked(const std::string& why);
+  double StallLimitLocked() const;  // REQUIRES: mu_ held
 
   enum class State { kFirst, kProbing, kOpen, kLatched };
   const OutageOptions outage_options_;
@@ -143,6 +182,9 @@ class RequestGate {
   double outage_since_ = 0;     // clock_
   std::string outage_since_utc_;
   int probes_ = 0;
+  std::map<uint64_t, double> in_flight_;  // request -> its sending time (clock_)
+  double last_answer_ = -1e300;           // clock_ of the last HTTP answer
+  double longest_answer_s_ = 0;           // the longest wait for one
 };
 
 // Parses a rate-limit reset duration as OpenAI sends it ("1s", "6m0s",

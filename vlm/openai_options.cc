@@ -67,11 +67,17 @@ Status OpenAiOptions::Validate() const {
   if (!(outage_wait_s >= 0 && outage_wait_s <= 604800)) {
     return Status::InvalidArgument("outage_wait_s must be in [0, 604800] (a week)");
   }
+  if (!(stall_s >= 0 && stall_s <= 86400)) {
+    return Status::InvalidArgument("stall_s must be in [0, 86400] (0: never a stall)");
+  }
   if (!(requests_per_minute >= 0) || !(tokens_per_minute >= 0)) {
     return Status::InvalidArgument("requests_per_minute and tokens_per_minute must be >= 0");
   }
   if (!(max_response_mb > 0 && max_response_mb <= 4096)) {
     return Status::InvalidArgument("max_response_mb must be in (0, 4096]");
+  }
+  if (!(max_cost_usd >= 0 && max_cost_usd <= 1e9)) {
+    return Status::InvalidArgument("max_cost_usd must be in [0, 1e9] (0: no limit)");
   }
   if (!(price.batch_discount >= 0 && price.batch_discount <= 1)) {
     return Status::InvalidArgument("price.batch_discount must be in [0, 1]");
@@ -87,6 +93,7 @@ Status OpenAiOptions::Validate() const {
 OutageOptions OpenAiOptions::Outage() const {
   OutageOptions out;
   out.wait_s = outage_wait_s;
+  out.stall_s = stall_s;
   out.probe_initial_s = std::max(0.05, backoff_initial_s);
   out.probe_max_s = std::max(out.probe_initial_s, backoff_max_s);
   return out;
@@ -113,10 +120,13 @@ Json OpenAiOptions::TransportJson() const {
               {"backoff_max_s", backoff_max_s},
               {"max_retry_after_s", max_retry_after_s},
               {"outage_wait_s", outage_wait_s},
+              {"stall_s", stall_s},
               {"requests_per_minute", requests_per_minute},
               {"tokens_per_minute", tokens_per_minute},
               {"limits_per", LimitsPerName(limits_per)},
               {"max_response_mb", max_response_mb},
+              {"max_cost_usd", max_cost_usd},
+              {"max_cost_scope", max_cost_scope == CostScope::kRun ? "run" : "shard"},
               {"mode", NameOf<PolicyMode>(kPolicyModes, mode)},
               {"batch_poll_initial_s", batch_poll_initial_s},
               {"batch_poll_max_s", batch_poll_max_s},
@@ -148,6 +158,7 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   RETURN_IF_ERROR(r->Get("backoff_max_s", &o.backoff_max_s));
   RETURN_IF_ERROR(r->Get("max_retry_after_s", &o.max_retry_after_s));
   RETURN_IF_ERROR(r->Get("outage_wait_s", &o.outage_wait_s));
+  RETURN_IF_ERROR(r->Get("stall_s", &o.stall_s));
   RETURN_IF_ERROR(r->Get("requests_per_minute", &o.requests_per_minute));
   RETURN_IF_ERROR(r->Get("tokens_per_minute", &o.tokens_per_minute));
   std::string limits_per = LimitsPerName(o.limits_per);
@@ -158,6 +169,14 @@ Result<OpenAiOptions> OpenAiOptions::FromConfig(ConfigReader* r) {
   }
   o.limits_per = limits_per == "run" ? LimitsPer::kRun : LimitsPer::kProcess;
   RETURN_IF_ERROR(r->Get("max_response_mb", &o.max_response_mb));
+  RETURN_IF_ERROR(r->Get("max_cost_usd", &o.max_cost_usd));
+  std::string scope = o.max_cost_scope == CostScope::kRun ? "run" : "shard";
+  RETURN_IF_ERROR(r->Get("max_cost_scope", &scope));
+  if (scope != "run" && scope != "shard") {
+    return Status::InvalidArgument(r->origin() + ": " + r->KeyPath("max_cost_scope") +
+                                   " must be shard or run, not '" + scope + "'");
+  }
+  o.max_cost_scope = scope == "run" ? CostScope::kRun : CostScope::kShard;
   RETURN_IF_ERROR(r->GetEnum<PolicyMode>("mode", kPolicyModes, &o.mode));
   RETURN_IF_ERROR(r->Get("batch_poll_initial_s", &o.batch_poll_initial_s));
   RETURN_IF_ERROR(r->Get("batch_poll_max_s", &o.batch_poll_max_s));

@@ -66,15 +66,17 @@ class OpenAiPolicy : public Policy {
       Result<HttpResponse> response = Send(&t);
       double delay = Backoff(t.retries);
       bool availability = false;  // the provider's state, not this request's
-      if (auto done = Judge(&t, std::move(response), &delay, &availability)) {
-        return std::move(*done);
-      }
+      auto done = Judge(&t, std::move(response), &delay, &availability);
+      SettleBudget(&t, done ? &*done : nullptr);
+      if (done) return std::move(*done);
       const bool out_of_time = o_.request_deadline_s > 0 && t.own_s + delay > o_.request_deadline_s;
       const bool exhausted = t.retries >= o_.max_retries || out_of_time;
       if (availability && hooks_.gate->Unavailable(t.id, exhausted)) {
         // An outage: Admit holds this request with everyone else's, and one
-        // probe at a time tests the provider.
+        // probe at a time tests the provider. Its own deadline starts again
+        // when the provider is back: the outage's time is the provider's.
         log::Info("{}; waiting for the provider", t.last.message());
+        t.own_s = 0;
         continue;
       }
       if (exhausted) break;
@@ -107,7 +109,14 @@ class OpenAiPolicy : public Policy {
     // availability failures before an outage begins); the probes of an
     // outage are the provider's, not charged to it.
     int retries = 0;
-    double own_s = 0;  // this request's own time: its attempts and retry waits
+    double own_s = 0;         // this request's own time: its attempts and retry waits
+    double sent_at = 0;       // the gate's clock when the last attempt was sent
+    bool stalled = false;     // the last attempt was abandoned as stalled (RequestGate::Stalled)
+    double reserved_usd = 0;  // the budget's reservation for the attempt in flight
+    // An earlier attempt failed for this request's own reason (a malformed
+    // answer): the provider is there, so a deadline that runs out is this
+    // request's to give up at, not an outage.
+    bool own_failure = false;
   };
 
   Tries Prepare(const ChatRequest& request, const AskedAt& at) {
@@ -118,7 +127,6 @@ class OpenAiPolicy : public Policy {
     t.http.body = body.dump();
     t.http.timeout_s = o_.timeout_s;
     t.http.connect_timeout_s = o_.connect_timeout_s;
-    t.http.abandon = hooks_.abandon;
     t.http.max_response_bytes = static_cast<size_t>(o_.max_response_mb * (1 << 20));
     t.http.headers.emplace_back("Content-Type", "application/json");
     if (!key_.empty()) t.http.headers.emplace_back("Authorization", "Bearer " + key_);
@@ -152,7 +160,32 @@ class OpenAiPolicy : public Policy {
       hooks_.gate->Abandon(t->id);
       return Status::Cancelled(t->where + ": stopping (signal); the request was not sent");
     }
+    if (hooks_.budget) {
+      // What this attempt could cost, counted as spent while it is in flight.
+      const double estimate = hooks_.budget->Estimate(o_.price, t->estimate, o_.max_tokens);
+      if (Status b = hooks_.budget->Reserve(estimate); !b.ok()) {
+        hooks_.gate->Abandon(t->id);
+        hooks_.limiter->Settle(t->estimate, 0);
+        return b.WithContext(t->where);
+      }
+      t->reserved_usd = estimate;
+    }
     return Status::Ok();
+  }
+
+  // An attempt came back (`done`: the reply or error that ends its
+  // request, null when it is tried again): its reservation becomes what
+  // its answer cost.
+  void SettleBudget(Tries* t, const Result<PolicyReply>* done) {
+    if (!hooks_.budget) return;
+    double cost = 0;
+    if (done != nullptr && done->ok()) {
+      cost = (*done)->usage.value("cost_usd", 0.0);
+      hooks_.budget->SeeAnswer(t->estimate, (*done)->usage.value("prompt_tokens", 0.0),
+                               (*done)->usage.value("completion_tokens", 0.0));
+    }
+    hooks_.budget->Settle(t->reserved_usd, cost);
+    t->reserved_usd = 0;
   }
 
   // One attempt; a failed one gives its tokens back to the limiter.
@@ -162,8 +195,18 @@ class OpenAiPolicy : public Policy {
     if (deadline > 0) {
       t->http.timeout_s = std::max(0.1, std::min(o_.timeout_s, deadline - t->own_s));
     }
+    // Abandoned on a second stop signal (or past jobs.stop_grace_s), or as
+    // stalled: the gate's to say.
+    t->stalled = false;
+    t->http.abandon = [stop = hooks_.abandon, gate = hooks_.gate.get(), id = t->id,
+                       stalled = &t->stalled] {
+      if (stop && stop()) return true;
+      return *stalled = gate->Stalled(id);
+    };
     Stopwatch attempt_time;
+    t->sent_at = hooks_.gate->Sending(t->id);
     auto response = hooks_.transport->Post(t->http);
+    hooks_.gate->Returned(t->id, response.ok());
     t->own_s += attempt_time.Seconds();
     if (!response.ok() || response->status != 200) hooks_.limiter->Settle(t->estimate, 0);
     return response;
@@ -178,13 +221,13 @@ class OpenAiPolicy : public Policy {
     t->reply.latency_s += response->latency_s;
     response->body = Redact(response->body);
     if (response->status != 200) {
-      Result<bool> retry = Refused(*response, t->where, &t->last, delay);
+      Result<bool> retry = Refused(*response, *t, &t->last, delay);
       if (!retry.ok()) return retry.status();
       if (!*retry) return t->last;
       *availability = true;
       return std::nullopt;
     }
-    hooks_.gate->Open();
+    hooks_.gate->Open(t->sent_at);
     auto answer = ParseChatCompletion(response->body);
     if (answer.ok()) {
       // A key the raw bytes hid behind JSON escapes is plain once decoded.
@@ -194,6 +237,7 @@ class OpenAiPolicy : public Policy {
     t->last = Status::InvalidArgument(
         t->where + ": " + shown_url_ +
         " answered 200 with a malformed answer: " + answer.status().message());
+    t->own_failure = true;
     return std::nullopt;
   }
 
@@ -208,21 +252,48 @@ class OpenAiPolicy : public Policy {
       hooks_.gate->Latch(s);
       return s;
     }
-    if (failed.code() == Status::Code::kDeadlineExceeded && t->http.timeout_s < o_.timeout_s) {
-      // Cut short by the request's own deadline, not the provider's slowness:
-      // no evidence either way (the next request goes as this one would have).
+    if (t->stalled) {
+      // No answer while every other request got none either: the provider
+      // stalls, an outage (RequestGate::Stalled), never this request's fault.
+      t->last =
+          Status::Unavailable(t->where + ": " + shown_url_ +
+                              " answered none of the requests in flight for policy.stall_s (" +
+                              Seconds(o_.stall_s) + " s): the provider stalls");
+      *availability = true;
+      return std::nullopt;
+    }
+    const bool cut = t->http.timeout_s < o_.timeout_s;
+    if (failed.code() == Status::Code::kDeadlineExceeded && cut && t->own_failure) {
+      // The request's own retries (of malformed answers) ran out of time.
       hooks_.gate->Abandon(t->id);
-      return Status::DeadlineExceeded(t->where + ": " + Redact(failed.message()) +
-                                      "; gave up at policy.request_deadline_s (" +
-                                      Seconds(o_.request_deadline_s) + " s)");
+      return t->last.WithContext("gave up at policy.request_deadline_s (" +
+                                 Seconds(o_.request_deadline_s) + " s)");
+    }
+    if (failed.code() == Status::Code::kDeadlineExceeded) {
+      // The provider did not answer in time: its state, never this
+      // request's (a deadline that runs out while the provider is silent
+      // pauses the run like any outage and charges nothing).
+      t->last = Status::DeadlineExceeded(
+          t->where + ": " + Redact(failed.message()) + " -- the limit was " +
+          (cut ? "what policy.request_deadline_s (" + Seconds(o_.request_deadline_s) +
+                     " s) left of this request"
+               : "policy.timeout_s (" + Seconds(o_.timeout_s) + " s)") +
+          ", the handshakes' policy.connect_timeout_s (" + Seconds(o_.connect_timeout_s) + " s)");
+      *availability = true;
+      return std::nullopt;
+    }
+    if (failed.code() == Status::Code::kCancelled) {  // abandoned: a stop signal
+      hooks_.gate->Abandon(t->id);
+      return Status::Cancelled(t->where + ": " + Redact(failed.message()));
     }
     // An answer too large to read is retried like a malformed one; it is
     // this request's failure (InvalidArgument), not a damaged file's.
     const bool malformed = failed.code() == Status::Code::kCorruption;
+    t->own_failure = t->own_failure || malformed;
     t->last = Status::FromCode(malformed ? Status::Code::kInvalidArgument : failed.code(),
                                t->where + ": " + Redact(failed.message()));
     *availability = failed.IsTransient();
-    if (!*availability) hooks_.gate->Open();
+    if (!*availability) hooks_.gate->Open(t->sent_at);
     if (!*availability && !malformed) return t->last;
     return std::nullopt;
   }
@@ -237,8 +308,8 @@ class OpenAiPolicy : public Policy {
   // latched), or *last set and true to retry it (with *delay: an
   // availability failure, which the caller reports to the gate), false to
   // give up on this request.
-  Result<bool> Refused(const HttpResponse& r, const std::string& where, Status* last,
-                       double* delay) {
+  Result<bool> Refused(const HttpResponse& r, const Tries& t, Status* last, double* delay) {
+    const std::string& where = t.where;
     const ErrorInfo e = ErrorOf(r.body);
     const ClientError ce = ClassifyClientError(r.status, r.body);
     // Decoded from the body's JSON, so redacted again (an escaped key is now plain).
@@ -260,7 +331,7 @@ class OpenAiPolicy : public Policy {
       return s;
     }
     if (!retry) {
-      hooks_.gate->Open();  // the provider answered: this request's own failure
+      hooks_.gate->Open(t.sent_at);  // the provider answered: this request's own failure
       *last = Status::InvalidArgument(what);
       return false;
     }

@@ -33,6 +33,7 @@
 
 #include "base/config.h"
 #include "vlm/answer.h"
+#include "vlm/budget.h"
 #include "vlm/endpoint.h"
 #include "vlm/http.h"
 #include "vlm/policy.h"
@@ -96,12 +97,20 @@ struct OpenAiOptions {
   // An outage (vlm/endpoint.h RequestGate) is waited out this long, every
   // request held and one probe at a time; then the run stops with exit 7
   // and resumes when rerun. Nothing is charged to an episode meanwhile.
-  double outage_wait_s = 1800;     // [0, 604800]
+  double outage_wait_s = 1800;  // [0, 604800]
+  // A provider that answers none of the requests in flight for this long
+  // (or twice its longest answer, if longer) stalls: an outage, probed as
+  // one (vlm/endpoint.h); 0 = never. Well above a normal answer.
+  double stall_s = 120;            // [0, 86400]
   double requests_per_minute = 0;  // 0 = no limit
   double tokens_per_minute = 0;    // 0 = no limit (the prompt estimate, settled on usage)
   LimitsPer limits_per = LimitsPer::kRun;
   double max_response_mb = 16;  // (0, 4096]: a larger answer is refused as it streams in
   PriceTable price;             // applies to calls made under it (the store keeps tokens)
+  // A spending limit (vlm/budget.h): 0 = none. Shards split it (scope
+  // shard), or share it through the run's ledger (scope run).
+  double max_cost_usd = 0;  // [0, 1e9]
+  CostScope max_cost_scope = CostScope::kShard;
   PolicyMode mode = PolicyMode::kOnline;
   // Batch mode polls a batch after batch_poll_initial_s, then 1.5 times
   // longer each time up to batch_poll_max_s, (0, 3600] both.
@@ -133,6 +142,9 @@ struct OpenAiHooks {
   // policy.mode: batch: the rounds every episode's requests join (jobs/run.cc
   // makes one per run process).
   std::shared_ptr<BatchRounds> batch;
+  // policy.max_cost_usd: the run's budget (jobs/run.cc makes one per run
+  // process); null: no limit.
+  std::shared_ptr<Budget> budget;
 };
 
 // base_url + `path` ("/chat/completions"), a query (Google's ?key=) kept

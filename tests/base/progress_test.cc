@@ -21,6 +21,19 @@ TEST(ProgressTest, LineShowsCountRateAndEta) {
       << resumed;
 }
 
+// During an outage (issue 33, defect 6) the line says the run is paused
+// where the ETA would grow without bound ("ETA 5:11:36"), and the time
+// paused is left out of the rate: 25 done in 10 s of work, 50 s paused.
+TEST(ProgressTest, APausedRunSaysSoInsteadOfAnEta) {
+  const std::string why = "paused: provider unavailable since 2026-12-25T01:00:00Z";
+  std::string line = Progress::FormatLine("episodes", 25, 100, 60.0, false, 0, "", why, 50.0);
+  EXPECT_NE(line.find("25/100 2.5/s elapsed 1:00 " + why), std::string::npos) << line;
+  EXPECT_EQ(line.find("ETA"), std::string::npos) << line;
+  // Resumed: the rate still leaves out the pause.
+  line = Progress::FormatLine("episodes", 25, 100, 60.0, false, 0, "", "", 50.0);
+  EXPECT_NE(line.find("2.5/s elapsed 1:00 ETA 0:30"), std::string::npos) << line;
+}
+
 TEST(ProgressTest, PlainModeWritesWholeLines) {
   testing::TempDir dir;
   std::FILE* f = std::fopen((dir / "log").c_str(), "w");

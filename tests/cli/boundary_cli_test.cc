@@ -231,7 +231,10 @@ TEST(BoundaryCliTest, AnOutagePastTheWaitExits7AndTheRerunResumes) {
   EXPECT_LE(sent, 16u);  // 4 before the outage began, then one probe at a time
   const auto status = RunAgnav("status '" + dir / "run" + "'");
   EXPECT_EQ(status.exit_code, 0) << status.err;
-  EXPECT_NE(status.err.find("waiting for the provider since"), std::string::npos) << status.err;
+  // It ended waiting: no agnav runs it now, and status says so (issue 33, defect 5).
+  EXPECT_NE(status.err.find("stopped while waiting for the provider (unavailable since"),
+            std::string::npos)
+      << status.err;
   const auto json = RunAgnav("--json status '" + dir / "run" + "'");
   const Json j = Json::parse(json.out, nullptr, false);
   ASSERT_TRUE(j.is_object()) << json.out;

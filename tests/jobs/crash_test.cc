@@ -14,6 +14,7 @@
 
 #include "base/file.h"
 #include "base/sha256.h"
+#include "jobs/status.h"
 #include "store/run_store.h"
 #include "store/sqlite.h"
 #include "tests/fake_openai.h"
@@ -275,6 +276,80 @@ TEST_F(CrashTest, ASecondStopSignalAbandonsTheModelCallUnderWay) {
   std::vector<std::string> rest;
   RunToEnd(config, &rest);
   EXPECT_EQ(Results("abandoned"), expected);
+}
+
+// One SIGTERM is obeyed while the provider stalls (issue 33, defect 2): the
+// calls under way are waited for jobs.stop_grace_s (2 s here), then
+// abandoned, and the run exits 5 within the grace and 2 s more, where it
+// used to wait for the answer (8 s here, timeout_s 600 against a provider
+// that never answers). Nothing is marked failed; the rerun asks again and
+// finishes with the undisturbed results.
+TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
+  std::vector<std::string> reference;
+  RunToEnd(Config("reference"), &reference);
+  const Json expected = Results("reference");
+  const std::string config = Config("stalled");
+  const int pid =
+      testing::SpawnAgnav({"run", config, "--parallel", "2", "--set", "jobs.stop_grace_s=2"});
+  for (int i = 0; i < 2000 && model_.bodies().size() < reference.size() + 4; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  model_.SetSlow(8000);
+  for (int i = 0; i < 2000 && model_.slow_in_flight() < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_EQ(model_.slow_in_flight(), 2);
+  const auto start = std::chrono::steady_clock::now();
+  ::kill(pid, SIGTERM);
+  EXPECT_EQ(Wait(pid), 5);
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr, "one SIGTERM during a stall: exit 5 after %.2f s (stop_grace_s 2)\n",
+               waited);
+  EXPECT_GE(waited, 1.5) << "the calls under way were not given their grace";
+  EXPECT_LT(waited, 4.0) << "the stop waited for the stalled calls";
+  for (const auto& e : testing::StoredEpisodes(dir_ / "stalled")) {
+    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
+  }
+  model_.SetSlow(0);
+  std::vector<std::string> rest;
+  RunToEnd(config, &rest);
+  EXPECT_EQ(Results("stalled"), expected);
+}
+
+// No stale wait after kill -9 (issue 33, defect 5): while the run waits
+// out an outage, `agnav status` says so; once the process is killed, no
+// one holds the store and status says the run stopped while waiting
+// (before, it said "waiting for the provider since ..." with no process
+// running).
+TEST_F(CrashTest, StatusSaysAKilledRunStoppedWhileWaiting) {
+  testing::FakeServer down;
+  down.Script({testing::Respond(503, {{"error", {{"message", "Service Unavailable"}}}})});
+  Json root = testing::FakeProviderRoot(dir_, "down", down.base_url(),
+                                        {{"api_key_env", "AGNAV_CRASH_KEY"}, {"max_retries", 1}});
+  root["jobs"] = {{"parallel", 4}};
+  const std::string config = testing::WriteConfigFile(dir_, "down", root);
+  const int pid = testing::SpawnAgnav({"run", config});
+  std::string waiting;
+  for (int i = 0; i < 600 && waiting.empty(); ++i) {
+    auto status = jobs::InspectRun(dir_ / "down");
+    if (status.ok() &&
+        status->total.provider_wait.rfind("waiting for the provider since", 0) == 0) {
+      waiting = status->total.provider_wait;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_FALSE(waiting.empty()) << "status never said the run waits";
+  ::kill(pid, SIGKILL);
+  EXPECT_EQ(Wait(pid), 128 + SIGKILL);
+  auto status = jobs::InspectRun(dir_ / "down");
+  ASSERT_OK_R(status);
+  const std::string& said = status->total.provider_wait;
+  EXPECT_EQ(said.rfind("stopped while waiting for the provider", 0), 0u) << said;
+  EXPECT_NE(said.find("rerun to resume"), std::string::npos) << said;
+  for (const auto& e : testing::StoredEpisodes(dir_ / "down")) {
+    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
+  }
 }
 
 }  // namespace

@@ -11,9 +11,11 @@
 #include <deque>
 #include <mutex>
 #include <set>
+#include <thread>
 
 #include "base/json.h"
 #include "jobs/run.h"
+#include "jobs/status.h"
 #include "store/run_store.h"
 #include "tests/fake_openai.h"
 #include "tests/provider_fixture.h"
@@ -155,6 +157,12 @@ TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
   EXPECT_NE(stopped.status().message().find("unavailable since"), std::string::npos);
   EXPECT_NE(stopped.status().message().find("policy.outage_wait_s"), std::string::npos);
   EXPECT_LE(server.requests().size(), 12u);
+  // No agnav runs the store now: status says it stopped, not that it waits
+  // (issue 33, defect 5).
+  auto status = jobs::InspectRun(dir_ / "run");
+  ASSERT_TRUE(status.ok());
+  EXPECT_EQ(status->total.provider_wait.rfind("stopped while waiting for the provider", 0), 0u)
+      << status->total.provider_wait;
   for (const auto& e : Episodes("run")) {
     EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
     EXPECT_EQ(e.failures, 0);
@@ -170,6 +178,119 @@ TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
   for (size_t i = 0; i < run.size(); ++i) {
     EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
   }
+}
+
+// A provider that accepts requests and answers none until `until()`, then
+// walks; a stalled request is held by the server meanwhile (the client
+// may give up on it first).
+FakeServer::Handler StallUntil(std::function<bool()> until) {
+  return [until](const httplib::Request& q, httplib::Response& r) {
+    while (!until()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    testing::Walk(q, r);
+  };
+}
+
+// A stall with policy.request_deadline_s (issue 33, defect 1): every
+// request gets no answer for 3 s, each attempt gives up at the 1 s
+// deadline. That is the provider's trouble, an outage: nothing fails,
+// nothing is charged, and the results are an undisturbed run's (before, 31
+// of 32 episodes failed, each charged an attempt, "gave up at
+// policy.request_deadline_s").
+TEST_F(OutageTest, ADeadlineThatRunsOutInAStallFailsAndChargesNothing) {
+  FakeServer server;
+  const auto start = std::chrono::steady_clock::now();
+  server.Script({StallUntil(
+      [start] { return std::chrono::steady_clock::now() - start > std::chrono::seconds(3); })});
+  Json root = Root("run", server);
+  root["policy"]["request_deadline_s"] = 1;
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  auto s = jobs::Run(*c, false, OpenAiHooks{});  // the real clock: curl's timeouts are real
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->done, 8);
+  EXPECT_EQ(s->failed, 0);
+  const auto run = Episodes("run");
+  const auto clean = Undisturbed();
+  ASSERT_EQ(run.size(), clean.size());
+  for (size_t i = 0; i < run.size(); ++i) {
+    EXPECT_EQ(run[i].failures, 0) << run[i].episode_id << ": " << run[i].error;
+    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
+  }
+}
+
+// A 3-minute stall (issue 33, defect 3), on a clock 60 times the real one:
+// after 6 answers the provider accepts requests and answers nothing. `agnav status` shows the
+// requests waiting, then, once every request in flight has waited
+// policy.stall_s (120 s), the outage; the stalled requests are abandoned
+// and probed for. The run goes on when the provider answers: the stall
+// costs about its own length (before, it cost timeout_s: 10 minutes), and
+// nothing fails.
+TEST_F(OutageTest, AThreeMinuteStallIsShownAndTreatedAsAnOutage) {
+  constexpr double kScale = 60;
+  const auto start = std::chrono::steady_clock::now();
+  auto now = [start] {
+    return kScale * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  FakeServer server;
+  std::atomic<int> requests{0};
+  std::atomic<double> stall_began{-1};
+  server.Script({[&](const httplib::Request& q, httplib::Response& r) {
+    if (++requests > 6) {
+      double none = -1;
+      stall_began.compare_exchange_strong(none, now());
+      while (now() < stall_began.load() + 180) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    testing::Walk(q, r);
+  }});
+  OpenAiHooks h;
+  h.clock = now;
+  h.sleep = [](double s) { RealSleep(s / kScale); };
+  Json root = Root("run", server);
+  auto c = jobs::RunConfig::FromJson(root, "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  Result<jobs::RunSummary> s = Status::Internal("not run");
+  std::thread run([&] { s = jobs::Run(*c, false, h); });
+  std::set<std::string> shown;
+  while (now() < 400 && !s.ok() && s.status().message() == "not run") {
+    auto status = jobs::InspectRun(dir_ / "run");
+    if (status.ok() && !status->total.provider_wait.empty()) {
+      const std::string& w = status->total.provider_wait;
+      if (w.find("requests waiting") != std::string::npos) {
+        shown.insert("requests waiting");
+      } else if (w.rfind("waiting for the provider since", 0) == 0) {
+        shown.insert("outage");
+      } else {
+        shown.insert(w);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  run.join();
+  const double took = now() - stall_began.load();
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->done, 8);
+  EXPECT_EQ(s->failed, 0);
+  std::string seen;
+  for (const auto& w : shown) seen += "[" + w + "] ";
+  std::fprintf(stderr,
+               "3-minute stall: the run ended %.0f s (virtual) after it began; status showed %s\n",
+               took, seen.c_str());
+  EXPECT_TRUE(shown.count("requests waiting")) << seen;
+  EXPECT_TRUE(shown.count("outage")) << seen;
+  EXPECT_LT(took, 240) << "the stall cost more than its own length and a minute";
+  const auto run_episodes = Episodes("run");
+  const auto clean = Undisturbed();
+  ASSERT_EQ(run_episodes.size(), clean.size());
+  for (size_t i = 0; i < run_episodes.size(); ++i) {
+    EXPECT_EQ(run_episodes[i].failures, 0) << run_episodes[i].episode_id;
+    EXPECT_EQ(run_episodes[i].metrics, clean[i].metrics) << run_episodes[i].episode_id;
+  }
+  // The run ended: nothing waits any more.
+  auto after = jobs::InspectRun(dir_ / "run");
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->total.provider_wait, "");
 }
 
 // One policy against the fake server, on the virtual clock, with its own
@@ -252,9 +373,94 @@ TEST(RequestGateTest, OneProbeAtATime) {
   EXPECT_TRUE(gate.Unavailable(1, false));  // the probe failed: the next may go
   ASSERT_TRUE(gate.Enter(nullptr, 2).ok());
   EXPECT_EQ(gate.outage().probes, 2);
-  gate.Open();  // it was answered
+  const double sent = gate.Sending(2);
+  gate.Returned(2, true);
+  gate.Open(sent);  // it was answered
   EXPECT_FALSE(gate.outage().on);
   ASSERT_TRUE(gate.Enter(nullptr, 5).ok());
+}
+
+// The outage opens once (issue 33, defect 4): answers to requests sent
+// before it began say nothing of the provider now, so they do not end it
+// (before, each trial logged "the provider answered again (0 probes)" 2-3
+// times in its first second); only an answer to one sent after does.
+TEST(RequestGateTest, OnlyAnAnswerToARequestSentSinceEndsTheOutage) {
+  double now = 0;
+  RequestGate gate(
+      OutageOptions{}, [&](double s) { now += s; }, [&] { return now; });
+  ASSERT_TRUE(gate.Enter(nullptr, 1).ok());
+  gate.Open(gate.Sending(1));  // the first answer opens the gate
+  gate.Returned(1, true);
+  std::vector<double> sent;
+  for (uint64_t r = 2; r <= 9; ++r) sent.push_back(gate.Sending(r));
+  now += 1;
+  for (uint64_t r = 2; r <= 4; ++r) gate.Returned(r, true), gate.Unavailable(r, false);
+  ASSERT_TRUE(gate.outage().on);
+  for (uint64_t r = 5; r <= 9; ++r) {  // late answers to requests sent before it began
+    gate.Returned(r, true);
+    gate.Open(sent[r - 2]);
+    EXPECT_TRUE(gate.outage().on) << "request " << r;
+  }
+  ASSERT_TRUE(gate.Enter(nullptr, 2).ok());  // the probe
+  const double probe_sent = gate.Sending(2);
+  gate.Returned(2, true);
+  gate.Open(probe_sent);
+  EXPECT_FALSE(gate.outage().on);
+}
+
+// A stall is an outage (issue 33, defect 3): three requests in flight with
+// no answer for policy.stall_s begin one, the stalled requests are
+// abandoned, and a probe that gets nothing for as long is abandoned too.
+// A request that waits alone while others are answered is no stall; the
+// limit grows to twice the longest answer seen.
+TEST(RequestGateTest, AStallIsAnOutageAndItsRequestsAreAbandoned) {
+  double now = 0;
+  OutageOptions o;
+  o.stall_s = 120;
+  RequestGate gate(
+      o, [&](double s) { now += s; }, [&] { return now; });
+  ASSERT_TRUE(gate.Enter(nullptr, 1).ok());
+  gate.Open(gate.Sending(1));
+  gate.Returned(1, true);
+  gate.Sending(2);
+  now = 100;
+  gate.Sending(3);
+  gate.Sending(4);
+  now = 200;  // request 2 waited 200 s, but 3 and 4 only 100
+  EXPECT_FALSE(gate.Stalled(2));
+  EXPECT_FALSE(gate.outage().on);
+  const InFlightState waiting = gate.InFlight(150);
+  EXPECT_EQ(waiting.requests, 3);
+  EXPECT_EQ(waiting.waiting, 1);
+  EXPECT_DOUBLE_EQ(waiting.oldest_wait_s, 200);
+  now = 221;  // every request in flight has waited 120 s or more
+  EXPECT_TRUE(gate.Stalled(3));
+  EXPECT_TRUE(gate.outage().on);
+  EXPECT_TRUE(gate.Stalled(2));
+  for (uint64_t r = 2; r <= 4; ++r) gate.Returned(r, false), gate.Unavailable(r, false);
+  ASSERT_TRUE(gate.Enter(nullptr, 3).ok());  // the probe
+  gate.Sending(3);
+  now += 119;
+  EXPECT_FALSE(gate.Stalled(3));
+  now += 2;
+  EXPECT_TRUE(gate.Stalled(3));  // the probe got nothing: the next one goes
+  gate.Returned(3, false);
+  gate.Unavailable(3, false);
+  ASSERT_TRUE(gate.Enter(nullptr, 4).ok());
+  EXPECT_EQ(gate.outage().probes, 2);
+  const double sent = gate.Sending(4);
+  gate.Returned(4, true);
+  gate.Open(sent);
+  EXPECT_FALSE(gate.outage().on);
+  // An answer that took 300 s makes the limit 600 s.
+  gate.Sending(5);
+  now += 300;
+  gate.Returned(5, true);
+  gate.Sending(6);
+  now += 500;
+  EXPECT_FALSE(gate.Stalled(6));
+  now += 101;
+  EXPECT_TRUE(gate.Stalled(6));
 }
 
 // One request's own retries alone do not make an outage (parallel 1 keeps

@@ -1,0 +1,121 @@
+#include "vlm/budget.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "base/log.h"
+#include "vlm/openai_policy.h"
+
+namespace agnav::vlm {
+namespace {
+
+std::string Dollars(double usd) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "$%.2f", usd);
+  return buf;
+}
+
+}  // namespace
+
+Budget::Budget(const Options& o, std::unique_ptr<store::SpendLedger> ledger)
+    : o_(o),
+      limit_(o.scope == CostScope::kRun ? o.limit_usd : o.limit_usd / std::max(1, o.shards)),
+      ledger_(std::move(ledger)) {}
+
+Result<std::shared_ptr<Budget>> Budget::Open(const Options& o, const std::string& path,
+                                             double paid_before_usd) {
+  if (!(o.limit_usd > 0)) return Status::InvalidArgument("policy.max_cost_usd must be > 0");
+  ASSIGN_OR_RETURN(std::unique_ptr<store::SpendLedger> ledger, store::SpendLedger::Open(path));
+  RETURN_IF_ERROR(ledger->Begin(o.shard, paid_before_usd));
+  std::shared_ptr<Budget> b(new Budget(o, std::move(ledger)));
+  const bool run = o.scope == CostScope::kRun;
+  ASSIGN_OR_RETURN(store::SpendLedger::Totals t, b->ledger_->Sum(o.shard, run));
+  if (run && o.shards > 1) {
+    log::Info(
+        "policy.max_cost_scope: run: the {} shards share {} of spending in {} ({} of them seen "
+        "there so far, {} spent); a shard that cannot reach that file keeps its own count",
+        o.shards, Dollars(o.limit_usd), path, t.shards, Dollars(t.paid_usd));
+  } else if (o.shards > 1) {
+    log::Info(
+        "shard {}: {} of the run's {} to spend, 1/{} (policy.max_cost_scope: shard); {} spent",
+        o.shard, Dollars(b->limit_), Dollars(o.limit_usd), o.shards, Dollars(t.paid_usd));
+  }
+  return b;
+}
+
+double Budget::Estimate(const PriceTable& price, double prompt_tokens, int max_tokens,
+                        double discount) const {
+  double completion = max_tokens, ratio = 1;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (largest_completion_ >= 0) completion = std::min<double>(max_tokens, largest_completion_);
+    if (prompt_ratio_ > 0) ratio = prompt_ratio_;
+  }
+  return discount *
+         (prompt_tokens * ratio * price.input_per_mtok + completion * price.output_per_mtok) / 1e6;
+}
+
+void Budget::SeeAnswer(double estimated_prompt, double prompt, double completion) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (completion >= 0) largest_completion_ = std::max(largest_completion_, completion);
+  if (estimated_prompt > 0 && prompt > 0) {
+    prompt_ratio_ = std::max(prompt_ratio_, std::min(100.0, prompt / estimated_prompt));  // a bound
+  }
+}
+
+Status Budget::Reserve(double estimate_usd) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!error_.ok()) return error_;
+  if (reached_) return Status::OverBudget("budget reached: the run stops before this request");
+  store::SpendLedger::Totals seen;
+  Result<bool> ok = ledger_->Reserve(o_.shard, o_.scope == CostScope::kRun, limit_,
+                                     std::max(0.0, estimate_usd), &seen);
+  if (!ok.ok()) {
+    error_ = ok.status().WithContext("the spending ledger (policy.max_cost_usd)");
+    return error_;
+  }
+  if (*ok) return Status::Ok();
+  reached_ = true;
+  log::Warn(
+      "budget reached: {} spent and {} in flight of {} (policy.max_cost_usd{}); the next "
+      "request, estimated at {}, is not sent, and the run stops when the requests in flight "
+      "are back",
+      Dollars(seen.paid_usd), Dollars(seen.reserved_usd), Dollars(limit_),
+      o_.scope == CostScope::kRun ? ", the run's" : ", this shard's share", Dollars(estimate_usd));
+  return Status::OverBudget("budget reached: the run stops before this request");
+}
+
+void Budget::Settle(double estimate_usd, double cost_usd) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Status s = ledger_->Settle(o_.shard, std::max(0.0, estimate_usd), std::max(0.0, cost_usd));
+  if (!s.ok() && error_.ok()) {
+    log::Warn("{}: {}", ledger_->path(), s.message());
+    error_ = s.WithContext("the spending ledger (policy.max_cost_usd)");
+  }
+}
+
+Budget::Snapshot Budget::Now() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  Snapshot s;
+  s.limit_usd = limit_;
+  s.reached = reached_;
+  Result<store::SpendLedger::Totals> t = ledger_->Sum(o_.shard, o_.scope == CostScope::kRun);
+  if (t.ok()) {
+    s.spent_usd = t->paid_usd;
+    s.reserved_usd = t->reserved_usd;
+  }
+  return s;
+}
+
+Status Budget::Reached() const {
+  const Snapshot s = Now();
+  return Status::OverBudget("budget reached: " + Dollars(s.spent_usd) + " of " +
+                            Dollars(s.limit_usd) + " spent" +
+                            (o_.scope == CostScope::kRun || o_.shards == 1
+                                 ? ""
+                                 : " (shard " + o_.shard + "'s 1/" + std::to_string(o_.shards) +
+                                       " of " + Dollars(o_.limit_usd) + ")") +
+                            "; raise policy.max_cost_usd and rerun (nothing was marked failed)");
+}
+
+}  // namespace agnav::vlm
