@@ -262,7 +262,7 @@ Result<RunStatus> InspectStores(const std::string& run_dir) {
 // Money in dollars and cents.
 std::string Usd(double usd) {
   char buf[32];
-  std::snprintf(buf, sizeof(buf), "$%.2f", usd);
+  std::snprintf(buf, sizeof(buf), usd >= 1 || usd == 0 ? "$%.2f" : "$%.4f", usd);  // cents, or less
   return buf;
 }
 

@@ -11,7 +11,7 @@ namespace {
 
 std::string Dollars(double usd) {
   char buf[32];
-  std::snprintf(buf, sizeof(buf), "$%.2f", usd);
+  std::snprintf(buf, sizeof(buf), usd >= 1 || usd == 0 ? "$%.2f" : "$%.4f", usd);  // cents, or less
   return buf;
 }
 

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -18,6 +19,7 @@
 #include "report/tables.h"
 #include "store/response_cache.h"
 #include "store/run_store.h"
+#include "store/spend_ledger.h"
 #include "store/sqlite.h"
 #include "tests/fake_batch.h"
 #include "tests/fake_openai.h"
@@ -215,6 +217,36 @@ TEST_F(BatchTest, AnExpiredBatchSendsOnlyWhatItDidNotCompleteIntoTheNextRound) {
   EXPECT_EQ((*rows)[1].state, "completed");
   EXPECT_EQ((*rows)[1].round, 2);
   for (const auto& row : *rows) EXPECT_TRUE(row.consumed);
+}
+
+// policy.max_cost_usd in batch mode (issue 33): a round is sent only when
+// the whole of it could be paid. At $0.0009 a request (half of $0.0018)
+// and 20 requests a round, $0.07 pays for three rounds and refuses the
+// fourth before it is created; nothing fails, and the rerun under a higher
+// limit finishes.
+TEST_F(BatchTest, EachRoundIsCheckedAgainstTheSpendingLimitBeforeItIsSent) {
+  FakeBatchServer server(Scripted);
+  Json root = Root(server, "limited", "batch");
+  root["policy"]["max_tokens"] = 200;
+  root["policy"]["max_cost_usd"] = 0.07;
+  auto stopped = RunRoot(root);
+  ASSERT_FALSE(stopped.ok());
+  EXPECT_EQ(stopped.status().code(), Status::Code::kOverBudget) << stopped.status().ToString();
+  auto ledger = store::SpendLedger::Read(*dir_ / "limited/spend.sqlite", "0/1", false);
+  ASSERT_OK_R(ledger);
+  std::fprintf(stderr, "batch mode under $0.07: %zu rounds sent, $%.4f spent; %s\n",
+               server.batches().size(), ledger->paid_usd, stopped.status().message().c_str());
+  EXPECT_LE(ledger->paid_usd, 0.07 + 1e-12);
+  EXPECT_NEAR(ledger->paid_usd, 0.0009 * 20 * server.batches().size(), 1e-9);
+  EXPECT_GE(server.batches().size(), 2u);
+  for (const auto& e : testing::StoredEpisodes(*dir_ / "limited")) {
+    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
+  }
+  root["policy"]["max_cost_usd"] = 10;
+  auto resumed = RunRoot(root);
+  ASSERT_OK_R(resumed);
+  EXPECT_EQ(resumed->done, 20);
+  EXPECT_EQ(resumed->failed, 0);
 }
 
 // A batch cancelled from outside (the provider's dashboard) gives what it
