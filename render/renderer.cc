@@ -387,8 +387,11 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
     // dir has z = -1 in the camera frame: t is z-depth; clipped as Habitat clips it.
     const float t = rh.ray.tfar[i];
     strip->depth[px] = std::min(t, params.max_depth);
-    const RenderScene::Impl::Tri& tri = s.tris[rh.hit.primID[i]];
-    const RenderScene::Impl::Mat& mat = params.materials[s.tri_material[rh.hit.primID[i]]];
+    // The geometry is the material (scene_impl.h tris).
+    const uint32_t material = rh.hit.geomID[i];
+    const size_t index = s.first_tri[material] + size_t(rh.hit.primID[i]);
+    const RenderScene::Impl::Tri& tri = s.tris[index];
+    const RenderScene::Impl::Mat& mat = params.materials[material];
     float b1 = rh.hit.u[i], b2 = rh.hit.v[i], b0 = 1.0f - b1 - b2;
     const float n[3] = {rh.hit.Ng_x[i], rh.hit.Ng_y[i], rh.hit.Ng_z[i]};
     const float d[3] = {rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]};
@@ -412,7 +415,7 @@ void ShadePacket(const RenderScene::Impl& s, const ShadeParams& params, int x0, 
       for (int k = 0; k < 3; ++k)
         c[k] = static_cast<float>((texel >> (8 * k)) & 0xff) * (1.0f / 255.0f);
     } else if (params.vertex_colors) {
-      const uint8_t* vc = &s.tri_colors[9 * size_t(rh.hit.primID[i])];
+      const uint8_t* vc = &s.tri_colors[9 * index];
       for (int k = 0; k < 3; ++k)
         c[k] *= (b0 * vc[k] + b1 * vc[3 + k] + b2 * vc[6 + k]) * (1.0f / 255.0f);
     }
@@ -464,7 +467,7 @@ size_t RenderScene::triangle_count() const { return impl_->triangles; }
 size_t RenderScene::memory_bytes() const {
   const Impl& s = *impl_;
   constexpr size_t kBvhBytesPerTriangle = 64;  // Embree's high-quality BVH4, measured order
-  return s.tris.size() * sizeof(Impl::Tri) + 4 * s.tri_material.size() + s.tri_colors.size() +
+  return s.tris.size() * sizeof(Impl::Tri) + 4 * s.first_tri.size() + s.tri_colors.size() +
          s.texels.size() + 2 * s.materials[0].size() * sizeof(Impl::Mat) +
          s.triangles * (kBvhBytesPerTriangle + 12);
 }
@@ -532,20 +535,29 @@ void BuildMaterials(const SceneMesh& m, RenderScene::Impl* out) {
   }
 }
 
-// The per-triangle shading records, and the vertex colours by triangle.
-void BuildTriangles(const SceneMesh& m, RenderScene::Impl* out) {
+// The per-triangle shading records and vertex colours, grouped by material
+// (Impl::tris); `order` gets the mesh's triangles in that order.
+void BuildTriangles(const SceneMesh& m, RenderScene::Impl* out, std::vector<uint32_t>* order) {
   using Impl = RenderScene::Impl;
   Impl& s = *out;
   s.triangles = m.triangle_count();
-  s.tris.assign(s.triangles, Impl::Tri{});
-  s.tri_material.assign(m.material_ids.begin(), m.material_ids.end());
-  for (size_t t = 0; t < s.triangles; ++t) {
-    const uint32_t material = s.tri_material[t];
+  // A counting sort by material, stable: the mesh's order within each.
+  s.first_tri.assign(m.materials.size() + 1, 0);
+  for (size_t t = 0; t < s.triangles; ++t) ++s.first_tri[m.material_ids[t] + 1];
+  for (size_t k = 1; k < s.first_tri.size(); ++k) s.first_tri[k] += s.first_tri[k - 1];
+  order->resize(s.triangles);
+  std::vector<uint32_t> next(s.first_tri.begin(), s.first_tri.end() - 1);
+  for (size_t t = 0; t < s.triangles; ++t) (*order)[next[m.material_ids[t]]++] = uint32_t(t);
+  for (uint32_t material = 0; material < m.materials.size(); ++material) {
     // A material without UVs to sample cannot use its texture.
     if (m.uvs.empty() && s.materials[0][material].texture >= 0) {
       for (auto& mats : s.materials) mats[material].texture = -1;
     }
-    if (s.materials[0][material].texture >= 0) s.tris[t] = AffineUvs(m, t);
+  }
+  s.tris.assign(s.triangles, Impl::Tri{});
+  for (size_t k = 0; k < s.triangles; ++k) {
+    const uint32_t t = (*order)[k];
+    if (s.materials[0][m.material_ids[t]].texture >= 0) s.tris[k] = AffineUvs(m, t);
   }
   for (const Impl::Mat& mat : s.materials[0]) {
     if (mat.texture < 0) continue;
@@ -555,37 +567,53 @@ void BuildTriangles(const SceneMesh& m, RenderScene::Impl* out) {
   }
   if (!m.colors.empty()) {
     s.tri_colors.resize(9 * s.triangles);
-    for (size_t t = 0; t < s.triangles; ++t) {
+    for (size_t k = 0; k < s.triangles; ++k) {
+      const uint32_t t = (*order)[k];
       for (int c = 0; c < 3; ++c) {
-        for (int k = 0; k < 3; ++k)
-          s.tri_colors[9 * t + 3 * c + k] = m.colors[4 * m.indices[3 * t + c] + k];
+        for (int i = 0; i < 3; ++i)
+          s.tri_colors[9 * k + 3 * c + i] = m.colors[4 * m.indices[3 * t + c] + i];
       }
     }
   }
 }
 
-// The Embree device, scene and geometry.
-Status BuildEmbree(const SceneMesh& m, const std::string& origin, RenderScene::Impl* out) {
+// The Embree device and scene: one geometry a material (geomID = material
+// id), each with that material's triangles in `order`'s order (Impl::tris),
+// all over one vertex buffer.
+Status BuildEmbree(const SceneMesh& m, const std::vector<uint32_t>& order,
+                   const std::string& origin, RenderScene::Impl* out) {
   RenderScene::Impl& s = *out;
   s.device = rtcNewDevice(nullptr);
   if (!s.device) return Status::Internal("cannot create an Embree device");
   s.scene = rtcNewScene(s.device);
   rtcSetSceneBuildQuality(s.scene, RTC_BUILD_QUALITY_HIGH);
   rtcSetSceneFlags(s.scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);  // CullBackFaces
-  RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertex_count()));
-  uint32_t* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-      geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), m.triangle_count()));
-  if (!v || !idx) {
+  // Shared by the geometries (reference counted: freed with the last); the
+  // float past the end lets Embree read the last vertex with a 16-byte load.
+  const size_t vertex_bytes = m.positions.size() * sizeof(float);
+  RTCBuffer vertices = rtcNewBuffer(s.device, vertex_bytes + sizeof(float));
+  if (!vertices) return Status::Internal(origin + ": Embree buffer allocation failed");
+  std::memcpy(rtcGetBufferData(vertices), m.positions.data(), vertex_bytes);
+  bool ok = true;
+  for (uint32_t material = 0; ok && material + 1 < s.first_tri.size(); ++material) {
+    const uint32_t first = s.first_tri[material], count = s.first_tri[material + 1] - first;
+    if (count == 0) continue;
+    RTCGeometry geom = rtcNewGeometry(s.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, vertices, 0,
+                         3 * sizeof(float), m.vertex_count());
+    uint32_t* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), count));
+    if (idx) {
+      for (uint32_t k = 0; k < count; ++k)
+        std::memcpy(idx + 3 * k, &m.indices[3 * size_t(order[first + k])], 3 * sizeof(uint32_t));
+      rtcCommitGeometry(geom);
+      rtcAttachGeometryByID(s.scene, geom, material);
+    }
+    ok = idx != nullptr;
     rtcReleaseGeometry(geom);
-    return Status::Internal(origin + ": Embree buffer allocation failed");
   }
-  std::memcpy(v, m.positions.data(), m.positions.size() * sizeof(float));
-  std::memcpy(idx, m.indices.data(), m.indices.size() * sizeof(uint32_t));
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(s.scene, geom);
-  rtcReleaseGeometry(geom);
+  rtcReleaseBuffer(vertices);
+  if (!ok) return Status::Internal(origin + ": Embree buffer allocation failed");
   rtcCommitScene(s.scene);
   if (rtcGetDeviceError(s.device) != RTC_ERROR_NONE)
     return Status::Internal(origin + ": Embree scene build failed");
@@ -601,8 +629,9 @@ Result<std::unique_ptr<RenderScene>> RenderScene::Build(const SceneMesh& m,
   if (m.triangle_count() == 0) return Status::InvalidArgument(origin + ": no triangles to render");
   RETURN_IF_ERROR(BuildTextures(m, origin, rs->impl_.get()));
   BuildMaterials(m, rs->impl_.get());
-  BuildTriangles(m, rs->impl_.get());
-  RETURN_IF_ERROR(BuildEmbree(m, origin, rs->impl_.get()));
+  std::vector<uint32_t> order;  // the mesh's triangles grouped by material
+  BuildTriangles(m, rs->impl_.get(), &order);
+  RETURN_IF_ERROR(BuildEmbree(m, order, origin, rs->impl_.get()));
   return rs;
 }
 

@@ -29,9 +29,14 @@ struct RenderScene::Impl {
     float grad_u[3], grad_v[3];  // UV units per metre, along the triangle's plane
   };
   static_assert(sizeof(Tri) == 32);
+  // The triangles grouped by material, in the mesh's order within each: the
+  // Embree geometry of material m (geomID m) holds material m's triangles,
+  // so a hit's record is tris[first_tri[geomID] + primID] and its material
+  // is its geomID, with no lookup of its own (a per-triangle material array
+  // cost a cache miss a hit).
   std::vector<Tri> tris;
-  std::vector<uint32_t> tri_material;  // index into materials, by triangle
-  std::vector<uint8_t> tri_colors;     // 9 per triangle or empty
+  std::vector<uint32_t> first_tri;  // by material: its first triangle in tris
+  std::vector<uint8_t> tri_colors;  // 9 per triangle (in tris' order) or empty
   size_t triangles = 0;
   // 16 words, so the vector shader gathers everything about a material by
   // index: the untextured colour, texture, and that texture's level-0 size,

@@ -385,20 +385,22 @@ AVX2 int Shade8(const RenderScene::Impl& s, const ShadeParams& params, int lane0
   }
   __m256i prim = _mm256_and_si256(
       _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&rh.hit.primID[lane0])), hit);
+  // The geometry is the material (scene_impl.h tris); 0 on missed lanes.
+  const __m256i mat = _mm256_and_si256(geom, hit);
 
   // Triangle records: 8 words each (u0, v0, grad_u[3], grad_v[3]), loaded
   // whole and transposed (cheaper than gathers): rec[k] holds word k of
-  // every lane's record. Missed lanes read triangle 0's record and material
-  // (their prim is 0), which nothing below uses.
+  // every lane's record. Missed lanes read material 0's first record, which
+  // nothing below uses.
   const float* tris = reinterpret_cast<const float*>(s.tris.data());
-  alignas(32) int prims[8];
+  alignas(32) int prims[8], mats[8];
   _mm256_store_si256(reinterpret_cast<__m256i*>(prims), prim);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(mats), mat);
+  const uint32_t* first = s.first_tri.data();
   __m256 rec[8];
-  for (int i = 0; i < 8; ++i) rec[i] = _mm256_load_ps(tris + 8 * size_t(prims[i]));
+  for (int i = 0; i < 8; ++i)
+    rec[i] = _mm256_load_ps(tris + 8 * (size_t(first[mats[i]]) + uint32_t(prims[i])));
   Transpose8(rec);
-  const uint32_t* tm = s.tri_material.data();
-  const __m256i mat = _mm256_setr_epi32(tm[prims[0]], tm[prims[1]], tm[prims[2]], tm[prims[3]],
-                                        tm[prims[4]], tm[prims[5]], tm[prims[6]], tm[prims[7]]);
 
   const MatLanes ml = LoadMaterials(params.materials, mat, hit, hit_bits);
   const RenderScene::Impl::Mat& m = *ml.first;
