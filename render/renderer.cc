@@ -287,41 +287,70 @@ bool BackLanes(const RTCRayHit16& rh, const int* valid, int back[16]) {
 }
 
 // Traces one strip of 8 x 8 tiles (job.ty) across the view, tile by tile,
-// calling on_packet(x0, y0, rayhit, valid) after each 4 x 4 packet (lanes in
+// calling on_packet(x0, y0, rayhit, valid) for each 4 x 4 packet (lanes in
 // row-major order; a lane hit when valid and geomID != RTC_INVALID_GEOMETRY_ID),
 // back faces culled when `cull_back_faces`. on_packet returns the lanes
 // (bit i for lane i) whose hit it found to be a back face: the vector shader
 // sees it in the values it loads anyway. Those lanes are traced again with
 // culling and the packet handed over again; when on_packet cannot tell
 // (returns -1), the lanes are found here (BackLanes).
-template <typename OnPacket>
+// on_packet lags the tracing by one packet: on_traced(rayhit, valid) sees
+// each packet as soon as it is traced and may start fetching what its
+// shading will read (the hits' triangle records, a cache miss each on a
+// large scene), which then arrives while the next packet is traced.
+template <typename OnTraced, typename OnPacket>
 void TraceTile(const RenderScene::Impl& s, const Rig& rig, const ViewRays& rays, const TileJob& job,
-               float far, bool cull_back_faces, OnPacket on_packet) {
+               float far, bool cull_back_faces, OnTraced on_traced, OnPacket on_packet) {
   RTCIntersectContext ctx, culled;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   culled = ctx;
   culled.filter = CullBackFaces;
-  alignas(64) RTCRayHit16 rh;
-  alignas(64) int valid[16], back[16];
+  struct Packet {
+    RTCRayHit16 rh;  // 64-byte aligned
+    alignas(64) int valid[16];
+    int x0, y0;
+  };
+  Packet ring[2];  // the packet traced last and the one before it
+  alignas(64) int back[16];
+  auto finish = [&](Packet& p) {
+    const int found = on_packet(p.x0, p.y0, p.rh, p.valid);
+    if (!cull_back_faces || found == 0) return;
+    if (found > 0) {
+      for (int i = 0; i < 16; ++i) back[i] = (found >> i) & 1 ? -1 : 0;
+    } else if (!BackLanes(p.rh, p.valid, back)) {
+      return;
+    }
+    RetraceCulled(back, s.scene, &culled, far, &p.rh);
+    on_packet(p.x0, p.y0, p.rh, p.valid);
+  };
+  int traced = 0;
   for (int tx = 0; tx * kTile < rig.camera.width; ++tx) {
     for (int py = 0; py < kTile; py += kPacketH) {
       for (int px = 0; px < kTile; px += kPacketW) {
         int x0 = tx * kTile + px, y0 = job.ty * kTile + py;
         if (x0 >= rig.camera.width || y0 >= rig.camera.height) continue;
-        MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, far, &rh, valid);
-        rtcIntersect16(valid, s.scene, &ctx, &rh);
-        const int found = on_packet(x0, y0, rh, valid);
-        if (!cull_back_faces || found == 0) continue;
-        if (found > 0) {
-          for (int i = 0; i < 16; ++i) back[i] = (found >> i) & 1 ? -1 : 0;
-        } else if (!BackLanes(rh, valid, back)) {
-          continue;
-        }
-        RetraceCulled(back, s.scene, &culled, far, &rh);
-        on_packet(x0, y0, rh, valid);
+        Packet& p = ring[traced & 1];
+        p.x0 = x0;
+        p.y0 = y0;
+        MakePacket(rays, rig.camera.width, rig.camera.height, x0, y0, far, &p.rh, p.valid);
+        rtcIntersect16(p.valid, s.scene, &ctx, &p.rh);
+        on_traced(p.rh, p.valid);
+        if (traced > 0) finish(ring[(traced - 1) & 1]);
+        ++traced;
       }
     }
+  }
+  if (traced > 0) finish(ring[(traced - 1) & 1]);
+}
+
+// Starts fetching the triangle records of a traced packet's hits.
+inline void PrefetchRecords(const RenderScene::Impl& s, const RTCRayHit16& rh, const int* valid) {
+  for (int i = 0; i < 16; ++i) {
+    const unsigned g = rh.hit.geomID[i];
+    if (!valid[i] || g == RTC_INVALID_GEOMETRY_ID) continue;
+    _mm_prefetch(reinterpret_cast<const char*>(&s.tris[s.first_tri[g] + size_t(rh.hit.primID[i])]),
+                 _MM_HINT_T0);
   }
 }
 
@@ -715,13 +744,14 @@ void Renderer::RenderInto(const Rig& rig, const Pose& pose, Observation* out) {
     const TileJob job = tiles[j];
     const int strip_y0 = job.ty * kStripRows;
     const ShadeParams& p = params[job.view];
-    TraceTile(s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
-              [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
-                if (vector_shading)
-                  return ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
-                ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
-                return -1;  // TraceTile finds the back faces
-              });
+    TraceTile(
+        s, rig, rays[job.view], job, kRayFar, options_.cull_back_faces,
+        [&](const RTCRayHit16& rh, const int* valid) { PrefetchRecords(s, rh, valid); },
+        [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
+          if (vector_shading) return ShadePacketAvx2(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+          ShadePacket(s, p, x0, y0 - strip_y0, rh, valid, &strip);
+          return -1;  // TraceTile finds the back faces
+        });
     CopyStrip(strip, strip_y0, avx2_copy, &obs.views[job.view]);
   };
   // By reference: a std::function holding the lambda itself would allocate.
@@ -739,17 +769,19 @@ int64_t Renderer::TraceOnly(const Rig& rig, const Pose& pose, bool cull_back_fac
     const TileJob job = tiles[j];
     int64_t local = 0;  // per task: workers' counters share a cache line
     int last_x = -1, last_y = -1, last_hits = 0;
-    TraceTile(s, rig, rays[job.view], job, kRayFar, cull_back_faces,  // the same rays and far limit
-              [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
-                int hits = 0;
-                for (int i = 0; i < 16; ++i)
-                  hits += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
-                // A packet traced again comes again: count its last tracing.
-                if (x0 == last_x && y0 == last_y) local -= last_hits;
-                local += hits;
-                last_x = x0, last_y = y0, last_hits = hits;
-                return -1;  // TraceTile finds the back faces
-              });
+    TraceTile(
+        s, rig, rays[job.view], job, kRayFar, cull_back_faces,  // the same rays and far limit
+        [](const RTCRayHit16&, const int*) {},                  // nothing to fetch
+        [&](int x0, int y0, const RTCRayHit16& rh, const int* valid) {
+          int hits = 0;
+          for (int i = 0; i < 16; ++i)
+            hits += valid[i] && rh.hit.geomID[i] != RTC_INVALID_GEOMETRY_ID;
+          // A packet traced again comes again: count its last tracing.
+          if (x0 == last_x && y0 == last_y) local -= last_hits;
+          local += hits;
+          last_x = x0, last_y = y0, last_hits = hits;
+          return -1;  // TraceTile finds the back faces
+        });
     hits[worker] += local;
   });
   int64_t total = 0;
