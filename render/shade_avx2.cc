@@ -99,6 +99,30 @@ AVX2 inline void ClampPair(__m256 floor_x, __m256i n, __m256i* i0, __m256i* i1) 
   *i1 = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(i, _mm256_set1_epi32(1)), zero), top);
 }
 
+// The texels at index[i] and index[i] + 1 of each lane of `mask` (zero
+// elsewhere) into *left and *right, gathered as one 8-byte element a lane.
+AVX2 inline void GatherPairs(const int* texels, __m256i index, __m256i mask, __m256i* left,
+                             __m256i* right) {
+  const __m256i zero = _mm256_setzero_si256();
+  const long long* base = reinterpret_cast<const long long*>(texels);
+  // Lanes 0-3 and 4-7, each pair (left, right) in one 64-bit element.
+  const __m256i lo =
+      _mm256_mask_i32gather_epi64(zero, base, _mm256_castsi256_si128(index),
+                                  _mm256_cvtepi32_epi64(_mm256_castsi256_si128(mask)), 4);
+  const __m256i hi =
+      _mm256_mask_i32gather_epi64(zero, base, _mm256_extracti128_si256(index, 1),
+                                  _mm256_cvtepi32_epi64(_mm256_extracti128_si256(mask, 1)), 4);
+  // Even words are the left texels, odd the right: [0 1 4 5 | 2 3 6 7] by
+  // the in-lane shuffle, then the 64-bit quarters back into lane order.
+  const __m256 a = _mm256_castsi256_ps(lo), b = _mm256_castsi256_ps(hi);
+  *left = _mm256_permute4x64_epi64(
+      _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0))),
+      _MM_SHUFFLE(3, 1, 2, 0));
+  *right = _mm256_permute4x64_epi64(
+      _mm256_castps_si256(_mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1))),
+      _MM_SHUFFLE(3, 1, 2, 0));
+}
+
 // Bilinear lookup (renderer.cc SampleLevel) in the lanes of `mask`: texture
 // `tex` (level-0 size w0 x h0) at mip level `level`, a lane each (every lane
 // the texture whose 16 level offsets uniform_offsets points at, when not
@@ -172,10 +196,21 @@ AVX2 inline __m256i SampleLevel8(const RenderScene::Impl& s, __m256i tex,
     r1 = _mm256_add_epi32(off, _mm256_mullo_epi32(y1i, w_i));
   }
   const int* texels = reinterpret_cast<const int*>(s.texels.data());
-  __m256i t00 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x0i), mask, 4);
-  __m256i t10 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x1i), mask, 4);
-  __m256i t01 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x0i), mask, 4);
-  __m256i t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), mask, 4);
+  __m256i t00, t10, t01, t11;
+  // Where every lane's right texel is the one after its left (no lane at a
+  // wrapped or clamped edge), each row's pair is one 8-byte gather element:
+  // half the elements (what a gather costs goes by its elements).
+  const __m256i apart =
+      _mm256_andnot_si256(_mm256_cmpeq_epi32(x1i, _mm256_add_epi32(x0i, one)), mask);
+  if (_mm256_testz_si256(apart, apart)) {
+    GatherPairs(texels, _mm256_add_epi32(r0, x0i), mask, &t00, &t10);
+    GatherPairs(texels, _mm256_add_epi32(r1, x0i), mask, &t01, &t11);
+  } else {
+    t00 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x0i), mask, 4);
+    t10 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r0, x1i), mask, 4);
+    t01 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x0i), mask, 4);
+    t11 = _mm256_mask_i32gather_epi32(zero, texels, _mm256_add_epi32(r1, x1i), mask, 4);
+  }
   return Bilerp(t00, t10, t01, t11, fx, fy);
 }
 
