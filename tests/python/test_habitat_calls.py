@@ -209,16 +209,14 @@ def test_renders_release_the_gil(env):
         if one > 0.04 or size >= 2048:
             break
         size *= 2
-    done, gaps = threading.Event(), []
+    def longest_pause():
+        done, gaps = threading.Event(), []
 
-    def render():
-        for _ in range(4):
-            sim._view(size, size, 90, 1.25)
-        done.set()
+        def render():
+            for _ in range(4):
+                sim._view(size, size, 90, 1.25)
+            done.set()
 
-    interval = sys.getswitchinterval()
-    sys.setswitchinterval(0.001)
-    try:
         thread = threading.Thread(target=render)
         last = time.perf_counter()
         thread.start()
@@ -227,9 +225,17 @@ def test_renders_release_the_gil(env):
             gaps.append(now - last)
             last = now
         thread.join()
+        return max(gaps)
+
+    # On a loaded machine the OS may pause this thread too: the best of three
+    # tries. A render that kept the GIL pauses it for a whole render every time.
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(0.001)
+    try:
+        pauses = [longest_pause() for _ in range(3)]
     finally:
         sys.setswitchinterval(interval)
-    assert max(gaps) < 0.5 * one, (max(gaps), one, size)
+    assert min(pauses) < 0.5 * one, (pauses, one, size)
 
 
 def test_hostile_inputs_are_refused_with_what_differs(env):
