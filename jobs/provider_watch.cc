@@ -32,7 +32,10 @@ void ProviderWatch::Poll() {
   const vlm::RequestGate::OutageState now = gate_->outage();
   // In whole seconds, so the store is written at most once a second.
   const std::string waiting = DescribeWaiting(gate_->InFlight(kShowWaitingAfterS));
-  if (now.on == shown_.on && now.probes == shown_.probes && waiting == shown_waiting_) return;
+  if (now.on == shown_.on && now.probes == shown_.probes && now.since_utc == shown_.since_utc &&
+      waiting == shown_waiting_) {
+    return;
+  }
   ProviderView view;
   if (now.on) {
     view.paused = "paused: provider unavailable since " + now.since_utc + " (" +

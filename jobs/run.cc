@@ -207,25 +207,31 @@ class RunSession {
     return d;
   }
 
+ private:
   // An episode of this invocation ended, its steps having paid `cost`: the
-  // run's spend, its limit and the projected total with its range, for the
-  // progress line. REQUIRES: mu_ held.
+  // spend, its limit and this process's projected total with its range,
+  // for the progress line ("spent $3.41 of $10.00 (policy.max_cost_usd),
+  // projected $7.20 ($6.10-$8.30)"). REQUIRES: mu_ held.
   void Project(double cost) {
     if (c_.policy.type != agent::PolicyType::kOpenAi) return;
     done_costs_.push_back(cost);
     ++ended_;
-    double spent = cost_before_ + summary_.cost_usd, limit = 0;
+    double mine = cost_before_ + summary_.cost_usd;
+    std::string text = "spent " + FormatUsd(mine);
     if (shared_.budget) {
       const vlm::Budget::Snapshot b = shared_.budget->Now();
-      spent = b.spent_usd;
-      limit = b.limit_usd;
+      mine = b.shard_spent_usd;
+      text = "spent " + FormatUsd(b.spent_usd) + " " + shared_.budget->DescribeLimit();
     }
     const int left = std::max(0, int(todo_.size()) - ended_);
-    const CostProjection p = ProjectCost(done_costs_, left, spent);
-    spend_ = DescribeSpend(spent, limit, p.known, p.total, p.p10, p.p90);
+    const CostProjection p = ProjectCost(done_costs_, left, mine);
+    if (p.known) {
+      text += ", projected " + FormatUsd(p.total) + " (" + FormatUsd(p.p10) + "-" +
+              FormatUsd(p.p90) + ")" + (selection_.shard.count > 1 ? " for this shard" : "");
+    }
+    spend_ = text;
   }
 
- private:
   bool ShouldStop() const { return stopping_.load() || StopSignal() != 0; }
 
   // Everything before the first episode; a policy that cannot be made (a
@@ -304,8 +310,8 @@ class RunSession {
     bo.scope = o.max_cost_scope;
     bo.shard = selection_.shard.ToString();
     bo.shards = selection_.shard.count;
-    ASSIGN_OR_RETURN(shared_.budget,
-                     vlm::Budget::Open(bo, c_.run_dir + "/spend.sqlite", cost_before_));
+    ASSIGN_OR_RETURN(shared_.budget, vlm::Budget::Open(bo, c_.run_dir + "/spend.sqlite",
+                                                       cost_before_, c_.force_new));
     if (batch && shared_.batch) shared_.batch->SetBudget(shared_.budget);
     return Status::Ok();
   }

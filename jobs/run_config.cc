@@ -28,6 +28,53 @@ Json RunConfig::LocationJson() const {
   return j;
 }
 
+namespace {
+
+// The `jobs` section (jobs/run.h RunConfig).
+Status ReadJobs(const Json& root, ConfigReader* r, RunConfig* c) {
+  ASSIGN_OR_RETURN(ConfigReader jobs, r->Child("jobs"));
+  RETURN_IF_ERROR(jobs.Get("shards", &c->shards));
+  if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
+    std::string text;
+    RETURN_IF_ERROR(jobs.Get("parallel", &text));
+    if (text != "auto" && text != "all") {
+      return Status::InvalidArgument(c->origin +
+                                     ": jobs.parallel must be an integer in [1, 1024], " +
+                                     "auto or all, not '" + text + "'");
+    }
+    c->parallel = text == "auto" ? kAutoParallel : kAllParallel;
+  } else {
+    RETURN_IF_ERROR(jobs.Get("parallel", &c->parallel));
+    if (c->parallel < 1 || c->parallel > 1024) {
+      return Status::InvalidArgument(c->origin +
+                                     ": jobs.parallel must be in [1, 1024], auto or all");
+    }
+  }
+  RETURN_IF_ERROR(jobs.Get("max_parallel", &c->max_parallel));
+  if (c->max_parallel < 1 || c->max_parallel > 1024) {
+    return Status::InvalidArgument(c->origin + ": jobs.max_parallel must be in [1, 1024]");
+  }
+  RETURN_IF_ERROR(jobs.Get("max_attempts", &c->max_attempts));
+  RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c->scene_cache_mb));
+  RETURN_IF_ERROR(jobs.Get("store_dir", &c->store_dir));
+  RETURN_IF_ERROR(jobs.Get("stop_grace_s", &c->stop_grace_s));
+  RETURN_IF_ERROR(jobs.Finish());
+  if (c->shards < 0 || c->shards > 100000) {
+    return Status::InvalidArgument(c->origin + ": jobs.shards must be in [0, 100000]");
+  }
+  if (!(c->stop_grace_s >= 0 && c->stop_grace_s <= 3600)) {
+    return Status::InvalidArgument(c->origin + ": jobs.stop_grace_s must be in [0, 3600]");
+  }
+  if (c->max_attempts < 1)
+    return Status::InvalidArgument(c->origin + ": jobs.max_attempts must be >= 1");
+  if (c->scene_cache_mb < 0) {
+    return Status::InvalidArgument(c->origin + ": jobs.scene_cache_mb must be >= 0");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origin,
                                       std::shared_ptr<const ConfigSources> sources) {
   RunConfig c;
@@ -73,42 +120,7 @@ Result<RunConfig> RunConfig::FromJson(const Json& root, const std::string& origi
   ASSIGN_OR_RETURN(ConfigReader policy, r.Child("policy"));
   ASSIGN_OR_RETURN(c.policy, agent::PolicyConfig::FromConfig(&policy));
   RETURN_IF_ERROR(policy.Finish());
-  ASSIGN_OR_RETURN(ConfigReader jobs, r.Child("jobs"));
-  RETURN_IF_ERROR(jobs.Get("shards", &c.shards));
-  if (jobs.Has("parallel") && root["jobs"]["parallel"].is_string()) {
-    std::string text;
-    RETURN_IF_ERROR(jobs.Get("parallel", &text));
-    if (text != "auto" && text != "all") {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be an integer in [1, 1024], " +
-                                     "auto or all, not '" + text + "'");
-    }
-    c.parallel = text == "auto" ? kAutoParallel : kAllParallel;
-  } else {
-    RETURN_IF_ERROR(jobs.Get("parallel", &c.parallel));
-    if (c.parallel < 1 || c.parallel > 1024) {
-      return Status::InvalidArgument(origin + ": jobs.parallel must be in [1, 1024], auto or all");
-    }
-  }
-  RETURN_IF_ERROR(jobs.Get("max_parallel", &c.max_parallel));
-  if (c.max_parallel < 1 || c.max_parallel > 1024) {
-    return Status::InvalidArgument(origin + ": jobs.max_parallel must be in [1, 1024]");
-  }
-  RETURN_IF_ERROR(jobs.Get("max_attempts", &c.max_attempts));
-  RETURN_IF_ERROR(jobs.Get("scene_cache_mb", &c.scene_cache_mb));
-  RETURN_IF_ERROR(jobs.Get("store_dir", &c.store_dir));
-  RETURN_IF_ERROR(jobs.Get("stop_grace_s", &c.stop_grace_s));
-  RETURN_IF_ERROR(jobs.Finish());
-  if (c.shards < 0 || c.shards > 100000) {
-    return Status::InvalidArgument(origin + ": jobs.shards must be in [0, 100000]");
-  }
-  if (!(c.stop_grace_s >= 0 && c.stop_grace_s <= 3600)) {
-    return Status::InvalidArgument(origin + ": jobs.stop_grace_s must be in [0, 3600]");
-  }
-  if (c.max_attempts < 1)
-    return Status::InvalidArgument(origin + ": jobs.max_attempts must be >= 1");
-  if (c.scene_cache_mb < 0) {
-    return Status::InvalidArgument(origin + ": jobs.scene_cache_mb must be >= 0");
-  }
+  RETURN_IF_ERROR(ReadJobs(root, &r, &c));
   ASSIGN_OR_RETURN(ConfigReader cache, r.Child("cache"));
   RETURN_IF_ERROR(cache.Get("path", &c.cache_path));
   RETURN_IF_ERROR(cache.GetEnum<vlm::CacheMode>("mode", vlm::kCacheModes, &c.cache_mode));

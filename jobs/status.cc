@@ -102,6 +102,16 @@ void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus
 // requests long without an answer. Only while a process holds the store's
 // lock: one killed with -9, or that ended waiting (exit 5 or 7), left the
 // words behind, and status says it stopped.
+// A string a store or lock file holds, fit for a terminal and for JSON:
+// valid UTF-8, no control bytes, at most 200 bytes.
+std::string Shown(const std::string& raw) {
+  std::string out;
+  for (char c : Utf8Prefix(ValidUtf8(raw), 200)) {
+    out += (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) ? ' ' : c;
+  }
+  return out;
+}
+
 void DescribeWait(const std::string& path, const std::map<std::string, std::string>& info,
                   StoreStatus* s) {
   std::string since, probes;
@@ -109,7 +119,7 @@ void DescribeWait(const std::string& path, const std::map<std::string, std::stri
     const Json o = Json::parse(it->second, nullptr, false);
     if (o.is_object() && o.value("since", Json()).is_string() &&
         o.value("probes", Json()).is_number_integer()) {
-      since = o["since"].get<std::string>();
+      since = Shown(o["since"].get<std::string>());
       probes = std::to_string(o["probes"].get<int64_t>());
     }
   }
@@ -117,7 +127,7 @@ void DescribeWait(const std::string& path, const std::map<std::string, std::stri
   const bool has_waiting = waiting != info.end() && !waiting->second.empty();
   if (since.empty() && !has_waiting) return;
   const std::filesystem::path p(path);
-  s->writer = RunLock::Holder(path, p.parent_path().string()).value_or("");
+  s->writer = Shown(RunLock::Holder(path, p.parent_path().string()).value_or(""));
   if (s->writer.empty()) {
     if (!since.empty()) {
       s->provider_wait = "stopped while waiting for the provider (unavailable since " + since +
@@ -128,7 +138,7 @@ void DescribeWait(const std::string& path, const std::map<std::string, std::stri
   if (!since.empty()) {
     s->provider_wait = "waiting for the provider since " + since + " (" + probes + " probes)";
   } else {
-    s->provider_wait = ValidUtf8(waiting->second);
+    s->provider_wait = Shown(waiting->second);
   }
 }
 
@@ -259,21 +269,21 @@ Result<RunStatus> InspectStores(const std::string& run_dir) {
   return r;
 }
 
-// Money in dollars and cents.
-std::string Usd(double usd) {
+}  // namespace
+
+std::string FormatUsd(double usd) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), usd >= 1 || usd == 0 ? "$%.2f" : "$%.4f", usd);  // cents, or less
   return buf;
 }
 
-}  // namespace
-
 std::string DescribeSpend(double spent_usd, double limit_usd, bool projected, double total_usd,
                           double p10_usd, double p90_usd) {
-  std::string out = "spent " + Usd(spent_usd);
-  if (limit_usd > 0) out += " of " + Usd(limit_usd) + " (policy.max_cost_usd)";
+  std::string out = "spent " + FormatUsd(spent_usd);
+  if (limit_usd > 0) out += " of " + FormatUsd(limit_usd) + " (policy.max_cost_usd)";
   if (projected) {
-    out += ", projected " + Usd(total_usd) + " (" + Usd(p10_usd) + "-" + Usd(p90_usd) + ")";
+    out += ", projected " + FormatUsd(total_usd) + " (" + FormatUsd(p10_usd) + "-" +
+           FormatUsd(p90_usd) + ")";
   }
   return out;
 }
@@ -298,7 +308,8 @@ Result<RunStatus> InspectRun(const std::string& run_dir) {
   // The ledger counts the answers of steps cut short too.
   const std::string ledger = run_dir + "/spend.sqlite";
   if (FileExists(ledger)) {
-    auto t = store::SpendLedger::Read(ledger, "", /*all=*/true);
+    const std::string shard = "0/" + std::to_string(std::max(1, r.shard_count));
+    auto t = store::SpendLedger::Read(ledger, shard, /*all=*/true);
     if (t.ok()) s.spent_usd = std::max(s.spent_usd, t->paid_usd);
   }
   // Every episode not done nor failed for good, missing shards' included.

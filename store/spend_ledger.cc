@@ -24,13 +24,20 @@ std::string Hint(const std::string& path) {
          "was spent";
 }
 
+// `all`: the rows of every shard of `shard`'s count ("/n"; an earlier
+// sharding's rows are not this run's to count), or of every row when
+// `shard` is "".
 Result<SpendLedger::Totals> SumRows(Db* db, const std::string& shard, bool all) {
-  ASSIGN_OR_RETURN(Statement q,
-                   db->Prepare(all ? "SELECT total(paid_usd), total(reserved_usd), count(*) "
-                                     "FROM spend"
-                                   : "SELECT total(paid_usd), total(reserved_usd), count(*) "
-                                     "FROM spend WHERE shard = ?1"));
-  if (!all) q.Bind(1, shard);
+  const size_t slash = shard.find('/');
+  const bool every = all && (shard.empty() || slash == std::string::npos);
+  ASSIGN_OR_RETURN(
+      Statement q,
+      db->Prepare(every ? "SELECT total(paid_usd), total(reserved_usd), count(*) FROM spend"
+                  : all ? "SELECT total(paid_usd), total(reserved_usd), count(*) FROM spend "
+                          "WHERE substr(shard, instr(shard, '/')) = ?1"
+                        : "SELECT total(paid_usd), total(reserved_usd), count(*) FROM spend "
+                          "WHERE shard = ?1"));
+  if (!every) q.Bind(1, all ? shard.substr(slash) : shard);
   ASSIGN_OR_RETURN(bool row, q.Step());
   SpendLedger::Totals t;
   if (row) {
@@ -52,6 +59,9 @@ Result<std::unique_ptr<SpendLedger>> SpendLedger::Open(const std::string& path) 
   Db::Options o;
   o.create = true;
   o.check = true;
+  // A rollback journal, not WAL: shards on other nodes share the file, and
+  // WAL's index is shared memory, one host's.
+  o.wal = false;
   o.damaged_hint = Hint(path);
   // Shards starting together make the file at once: one of them sets WAL
   // mode or the schema while another opens it, which SQLite answers BUSY
@@ -76,6 +86,7 @@ Result<SpendLedger::Totals> SpendLedger::Read(const std::string& path, const std
   Db::Options o;
   o.create = false;
   o.read_only = true;
+  o.wal = false;
   o.damaged_hint = Hint(path);
   ASSIGN_OR_RETURN(std::unique_ptr<Db> db, Db::Open(path, o));
   ASSIGN_OR_RETURN(int version, db->SchemaVersion("spend_ledger"));
@@ -86,12 +97,13 @@ Result<SpendLedger::Totals> SpendLedger::Read(const std::string& path, const std
   return SumRows(db.get(), shard, all);
 }
 
-Status SpendLedger::Begin(const std::string& shard, double initial_paid_usd) {
+Status SpendLedger::Begin(const std::string& shard, double initial_paid_usd, bool reset) {
   std::lock_guard<std::mutex> lock(mu_);
   ASSIGN_OR_RETURN(Statement q, db_->Prepare("INSERT INTO spend (shard, paid_usd) VALUES (?1, ?2) "
                                              "ON CONFLICT(shard) DO UPDATE SET reserved_usd = 0, "
+                                             "paid_usd = CASE WHEN ?3 THEN ?2 ELSE paid_usd END, "
                                              "updated_at = strftime('%Y-%m-%dT%H:%M:%SZ','now')"));
-  q.Bind(1, shard).Bind(2, initial_paid_usd);
+  q.Bind(1, shard).Bind(2, initial_paid_usd).Bind(3, reset ? 1 : 0);
   return q.Run();
 }
 

@@ -170,16 +170,15 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
   auto files = SplitBatchInput(requests, limits_);
   if (!files.ok()) return fail(all, files.status());
   // policy.max_cost_usd: the round is sent only when all of it could be paid.
-  double reserved = 0;
   std::map<std::string, double> estimated;  // prompt tokens, by key
-  if (budget_) {
-    for (const auto& [key, body] : requests) {
-      const double tokens = EstimateRequestTokens(body, body.dump().size(), 0);
-      estimated[key] = tokens;
-      reserved += budget_->Estimate(o_.price, tokens, o_.max_tokens, o_.price.batch_discount);
-    }
-    if (Status b = budget_->Reserve(reserved); !b.ok()) return fail(all, b);
-  }
+  double reserved = 0;
+  if (Status b = ReserveRound(requests, &estimated, &reserved); !b.ok()) return fail(all, b);
+  // A round that fails before its answers gives its reservation back (a
+  // batch that was created and is resumed later is paid as it is handed out).
+  auto fail_round = [&](const Status& s) {
+    if (budget_) budget_->Settle(reserved, 0);
+    fail(all, s);
+  };
   Stopwatch wait;
   std::vector<Part> parts(files->size());
   std::vector<Part*> polled;
@@ -188,10 +187,10 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
     parts[i].rec.round = round_;
     parts[i].rec.part = static_cast<int>(i);
     parts[i].lines = std::move((*files)[i]);
-    if (Status s = Submit(&parts[i]); !s.ok()) return fail(all, s);
+    if (Status s = Submit(&parts[i]); !s.ok()) return fail_round(s);
     polled.push_back(&parts[i]);
   }
-  if (Status s = Poll(polled); !s.ok()) return fail(all, s);
+  if (Status s = Poll(polled); !s.ok()) return fail_round(s);
   for (Part& part : parts) {
     std::map<std::string, BatchLineResult> lines;
     Status collected = Collect(&part, &lines);
@@ -206,24 +205,41 @@ void BatchRounds::RunRound(std::vector<std::shared_ptr<Pending>> round) {
       }
     }
   }
-  if (budget_) {
-    double paid = 0;
-    for (const auto& [key, body] : requests) {
-      const Pending* p = by_key[key].front();
-      if (p->answered && p->result.ok()) {
-        paid += p->result->usage.value("cost_usd", 0.0);
-        budget_->SeeAnswer(estimated[key], p->result->usage.value("prompt_tokens", 0.0),
-                           p->result->usage.value("completion_tokens", 0.0));
-      }
-    }
-    budget_->Settle(reserved, paid);
-  }
+  SettleRound(by_key, estimated, reserved);
   std::lock_guard<std::mutex> lock(mu_);
   ++stats_.rounds;
   stats_.requests += static_cast<int64_t>(requests.size());
   stats_.wait_s += wait.Seconds();
   log::Info("batch round {}: {} requests in {} batch{}, {:.1f} s", round_, requests.size(),
             parts.size(), parts.size() == 1 ? "" : "es", wait.Seconds());
+}
+
+Status BatchRounds::ReserveRound(const std::vector<std::pair<std::string, Json>>& requests,
+                                 std::map<std::string, double>* estimated, double* reserved) {
+  if (!budget_) return Status::Ok();
+  for (const auto& [key, body] : requests) {
+    const double tokens = EstimateRequestTokens(body, body.dump().size(), 0);
+    (*estimated)[key] = tokens;
+    *reserved += budget_->Estimate(o_.price, tokens, o_.max_tokens, o_.price.batch_discount);
+  }
+  return budget_->Reserve(*reserved);
+}
+
+void BatchRounds::SettleRound(const std::map<std::string, std::vector<Pending*>>& by_key,
+                              const std::map<std::string, double>& estimated, double reserved) {
+  if (!budget_) return;
+  double paid = 0;
+  for (const auto& [key, prompt] : estimated) {
+    auto it = by_key.find(key);
+    if (it == by_key.end() || it->second.empty()) continue;
+    const Pending* p = it->second.front();
+    if (!p->answered || !p->result.ok()) continue;
+    const Json& usage = p->result->usage;
+    paid += usage.value("cost_usd", 0.0);
+    budget_->SeeAnswer(prompt, usage.value("prompt_tokens", 0.0),
+                       usage.value("completion_tokens", 0.0));
+  }
+  budget_->Settle(reserved, paid);
 }
 
 Status BatchRounds::Record(Part* part) {

@@ -93,6 +93,13 @@ class BatchRounds {
   Status Collect(Part* part, std::map<std::string, BatchLineResult>* lines);
   void Deliver(Pending* p, const BatchLineResult* line, const Part& part);
   Status Record(Part* part);
+  // policy.max_cost_usd: reserves what the round's `requests` could cost
+  // (*estimated: their prompt tokens by key; *reserved: the sum), or
+  // OverBudget; then what their answers cost is paid.
+  Status ReserveRound(const std::vector<std::pair<std::string, Json>>& requests,
+                      std::map<std::string, double>* estimated, double* reserved);
+  void SettleRound(const std::map<std::string, std::vector<Pending*>>& by_key,
+                   const std::map<std::string, double>& estimated, double reserved);
   void MarkConsumed();
 
   OpenAiOptions o_;

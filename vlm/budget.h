@@ -25,6 +25,7 @@
 // episode's policy.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -49,12 +50,19 @@ class Budget {
   };
   // Opens `ledger` (its row for the shard begun at `paid_before_usd`, what
   // the run store says was spent before the ledger existed).
+  // `reset`: the run starts over (--force-new): the shard's row restarts
+  // at `paid_before_usd`.
   static Result<std::shared_ptr<Budget>> Open(const Options& options, const std::string& ledger,
-                                              double paid_before_usd);
+                                              double paid_before_usd, bool reset = false);
 
-  // A request estimated at `estimate_usd` may go: reserved, OK. Else
-  // OverBudget, and every later Reserve is refused too.
-  Status Reserve(double estimate_usd);
+  // A request estimated at `estimate_usd` may go: reserved, OK. When it
+  // would fit once this process's own requests in flight are back, it
+  // waits for them (Cancelled when `cancelled` says so); when it cannot
+  // fit, OverBudget, and every later Reserve is refused too. A ledger that
+  // cannot be read or written stops the run the same way (OverBudget,
+  // naming the file and its error): a limit that cannot be checked is not
+  // kept.
+  Status Reserve(double estimate_usd, const std::function<bool()>& cancelled = nullptr);
   // It came back: the reservation given back, `cost_usd` paid (0 for an
   // attempt that got no answer).
   void Settle(double estimate_usd, double cost_usd);
@@ -67,12 +75,17 @@ class Budget {
   void SeeAnswer(double estimated_prompt, double prompt, double completion);
 
   struct Snapshot {
-    double spent_usd = 0;     // paid, by this scope (the shard's, or the run's)
-    double reserved_usd = 0;  // in flight
-    double limit_usd = 0;     // this scope's limit
-    bool reached = false;     // a request was refused
+    double spent_usd = 0;        // paid, by this scope (the shard's, or the run's)
+    double reserved_usd = 0;     // in flight, by this scope
+    double shard_spent_usd = 0;  // paid by this shard
+    double limit_usd = 0;        // this scope's limit
+    double run_limit_usd = 0;    // policy.max_cost_usd
+    bool reached = false;        // a request was refused
   };
+  // As of the last reservation or settlement (no I/O).
   Snapshot Now() const;
+  // "of $2.50 (shard 0/4's 1/4 of policy.max_cost_usd $10.00)" and the like.
+  std::string DescribeLimit() const;
   // "budget reached: $X of $Y spent; raise policy.max_cost_usd and rerun"
   // with the ledger's figures now.
   Status Reached() const;
@@ -81,10 +94,16 @@ class Budget {
  private:
   Budget(const Options& o, std::unique_ptr<store::SpendLedger> ledger);
 
+  // A ledger failure as the status that stops the run. REQUIRES: mu_ held.
+  Status LedgerFailed(const Status& s);
+
   const Options o_;
   const double limit_;  // this scope's
   std::unique_ptr<store::SpendLedger> ledger_;
   mutable std::mutex mu_;
+  Snapshot now_;                    // what Now() says
+  double own_reserved_ = 0;         // this process's requests in flight
+  double refused_usd_ = -1;         // the estimate of the request refused (-1: none)
   double largest_completion_ = -1;  // -1: none seen
   double prompt_ratio_ = -1;        // the largest billed prompt over its estimate (-1: none seen)
   bool reached_ = false;

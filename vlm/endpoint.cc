@@ -168,6 +168,7 @@ void RequestGate::Returned(uint64_t request, bool answered) {
   auto it = in_flight_.find(request);
   if (it == in_flight_.end()) return;
   if (answered) {
+    answered_ = true;
     last_answer_ = clock_();
     longest_answer_s_ = std::max(longest_answer_s_, last_answer_ - it->second);
   }
@@ -175,7 +176,13 @@ void RequestGate::Returned(uint64_t request, bool answered) {
 }
 
 double RequestGate::StallLimitLocked() const {
+  if (!answered_) return std::max(outage_options_.stall_s, outage_options_.attempt_timeout_s);
   return std::max(outage_options_.stall_s, 2 * longest_answer_s_);
+}
+
+bool RequestGate::AnsweredSince(double since) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return answered_ && last_answer_ >= since;
 }
 
 bool RequestGate::Stalled(uint64_t request) {
@@ -194,6 +201,13 @@ bool RequestGate::Stalled(uint64_t request) {
                   in_flight_.size(), now - youngest);
     BeginOutageLocked(why);
     cv_.notify_all();
+  }
+  if (probe_out_ && probe_request_ == request) {
+    const double probe_limit = std::min(std::max(limit, outage_options_.attempt_timeout_s),
+                                        limit * std::pow(2.0, std::min(stalled_probes_, 20)));
+    if (now - it->second < probe_limit) return false;
+    ++stalled_probes_;
+    return true;
   }
   return now - it->second >= limit;
 }
@@ -237,6 +251,7 @@ void RequestGate::BeginOutageLocked(const std::string& why) {
   outage_since_ = clock_();
   outage_since_utc_ = UtcNowIso8601();
   probes_ = 0;
+  stalled_probes_ = 0;
   log::Warn(
       "the provider is unavailable ({}): every request waits, one probe at a time, for up to "
       "{:g} s (policy.outage_wait_s); nothing is charged to an episode",

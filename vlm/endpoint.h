@@ -72,6 +72,9 @@ struct OutageOptions {
   // twice the longest answer seen, if longer) and no answer came meanwhile,
   // the provider stalls: that is an outage too. 0 = never.
   double stall_s = 120;
+  // policy.timeout_s: the stall limit until a first answer has shown how
+  // long this model takes (a reasoning model may think for minutes).
+  double attempt_timeout_s = 600;
 };
 
 // Requests in flight: how many, and how long the oldest has waited
@@ -104,10 +107,12 @@ inline constexpr int kOutageFailures = 3;
 //
 // A stall is an outage too: a provider that accepts requests and never
 // answers. When every request in flight has waited the stall limit
-// (OutageOptions::stall_s, or twice the longest answer seen) and no answer
-// came meanwhile, the outage begins; during one, a request in flight past
-// the limit (the stalled ones, a probe that gets nothing) is abandoned
-// (Stalled), so the probes go on.
+// (OutageOptions::stall_s, or twice the longest answer seen; timeout_s
+// until an answer has come) and no answer came meanwhile, the outage
+// begins; during one, a request in flight past the limit (the stalled
+// ones, a probe that gets nothing) is abandoned (Stalled), so the probes
+// go on. Each probe abandoned so doubles the next one's limit (up to
+// timeout_s), so a model slower than the limit still gets its answer in.
 class RequestGate {
  public:
   using Sleep = std::function<void(double seconds)>;
@@ -130,6 +135,9 @@ class RequestGate {
   // Polled while `request` is in flight: true when it should be abandoned
   // as stalled (see above). May begin an outage.
   bool Stalled(uint64_t request);
+  // Whether any request got an HTTP answer at or after `since` (the gate's
+  // clock): the provider is there.
+  bool AnsweredSince(double since) const;
   // The request of an Enter, sent at `sent_at` (Sending), came back with
   // something other than a refusal or an availability failure (an answer,
   // a per-request error): open the gate, and end an outage that began
@@ -184,7 +192,9 @@ class RequestGate {
   int probes_ = 0;
   std::map<uint64_t, double> in_flight_;  // request -> its sending time (clock_)
   double last_answer_ = -1e300;           // clock_ of the last HTTP answer
+  bool answered_ = false;                 // any HTTP answer yet
   double longest_answer_s_ = 0;           // the longest wait for one
+  int stalled_probes_ = 0;                // probes of this outage abandoned as stalled
 };
 
 // Parses a rate-limit reset duration as OpenAI sends it ("1s", "6m0s",

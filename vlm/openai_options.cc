@@ -79,6 +79,16 @@ Status OpenAiOptions::Validate() const {
   if (!(max_cost_usd >= 0 && max_cost_usd <= 1e9)) {
     return Status::InvalidArgument("max_cost_usd must be in [0, 1e9] (0: no limit)");
   }
+  if (!(price.input_per_mtok >= 0 && price.cached_input_per_mtok >= 0 &&
+        price.output_per_mtok >= 0 && price.input_per_mtok <= 1e6 &&
+        price.cached_input_per_mtok <= 1e6 && price.output_per_mtok <= 1e6)) {
+    return Status::InvalidArgument("price.*_per_mtok must be in [0, 1e6] USD");
+  }
+  if (max_cost_usd > 0 && !(price.input_per_mtok > 0 && price.output_per_mtok > 0)) {
+    return Status::InvalidArgument(
+        "max_cost_usd needs price.input_per_mtok and price.output_per_mtok (> 0): without "
+        "prices every request costs $0 and the limit would never be kept");
+  }
   if (!(price.batch_discount >= 0 && price.batch_discount <= 1)) {
     return Status::InvalidArgument("price.batch_discount must be in [0, 1]");
   }
@@ -94,6 +104,7 @@ OutageOptions OpenAiOptions::Outage() const {
   OutageOptions out;
   out.wait_s = outage_wait_s;
   out.stall_s = stall_s;
+  out.attempt_timeout_s = timeout_s;
   out.probe_initial_s = std::max(0.05, backoff_initial_s);
   out.probe_max_s = std::max(out.probe_initial_s, backoff_max_s);
   return out;

@@ -113,6 +113,9 @@ class OpenAiPolicy : public Policy {
     double sent_at = 0;       // the gate's clock when the last attempt was sent
     bool stalled = false;     // the last attempt was abandoned as stalled (RequestGate::Stalled)
     double reserved_usd = 0;  // the budget's reservation for the attempt in flight
+    // The attempt in flight reached the server and may be billed without a
+    // usable answer (one malformed, cut by a timeout, abandoned).
+    bool billable = false;
     // An earlier attempt failed for this request's own reason (a malformed
     // answer): the provider is there, so a deadline that runs out is this
     // request's to give up at, not an outage.
@@ -163,7 +166,7 @@ class OpenAiPolicy : public Policy {
     if (hooks_.budget) {
       // What this attempt could cost, counted as spent while it is in flight.
       const double estimate = hooks_.budget->Estimate(o_.price, t->estimate, o_.max_tokens);
-      if (Status b = hooks_.budget->Reserve(estimate); !b.ok()) {
+      if (Status b = hooks_.budget->Reserve(estimate, hooks_.cancelled); !b.ok()) {
         hooks_.gate->Abandon(t->id);
         hooks_.limiter->Settle(t->estimate, 0);
         return b.WithContext(t->where);
@@ -176,16 +179,24 @@ class OpenAiPolicy : public Policy {
   // An attempt came back (`done`: the reply or error that ends its
   // request, null when it is tried again): its reservation becomes what
   // its answer cost.
+  // An answer without usage counts, or an attempt that may be billed with
+  // none, is paid at its estimate: the limit never counts it as free.
   void SettleBudget(Tries* t, const Result<PolicyReply>* done) {
     if (!hooks_.budget) return;
-    double cost = 0;
+    double cost = t->billable ? t->reserved_usd : 0;
     if (done != nullptr && done->ok()) {
-      cost = (*done)->usage.value("cost_usd", 0.0);
-      hooks_.budget->SeeAnswer(t->estimate, (*done)->usage.value("prompt_tokens", 0.0),
-                               (*done)->usage.value("completion_tokens", 0.0));
+      const Json& usage = (*done)->usage;
+      const bool counted =
+          usage.value("prompt_tokens", Json()).is_number() && !usage.value("malformed", false);
+      cost = counted ? usage.value("cost_usd", 0.0) : t->reserved_usd;
+      if (counted) {
+        hooks_.budget->SeeAnswer(t->estimate, usage.value("prompt_tokens", 0.0),
+                                 usage.value("completion_tokens", 0.0));
+      }
     }
     hooks_.budget->Settle(t->reserved_usd, cost);
     t->reserved_usd = 0;
+    t->billable = false;
   }
 
   // One attempt; a failed one gives its tokens back to the limiter.
@@ -238,6 +249,7 @@ class OpenAiPolicy : public Policy {
         t->where + ": " + shown_url_ +
         " answered 200 with a malformed answer: " + answer.status().message());
     t->own_failure = true;
+    t->billable = true;
     return std::nullopt;
   }
 
@@ -253,6 +265,7 @@ class OpenAiPolicy : public Policy {
       return s;
     }
     if (t->stalled) {
+      t->billable = true;
       // No answer while every other request got none either: the provider
       // stalls, an outage (RequestGate::Stalled), never this request's fault.
       t->last =
@@ -263,8 +276,14 @@ class OpenAiPolicy : public Policy {
       return std::nullopt;
     }
     const bool cut = t->http.timeout_s < o_.timeout_s;
-    if (failed.code() == Status::Code::kDeadlineExceeded && cut && t->own_failure) {
-      // The request's own retries (of malformed answers) ran out of time.
+    if (failed.code() == Status::Code::kDeadlineExceeded ||
+        failed.code() == Status::Code::kCancelled) {
+      t->billable = true;  // it reached the server, which may bill it
+    }
+    if (failed.code() == Status::Code::kDeadlineExceeded && cut &&
+        (t->own_failure || hooks_.gate->AnsweredSince(t->sent_at))) {
+      // The request's own time ran out: its retries of malformed answers,
+      // or a wait while the provider answered others. Not an outage.
       hooks_.gate->Abandon(t->id);
       return t->last.WithContext("gave up at policy.request_deadline_s (" +
                                  Seconds(o_.request_deadline_s) + " s)");

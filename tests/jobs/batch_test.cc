@@ -238,7 +238,7 @@ TEST_F(BatchTest, EachRoundIsCheckedAgainstTheSpendingLimitBeforeItIsSent) {
                server.batches().size(), ledger->paid_usd, stopped.status().message().c_str());
   EXPECT_LE(ledger->paid_usd, 0.07 + 1e-12);
   EXPECT_NEAR(ledger->paid_usd, 0.0009 * 20 * server.batches().size(), 1e-9);
-  EXPECT_GE(server.batches().size(), 2u);
+  EXPECT_EQ(server.batches().size(), 3u);
   for (const auto& e : testing::StoredEpisodes(*dir_ / "limited")) {
     EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
   }

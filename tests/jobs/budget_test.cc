@@ -141,6 +141,16 @@ TEST_F(BudgetTest, TwoShardsUnderOneLimitSpendNoMoreThanIt) {
   }
 }
 
+// A limit without prices would never be kept (every request costs $0): the
+// config is refused, naming the keys.
+TEST_F(BudgetTest, ALimitWithoutPricesIsRefused) {
+  Json root = Root(dir_, "unpriced", {{"max_cost_usd", 10}});
+  auto c = RunConfig::FromJson(root, "test.yaml");
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("max_cost_usd needs price.input_per_mtok"), std::string::npos)
+      << c.status().message();
+}
+
 // The CLI's exit code for a reached limit is 8, and the limit is no part of
 // the run's identity: the same run resumes under another limit.
 TEST_F(BudgetTest, TheCliExitsEightAndTheLimitIsNotTheIdentity) {

@@ -463,6 +463,41 @@ TEST(RequestGateTest, AStallIsAnOutageAndItsRequestsAreAbandoned) {
   EXPECT_TRUE(gate.Stalled(6));
 }
 
+// Until a first answer has shown how long the model takes, a stall needs
+// policy.timeout_s: a reasoning model's first answers may take minutes.
+// A probe abandoned as stalled doubles the next one's limit.
+TEST(RequestGateTest, BeforeAnyAnswerAStallTakesTheTimeoutAndProbesGetLonger) {
+  double now = 0;
+  OutageOptions o;
+  o.stall_s = 120;
+  o.attempt_timeout_s = 600;
+  RequestGate gate(
+      o, [&](double s) { now += s; }, [&] { return now; });
+  for (uint64_t r = 1; r <= 3; ++r) gate.Sending(r);
+  now = 500;
+  EXPECT_FALSE(gate.Stalled(1));
+  EXPECT_FALSE(gate.outage().on);
+  now = 601;
+  EXPECT_TRUE(gate.Stalled(1));
+  EXPECT_TRUE(gate.outage().on);
+  for (uint64_t r = 1; r <= 3; ++r) gate.Returned(r, false), gate.Unavailable(r, false);
+  // An answer of 100 s makes the limit 200 s; the probes get 200, 400, 600 s.
+  gate.Sending(9);
+  now += 100;
+  gate.Returned(9, true);
+  double limit = 200;
+  for (uint64_t probe = 10; probe < 13; ++probe, limit = std::min(600.0, 2 * limit)) {
+    ASSERT_TRUE(gate.Enter(nullptr, probe).ok());
+    gate.Sending(probe);
+    now += limit - 1;
+    EXPECT_FALSE(gate.Stalled(probe)) << probe;
+    now += 2;
+    EXPECT_TRUE(gate.Stalled(probe)) << probe;
+    gate.Returned(probe, false);
+    gate.Unavailable(probe, false);
+  }
+}
+
 // One request's own retries alone do not make an outage (parallel 1 keeps
 // max_retries), unless it is out of them.
 TEST(RequestGateTest, OneRequestsOwnRetriesAreNotAnOutage) {
