@@ -178,9 +178,9 @@ class OpenAiPolicy : public Policy {
 
   // An attempt came back (`done`: the reply or error that ends its
   // request, null when it is tried again): its reservation becomes what
-  // its answer cost.
-  // An answer without usage counts, or an attempt that may be billed with
-  // none, is paid at its estimate: the limit never counts it as free.
+  // its answer cost. An answer without usage counts, or an attempt that
+  // may be billed without one, is paid at its estimate: the limit never
+  // counts it as free.
   void SettleBudget(Tries* t, const Result<PolicyReply>* done) {
     if (!hooks_.budget) return;
     double cost = t->billable ? t->reserved_usd : 0;
