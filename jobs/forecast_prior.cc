@@ -12,6 +12,7 @@
 #include "base/file.h"
 #include "jobs/forecast.h"
 #include "jobs/shard.h"
+#include "report/stats.h"
 #include "store/run_store.h"
 #include "vlm/tokens.h"
 
@@ -291,19 +292,9 @@ Result<Prior> PaperPrior(const RunConfig& c, const std::vector<store::Episode>& 
 
 namespace {
 
-// The q-th quantile (type 7, linear between order statistics) of sorted `v`.
-double Quantile(const std::vector<double>& v, double q) {
-  if (v.empty()) return 0;
-  const double at = q * double(v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(at));
-  const size_t hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (at - double(lo)) * (v[hi] - v[lo]);
-}
-
 // Uniform in [0, 1) from the generator's 53 high bits: std::mt19937_64 is
 // the same everywhere, the standard's distributions are not.
 double Uniform(std::mt19937_64& g) { return double(g() >> 11) * 0x1.0p-53; }
-size_t Index(std::mt19937_64& g, size_t n) { return std::min(n - 1, size_t(Uniform(g) * n)); }
 
 }  // namespace
 
@@ -323,14 +314,14 @@ Total PredictSum(const std::vector<double>& values, int64_t count) {
   for (int b = 0; b < kRounds; ++b) {
     double m = 0, m2 = 0;
     for (size_t i = 0; i < n; ++i) {
-      resample[i] = values[Index(g, n)];
+      resample[i] = values[report::UniformIndex(g, n)];
       m += resample[i];
       m2 += resample[i] * resample[i];
     }
     m /= double(n);
     double sum = 0;
     if (count <= kDrawAtMost) {
-      for (int64_t k = 0; k < count; ++k) sum += resample[Index(g, n)];
+      for (int64_t k = 0; k < count; ++k) sum += resample[report::UniformIndex(g, n)];
     } else {
       // Box-Muller: the sum of `count` draws is normal to well within the
       // bootstrap's own noise.
@@ -341,8 +332,8 @@ Total PredictSum(const std::vector<double>& values, int64_t count) {
     sums[b] = sum;
   }
   std::sort(sums.begin(), sums.end());
-  t.p10 = Quantile(sums, 0.10);
-  t.p90 = Quantile(sums, 0.90);
+  t.p10 = report::SortedQuantile(sums, 0.10);
+  t.p90 = report::SortedQuantile(sums, 0.90);
   return t;
 }
 

@@ -14,8 +14,6 @@ std::string Format(const char* fmt, double v) {
   return buf;
 }
 
-std::string Usd(double v) { return Format(v < 0.995 && v > 0 ? "$%.4f" : "$%.2f", v); }
-
 // 1234 -> "1234"; 1.23e6 -> "1.23M".
 std::string Count(double v) {
   if (v >= 1e9) return Format("%.2fG", v / 1e9);
@@ -72,7 +70,7 @@ void PowerLines(const Json& p, std::vector<std::string>* out) {
                      std::to_string(n.get<int64_t>()) +
                      " paired episodes at 80% power, alpha "
                      "0.05 (discordance " +
-                     q + "): " + Ranged(cost, Usd) + " online");
+                     q + "): " + Ranged(cost, vlm::FormatUsd) + " online");
     }
   }
   out->push_back("  power: discordance " + p.value("discordance_source", std::string()));
@@ -96,14 +94,16 @@ std::vector<std::string> Forecast::Lines() const {
   out.push_back("  input tokens billed: " + Ranged(prompt_tokens, Count) + ", " +
                 Count(cached_tokens.mid) + " of them cached prefix; output tokens " +
                 Ranged(completion_tokens, Count));
-  out.push_back("  cost online: " + Ranged(cost_online, Usd) + "; in batch mode " +
-                Ranged(cost_batch, Usd));
-  out.push_back("  cost an episode: " + Usd(episode_cost.mid) + " mean, P10 " +
-                Usd(episode_cost.p10) + ", P90 " + Usd(episode_cost.p90) + " in the prior");
+  out.push_back("  cost online: " + Ranged(cost_online, vlm::FormatUsd) + "; in batch mode " +
+                Ranged(cost_batch, vlm::FormatUsd));
+  out.push_back("  cost an episode: " + vlm::FormatUsd(episode_cost.mid) + " mean, P10 " +
+                vlm::FormatUsd(episode_cost.p10) + ", P90 " + vlm::FormatUsd(episode_cost.p90) +
+                " in the prior");
   if (cost_online.mid <= 0) out.push_back("  note: policy.price is not set: $0 at its prices");
-  out.push_back("  resume: a resumed run still costs " + Usd(cost_to_go_online.mid) + " of " +
-                Usd(cost_online.mid) + " (" + go + " episodes to go; P10 " +
-                Usd(cost_to_go_online.p10) + ", P90 " + Usd(cost_to_go_online.p90) + ")");
+  out.push_back("  resume: a resumed run still costs " + vlm::FormatUsd(cost_to_go_online.mid) +
+                " of " + vlm::FormatUsd(cost_online.mid) + " (" + go + " episodes to go; P10 " +
+                vlm::FormatUsd(cost_to_go_online.p10) + ", P90 " +
+                vlm::FormatUsd(cost_to_go_online.p90) + ")");
   out.push_back("  resume: " + resume_note);
   out.push_back("  wall time: " + Duration(wall_s) +
                 " online for the episodes to go, governed by " + wall_bound + " (" +

@@ -217,17 +217,17 @@ class RunSession {
     done_costs_.push_back(cost);
     ++ended_;
     double mine = cost_before_ + summary_.cost_usd;
-    std::string text = "spent " + FormatUsd(mine);
+    std::string text = "spent " + vlm::FormatUsd(mine);
     if (shared_.budget) {
       const vlm::Budget::Snapshot b = shared_.budget->Now();
       mine = b.shard_spent_usd;
-      text = "spent " + FormatUsd(b.spent_usd) + " " + shared_.budget->DescribeLimit();
+      text = "spent " + vlm::FormatUsd(b.spent_usd) + " " + shared_.budget->DescribeLimit();
     }
     const int left = std::max(0, int(todo_.size()) - ended_);
     const CostProjection p = ProjectCost(done_costs_, left, mine);
     if (p.known) {
-      text += ", projected " + FormatUsd(p.total) + " (" + FormatUsd(p.p10) + "-" +
-              FormatUsd(p.p90) + ")" + (selection_.shard.count > 1 ? " for this shard" : "");
+      text += ", projected " + vlm::FormatUsd(p.total) + " (" + vlm::FormatUsd(p.p10) + "-" +
+              vlm::FormatUsd(p.p90) + ")" + (selection_.shard.count > 1 ? " for this shard" : "");
     }
     spend_ = text;
   }

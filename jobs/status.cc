@@ -271,19 +271,13 @@ Result<RunStatus> InspectStores(const std::string& run_dir) {
 
 }  // namespace
 
-std::string FormatUsd(double usd) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), usd >= 1 || usd == 0 ? "$%.2f" : "$%.4f", usd);  // cents, or less
-  return buf;
-}
-
 std::string DescribeSpend(double spent_usd, double limit_usd, bool projected, double total_usd,
                           double p10_usd, double p90_usd) {
-  std::string out = "spent " + FormatUsd(spent_usd);
-  if (limit_usd > 0) out += " of " + FormatUsd(limit_usd) + " (policy.max_cost_usd)";
+  std::string out = "spent " + vlm::FormatUsd(spent_usd);
+  if (limit_usd > 0) out += " of " + vlm::FormatUsd(limit_usd) + " (policy.max_cost_usd)";
   if (projected) {
-    out += ", projected " + FormatUsd(total_usd) + " (" + FormatUsd(p10_usd) + "-" +
-           FormatUsd(p90_usd) + ")";
+    out += ", projected " + vlm::FormatUsd(total_usd) + " (" + vlm::FormatUsd(p10_usd) + "-" +
+           vlm::FormatUsd(p90_usd) + ")";
   }
   return out;
 }

@@ -80,9 +80,6 @@ struct RunStatus {
 // (jobs.max_attempts, kept in the store).
 Result<RunStatus> InspectRun(const std::string& run_dir);
 
-// "$3.41" (and "$0.0054" below a dollar).
-std::string FormatUsd(double usd);
-
 // "spent $3.41 of $10.00 (policy.max_cost_usd), projected $7.20
 // ($6.10-$8.30)": each part only when known.
 std::string DescribeSpend(double spent_usd, double limit_usd, bool projected, double total_usd,

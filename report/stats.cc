@@ -9,13 +9,8 @@
 #include "report/power.h"
 
 namespace agnav::report {
-namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// An unbiased index in [0, n) (Lemire's multiply-and-reject), the same on
-// every standard library.
-uint64_t Index(std::mt19937_64& rng, uint64_t n) {
+uint64_t UniformIndex(std::mt19937_64& rng, uint64_t n) {
   uint64_t x = rng();
   __uint128_t m = static_cast<__uint128_t>(x) * n;
   uint64_t low = static_cast<uint64_t>(m);
@@ -30,14 +25,17 @@ uint64_t Index(std::mt19937_64& rng, uint64_t n) {
   return static_cast<uint64_t>(m >> 64);
 }
 
-// Linear interpolation between order statistics of sorted `x` (type 7).
-double Quantile(const std::vector<double>& x, double p) {
-  if (x.empty()) return kNaN;
+double SortedQuantile(const std::vector<double>& x, double p) {
+  if (x.empty()) return std::numeric_limits<double>::quiet_NaN();
   const double h = (x.size() - 1) * p;
   const size_t lo = static_cast<size_t>(std::floor(h));
   if (lo + 1 >= x.size()) return x.back();
   return x[lo] + (h - lo) * (x[lo + 1] - x[lo]);
 }
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double Mean(const std::vector<double>& x) {
   if (x.empty()) return kNaN;
@@ -106,7 +104,7 @@ std::vector<Interval> BootstrapMeanIntervals(const std::vector<std::vector<doubl
   for (auto& m : means) m.reserve(o.resamples);
   std::vector<uint32_t> pick(n);
   for (int r = 0; r < o.resamples; ++r) {
-    for (size_t i = 0; i < n; ++i) pick[i] = static_cast<uint32_t>(Index(rng, n));
+    for (size_t i = 0; i < n; ++i) pick[i] = static_cast<uint32_t>(UniformIndex(rng, n));
     for (size_t c = 0; c < columns.size(); ++c) {
       if (!usable[c]) continue;
       const double* v = columns[c].data();
@@ -119,7 +117,7 @@ std::vector<Interval> BootstrapMeanIntervals(const std::vector<std::vector<doubl
   for (size_t c = 0; c < columns.size(); ++c) {
     if (!usable[c]) continue;
     std::sort(means[c].begin(), means[c].end());
-    out[c] = {Quantile(means[c], tail), Quantile(means[c], 1 - tail)};
+    out[c] = {SortedQuantile(means[c], tail), SortedQuantile(means[c], 1 - tail)};
   }
   return out;
 }

@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,13 @@ namespace agnav::report {
 
 // The metrics that get intervals (habitat-lab names, as EpisodeMetrics::ToJson).
 const std::vector<std::string>& IntervalMetrics();
+// An unbiased index in [0, n) from `rng` (Lemire's multiply-and-reject),
+// the same on every standard library. REQUIRES: n > 0.
+uint64_t UniformIndex(std::mt19937_64& rng, uint64_t n);
+// The p-th quantile of sorted `x`, linear between order statistics (type
+// 7); NaN when `x` is empty.
+double SortedQuantile(const std::vector<double>& x, double p);
+
 // Whether a metric is 0/1 per episode (success, oracle_success): McNemar.
 bool IsBinaryMetric(const std::string& name);
 

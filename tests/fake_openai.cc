@@ -1,6 +1,7 @@
 #include "tests/fake_openai.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -273,6 +274,19 @@ FakeServer::Handler EchoAuthorizationEscaped(int code) {
     r.set_content(R"({"error":{"message":"request with Authorization: )" + escaped +
                       R"( failed","type":"proxy_error","code":"echo"}})",
                   "application/json");
+  };
+}
+
+FakeServer::Handler QuotaAfter(int answers, FakeServer::Handler then) {
+  auto answered = std::make_shared<std::atomic<int>>(0);
+  return [answers, answered, then](const httplib::Request& q, httplib::Response& r) {
+    if (++*answered > answers) {
+      r.status = 429;
+      r.set_content(R"({"error":{"message":"quota","code":"insufficient_quota"}})",
+                    "application/json");
+      return;
+    }
+    then(q, r);
   };
 }
 

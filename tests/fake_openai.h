@@ -74,6 +74,10 @@ FakeServer::Handler EchoAuthorization(int code);
 // quoting it.
 FakeServer::Handler EchoAuthorizationEscaped(int code);
 
+// `then` for the first `answers` requests, then OpenAI's 429
+// insufficient_quota for every one after.
+FakeServer::Handler QuotaAfter(int answers, FakeServer::Handler then);
+
 // A 200 whose body streams `bytes` of a JSON string in chunks: nothing that
 // large is ever held by the server.
 FakeServer::Handler HugeAnswer(size_t bytes);

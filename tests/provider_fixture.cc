@@ -77,6 +77,14 @@ std::vector<store::RunEpisode> StoredEpisodes(const std::string& run_dir) {
   return episodes.ok() ? *episodes : std::vector<store::RunEpisode>{};
 }
 
+void ExpectNoneFailed(const std::string& run_dir, bool none_charged) {
+  for (const auto& e : StoredEpisodes(run_dir)) {
+    EXPECT_NE(e.status, store::kEpisodeFailed)
+        << run_dir << ": episode " << e.episode_id << ": " << e.error;
+    if (none_charged) EXPECT_EQ(e.failures, 0) << run_dir << ": episode " << e.episode_id;
+  }
+}
+
 Json StoredResults(const std::string& run_dir) {
   auto store = store::RunStore::OpenReadOnly(run_dir + "/run.sqlite");
   EXPECT_TRUE(store.ok()) << store.status().ToString();

@@ -55,6 +55,10 @@ Result<jobs::RunSummary> RunTree(const Json& root, const vlm::OpenAiHooks& hooks
 // The episodes in the run store run_dir/run.sqlite.
 std::vector<store::RunEpisode> StoredEpisodes(const std::string& run_dir);
 
+// Not one episode of the run store run_dir/run.sqlite is failed, and (when
+// `none_charged`) not one was charged an attempt.
+void ExpectNoneFailed(const std::string& run_dir, bool none_charged = false);
+
 // Every episode's status, metrics and steps (what a report reads), by
 // episode id; null when the store cannot be read.
 Json StoredResults(const std::string& run_dir);

@@ -2,22 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <thread>
 
 #include "base/log.h"
 #include "vlm/openai_policy.h"
 
 namespace agnav::vlm {
-namespace {
-
-std::string Dollars(double usd) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), usd >= 1 || usd == 0 ? "$%.2f" : "$%.4f", usd);  // cents, or less
-  return buf;
-}
-
-}  // namespace
 
 Budget::Budget(const Options& o, std::unique_ptr<store::SpendLedger> ledger)
     : o_(o),
@@ -42,11 +32,11 @@ Result<std::shared_ptr<Budget>> Budget::Open(const Options& o, const std::string
     log::Info(
         "policy.max_cost_scope: run: the {} shards share {} of spending in {} ({} of them seen "
         "there so far, {} spent); a shard that cannot reach that file keeps its own count",
-        o.shards, Dollars(o.limit_usd), path, t.shards, Dollars(t.paid_usd));
+        o.shards, FormatUsd(o.limit_usd), path, t.shards, FormatUsd(t.paid_usd));
   } else if (o.shards > 1) {
     log::Info(
         "shard {}: {} of the run's {} to spend, 1/{} (policy.max_cost_scope: shard); {} spent",
-        o.shard, Dollars(b->limit_), Dollars(o.limit_usd), o.shards, Dollars(t.paid_usd));
+        o.shard, FormatUsd(b->limit_), FormatUsd(o.limit_usd), o.shards, FormatUsd(t.paid_usd));
   }
   return b;
 }
@@ -110,9 +100,9 @@ Status Budget::Reserve(double estimate_usd, const std::function<bool()>& cancell
         "budget reached: {} spent and {} in flight of {} (policy.max_cost_usd{}); the next "
         "request, estimated at {}, is not sent, and the run stops when the requests in flight "
         "are back",
-        Dollars(seen.paid_usd), Dollars(seen.reserved_usd), Dollars(limit_),
+        FormatUsd(seen.paid_usd), FormatUsd(seen.reserved_usd), FormatUsd(limit_),
         o_.scope == CostScope::kRun ? ", the run's" : ", this shard's share",
-        Dollars(estimate_usd));
+        FormatUsd(estimate_usd));
     return Status::OverBudget("budget reached: the run stops before this request");
   }
 }
@@ -139,14 +129,14 @@ Budget::Snapshot Budget::Now() const {
 
 std::string Budget::DescribeLimit() const {
   if (o_.scope == CostScope::kRun && o_.shards > 1) {
-    return "of the run's " + Dollars(limit_) + " (policy.max_cost_usd, shared by " +
+    return "of the run's " + FormatUsd(limit_) + " (policy.max_cost_usd, shared by " +
            std::to_string(o_.shards) + " shards)";
   }
   if (o_.shards > 1) {
-    return "of " + Dollars(limit_) + " (shard " + o_.shard + "'s 1/" + std::to_string(o_.shards) +
-           " of policy.max_cost_usd " + Dollars(o_.limit_usd) + ")";
+    return "of " + FormatUsd(limit_) + " (shard " + o_.shard + "'s 1/" + std::to_string(o_.shards) +
+           " of policy.max_cost_usd " + FormatUsd(o_.limit_usd) + ")";
   }
-  return "of " + Dollars(limit_) + " (policy.max_cost_usd)";
+  return "of " + FormatUsd(limit_) + " (policy.max_cost_usd)";
 }
 
 Status Budget::Reached() const {
@@ -155,14 +145,14 @@ Status Budget::Reached() const {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (!error_.ok()) return error_;
-    if (refused_usd_ >= 0) next = "the next request could cost " + Dollars(refused_usd_) + "; ";
+    if (refused_usd_ >= 0) next = "the next request could cost " + FormatUsd(refused_usd_) + "; ";
   }
   return Status::OverBudget(
-      "budget reached: " + Dollars(s.spent_usd) + " of " + Dollars(s.limit_usd) + " spent" +
+      "budget reached: " + FormatUsd(s.spent_usd) + " of " + FormatUsd(s.limit_usd) + " spent" +
       (o_.scope == CostScope::kRun || o_.shards == 1
            ? ""
            : " (shard " + o_.shard + "'s 1/" + std::to_string(o_.shards) + " of " +
-                 Dollars(o_.limit_usd) + ")") +
+                 FormatUsd(o_.limit_usd) + ")") +
       "; raise policy.max_cost_usd and rerun (" + next + "nothing was marked failed)");
 }
 

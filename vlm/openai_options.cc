@@ -3,11 +3,18 @@
 #include "vlm/openai_policy.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <iterator>
 
 #include "base/redact.h"
 
 namespace agnav::vlm {
+
+std::string FormatUsd(double usd) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), usd > 0 && usd < 0.995 ? "$%.4f" : "$%.2f", usd);
+  return buf;
+}
 
 double PriceTable::Cost(int64_t prompt, int64_t cached, int64_t completion) const {
   return (double(prompt - cached) * input_per_mtok + double(cached) * cached_input_per_mtok +

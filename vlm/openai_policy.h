@@ -50,6 +50,9 @@ struct PriceTable {
   double Cost(int64_t prompt, int64_t cached, int64_t completion) const;
 };
 
+// "$3.41", and "$0.0054" below a dollar: how agnav writes money.
+std::string FormatUsd(double usd);
+
 // `policy.mode`: online sends each request as it comes (Chat Completions);
 // batch sends the requests of every episode in flight together, in rounds
 // over the Batch API (vlm/batch.h), at price.batch_discount. The same

@@ -239,9 +239,7 @@ TEST_F(BatchTest, EachRoundIsCheckedAgainstTheSpendingLimitBeforeItIsSent) {
   EXPECT_LE(ledger->paid_usd, 0.07 + 1e-12);
   EXPECT_NEAR(ledger->paid_usd, 0.0009 * 20 * server.batches().size(), 1e-9);
   EXPECT_EQ(server.batches().size(), 3u);
-  for (const auto& e : testing::StoredEpisodes(*dir_ / "limited")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-  }
+  testing::ExpectNoneFailed(*dir_ / "limited");
   root["policy"]["max_cost_usd"] = 10;
   auto resumed = RunRoot(root);
   ASSERT_OK_R(resumed);

@@ -91,9 +91,7 @@ TEST_F(BudgetTest, AHalfBudgetStopsTheRunAndAHigherOneFinishesIt) {
   EXPECT_LE(store_cost->total.usage.cost_usd, spent + 1e-9);
   EXPECT_LT(store_cost->total.done, 8);
   EXPECT_EQ(store_cost->total.failed, 0);
-  for (const auto& e : testing::StoredEpisodes(dir_ / "run")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-  }
+  testing::ExpectNoneFailed(dir_ / "run");
   // agnav status shows the spend against the limit.
   EXPECT_NE(store_cost->spend.line.find("of $" + std::to_string(int(limit)) +
                                         ".00 (policy.max_cost_usd)"),

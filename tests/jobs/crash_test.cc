@@ -308,9 +308,7 @@ TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
                waited);
   EXPECT_GE(waited, 1.5) << "the calls under way were not given their grace";
   EXPECT_LT(waited, 4.0) << "the stop waited for the stalled calls";
-  for (const auto& e : testing::StoredEpisodes(dir_ / "stalled")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-  }
+  testing::ExpectNoneFailed(dir_ / "stalled");
   model_.SetSlow(0);
   std::vector<std::string> rest;
   RunToEnd(config, &rest);
@@ -347,9 +345,7 @@ TEST_F(CrashTest, StatusSaysAKilledRunStoppedWhileWaiting) {
   const std::string& said = status->total.provider_wait;
   EXPECT_EQ(said.rfind("stopped while waiting for the provider", 0), 0u) << said;
   EXPECT_NE(said.find("rerun to resume"), std::string::npos) << said;
-  for (const auto& e : testing::StoredEpisodes(dir_ / "down")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-  }
+  testing::ExpectNoneFailed(dir_ / "down");
 }
 
 }  // namespace

@@ -147,16 +147,7 @@ TEST_F(ForecastTest, PlanLikeAFinishedRunOfTwentyPredictsASecondRun) {
 // (the one cut short included, at full cost, as the note says) the prior's mean.
 TEST_F(ForecastTest, AResumedRunStillCostsOnlyTheEpisodesToGo) {
   ASSERT_OK(RunRoot(Root("a", first_)).status());
-  std::atomic<int> answered{0};
-  server_.Script({[&](const httplib::Request& q, httplib::Response& r) {
-    if (++answered > 40) {
-      r.status = 429;
-      r.set_content(R"({"error":{"message":"quota","code":"insufficient_quota"}})",
-                    "application/json");
-      return;
-    }
-    Varied(q, r);
-  }});
+  server_.Script({testing::QuotaAfter(40, Varied)});
   const Json b_root = Root("b", second_);
   auto stopped = RunRoot(b_root);
   ASSERT_FALSE(stopped.ok());

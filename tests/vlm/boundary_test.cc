@@ -195,10 +195,7 @@ TEST_F(BoundaryTest, ARefusedParameterStopsTheRunOnceAndTheFixedConfigRuns) {
   EXPECT_NE(m.find("param temperature"), std::string::npos) << m;
   EXPECT_NE(m.find("fix policy.temperature"), std::string::npos) << m;
   EXPECT_EQ(server_.requests().size(), 1u);
-  for (const auto& e : testing::StoredEpisodes(dir / "run")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id;
-    EXPECT_EQ(e.failures, 0);
-  }
+  testing::ExpectNoneFailed(dir / "run", /*none_charged=*/true);
   root["policy"].erase("temperature");
   auto fixed = RunRoot(root);
   ASSERT_OK_R(fixed);
@@ -344,10 +341,7 @@ TEST_F(BoundaryTest, EveryProvidersRefusalStopsTheRunOnce) {
     EXPECT_NE(s.status().message().find(k.names), std::string::npos) << s.status().message();
     const size_t sent = server_.requests().size() - before;
     EXPECT_LE(sent, 1u);
-    for (const auto& e : testing::StoredEpisodes(dir / run)) {
-      EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-      EXPECT_EQ(e.failures, 0);
-    }
+    testing::ExpectNoneFailed(dir / run, /*none_charged=*/true);
     std::fprintf(stderr, "%-48s -> %s, %zu requests\n", k.name.c_str(),
                  Status::CodeName(s.status().code()), sent);
   }
@@ -775,16 +769,7 @@ TEST_F(BoundaryTest, ReasoningEffortAndImageDetailAreSent) {
 TEST_F(BoundaryTest, ATransportOnlyChangeResumesAndSendsNothingAnswered) {
   testing::TempDir dir;
   ASSERT_OK(testing::SynthDataset(dir, 3));
-  std::atomic<int> answered{0};
-  server_.Script({[&](const httplib::Request& q, httplib::Response& r) {
-    if (++answered > 4) {
-      r.status = 429;
-      r.set_content(R"({"error":{"message":"quota","code":"insufficient_quota"}})",
-                    "application/json");
-      return;
-    }
-    testing::Walk(q, r);
-  }});
+  server_.Script({testing::QuotaAfter(4, testing::Walk)});
   Json root = Root(dir, "run");
   auto stopped = RunRoot(root);
   ASSERT_FALSE(stopped.ok());

@@ -53,6 +53,17 @@ class OutageTest : public testing::ProviderTest {
     EXPECT_TRUE(RunRoot(Root("clean", clean)).ok());
     return Episodes("clean");
   }
+  // `run_dir`'s episodes have an undisturbed run's metrics, and (when
+  // `none_charged`) not one was charged an attempt.
+  void ExpectUndisturbed(const std::string& run_dir, bool none_charged) {
+    const auto run = Episodes(run_dir);
+    const auto clean = Undisturbed();
+    ASSERT_EQ(run.size(), clean.size());
+    for (size_t i = 0; i < run.size(); ++i) {
+      if (none_charged) EXPECT_EQ(run[i].failures, 0) << run[i].episode_id << ": " << run[i].error;
+      EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
+    }
+  }
 
   testing::TempDir dir_;
 };
@@ -99,13 +110,7 @@ TEST_F(OutageTest, AnOutagePausesTheRunAndItGoesOnWhereItWas) {
                (long long)server.requests().size());
   EXPECT_LE(unavailable.load(), 20);    // 4 before the outage began, then one probe at a time
   EXPECT_LE(episodes_seen.size(), 4u);  // no new episode started during it
-  const auto run = Episodes("run");
-  const auto clean = Undisturbed();
-  ASSERT_EQ(run.size(), clean.size());
-  for (size_t i = 0; i < run.size(); ++i) {
-    EXPECT_EQ(run[i].failures, 0) << run[i].episode_id;
-    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
-  }
+  ExpectUndisturbed("run", /*none_charged=*/true);
 }
 
 // The same at full length on the real clock (45 s: run by hand with
@@ -135,12 +140,7 @@ TEST_F(OutageTest, DISABLED_ARealFortyFiveSecondOutage) {
                unavailable.load(), server.requests().size(), s->done, s->failed, took);
   EXPECT_EQ(s->done, 8);
   EXPECT_EQ(s->failed, 0);
-  const auto run = Episodes("run");
-  const auto clean = Undisturbed();
-  for (size_t i = 0; i < run.size(); ++i) {
-    EXPECT_EQ(run[i].failures, 0);
-    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
-  }
+  ExpectUndisturbed("run", /*none_charged=*/true);
 }
 
 // Past policy.outage_wait_s (10 s, virtual) the run stops with
@@ -163,21 +163,13 @@ TEST_F(OutageTest, PastOutageWaitTheRunStopsAndTheRerunResumes) {
   ASSERT_TRUE(status.ok());
   EXPECT_EQ(status->total.provider_wait.rfind("stopped while waiting for the provider", 0), 0u)
       << status->total.provider_wait;
-  for (const auto& e : Episodes("run")) {
-    EXPECT_NE(e.status, store::kEpisodeFailed) << e.episode_id << ": " << e.error;
-    EXPECT_EQ(e.failures, 0);
-  }
+  testing::ExpectNoneFailed(dir_ / "run", /*none_charged=*/true);
   server.Script({testing::Walk});
   auto resumed = RunRoot(root);
   ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
   EXPECT_EQ(resumed->done, 8);
   EXPECT_EQ(resumed->failed, 0);
-  const auto run = Episodes("run");
-  const auto clean = Undisturbed();
-  ASSERT_EQ(run.size(), clean.size());
-  for (size_t i = 0; i < run.size(); ++i) {
-    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
-  }
+  ExpectUndisturbed("run", /*none_charged=*/false);
 }
 
 // A provider that accepts requests and answers none until `until()`, then
@@ -209,13 +201,7 @@ TEST_F(OutageTest, ADeadlineThatRunsOutInAStallFailsAndChargesNothing) {
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   EXPECT_EQ(s->done, 8);
   EXPECT_EQ(s->failed, 0);
-  const auto run = Episodes("run");
-  const auto clean = Undisturbed();
-  ASSERT_EQ(run.size(), clean.size());
-  for (size_t i = 0; i < run.size(); ++i) {
-    EXPECT_EQ(run[i].failures, 0) << run[i].episode_id << ": " << run[i].error;
-    EXPECT_EQ(run[i].metrics, clean[i].metrics) << run[i].episode_id;
-  }
+  ExpectUndisturbed("run", /*none_charged=*/true);
 }
 
 // A 3-minute stall (issue 33, defect 3), on a clock 60 times the real one:
@@ -280,13 +266,7 @@ TEST_F(OutageTest, AThreeMinuteStallIsShownAndTreatedAsAnOutage) {
   EXPECT_TRUE(shown.count("requests waiting")) << seen;
   EXPECT_TRUE(shown.count("outage")) << seen;
   EXPECT_LT(took, 240) << "the stall cost more than its own length and a minute";
-  const auto run_episodes = Episodes("run");
-  const auto clean = Undisturbed();
-  ASSERT_EQ(run_episodes.size(), clean.size());
-  for (size_t i = 0; i < run_episodes.size(); ++i) {
-    EXPECT_EQ(run_episodes[i].failures, 0) << run_episodes[i].episode_id;
-    EXPECT_EQ(run_episodes[i].metrics, clean[i].metrics) << run_episodes[i].episode_id;
-  }
+  ExpectUndisturbed("run", /*none_charged=*/true);
   // The run ended: nothing waits any more.
   auto after = jobs::InspectRun(dir_ / "run");
   ASSERT_TRUE(after.ok());
