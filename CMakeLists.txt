@@ -1,4 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
+# Release code with line tables only (-g1: backtraces, perf and sanitizers
+# name functions and lines). Full debug info costs a third more compile
+# time on every file; -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG" (a
+# fresh build directory) brings it back.
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING "flags of RelWithDebInfo builds")
 project(agnav VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -8,6 +13,16 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
 endif()
+
+# Unity builds: each target's files compile a few to a translation unit, so
+# the headers they share (nlohmann/json, Eigen, spdlog, CLI11, GoogleTest)
+# are parsed, and their templates instantiated, once per batch rather than
+# once per file. -DAGNAV_UNITY=OFF compiles file by file (what clang-tidy and
+# an include check want). A file-local name must then be unique within its
+# target (tests/check_layering.py checks).
+option(AGNAV_UNITY "Compile each target's sources in batches (unity build)" ON)
+set(CMAKE_UNITY_BUILD ${AGNAV_UNITY})
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 8 CACHE STRING "sources per unity translation unit")
 
 # Warnings live in one INTERFACE target that every agnav target links.
 add_library(agnav_warnings INTERFACE)

@@ -41,6 +41,9 @@ inline Eigen::Matrix3d YawRotation(double a) {
 // The agent's forward direction at `yaw` (its local -z): (-sin yaw, 0, -cos yaw).
 inline Vec3 Forward(double yaw) { return {-std::sin(yaw), 0, -std::cos(yaw)}; }
 
+// The distance between `a` and `b`.
+inline double Distance(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
+
 // The distance between `a` and `b` in the floor plane (x, z).
 inline double PlanarDistance(const Vec3& a, const Vec3& b) {
   return std::hypot(a.x() - b.x(), a.z() - b.z());

@@ -89,4 +89,11 @@ std::string Utf8Prefix(std::string_view text, size_t max_bytes) {
   return valid;
 }
 
+std::string AsciiLower(std::string text) {
+  for (char& c : text) {
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  }
+  return text;
+}
+
 }  // namespace agnav

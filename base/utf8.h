@@ -23,4 +23,9 @@ std::string ValidUtf8(std::string_view text);
 // ValidUtf8(text) cut to at most `max_bytes` without splitting a character.
 std::string Utf8Prefix(std::string_view text, size_t max_bytes);
 
+// `text` with ASCII A-Z lower-cased and every other byte as it is (so
+// UTF-8 stays UTF-8, whatever the locale): for extensions, header names
+// and keywords.
+std::string AsciiLower(std::string text);
+
 }  // namespace agnav

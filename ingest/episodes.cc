@@ -15,8 +15,6 @@
 namespace agnav::ingest {
 namespace {
 
-using Json = nlohmann::json;
-
 const std::set<std::string> kEpisodeKeys = {"episode_id",     "trajectory_id",  "scene_id",
                                             "start_position", "start_rotation", "info",
                                             "goals",          "instruction",    "reference_path"};

@@ -8,7 +8,8 @@
 namespace agnav::ingest {
 namespace {
 
-using Json = nlohmann::ordered_json;
+// glTF readers take keys in any order; ordered keeps the file as written.
+using GltfJson = nlohmann::ordered_json;
 
 constexpr int kFloat = 5126;
 constexpr int kUnsignedInt = 5125;
@@ -18,9 +19,9 @@ constexpr int kElementArrayBuffer = 34963;
 class BinBuilder {
  public:
   // Appends bytes (4-byte aligned) and returns the bufferView index.
-  int AddView(const void* data, size_t size, int target, Json* views) {
+  int AddView(const void* data, size_t size, int target, GltfJson* views) {
     while (bin_.size() % 4) bin_.push_back(0);
-    Json v = {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", size}};
+    GltfJson v = {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", size}};
     if (target) v["target"] = target;
     const uint8_t* p = static_cast<const uint8_t*>(data);
     bin_.insert(bin_.end(), p, p + size);
@@ -43,7 +44,7 @@ void PutU32(std::vector<uint8_t>* out, uint32_t v) {
 
 std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
   BinBuilder bin;
-  Json views = Json::array(), accessors = Json::array(), primitives = Json::array();
+  GltfJson views = GltfJson::array(), accessors = GltfJson::array(), primitives = GltfJson::array();
   for (const GlbPrimitive& p : scene.primitives) {
     size_t nv = p.positions.size() / 3;
     std::array<float, 3> lo, hi;
@@ -65,7 +66,7 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
                  kFloat, nv, "VEC3");
     accessors[pos]["min"] = lo;
     accessors[pos]["max"] = hi;
-    Json attributes = {{"POSITION", pos}};
+    GltfJson attributes = {{"POSITION", pos}};
     if (!p.normals.empty()) {
       attributes["NORMAL"] =
           accessor(bin.AddView(p.normals.data(), p.normals.size() * 4, kArrayBuffer, &views),
@@ -81,38 +82,38 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
     primitives.push_back(
         {{"attributes", attributes}, {"indices", idx}, {"material", p.material}, {"mode", 4}});
   }
-  Json images = Json::array(), textures = Json::array(), samplers = Json::array();
+  GltfJson images = GltfJson::array(), textures = GltfJson::array(), samplers = GltfJson::array();
   for (size_t i = 0; i < scene.png_images.size(); ++i) {
     int view = bin.AddView(scene.png_images[i].data(), scene.png_images[i].size(), 0, &views);
     images.push_back({{"bufferView", view}, {"mimeType", "image/png"}});
   }
   // A glTF texture is an image and a sampler: one per distinct pair the materials use.
   auto texture_of = [&](const GlbMaterial& m) {
-    Json sampler = Json::object();
+    GltfJson sampler = GltfJson::object();
     if (m.mag_filter != 0) sampler["magFilter"] = m.mag_filter;
     if (m.min_filter != 0) sampler["minFilter"] = m.min_filter;
     sampler["wrapS"] = m.wrap_s;
     sampler["wrapT"] = m.wrap_t;
     size_t si = std::find(samplers.begin(), samplers.end(), sampler) - samplers.begin();
     if (si == samplers.size()) samplers.push_back(sampler);
-    Json tex = {{"sampler", si}, {"source", m.texture}};
+    GltfJson tex = {{"sampler", si}, {"source", m.texture}};
     size_t ti = std::find(textures.begin(), textures.end(), tex) - textures.begin();
     if (ti == textures.size()) textures.push_back(tex);
     return ti;
   };
-  Json materials = Json::array();
+  GltfJson materials = GltfJson::array();
   for (const GlbMaterial& m : scene.materials) {
-    Json pbr = {
+    GltfJson pbr = {
         {"baseColorFactor", m.base_color}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}};
     if (m.texture >= 0) pbr["baseColorTexture"] = {{"index", texture_of(m)}};
     materials.push_back({{"name", m.name}, {"pbrMetallicRoughness", pbr}});
   }
-  Json doc = {
+  GltfJson doc = {
       {"asset", {{"version", "2.0"}, {"generator", scene.generator}}},
       {"scene", 0},
-      {"scenes", Json::array({{{"nodes", {0}}}})},
-      {"nodes", Json::array({{{"name", "apartment"}, {"mesh", 0}}})},
-      {"meshes", Json::array({{{"name", "apartment"}, {"primitives", primitives}}})},
+      {"scenes", GltfJson::array({{{"nodes", {0}}}})},
+      {"nodes", GltfJson::array({{{"name", "apartment"}, {"mesh", 0}}})},
+      {"meshes", GltfJson::array({{{"name", "apartment"}, {"primitives", primitives}}})},
       {"materials", materials},
   };
   if (!scene.png_images.empty()) {
@@ -124,7 +125,7 @@ std::vector<uint8_t> WriteGlb(const GlbScene& scene) {
   doc["bufferViews"] = views;
   std::vector<uint8_t>& b = bin.bytes();
   while (b.size() % 4) b.push_back(0);
-  doc["buffers"] = Json::array({{{"byteLength", b.size()}}});
+  doc["buffers"] = GltfJson::array({{{"byteLength", b.size()}}});
 
   std::string json = doc.dump();
   while (json.size() % 4) json.push_back(' ');

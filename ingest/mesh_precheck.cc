@@ -8,14 +8,10 @@
 #include <vector>
 
 #include "base/file.h"
+#include "base/utf8.h"
 
 namespace agnav::ingest {
 namespace {
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 Status CheckGlb(const std::string& path, const std::string& b) {
   auto u32 = [&](size_t o) {
@@ -175,7 +171,7 @@ Status CheckPly(const std::string& path, const std::string& b) {
 }  // namespace
 
 Status PrecheckMeshFile(const std::string& path) {
-  std::string ext = Lower(std::filesystem::path(path).extension().string());
+  std::string ext = AsciiLower(std::filesystem::path(path).extension().string());
   if (ext != ".glb" && ext != ".ply") return Status::Ok();
   ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
   return ext == ".glb" ? CheckGlb(path, bytes) : CheckPly(path, bytes);

@@ -18,6 +18,7 @@
 #include "base/log.h"
 #include "base/png.h"
 #include "base/sha256.h"
+#include "base/utf8.h"
 #include "ingest/mesh_precheck.h"
 
 namespace agnav::ingest {
@@ -26,7 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string MimeFromExtension(std::string ext) {
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  ext = AsciiLower(std::move(ext));
   if (!ext.empty() && ext[0] == '.') ext = ext.substr(1);
   if (ext == "png") return "image/png";
   if (ext == "jpg" || ext == "jpeg") return "image/jpeg";
@@ -38,8 +39,7 @@ std::string MimeFromExtension(std::string ext) {
 }
 
 bool IsGltf(const std::string& path) {
-  std::string ext = fs::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = AsciiLower(fs::path(path).extension().string());
   return ext == ".glb" || ext == ".gltf";
 }
 

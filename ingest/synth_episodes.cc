@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "base/utf8.h"
 #include "ingest/synth_textures.h"
 #include "nav/follower.h"
 
@@ -21,12 +22,7 @@ int RoomAt(const Apartment& apt, double x, double z, double margin = 0) {
   return -1;
 }
 
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-std::string RoomName(const Apartment& apt, int r) { return "the " + Lower(apt.rooms[r].name); }
+std::string RoomName(const Apartment& apt, int r) { return "the " + AsciiLower(apt.rooms[r].name); }
 
 std::string ObjectName(const std::string& type) {
   std::string s = type;
@@ -97,7 +93,7 @@ std::string DescribePath(const Apartment& apt, const PathDescription& d, uint64_
       const auto& p = d.passages[i];
       std::string turn = TurnPhrase(d.passages[i].turn_rad);
       std::string s;
-      std::string name = Lower(apt.rooms[p.to_room].name);
+      std::string name = AsciiLower(apt.rooms[p.to_room].name);
       if (!p.sign.empty()) {
         const std::string& text = apt.rooms[p.to_room].name;
         s = turn == "go straight" ? "go through the door with the sign that says " + text +

@@ -11,8 +11,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
-
 // The package's __reduce_by_half: means of pairs, an odd last point dropped.
 std::vector<Vec3> Halve(const std::vector<Vec3>& x) {
   std::vector<Vec3> out(x.size() / 2);
@@ -42,7 +40,7 @@ double WindowDtw(const std::vector<Vec3>& x, const std::vector<Vec3>& y, const s
   };
   for (int i = 0; i < n; ++i) {
     for (int j = lo[i]; j <= hi[i]; ++j) {
-      const double dt = Dist(x[i], y[j]);
+      const double dt = Distance(x[i], y[j]);
       // min() over (up, left, diagonal), each with dt added, the first minimum kept.
       double best = at(i - 1, j) + dt;
       uint8_t came = 0;
@@ -141,7 +139,7 @@ double Dtw(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   for (size_t i = 1; i <= a.size(); ++i) {
     cur[0] = kInf;
     for (size_t j = 1; j <= b.size(); ++j) {
-      cur[j] = Dist(a[i - 1], b[j - 1]) + std::min({prev[j], cur[j - 1], prev[j - 1]});
+      cur[j] = Distance(a[i - 1], b[j - 1]) + std::min({prev[j], cur[j - 1], prev[j - 1]});
     }
     std::swap(prev, cur);
   }

@@ -6,11 +6,6 @@
 #include <limits>
 
 namespace agnav::report {
-namespace {
-
-double Dist(const Vec3& a, const Vec3& b) { return (a - b).norm(); }
-
-}  // namespace
 
 Json EpisodeMetrics::ToJson() const {
   return Json{{"distance_to_goal", distance_to_goal},
@@ -110,10 +105,10 @@ EpisodeMetrics ScoreVlnce(const Trajectory& t, const ScoreOptions& o) {
   for (size_t i = 0; i < t.path.size(); ++i) {
     const PathPoint& p = t.path[i];
     if (p.distance_to_goal_m < sd) m.oracle_success = 1;
-    if (i > 0) m.path_length += Dist(t.path[i - 1].position, p.position);
+    if (i > 0) m.path_length += Distance(t.path[i - 1].position, p.position);
     m.collisions += p.collided ? 1 : 0;
     // habitat's NDTW skips a location equal to the previous one.
-    if (points.empty() || Dist(points.back(), p.position) > 0) points.push_back(p.position);
+    if (points.empty() || Distance(points.back(), p.position) > 0) points.push_back(p.position);
   }
   const double d0 = t.start_distance_m;
   m.spl = m.success * d0 / std::max(d0, m.path_length);
@@ -135,7 +130,7 @@ EpisodeMetrics ScoreOpenNav(const Trajectory& t, const ScoreOptions& o) {
   for (size_t i = 1; i < t.path.size(); ++i) {
     moves = std::max(moves, t.path[i].move);
     const bool end_of_move = i + 1 == t.path.size() || t.path[i + 1].move != t.path[i].move;
-    if (end_of_move && Dist(t.path[i].position, last) > 0) {
+    if (end_of_move && Distance(t.path[i].position, last) > 0) {
       d.push_back(t.path[i].distance_to_goal_m);
       last = t.path[i].position;
     }
@@ -149,7 +144,7 @@ EpisodeMetrics ScoreOpenNav(const Trajectory& t, const ScoreOptions& o) {
   int collided = 0;
   for (size_t i = 1; i < t.path.size(); ++i) {
     if (t.path[i].move >= moves) continue;
-    m.path_length += Dist(p.back(), t.path[i].position);
+    m.path_length += Distance(p.back(), t.path[i].position);
     p.push_back(t.path[i].position);
     collided += t.path[i].collided ? 1 : 0;
   }

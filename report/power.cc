@@ -10,7 +10,6 @@
 namespace agnav::report {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Binomial terms further than this many standard deviations from the mean
 // are below e^-800 of it: nothing a double holds.
 constexpr double kTailSigmas = 40;

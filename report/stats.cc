@@ -35,8 +35,6 @@ double SortedQuantile(const std::vector<double>& x, double p) {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 double Mean(const std::vector<double>& x) {
   if (x.empty()) return kNaN;
   double s = 0;

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -25,6 +26,9 @@
 #include "base/status.h"
 
 namespace agnav::report {
+
+// What an empty or undefined statistic is (a mean of no episodes).
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The metrics that get intervals (habitat-lab names, as EpisodeMetrics::ToJson).
 const std::vector<std::string>& IntervalMetrics();

@@ -10,7 +10,7 @@ namespace {
 
 using Json = nlohmann::json;
 
-const std::vector<Db::Migration>& Migrations() {
+const std::vector<Db::Migration>& DatasetMigrations() {
   static const std::vector<Db::Migration> kMigrations = {
       {1, R"sql(
         CREATE TABLE scenes (
@@ -98,7 +98,7 @@ Result<std::unique_ptr<Dataset>> Dataset::Open(const std::string& dir, bool crea
   options.create = create;
   options.damaged_hint = "; ingest the dataset again (agnav ingest ...) into a fresh directory";
   ASSIGN_OR_RETURN(std::unique_ptr<Db> db, Db::Open(path, options));
-  RETURN_IF_ERROR(db->Migrate(Migrations(), "dataset"));
+  RETURN_IF_ERROR(db->Migrate(DatasetMigrations(), "dataset"));
   return std::unique_ptr<Dataset>(new Dataset(dir, std::move(db)));
 }
 
@@ -246,8 +246,7 @@ Result<std::vector<Episode>> Dataset::LoadEpisodes(const std::string& split) {
       e.start_position = Json::parse(q.ColumnText(6)).get<Vec3>();
       e.start_rotation = Json::parse(q.ColumnText(7)).get<std::array<double, 4>>();
       for (const auto& g : Json::parse(q.ColumnText(8))) {
-        e.goals.push_back(
-            {g.at("position").get<Vec3>(), g.at("radius").get<double>()});
+        e.goals.push_back({g.at("position").get<Vec3>(), g.at("radius").get<double>()});
       }
       if (!q.IsNull(9)) e.geodesic_distance = q.ColumnDouble(9);
       e.reference_path = Json::parse(q.ColumnText(10)).get<std::vector<Vec3>>();

@@ -9,7 +9,7 @@
 namespace agnav::store {
 namespace {
 
-const std::vector<Db::Migration>& Migrations() {
+const std::vector<Db::Migration>& CacheMigrations() {
   static const std::vector<Db::Migration> kMigrations = {
       {1, R"sql(
         CREATE TABLE responses (
@@ -106,13 +106,13 @@ Result<CacheVerifyReport> ResponseCache::Verify(const std::string& path) {
     r.problems = *problems;
   }
   int64_t bad_entries = 0, bad_images = 0;
-  Status s = ScanRows(db.get(), "responses", "key, envelope, response", &bad_entries,
-                      [&](Statement& q) {
-                        const bool good = q.ColumnText(1) == Sha256Hex(q.ColumnText(2)) &&
-                                          Json::accept(q.ColumnText(3));
-                        r.entries += good;
-                        return good;
-                      });
+  Status s =
+      ScanRows(db.get(), "responses", "key, envelope, response", &bad_entries, [&](Statement& q) {
+        const bool good =
+            q.ColumnText(1) == Sha256Hex(q.ColumnText(2)) && Json::accept(q.ColumnText(3));
+        r.entries += good;
+        return good;
+      });
   if (!s.ok()) r.problems.push_back("responses: " + s.message());
   s = ScanRows(db.get(), "images", "sha256, bytes", &bad_images, [&](Statement& q) {
     const bool good = q.ColumnText(1) == Sha256Hex(q.ColumnBlob(2));
@@ -142,19 +142,19 @@ Result<CacheSalvageReport> ResponseCache::Salvage(const std::string& damaged,
   std::lock_guard<std::mutex> lock(to->mu_);
   ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(to->db_.get()));
   Status inner;
-  Status s = ScanRows(from.get(), "images", "sha256, mime, bytes", &r.images_lost,
-                      [&](Statement& q) {
-                        const std::string sha = q.ColumnText(1), bytes = q.ColumnBlob(3);
-                        if (sha != Sha256Hex(bytes)) return false;
-                        auto ins = to->db_->Prepare(
-                            "INSERT OR IGNORE INTO images(sha256, mime, bytes) VALUES (?, ?, ?)");
-                        if (!ins.ok()) return (inner = ins.status()).ok();
-                        ins->Bind(1, sha).Bind(2, q.ColumnText(2));
-                        ins->BindBlob(3, bytes.data(), bytes.size());
-                        if (Status w = ins->Run(); !w.ok()) return (inner = w).ok();
-                        ++r.images;
-                        return true;
-                      });
+  Status s =
+      ScanRows(from.get(), "images", "sha256, mime, bytes", &r.images_lost, [&](Statement& q) {
+        const std::string sha = q.ColumnText(1), bytes = q.ColumnBlob(3);
+        if (sha != Sha256Hex(bytes)) return false;
+        auto ins =
+            to->db_->Prepare("INSERT OR IGNORE INTO images(sha256, mime, bytes) VALUES (?, ?, ?)");
+        if (!ins.ok()) return (inner = ins.status()).ok();
+        ins->Bind(1, sha).Bind(2, q.ColumnText(2));
+        ins->BindBlob(3, bytes.data(), bytes.size());
+        if (Status w = ins->Run(); !w.ok()) return (inner = w).ok();
+        ++r.images;
+        return true;
+      });
   RETURN_IF_ERROR(inner);
   RETURN_IF_ERROR(s.WithContext(damaged));
   s = ScanRows(from.get(), "responses",
@@ -205,7 +205,7 @@ Result<std::unique_ptr<ResponseCache>> ResponseCache::Open(const std::string& pa
   o.check = true;  // a damaged cache is refused before a run writes into it
   o.damaged_hint = DamagedHint(path);
   ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
-  RETURN_IF_ERROR(db->Migrate(Migrations(), "response_cache"));
+  RETURN_IF_ERROR(db->Migrate(CacheMigrations(), "response_cache"));
   return std::unique_ptr<ResponseCache>(new ResponseCache(path, std::move(db)));
 }
 
@@ -279,9 +279,9 @@ Status ResponseCache::FlushLocked() {
   for (auto it = pending_.begin(); it != pending_.end();) {
     Status s = PutLocked(it->second);
     if (!s.ok()) {
-      return Status::FromCode(s.code(), std::to_string(pending_.size()) +
-                                            " answers paid for are not yet written: " +
-                                            s.message());
+      return Status::FromCode(s.code(),
+                              std::to_string(pending_.size()) +
+                                  " answers paid for are not yet written: " + s.message());
     }
     it = pending_.erase(it);
   }
@@ -344,10 +344,10 @@ Result<int64_t> ResponseCache::MergeFrom(const std::string& other) {
     o.read_only = true;
     ASSIGN_OR_RETURN(auto probe, Db::Open(other, o));
     ASSIGN_OR_RETURN(int version, probe->SchemaVersion("response_cache"));
-    if (version != Migrations().back().version) {
+    if (version != CacheMigrations().back().version) {
       return Status::Unsupported(other + ": response cache schema version " +
                                  std::to_string(version) + ", this agnav reads " +
-                                 std::to_string(Migrations().back().version));
+                                 std::to_string(CacheMigrations().back().version));
     }
   }
   std::lock_guard<std::mutex> lock(mu_);

@@ -15,7 +15,7 @@
 namespace agnav::store {
 namespace {
 
-const std::vector<Db::Migration>& Migrations() {
+const std::vector<Db::Migration>& RunStoreMigrations() {
   static const std::vector<Db::Migration> kMigrations = {
       {1, R"sql(
         CREATE TABLE run (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -70,7 +70,7 @@ const std::vector<Db::Migration>& Migrations() {
 
 }  // namespace
 
-int RunStoreVersion() { return Migrations().back().version; }
+int RunStoreVersion() { return RunStoreMigrations().back().version; }
 
 namespace {
 // The oldest schema a reader takes as it is: every version after it only
@@ -119,7 +119,7 @@ Result<std::unique_ptr<RunStore>> RunStore::Open(const std::string& path, bool c
       "--force-new` starts the run over (its response cache is kept: no answer "
       "is paid for twice)";
   ASSIGN_OR_RETURN(auto db, Db::Open(path, o));
-  RETURN_IF_ERROR(db->Migrate(Migrations(), "run_store"));
+  RETURN_IF_ERROR(db->Migrate(RunStoreMigrations(), "run_store"));
   return std::unique_ptr<RunStore>(new RunStore(path, std::move(db), RunStoreVersion()));
 }
 
@@ -132,7 +132,7 @@ Result<std::unique_ptr<RunStore>> RunStore::OpenReadOnly(const std::string& path
   ASSIGN_OR_RETURN(Statement q,
                    db->Prepare("SELECT version FROM schema_version WHERE name = 'run_store'"));
   ASSIGN_OR_RETURN(bool row, q.Step());
-  const int latest = Migrations().back().version;
+  const int latest = RunStoreMigrations().back().version;
   const int version = row ? q.ColumnInt(0) : 0;
   if (version < kOldestReadable || version > latest) {
     return Status::Unsupported(

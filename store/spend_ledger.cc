@@ -9,7 +9,7 @@
 namespace agnav::store {
 namespace {
 
-const std::vector<Db::Migration>& Migrations() {
+const std::vector<Db::Migration>& LedgerMigrations() {
   static const std::vector<Db::Migration> kMigrations = {
       {1,
        "CREATE TABLE spend (shard TEXT PRIMARY KEY, paid_usd REAL NOT NULL DEFAULT 0, "
@@ -70,7 +70,7 @@ Result<std::unique_ptr<SpendLedger>> SpendLedger::Open(const std::string& path) 
   for (int attempt = 0; attempt < 50; ++attempt) {
     if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     Result<std::unique_ptr<Db>> db = Db::Open(path, o);
-    if (db.ok()) last = (*db)->Migrate(Migrations(), "spend_ledger");
+    if (db.ok()) last = (*db)->Migrate(LedgerMigrations(), "spend_ledger");
     if (db.ok() && last.ok()) {
       return std::unique_ptr<SpendLedger>(new SpendLedger(path, std::move(*db)));
     }

@@ -17,11 +17,11 @@ double SteadySeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+}  // namespace
+
 void RealSleep(double s) {
   if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
 }
-
-}  // namespace
 
 RateLimiter::RateLimiter(double rpm, double tpm, Sleep sleep, Clock clock)
     : rpm_(rpm),

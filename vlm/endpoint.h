@@ -20,6 +20,10 @@
 
 namespace agnav::vlm {
 
+// std::this_thread::sleep_for(s): the default sleep of the limiter, the gate
+// and the hooks (OpenAiHooks::sleep).
+void RealSleep(double s);
+
 // Requests- and tokens-per-minute limits as two token buckets, each
 // refilled continuously at its rate and holding at most about one second's
 // worth (at least one request, at least one request's tokens), so the

@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "base/redact.h"
+#include "base/utf8.h"
 #include "vlm/http.h"
 
 namespace agnav::vlm {
@@ -201,8 +202,7 @@ std::string DescribeRequest(const HttpRequest& r) {
       r.method + " " + Redact(r.url) + " (" + std::to_string(r.body.size()) + " bytes";
   for (size_t i = 0; i < r.headers.size(); ++i) {
     std::string name = r.headers[i].first;
-    std::string lower = name;
-    for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    const std::string lower = AsciiLower(name);
     const bool secret = lower == "authorization" || lower == "api-key" || lower == "x-api-key" ||
                         lower == "x-goog-api-key";
     out += (i == 0 ? "; " : ", ") + name + ": " + (secret ? "[redacted]" : r.headers[i].second);

@@ -23,10 +23,6 @@
 
 namespace agnav::vlm {
 
-void RealSleep(double s) {
-  if (s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(s));
-}
-
 bool SleepUnlessStopped(const std::function<void(double)>& sleep,
                         const std::function<bool()>& cancelled, double s) {
   if (!cancelled) {

@@ -174,9 +174,6 @@ Json ChatCompletionBody(const OpenAiOptions& options, const ChatRequest& request
 // usage.mode "batch", when `batch`) and finish_reason.
 PolicyReply ReplyOfAnswer(const OpenAiOptions& options, Answer answer, bool batch);
 
-// std::this_thread::sleep_for(s): the hooks' default sleep.
-void RealSleep(double s);
-
 // Sleeps `s` through `sleep`, in slices of at most a quarter second when a
 // stop can come (`cancelled` set), so a stop signal is obeyed within one: a
 // 120 s retry-after is the whole grace period of a Kubernetes pod. False

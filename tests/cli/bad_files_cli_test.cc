@@ -17,11 +17,9 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using testing::RunAgnavArgs;
 
-constexpr const char* kEpisodes = "r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz";
+constexpr const char* kOpenNavEpisodes = "r2r_ce/OpenNav_R2R-CE_100_bertidx.json.gz";
 
-Json RealEpisodes() {
-  return Json::parse(*ReadGzipFile(testing::SharedData(kEpisodes)));
-}
+Json RealEpisodes() { return Json::parse(*ReadGzipFile(testing::SharedData(kOpenNavEpisodes))); }
 
 // Writes `head`, `pad` bytes of `fill`, then `tail` as one gzip file,
 // streaming the padding (nothing that large is held).
@@ -49,8 +47,8 @@ size_t SplitSize(const std::string& dataset, const std::string& split) {
 class BadFilesTest : public ::testing::Test {
  protected:
   testing::RunResult Ingest(const std::string& file, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"ingest", "episodes", file, "--split", "val_unseen",
-                                     "--dataset", dir_ / "ds"};
+    std::vector<std::string> args = {"ingest",     "episodes",  file,       "--split",
+                                     "val_unseen", "--dataset", dir_ / "ds"};
     args.insert(args.end(), extra.begin(), extra.end());
     return RunAgnavArgs(args);
   }
@@ -63,7 +61,7 @@ class BadFilesTest : public ::testing::Test {
 };
 
 TEST_F(BadFilesTest, AnEmptyListOrADroppedEpisodeIsRefusedUnlessReplace) {
-  ASSERT_EQ(Ingest(testing::SharedData(kEpisodes)).exit_code, 0);
+  ASSERT_EQ(Ingest(testing::SharedData(kOpenNavEpisodes)).exit_code, 0);
   auto empty = Ingest(WriteGz("empty.json.gz", {{"episodes", Json::array()}}));
   EXPECT_EQ(empty.exit_code, 1);
   EXPECT_NE(empty.err.find("empty.json.gz: lists no episodes; nothing was written (pass "
@@ -145,8 +143,9 @@ TEST_F(BadFilesTest, ABombOfZerosIsRefusedAtItsFirstByte) {
 
 // "Billion laughs" under an unknown key: 1.3 KB that expands to 10^9 values.
 TEST_F(BadFilesTest, AYamlAliasBombIsRefusedBeforeItExpands) {
-  std::string yaml = "dataset: ds\nrun_dir: run\nlol0: &l0 [lol, lol, lol, lol, lol, lol, lol, "
-                     "lol, lol, lol]\n";
+  std::string yaml =
+      "dataset: ds\nrun_dir: run\nlol0: &l0 [lol, lol, lol, lol, lol, lol, lol, "
+      "lol, lol, lol]\n";
   for (int i = 1; i < 9; ++i) {
     yaml += "lol" + std::to_string(i) + ": &l" + std::to_string(i) + " [";
     for (int k = 0; k < 10; ++k) yaml += (k ? ", *l" : "*l") + std::to_string(i - 1);

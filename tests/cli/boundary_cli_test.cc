@@ -33,7 +33,7 @@ std::string Config(const testing::TempDir& dir, const testing::FakeServer& serve
   return path;
 }
 
-void Synth(const testing::TempDir& dir, int episodes) {
+void SynthDataset(const testing::TempDir& dir, int episodes) {
   auto r = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes " +
                     std::to_string(episodes) + " --seed 5 --dataset '" + dir / "ds" + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -52,7 +52,7 @@ testing::FakeServer::Handler Stop() {
 TEST(BoundaryCliTest, AnEchoedKeyIsInNoFileLogStatusExportOrReport) {
   ::setenv("AGNAV_ECHO_KEY", kKey, 1);
   testing::TempDir dir;
-  Synth(dir, 4);
+  SynthDataset(dir, 4);
   testing::FakeServer server;
   server.Script({testing::EchoAuthorization(400), testing::EchoAuthorization(500),
                  testing::EchoAuthorization(500), Stop(), testing::EchoAuthorization(401)});
@@ -99,7 +99,7 @@ TEST(BoundaryCliTest, AnEchoedKeyIsInNoFileLogStatusExportOrReport) {
 TEST(BoundaryCliTest, A200MbAnswerKeepsAgnavUnder800Mb) {
   ::setenv("AGNAV_ECHO_KEY", kKey, 1);
   testing::TempDir dir;
-  Synth(dir, 1);
+  SynthDataset(dir, 1);
   testing::FakeServer server;
   server.Script({testing::HugeAnswer(size_t(200) << 20)});
   const std::string config = Config(dir, server, "run");
@@ -132,7 +132,7 @@ namespace {
 TEST(BoundaryCliTest, EscapedEchoesAndUrlCredentialsStayHidden) {
   ::setenv("AGNAV_ECHO_KEY", kKey, 1);
   testing::TempDir dir;
-  Synth(dir, 3);
+  SynthDataset(dir, 3);
   testing::FakeServer server;
   // Episode 1 is answered with the echo (two turns), episode 2 meets the
   // echo in a 400 (its own failure), episode 3 as episode 1.
@@ -218,7 +218,7 @@ namespace {
 TEST(BoundaryCliTest, AnOutagePastTheWaitExits7AndTheRerunResumes) {
   ::setenv("AGNAV_ECHO_KEY", kKey, 1);
   testing::TempDir dir;
-  Synth(dir, 4);
+  SynthDataset(dir, 4);
   testing::FakeServer server;
   server.Script({testing::Respond(503, {{"error", {{"message", "Service Unavailable"}}}})});
   const std::string config =
@@ -263,7 +263,7 @@ namespace {
 TEST(BoundaryCliTest, AStopDuringA120sRetryAfterExitsWithin2s) {
   ::setenv("AGNAV_ECHO_KEY", kKey, 1);
   testing::TempDir dir;
-  Synth(dir, 1);
+  SynthDataset(dir, 1);
   testing::FakeServer server;
   server.Script({testing::Respond(
       429, {{"error", {{"message", "Rate limit reached"}, {"code", "rate_limit_exceeded"}}}},

@@ -17,18 +17,19 @@ namespace fs = std::filesystem;
 
 std::string Q(const std::string& s) { return "'" + s + "'"; }
 
-struct Synth {
+struct SynthOutput {
   std::vector<std::string> ids, glbs;
   std::string episodes, gt;
 };
 
-Synth MakeSynth(const std::string& out, int scenes, int episodes, const std::string& dataset = "") {
+SynthOutput MakeSynth(const std::string& out, int scenes, int episodes,
+                      const std::string& dataset = "") {
   auto r = RunAgnav("--json synth --out " + Q(out) + " --scenes " + std::to_string(scenes) +
                     " --episodes " + std::to_string(episodes) + " --seed 5 --split val" +
                     (dataset.empty() ? "" : " --dataset " + Q(dataset)));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   Json j = Json::parse(r.out);
-  Synth s;
+  SynthOutput s;
   for (const Json& scene : j["scenes"]) {
     s.ids.push_back(scene["scene_id"]);
     s.glbs.push_back(scene["glb"]);
@@ -58,7 +59,7 @@ std::string Export(const std::string& dataset, const std::string& scene, const s
 
 TEST(HabitatParityCliTest, IngestMp3dUsesTheShippedNavmeshByteForByte) {
   testing::TempDir dir;
-  Synth s = MakeSynth(dir / "synth", 2, 4);
+  SynthOutput s = MakeSynth(dir / "synth", 2, 4);
   ASSERT_EQ(s.ids.size(), 2u);
   // Scene 0's .navmesh comes from another bake (a wider agent) than
   // Habitat's defaults would give: only an import reproduces it.
@@ -125,7 +126,7 @@ TEST(HabitatParityCliTest, IngestMp3dUsesTheShippedNavmeshByteForByte) {
 // name (the others and the episodes are still ingested), never the process.
 TEST(HabitatParityCliTest, ADamagedShippedNavmeshFailsItsSceneByName) {
   testing::TempDir dir;
-  Synth s = MakeSynth(dir / "synth", 2, 4);
+  SynthOutput s = MakeSynth(dir / "synth", 2, 4);
   ASSERT_EQ(s.ids.size(), 2u);
   auto other = RunAgnav("ingest scene " + Q(s.glbs[1]) + " --id " + s.ids[1] +
                         " --up z --dataset " + Q(dir / "other"));
@@ -138,8 +139,8 @@ TEST(HabitatParityCliTest, ADamagedShippedNavmeshFailsItsSceneByName) {
   const std::string root = dir / "root";
   PlaceMp3d(root, s.ids[0], s.glbs[0], bytes);
   PlaceMp3d(root, s.ids[1], s.glbs[1], *ReadFile(dir / "good.navmesh"));
-  auto r = RunAgnav("--json ingest mp3d --scenes-root " + Q(root) + " --episodes " +
-                    Q(s.episodes) + " --split val --dataset " + Q(dir / "ds"));
+  auto r = RunAgnav("--json ingest mp3d --scenes-root " + Q(root) + " --episodes " + Q(s.episodes) +
+                    " --split val --dataset " + Q(dir / "ds"));
   EXPECT_EQ(r.exit_code, 3) << r.err;
   Json j = Json::parse(r.out);
   ASSERT_EQ(j["failed"].size(), 1u);
@@ -153,7 +154,7 @@ TEST(HabitatParityCliTest, ADamagedShippedNavmeshFailsItsSceneByName) {
 
 TEST(HabitatParityCliTest, IngestSceneNavmeshAutoPicksUpTheFileBeside) {
   testing::TempDir dir;
-  Synth s = MakeSynth(dir / "synth", 1, 0);
+  SynthOutput s = MakeSynth(dir / "synth", 1, 0);
   ASSERT_EQ(s.ids.size(), 1u);
   auto other = RunAgnav("ingest scene " + Q(s.glbs[0]) +
                         " --id a --nav agent_radius_m=0.3 "
@@ -181,7 +182,7 @@ TEST(HabitatParityCliTest, IngestSceneNavmeshAutoPicksUpTheFileBeside) {
 
 TEST(HabitatParityCliTest, IngestReportsTheAgreementWithInfoGeodesicDistance) {
   testing::TempDir dir;
-  Synth s = MakeSynth(dir / "synth", 2, 8, dir / "ds");
+  SynthOutput s = MakeSynth(dir / "synth", 2, 8, dir / "ds");
   ASSERT_FALSE(s.episodes.empty());
   // Synthetic episodes were made on these navmeshes: all of them agree.
   auto info = RunAgnav("--json dataset info --dataset " + Q(dir / "ds"));

@@ -17,7 +17,7 @@ namespace {
 using Json = nlohmann::json;
 using testing::RunAgnav;
 
-constexpr int kEpisodes = 40;
+constexpr int kRunEpisodes = 40;
 
 double Binomial(int n, int k) {
   double c = 1;
@@ -30,12 +30,13 @@ class StatsCliTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
     const testing::TempDir& dir = *dir_;
-    auto synth = RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes " +
-                          std::to_string(kEpisodes) + " --seed 21 --dataset '" + dir / "ds" + "'");
+    auto synth =
+        RunAgnav("synth --out '" + dir / "synth" + "' --scenes 1 --episodes " +
+                 std::to_string(kRunEpisodes) + " --seed 21 --dataset '" + dir / "ds" + "'");
     ASSERT_EQ(synth.exit_code, 0) << synth.err;
     ASSERT_TRUE(WriteFileAtomic(dir / "oracle.yaml",
-                                "dataset: " + dir / "ds" + "\nsplit: val\nrun_dir: " +
-                                    dir / "oracle" +
+                                "dataset: " + dir / "ds" +
+                                    "\nsplit: val\nrun_dir: " + dir / "oracle" +
                                     "\nsim: {width: 96, height: 96}\npolicy: {type: oracle}\n")
                     .ok());
     auto run = RunAgnav("run '" + dir / "oracle.yaml" + "'");
@@ -43,7 +44,7 @@ class StatsCliTest : public ::testing::Test {
     auto exported = RunAgnav("export '" + dir / "oracle" + "' --format vlnce");
     ASSERT_EQ(exported.exit_code, 0) << exported.err;
     const Json full = Json::parse(exported.out);
-    ASSERT_EQ(full.size(), size_t(kEpisodes));
+    ASSERT_EQ(full.size(), size_t(kRunEpisodes));
     // Run a follows the oracle on ids with i % 3 != 0, run b on i % 4 != 1;
     // elsewhere each stops where it starts.
     int index = 0;
@@ -53,11 +54,11 @@ class StatsCliTest : public ::testing::Test {
       stay[0]["stop"] = true;
       a[id] = index % 3 != 0 ? states : stay;
       b[id] = index % 4 != 1 ? states : stay;
-      (index < kEpisodes / 2 ? half1 : half2)[id] = states;
+      (index < kRunEpisodes / 2 ? half1 : half2)[id] = states;
       ++index;
     }
-    for (const auto& [name, j] : {std::pair<std::string, Json>{"a", a}, {"b", b},
-                                  {"half1", half1}, {"half2", half2}}) {
+    for (const auto& [name, j] :
+         {std::pair<std::string, Json>{"a", a}, {"b", b}, {"half1", half1}, {"half2", half2}}) {
       ASSERT_TRUE(WriteFileAtomic(dir / (name + ".json"), j.dump()).ok());
       auto imported = RunAgnav("import trajectories '" + dir / (name + ".json") + "' --dataset '" +
                                dir / "ds" + "' --episodes val --run-dir '" + dir / name + "'");
@@ -90,12 +91,13 @@ TEST_F(StatsCliTest, RescoreIntervalsAgreeWithAnIndependentBootstrap) {
   EXPECT_GE(mean, 0.6);
   EXPECT_LE(mean, 0.7);
   for (const char* metric : {"success", "spl", "ndtw", "distance_to_goal"}) {
-    const auto [lo, hi] = testing::IndependentBootstrap(Column(r["episodes"], metric), 40000, 12345);
+    const auto [lo, hi] =
+        testing::IndependentBootstrap(Column(r["episodes"], metric), 40000, 12345);
     const Json& ci = r["aggregate_ci95"][metric];
     ASSERT_TRUE(ci.is_array()) << metric << ": " << ci;
     // Monte-Carlo noise of a 2.5% quantile over 40000 resamples, plus one
     // step of the SR grid (1/40) where the two fall either side of it.
-    const double tolerance = std::string(metric) == "success" ? 1.0 / kEpisodes + 1e-9 : 0.02;
+    const double tolerance = std::string(metric) == "success" ? 1.0 / kRunEpisodes + 1e-9 : 0.02;
     const double scale = std::string(metric) == "distance_to_goal" ? 10 : 1;
     EXPECT_NEAR(ci[0].get<double>(), lo, tolerance * scale) << metric;
     EXPECT_NEAR(ci[1].get<double>(), hi, tolerance * scale) << metric;
@@ -128,19 +130,19 @@ TEST_F(StatsCliTest, CompareGivesTheExactMcNemarPAndAPairedInterval) {
   auto c = RunAgnav("--json compare '" + *dir_ / "a" + "' '" + *dir_ / "b" + "' --bootstrap 40000");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   const Json j = Json::parse(c.out);
-  EXPECT_EQ(j["common_episodes"], kEpisodes);
+  EXPECT_EQ(j["common_episodes"], kRunEpisodes);
   const Json& sr = j["metrics"]["success"];
   EXPECT_EQ(sr["test"], "mcnemar_exact");
   EXPECT_NEAR(sr["p_value"].get<double>(), mcnemar, 1e-6);
-  EXPECT_NEAR(sr["diff"].get<double>(), double(only_b - only_a) / kEpisodes, 1e-12);
+  EXPECT_NEAR(sr["diff"].get<double>(), double(only_b - only_a) / kRunEpisodes, 1e-12);
   const Json& spl = j["metrics"]["spl"];
   EXPECT_EQ(spl["test"], "paired_permutation");
   const auto [lo, hi] = testing::IndependentBootstrap(spl_diff, 40000, 12345);
   EXPECT_NEAR(spl["ci95"][0].get<double>(), lo, 0.02);
   EXPECT_NEAR(spl["ci95"][1].get<double>(), hi, 0.02);
   for (const char* key : {"a", "b", "diff", "ci95", "p_value", "test"}) {
-    for (const char* metric : {"success", "oracle_success", "spl", "ndtw", "sdtw",
-                               "distance_to_goal", "path_length"}) {
+    for (const char* metric :
+         {"success", "oracle_success", "spl", "ndtw", "sdtw", "distance_to_goal", "path_length"}) {
       EXPECT_TRUE(j["metrics"][metric].contains(key)) << metric << "." << key;
     }
   }
@@ -156,15 +158,15 @@ TEST_F(StatsCliTest, CompareGivesTheExactMcNemarPAndAPairedInterval) {
   // none in common is refused.
   auto part = RunAgnav("--json compare '" + *dir_ / "half1" + "' '" + *dir_ / "a" + "'");
   ASSERT_EQ(part.exit_code, 0) << part.err;
-  EXPECT_EQ(Json::parse(part.out)["common_episodes"], kEpisodes / 2);
-  EXPECT_EQ(Json::parse(part.out)["only_b"].size(), size_t(kEpisodes / 2));
+  EXPECT_EQ(Json::parse(part.out)["common_episodes"], kRunEpisodes / 2);
+  EXPECT_EQ(Json::parse(part.out)["only_b"].size(), size_t(kRunEpisodes / 2));
   auto none = RunAgnav("compare '" + *dir_ / "half1" + "' '" + *dir_ / "half2" + "'");
   EXPECT_NE(none.exit_code, 0);
   EXPECT_NE(none.err.find("share no"), std::string::npos) << none.err;
   // Scored differently: refused unless one protocol is named.
-  EXPECT_EQ(RunAgnav("compare '" + *dir_ / "a" + "' '" + *dir_ / "b" + "' --protocol opennav")
-                .exit_code,
-            0);
+  EXPECT_EQ(
+      RunAgnav("compare '" + *dir_ / "a" + "' '" + *dir_ / "b" + "' --protocol opennav").exit_code,
+      0);
 }
 
 TEST_F(StatsCliTest, TablesCarryIntervalsAndPairedDifferences) {

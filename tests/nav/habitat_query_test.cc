@@ -7,25 +7,12 @@
 #include <limits>
 
 #include "nav/query.h"
+#include "tests/nav/world.h"
 #include "tests/scene_builder.h"
 #include "tests/test_util.h"
 
 namespace agnav::nav {
 namespace {
-
-struct World {
-  std::unique_ptr<NavMesh> mesh;
-  std::unique_ptr<NavQuery> query;
-};
-
-World Make(const SceneMesh& scene, QueryMode mode = QueryMode::kHabitat) {
-  World w;
-  w.mesh = std::move(NavMesh::Bake(scene, NavMeshSettings{})).value();
-  NavQueryOptions o;
-  o.mode = mode;
-  w.query = std::move(NavQuery::Create(*w.mesh, o)).value();
-  return w;
-}
 
 // Where the navmesh of the floor [-5, 5]^2 ends along +x at z = 0 (its
 // eroded edge), from a point beside it (within the 2 m snapping box).
@@ -35,7 +22,7 @@ TEST(HabitatQueryTest, AGoalAboveTheFloorGivesHabitatsDistance) {
   // habitat passes the requested start and end to findStraightPath, and
   // Detour keeps a requested point's height inside its polygon: the straight
   // path climbs to the goal. agnav once passed the snapped points (4.0 here).
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
   const double h = *w.query->FloorHeight({0, 0, 0});
   GeodesicPath p = w.query->Geodesic({-2, h, 0}, {{2, h + 0.4, 0}});
   ASSERT_TRUE(p.reachable);
@@ -87,7 +74,7 @@ TEST(HabitatQueryTest, ACorridorPastHabitatsBudgetIsNoPathThereAndFiniteInLargeM
 }
 
 TEST(HabitatQueryTest, IsNavigableAllowsHabitatsOneCentimetre) {
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
   const double h = *w.query->FloorHeight({0, 0, 0});
   const double e = EdgeX(*w.query, h);
   ASSERT_GT(e, 4.8);
@@ -103,7 +90,7 @@ TEST(HabitatQueryTest, IsNavigableAllowsHabitatsOneCentimetre) {
 TEST(HabitatQueryTest, AGoalOffTheNavmeshFailsTheWholeMultiGoalQuery) {
   // habitat-sim's findPathSetup gives up when any requested end cannot be
   // snapped; otherwise the nearest goal wins.
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -5, 5, 5).Build());
   const double h = *w.query->FloorHeight({0, 0, 0});
   GeodesicPath two = w.query->Geodesic({-3, h, -3}, {{3, h, -3}, {-3, h, -1}});
   ASSERT_TRUE(two.reachable);
@@ -115,7 +102,7 @@ TEST(HabitatQueryTest, AGoalOffTheNavmeshFailsTheWholeMultiGoalQuery) {
 }
 
 TEST(HabitatQueryTest, IslandRadiusAndDistanceToClosestObstacle) {
-  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
   ASSERT_EQ(w.mesh->polygon_count(), 1);
   const double h = *w.query->FloorHeight({-3, 0, 0});
   // One rectangle: its four corners' mean is its centre, radius the half diagonal.
@@ -133,7 +120,8 @@ TEST(HabitatQueryTest, IslandRadiusAndDistanceToClosestObstacle) {
 TEST(HabitatQueryTest, IslandRadiusIsHabitatsVertexDeviation) {
   // An independent IslandSystem radius: every polygon's vertices (repeated
   // where polygons share them), their mean, the largest distance from it.
-  World w = Make(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
+  testing::NavWorld w =
+      testing::MakeNavWorld(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
   ASSERT_EQ(w.mesh->island_count(), 1);
   ASSERT_GT(w.mesh->polygon_count(), 1);
   const dtNavMesh* m = w.mesh->detour();
@@ -159,7 +147,7 @@ TEST(HabitatQueryTest, IslandRadiusIsHabitatsVertexDeviation) {
 
 TEST(HabitatQueryTest, TryStepAsHabitatsWithAndWithoutSliding) {
   // A wall along x at z = -1: the navmesh edge lies near z = -0.85.
-  World w = Make(
+  testing::NavWorld w = testing::MakeNavWorld(
       testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5, 0, -1.05f}, {5, 2.5f, -0.95f}).Build());
   const Vec3 from = w.query->SnapPoint({0, 0, -0.7}).point;
   const double edge = w.query->SnapPoint({0, from[1], -0.9}).point[2];  // not the far side's
@@ -193,7 +181,8 @@ TEST(HabitatQueryTest, TryStepAsHabitatsWithAndWithoutSliding) {
 TEST(HabitatQueryTest, TryStepTowardsAnotherIslandStaysPut) {
   // habitat's tryStep returns the start when the end snaps to another
   // island (agnav once slid to the edge of its own).
-  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Floor(0, -3, 4, 3).Build());
+  testing::NavWorld w = testing::MakeNavWorld(
+      testing::SceneBuilder().Floor(-5, -3, -1, 3).Floor(0, -3, 4, 3).Build());
   ASSERT_EQ(w.mesh->island_count(), 2);
   const Vec3 from = w.query->SnapPoint({-1.2, 0, 0}).point;
   StepResult r = w.query->TryStep(from, {0.0, from[1], 0});

@@ -2,48 +2,17 @@
 
 #include <cmath>
 
+#include "tests/nav/world.h"
 #include "tests/scene_builder.h"
 #include "tests/test_util.h"
 
 namespace agnav::nav {
 namespace {
 
-struct World {
-  std::unique_ptr<NavMesh> mesh;
-  std::unique_ptr<NavQuery> query;
-};
-
-World Make(const SceneMesh& scene) {
-  World w;
-  w.mesh = std::move(NavMesh::Bake(scene, NavMeshSettings{})).value();
-  w.query = std::move(NavQuery::Create(*w.mesh)).value();
-  return w;
-}
-
-TEST(QueryTest, GeodesicAroundOneWallMatchesTheAnalyticValue) {
-  // A wall of half thickness 0.05 from x = -5 (the boundary) to x = 2 along z = 0.
-  World w = Make(testing::SceneBuilder()
-                     .Floor(-5, -5, 5, 5)
-                     .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
-                     .Build());
-  Vec3 a{0, 0, -2}, b{0, 0, 2};
-  GeodesicPath p = w.query->Geodesic(a, {b});
-  ASSERT_TRUE(p.reachable);
-  // Around the eroded wall end: corners at (2 + r, +-(0.05 + r)), r = 0.1.
-  const double cx = 2.1, cz = 0.15;
-  double analytic = 2 * std::hypot(cx, 2 - cz) + 2 * cz;
-  EXPECT_NEAR(p.distance_m, analytic, 0.02 * analytic + 0.05) << p.distance_m << " vs " << analytic;
-  EXPECT_GE(p.points.size(), 3u);
-  // Straight line when nothing is in the way; several goals -> the nearest.
-  GeodesicPath q = w.query->Geodesic({-3, 0, -3}, {{3, 0, -3}, {-3, 0, -1}});
-  ASSERT_TRUE(q.reachable);
-  EXPECT_NEAR(q.distance_m, 2.0, 1e-3);
-  EXPECT_EQ(q.goal_index, 1);
-}
-
 TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
   // Two platforms 1 m apart: two islands.
-  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Floor(0, -3, 4, 3).Build());
+  testing::NavWorld w = testing::MakeNavWorld(
+      testing::SceneBuilder().Floor(-5, -3, -1, 3).Floor(0, -3, 4, 3).Build());
   EXPECT_EQ(w.mesh->island_count(), 2);
   EXPECT_NE(w.query->IslandAt({-3, 0, 0}), w.query->IslandAt({2, 0, 0}));
   GeodesicPath p = w.query->Geodesic({-3, 0, 0}, {{2, 0, 0}});
@@ -58,14 +27,16 @@ TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
 // L-shaped floor is several (habitat_query_test.cc checks the radius
 // against an independent computation).
 TEST(QueryTest, IslandRadiusOfKnownShapes) {
-  World rect = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
+  testing::NavWorld rect =
+      testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
   ASSERT_EQ(rect.mesh->island_count(), 1);
   ASSERT_EQ(rect.mesh->polygon_count(), 1);
   // habitat-sim's radius: the vertices' largest distance from their mean,
   // here the half diagonal of the rectangle eroded by the radius and a cell.
   EXPECT_NEAR(rect.mesh->IslandRadius(0), 0.5 * std::hypot(3.7, 5.7), 0.02);
   EXPECT_NEAR(rect.mesh->IslandArea(0), 3.8 * 5.8, 0.05 * (3.8 + 5.8) * 2);
-  World ell = Make(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
+  testing::NavWorld ell =
+      testing::MakeNavWorld(testing::SceneBuilder().Floor(0, 0, 6, 2).Floor(0, 2, 2, 6).Build());
   ASSERT_EQ(ell.mesh->island_count(), 1);
   ASSERT_GT(ell.mesh->polygon_count(), 1);
   double r = ell.mesh->IslandRadius(0);
@@ -99,7 +70,7 @@ TEST(QueryTest, PartialPathIsReportedAsPartial) {
 
 // Regression: RandomPoint returned (0, 0, 0) for an island with no area.
 TEST(QueryTest, RandomPointOfAMissingIslandIsAnError) {
-  World w = Make(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -3, -1, 3).Build());
   uint64_t rng = 1;
   auto ok = w.query->RandomPoint(&rng, 0);
   ASSERT_OK_R(ok);
@@ -112,7 +83,7 @@ TEST(QueryTest, RandomPointOfAMissingIslandIsAnError) {
 
 TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
   // Wall along x at z = -1 (its face at z = -0.95, navmesh edge at z = -0.85).
-  World w = Make(
+  testing::NavWorld w = testing::MakeNavWorld(
       testing::SceneBuilder().Floor(-5, -5, 5, 5).Box({-5, 0, -1.05f}, {5, 2.5f, -0.95f}).Build());
   Vec3 from = w.query->SnapPoint({0, 0, -0.7}).point;  // the agent stands on the navmesh
   // Diagonal step into the wall: slides along +x.
@@ -134,7 +105,8 @@ TEST(QueryTest, TryStepSlidesAlongAWallAndFlagsTheCollision) {
 }
 
 TEST(QueryTest, SnapNavigableAndFloorHeight) {
-  World w = Make(testing::SceneBuilder().Floor(-5, -5, 5, 5, 0.3f).Build());
+  testing::NavWorld w =
+      testing::MakeNavWorld(testing::SceneBuilder().Floor(-5, -5, 5, 5, 0.3f).Build());
   EXPECT_TRUE(w.query->IsNavigable({0, 0.3, 0}));
   EXPECT_TRUE(w.query->IsNavigable({0, 0.7, 0}));   // within 0.5 m of the surface
   EXPECT_FALSE(w.query->IsNavigable({0, 2.0, 0}));  // 1.7 m above the floor
