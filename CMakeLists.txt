@@ -14,15 +14,18 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
 endif()
 
-# Unity builds: each target's files compile a few to a translation unit, so
+# Unity builds: each target's sources compile as one translation unit, so
 # the headers they share (nlohmann/json, Eigen, spdlog, CLI11, GoogleTest)
-# are parsed, and their templates instantiated, once per batch rather than
-# once per file. -DAGNAV_UNITY=OFF compiles file by file (what clang-tidy and
-# an include check want). A file-local name must then be unique within its
-# target (tests/check_layering.py checks).
-option(AGNAV_UNITY "Compile each target's sources in batches (unity build)" ON)
+# are parsed, and their templates instantiated and optimised, once per
+# target rather than once per file: a fresh build costs a third of the CPU
+# time (tools/build_times.sh). So a name in an anonymous namespace must be
+# unique within its target; the build says where two clash.
+# -DAGNAV_UNITY=OFF compiles file by file (quicker to rebuild after editing
+# one file of a large target; what clang-tidy and include checks want), and
+# -DCMAKE_UNITY_BUILD_BATCH_SIZE=N puts N sources in each unit instead.
+option(AGNAV_UNITY "Compile each target's sources as one unit (unity build)" ON)
 set(CMAKE_UNITY_BUILD ${AGNAV_UNITY})
-set(CMAKE_UNITY_BUILD_BATCH_SIZE 8 CACHE STRING "sources per unity translation unit")
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 0 CACHE STRING "sources per unity unit (0: the whole target)")
 
 # Warnings live in one INTERFACE target that every agnav target links.
 add_library(agnav_warnings INTERFACE)
