@@ -1,11 +1,16 @@
 # One GoogleTest binary per module, mirroring the source tree.
 set(AGNAV_SHARED_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "shared test data")
 
+# COST: the seconds its slowest tests take, so that a first `ctest -j`
+# (no CTestCostData.txt yet) starts them first instead of last.
 function(agnav_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "COST" "SOURCES;LIBS" ${ARGN})
+  if(NOT T_COST)
+    set(T_COST 0)
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} agnav_test_util GTest::gtest_main agnav_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 COST ${T_COST})
 endfunction()
 
 include(GoogleTest)
@@ -40,7 +45,7 @@ agnav_test(cli_test SOURCES cli/cli_test.cc cli/sim_cli_test.cc cli/run_cli_test
   cli/report_html_test.cc cli/boundary_cli_test.cc cli/bad_files_cli_test.cc
   cli/run_lock_cli_test.cc cli/protocol_cli_test.cc cli/stats_cli_test.cc
   cli/report_viewer_test.cc cli/habitat_parity_cli_test.cc
-  LIBS agnav::base agnav::store agnav_fake_openai ${OPENCV_CORE} ${OPENCV_IMGCODECS})
+  COST 10 LIBS agnav::base agnav::store agnav_fake_openai ${OPENCV_CORE} ${OPENCV_IMGCODECS})
 # The viewer test decodes Chromium's screenshots with OpenCV.
 target_include_directories(cli_test SYSTEM PRIVATE /usr/include/opencv4)
 add_dependencies(cli_test agnav)  # the only tests that run the binary
@@ -65,14 +70,14 @@ agnav_test(jobs_test SOURCES jobs/run_test.cc jobs/shard_test.cc jobs/merge_test
 agnav_test(review_test SOURCES review/html_views_test.cc LIBS agnav::review agnav::jobs agnav::ingest)
 agnav_test(openai_test SOURCES vlm/openai_test.cc LIBS agnav_provider_fixture)
 # The model boundary: providers' rules, refusals, malformed answers, transport changes.
-agnav_test(boundary_test SOURCES vlm/boundary_test.cc vlm/outage_test.cc LIBS agnav_provider_fixture)
+agnav_test(boundary_test SOURCES vlm/boundary_test.cc vlm/outage_test.cc COST 15 LIBS agnav_provider_fixture)
 # Damaged stores, a full disk, an unwritable cache, against the fake server.
 agnav_test(damaged_store_test SOURCES jobs/damaged_store_test.cc LIBS agnav_provider_fixture)
 # Runs killed with -9 and stopped with signals, against the fake server.
-agnav_test(crash_test SOURCES jobs/crash_test.cc LIBS agnav_provider_fixture)
+agnav_test(crash_test SOURCES jobs/crash_test.cc COST 12 LIBS agnav_provider_fixture)
 add_dependencies(crash_test agnav)
 # policy.mode: batch against the fake Batch API: rounds, resume by polling, expiry, cost.
-agnav_test(batch_test SOURCES jobs/batch_test.cc LIBS agnav_provider_fixture)
+agnav_test(batch_test SOURCES jobs/batch_test.cc COST 18 LIBS agnav_provider_fixture)
 # The spending limit: a half budget, its resume, shards under one limit, exit 8.
 agnav_test(budget_test SOURCES jobs/budget_test.cc LIBS agnav_provider_fixture)
 add_dependencies(budget_test agnav)
@@ -85,13 +90,13 @@ add_dependencies(forecast_test agnav)
 add_test(NAME SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:agnav> ${CMAKE_SOURCE_DIR})
 set_tests_properties(SlurmTest.ArrayJobMergesToTheLocalRunAndUsr1Requeues PROPERTIES
-  SKIP_RETURN_CODE 77 TIMEOUT 900)
+  SKIP_RETURN_CODE 77 TIMEOUT 900 COST 40)
 
 # The Python module's pytest suite (tests/python), against the agnav binary.
 if(AGNAV_PYTHON)
   add_test(NAME PythonModule.pytest
     COMMAND ${AGNAV_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
-  set_tests_properties(PythonModule.pytest PROPERTIES TIMEOUT 600 ENVIRONMENT
+  set_tests_properties(PythonModule.pytest PROPERTIES TIMEOUT 600 COST 12 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;AGNAV_BINARY=$<TARGET_FILE:agnav>;AGNAV_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
   # pip install ./python into a fresh venv (offline, Debian's setuptools and wheel).
   add_test(NAME PythonPackage.PipInstallsIntoAVenv

@@ -39,7 +39,13 @@ FakeBatchServer::~FakeBatchServer() {
 }
 
 double FakeBatchServer::Now() const {
+  if (clock_) return clock_();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+}
+
+void FakeBatchServer::set_clock(std::function<double()> now) {
+  std::lock_guard<std::mutex> lock(mu_);
+  clock_ = std::move(now);
 }
 
 void FakeBatchServer::set_latency_s(double s) {

@@ -42,6 +42,9 @@ class FakeBatchServer {
 
   // From creation to finalizing (the first tenth validating); default 0.3 s.
   void set_latency_s(double s);
+  // The server's clock (seconds), for a run on a virtual clock whose sleeps
+  // advance it (VirtualClock); default: the real one since construction.
+  void set_clock(std::function<double()> now);
   // Input files with more lines or bytes are refused (default 50,000 and 200 MB).
   void set_limits(size_t max_lines, size_t max_bytes);
   // The next batch created expires at its latency with this fraction of its
@@ -93,6 +96,7 @@ class FakeBatchServer {
   size_t max_lines_ = 50000, max_bytes_ = size_t{200} << 20;
   int fail_polls_ = 0, resubmitted_ = 0;
   std::chrono::steady_clock::time_point t0_;
+  std::function<double()> clock_;  // set_clock's; null: t0_ and the real clock
 };
 
 }  // namespace agnav::testing

@@ -1,6 +1,7 @@
 #include "base/thread_pool.h"
 
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -70,14 +71,23 @@ TEST(ThreadPoolTest, CallersFloatStateIsRestoredAfterEachCall) {
   const std::thread::id caller = std::this_thread::get_id();
   std::atomic<int> caller_tasks{0};
   for (int k = 0; k < 3; ++k) {
+    const int caller_before = caller_tasks.load();
     pool.ParallelFor(256, [&](int, int) {
       if (_MM_GET_FLUSH_ZERO_MODE() == _MM_FLUSH_ZERO_ON) ftz_tasks++;
-      if (std::this_thread::get_id() == caller) caller_tasks++;
+      if (std::this_thread::get_id() == caller) {
+        caller_tasks++;
+        return;
+      }
+      // The workers wait (at most 5 s) until the caller has run a task of
+      // this call too: otherwise two fast workers can take all 256 first.
+      for (int i = 0; i < 5000 && caller_tasks.load() == caller_before; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
     });
     EXPECT_EQ(_mm_getcsr(), before) << "call " << k;
   }
   EXPECT_EQ(ftz_tasks.load(), 3 * 256);  // every task ran with the init's modes
-  EXPECT_GT(caller_tasks.load(), 0);
+  EXPECT_GE(caller_tasks.load(), 3);     // the caller ran tasks of each call
   volatile double tiny = 1e-310;
   EXPECT_NE(tiny * 1.0, 0.0);
 }

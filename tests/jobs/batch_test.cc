@@ -6,9 +6,11 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -74,6 +76,19 @@ class BatchTest : public jobs::RunTest {
   static Result<jobs::RunSummary> RunRoot(const Json& root, const vlm::OpenAiHooks& hooks = {}) {
     return testing::RunTree(root, hooks);
   }
+  // Hooks on a virtual clock that `server` keeps too: the run's sleeps (the
+  // waits between polls) advance it at once, so a round's latency and the
+  // polls' backoff cost no real time, and the rounds are what they would be.
+  static vlm::OpenAiHooks VirtualClock(FakeBatchServer& server) {
+    auto now = std::make_shared<std::atomic<double>>(0.0);
+    server.set_clock([now] { return now->load(); });
+    vlm::OpenAiHooks h;
+    h.sleep = [now](double s) {
+      if (s > 0) now->fetch_add(s);
+    };
+    h.clock = [now] { return now->load(); };
+    return h;
+  }
   // Every episode's status, metrics and steps (what a report reads).
   static Json Results(const std::string& run) { return testing::StoredResults(*dir_ / run); }
   static std::set<std::string> CacheKeys(const std::string& path) {
@@ -102,12 +117,13 @@ class BatchTest : public jobs::RunTest {
 TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
   FakeBatchServer server(Scripted);
   server.set_latency_s(2.0);
+  const vlm::OpenAiHooks hooks = VirtualClock(server);
   // Each mode into its own run directory and cache file, timed.
   auto run = [&](const std::string& mode, double* seconds) {
     Json root = Root(server, mode, mode);
     root["cache"] = {{"path", *dir_ / (mode + ".sqlite")}};
     Stopwatch time;
-    auto r = RunRoot(root);
+    auto r = RunRoot(root, hooks);
     *seconds = time.Seconds();
     return r;
   };
@@ -170,13 +186,14 @@ TEST_F(BatchTest, TwentyEpisodesInBatchModeMatchTheOnlineRunAtHalfTheCost) {
   std::string sizes;
   for (const auto& x : server.batches()) sizes += " " + std::to_string(x.custom_ids.size());
   std::fprintf(stderr, "requests per round:%s\n", sizes.c_str());
-  std::fprintf(stderr,
-               "20 episodes, fake batch latency 2 s: online %.2f s (%lld requests); batch %.2f s, "
-               "%d rounds, %.1f requests/round, %.2f s wait/round; cost online $%.6f, batch "
-               "$%.6f\n",
-               online_s, static_cast<long long>(a->requests), batch_s, b->batch_rounds,
-               rb->tools["batch"]["requests_per_round"].get<double>(),
-               rb->tools["batch"]["wait_s_per_round"].get<double>(), a->cost_usd, b->cost_usd);
+  std::fprintf(
+      stderr,
+      "20 episodes, fake batch latency 2 s (virtual): online %.2f s (%lld requests); batch %.2f s, "
+      "%d rounds, %.1f requests/round, %.2f s wait/round; cost online $%.6f, batch "
+      "$%.6f\n",
+      online_s, static_cast<long long>(a->requests), batch_s, b->batch_rounds,
+      rb->tools["batch"]["requests_per_round"].get<double>(),
+      rb->tools["batch"]["wait_s_per_round"].get<double>(), a->cost_usd, b->cost_usd);
 }
 
 // Two rounds: the first (of all 20 episodes) ended `status` part way, the
@@ -226,10 +243,11 @@ TEST_F(BatchTest, AnExpiredBatchSendsOnlyWhatItDidNotCompleteIntoTheNextRound) {
 // limit finishes.
 TEST_F(BatchTest, EachRoundIsCheckedAgainstTheSpendingLimitBeforeItIsSent) {
   FakeBatchServer server(Scripted);
+  const vlm::OpenAiHooks hooks = VirtualClock(server);
   Json root = Root(server, "limited", "batch");
   root["policy"]["max_tokens"] = 200;
   root["policy"]["max_cost_usd"] = 0.07;
-  auto stopped = RunRoot(root);
+  auto stopped = RunRoot(root, hooks);
   ASSERT_FALSE(stopped.ok());
   EXPECT_EQ(stopped.status().code(), Status::Code::kOverBudget) << stopped.status().ToString();
   auto ledger = store::SpendLedger::Read(*dir_ / "limited/spend.sqlite", "0/1", false);
@@ -241,7 +259,7 @@ TEST_F(BatchTest, EachRoundIsCheckedAgainstTheSpendingLimitBeforeItIsSent) {
   EXPECT_EQ(server.batches().size(), 3u);
   testing::ExpectNoneFailed(*dir_ / "limited");
   root["policy"]["max_cost_usd"] = 10;
-  auto resumed = RunRoot(root);
+  auto resumed = RunRoot(root, hooks);
   ASSERT_OK_R(resumed);
   EXPECT_EQ(resumed->done, 20);
   EXPECT_EQ(resumed->failed, 0);
@@ -466,6 +484,8 @@ TEST_F(BatchTest, AKilledRunPollsItsBatchInFlightAndPaysForNothingTwice) {
     ASSERT_OK(
         (*db)->ExecScript("UPDATE batches SET batch_id = '', state = 'intent' WHERE round = 2"));
   }
+  // The rerun's rounds need not take long (the batch in flight ends at once).
+  server.set_latency_s(0.05);
   const size_t polls_before = server.polls().size();
   const int rerun = testing::SpawnAgnav({"run", config});
   EXPECT_EQ(Wait(rerun), 0);

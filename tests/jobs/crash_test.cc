@@ -131,10 +131,11 @@ class CrashTest : public ::testing::Test {
     ::waitpid(pid, &status, 0);
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   }
-  // Runs `name` to its end; the request ids it sent.
+  // Runs `name` to its end, 4 episodes in flight (the results are the same
+  // at any --parallel); the request ids it sent.
   void RunToEnd(const std::string& config, std::vector<std::string>* sent) {
     const size_t before = model_.bodies().size();
-    const int pid = testing::SpawnAgnav({"run", config});
+    const int pid = testing::SpawnAgnav({"run", config, "--parallel", "4"});
     EXPECT_EQ(Wait(pid), 0);
     const auto all = model_.bodies();
     sent->insert(sent->end(), all.begin() + before, all.end());
@@ -281,7 +282,7 @@ TEST_F(CrashTest, ASecondStopSignalAbandonsTheModelCallUnderWay) {
 // One SIGTERM is obeyed while the provider stalls (issue 33, defect 2): the
 // calls under way are waited for jobs.stop_grace_s (2 s here), then
 // abandoned, and the run exits 5 within the grace and 2 s more, where it
-// used to wait for the answer (8 s here, timeout_s 600 against a provider
+// used to wait for the answer (5 s here, timeout_s 600 against a provider
 // that never answers). Nothing is marked failed; the rerun asks again and
 // finishes with the undisturbed results.
 TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
@@ -294,7 +295,7 @@ TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
   for (int i = 0; i < 2000 && model_.bodies().size() < reference.size() + 4; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  model_.SetSlow(8000);
+  model_.SetSlow(5000);
   for (int i = 0; i < 2000 && model_.slow_in_flight() < 2; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
