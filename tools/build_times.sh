@@ -10,7 +10,8 @@
 # A step built more than once counts its latest build only (ninja appends
 # each build; later lines win), and steps the build no longer has (a file
 # that moved) are left out. Sums are CPU-seconds of compile steps, not wall
-# time: with -j2 two steps run at once.
+# time: with -j2 two steps run at once. Which headers the compile time goes
+# to: tools/header_times.py (clang's -ftime-trace over the whole build).
 set -eu
 dir=${1:-build}
 n=${2:-10}
