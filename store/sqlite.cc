@@ -37,9 +37,9 @@ Result<std::unique_ptr<Db>> Db::Open(const std::string& path, const Options& opt
 }
 
 Result<std::vector<std::string>> Db::Check(bool full, int max_problems) {
-  ASSIGN_OR_RETURN(Statement q, Prepare(std::string(full ? "PRAGMA integrity_check(" :
-                                                           "PRAGMA quick_check(") +
-                                        std::to_string(max_problems) + ")"));
+  ASSIGN_OR_RETURN(Statement q,
+                   Prepare(std::string(full ? "PRAGMA integrity_check(" : "PRAGMA quick_check(") +
+                           std::to_string(max_problems) + ")"));
   std::vector<std::string> problems;
   while (true) {
     ASSIGN_OR_RETURN(bool row, q.Step());
@@ -144,6 +144,11 @@ Status Db::Migrate(const std::vector<Migration>& migrations, const std::string& 
   for (const Migration& m : migrations) {
     if (m.version <= current) continue;
     ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(this));
+    // Another process opening the file at the same time (two shards making
+    // one ledger) may have migrated it since: read the version again under
+    // the write lock, or its CREATE TABLE fails here as "already exists".
+    ASSIGN_OR_RETURN(current, SchemaVersion(schema_name));
+    if (m.version <= current) continue;  // the transaction rolls back, unused
     RETURN_IF_ERROR(ExecScript(m.sql));
     ASSIGN_OR_RETURN(Statement up,
                      Prepare("INSERT INTO schema_version(name, version) VALUES(?, ?) "

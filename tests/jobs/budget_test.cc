@@ -124,7 +124,10 @@ TEST_F(BudgetTest, TwoShardsUnderOneLimitSpendNoMoreThanIt) {
     other.join();
     for (const auto* s : {&a, &b}) {
       EXPECT_FALSE(s->ok()) << scope;
-      if (!s->ok()) EXPECT_EQ(s->status().code(), Status::Code::kOverBudget) << scope;
+      if (!s->ok()) {
+        EXPECT_EQ(s->status().code(), Status::Code::kOverBudget)
+            << scope << ": " << s->status().ToString();
+      }
     }
     const double total = Paid(run, "", true);
     const double zero = Paid(run, "0/2", false), one = Paid(run, "1/2", false);

@@ -1,5 +1,8 @@
 #include "store/sqlite.h"
 
+#include <chrono>
+#include <thread>
+
 #include "base/file.h"
 
 #include "tests/test_util.h"
@@ -34,6 +37,32 @@ TEST(SqliteTest, MigrationsRunOnceAndInOrder) {
   Status s = (*db)->Migrate({kV2[0]}, "test");
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("newer than this agnav"), std::string::npos);
+}
+
+// Two processes making one file at once (two shards opening one spending
+// ledger): both read version 0, then wait for the write lock; the second
+// to get it finds the schema made and must not make it again.
+TEST(SqliteTest, ConcurrentMigrationsOfOneFileBothSucceed) {
+  testing::TempDir dir;
+  const std::string path = dir / "db.sqlite";
+  auto holder = Db::Open(path, {});
+  ASSERT_OK_R(holder);
+  ASSERT_OK_R((*holder)->SchemaVersion("test"));  // schema_version exists: reading needs no lock
+  ASSERT_OK((*holder)->ExecScript("BEGIN IMMEDIATE"));
+  Status a, b;
+  auto migrate = [&](Status* out) {
+    auto db = Db::Open(path, {});
+    *out = db.ok() ? (*db)->Migrate(kV2, "test") : db.status();
+  };
+  std::thread ta(migrate, &a), tb(migrate, &b);
+  // Both have read version 0 and wait on BEGIN IMMEDIATE (busy timeout 30 s).
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_OK((*holder)->ExecScript("COMMIT"));
+  ta.join();
+  tb.join();
+  EXPECT_TRUE(a.ok()) << a.ToString();
+  EXPECT_TRUE(b.ok()) << b.ToString();
+  EXPECT_EQ(*(*holder)->SchemaVersion("test"), 2);
 }
 
 TEST(SqliteTest, TransactionRollsBackUnlessCommitted) {
