@@ -62,6 +62,24 @@ if(AGNAV_PYTHON)
   endif()
 endif()
 
+# Writes `content` to `path` only when it differs: the built-in text files
+# (prompts, episode sets, the paper's numbers) are written at each
+# configure, and an unchanged one must not recompile what includes it
+# (container/build.sh after build.sh --demo configures again).
+function(agnav_write_if_changed path content)
+  if(EXISTS "${path}")
+    file(READ "${path}" old)
+    if("${old}" STREQUAL "${content}")
+      return()
+    endif()
+  endif()
+  file(WRITE "${path}" "${content}")
+endfunction()
+
+# `agnav bench` and bench/: container/build.sh --demo leaves them out (the
+# demo needs neither), and its binary's `agnav bench` says how to build them.
+option(AGNAV_BENCH "Build the benchmarks (agnav bench)" ON)
+
 add_subdirectory(base)
 add_subdirectory(store)
 add_subdirectory(nav)
@@ -73,7 +91,9 @@ add_subdirectory(vlm)
 add_subdirectory(agent)
 add_subdirectory(jobs)
 add_subdirectory(review)
-add_subdirectory(bench)
+if(AGNAV_BENCH)
+  add_subdirectory(bench)
+endif()
 add_subdirectory(cli)
 if(AGNAV_PYTHON)
   add_subdirectory(python)

@@ -25,7 +25,7 @@ foreach(file IN LISTS prompt_files)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
 endforeach()
 string(APPEND prompts "};\n")
-file(WRITE ${CMAKE_BINARY_DIR}/generated/agent/prompts_builtin.inc "${prompts}")
+agnav_write_if_changed(${CMAKE_BINARY_DIR}/generated/agent/prompts_builtin.inc "${prompts}")
 
 add_library(agnav_agent harness.cc images.cc prompt.cc policies.cc policy_factory.cc tools.cc)
 add_library(agnav::agent ALIAS agnav_agent)

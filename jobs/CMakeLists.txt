@@ -8,7 +8,7 @@ foreach(file IN LISTS set_files)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
 endforeach()
 string(APPEND sets "};\n")
-file(WRITE ${CMAKE_BINARY_DIR}/generated/jobs/episode_sets_builtin.inc "${sets}")
+agnav_write_if_changed(${CMAKE_BINARY_DIR}/generated/jobs/episode_sets_builtin.inc "${sets}")
 
 add_library(agnav_jobs demo.cc episode_run.cc episode_sets.cc forecast.cc forecast_prior.cc
   forecast_text.cc local_workers.cc merge.cc provider_watch.cc run.cc run_config.cc run_lock.cc

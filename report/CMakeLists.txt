@@ -1,6 +1,6 @@
 # The paper's published numbers, built in as a string literal (`--baselines paper`).
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/baselines/agenticnav-paper.yaml baselines_text)
-file(WRITE ${CMAKE_BINARY_DIR}/generated/report/baselines_builtin.inc
+agnav_write_if_changed(${CMAKE_BINARY_DIR}/generated/report/baselines_builtin.inc
   "constexpr const char* kBaselinesPaper = R\"agnav_baselines(${baselines_text})agnav_baselines\";\n")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/baselines/agenticnav-paper.yaml)
