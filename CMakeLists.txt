@@ -1,8 +1,9 @@
 cmake_minimum_required(VERSION 3.25)
 # Release code with line tables only (-g1: backtraces, perf and sanitizers
 # name functions and lines). Full debug info costs a third more compile
-# time on every file; -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG" (a
-# fresh build directory) brings it back.
+# time on every file; -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG"
+# brings it back. A build directory configured before this default keeps
+# its cached flags (-g) until given this one.
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING "flags of RelWithDebInfo builds")
 project(agnav VERSION 0.1.0 LANGUAGES C CXX)
 
@@ -19,7 +20,10 @@ endif()
 # are parsed, and their templates instantiated and optimised, once per
 # target rather than once per file: a fresh build costs a third of the CPU
 # time (tools/build_times.sh). So a name in an anonymous namespace must be
-# unique within its target; the build says where two clash.
+# unique within its target: two definitions alike fail to compile, but two
+# functions of one name and different parameters become overloads silently,
+# and a file may lean on an include another file of its unit made (an
+# -DAGNAV_UNITY=OFF build finds those).
 # -DAGNAV_UNITY=OFF compiles file by file (quicker to rebuild after editing
 # one file of a large target; what clang-tidy and include checks want), and
 # -DCMAKE_UNITY_BUILD_BATCH_SIZE=N puts N sources in each unit instead.
@@ -100,6 +104,9 @@ if(AGNAV_PYTHON)
 endif()
 
 option(AGNAV_BUILD_TESTS "Build the GoogleTest suite" ON)
+if(AGNAV_BUILD_TESTS AND NOT AGNAV_BENCH)
+  message(FATAL_ERROR "the tests run agnav bench: -DAGNAV_BUILD_TESTS=ON needs -DAGNAV_BENCH=ON")
+endif()
 if(AGNAV_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -4,7 +4,8 @@
 # and each mode adds to what the one before built.
 #
 #   container/build.sh            # everything: agnav, the Python module, the tests
-#   container/build.sh --demo     # agnav without benchmarks, only its packages (`agnav demo`)
+#   container/build.sh --demo     # agnav without benchmarks, with only its
+#                                 # packages (`agnav demo`)
 #   container/build.sh --no-tests # agnav and the Python module (container images)
 set -euo pipefail
 cd "$(dirname "$0")/.."

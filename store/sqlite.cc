@@ -135,12 +135,13 @@ Result<int> Db::SchemaVersion(const std::string& schema_name) {
 
 Status Db::Migrate(const std::vector<Migration>& migrations, const std::string& schema_name) {
   ASSIGN_OR_RETURN(int current, SchemaVersion(schema_name));
-  int latest = migrations.empty() ? 0 : migrations.back().version;
-  if (current > latest) {
+  const int latest = migrations.empty() ? 0 : migrations.back().version;
+  auto newer = [&](int version) {
     return Status::Unsupported(path_ + ": " + schema_name + " schema version " +
-                               std::to_string(current) + " is newer than this agnav (" +
+                               std::to_string(version) + " is newer than this agnav (" +
                                std::to_string(latest) + "); upgrade agnav");
-  }
+  };
+  if (current > latest) return newer(current);
   for (const Migration& m : migrations) {
     if (m.version <= current) continue;
     ASSIGN_OR_RETURN(Transaction txn, Transaction::Begin(this));
@@ -148,6 +149,7 @@ Status Db::Migrate(const std::vector<Migration>& migrations, const std::string& 
     // one ledger) may have migrated it since: read the version again under
     // the write lock, or its CREATE TABLE fails here as "already exists".
     ASSIGN_OR_RETURN(current, SchemaVersion(schema_name));
+    if (current > latest) return newer(current);
     if (m.version <= current) continue;  // the transaction rolls back, unused
     RETURN_IF_ERROR(ExecScript(m.sql));
     ASSIGN_OR_RETURN(Statement up,

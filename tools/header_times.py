@@ -11,7 +11,7 @@ Needs clang++ (Debian's clang, any version with -ftime-trace: 9 or later).
 Times are front-end CPU-seconds, not a build's wall time: code generation
 and linking are left out (tools/build_times.sh has whole steps). A header
 counts once per unit, where it was first included; a unity-build unit
-(cmake_unity_*.cxx) counts as one unit.
+(CMakeFiles/<target>.dir/Unity/unity_<N>_cxx.cxx) counts as one unit.
 """
 import argparse
 import collections
@@ -51,8 +51,10 @@ def clang_command(entry, trace_dir, index):
 def run_one(entry, trace_dir, index):
     cmd, trace = clang_command(entry, trace_dir, index)
     proc = subprocess.run(cmd, cwd=entry["directory"], capture_output=True, text=True)
-    if proc.returncode != 0 or not os.path.exists(trace):
+    if proc.returncode != 0:
         return entry["file"], None, proc.stderr.strip().splitlines()[:3]
+    if not os.path.exists(trace):
+        return entry["file"], None, [f"no trace written at {trace}"]
     return entry["file"], trace, None
 
 
@@ -74,7 +76,7 @@ def parse(trace_path):
 
 def short(path):
     path = os.path.normpath(path)
-    for prefix in ("/usr/include/", "/usr/include/c++/12/"):
+    for prefix in ("/usr/include/c++/12/", "/usr/include/"):
         if path.startswith(prefix):
             return path[len(prefix):]
     return path

@@ -46,5 +46,15 @@ TEST(Utf8Test, AParseErrorQuotesWholeCharacters) {
   EXPECT_EQ(DumpJson(Json("a\xFF")), "\"a\xEF\xBF\xBD\"");
 }
 
+// ASCII letters only: the bytes of other characters are kept, so an
+// extension or a header name with UTF-8 in it stays valid.
+TEST(Utf8Test, AsciiLowerChangesOnlyAsciiLetters) {
+  EXPECT_EQ(AsciiLower("Scene.GLB"), "scene.glb");
+  EXPECT_EQ(AsciiLower("X-Goog-Api-Key: @[`{"), "x-goog-api-key: @[`{");
+  const std::string text = "\xC3\x84RGER \xC3\xA9T\xC3\x89";  // ÄRGER éTÉ
+  EXPECT_EQ(AsciiLower(text), "\xC3\x84rger \xC3\xA9t\xC3\x89");
+  EXPECT_TRUE(IsValidUtf8(AsciiLower(text)));
+}
+
 }  // namespace
 }  // namespace agnav

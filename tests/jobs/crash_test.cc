@@ -282,7 +282,7 @@ TEST_F(CrashTest, ASecondStopSignalAbandonsTheModelCallUnderWay) {
 // One SIGTERM is obeyed while the provider stalls (issue 33, defect 2): the
 // calls under way are waited for jobs.stop_grace_s (2 s here), then
 // abandoned, and the run exits 5 within the grace and 2 s more, where it
-// used to wait for the answer (5 s here, timeout_s 600 against a provider
+// used to wait for the answer (8 s here, timeout_s 600 against a provider
 // that never answers). Nothing is marked failed; the rerun asks again and
 // finishes with the undisturbed results.
 TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
@@ -295,7 +295,7 @@ TEST_F(CrashTest, OneStopSignalDuringAStallExitsWithinTheGrace) {
   for (int i = 0; i < 2000 && model_.bodies().size() < reference.size() + 4; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  model_.SetSlow(5000);
+  model_.SetSlow(8000);
   for (int i = 0; i < 2000 && model_.slow_in_flight() < 2; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }

@@ -9,6 +9,27 @@
 namespace agnav::nav {
 namespace {
 
+TEST(QueryTest, GeodesicAroundOneWallMatchesTheAnalyticValue) {
+  // A wall of half thickness 0.05 from x = -5 (the boundary) to x = 2 along z = 0.
+  testing::NavWorld w = testing::MakeNavWorld(testing::SceneBuilder()
+                                                  .Floor(-5, -5, 5, 5)
+                                                  .Box({-5.5f, 0, -0.05f}, {2, 2.5f, 0.05f})
+                                                  .Build());
+  Vec3 a{0, 0, -2}, b{0, 0, 2};
+  GeodesicPath p = w.query->Geodesic(a, {b});
+  ASSERT_TRUE(p.reachable);
+  // Around the eroded wall end: corners at (2 + r, +-(0.05 + r)), r = 0.1.
+  const double cx = 2.1, cz = 0.15;
+  double analytic = 2 * std::hypot(cx, 2 - cz) + 2 * cz;
+  EXPECT_NEAR(p.distance_m, analytic, 0.02 * analytic + 0.05) << p.distance_m << " vs " << analytic;
+  EXPECT_GE(p.points.size(), 3u);
+  // Straight line when nothing is in the way; several goals -> the nearest.
+  GeodesicPath q = w.query->Geodesic({-3, 0, -3}, {{3, 0, -3}, {-3, 0, -1}});
+  ASSERT_TRUE(q.reachable);
+  EXPECT_NEAR(q.distance_m, 2.0, 1e-3);
+  EXPECT_EQ(q.goal_index, 1);
+}
+
 TEST(QueryTest, UnreachableGoalOnAnotherIslandIsReported) {
   // Two platforms 1 m apart: two islands.
   testing::NavWorld w = testing::MakeNavWorld(

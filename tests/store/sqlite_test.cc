@@ -55,11 +55,13 @@ TEST(SqliteTest, ConcurrentMigrationsOfOneFileBothSucceed) {
     *out = db.ok() ? (*db)->Migrate(kV2, "test") : db.status();
   };
   std::thread ta(migrate, &a), tb(migrate, &b);
-  // Both have read version 0 and wait on BEGIN IMMEDIATE (busy timeout 30 s).
+  // By then both have (almost surely: the old code failed every time here)
+  // read version 0 and wait on BEGIN IMMEDIATE (busy timeout 30 s).
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ASSERT_OK((*holder)->ExecScript("COMMIT"));
+  const Status commit = (*holder)->ExecScript("COMMIT");
   ta.join();
   tb.join();
+  ASSERT_TRUE(commit.ok()) << commit.ToString();
   EXPECT_TRUE(a.ok()) << a.ToString();
   EXPECT_TRUE(b.ok()) << b.ToString();
   EXPECT_EQ(*(*holder)->SchemaVersion("test"), 2);
