@@ -98,10 +98,6 @@ void DescribeBatches(const std::vector<store::BatchRecord>& batches, StoreStatus
                   count("failed") + " failed, waited " + waited + " s since " + b.created_at;
 }
 
-// What the process writing `path` waits for, from its info: an outage, or
-// requests long without an answer. Only while a process holds the store's
-// lock: one killed with -9, or that ended waiting (exit 5 or 7), left the
-// words behind, and status says it stopped.
 // A string a store or lock file holds, fit for a terminal and for JSON:
 // valid UTF-8, no control bytes, at most 200 bytes.
 std::string Shown(const std::string& raw) {
@@ -112,6 +108,10 @@ std::string Shown(const std::string& raw) {
   return out;
 }
 
+// What the process writing `path` waits for, from its info: an outage, or
+// requests long without an answer. Only while a process holds the store's
+// lock: one killed with -9, or that ended waiting (exit 5 or 7), left the
+// words behind, and status says it stopped.
 void DescribeWait(const std::string& path, const std::map<std::string, std::string>& info,
                   StoreStatus* s) {
   std::string since, probes;
